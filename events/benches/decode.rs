@@ -1,0 +1,62 @@
+//! EVT3 decode throughput on one core: `cargo bench -p eventpro-events --bench decode`.
+//! Decodes a synthetic EVT3 file (written by our writer, plus the vectorised real recording
+//! from ../shared/data when present) and prints a table of events/s.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use eventpro_events::{EventPacket, Evt3Writer, SensorSize, open};
+
+fn decode_rate(path: &PathBuf, repeats: usize) -> (usize, f64) {
+    let mut best = f64::INFINITY;
+    let mut n = 0;
+    for _ in 0..repeats {
+        let start = Instant::now();
+        let mut reader = open(path).expect("open");
+        let mut packet = EventPacket::with_capacity(1 << 16);
+        n = 0;
+        loop {
+            packet.clear();
+            let k = reader.read_into(&mut packet, 1 << 16).expect("decode");
+            if k == 0 {
+                break;
+            }
+            n += k;
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    (n, n as f64 / best)
+}
+
+fn main() {
+    let dir = std::env::temp_dir().join(format!("eventpro-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let synthetic = dir.join("synthetic.raw");
+    let sensor = SensorSize { width: 1280, height: 720 };
+    let mut w = Evt3Writer::create(&synthetic, sensor).expect("create");
+    let mut p = EventPacket::default();
+    let mut state = 12345u64;
+    for i in 0..20_000_000i64 {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        p.push(i / 20, ((state >> 33) % 1280) as u16, ((state >> 45) % 720) as u16, (state >> 63) as u8);
+        if p.len() == 1 << 16 {
+            w.write(&p).expect("write");
+            p.clear();
+        }
+    }
+    w.write(&p).expect("write");
+    w.finish().expect("finish");
+
+    println!("| file | events | M events/s (best of 5, one core) |");
+    println!("|---|---:|---:|");
+    let mut files = vec![synthetic.clone()];
+    let real = PathBuf::from(std::env::var("EVENTPRO_DATA").unwrap_or_else(|_| "../shared/data".into()))
+        .join("prophesee/street_gen41_evt3.raw");
+    let real = if real.exists() { Some(real) } else { PathBuf::from("../../shared/data/prophesee/street_gen41_evt3.raw").canonicalize().ok() };
+    files.extend(real);
+    for f in &files {
+        let (n, rate) = decode_rate(f, 5);
+        println!("| {} | {} | {:.1} |", f.file_name().and_then(|s| s.to_str()).unwrap_or("?"), n, rate / 1e6);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

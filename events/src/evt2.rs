@@ -1,0 +1,78 @@
+//! Prophesee EVT 2.0: 32-bit words, little endian. `CD_OFF`/`CD_ON` words carry 6 low time
+//! bits, 11-bit x and y; `EVT_TIME_HIGH` words carry the upper 28 bits of the timestamp.
+//! Events before the first time-high word have no time base and are skipped, as Prophesee's
+//! decoder does.
+
+use std::fs::File;
+
+use crate::error::ReadError;
+use crate::packet::EventPacket;
+use crate::reader::{EventReader, StreamInfo, WordFile, check_bounds};
+
+const CD_OFF: u32 = 0x0;
+const CD_ON: u32 = 0x1;
+const TIME_HIGH: u32 = 0x8;
+
+pub(crate) struct Evt2Reader {
+    info: StreamInfo,
+    io: WordFile,
+    time_high: u64,
+    wraps: u64,
+    seen_time_high: bool,
+}
+
+impl Evt2Reader {
+    pub fn new(info: StreamInfo, file: File, head: Vec<u8>, start: usize) -> Self {
+        let io = WordFile::new(info.path.clone(), file, head, start, 4);
+        Evt2Reader { info, io, time_high: 0, wraps: 0, seen_time_high: false }
+    }
+}
+
+impl EventReader for Evt2Reader {
+    fn info(&self) -> &StreamInfo {
+        &self.info
+    }
+
+    fn read_into(&mut self, out: &mut EventPacket, max_events: usize) -> Result<usize, ReadError> {
+        let start_len = out.len();
+        let target = start_len + max_events.max(1);
+        let (w_lim, h_lim) = self.info.sensor.map_or((u32::MAX, u32::MAX), |s| (s.width, s.height));
+        loop {
+            let bytes = self.io.available();
+            let mut consumed = 0;
+            for word in bytes.chunks_exact(4) {
+                if out.len() >= target {
+                    break;
+                }
+                let w = u32::from_le_bytes([word[0], word[1], word[2], word[3]]);
+                match w >> 28 {
+                    CD_OFF | CD_ON if self.seen_time_high => {
+                        let x = (w >> 11) & 0x7FF;
+                        let y = w & 0x7FF;
+                        if x >= w_lim || y >= h_lim {
+                            let offset = self.io.offset() + consumed as u64;
+                            check_bounds(self.info.sensor, x, y, &self.info.path, offset)?;
+                        }
+                        let t = ((((self.wraps << 28) + self.time_high) << 6) | ((w >> 22) & 0x3F) as u64) as i64;
+                        out.push(t, x as u16, y as u16, (w >> 28) as u8);
+                    }
+                    TIME_HIGH => {
+                        let th = (w & 0x0FFF_FFFF) as u64;
+                        if self.seen_time_high && th < self.time_high && self.time_high - th > (1 << 27) {
+                            self.wraps += 1;
+                        }
+                        self.time_high = th;
+                        self.seen_time_high = true;
+                    }
+                    _ => {}
+                }
+                consumed += 4;
+            }
+            self.io.pos += consumed;
+            if out.len() >= target || !self.io.refill("EVT2 word")? {
+                break;
+            }
+        }
+        Ok(out.len() - start_len)
+    }
+}

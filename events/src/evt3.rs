@@ -1,0 +1,147 @@
+//! Prophesee EVT 3.0: 16-bit words, little endian, type in the top 4 bits.
+//!
+//! The low-time field may step back by a few microseconds without the high field changing;
+//! like Prophesee's reference decoder we use the value as given (treating it as a 4096 us wrap
+//! drifts by tens of milliseconds). The 24-bit time high+low wraps every 2^24 us; a high field
+//! that falls by more than half its range counts as a wrap.
+
+use std::fs::File;
+
+use crate::error::ReadError;
+use crate::packet::EventPacket;
+use crate::reader::{EventReader, StreamInfo, WordFile, check_bounds};
+
+const ADDR_Y: u16 = 0x0;
+const ADDR_X: u16 = 0x2;
+const VECT_BASE_X: u16 = 0x3;
+const VECT_12: u16 = 0x4;
+const VECT_8: u16 = 0x5;
+const TIME_LOW: u16 = 0x6;
+const TIME_HIGH: u16 = 0x8;
+
+/// Decoder state carried across words and chunks.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Evt3State {
+    time_high: u64,
+    time_low: u64,
+    wraps: u64,
+    seen_time_high: bool,
+    y: u16,
+    base_x: u16,
+    pol: u8,
+}
+
+impl Evt3State {
+    #[inline]
+    fn t(&self) -> i64 {
+        (((self.wraps << 12) + self.time_high) << 12 | self.time_low) as i64
+    }
+}
+
+pub(crate) struct Evt3Reader {
+    info: StreamInfo,
+    io: WordFile,
+    state: Evt3State,
+}
+
+impl Evt3Reader {
+    pub fn new(info: StreamInfo, file: File, head: Vec<u8>, start: usize) -> Self {
+        let io = WordFile::new(info.path.clone(), file, head, start, 2);
+        Evt3Reader { info, io, state: Evt3State::default() }
+    }
+}
+
+impl EventReader for Evt3Reader {
+    fn info(&self) -> &StreamInfo {
+        &self.info
+    }
+
+    fn read_into(&mut self, out: &mut EventPacket, max_events: usize) -> Result<usize, ReadError> {
+        let start_len = out.len();
+        let target = start_len + max_events.max(1);
+        out.t.reserve(max_events + 12);
+        out.x.reserve(max_events + 12);
+        out.y.reserve(max_events + 12);
+        out.p.reserve(max_events + 12);
+        loop {
+            let words = self.io.available();
+            let (consumed, bad) = decode(&mut self.state, words, out, target, self.info.sensor.map(|s| (s.width, s.height)));
+            if let Some((word_index, x, y)) = bad {
+                let offset = self.io.offset() + 2 * word_index as u64;
+                check_bounds(self.info.sensor, x, y, &self.info.path, offset)?;
+            }
+            self.io.pos += consumed;
+            if out.len() >= target || !self.io.refill("EVT3 word")? {
+                break;
+            }
+        }
+        Ok(out.len() - start_len)
+    }
+}
+
+/// Decodes words until `out` reaches `target` events. Returns the bytes consumed and, when an
+/// event fell outside `sensor`, the index of its word and its coordinates.
+#[inline(never)]
+pub(crate) fn decode(
+    s: &mut Evt3State,
+    bytes: &[u8],
+    out: &mut EventPacket,
+    target: usize,
+    sensor: Option<(u32, u32)>,
+) -> (usize, Option<(usize, u32, u32)>) {
+    let (w_lim, h_lim) = sensor.unwrap_or((u32::MAX, u32::MAX));
+    let n_words = bytes.len() / 2;
+    let mut i = 0;
+    while i < n_words {
+        if out.len() >= target {
+            break;
+        }
+        let w = u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]);
+        match w >> 12 {
+            ADDR_Y => s.y = w & 0x7FF,
+            ADDR_X => {
+                let x = w & 0x7FF;
+                if s.seen_time_high {
+                    if x as u32 >= w_lim || s.y as u32 >= h_lim {
+                        return (2 * i, Some((i, x as u32, s.y as u32)));
+                    }
+                    out.push(s.t(), x, s.y, ((w >> 11) & 1) as u8);
+                }
+            }
+            VECT_BASE_X => {
+                s.base_x = w & 0x7FF;
+                s.pol = ((w >> 11) & 1) as u8;
+            }
+            VECT_12 | VECT_8 => {
+                let (mask, width) = if w >> 12 == VECT_12 { (w & 0xFFF, 12) } else { (w & 0xFF, 8) };
+                if s.seen_time_high && mask != 0 {
+                    let t = s.t();
+                    let mut m = mask;
+                    while m != 0 {
+                        let bit = m.trailing_zeros() as u16;
+                        let x = s.base_x + bit;
+                        if x as u32 >= w_lim || s.y as u32 >= h_lim {
+                            return (2 * i, Some((i, x as u32, s.y as u32)));
+                        }
+                        out.push(t, x, s.y, s.pol);
+                        m &= m - 1;
+                    }
+                }
+                s.base_x += width;
+            }
+            TIME_LOW => s.time_low = (w & 0xFFF) as u64,
+            TIME_HIGH => {
+                let th = (w & 0xFFF) as u64;
+                if s.seen_time_high && th < s.time_high && s.time_high - th > 0x800 {
+                    s.wraps += 1;
+                }
+                s.time_high = th;
+                s.seen_time_high = true;
+            }
+            // EXT_TRIGGER, OTHERS, CONTINUED_4/12 and reserved types carry no CD events.
+            _ => {}
+        }
+        i += 1;
+    }
+    (2 * i, None)
+}

@@ -1,0 +1,29 @@
+//! Event packets (struct of arrays) and streaming readers/writers for event-camera files.
+//!
+//! Readers never panic on bad input and never stop silently: a truncated or corrupt file gives
+//! a [`ReadError`] naming the file and the byte offset where decoding failed.
+//!
+//! Supported: Prophesee EVT 2.0, EVT 3.0 (incl. vectorised words), DAT (Event2D), iniVation
+//! AEDAT 4 (uncompressed, LZ4 and zstd event packets), and CSV/TXT `t,x,y,p`.
+
+mod aedat4;
+mod csv;
+mod dat;
+mod error;
+mod evt2;
+mod evt3;
+mod evt3_writer;
+mod format;
+mod packet;
+mod raw_header;
+mod reader;
+
+pub use crate::csv::CsvWriter;
+pub use error::{ReadError, ReadErrorKind};
+pub use evt3_writer::Evt3Writer;
+pub use format::Format;
+pub use packet::{EventPacket, SensorSize};
+pub use reader::{EventReader, StreamInfo, open, open_with, read_all};
+
+#[cfg(test)]
+mod manifest_tests;

@@ -1,0 +1,71 @@
+//! Round trips through our own writer and reader (the manifest conformance suite over real
+//! recordings lives in the workspace integration tests).
+
+use crate::{EventPacket, Evt3Writer, SensorSize, open, read_all};
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("eventpro-events-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn evt3_round_trip_across_wraps_and_gaps() {
+    let path = temp("rt.raw");
+    let sensor = SensorSize { width: 1280, height: 720 };
+    let mut p = EventPacket::default();
+    let times = [0i64, 1, 1, 4095, 4096, 70_000, (1 << 24) - 1, 1 << 24, (1 << 24) + 5, 3 << 24, 100_000_000];
+    for (i, &t) in times.iter().enumerate() {
+        p.push(t, (i * 97 % 1280) as u16, (i * 13 % 720) as u16, (i % 2) as u8);
+    }
+    let mut w = Evt3Writer::create(&path, sensor).unwrap();
+    w.write(&p).unwrap();
+    w.finish().unwrap();
+    let mut r = open(&path).unwrap();
+    assert_eq!(r.info().sensor, Some(sensor));
+    assert_eq!(r.info().format, crate::Format::Evt3);
+    let back = read_all(r.as_mut()).unwrap();
+    assert_eq!(back, p);
+}
+
+#[test]
+fn evt3_writer_rejects_time_going_back() {
+    let path = temp("back.raw");
+    let mut w = Evt3Writer::create(&path, SensorSize { width: 10, height: 10 }).unwrap();
+    let mut p = EventPacket::default();
+    p.push(10, 1, 1, 1);
+    p.push(9, 1, 1, 1);
+    assert!(w.write(&p).is_err());
+}
+
+#[test]
+fn truncated_evt3_names_offset() {
+    let path = temp("trunc.raw");
+    let mut w = Evt3Writer::create(&path, SensorSize { width: 64, height: 64 }).unwrap();
+    let mut p = EventPacket::default();
+    p.push(5, 1, 2, 1);
+    w.write(&p).unwrap();
+    w.finish().unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes.push(0x20);
+    std::fs::write(&path, &bytes).unwrap();
+    let err = read_all(open(&path).unwrap().as_mut()).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains(&format!("byte {}", bytes.len() - 1)), "{msg}");
+    assert!(msg.contains("truncated"), "{msg}");
+}
+
+#[test]
+fn csv_with_header_in_any_order() {
+    let path = temp("ev.csv");
+    std::fs::write(&path, "%geometry:32,24\nx,y,p,t\n1,2,1,100\n3,4,0,200\n").unwrap();
+    let mut r = open(&path).unwrap();
+    assert_eq!(r.info().sensor, Some(SensorSize { width: 32, height: 24 }));
+    let e = read_all(r.as_mut()).unwrap();
+    assert_eq!(e.t, vec![100, 200]);
+    assert_eq!(e.x, vec![1, 3]);
+    assert_eq!(e.p, vec![1, 0]);
+    std::fs::write(&path, "t,x,y,p\n1,2,3,1\n2,x,3,1\n").unwrap();
+    let err = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+    assert!(err.contains("line 3") && err.contains("byte 16"), "{err}");
+}

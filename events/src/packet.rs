@@ -1,0 +1,100 @@
+/// Sensor geometry in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SensorSize {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl std::fmt::Display for SensorSize {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
+/// A packet of events as struct of arrays: `t` in integer microseconds, `x`/`y` pixel
+/// coordinates, `p` polarity (1 = ON, 0 = OFF). All columns have the same length.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EventPacket {
+    pub t: Vec<i64>,
+    pub x: Vec<u16>,
+    pub y: Vec<u16>,
+    pub p: Vec<u8>,
+}
+
+impl EventPacket {
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            t: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            p: Vec::with_capacity(n),
+        }
+    }
+
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    #[inline]
+    pub fn push(&mut self, t: i64, x: u16, y: u16, p: u8) {
+        self.t.push(t);
+        self.x.push(x);
+        self.y.push(y);
+        self.p.push(p);
+    }
+
+    pub fn clear(&mut self) {
+        self.t.clear();
+        self.x.clear();
+        self.y.clear();
+        self.p.clear();
+    }
+
+    /// Appends all events of `other`.
+    pub fn extend_from(&mut self, other: &EventPacket) {
+        self.t.extend_from_slice(&other.t);
+        self.x.extend_from_slice(&other.x);
+        self.y.extend_from_slice(&other.y);
+        self.p.extend_from_slice(&other.p);
+    }
+
+    /// Keeps only events with `t < t_end`; returns how many were dropped.
+    pub fn truncate_before(&mut self, t_end: i64) -> usize {
+        let keep = self.t.partition_point(|&t| t < t_end);
+        let dropped = self.len() - keep;
+        self.t.truncate(keep);
+        self.x.truncate(keep);
+        self.y.truncate(keep);
+        self.p.truncate(keep);
+        dropped
+    }
+
+    /// Splits off the events from index `at` on into a new packet.
+    pub fn split_off(&mut self, at: usize) -> EventPacket {
+        EventPacket {
+            t: self.t.split_off(at),
+            x: self.x.split_off(at),
+            y: self.y.split_off(at),
+            p: self.p.split_off(at),
+        }
+    }
+
+    pub fn first_t(&self) -> Option<i64> {
+        self.t.first().copied()
+    }
+
+    pub fn last_t(&self) -> Option<i64> {
+        self.t.last().copied()
+    }
+
+    /// Number of ON events.
+    pub fn on_count(&self) -> usize {
+        self.p.iter().filter(|&&p| p != 0).count()
+    }
+}

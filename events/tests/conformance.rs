@@ -1,0 +1,97 @@
+//! Conformance of every reader against `../shared/data/manifest.json`: exact counts, ON/OFF
+//! split, first/last timestamps, coordinate ranges, first five and last events, and the sum
+//! of all timestamps. Skips, saying why, when the data folder is absent
+//! (set `EVENTPRO_DATA` to point elsewhere).
+
+use std::path::PathBuf;
+
+use eventpro_events::{EventPacket, Format, open};
+use serde_json::Value;
+
+fn data_dir() -> Option<PathBuf> {
+    let candidates = [
+        std::env::var("EVENTPRO_DATA").ok().map(PathBuf::from),
+        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")),
+    ];
+    candidates.into_iter().flatten().find(|d| d.join("manifest.json").exists())
+}
+
+#[test]
+fn every_manifest_file_decodes_exactly() {
+    let Some(dir) = data_dir() else {
+        println!("SKIP: no ../shared/data/manifest.json (set EVENTPRO_DATA); real-recording conformance not checked");
+        return;
+    };
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let mut failures = Vec::new();
+    for entry in manifest.as_array().unwrap() {
+        let file = entry["file"].as_str().unwrap();
+        let path = dir.join(file);
+        let expected_format: Format = entry["format"].as_str().unwrap().parse().unwrap();
+        let mut reader = open(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(reader.info().format, expected_format, "{file}: format");
+        if let Some(wh) = entry["sensor_width_height"].as_array() {
+            let s = reader.info().sensor.unwrap_or_else(|| panic!("{file}: no sensor size"));
+            assert_eq!([s.width as u64, s.height as u64], [wh[0].as_u64().unwrap(), wh[1].as_u64().unwrap()], "{file}: sensor");
+        }
+        // Small packets exercise the packet boundaries.
+        let mut all = EventPacket::default();
+        let mut packet = EventPacket::default();
+        loop {
+            packet.clear();
+            let n = reader.read_into(&mut packet, 1000).unwrap_or_else(|e| panic!("{e}"));
+            if n == 0 {
+                break;
+            }
+            assert!(n <= 1011, "{file}: packet of {n} events exceeds the bound");
+            all.extend_from(&packet);
+        }
+        let n = all.len() as u64;
+        let on = all.on_count() as u64;
+        let tsum = all.t.iter().fold(0u64, |a, &t| a.wrapping_add(t as u64));
+        let got = serde_json::json!({
+            "events": n, "on_events": on, "off_events": n - on,
+            "t_first_us": all.t.first(), "t_last_us": all.t.last(),
+            "x_min": all.x.iter().min(), "x_max": all.x.iter().max(),
+            "y_min": all.y.iter().min(), "y_max": all.y.iter().max(),
+            "first_events_t_x_y_p": (0..5.min(all.len())).map(|i| serde_json::json!([all.t[i], all.x[i], all.y[i], all.p[i]])).collect::<Vec<_>>(),
+            "last_event_t_x_y_p": all.len().checked_sub(1).map(|i| serde_json::json!([all.t[i], all.x[i], all.y[i], all.p[i]])),
+            "t_sum_mod_2_64": tsum,
+        });
+        for (key, value) in got.as_object().unwrap() {
+            if &entry[key] != value {
+                failures.push(format!("{file}: {key}: expected {}, got {value}", entry[key]));
+            }
+        }
+        println!("ok {file}: {n} events");
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn evt3_matches_prophesee_reference_csv() {
+    let Some(dir) = data_dir() else {
+        println!("SKIP: no ../shared/data; reference-decoder comparison not checked");
+        return;
+    };
+    let gz = dir.join("prophesee/street_gen41_evt3.reference.csv.gz");
+    let out = std::process::Command::new("gzip").arg("-dc").arg(&gz).output();
+    let Ok(out) = out else {
+        println!("SKIP: gzip not available");
+        return;
+    };
+    let text = String::from_utf8(out.stdout).unwrap();
+    let ours = eventpro_events::read_all(open(&dir.join("prophesee/street_gen41_evt3.raw")).unwrap().as_mut()).unwrap();
+    let mut i = 0;
+    for line in text.lines().filter(|l| !l.starts_with('%')) {
+        let v: Vec<i64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        assert!(i < ours.len(), "reference has more events than ours");
+        assert_eq!(
+            [ours.x[i] as i64, ours.y[i] as i64, ours.p[i] as i64, ours.t[i]],
+            [v[0], v[1], v[2], v[3]],
+            "event {i}"
+        );
+        i += 1;
+    }
+    assert_eq!(i, ours.len(), "event count");
+}
