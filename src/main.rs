@@ -1,1 +1,112 @@
-fn main() {}
+//! The `eventpro` command line.
+
+mod commands;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "eventpro",
+    version,
+    about = "Reproducible event-camera propeller sensing: experiments are YAML graphs of operators.",
+    after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set rate.window_us=500 --out /tmp/runs\n  eventpro validate experiments/*.yaml\n  eventpro ops\n  eventpro inspect recording.raw\n  eventpro view runs/quickstart/default"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run every trial of a graph file and write its run directories.
+    #[command(after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set cam.path=rec.raw --set seed=3\n  eventpro run experiments/ablations/x.yaml --out /tmp/runs")]
+    Run {
+        graph: PathBuf,
+        /// Override a parameter: `node.param=value` (YAML value), `node.op=other.op`, or `seed=N`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// Root of run directories (default: the graph's `out`, else ./runs).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bars.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Check graph files; prints every problem, located.
+    #[command(after_help = "Example:\n  eventpro validate experiments/*.yaml")]
+    Validate {
+        #[arg(required = true)]
+        graphs: Vec<PathBuf>,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Print a graph as Mermaid (default) or Graphviz DOT.
+    #[command(after_help = "Example:\n  eventpro graph experiments/quickstart.yaml --format dot | dot -Tpng > g.png")]
+    Graph {
+        graph: PathBuf,
+        #[arg(long, default_value = "mermaid", value_parser = ["mermaid", "dot"])]
+        format: String,
+    },
+    /// List operators with their ports, params and docs.
+    #[command(after_help = "Examples:\n  eventpro ops\n  eventpro ops source.file\n  eventpro ops --json")]
+    Ops {
+        /// Show only this op.
+        op: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the JSON Schema of graph files (for editor completion).
+    #[command(after_help = "Example:\n  eventpro schema --out schema/graph.schema.json")]
+    Schema {
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Describe an event file: format, sensor size, duration, event count, rate.
+    #[command(after_help = "Example:\n  eventpro inspect ../shared/data/prophesee/spinner_gen3_evt2.raw")]
+    Inspect {
+        file: PathBuf,
+        /// Force the input format (evt2, evt3, dat, aedat4, csv).
+        #[arg(long)]
+        format: Option<String>,
+    },
+    /// Convert any readable event file to EVT 3.0 (.raw) or CSV (.csv), chosen by OUT's extension.
+    #[command(after_help = "Examples:\n  eventpro convert in.aedat4 out.raw\n  eventpro convert in.raw out.csv")]
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Force the input format.
+        #[arg(long)]
+        format: Option<String>,
+        /// Sensor size WxH when the input does not say (EVT3 output needs one).
+        #[arg(long)]
+        sensor: Option<String>,
+    },
+    /// Open a run's Rerun recording(s) in the viewer.
+    #[command(after_help = "Example:\n  eventpro view runs/quickstart/default")]
+    View { run: PathBuf },
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { graph, sets, out, quiet } => commands::run::run(&graph, &sets, out.as_deref(), quiet),
+        Command::Validate { graphs, sets } => commands::validate::validate(&graphs, &sets),
+        Command::Graph { graph, format } => commands::graph::graph(&graph, &format),
+        Command::Ops { op, json } => commands::ops::ops(op.as_deref(), json),
+        Command::Schema { out } => commands::ops::schema(out.as_deref()),
+        Command::Inspect { file, format } => commands::files::inspect(&file, format.as_deref()),
+        Command::Convert { input, output, format, sensor } => commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref()),
+        Command::View { run } => commands::view::view(&run),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,1 +1,23 @@
+//! eventpro's graph layer: the YAML schema and its validation, the operator registry, the
+//! messages on edges, the actor runtime with its metrics, and run directories.
 
+pub mod compose;
+pub mod diag;
+pub mod message;
+pub mod registry;
+pub mod run;
+pub mod runtime;
+pub mod schema;
+pub mod spec;
+pub mod table;
+pub mod validate;
+pub mod yaml;
+
+pub use diag::{Diagnostic, Diagnostics};
+pub use message::{EventMsg, Message, PortType, RowsMsg};
+pub use registry::{
+    BuildContext, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext, Registry, Role,
+    check_range, checked, prepare, schema as params_schema,
+};
+pub use table::{ColumnData, Table, TableError};
+pub use eventpro_events as events;

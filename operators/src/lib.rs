@@ -1,1 +1,28 @@
+//! eventpro's operators, one module each, and the registry that lists them.
+//!
+//! Operators know nothing about files or Rerun except sinks (and file sources), which are the
+//! only modules that touch the outside world.
 
+pub mod sinks;
+pub mod sources;
+pub mod stats;
+pub mod transforms;
+
+use std::sync::OnceLock;
+
+use eventpro_graph::Registry;
+
+/// Every operator this build knows.
+pub fn registry() -> &'static Registry {
+    static REGISTRY: OnceLock<Registry> = OnceLock::new();
+    REGISTRY.get_or_init(|| Registry {
+        ops: vec![
+            sources::file::SPEC,
+            transforms::roi::SPEC,
+            transforms::merge::SPEC,
+            stats::event_rate::SPEC,
+            sinks::table::SPEC,
+            sinks::rerun::SPEC,
+        ],
+    })
+}

@@ -1,1 +1,7 @@
+//! Integration tests of the whole program: one test binary (linking is expensive), one module
+//! per area.
 
+mod cli;
+mod fixtures;
+mod runs;
+mod support;

@@ -1,0 +1,263 @@
+//! `extends`, `set` and `sweep`: one graph file expands into the trials it describes. This is
+//! the ablation mechanism: an ablation is a short file extending a base graph.
+//!
+//! Rules. `extends: base.yaml` (relative to the file) loads the base first; the file's
+//! top-level keys replace the base's, except `nodes`, which merge by `id` (a node map is
+//! deep-merged into the base node of the same id; new ids are appended). `set` paths are
+//! `node.param` (or `node.params.param.sub`), `node.op` to swap a component, or a run setting
+//! (`seed`, `duration_s`, `pace`, `queue`, `name`, `out`). `sweep` maps paths to value lists;
+//! its grid (in file order) times `repeats` gives the trials; repeat `r` runs with seed
+//! `seed + r`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::diag::{Diagnostic, Diagnostics};
+use crate::yaml::{Key, Span, Yaml, YamlKind};
+
+/// Settings a `set`/`sweep` path may name directly.
+pub const RUN_SETTINGS: &[&str] = &["name", "seed", "pace", "duration_s", "queue", "out", "description"];
+
+/// One fully resolved graph to run.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// Directory name under `runs/<graph name>/`: `default`, or `path=value,...,repeat=r`.
+    pub name: String,
+    pub doc: Yaml,
+    /// The sweep point of this trial, as `(path, value)`.
+    pub point: Vec<(String, Yaml)>,
+    pub repeat: u32,
+}
+
+/// A graph file with `extends` and `set` applied, and its sweep.
+#[derive(Clone, Debug)]
+pub struct Composed {
+    pub file: PathBuf,
+    pub doc: Yaml,
+    pub sweep: Vec<(Key, Vec<Yaml>)>,
+    pub repeats: u32,
+}
+
+fn read(path: &Path, span: Option<&Span>) -> Result<Yaml, Diagnostics> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        let at = span.cloned().unwrap_or_else(|| Span::new(Arc::from(path.display().to_string()), 0, 0));
+        Diagnostics::from(Diagnostic::new(&at, format!("cannot read `{}`: {e}", path.display())))
+    })?;
+    Yaml::parse(&text, &path.display().to_string()).map_err(|e| Diagnostics::from(Diagnostic::new(&e.span, e.message)))
+}
+
+/// Loads `path`, resolving `extends` recursively and applying the file's `set` plus `extra`
+/// (command-line) sets.
+pub fn compose(path: &Path, extra: &[(String, Yaml)]) -> Result<Composed, Diagnostics> {
+    let mut stack = Vec::new();
+    let mut composed = load(path, None, &mut stack)?;
+    let mut diags = Diagnostics::default();
+    for (p, value) in extra {
+        let key = Key { name: p.clone(), span: value.span.clone() };
+        if let Err(d) = apply_set(&mut composed.doc, &key, value.clone()) {
+            diags.push(d);
+        }
+    }
+    diags.into_result(composed)
+}
+
+fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Composed, Diagnostics> {
+    let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if stack.contains(&canonical) {
+        let at = from.cloned().unwrap_or_else(Span::unknown);
+        let chain: Vec<String> = stack.iter().map(|p| p.display().to_string()).collect();
+        return Err(Diagnostic::new(&at, format!("`extends` cycle: {} -> {}", chain.join(" -> "), path.display())).into());
+    }
+    stack.push(canonical);
+    let mut doc = read(path, from)?;
+    let mut diags = Diagnostics::default();
+    if !matches!(doc.kind, YamlKind::Map(_)) {
+        return Err(Diagnostic::new(&doc.span, format!("a graph file is a mapping, found {}", doc.type_name())).into());
+    }
+    let take = |doc: &mut Yaml, key: &str| -> Option<(Key, Yaml)> {
+        let YamlKind::Map(entries) = &mut doc.kind else { return None };
+        let i = entries.iter().position(|(k, _)| k.name == key)?;
+        Some(entries.remove(i))
+    };
+    let extends = take(&mut doc, "extends");
+    let sets = take(&mut doc, "set");
+    let sweep = take(&mut doc, "sweep");
+    let repeats = take(&mut doc, "repeats");
+
+    let mut composed = match extends {
+        Some((key, value)) => match value.as_str() {
+            Some(rel) => {
+                let base_path = path.parent().unwrap_or(Path::new(".")).join(rel);
+                let mut base = load(&base_path, Some(&value.span), stack)?;
+                merge_graph(&mut base.doc, &doc);
+                base.file = path.to_path_buf();
+                base
+            }
+            None => {
+                diags.push(Diagnostic::new(&value.span, format!("`extends` must be a file path, found {}", value.type_name())));
+                let _ = key;
+                Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), repeats: 1 }
+            }
+        },
+        None => Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), repeats: 1 },
+    };
+    if let Some((_, sets)) = sets {
+        match sets.as_map() {
+            Some(entries) => {
+                for (k, v) in entries {
+                    if let Err(d) = apply_set(&mut composed.doc, k, v.clone()) {
+                        diags.push(d);
+                    }
+                }
+            }
+            None => diags.push(Diagnostic::new(&sets.span, "`set` must map `node.param` paths to values, e.g. `set: { speed.objective: variance }`")),
+        }
+    }
+    if let Some((_, sweep)) = sweep {
+        match sweep.as_map() {
+            Some(entries) => {
+                composed.sweep.clear();
+                for (k, v) in entries {
+                    match v.as_seq() {
+                        Some(values) if !values.is_empty() => composed.sweep.push((k.clone(), values.to_vec())),
+                        _ => diags.push(Diagnostic::new(&v.span, format!("sweep `{}`: expected a non-empty list of values, found {}", k.name, v.display_short()))),
+                    }
+                }
+            }
+            None => diags.push(Diagnostic::new(&sweep.span, "`sweep` must map paths to lists of values")),
+        }
+    }
+    if let Some((_, r)) = repeats {
+        match r.as_i64() {
+            Some(n) if (1..=100_000).contains(&n) => composed.repeats = n as u32,
+            _ => diags.push(Diagnostic::new(&r.span, format!("`repeats`: expected an integer from 1 to 100000, found {}", r.display_short()))),
+        }
+    }
+    stack.pop();
+    diags.into_result(composed)
+}
+
+/// Overlays `child` on `base`: top-level keys replace, `nodes` merge by id.
+fn merge_graph(base: &mut Yaml, child: &Yaml) {
+    let Some(entries) = child.as_map() else { return };
+    for (key, value) in entries {
+        if key.name == "nodes" {
+            if let (Some(base_nodes), Some(child_nodes)) = (base.get_mut("nodes"), value.as_seq()) {
+                if let YamlKind::Seq(list) = &mut base_nodes.kind {
+                    for node in child_nodes {
+                        let id = node.get("id").and_then(Yaml::as_str);
+                        match list.iter_mut().find(|n| id.is_some() && n.get("id").and_then(Yaml::as_str) == id) {
+                            Some(existing) => existing.merge_from(node),
+                            None => list.push(node.clone()),
+                        }
+                    }
+                    continue;
+                }
+            }
+        }
+        base.insert(key.clone(), value.clone());
+    }
+}
+
+/// Applies one `path: value` override.
+pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnostic> {
+    let parts: Vec<&str> = key.name.split('.').collect();
+    if parts.len() == 1 {
+        if RUN_SETTINGS.contains(&parts[0]) {
+            doc.insert(Key { name: parts[0].to_string(), span: key.span.clone() }, value);
+            return Ok(());
+        }
+        return Err(Diagnostic::new(
+            &key.span,
+            format!("`{}`: expected `node.param`, `node.op` or a run setting ({})", key.name, RUN_SETTINGS.join(", ")),
+        ));
+    }
+    let node_ids: Vec<String> =
+        doc.get("nodes").and_then(Yaml::as_seq).unwrap_or(&[]).iter().filter_map(|n| n.get("id")?.as_str().map(String::from)).collect();
+    let Some(YamlKind::Seq(nodes)) = doc.get_mut("nodes").map(|n| &mut n.kind) else {
+        return Err(Diagnostic::new(&key.span, format!("`{}`: the graph has no `nodes` list", key.name)));
+    };
+    let Some(node) = nodes.iter_mut().find(|n| n.get("id").and_then(Yaml::as_str) == Some(parts[0])) else {
+        return Err(Diagnostic::new(
+            &key.span,
+            format!("`{}`: no node `{}` — nodes are: {}", key.name, parts[0], node_ids.join(", ")),
+        ));
+    };
+    let mut rest = &parts[1..];
+    if rest == ["op"] {
+        node.insert(Key { name: "op".into(), span: key.span.clone() }, value);
+        return Ok(());
+    }
+    if rest.first() == Some(&"params") {
+        rest = &rest[1..];
+    }
+    if rest.is_empty() || rest.iter().any(|p| p.is_empty()) {
+        return Err(Diagnostic::new(&key.span, format!("`{}`: expected `node.param`", key.name)));
+    }
+    if node.get("params").is_none() {
+        node.insert(Key { name: "params".into(), span: key.span.clone() }, Yaml::new(YamlKind::Map(Vec::new()), key.span.clone()));
+    }
+    let mut target = node.get_mut("params").ok_or_else(|| Diagnostic::new(&key.span, "no params"))?;
+    for (i, part) in rest.iter().enumerate() {
+        if i + 1 == rest.len() {
+            target.insert(Key { name: part.to_string(), span: key.span.clone() }, value);
+            return Ok(());
+        }
+        if target.get(part).is_none_or(|t| t.as_map().is_none()) {
+            target.insert(Key { name: part.to_string(), span: key.span.clone() }, Yaml::new(YamlKind::Map(Vec::new()), key.span.clone()));
+        }
+        target = target.get_mut(part).ok_or_else(|| Diagnostic::new(&key.span, "unreachable"))?;
+    }
+    Ok(())
+}
+
+/// Expands the sweep grid and repeats into trials.
+pub fn trials(c: &Composed) -> Result<Vec<Trial>, Diagnostics> {
+    let mut points: Vec<Vec<(Key, Yaml)>> = vec![Vec::new()];
+    for (key, values) in &c.sweep {
+        points = points
+            .into_iter()
+            .flat_map(|p| {
+                values.iter().map(move |v| {
+                    let mut q = p.clone();
+                    q.push((key.clone(), v.clone()));
+                    q
+                })
+            })
+            .collect();
+    }
+    let base_seed = c.doc.get("seed").and_then(Yaml::as_i64).unwrap_or(0);
+    let mut diags = Diagnostics::default();
+    let mut out = Vec::new();
+    for point in &points {
+        for repeat in 0..c.repeats {
+            let mut doc = c.doc.clone();
+            for (k, v) in point {
+                if let Err(d) = apply_set(&mut doc, k, v.clone()) {
+                    diags.push(d);
+                }
+            }
+            if c.repeats > 1 {
+                let span = doc.get("seed").map_or_else(|| doc.span.clone(), |s| s.span.clone());
+                doc.insert(Key { name: "seed".into(), span: span.clone() }, Yaml::new(YamlKind::Int(base_seed + repeat as i64), span));
+            }
+            let mut parts: Vec<String> = point.iter().map(|(k, v)| format!("{}={}", k.name, trial_value(v))).collect();
+            if c.repeats > 1 {
+                parts.push(format!("repeat={repeat}"));
+            }
+            let name = if parts.is_empty() { "default".to_string() } else { parts.join(",") };
+            out.push(Trial { name, doc, point: point.iter().map(|(k, v)| (k.name.clone(), v.clone())).collect(), repeat });
+        }
+    }
+    diags.0.dedup();
+    diags.into_result(out)
+}
+
+/// A value as it appears in a trial directory name: no slashes or spaces.
+fn trial_value(v: &Yaml) -> String {
+    let s = match &v.kind {
+        YamlKind::Str(s) => s.clone(),
+        _ => v.display_short(),
+    };
+    s.chars().map(|c| if c.is_alphanumeric() || "._-+=".contains(c) { c } else { '_' }).collect()
+}

@@ -1,0 +1,224 @@
+//! Operators as the graph sees them: declarations (ports, params schema, doc) and the
+//! `params -> check() -> build` path that turns YAML into a running operator.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::message::{Message, PortType};
+use crate::yaml::{Span, Yaml, from_yaml};
+
+/// Explicit roles, as in copper-rs: sources have no inputs, sinks no outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    Source,
+    Transform,
+    Sink,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct PortSpec {
+    pub name: &'static str,
+    pub ty: PortType,
+    pub doc: &'static str,
+}
+
+/// An operator declaration the registry reads.
+pub struct OpSpec {
+    pub name: &'static str,
+    pub role: Role,
+    /// One paragraph: what it does, with the paper section it implements.
+    pub doc: &'static str,
+    pub inputs: &'static [PortSpec],
+    pub outputs: &'static [PortSpec],
+    /// JSON Schema of the params (for `eventpro ops`, docs and editor completion).
+    pub params_schema: fn() -> serde_json::Value,
+    /// Parses and checks params; the result can build the operator.
+    pub prepare: fn(&Yaml, &PrepareContext) -> Result<Prepared, Vec<ParamProblem>>,
+}
+
+impl OpSpec {
+    pub fn input(&self, name: &str) -> Option<(usize, &PortSpec)> {
+        self.inputs.iter().enumerate().find(|(_, p)| p.name == name)
+    }
+
+    pub fn output(&self, name: &str) -> Option<(usize, &PortSpec)> {
+        self.outputs.iter().enumerate().find(|(_, p)| p.name == name)
+    }
+
+    /// Names of the params, from the schema.
+    pub fn param_names(&self) -> Vec<String> {
+        let schema = (self.params_schema)();
+        schema["properties"].as_object().map(|m| m.keys().cloned().collect()).unwrap_or_default()
+    }
+}
+
+/// All operators known to a program.
+pub struct Registry {
+    pub ops: Vec<OpSpec>,
+}
+
+impl Registry {
+    pub fn get(&self, name: &str) -> Option<&OpSpec> {
+        self.ops.iter().find(|o| o.name == name)
+    }
+
+    pub fn names(&self) -> Vec<&'static str> {
+        let mut v: Vec<_> = self.ops.iter().map(|o| o.name).collect();
+        v.sort_unstable();
+        v
+    }
+}
+
+/// What `check()` may consult: where relative paths are resolved from.
+#[derive(Clone, Debug)]
+pub struct PrepareContext {
+    pub base_dir: PathBuf,
+}
+
+impl PrepareContext {
+    pub fn resolve(&self, path: &std::path::Path) -> PathBuf {
+        if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) }
+    }
+}
+
+/// A params problem: which field (dotted path) and why. The graph validator adds the location.
+#[derive(Clone, Debug)]
+pub struct ParamProblem {
+    pub field: Option<String>,
+    pub span: Option<Span>,
+    pub message: String,
+}
+
+impl ParamProblem {
+    pub fn field(field: &str, message: impl Into<String>) -> Self {
+        ParamProblem { field: Some(field.to_string()), span: None, message: message.into() }
+    }
+}
+
+/// Checked params ready to build an operator, with their resolved (defaults filled) values.
+pub struct Prepared {
+    pub resolved: serde_json::Value,
+    pub build: Box<dyn FnOnce(&BuildContext) -> Result<Box<dyn Operator>, OpError> + Send>,
+}
+
+/// What an operator gets at construction: who it is, its seed, and (sinks only) where to write.
+#[derive(Clone, Debug)]
+pub struct BuildContext {
+    pub node: String,
+    pub graph_name: String,
+    pub trial: String,
+    /// Seed for this node, derived from the run seed and the node id.
+    pub seed: u64,
+    /// The trial's run directory; only sinks write there.
+    pub run_dir: PathBuf,
+    /// Sources stop after this much sensor time (from their first event).
+    pub duration_limit_us: Option<i64>,
+}
+
+/// Linfa-style checked hyper-parameters: typed, defaulted, `deny_unknown_fields`, then checked.
+pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + Sized {
+    type Checked: Send + 'static;
+    fn check(self, ctx: &PrepareContext) -> Result<Self::Checked, Vec<ParamProblem>>;
+}
+
+/// An operator type: its params and how to build it from checked params.
+pub trait OperatorFactory {
+    type Params: Params;
+    fn build(params: <Self::Params as Params>::Checked, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError>;
+}
+
+/// `OpSpec::prepare` for a factory.
+pub fn prepare<F: OperatorFactory + 'static>(yaml: &Yaml, ctx: &PrepareContext) -> Result<Prepared, Vec<ParamProblem>> {
+    let params: F::Params = from_yaml(yaml).map_err(|e| {
+        vec![ParamProblem { field: (!e.path.is_empty()).then(|| e.path.join(".")), span: e.span, message: e.message }]
+    })?;
+    let resolved = serde_json::to_value(&params).unwrap_or(serde_json::Value::Null);
+    let checked = params.check(ctx)?;
+    Ok(Prepared { resolved, build: Box::new(move |bctx: &BuildContext| F::build(checked, bctx)) })
+}
+
+/// `OpSpec::params_schema` for a params type.
+pub fn schema<P: schemars::JsonSchema>() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(P)).unwrap_or(serde_json::Value::Null)
+}
+
+/// An operator failure; the runtime adds the node.
+#[derive(Debug, thiserror::Error)]
+pub enum OpError {
+    #[error(transparent)]
+    Read(#[from] eventpro_events::ReadError),
+    #[error(transparent)]
+    Table(#[from] crate::table::TableError),
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("{0}")]
+    Other(String),
+}
+
+impl OpError {
+    pub fn msg(m: impl Into<String>) -> Self {
+        OpError::Other(m.into())
+    }
+}
+
+/// Where an operator puts its output messages during a call.
+pub struct Outputs {
+    pub(crate) pending: Vec<(usize, Message)>,
+    pub(crate) aborted: Arc<AtomicBool>,
+}
+
+impl Outputs {
+    pub fn new(aborted: Arc<AtomicBool>) -> Self {
+        Outputs { pending: Vec::new(), aborted }
+    }
+
+    /// Sends `msg` on output port `port` (index into the op's `outputs`).
+    pub fn emit(&mut self, port: usize, msg: Message) {
+        self.pending.push((port, msg));
+    }
+
+    /// True when another node failed: sinks still flush but mark their output incomplete.
+    pub fn run_aborted(&self) -> bool {
+        self.aborted.load(Ordering::Relaxed)
+    }
+
+    pub fn take(&mut self) -> Vec<(usize, Message)> {
+        std::mem::take(&mut self.pending)
+    }
+}
+
+/// A running node. Sources implement `produce`; transforms and sinks `process`; all may
+/// `finish` at end of stream. State lives in the struct; no global state.
+pub trait Operator: Send {
+    /// Sources: emit the next messages; `Ok(false)` when exhausted.
+    fn produce(&mut self, _out: &mut Outputs) -> Result<bool, OpError> {
+        Ok(false)
+    }
+
+    /// One message on input port `port` (index into the op's `inputs`).
+    fn process(&mut self, _port: usize, _msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        Ok(())
+    }
+
+    /// End of stream on all inputs (or, for sources, after the last `produce`).
+    fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
+        Ok(())
+    }
+}
+
+/// Range checks shared by params: NaN fails every range.
+pub fn check_range(problems: &mut Vec<ParamProblem>, field: &str, value: f64, min: f64, max: f64) {
+    if !(value >= min && value <= max) {
+        problems.push(ParamProblem::field(field, format!("{value} is out of range: expected {min} to {max}")));
+    }
+}
+
+/// `Ok(v)` when there are no problems.
+pub fn checked<T>(problems: Vec<ParamProblem>, v: T) -> Result<T, Vec<ParamProblem>> {
+    if problems.is_empty() { Ok(v) } else { Err(problems) }
+}

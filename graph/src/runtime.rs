@@ -1,0 +1,351 @@
+//! The actor runtime: one thread per node, bounded crossbeam channels between them.
+//!
+//! - Backpressure: a full edge blocks its producer; nothing is dropped.
+//! - Fan-out shares each message (`Arc` payloads) with every subscriber.
+//! - Fan-in is deterministic: a node with several inputs waits until every open input has a
+//!   message (or has ended), then takes the one with the smallest sensor-time key, ties going
+//!   to the lower port. While waiting it keeps draining its other inputs into local queues,
+//!   so an input that runs ahead cannot deadlock the graph (merge nodes trade memory for that).
+//! - End of stream propagates as channel disconnection; every node's `finish` runs.
+//! - An operator error or panic sets the run's abort flag: sources stop, the rest drain and
+//!   finish, sinks flush what they have, and the failure is reported with the node's name.
+
+use std::collections::VecDeque;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, Select, Sender, bounded};
+
+use crate::message::Message;
+use crate::registry::{BuildContext, OpError, Operator, Outputs, Role};
+use crate::spec::Pace;
+use crate::validate::Plan;
+
+/// Counters the CLI polls for progress bars.
+#[derive(Debug, Default)]
+pub struct Progress {
+    /// Items (events) emitted by sources so far.
+    pub source_items: AtomicU64,
+    /// Latest sensor time emitted by a source, in microseconds from its first message.
+    pub sensor_elapsed_us: AtomicI64,
+}
+
+/// Per-node measurements of one run.
+#[derive(Clone, Debug, Default)]
+pub struct NodeMetrics {
+    pub node: String,
+    pub op: String,
+    pub role: String,
+    pub messages_in: u64,
+    pub items_in: u64,
+    pub messages_out: u64,
+    pub items_out: u64,
+    pub busy: Duration,
+    /// Most messages seen waiting on one input edge (channel plus local merge queue).
+    pub queue_high_water: u64,
+    /// Duration of each `process`/`produce` call.
+    pub latencies_ns: Vec<u64>,
+}
+
+impl NodeMetrics {
+    pub fn latency_quantile_us(&self, q: f64) -> Option<f64> {
+        if self.latencies_ns.is_empty() {
+            return None;
+        }
+        let mut v = self.latencies_ns.clone();
+        v.sort_unstable();
+        let i = ((v.len() - 1) as f64 * q).round() as usize;
+        Some(v[i] as f64 / 1e3)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NodeFailure {
+    pub node: String,
+    pub op: String,
+    pub message: String,
+}
+
+impl std::fmt::Display for NodeFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "node `{}` ({}) failed: {}", self.node, self.op, self.message)
+    }
+}
+
+#[derive(Debug, Default)]
+pub struct RunOutcome {
+    pub metrics: Vec<NodeMetrics>,
+    pub failures: Vec<NodeFailure>,
+    pub wall: Duration,
+}
+
+impl RunOutcome {
+    pub fn complete(&self) -> bool {
+        self.failures.is_empty()
+    }
+}
+
+/// Identity of the run, for operator contexts.
+#[derive(Clone, Debug)]
+pub struct RunContext {
+    pub graph_name: String,
+    pub trial: String,
+    pub run_dir: std::path::PathBuf,
+}
+
+/// FNV-1a over the node id, mixed with the run seed: stable across platforms and runs.
+pub fn node_seed(seed: u64, node: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in node.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    let mut z = seed ^ h;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+struct NodeIo {
+    inputs: Vec<Receiver<Message>>,
+    outputs: Vec<Vec<Sender<Message>>>,
+}
+
+/// Runs the plan to completion.
+pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome {
+    let start = Instant::now();
+    let settings = &plan.spec;
+    let duration_limit_us = settings.duration_s.map(|s| (s * 1e6).round() as i64);
+    let mut outcome = RunOutcome::default();
+
+    // Build every operator first: a node that cannot start stops the run before anything flows.
+    let mut ops: Vec<Box<dyn Operator>> = Vec::new();
+    let mut metrics = Vec::new();
+    let mut roles = Vec::new();
+    let nodes: Vec<_> = plan.nodes.into_iter().map(|n| (n.id, n.op, n.prepared)).collect();
+    for (id, op, prepared) in nodes {
+        let ctx = BuildContext {
+            node: id.clone(),
+            graph_name: run.graph_name.clone(),
+            trial: run.trial.clone(),
+            seed: node_seed(settings.seed, &id),
+            run_dir: run.run_dir.clone(),
+            duration_limit_us,
+        };
+        roles.push(op.role);
+        metrics.push(NodeMetrics {
+            node: id.clone(),
+            op: op.name.to_string(),
+            role: format!("{:?}", op.role).to_lowercase(),
+            ..Default::default()
+        });
+        match catch_unwind(AssertUnwindSafe(|| (prepared.build)(&ctx))) {
+            Ok(Ok(o)) => ops.push(o),
+            Ok(Err(e)) => outcome.failures.push(NodeFailure { node: id, op: op.name.into(), message: format!("cannot start: {e}") }),
+            Err(p) => outcome.failures.push(NodeFailure { node: id, op: op.name.into(), message: format!("panicked while starting: {}", panic_text(&p)) }),
+        }
+    }
+    if !outcome.failures.is_empty() {
+        outcome.metrics = metrics;
+        outcome.wall = start.elapsed();
+        return outcome;
+    }
+
+    let n = ops.len();
+    let mut io: Vec<NodeIo> = (0..n).map(|_| NodeIo { inputs: Vec::new(), outputs: Vec::new() }).collect();
+    // Inputs ordered by port index (validation guarantees one edge per input port).
+    let mut inputs: Vec<Vec<(usize, Receiver<Message>)>> = vec![Vec::new(); n];
+    for (i, node_io) in io.iter_mut().enumerate() {
+        let outs = plan.edges.iter().filter(|e| e.from == i).map(|e| e.from_port + 1).max().unwrap_or(0);
+        node_io.outputs = vec![Vec::new(); outs];
+    }
+    for e in &plan.edges {
+        let (tx, rx) = bounded(e.queue);
+        io[e.from].outputs[e.from_port].push(tx);
+        inputs[e.to].push((e.to_port, rx));
+    }
+    for (i, mut ins) in inputs.into_iter().enumerate() {
+        ins.sort_by_key(|(p, _)| *p);
+        io[i].inputs = ins.into_iter().map(|(_, rx)| rx).collect();
+    }
+
+    let aborted = Arc::new(AtomicBool::new(false));
+    let failures = std::sync::Mutex::new(Vec::new());
+    let pace = settings.pace;
+    std::thread::scope(|scope| {
+        let mut handles = Vec::new();
+        for (((op, node_io), m), role) in ops.into_iter().zip(io).zip(metrics.iter_mut()).zip(roles) {
+            let node_aborted = aborted.clone();
+            let failures = &failures;
+            let handle = std::thread::Builder::new().name(m.node.clone()).spawn_scoped(scope, move || {
+                let result = catch_unwind(AssertUnwindSafe(|| {
+                    let mut op = op;
+                    match role {
+                        Role::Source => run_source(op.as_mut(), node_io, m, &node_aborted, pace, duration_limit_us, progress),
+                        _ => run_consumer(op.as_mut(), node_io, m, &node_aborted),
+                    }
+                }));
+                let message = match result {
+                    Ok(Ok(())) => return,
+                    Ok(Err(e)) => e.to_string(),
+                    Err(p) => format!("panicked: {}", panic_text(&p)),
+                };
+                node_aborted.store(true, Ordering::SeqCst);
+                if let Ok(mut f) = failures.lock() {
+                    f.push(NodeFailure { node: m.node.clone(), op: m.op.clone(), message });
+                }
+            });
+            match handle {
+                Ok(h) => handles.push(h),
+                Err(e) => {
+                    aborted.store(true, Ordering::SeqCst);
+                    if let Ok(mut f) = failures.lock() {
+                        f.push(NodeFailure { node: "runtime".into(), op: String::new(), message: format!("cannot spawn a thread: {e}") });
+                    }
+                }
+            }
+        }
+        for h in handles {
+            let _ = h.join();
+        }
+    });
+    outcome.failures = failures.into_inner().unwrap_or_default();
+    outcome.metrics = metrics;
+    outcome.wall = start.elapsed();
+    outcome
+}
+
+fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(non-string panic payload)".into()
+    }
+}
+
+fn send_all(outputs: &mut [Vec<Sender<Message>>], msgs: Vec<(usize, Message)>, m: &mut NodeMetrics) {
+    for (port, msg) in msgs {
+        m.messages_out += 1;
+        m.items_out += msg.items();
+        let Some(subscribers) = outputs.get_mut(port) else { continue };
+        // A subscriber that hung up has failed; the abort flag already stops the run.
+        subscribers.retain(|tx| tx.send(msg.clone()).is_ok());
+    }
+}
+
+fn timed<T>(m: &mut NodeMetrics, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let r = f();
+    let dt = t.elapsed();
+    m.busy += dt;
+    m.latencies_ns.push(dt.as_nanos() as u64);
+    r
+}
+
+fn run_source(
+    op: &mut dyn Operator,
+    mut io: NodeIo,
+    m: &mut NodeMetrics,
+    aborted: &Arc<AtomicBool>,
+    pace: Pace,
+    limit_us: Option<i64>,
+    progress: &Progress,
+) -> Result<(), OpError> {
+    let mut out = Outputs::new(aborted.clone());
+    let wall0 = Instant::now();
+    let mut t0: Option<i64> = None;
+    loop {
+        if aborted.load(Ordering::Relaxed) {
+            break;
+        }
+        let more = timed(m, || op.produce(&mut out))?;
+        let mut msgs = out.take();
+        let mut reached_limit = false;
+        for (_, msg) in msgs.iter_mut() {
+            let first = match msg {
+                Message::Events(e) => e.events.first_t().unwrap_or(e.t_end_us),
+                Message::Rows(r) => r.t_us,
+            };
+            let start = *t0.get_or_insert(first);
+            if let Some(limit) = limit_us {
+                let end = start + limit;
+                if let Message::Events(e) = msg {
+                    if e.t_end_us > end {
+                        let mut cut = (**e).clone();
+                        cut.events.truncate_before(end);
+                        cut.t_end_us = end;
+                        *e = Arc::new(cut);
+                        reached_limit = true;
+                    }
+                } else if msg.time_key() > end {
+                    reached_limit = true;
+                }
+            }
+            if let Message::Events(e) = msg {
+                progress.source_items.fetch_add(e.events.len() as u64, Ordering::Relaxed);
+                progress.sensor_elapsed_us.fetch_max(e.t_end_us - start, Ordering::Relaxed);
+            }
+        }
+        if let Some(limit) = limit_us {
+            let end = t0.unwrap_or(0) + limit;
+            msgs.retain(|(_, msg)| matches!(msg, Message::Events(_)) || msg.time_key() <= end);
+        }
+        if pace == Pace::Realtime {
+            if let (Some(start), Some(key)) = (t0, msgs.iter().map(|(_, m)| m.time_key()).max()) {
+                let due = wall0 + Duration::from_micros((key - start).max(0) as u64);
+                let now = Instant::now();
+                if due > now {
+                    std::thread::sleep(due - now);
+                }
+            }
+        }
+        send_all(&mut io.outputs, msgs, m);
+        if !more || reached_limit {
+            break;
+        }
+    }
+    timed(m, || op.finish(&mut out))?;
+    send_all(&mut io.outputs, out.take(), m);
+    Ok(())
+}
+
+fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, aborted: &Arc<AtomicBool>) -> Result<(), OpError> {
+    let mut out = Outputs::new(aborted.clone());
+    let k = io.inputs.len();
+    let mut queues: Vec<VecDeque<Message>> = (0..k).map(|_| VecDeque::new()).collect();
+    let mut open = vec![true; k];
+    loop {
+        // Wait until every open input has a head message, draining all inputs meanwhile.
+        while (0..k).any(|i| open[i] && queues[i].is_empty()) {
+            let ready: Vec<usize> = (0..k).filter(|&i| open[i]).collect();
+            let mut sel = Select::new();
+            for &i in &ready {
+                sel.recv(&io.inputs[i]);
+            }
+            let oper = sel.select();
+            let i = ready[oper.index()];
+            match oper.recv(&io.inputs[i]) {
+                Ok(msg) => {
+                    queues[i].push_back(msg);
+                    let waiting = (io.inputs[i].len() + queues[i].len()) as u64;
+                    m.queue_high_water = m.queue_high_water.max(waiting);
+                }
+                Err(_) => open[i] = false,
+            }
+        }
+        let next = (0..k).filter(|&i| !queues[i].is_empty()).min_by_key(|&i| (queues[i][0].time_key(), i));
+        let Some(port) = next else { break };
+        let Some(msg) = queues[port].pop_front() else { break };
+        m.messages_in += 1;
+        m.items_in += msg.items();
+        timed(m, || op.process(port, &msg, &mut out))?;
+        send_all(&mut io.outputs, out.take(), m);
+    }
+    timed(m, || op.finish(&mut out))?;
+    send_all(&mut io.outputs, out.take(), m);
+    Ok(())
+}

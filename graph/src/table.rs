@@ -1,0 +1,205 @@
+//! Plain column tables that operators emit, and their atomic Parquet/CSV writer (polars).
+
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+
+/// Values of one column.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ColumnData {
+    I64(Vec<i64>),
+    U64(Vec<u64>),
+    U32(Vec<u32>),
+    I8(Vec<i8>),
+    F64(Vec<f64>),
+    OptF64(Vec<Option<f64>>),
+    Str(Vec<String>),
+    Bool(Vec<bool>),
+}
+
+impl ColumnData {
+    pub fn len(&self) -> usize {
+        match self {
+            ColumnData::I64(v) => v.len(),
+            ColumnData::U64(v) => v.len(),
+            ColumnData::U32(v) => v.len(),
+            ColumnData::I8(v) => v.len(),
+            ColumnData::F64(v) => v.len(),
+            ColumnData::OptF64(v) => v.len(),
+            ColumnData::Str(v) => v.len(),
+            ColumnData::Bool(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ColumnData::I64(_) => "i64",
+            ColumnData::U64(_) => "u64",
+            ColumnData::U32(_) => "u32",
+            ColumnData::I8(_) => "i8",
+            ColumnData::F64(_) => "f64",
+            ColumnData::OptF64(_) => "f64?",
+            ColumnData::Str(_) => "str",
+            ColumnData::Bool(_) => "bool",
+        }
+    }
+
+    /// Appends `other`; `false` when the types differ.
+    fn append(&mut self, other: &ColumnData) -> bool {
+        match (self, other) {
+            (ColumnData::I64(a), ColumnData::I64(b)) => a.extend_from_slice(b),
+            (ColumnData::U64(a), ColumnData::U64(b)) => a.extend_from_slice(b),
+            (ColumnData::U32(a), ColumnData::U32(b)) => a.extend_from_slice(b),
+            (ColumnData::I8(a), ColumnData::I8(b)) => a.extend_from_slice(b),
+            (ColumnData::F64(a), ColumnData::F64(b)) => a.extend_from_slice(b),
+            (ColumnData::OptF64(a), ColumnData::OptF64(b)) => a.extend_from_slice(b),
+            (ColumnData::Str(a), ColumnData::Str(b)) => a.extend_from_slice(b),
+            (ColumnData::Bool(a), ColumnData::Bool(b)) => a.extend_from_slice(b),
+            _ => return false,
+        }
+        true
+    }
+
+    fn to_polars(&self, name: &str) -> Column {
+        let name = PlSmallStr::from(name);
+        match self {
+            ColumnData::I64(v) => Column::new(name, v),
+            ColumnData::U64(v) => Column::new(name, v),
+            ColumnData::U32(v) => Column::new(name, v),
+            ColumnData::I8(v) => Column::new(name, v),
+            ColumnData::F64(v) => Column::new(name, v),
+            ColumnData::OptF64(v) => Column::new(name, v),
+            ColumnData::Str(v) => Column::new(name, v),
+            ColumnData::Bool(v) => Column::new(name, v),
+        }
+    }
+}
+
+/// A named column with its unit (empty when dimensionless), for documentation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableColumn {
+    pub name: String,
+    pub unit: &'static str,
+    pub data: ColumnData,
+}
+
+/// Columns of equal length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    pub columns: Vec<TableColumn>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("column `{name}` has {len} rows where the table has {rows}")]
+    Ragged { name: String, len: usize, rows: usize },
+    #[error("rows do not fit the table: expected columns {expected}, got {got}")]
+    Schema { expected: String, got: String },
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {source}", path.display())]
+    Polars { path: PathBuf, source: PolarsError },
+}
+
+impl Table {
+    pub fn new() -> Self {
+        Table::default()
+    }
+
+    /// Builder-style column addition.
+    pub fn with(mut self, name: &str, unit: &'static str, data: ColumnData) -> Self {
+        self.columns.push(TableColumn { name: name.to_string(), unit, data });
+        self
+    }
+
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.data.len())
+    }
+
+    pub fn column(&self, name: &str) -> Option<&ColumnData> {
+        self.columns.iter().find(|c| c.name == name).map(|c| &c.data)
+    }
+
+    fn signature(&self) -> String {
+        self.columns.iter().map(|c| format!("{}: {}", c.name, c.data.type_name())).collect::<Vec<_>>().join(", ")
+    }
+
+    pub fn check(&self) -> Result<(), TableError> {
+        let rows = self.rows();
+        for c in &self.columns {
+            if c.data.len() != rows {
+                return Err(TableError::Ragged { name: c.name.clone(), len: c.data.len(), rows });
+            }
+        }
+        Ok(())
+    }
+
+    /// Appends the rows of `other`, which must have the same columns and types.
+    pub fn append(&mut self, other: &Table) -> Result<(), TableError> {
+        other.check()?;
+        if self.columns.is_empty() {
+            self.columns = other.columns.clone();
+            return Ok(());
+        }
+        let same_names = self.columns.len() == other.columns.len()
+            && self.columns.iter().zip(&other.columns).all(|(a, b)| a.name == b.name);
+        if !same_names {
+            return Err(TableError::Schema { expected: self.signature(), got: other.signature() });
+        }
+        let expected = self.signature();
+        for (a, b) in self.columns.iter_mut().zip(&other.columns) {
+            if !a.data.append(&b.data) {
+                return Err(TableError::Schema { expected, got: other.signature() });
+            }
+        }
+        Ok(())
+    }
+
+    pub fn to_dataframe(&self) -> Result<DataFrame, PolarsError> {
+        let cols = self.columns.iter().map(|c| c.data.to_polars(&c.name)).collect();
+        DataFrame::new(self.rows(), cols)
+    }
+
+    /// Writes `<dir>/<name>.parquet` and/or `.csv`, each via a temporary file renamed into
+    /// place, so a crash never leaves a half-written table. Returns the written paths.
+    pub fn write(&self, dir: &Path, name: &str, parquet: bool, csv: bool) -> Result<Vec<PathBuf>, TableError> {
+        self.check()?;
+        std::fs::create_dir_all(dir).map_err(|source| TableError::Io { path: dir.to_path_buf(), source })?;
+        let mut df = self.to_dataframe().map_err(|source| TableError::Polars { path: dir.join(name), source })?;
+        let mut written = Vec::new();
+        if parquet {
+            let path = dir.join(format!("{name}.parquet"));
+            write_atomic(&path, |file| ParquetWriter::new(file).finish(&mut df).map(|_| ()))?;
+            written.push(path);
+        }
+        if csv {
+            let path = dir.join(format!("{name}.csv"));
+            write_atomic(&path, |file| CsvWriter::new(file).include_header(true).finish(&mut df))?;
+            written.push(path);
+        }
+        Ok(written)
+    }
+}
+
+fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> Result<(), PolarsError>,
+) -> Result<(), TableError> {
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    let io = |source| TableError::Io { path: path.to_path_buf(), source };
+    let mut file = std::fs::File::create(&tmp).map_err(io)?;
+    write(&mut file).map_err(|source| TableError::Polars { path: path.to_path_buf(), source })?;
+    file.sync_all().map_err(io)?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads a Parquet table back (tests, reports).
+pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
+    let file = std::fs::File::open(path).map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
+    ParquetReader::new(file).finish().map_err(|source| TableError::Polars { path: path.to_path_buf(), source })
+}

@@ -1,0 +1,3 @@
+//! Sinks: the only operators that write files.
+pub mod rerun;
+pub mod table;

@@ -1,0 +1,156 @@
+//! `sink.rerun`: the only module that knows Rerun. Saves `logs/<name>.rrd` on the
+//! `sensor_time` timeline (seconds of sensor time): per window of `frame_us`, an image of the
+//! accumulated events (ON blue, OFF red on black; a pixel takes the colour of its last event)
+//! at `camera/events`, and the window's event count at `camera/event_count`.
+
+use eventpro_graph::events::SensorSize;
+use eventpro_graph::{
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "sink.rerun",
+    role: Role::Sink,
+    doc: "Logs event frames (ON/OFF coloured, one per `frame_us` of sensor time) and per-frame event counts to \
+          logs/<name>.rrd, viewable offline with `rerun logs/<name>.rrd` or `eventpro view RUN`.",
+    inputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "events to draw" }],
+    outputs: &[],
+    params_schema: params_schema::<RerunSinkParams>,
+    prepare: prepare::<RerunSink>,
+};
+
+const ON_RGB: [u8; 3] = [64, 160, 255];
+const OFF_RGB: [u8; 3] = [255, 80, 48];
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RerunSinkParams {
+    /// File stem of the recording under logs/ (default: the graph's name).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Sensor time per frame, µs (100 to 10,000,000).
+    #[serde(default = "default_frame")]
+    pub frame_us: f64,
+    /// Stop logging frames after this many (the counts keep going), to bound file size.
+    #[serde(default = "default_max_frames")]
+    pub max_frames: u32,
+}
+
+fn default_frame() -> f64 {
+    10_000.0
+}
+
+fn default_max_frames() -> u32 {
+    2000
+}
+
+impl Params for RerunSinkParams {
+    type Checked = RerunSinkParams;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
+        let mut problems = Vec::new();
+        check_range(&mut problems, "frame_us", self.frame_us, 100.0, 1e7);
+        if let Some(n) = &self.name {
+            if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                problems.push(ParamProblem::field("name", format!("`{n}`: expected letters, digits, `_` or `-`")));
+            }
+        }
+        checked(problems, self)
+    }
+}
+
+pub struct RerunSink {
+    rec: rerun::RecordingStream,
+    frame_us: i64,
+    max_frames: u32,
+    frames: u32,
+    sensor: Option<SensorSize>,
+    image: Vec<u8>,
+    window_start: Option<i64>,
+    count: u64,
+}
+
+fn rerun_err(e: impl std::fmt::Display) -> OpError {
+    OpError::msg(format!("rerun: {e}"))
+}
+
+impl OperatorFactory for RerunSink {
+    type Params = RerunSinkParams;
+
+    fn build(p: RerunSinkParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let name = p.name.clone().unwrap_or_else(|| ctx.graph_name.clone());
+        let dir = ctx.run_dir.join("logs");
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join(format!("{name}.rrd"));
+        let rec = rerun::RecordingStreamBuilder::new("eventpro")
+            .recording_id(format!("{}-{}", ctx.graph_name, ctx.trial))
+            .save(&path)
+            .map_err(rerun_err)?;
+        Ok(Box::new(RerunSink {
+            rec,
+            frame_us: p.frame_us.round() as i64,
+            max_frames: p.max_frames,
+            frames: 0,
+            sensor: None,
+            image: Vec::new(),
+            window_start: None,
+            count: 0,
+        }))
+    }
+}
+
+impl RerunSink {
+    fn log_window(&mut self, start: i64) -> Result<(), OpError> {
+        let Some(sensor) = self.sensor else { return Ok(()) };
+        self.rec.set_duration_secs("sensor_time", (start + self.frame_us) as f64 * 1e-6);
+        if self.frames < self.max_frames {
+            let image = rerun::Image::from_rgb24(self.image.clone(), [sensor.width, sensor.height]);
+            self.rec.log("camera/events", &image).map_err(rerun_err)?;
+            self.frames += 1;
+        }
+        self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
+        self.image.fill(0);
+        self.count = 0;
+        Ok(())
+    }
+}
+
+impl Operator for RerunSink {
+    fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        let Some(m) = msg.events() else { return Ok(()) };
+        if self.sensor != Some(m.sensor) {
+            self.sensor = Some(m.sensor);
+            self.image = vec![0; m.sensor.width as usize * m.sensor.height as usize * 3];
+        }
+        let w = m.sensor.width as usize;
+        for i in 0..m.events.len() {
+            let t = m.events.t[i];
+            let start = t.div_euclid(self.frame_us) * self.frame_us;
+            match self.window_start {
+                Some(s) if s == start => {}
+                Some(s) => {
+                    self.log_window(s)?;
+                    self.window_start = Some(start);
+                }
+                None => self.window_start = Some(start),
+            }
+            let px = (m.events.y[i] as usize * w + m.events.x[i] as usize) * 3;
+            let rgb = if m.events.p[i] != 0 { ON_RGB } else { OFF_RGB };
+            if let Some(dst) = self.image.get_mut(px..px + 3) {
+                dst.copy_from_slice(&rgb);
+            }
+            self.count += 1;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
+        if let Some(s) = self.window_start.take() {
+            self.log_window(s)?;
+        }
+        self.rec.flush_blocking().map_err(rerun_err)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,163 @@
+//! `source.file`: streams a recording (Prophesee EVT 2.0/3.0/DAT, AEDAT 4, CSV) in bounded
+//! packets. The format is detected from the header unless given; the sensor size comes from
+//! the header, else the `sensor` param, else one pre-scan of the file (largest x and y + 1).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use eventpro_graph::events::{self, EventPacket, EventReader, Format, SensorSize};
+use eventpro_graph::{
+    BuildContext, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "source.file",
+    role: Role::Source,
+    doc: "Reads an event recording (EVT 2.0, EVT 3.0, DAT, AEDAT 4, CSV t,x,y,p) and streams it in time order as packets of \
+          at most `packet_events` events. Truncated or corrupt input stops the run with the file and byte offset.",
+    inputs: &[],
+    outputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "the recording's events" }],
+    params_schema: params_schema::<FileSourceParams>,
+    prepare: prepare::<FileSource>,
+};
+
+/// Params of `source.file`.
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FileSourceParams {
+    /// Recording to read; relative paths are resolved against the graph file's folder.
+    pub path: PathBuf,
+    /// `auto` (detect from the header) or one of evt2, evt3, dat, aedat4, csv.
+    #[serde(default = "default_format")]
+    pub format: String,
+    /// Sensor `[width, height]`, overriding the header (needed when it has none).
+    #[serde(default)]
+    pub sensor: Option<[u32; 2]>,
+    /// Events per packet (1 to 10,000,000).
+    #[serde(default = "default_packet_events")]
+    pub packet_events: u32,
+}
+
+fn default_format() -> String {
+    "auto".into()
+}
+
+fn default_packet_events() -> u32 {
+    8192
+}
+
+pub struct CheckedFileSource {
+    path: PathBuf,
+    format: Option<Format>,
+    sensor: Option<SensorSize>,
+    packet_events: usize,
+}
+
+impl Params for FileSourceParams {
+    type Checked = CheckedFileSource;
+
+    fn check(self, ctx: &PrepareContext) -> Result<CheckedFileSource, Vec<ParamProblem>> {
+        let mut problems = Vec::new();
+        let path = ctx.resolve(&self.path);
+        if !path.is_file() {
+            problems.push(ParamProblem::field(
+                "path",
+                format!("`{}` is not a readable file (resolved to {})", self.path.display(), path.display()),
+            ));
+        }
+        let format = match self.format.as_str() {
+            "auto" => None,
+            f => match f.parse::<Format>() {
+                Ok(f) => Some(f),
+                Err(e) => {
+                    problems.push(ParamProblem::field("format", format!("{e}, or auto")));
+                    None
+                }
+            },
+        };
+        let sensor = match self.sensor {
+            Some([w, h]) if (1..=65_536).contains(&w) && (1..=65_536).contains(&h) => Some(SensorSize { width: w, height: h }),
+            Some([w, h]) => {
+                problems.push(ParamProblem::field("sensor", format!("[{w}, {h}]: expected width and height from 1 to 65536")));
+                None
+            }
+            None => None,
+        };
+        if !(1..=10_000_000).contains(&self.packet_events) {
+            problems.push(ParamProblem::field("packet_events", format!("{} is out of range: expected 1 to 10000000", self.packet_events)));
+        }
+        checked(problems, CheckedFileSource { path, format, sensor, packet_events: self.packet_events as usize })
+    }
+}
+
+pub struct FileSource {
+    reader: Box<dyn EventReader>,
+    sensor: SensorSize,
+    packet_events: usize,
+    last_t: Option<i64>,
+}
+
+impl OperatorFactory for FileSource {
+    type Params = FileSourceParams;
+
+    fn build(p: CheckedFileSource, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let reader = events::open_with(&p.path, p.format)?;
+        let sensor = match p.sensor.or(reader.info().sensor) {
+            Some(s) => s,
+            None => scan_sensor_size(&p.path, p.format)?,
+        };
+        Ok(Box::new(FileSource { reader, sensor, packet_events: p.packet_events, last_t: None }))
+    }
+}
+
+/// Smallest sensor holding every event of the file.
+fn scan_sensor_size(path: &std::path::Path, format: Option<Format>) -> Result<SensorSize, OpError> {
+    let mut reader = events::open_with(path, format)?;
+    let (mut w, mut h) = (1u32, 1u32);
+    let mut packet = EventPacket::default();
+    loop {
+        packet.clear();
+        if reader.read_into(&mut packet, 1 << 16)? == 0 {
+            break;
+        }
+        w = w.max(packet.x.iter().copied().max().unwrap_or(0) as u32 + 1);
+        h = h.max(packet.y.iter().copied().max().unwrap_or(0) as u32 + 1);
+    }
+    Ok(SensorSize { width: w, height: h })
+}
+
+impl Operator for FileSource {
+    fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
+        let mut events = EventPacket::with_capacity(self.packet_events);
+        let n = self.reader.read_into(&mut events, self.packet_events)?;
+        if n == 0 {
+            return Ok(false);
+        }
+        for (i, &t) in events.t.iter().enumerate() {
+            if self.last_t.is_some_and(|last| t < last) {
+                return Err(OpError::msg(format!(
+                    "{}: events go back in time ({} us after {} us, event {i} of a packet); only time-ordered recordings are supported",
+                    self.reader.info().path.display(),
+                    t,
+                    self.last_t.unwrap_or_default()
+                )));
+            }
+            self.last_t = Some(t);
+            if events.x[i] as u32 >= self.sensor.width || events.y[i] as u32 >= self.sensor.height {
+                return Err(OpError::msg(format!(
+                    "{}: event at x={}, y={} lies outside the {} sensor; set `sensor: [width, height]`",
+                    self.reader.info().path.display(),
+                    events.x[i],
+                    events.y[i],
+                    self.sensor
+                )));
+            }
+        }
+        // Events with the last timestamp may continue in the next packet.
+        let t_end_us = events.last_t().unwrap_or_default();
+        out.emit(0, Message::Events(Arc::new(EventMsg { sensor: self.sensor, events, t_end_us })));
+        Ok(true)
+    }
+}

@@ -1,0 +1,2 @@
+//! Sources: where events enter a graph.
+pub mod file;

@@ -1,0 +1,2 @@
+//! Statistics over streams.
+pub mod event_rate;

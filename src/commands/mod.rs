@@ -1,0 +1,26 @@
+pub mod files;
+pub mod graph;
+pub mod ops;
+pub mod run;
+pub mod validate;
+pub mod view;
+
+use eventpro_graph::yaml::Yaml;
+
+/// Parses `--set path=value` arguments; the value is YAML (`3`, `[1, 2]`, `fast`).
+pub fn parse_sets(sets: &[String]) -> anyhow::Result<Vec<(String, Yaml)>> {
+    sets.iter()
+        .map(|s| {
+            let (k, v) = s.split_once('=').ok_or_else(|| anyhow::anyhow!("--set `{s}`: expected PATH=VALUE, e.g. `rate.window_us=500`"))?;
+            let value = Yaml::parse_value(v, &format!("--set {k}"))?;
+            Ok((k.trim().to_string(), value))
+        })
+        .collect()
+}
+
+pub fn build_info() -> eventpro_graph::run::BuildInfo {
+    eventpro_graph::run::BuildInfo {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        git_revision: env!("EVENTPRO_GIT_REVISION").to_string(),
+    }
+}

@@ -1,0 +1,85 @@
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use anyhow::Context;
+use eventpro_graph::run::{load, plan, run_trial, runs_root};
+use eventpro_graph::runtime::Progress;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> anyhow::Result<ExitCode> {
+    let sets = super::parse_sets(sets)?;
+    let registry = eventpro_operators::registry();
+    let experiment = match load(graph, &sets, registry) {
+        Ok(e) => e,
+        Err(d) => {
+            eprintln!("{d}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let build = super::build_info();
+    let bars = MultiProgress::with_draw_target(if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() });
+    let trials_bar = bars.add(ProgressBar::new(experiment.trials.len() as u64));
+    trials_bar.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} trials {msg}")?.progress_chars("=> "));
+    trials_bar.set_prefix("trials");
+    let events_bar = bars.add(ProgressBar::new_spinner());
+    events_bar.set_style(ProgressStyle::with_template("{prefix:>8} {spinner} {msg}")?);
+    events_bar.set_prefix("events");
+
+    let mut failed = 0;
+    let mut dirs = Vec::new();
+    for trial in &experiment.trials {
+        trials_bar.set_message(trial.name.clone());
+        let plan = match plan(&experiment.composed, trial, registry) {
+            Ok(p) => p,
+            Err(d) => {
+                eprintln!("{d}");
+                return Ok(ExitCode::from(2));
+            }
+        };
+        let root = runs_root(&plan, out);
+        let progress = Arc::new(Progress::default());
+        let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let ticker = {
+            let (progress, done, bar) = (progress.clone(), done.clone(), events_bar.clone());
+            std::thread::spawn(move || {
+                while !done.load(Ordering::Relaxed) {
+                    let n = progress.source_items.load(Ordering::Relaxed);
+                    let t = progress.sensor_elapsed_us.load(Ordering::Relaxed) as f64 * 1e-6;
+                    bar.set_message(format!("{n} events, {t:.3} s of sensor time"));
+                    bar.tick();
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+            })
+        };
+        let result = run_trial(&experiment.composed, trial, plan, &root, &build, &progress);
+        done.store(true, Ordering::Relaxed);
+        let _ = ticker.join();
+        let run = result.with_context(|| format!("trial `{}`", trial.name))?;
+        trials_bar.inc(1);
+        let events = progress.source_items.load(Ordering::Relaxed);
+        let rate = events as f64 / run.outcome.wall.as_secs_f64().max(1e-9);
+        if run.outcome.complete() {
+            bars.println(format!("done {}: {events} events in {:.2} s ({:.1} M events/s)", run.dir.display(), run.outcome.wall.as_secs_f64(), rate / 1e6))?;
+        } else {
+            failed += 1;
+            for f in &run.outcome.failures {
+                bars.println(format!("error: trial `{}`: {f}", trial.name))?;
+            }
+            bars.println(format!("incomplete {}: sinks flushed what they had", run.dir.display()))?;
+        }
+        dirs.push(run.dir);
+    }
+    trials_bar.finish_and_clear();
+    events_bar.finish_and_clear();
+    for d in &dirs {
+        println!("{}", d.display());
+    }
+    if failed > 0 {
+        eprintln!("{failed} of {} trial(s) failed", dirs.len());
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}

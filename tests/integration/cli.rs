@@ -1,0 +1,92 @@
+//! The command line: exit codes, messages, file commands, generated schema.
+
+use crate::support::{eventpro, fixtures, repo, shared_data, temp_dir, text};
+
+#[test]
+fn validate_reports_every_problem_and_exits_2() {
+    let f = fixtures().join("invalid-many-problems.yaml");
+    let o = eventpro(&["validate", &f.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let msg = text(&o);
+    assert_eq!(msg.matches("error: ").count(), 3, "{msg}");
+    let o = eventpro(&["validate", "tests/fixtures/valid-minimal.yaml", "tests/fixtures/valid-sweep.yaml"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("valid-sweep.yaml: 6 trial(s)"));
+}
+
+#[test]
+fn ops_lists_ports_params_and_docs() {
+    let o = eventpro(&["ops"]);
+    assert!(o.status.success());
+    let t = text(&o);
+    for needle in ["source.file", "output events: EventPacket", "sink.table", "input  rows: Rows", "window_us: integer (default 1000)", "path: string (required)"] {
+        assert!(t.contains(needle), "`{needle}` missing from:\n{t}");
+    }
+    let o = eventpro(&["ops", "no.such"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("known ops:"));
+}
+
+#[test]
+fn committed_schema_is_up_to_date() {
+    let o = eventpro(&["schema"]);
+    assert!(o.status.success());
+    let committed = std::fs::read_to_string(repo().join("schema/graph.schema.json")).expect("schema/graph.schema.json is committed");
+    assert_eq!(String::from_utf8_lossy(&o.stdout), committed, "run `eventpro schema --out schema/graph.schema.json`");
+    let v: serde_json::Value = serde_json::from_str(&committed).expect("valid JSON");
+    assert!(v["$defs"]["node"]["allOf"].as_array().is_some_and(|a| a.len() >= 6));
+}
+
+#[test]
+fn graph_prints_mermaid_and_dot() {
+    let o = eventpro(&["graph", "tests/fixtures/valid-fan-out-fan-in.yaml"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.starts_with("flowchart LR") && t.contains("left -->|\"events → a (EventPacket)\"| both"), "{t}");
+    let o = eventpro(&["graph", "tests/fixtures/valid-minimal.yaml", "--format", "dot"]);
+    assert!(text(&o).contains("\"cam\" -> \"rate\""));
+}
+
+#[test]
+fn inspect_and_convert_round_trip() {
+    let dir = temp_dir("convert");
+    let csv = fixtures().join("data/dot64x48.csv");
+    let raw = dir.join("dot.raw");
+    let back = dir.join("back.csv");
+    let o = eventpro(&["convert", &csv.display().to_string(), &raw.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = eventpro(&["convert", &raw.display().to_string(), &back.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let original: Vec<String> = std::fs::read_to_string(&csv).expect("csv").lines().skip(1).map(String::from).collect();
+    let converted: Vec<String> = std::fs::read_to_string(&back).expect("csv").lines().map(String::from).collect();
+    assert_eq!(original, converted, "CSV -> EVT3 -> CSV is lossless");
+    let o = eventpro(&["inspect", &raw.display().to_string()]);
+    let t = text(&o);
+    assert!(t.contains("evt3") && t.contains("64x48") && t.contains("events:    600 (300 ON, 300 OFF)"), "{t}");
+    let o = eventpro(&["convert", &csv.display().to_string(), &dir.join("x.bin").display().to_string()]);
+    assert!(!o.status.success() && text(&o).contains("unknown output extension"));
+}
+
+#[test]
+fn inspect_real_recordings() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: ../shared/data absent");
+        return;
+    };
+    let o = eventpro(&["inspect", &data.join("prophesee/spinner_gen3_evt2.raw").display().to_string()]);
+    let t = text(&o);
+    assert!(t.contains("evt2") && t.contains("640x480") && t.contains("539481 (367855 ON, 171626 OFF)"), "{t}");
+    let o = eventpro(&["inspect", &data.join("prophesee/ncars_sample.dat").display().to_string()]);
+    assert!(text(&o).contains("not in the header; events span 78x42"), "{}", text(&o));
+}
+
+#[test]
+fn run_prints_run_directory_and_bad_set_is_located() {
+    let out = temp_dir("cli-run");
+    let o = eventpro(&["run", "tests/fixtures/valid-minimal.yaml", "--quiet", "--out", &out.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).trim_end().ends_with("minimal/default"));
+    let o = eventpro(&["run", "tests/fixtures/valid-minimal.yaml", "--set", "rate.window_us=-5", "--out", &out.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("parameter `window_us`: -5 is out of range"), "{}", text(&o));
+}

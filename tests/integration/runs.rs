@@ -1,0 +1,184 @@
+//! Whole runs: outputs, determinism, failure handling, duration limits.
+
+use std::path::{Path, PathBuf};
+
+use eventpro_events::{EventPacket, Evt3Writer, SensorSize};
+use eventpro_graph::run::{BuildInfo, load, plan, run_trial};
+use eventpro_graph::runtime::Progress;
+use eventpro_graph::table::read_parquet;
+use eventpro_graph::yaml::Yaml;
+
+use crate::support::{fixtures, read_lines, repo, shared_data, temp_dir, verify_rrd};
+
+fn build() -> BuildInfo {
+    BuildInfo { version: "test".into(), git_revision: "test".into() }
+}
+
+fn set(k: &str, v: &str) -> (String, Yaml) {
+    (k.to_string(), Yaml::parse_value(v, "--set").expect("yaml"))
+}
+
+/// Runs every trial of `graph` into `out`; returns the trial directories and completeness.
+fn run_graph(graph: &Path, sets: &[(String, Yaml)], out: &Path) -> Vec<(PathBuf, bool)> {
+    let registry = eventpro_operators::registry();
+    let e = load(graph, sets, registry).unwrap_or_else(|d| panic!("{d}"));
+    e.trials
+        .iter()
+        .map(|t| {
+            let p = plan(&e.composed, t, registry).unwrap_or_else(|d| panic!("{d}"));
+            let r = run_trial(&e.composed, t, p, out, &build(), &Progress::default()).expect("run dir");
+            (r.dir, r.outcome.complete())
+        })
+        .collect()
+}
+
+/// Sum of a u64 column of a table, read from its Parquet file.
+fn column_sum(csv: &Path, name: &str) -> u64 {
+    let df = read_parquet(&csv.with_extension("parquet")).expect("parquet");
+    let col = df.column(name).unwrap_or_else(|_| panic!("no column {name} in {}", csv.display()));
+    let ca = col.as_materialized_series().u64().expect("u64 column").clone();
+    (0..ca.len()).filter_map(|i| ca.get(i)).sum()
+}
+
+/// A u64 value of the metrics row of `node`.
+fn metric(run: &Path, node: &str, name: &str) -> u64 {
+    let df = read_parquet(&run.join("tables/metrics.parquet")).expect("metrics");
+    let nodes = df.column("node").expect("node").as_materialized_series().str().expect("str").clone();
+    let values = df.column(name).expect("column").as_materialized_series().u64().expect("u64").clone();
+    let i = (0..nodes.len()).find(|&i| nodes.get(i) == Some(node)).unwrap_or_else(|| panic!("no node {node}"));
+    values.get(i).expect("value")
+}
+
+#[test]
+fn quickstart_writes_event_rate_table_and_verified_rrd() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: ../shared/data absent; the quickstart reads its spinner recording");
+        return;
+    };
+    let out = temp_dir("quickstart");
+    let path = data.join("prophesee/spinner_gen3_evt2.raw");
+    let runs = run_graph(&repo().join("experiments/quickstart.yaml"), &[set("cam.path", &path.display().to_string())], &out);
+    assert_eq!(runs.len(), 1);
+    let (dir, complete) = &runs[0];
+    assert!(complete);
+    assert_eq!(dir, &out.join("quickstart/default"));
+    for f in ["graph.resolved.yaml", "provenance.json", "tables/event_rate.parquet", "tables/event_rate.csv", "tables/metrics.parquet", "tables/metrics.csv", "logs/quickstart.rrd"] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    // Every event of the recording is counted exactly once (manifest: 539481 events).
+    assert_eq!(column_sum(&dir.join("tables/event_rate.csv"), "events"), 539_481);
+    assert_eq!(column_sum(&dir.join("tables/event_rate.csv"), "on_events"), 367_855);
+    let df = eventpro_graph::table::read_parquet(&dir.join("tables/event_rate.parquet")).expect("parquet");
+    assert_eq!(df.height(), read_lines(&dir.join("tables/event_rate.csv")).len() - 1);
+    let prov: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("provenance.json")).expect("prov")).expect("json");
+    assert_eq!(prov["status"], "complete");
+    assert_eq!(prov["seed"], 1);
+    assert!(prov["data_sources"][0]["params"]["path"].as_str().is_some_and(|p| p.ends_with("spinner_gen3_evt2.raw")));
+    // The resolved graph re-validates and carries every default.
+    let resolved = std::fs::read_to_string(dir.join("graph.resolved.yaml")).expect("resolved");
+    assert!(resolved.contains("packet_events: 8192") && resolved.contains("max_frames: 2000"), "{resolved}");
+    let metrics = read_lines(&dir.join("tables/metrics.csv"));
+    assert_eq!(metrics.len(), 5, "header + 4 nodes");
+    assert_eq!(metric(dir, "cam", "items_out"), 539_481);
+    assert_eq!(metric(dir, "rate", "items_in"), 539_481);
+    assert_eq!(metric(dir, "viz", "items_in"), 539_481);
+    assert_eq!(metric(dir, "rates", "items_in"), df.height() as u64);
+    verify_rrd(&dir.join("logs/quickstart.rrd"));
+}
+
+fn table_without_timing(path: &Path) -> Vec<String> {
+    read_lines(path)
+}
+
+#[test]
+fn same_graph_same_tables_whatever_queues_and_packets() {
+    let graph = fixtures().join("valid-fan-out-fan-in.yaml");
+    let a = run_graph(&graph, &[], &temp_dir("det-a"));
+    let b = run_graph(&graph, &[set("queue", "64"), set("cam.packet_events", "1000")], &temp_dir("det-b"));
+    let c = run_graph(&graph, &[set("queue", "1"), set("cam.packet_events", "1")], &temp_dir("det-c"));
+    for runs in [&a, &b, &c] {
+        assert!(runs[0].1, "run incomplete");
+    }
+    let ta = table_without_timing(&a[0].0.join("tables/event_rate.csv"));
+    assert_eq!(column_sum(&a[0].0.join("tables/event_rate.csv"), "events"), 600, "the merge loses or duplicates nothing");
+    assert_eq!(ta, table_without_timing(&b[0].0.join("tables/event_rate.csv")));
+    assert_eq!(ta, table_without_timing(&c[0].0.join("tables/event_rate.csv")));
+    let pa = std::fs::read(a[0].0.join("tables/event_rate_left.parquet")).expect("parquet");
+    let pc = std::fs::read(c[0].0.join("tables/event_rate_left.parquet")).expect("parquet");
+    assert_eq!(pa, pc, "parquet bytes identical");
+    // Repeated runs of the same configuration too.
+    for i in 0..3 {
+        let r = run_graph(&graph, &[set("queue", "1")], &temp_dir(&format!("det-r{i}")));
+        assert_eq!(ta, table_without_timing(&r[0].0.join("tables/event_rate.csv")));
+    }
+}
+
+/// A recording whose last word is cut in half.
+fn truncated_recording(dir: &Path) -> PathBuf {
+    let path = dir.join("cut.raw");
+    let mut w = Evt3Writer::create(&path, SensorSize { width: 64, height: 48 }).expect("create");
+    let mut p = EventPacket::default();
+    for i in 0..5000i64 {
+        p.push(i * 10, (i % 64) as u16, (i % 48) as u16, (i % 2) as u8);
+    }
+    w.write(&p).expect("write");
+    w.finish().expect("finish");
+    let mut bytes = std::fs::read(&path).expect("read");
+    bytes.push(0x20);
+    std::fs::write(&path, &bytes).expect("write");
+    path
+}
+
+#[test]
+fn operator_error_stops_run_flushes_sinks_and_marks_incomplete() {
+    let dir = temp_dir("fail");
+    let rec = truncated_recording(&dir);
+    let out = dir.join("runs");
+    let o = crate::support::eventpro(&[
+        "run",
+        "tests/fixtures/valid-minimal.yaml",
+        "--quiet",
+        "--set",
+        &format!("cam.path={}", rec.display()),
+        "--set",
+        "cam.packet_events=100",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let msg = crate::support::text(&o);
+    assert!(!o.status.success(), "{msg}");
+    assert!(msg.contains("node `cam` (source.file) failed"), "{msg}");
+    assert!(msg.contains("cut.raw: byte"), "{msg}");
+    assert!(msg.contains("truncated"), "{msg}");
+    let run = out.join("minimal/default");
+    let prov: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("provenance.json")).expect("prov")).expect("json");
+    assert_eq!(prov["status"], "incomplete");
+    assert_eq!(prov["failures"][0]["node"], "cam");
+    // Sinks flushed what arrived before the failure.
+    assert_eq!(column_sum(&run.join("tables/event_rate.csv"), "events"), 5000);
+}
+
+#[test]
+fn duration_limit_cuts_sources() {
+    let out = temp_dir("limit");
+    let runs = run_graph(&fixtures().join("valid-extends.yaml"), &[], &out);
+    // duration_s 0.05 from the first event at t=0: events at t < 50000 us, every 166 us.
+    let expected = (0..600).filter(|i| i * 166 < 50_000).count() as u64;
+    assert_eq!(column_sum(&runs[0].0.join("tables/event_rate.csv"), "events"), expected);
+}
+
+#[test]
+fn sweep_writes_one_run_directory_per_trial() {
+    let out = temp_dir("sweep");
+    let runs = run_graph(&fixtures().join("valid-sweep.yaml"), &[], &out);
+    assert_eq!(runs.len(), 6);
+    for (dir, complete) in &runs {
+        assert!(complete);
+        assert_eq!(column_sum(&dir.join("tables/event_rate.csv"), "events"), 600);
+        let df = read_parquet(&dir.join("tables/event_rate.parquet")).expect("parquet");
+        assert_eq!(df.get_column_names()[0].as_str(), "trial");
+        let trial = df.column("trial").expect("trial").as_materialized_series().str().expect("str").get(0).map(String::from);
+        assert_eq!(trial.as_deref(), dir.file_name().and_then(|n| n.to_str()));
+    }
+    assert!(out.join("sweep/rate.window_us=2000,repeat=1/tables/event_rate.parquet").is_file());
+}
