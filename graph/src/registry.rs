@@ -77,12 +77,27 @@ impl Registry {
 /// What `check()` may consult: where relative paths are resolved from.
 #[derive(Clone, Debug)]
 pub struct PrepareContext {
+    /// The graph file's folder.
     pub base_dir: PathBuf,
+    /// The node's params as written, with their origins.
+    pub params: Yaml,
 }
 
 impl PrepareContext {
-    pub fn resolve(&self, path: &std::path::Path) -> PathBuf {
-        if path.is_absolute() { path.to_path_buf() } else { self.base_dir.join(path) }
+    /// Resolves a path param relative to the file the value was written in (a base graph, an
+    /// ablation extending it), or to the working directory for `--set` values.
+    pub fn resolve(&self, field: &str, path: &std::path::Path) -> PathBuf {
+        if path.is_absolute() {
+            return path.to_path_buf();
+        }
+        let origin = self.params.get(field).map(|v| v.span.file.to_string());
+        match origin {
+            Some(f) if f.starts_with("--set") => path.to_path_buf(),
+            Some(f) if std::path::Path::new(&f).is_file() => {
+                std::path::Path::new(&f).parent().map_or_else(|| path.to_path_buf(), |dir| dir.join(path))
+            }
+            _ => self.base_dir.join(path),
+        }
     }
 }
 

@@ -47,8 +47,8 @@ fn span_of_field(params: &Yaml, field: &str) -> Option<Span> {
             cur = seq.get(part.parse::<usize>().ok()?)?;
             span = Some(cur.span.clone());
         } else {
-            span = Some(cur.key_span(part)?.clone());
             cur = cur.get(part)?;
+            span = Some(cur.span.clone());
         }
     }
     span
@@ -78,7 +78,6 @@ fn hint(name: &str, options: &[&str]) -> String {
 /// Validates `spec` into a plan, or reports every problem found.
 pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Diagnostics> {
     let mut d = Diagnostics::default();
-    let ctx = PrepareContext { base_dir: spec.base_dir.clone() };
 
     // Ids and ops.
     let mut index: HashMap<&str, usize> = HashMap::new();
@@ -110,6 +109,7 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
             prepared.push(None);
             continue;
         };
+        let ctx = PrepareContext { base_dir: spec.base_dir.clone(), params: n.params.clone() };
         prepared.push(prepare_params(n, op, &ctx, &mut d));
     }
 
@@ -205,7 +205,7 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
 
     let order = topological_order(spec.nodes.len(), &edges);
     if order.len() < spec.nodes.len() {
-        let in_cycle: Vec<&str> = (0..spec.nodes.len()).filter(|i| !order.contains(i)).map(|i| spec.nodes[i].id.as_str()).collect();
+        let in_cycle: Vec<&str> = nodes_on_cycles(spec.nodes.len(), &edges, &order).into_iter().map(|i| spec.nodes[i].id.as_str()).collect();
         let first = spec.nodes.iter().find(|n| in_cycle.contains(&n.id.as_str())).map_or_else(Span::unknown, |n| n.span.clone());
         d.push(Diagnostic::new(&first, format!("cycle: nodes {} feed each other; a graph must be acyclic", in_cycle.join(", "))));
     }
@@ -272,6 +272,21 @@ fn prepare_params(n: &NodeSpec, op: &'static OpSpec, ctx: &PrepareContext, d: &m
             None
         }
     }
+}
+
+/// Nodes Kahn's algorithm could not order, minus those merely downstream of a cycle.
+fn nodes_on_cycles(n: usize, edges: &[Edge], ordered: &[usize]) -> Vec<usize> {
+    let mut left: Vec<bool> = (0..n).map(|i| !ordered.contains(&i)).collect();
+    loop {
+        let sinks: Vec<usize> = (0..n).filter(|&i| left[i] && !edges.iter().any(|e| e.from == i && left[e.to])).collect();
+        if sinks.is_empty() {
+            break;
+        }
+        for i in sinks {
+            left[i] = false;
+        }
+    }
+    (0..n).filter(|&i| left[i]).collect()
 }
 
 /// Kahn's algorithm, lowest index first so the order is stable.

@@ -65,10 +65,12 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> an
             bars.println(format!("done {}: {events} events in {:.2} s ({:.1} M events/s)", run.dir.display(), run.outcome.wall.as_secs_f64(), rate / 1e6))?;
         } else {
             failed += 1;
-            for f in &run.outcome.failures {
-                bars.println(format!("error: trial `{}`: {f}", trial.name))?;
-            }
-            bars.println(format!("incomplete {}: sinks flushed what they had", run.dir.display()))?;
+            bars.suspend(|| {
+                for f in &run.outcome.failures {
+                    eprintln!("error: trial `{}`: {f}", trial.name);
+                }
+                eprintln!("incomplete {}: sinks flushed what they had", run.dir.display());
+            });
         }
         dirs.push(run.dir);
     }

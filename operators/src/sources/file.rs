@@ -60,7 +60,7 @@ impl Params for FileSourceParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<CheckedFileSource, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        let path = ctx.resolve(&self.path);
+        let path = ctx.resolve("path", &self.path);
         if !path.is_file() {
             problems.push(ParamProblem::field(
                 "path",
