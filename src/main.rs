@@ -22,7 +22,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run every trial of a graph file and write its run directories.
-    #[command(after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set cam.path=rec.raw --set seed=3\n  eventpro run experiments/ablations/x.yaml --out /tmp/runs")]
+    #[command(
+        after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set cam.path=rec.raw --set seed=3\n  eventpro run experiments/ablations/x.yaml --out /tmp/runs"
+    )]
     Run {
         graph: PathBuf,
         /// Override a parameter: `node.param=value` (YAML value), `node.op=other.op`, or `seed=N`.
@@ -99,7 +101,9 @@ fn main() -> ExitCode {
         Command::Ops { op, json } => commands::ops::ops(op.as_deref(), json),
         Command::Schema { out } => commands::ops::schema(out.as_deref()),
         Command::Inspect { file, format } => commands::files::inspect(&file, format.as_deref()),
-        Command::Convert { input, output, format, sensor } => commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref()),
+        Command::Convert { input, output, format, sensor } => {
+            commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref())
+        }
         Command::View { run } => commands::view::view(&run),
     };
     match result {

@@ -50,9 +50,10 @@ fn main() {
     println!("| file | events | M events/s (best of 5, one core) |");
     println!("|---|---:|---:|");
     let mut files = vec![synthetic.clone()];
-    let real = PathBuf::from(std::env::var("EVENTPRO_DATA").unwrap_or_else(|_| "../shared/data".into()))
-        .join("prophesee/street_gen41_evt3.raw");
-    let real = if real.exists() { Some(real) } else { PathBuf::from("../../shared/data/prophesee/street_gen41_evt3.raw").canonicalize().ok() };
+    let real =
+        PathBuf::from(std::env::var("EVENTPRO_DATA").unwrap_or_else(|_| "../shared/data".into())).join("prophesee/street_gen41_evt3.raw");
+    let real =
+        if real.exists() { Some(real) } else { PathBuf::from("../../shared/data/prophesee/street_gen41_evt3.raw").canonicalize().ok() };
     files.extend(real);
     for f in &files {
         let (n, rate) = decode_rate(f, 5);

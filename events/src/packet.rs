@@ -23,12 +23,7 @@ pub struct EventPacket {
 
 impl EventPacket {
     pub fn with_capacity(n: usize) -> Self {
-        Self {
-            t: Vec::with_capacity(n),
-            x: Vec::with_capacity(n),
-            y: Vec::with_capacity(n),
-            p: Vec::with_capacity(n),
-        }
+        Self { t: Vec::with_capacity(n), x: Vec::with_capacity(n), y: Vec::with_capacity(n), p: Vec::with_capacity(n) }
     }
 
     #[inline]
@@ -77,12 +72,7 @@ impl EventPacket {
 
     /// Splits off the events from index `at` on into a new packet.
     pub fn split_off(&mut self, at: usize) -> EventPacket {
-        EventPacket {
-            t: self.t.split_off(at),
-            x: self.x.split_off(at),
-            y: self.y.split_off(at),
-            p: self.p.split_off(at),
-        }
+        EventPacket { t: self.t.split_off(at), x: self.x.split_off(at), y: self.y.split_off(at), p: self.p.split_off(at) }
     }
 
     pub fn first_t(&self) -> Option<i64> {

@@ -46,12 +46,7 @@ pub fn open_with(path: &Path, format: Option<Format>) -> Result<Box<dyn EventRea
     match format {
         Format::Evt2 | Format::Evt3 | Format::Dat => {
             let header = PercentHeader::parse(&head);
-            let info = StreamInfo {
-                path: path.to_path_buf(),
-                format,
-                sensor: header.sensor_size(),
-                header: header.lines.clone(),
-            };
+            let info = StreamInfo { path: path.to_path_buf(), format, sensor: header.sensor_size(), header: header.lines.clone() };
             match format {
                 Format::Evt2 => Ok(Box::new(crate::evt2::Evt2Reader::new(info, file, head, header.len))),
                 Format::Evt3 => Ok(Box::new(crate::evt3::Evt3Reader::new(info, file, head, header.len))),
@@ -183,20 +178,10 @@ impl WordFile {
 
 /// Rejects an event outside the sensor, which only a corrupt file produces.
 #[inline]
-pub(crate) fn check_bounds(
-    sensor: Option<SensorSize>,
-    x: u32,
-    y: u32,
-    path: &Path,
-    offset: u64,
-) -> Result<(), ReadError> {
+pub(crate) fn check_bounds(sensor: Option<SensorSize>, x: u32, y: u32, path: &Path, offset: u64) -> Result<(), ReadError> {
     if let Some(s) = sensor {
         if x >= s.width || y >= s.height {
-            return Err(ReadError::new(
-                path,
-                offset,
-                ReadErrorKind::Corrupt(format!("event at x={x}, y={y} lies outside the {s} sensor")),
-            ));
+            return Err(ReadError::new(path, offset, ReadErrorKind::Corrupt(format!("event at x={x}, y={y} lies outside the {s} sensor"))));
         }
     }
     Ok(())

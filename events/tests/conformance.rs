@@ -9,10 +9,8 @@ use eventpro_events::{EventPacket, Format, open};
 use serde_json::Value;
 
 fn data_dir() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var("EVENTPRO_DATA").ok().map(PathBuf::from),
-        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")),
-    ];
+    let candidates =
+        [std::env::var("EVENTPRO_DATA").ok().map(PathBuf::from), Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"))];
     candidates.into_iter().flatten().find(|d| d.join("manifest.json").exists())
 }
 
@@ -86,11 +84,7 @@ fn evt3_matches_prophesee_reference_csv() {
     for line in text.lines().filter(|l| !l.starts_with('%')) {
         let v: Vec<i64> = line.split(',').map(|f| f.parse().unwrap()).collect();
         assert!(i < ours.len(), "reference has more events than ours");
-        assert_eq!(
-            [ours.x[i] as i64, ours.y[i] as i64, ours.p[i] as i64, ours.t[i]],
-            [v[0], v[1], v[2], v[3]],
-            "event {i}"
-        );
+        assert_eq!([ours.x[i] as i64, ours.y[i] as i64, ours.p[i] as i64, ours.t[i]], [v[0], v[1], v[2], v[3]], "event {i}");
         i += 1;
     }
     assert_eq!(i, ours.len(), "event count");

@@ -110,7 +110,10 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
                     }
                 }
             }
-            None => diags.push(Diagnostic::new(&sets.span, "`set` must map `node.param` paths to values, e.g. `set: { speed.objective: variance }`")),
+            None => diags.push(Diagnostic::new(
+                &sets.span,
+                "`set` must map `node.param` paths to values, e.g. `set: { speed.objective: variance }`",
+            )),
         }
     }
     if let Some((_, sweep)) = sweep {
@@ -120,7 +123,10 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
                 for (k, v) in entries {
                     match v.as_seq() {
                         Some(values) if !values.is_empty() => composed.sweep.push((k.clone(), values.to_vec())),
-                        _ => diags.push(Diagnostic::new(&v.span, format!("sweep `{}`: expected a non-empty list of values, found {}", k.name, v.display_short()))),
+                        _ => diags.push(Diagnostic::new(
+                            &v.span,
+                            format!("sweep `{}`: expected a non-empty list of values, found {}", k.name, v.display_short()),
+                        )),
                     }
                 }
             }
@@ -130,7 +136,8 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
     if let Some((_, r)) = repeats {
         match r.as_i64() {
             Some(n) if (1..=100_000).contains(&n) => composed.repeats = n as u32,
-            _ => diags.push(Diagnostic::new(&r.span, format!("`repeats`: expected an integer from 1 to 100000, found {}", r.display_short()))),
+            _ => diags
+                .push(Diagnostic::new(&r.span, format!("`repeats`: expected an integer from 1 to 100000, found {}", r.display_short()))),
         }
     }
     stack.pop();
@@ -178,10 +185,7 @@ pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnosti
         return Err(Diagnostic::new(&key.span, format!("`{}`: the graph has no `nodes` list", key.name)));
     };
     let Some(node) = nodes.iter_mut().find(|n| n.get("id").and_then(Yaml::as_str) == Some(parts[0])) else {
-        return Err(Diagnostic::new(
-            &key.span,
-            format!("`{}`: no node `{}` — nodes are: {}", key.name, parts[0], node_ids.join(", ")),
-        ));
+        return Err(Diagnostic::new(&key.span, format!("`{}`: no node `{}` — nodes are: {}", key.name, parts[0], node_ids.join(", "))));
     };
     let mut rest = &parts[1..];
     if rest == ["op"] {

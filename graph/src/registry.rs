@@ -149,9 +149,8 @@ pub trait OperatorFactory {
 
 /// `OpSpec::prepare` for a factory.
 pub fn prepare<F: OperatorFactory + 'static>(yaml: &Yaml, ctx: &PrepareContext) -> Result<Prepared, Vec<ParamProblem>> {
-    let params: F::Params = from_yaml(yaml).map_err(|e| {
-        vec![ParamProblem { field: (!e.path.is_empty()).then(|| e.path.join(".")), span: e.span, message: e.message }]
-    })?;
+    let params: F::Params = from_yaml(yaml)
+        .map_err(|e| vec![ParamProblem { field: (!e.path.is_empty()).then(|| e.path.join(".")), span: e.span, message: e.message }])?;
     let resolved = serde_json::to_value(&params).unwrap_or(serde_json::Value::Null);
     let checked = params.check(ctx)?;
     Ok(Prepared { resolved, build: Box::new(move |bctx: &BuildContext| F::build(checked, bctx)) })

@@ -142,7 +142,8 @@ pub fn run_trial(
     provenance["finished_at"] = rfc3339(std::time::SystemTime::now()).into();
     provenance["wall_s"] = outcome.wall.as_secs_f64().into();
     provenance["status"] = if outcome.complete() { "complete" } else { "incomplete" }.into();
-    provenance["failures"] = outcome.failures.iter().map(|f| serde_json::json!({"node": f.node, "op": f.op, "error": f.message})).collect::<Vec<_>>().into();
+    provenance["failures"] =
+        outcome.failures.iter().map(|f| serde_json::json!({"node": f.node, "op": f.op, "error": f.message})).collect::<Vec<_>>().into();
     let pretty = serde_json::to_string_pretty(&provenance).unwrap_or_else(|_| provenance.to_string());
     write_file(&dir.join("provenance.json"), pretty.as_bytes())?;
     Ok(TrialRun { trial: trial.name.clone(), dir, outcome })
@@ -203,9 +204,9 @@ pub fn json_to_yaml(v: &serde_json::Value) -> Yaml {
         },
         serde_json::Value::String(s) => YamlKind::Str(s.clone()),
         serde_json::Value::Array(a) => YamlKind::Seq(a.iter().map(json_to_yaml).collect()),
-        serde_json::Value::Object(o) => YamlKind::Map(
-            o.iter().map(|(k, v)| (Key { name: k.clone(), span: Span::unknown() }, json_to_yaml(v))).collect(),
-        ),
+        serde_json::Value::Object(o) => {
+            YamlKind::Map(o.iter().map(|(k, v)| (Key { name: k.clone(), span: Span::unknown() }, json_to_yaml(v))).collect())
+        }
     };
     Yaml::new(kind, Span::unknown())
 }

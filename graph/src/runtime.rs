@@ -144,7 +144,11 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
         match catch_unwind(AssertUnwindSafe(|| (prepared.build)(&ctx))) {
             Ok(Ok(o)) => ops.push(o),
             Ok(Err(e)) => outcome.failures.push(NodeFailure { node: id, op: op.name.into(), message: format!("cannot start: {e}") }),
-            Err(p) => outcome.failures.push(NodeFailure { node: id, op: op.name.into(), message: format!("panicked while starting: {}", panic_text(&p)) }),
+            Err(p) => outcome.failures.push(NodeFailure {
+                node: id,
+                op: op.name.into(),
+                message: format!("panicked while starting: {}", panic_text(&p)),
+            }),
         }
     }
     if !outcome.failures.is_empty() {

@@ -104,7 +104,10 @@ pub fn parse(doc: &Yaml, base_dir: PathBuf) -> Result<GraphSpec, Diagnostics> {
                     if valid_id(s) {
                         spec.name = s.to_string();
                     } else {
-                        d.push(Diagnostic::new(&v.span, format!("`name` `{s}`: expected letters, digits, `_` or `-` (it names the run directory)")));
+                        d.push(Diagnostic::new(
+                            &v.span,
+                            format!("`name` `{s}`: expected letters, digits, `_` or `-` (it names the run directory)"),
+                        ));
                     }
                 }
             }
@@ -121,7 +124,10 @@ pub fn parse(doc: &Yaml, base_dir: PathBuf) -> Result<GraphSpec, Diagnostics> {
             "duration_s" => match v.as_f64() {
                 Some(s) if s > 0.0 && s.is_finite() => spec.duration_s = Some(s),
                 _ if matches!(v.kind, YamlKind::Null) => {}
-                _ => d.push(Diagnostic::new(&v.span, format!("`duration_s`: expected a positive number of seconds, found {}", v.display_short()))),
+                _ => d.push(Diagnostic::new(
+                    &v.span,
+                    format!("`duration_s`: expected a positive number of seconds, found {}", v.display_short()),
+                )),
             },
             "queue" => {
                 if let Some(n) = positive_int(v, "`queue`", 1 << 20, &mut d) {
@@ -204,7 +210,8 @@ fn parse_node(item: &Yaml, d: &mut Diagnostics) -> Option<NodeSpec> {
                 }
                 None if matches!(v.kind, YamlKind::Null) => {}
                 None => d.push(
-                    Diagnostic::new(&v.span, format!("`inputs`: expected a mapping `port: node.port`, found {}", v.type_name())).node(&id, None),
+                    Diagnostic::new(&v.span, format!("`inputs`: expected a mapping `port: node.port`, found {}", v.type_name()))
+                        .node(&id, None),
                 ),
             },
             other => d.push(unknown_key(&key.span, "node key", other, NODE_KEYS).node(&id, None)),
@@ -236,9 +243,12 @@ fn parse_input(node: &str, port: &str, port_span: &Span, src: &Yaml, d: &mut Dia
         }
         _ => {
             d.push(
-                Diagnostic::new(&src.span, format!("expected `node.port` or `{{from: node.port, queue: N}}`, found {}", src.display_short()))
-                    .node(node, None)
-                    .item(item),
+                Diagnostic::new(
+                    &src.span,
+                    format!("expected `node.port` or `{{from: node.port, queue: N}}`, found {}", src.display_short()),
+                )
+                .node(node, None)
+                .item(item),
             );
             return None;
         }

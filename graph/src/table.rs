@@ -145,8 +145,8 @@ impl Table {
             self.columns = other.columns.clone();
             return Ok(());
         }
-        let same_names = self.columns.len() == other.columns.len()
-            && self.columns.iter().zip(&other.columns).all(|(a, b)| a.name == b.name);
+        let same_names =
+            self.columns.len() == other.columns.len() && self.columns.iter().zip(&other.columns).all(|(a, b)| a.name == b.name);
         if !same_names {
             return Err(TableError::Schema { expected: self.signature(), got: other.signature() });
         }
@@ -185,10 +185,7 @@ impl Table {
     }
 }
 
-fn write_atomic(
-    path: &Path,
-    write: impl FnOnce(&mut std::fs::File) -> Result<(), PolarsError>,
-) -> Result<(), TableError> {
+fn write_atomic(path: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<(), PolarsError>) -> Result<(), TableError> {
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
     let io = |source| TableError::Io { path: path.to_path_buf(), source };
     let mut file = std::fs::File::create(&tmp).map_err(io)?;

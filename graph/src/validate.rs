@@ -142,7 +142,14 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
                 d.push(
                     node_diag(
                         &input.from_span,
-                        format!("`{}.{}` does not exist: no node `{}`{} — nodes: {}", input.from_node, input.from_port, input.from_node, hint(&input.from_node, &ids), ids.join(", ")),
+                        format!(
+                            "`{}.{}` does not exist: no node `{}`{} — nodes: {}",
+                            input.from_node,
+                            input.from_port,
+                            input.from_node,
+                            hint(&input.from_node, &ids),
+                            ids.join(", ")
+                        ),
                     )
                     .item(item),
                 );
@@ -156,7 +163,12 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
                         &input.from_span,
                         format!(
                             "`{}.{}` does not exist{} — `{}` ({}) has outputs: {}",
-                            input.from_node, input.from_port, hint(&input.from_port, &names), input.from_node, from_op.name, list_or_none(&names)
+                            input.from_node,
+                            input.from_port,
+                            hint(&input.from_port, &names),
+                            input.from_node,
+                            from_op.name,
+                            list_or_none(&names)
                         ),
                     )
                     .item(item),
@@ -180,18 +192,27 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
         }
         for p in op.inputs {
             if !n.inputs.iter().any(|i| i.port == p.name) {
-                d.push(node_diag(&n.span, format!("input `{}` ({}) is not connected: add `inputs: {{ {}: node.port }}`", p.name, p.ty, p.name)));
+                d.push(node_diag(
+                    &n.span,
+                    format!("input `{}` ({}) is not connected: add `inputs: {{ {}: node.port }}`", p.name, p.ty, p.name),
+                ));
             }
         }
     }
     // Outputs that go nowhere make a transform dead weight.
     for (i, n) in spec.nodes.iter().enumerate() {
         if let Some(op) = ops[i] {
-            if op.role == Role::Transform && !edges.iter().any(|e| e.from == i) && d.0.iter().all(|x| x.node.as_ref().is_none_or(|(id, _)| id != &n.id)) {
+            if op.role == Role::Transform
+                && !edges.iter().any(|e| e.from == i)
+                && d.0.iter().all(|x| x.node.as_ref().is_none_or(|(id, _)| id != &n.id))
+            {
                 let outs: Vec<&str> = op.outputs.iter().map(|p| p.name).collect();
                 d.push(
-                    Diagnostic::new(&n.span, format!("no output of this node is connected (outputs: {}): connect it or remove it", outs.join(", ")))
-                        .node(&n.id, Some(op.name)),
+                    Diagnostic::new(
+                        &n.span,
+                        format!("no output of this node is connected (outputs: {}): connect it or remove it", outs.join(", ")),
+                    )
+                    .node(&n.id, Some(op.name)),
                 );
             }
         }
@@ -205,7 +226,8 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
 
     let order = topological_order(spec.nodes.len(), &edges);
     if order.len() < spec.nodes.len() {
-        let in_cycle: Vec<&str> = nodes_on_cycles(spec.nodes.len(), &edges, &order).into_iter().map(|i| spec.nodes[i].id.as_str()).collect();
+        let in_cycle: Vec<&str> =
+            nodes_on_cycles(spec.nodes.len(), &edges, &order).into_iter().map(|i| spec.nodes[i].id.as_str()).collect();
         let first = spec.nodes.iter().find(|n| in_cycle.contains(&n.id.as_str())).map_or_else(Span::unknown, |n| n.span.clone());
         d.push(Diagnostic::new(&first, format!("cycle: nodes {} feed each other; a graph must be acyclic", in_cycle.join(", "))));
     }
@@ -227,10 +249,7 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
         })
         .collect();
     let nodes: Vec<PlannedNode> = order.iter().filter_map(|&i| slots[i].take()).collect();
-    let edges = edges
-        .into_iter()
-        .map(|e| Edge { from: position[e.from], to: position[e.to], ..e })
-        .collect();
+    let edges = edges.into_iter().map(|e| Edge { from: position[e.from], to: position[e.to], ..e }).collect();
     Ok(Plan { spec, nodes, edges })
 }
 
@@ -246,8 +265,11 @@ fn prepare_params(n: &NodeSpec, op: &'static OpSpec, ctx: &PrepareContext, d: &m
             unknown = true;
             let names: Vec<&str> = known.iter().map(String::as_str).collect();
             d.push(
-                Diagnostic::new(&key.span, format!("unknown parameter `{}`{} — expected one of: {}", key.name, hint(&key.name, &names), list_or_none(&names)))
-                    .node(&n.id, Some(op.name)),
+                Diagnostic::new(
+                    &key.span,
+                    format!("unknown parameter `{}`{} — expected one of: {}", key.name, hint(&key.name, &names), list_or_none(&names)),
+                )
+                .node(&n.id, Some(op.name)),
             );
         }
     }

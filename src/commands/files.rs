@@ -60,7 +60,8 @@ pub fn convert(input: &Path, output: &Path, format: Option<&str>, sensor: Option
     let mut n = 0u64;
     match ext.as_str() {
         "raw" | "evt3" => {
-            let sensor = sensor.ok_or_else(|| anyhow::anyhow!("{} has no sensor size in its header: pass --sensor WxH", input.display()))?;
+            let sensor =
+                sensor.ok_or_else(|| anyhow::anyhow!("{} has no sensor size in its header: pass --sensor WxH", input.display()))?;
             let mut w = Evt3Writer::create(output, sensor)?;
             loop {
                 packet.clear();

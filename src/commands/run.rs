@@ -62,7 +62,12 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> an
         let events = progress.source_items.load(Ordering::Relaxed);
         let rate = events as f64 / run.outcome.wall.as_secs_f64().max(1e-9);
         if run.outcome.complete() {
-            bars.println(format!("done {}: {events} events in {:.2} s ({:.1} M events/s)", run.dir.display(), run.outcome.wall.as_secs_f64(), rate / 1e6))?;
+            bars.println(format!(
+                "done {}: {events} events in {:.2} s ({:.1} M events/s)",
+                run.dir.display(),
+                run.outcome.wall.as_secs_f64(),
+                rate / 1e6
+            ))?;
         } else {
             failed += 1;
             bars.suspend(|| {

@@ -19,7 +19,14 @@ fn ops_lists_ports_params_and_docs() {
     let o = eventpro(&["ops"]);
     assert!(o.status.success());
     let t = text(&o);
-    for needle in ["source.file", "output events: EventPacket", "sink.table", "input  rows: Rows", "window_us: integer (default 1000)", "path: string (required)"] {
+    for needle in [
+        "source.file",
+        "output events: EventPacket",
+        "sink.table",
+        "input  rows: Rows",
+        "window_us: integer (default 1000)",
+        "path: string (required)",
+    ] {
         assert!(t.contains(needle), "`{needle}` missing from:\n{t}");
     }
     let o = eventpro(&["ops", "no.such"]);
@@ -89,4 +96,12 @@ fn run_prints_run_directory_and_bad_set_is_located() {
     let o = eventpro(&["run", "tests/fixtures/valid-minimal.yaml", "--set", "rate.window_us=-5", "--out", &out.display().to_string()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("parameter `window_us`: -5 is out of range"), "{}", text(&o));
+}
+
+#[test]
+fn readme_lists_every_operator() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).expect("README");
+    for name in eventpro_operators::registry().names() {
+        assert!(readme.contains(&format!("| `{name}` |")), "README's operator table lacks `{name}`");
+    }
 }

@@ -76,14 +76,16 @@ fn extends_and_set_override_the_base() {
     let e = load(&fixtures().join("valid-extends.yaml"), &[], eventpro_operators::registry()).expect("valid");
     let doc = &e.trials[0].doc;
     assert_eq!(doc.get("name").and_then(|n| n.as_str()), Some("extended"));
-    let rate = doc.get("nodes").and_then(|n| n.as_seq()).and_then(|n| n.iter().find(|n| n.get("id").and_then(|i| i.as_str()) == Some("rate")));
+    let rate =
+        doc.get("nodes").and_then(|n| n.as_seq()).and_then(|n| n.iter().find(|n| n.get("id").and_then(|i| i.as_str()) == Some("rate")));
     let window = rate.and_then(|r| r.get("params")).and_then(|p| p.get("window_us")).and_then(|w| w.as_i64());
     assert_eq!(window, Some(2500));
     // Command-line sets come last and win.
     let set = vec![("rate.window_us".to_string(), eventpro_graph::yaml::Yaml::parse_value("700", "--set").expect("yaml"))];
     let e = load(&fixtures().join("valid-extends.yaml"), &set, eventpro_operators::registry()).expect("valid");
     let doc = &e.trials[0].doc;
-    let rate = doc.get("nodes").and_then(|n| n.as_seq()).and_then(|n| n.iter().find(|n| n.get("id").and_then(|i| i.as_str()) == Some("rate")));
+    let rate =
+        doc.get("nodes").and_then(|n| n.as_seq()).and_then(|n| n.iter().find(|n| n.get("id").and_then(|i| i.as_str()) == Some("rate")));
     assert_eq!(rate.and_then(|r| r.get("params")).and_then(|p| p.get("window_us")).and_then(|w| w.as_i64()), Some(700));
 }
 

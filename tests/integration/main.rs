@@ -3,5 +3,6 @@
 
 mod cli;
 mod fixtures;
+mod operators;
 mod runs;
 mod support;

@@ -62,7 +62,15 @@ fn quickstart_writes_event_rate_table_and_verified_rrd() {
     let (dir, complete) = &runs[0];
     assert!(complete);
     assert_eq!(dir, &out.join("quickstart/default"));
-    for f in ["graph.resolved.yaml", "provenance.json", "tables/event_rate.parquet", "tables/event_rate.csv", "tables/metrics.parquet", "tables/metrics.csv", "logs/quickstart.rrd"] {
+    for f in [
+        "graph.resolved.yaml",
+        "provenance.json",
+        "tables/event_rate.parquet",
+        "tables/event_rate.csv",
+        "tables/metrics.parquet",
+        "tables/metrics.csv",
+        "logs/quickstart.rrd",
+    ] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     // Every event of the recording is counted exactly once (manifest: 539481 events).

@@ -5,8 +5,8 @@
 
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
-    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, check_range, checked, params_schema, prepare,
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    Role, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 

@@ -41,7 +41,8 @@ impl Params for RoiParams {
         let mut problems = Vec::new();
         let [x0, y0, w, h] = self.rect;
         if w == 0 || h == 0 || x0 + w > 65_536 || y0 + h > 65_536 {
-            problems.push(ParamProblem::field("rect", format!("[{x0}, {y0}, {w}, {h}]: expected a non-empty rectangle within 65536x65536")));
+            problems
+                .push(ParamProblem::field("rect", format!("[{x0}, {y0}, {w}, {h}]: expected a non-empty rectangle within 65536x65536")));
         }
         if let (Some(a), Some(b)) = (self.t_start_us, self.t_end_us) {
             if b <= a {

@@ -1,0 +1,121 @@
+//! Known-answer tests per operator: synthetic input, exact expected output.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use eventpro_events::{EventPacket, SensorSize};
+use eventpro_graph::yaml::Yaml;
+use eventpro_graph::{BuildContext, ColumnData, EventMsg, Message, Operator, Outputs, PrepareContext};
+
+const SENSOR: SensorSize = SensorSize { width: 64, height: 48 };
+
+fn build(op: &str, params: &str) -> Box<dyn Operator> {
+    let spec = eventpro_operators::registry().get(op).expect("op");
+    let yaml = Yaml::parse(params, "test").expect("yaml");
+    let ctx = PrepareContext { base_dir: ".".into(), params: yaml.clone() };
+    let prepared = (spec.prepare)(&yaml, &ctx).unwrap_or_else(|p| panic!("{p:?}"));
+    let bctx = BuildContext {
+        node: "n".into(),
+        graph_name: "g".into(),
+        trial: "t".into(),
+        seed: 1,
+        run_dir: std::env::temp_dir(),
+        duration_limit_us: None,
+    };
+    (prepared.build)(&bctx).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn events(ts: &[(i64, u16, u16, u8)]) -> Message {
+    let mut p = EventPacket::default();
+    for &(t, x, y, pol) in ts {
+        p.push(t, x, y, pol);
+    }
+    let t_end_us = p.last_t().unwrap_or(0);
+    Message::Events(Arc::new(EventMsg { sensor: SENSOR, events: p, t_end_us }))
+}
+
+/// Feeds messages (port, msg), then finishes; returns everything emitted.
+fn drive(op: &mut dyn Operator, input: Vec<(usize, Message)>) -> Vec<(usize, Message)> {
+    let mut out = Outputs::new(Arc::new(AtomicBool::new(false)));
+    let mut all = Vec::new();
+    for (port, msg) in input {
+        op.process(port, &msg, &mut out).expect("process");
+        all.extend(out.take());
+    }
+    op.finish(&mut out).expect("finish");
+    all.extend(out.take());
+    all
+}
+
+fn u64_col(msgs: &[(usize, Message)], name: &str) -> Vec<u64> {
+    msgs.iter()
+        .filter_map(|(_, m)| m.rows())
+        .flat_map(|r| match r.table.column(name) {
+            Some(ColumnData::U64(v)) => v.clone(),
+            other => panic!("column {name}: {other:?}"),
+        })
+        .collect()
+}
+
+#[test]
+fn event_rate_counts_exact_windows_including_empty_ones() {
+    let mut op = build("stats.event_rate", "window_us: 10");
+    let out =
+        drive(op.as_mut(), vec![(0, events(&[(3, 0, 0, 1), (9, 0, 0, 0), (10, 0, 0, 1)])), (0, events(&[(15, 0, 0, 1), (42, 0, 0, 0)]))]);
+    // Windows [0,10) [10,20) [20,30) [30,40) [40,50).
+    assert_eq!(u64_col(&out, "events"), vec![2, 2, 0, 0, 1]);
+    assert_eq!(u64_col(&out, "on_events"), vec![1, 2, 0, 0, 0]);
+    let starts: Vec<i64> = out
+        .iter()
+        .filter_map(|(_, m)| m.rows())
+        .flat_map(|r| match r.table.column("t_start_us") {
+            Some(ColumnData::I64(v)) => v.clone(),
+            _ => panic!(),
+        })
+        .collect();
+    assert_eq!(starts, vec![0, 10, 20, 30, 40]);
+}
+
+#[test]
+fn roi_keeps_exactly_the_rectangle_and_time_window() {
+    let mut op = build("filter.roi", "{ rect: [10, 10, 5, 5], t_start_us: 100, t_end_us: 200 }");
+    let out = drive(
+        op.as_mut(),
+        vec![(0, events(&[(100, 10, 10, 1), (150, 14, 14, 0), (150, 15, 14, 1), (150, 9, 12, 1), (199, 12, 12, 1), (200, 12, 12, 1)]))],
+    );
+    let kept = out[0].1.events().expect("events");
+    assert_eq!(kept.events.t, vec![100, 150, 199]);
+    assert_eq!(kept.events.x, vec![10, 14, 12]);
+}
+
+#[test]
+fn merge_interleaves_by_time_with_ties_to_a() {
+    let mut op = build("events.merge", "{}");
+    let out = drive(
+        op.as_mut(),
+        vec![
+            (0, events(&[(1, 1, 0, 1), (5, 2, 0, 1)])),
+            (1, events(&[(2, 3, 0, 0), (5, 4, 0, 0), (9, 5, 0, 0)])),
+            (0, events(&[(9, 6, 0, 1)])),
+        ],
+    );
+    let mut all = EventPacket::default();
+    for (_, m) in &out {
+        all.extend_from(&m.events().expect("events").events);
+    }
+    assert_eq!(all.t, vec![1, 2, 5, 5, 9, 9]);
+    assert_eq!(all.x, vec![1, 3, 2, 4, 6, 5], "ties: input a first");
+}
+
+#[test]
+fn params_check_rejects_bad_values_with_field_names() {
+    let spec = eventpro_operators::registry().get("filter.roi").expect("op");
+    let yaml = Yaml::parse("{ rect: [0, 0, 0, 5], t_start_us: 10, t_end_us: 5 }", "test").expect("yaml");
+    let ctx = PrepareContext { base_dir: ".".into(), params: yaml.clone() };
+    let problems = match (spec.prepare)(&yaml, &ctx) {
+        Ok(_) => panic!("should fail"),
+        Err(p) => p,
+    };
+    let fields: Vec<_> = problems.iter().filter_map(|p| p.field.clone()).collect();
+    assert_eq!(fields, vec!["rect", "t_end_us"]);
+}
