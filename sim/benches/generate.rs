@@ -1,0 +1,42 @@
+//! Simulator throughput on one core: `cargo bench -p eventpro-sim --bench generate`.
+//! Prints, per scene at 3000 RPM, the event rate of the scene (events per second of sensor
+//! time) and the generation speed (events per second of wall time).
+
+use std::time::Instant;
+
+use eventpro_events::EventPacket;
+use eventpro_sim::{SceneKind, SimParams, Simulator};
+
+fn main() {
+    println!("| scene | events | scene rate (M ev/s of sensor time) | generated (M ev/s, one core) |");
+    println!("|---|---:|---:|---:|");
+    let cases: [(&str, fn(&mut SimParams)); 4] = [
+        ("indoor_testbed 3000 RPM", |p| p.scene = SceneKind::IndoorTestbed),
+        ("drone 6x, 20 m, 3000 RPM", |p| p.scene = SceneKind::Drone),
+        ("drone 6x, 10 m, 3000 RPM", |p| {
+            p.scene = SceneKind::Drone;
+            p.distance_m = Some(10.0);
+        }),
+        ("indoor 0.2 m, 6000 RPM (dense)", |p| {
+            p.distance_m = Some(0.2);
+            p.rpm = 6000.0;
+        }),
+    ];
+    for (name, f) in cases {
+        let mut p = SimParams::defaults().expect("defaults");
+        p.duration_s = 1.0;
+        f(&mut p);
+        let r = p.resolved(|x| x.to_path_buf()).expect("valid");
+        let start = Instant::now();
+        let mut sim = Simulator::new(r, 1);
+        let mut ev = EventPacket::default();
+        let mut truth = Vec::new();
+        let mut n = 0usize;
+        while sim.step(&mut ev, &mut truth) {
+            n += ev.len();
+            ev.clear();
+        }
+        let wall = start.elapsed().as_secs_f64();
+        println!("| {name} | {n} | {:.2} | {:.1} |", n as f64 / p.duration_s / 1e6, n as f64 / wall / 1e6);
+    }
+}

@@ -1,0 +1,128 @@
+//! Scene geometry: where the rotor discs and the drone body appear on the image, under weak
+//! perspective (the propeller is small against its distance): a rotor plane at distance Z
+//! viewed at angle alpha maps plane metres to pixels by `s = f / Z` horizontally and
+//! `s cos(alpha)` vertically, so a disc of radius R is an ellipse with semi-axes `R s` and
+//! `R s cos(alpha)`.
+
+use rand::Rng;
+
+use crate::config::{Resolved, SceneKind};
+use crate::profile::{Speed, rpm_to_rad_s};
+
+#[derive(Clone, Debug)]
+pub struct Rotor {
+    pub index: u32,
+    /// Nominal image centre, px.
+    pub centre: [f64; 2],
+    pub direction: i8,
+    pub speed: Speed,
+    /// Phase at t = 0, rad.
+    pub phase0: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Body {
+    pub centre: [f64; 2],
+    /// Semi-axes, px.
+    pub axes: [f64; 2],
+    pub contrast: f64,
+}
+
+/// Everything the renderer needs, in pixels.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub width: u32,
+    pub height: u32,
+    /// Pixels per metre in x on the rotor plane.
+    pub scale: f64,
+    pub cos_tilt: f64,
+    pub blades: u32,
+    pub radius_m: f64,
+    pub hub_radius_m: f64,
+    pub chord_m: f64,
+    pub taper: f64,
+    pub blade_contrast: f64,
+    pub rotors: Vec<Rotor>,
+    pub body: Option<Body>,
+    pub vibration_px: f64,
+    pub vibration_hz: f64,
+    /// Phases of the x and y vibration, rad.
+    pub vibration_phase: [f64; 2],
+    pub drift_px_s: [f64; 2],
+}
+
+impl Scene {
+    pub fn new(r: &Resolved, rng: &mut impl Rng) -> Scene {
+        let p = &r.p;
+        let scale = p.camera.focal_px() / r.distance_m;
+        let cos_tilt = p.view_angle_deg.to_radians().cos();
+        let mid = [p.camera.width as f64 / 2.0, p.camera.height as f64 / 2.0];
+        let rpm_of = |k: usize| p.rpm_per_propeller.as_ref().and_then(|v| v.get(k).copied()).unwrap_or(p.rpm);
+        let mut rotors = Vec::new();
+        for k in 0..r.propellers as usize {
+            let centre = match p.scene {
+                SceneKind::IndoorTestbed => mid,
+                SceneKind::Drone => {
+                    // X configuration: arms at 45 degrees (quad) or 30 degrees (hexa) off the axes.
+                    let n = r.propellers as f64;
+                    let beta = std::f64::consts::TAU * (k as f64 + 0.5) / n;
+                    [mid[0] + p.arm_m * beta.cos() * scale, mid[1] + p.arm_m * beta.sin() * scale * cos_tilt]
+                }
+            };
+            let direction = if k % 2 == 0 { p.direction } else { -p.direction };
+            let speed = Speed::new(&p.profile, rpm_of(k), r.series.as_ref().and_then(|s| s.get(k)));
+            rotors.push(Rotor { index: k as u32, centre, direction, speed, phase0: rng.r#gen::<f64>() * std::f64::consts::TAU });
+        }
+        let body = (p.scene == SceneKind::Drone && p.body_radius_m > 0.0).then(|| Body {
+            centre: mid,
+            axes: [p.body_radius_m * scale, p.body_radius_m * scale * cos_tilt],
+            contrast: p.body_contrast,
+        });
+        Scene {
+            width: p.camera.width,
+            height: p.camera.height,
+            scale,
+            cos_tilt,
+            blades: p.blades,
+            radius_m: r.radius_m,
+            hub_radius_m: r.hub_radius_m,
+            chord_m: r.chord_m,
+            taper: p.taper,
+            blade_contrast: p.blade_contrast,
+            rotors,
+            body,
+            vibration_px: r.vibration_px,
+            vibration_hz: p.vibration_hz,
+            vibration_phase: [rng.r#gen::<f64>() * std::f64::consts::TAU, rng.r#gen::<f64>() * std::f64::consts::TAU],
+            drift_px_s: p.drift_px_s,
+        }
+    }
+
+    /// Displacement of the whole drone (drift plus frame vibration) at `t_us`, px.
+    pub fn displacement(&self, t_us: f64) -> [f64; 2] {
+        let t = t_us * 1e-6;
+        let w = std::f64::consts::TAU * self.vibration_hz * t;
+        [
+            self.drift_px_s[0] * t + self.vibration_px * (w + self.vibration_phase[0]).sin(),
+            self.drift_px_s[1] * t + self.vibration_px * (w + self.vibration_phase[1]).sin(),
+        ]
+    }
+
+    /// Rotor disc semi-axes on the image, px.
+    pub fn disc_axes(&self) -> [f64; 2] {
+        [self.radius_m * self.scale, self.radius_m * self.scale * self.cos_tilt]
+    }
+
+    /// Blade half-width (rad) at radius `r_m`: half the chord over the radius, the chord
+    /// tapering linearly from hub to tip.
+    pub fn half_width(&self, r_m: f64) -> f64 {
+        let rho = ((r_m - self.hub_radius_m) / (self.radius_m - self.hub_radius_m)).clamp(0.0, 1.0);
+        let chord = self.chord_m * (1.0 - self.taper * rho);
+        let max = std::f64::consts::PI / self.blades as f64 * 0.9;
+        (chord / (2.0 * r_m)).min(max)
+    }
+
+    pub fn rpm_at(&self, rotor: usize, t_us: f64) -> f64 {
+        self.rotors[rotor].speed.at(t_us) / rpm_to_rad_s(1.0)
+    }
+}

@@ -1,0 +1,273 @@
+//! The simulator loop: fixed chunks of sensor time, each with its own seeded RNG, so the
+//! events depend only on the seed and parameters — never on packet sizes or threads.
+//!
+//! Per chunk: edge events of every rotor and of the body, then noise; each event's time gets
+//! the illumination-dependent latency and jitter; events wait in a buffer until no later
+//! chunk can produce an earlier one (jitter is clipped at 6 sigma, vibration shifts at
+//! [`MAX_SHIFT_US`]), then leave sorted by (t, pixel, polarity) through the per-pixel
+//! refractory filter.
+
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64Mcg;
+
+use eventpro_events::{EventPacket, SensorSize};
+
+use crate::config::Resolved;
+use crate::noise::{Flicker, Streak, background, hot_pixels, rain, rain_rate};
+use crate::profile::ChunkPhase;
+use crate::render::{MAX_SHIFT_US, RawEvent, RotorRender, body_events};
+use crate::scene::Scene;
+
+/// Sensor time simulated per step, us.
+pub const CHUNK_US: i64 = 1000;
+
+/// Ground truth of one propeller at one time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TruthSample {
+    pub propeller: u32,
+    pub t_us: i64,
+    pub rpm: f64,
+    /// Angle of blade 0 on the image, atan2 sense with rows down, in [0, 2 pi).
+    pub phase_rad: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// Semi-major axis of the rotor disc on the image, px.
+    pub radius_px: f64,
+    /// Semi-minor axis (the view angle foreshortens y), px.
+    pub radius_minor_px: f64,
+    pub blades: u32,
+    /// +1 when the image angle grows with time.
+    pub direction: i8,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    t: i64,
+    pix: u32,
+    p: u8,
+}
+
+pub struct Simulator {
+    scene: Scene,
+    seed: u64,
+    end_us: i64,
+    chunk: u64,
+    t0: i64,
+    thresholds: Vec<f32>,
+    hot: Vec<u32>,
+    hot_rate_hz: f64,
+    flicker: Flicker,
+    rain_rate: f64,
+    streaks: Vec<Streak>,
+    renders: Vec<RotorRender>,
+    phases: Vec<Option<ChunkPhase>>,
+    raw: Vec<RawEvent>,
+    pending: Vec<Pending>,
+    last_fire: Vec<i64>,
+    refractory_us: i64,
+    latency_us: f64,
+    jitter_us: f64,
+    ba_rate_hz: f64,
+    truth_interval_us: i64,
+    next_truth_us: i64,
+}
+
+/// splitmix64: independent seeds for chunks and purposes.
+pub fn mix(seed: u64, salt: u64) -> u64 {
+    let mut z = seed.wrapping_add(salt.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+const SALT_SCENE: u64 = 1;
+const SALT_PIXELS: u64 = 2;
+const SALT_CHUNK: u64 = 1 << 32;
+
+impl Simulator {
+    pub fn new(r: Resolved, seed: u64) -> Simulator {
+        let p = &r.p;
+        let mut rng = Pcg64Mcg::seed_from_u64(mix(seed, SALT_SCENE));
+        let scene = Scene::new(&r, &mut rng);
+        let n_pix = (p.camera.width * p.camera.height) as usize;
+        let mut prng = Pcg64Mcg::seed_from_u64(mix(seed, SALT_PIXELS));
+        let c = p.contrast_threshold;
+        let thresholds: Vec<f32> = (0..n_pix)
+            .map(|_| {
+                let z: f64 = StandardNormal.sample(&mut prng);
+                (c * (1.0 + p.threshold_mismatch * z).max(0.2)) as f32
+            })
+            .collect();
+        let n_hot = (n_pix as f64 * p.hot_pixel_fraction).round() as usize;
+        let mut hot: Vec<u32> = (0..n_hot).map(|_| prng.gen_range(0..n_pix as u32)).collect();
+        hot.sort_unstable();
+        hot.dedup();
+        let flicker_pixels = if p.flicker_hz > 0.0 {
+            let n = (n_pix as f64 * p.flicker_fraction).round() as usize;
+            (0..n)
+                .map(|_| {
+                    let pix = prng.gen_range(0..n_pix as u32);
+                    let c = thresholds[pix as usize] as f64;
+                    (pix, c, prng.gen_range(0.0..c))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let light = (1000.0 / p.lux).sqrt();
+        let renders = (0..scene.rotors.len()).map(|k| RotorRender::new(&scene, k, scene_drift(&scene, 0.0), &thresholds)).collect();
+        Simulator {
+            seed,
+            end_us: (p.duration_s * 1e6).round() as i64,
+            chunk: 0,
+            t0: 0,
+            hot,
+            hot_rate_hz: p.hot_pixel_rate_hz,
+            flicker: Flicker { freq_hz: p.flicker_hz, amplitude: p.flicker_amplitude, pixels: flicker_pixels },
+            rain_rate: rain_rate(p.rain),
+            streaks: Vec::new(),
+            phases: vec![None; scene.rotors.len()],
+            renders,
+            raw: Vec::new(),
+            pending: Vec::new(),
+            last_fire: vec![i64::MIN / 2; n_pix],
+            refractory_us: p.refractory_us.round() as i64,
+            latency_us: p.latency_us * light,
+            jitter_us: p.jitter_us * light,
+            ba_rate_hz: p.background_rate_hz * light,
+            truth_interval_us: p.truth_interval_us,
+            next_truth_us: 0,
+            thresholds,
+            scene,
+        }
+    }
+
+    pub fn sensor(&self) -> SensorSize {
+        SensorSize { width: self.scene.width, height: self.scene.height }
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    pub fn hot_pixel_count(&self) -> usize {
+        self.hot.len()
+    }
+
+    /// Pixels each rotor's blades sweep (for rate checks).
+    pub fn rotor_pixels(&self) -> Vec<usize> {
+        self.renders.iter().map(RotorRender::pixel_count).collect()
+    }
+
+    /// Sensor time up to which all events have been released.
+    pub fn released_until(&self) -> i64 {
+        self.watermark()
+    }
+
+    pub fn finished(&self) -> bool {
+        self.t0 >= self.end_us && self.pending.is_empty()
+    }
+
+    fn watermark(&self) -> i64 {
+        if self.t0 >= self.end_us {
+            return i64::MAX;
+        }
+        let early = self.latency_us.min(6.0 * self.jitter_us);
+        (self.t0 as f64 + self.latency_us - early - MAX_SHIFT_US).floor() as i64 - 1
+    }
+
+    /// Simulates the next chunk; appends the events now final (time-ordered) to `events` and
+    /// the chunk's ground truth to `truth`. Returns false once everything was released.
+    pub fn step(&mut self, events: &mut EventPacket, truth: &mut Vec<TruthSample>) -> bool {
+        if self.finished() {
+            return false;
+        }
+        if self.t0 < self.end_us {
+            self.simulate_chunk(truth);
+        }
+        self.pending.sort_unstable_by_key(|e| (e.t, e.pix, e.p));
+        let watermark = self.watermark();
+        let release = self.pending.partition_point(|e| e.t < watermark);
+        let w = self.scene.width;
+        for e in self.pending.drain(..release) {
+            let last = &mut self.last_fire[e.pix as usize];
+            if e.t - *last < self.refractory_us {
+                continue;
+            }
+            *last = e.t;
+            events.push(e.t, (e.pix % w) as u16, (e.pix / w) as u16, e.p);
+        }
+        true
+    }
+
+    fn simulate_chunk(&mut self, truth: &mut Vec<TruthSample>) {
+        let t0 = self.t0;
+        let t1 = (t0 + CHUNK_US).min(self.end_us);
+        let (f0, f1) = (t0 as f64, t1 as f64);
+        let mut rng = Pcg64Mcg::seed_from_u64(mix(self.seed, SALT_CHUNK + self.chunk));
+        self.raw.clear();
+        let drift = scene_drift(&self.scene, f0);
+        for k in 0..self.scene.rotors.len() {
+            let b = self.renders[k].built_at();
+            if (drift[0] - b[0]).hypot(drift[1] - b[1]) > 0.25 {
+                self.renders[k] = RotorRender::new(&self.scene, k, drift, &self.thresholds);
+            }
+            let speed = &self.scene.rotors[k].speed;
+            let cp = match &self.phases[k] {
+                Some(prev) => prev.next(speed, t1 - t0),
+                None => ChunkPhase::new(speed, t0, t1 - t0, self.scene.rotors[k].phase0),
+            };
+            self.renders[k].events(&self.scene, k, &cp, &mut self.raw);
+            self.phases[k] = Some(cp);
+        }
+        // Truth at every interval boundary in the chunk, all propellers.
+        while self.next_truth_us < t1 {
+            let t = self.next_truth_us;
+            let d = self.scene.displacement(t as f64);
+            let [ax, ay] = self.scene.disc_axes();
+            for (k, rotor) in self.scene.rotors.iter().enumerate() {
+                let phase = self.phases[k].as_ref().map_or(0.0, |cp| cp.at(t as f64));
+                truth.push(TruthSample {
+                    propeller: rotor.index,
+                    t_us: t,
+                    rpm: self.scene.rpm_at(k, t as f64),
+                    phase_rad: (rotor.direction as f64 * phase).rem_euclid(std::f64::consts::TAU),
+                    cx: rotor.centre[0] + d[0],
+                    cy: rotor.centre[1] + d[1],
+                    radius_px: ax,
+                    radius_minor_px: ay,
+                    blades: self.scene.blades,
+                    direction: rotor.direction,
+                });
+            }
+            self.next_truth_us += self.truth_interval_us;
+        }
+        body_events(&self.scene, &self.thresholds, f0, f1, &mut self.raw);
+        background(&mut rng, self.scene.width, self.scene.height, self.ba_rate_hz, f0, f1, &mut self.raw);
+        hot_pixels(&mut rng, &self.hot, self.hot_rate_hz, f0, f1, &mut self.raw);
+        self.flicker.events(f0, f1, &mut self.raw);
+        rain(&mut rng, &mut self.streaks, self.rain_rate, self.scene.width, self.scene.height, f0, f1, &mut self.raw);
+
+        let (lat, sigma) = (self.latency_us, self.jitter_us);
+        let lo = -lat.min(6.0 * sigma);
+        let hi = 6.0 * sigma;
+        self.pending.reserve(self.raw.len());
+        for e in &self.raw {
+            let jitter = if sigma > 0.0 {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                (z * sigma).clamp(lo, hi)
+            } else {
+                0.0
+            };
+            self.pending.push(Pending { t: (e.t + lat + jitter).floor() as i64, pix: e.pix, p: e.p });
+        }
+        self.t0 = t1;
+        self.chunk += 1;
+    }
+}
+
+/// The slow part of the displacement (drift only): rotor geometry is rebuilt when it moved.
+fn scene_drift(scene: &Scene, t_us: f64) -> [f64; 2] {
+    [scene.drift_px_s[0] * t_us * 1e-6, scene.drift_px_s[1] * t_us * 1e-6]
+}
