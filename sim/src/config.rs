@@ -84,7 +84,7 @@ fn d_pixel() -> f64 {
 }
 
 /// All simulator parameters. Scene-dependent defaults are `None` here and resolved by
-/// [`SimParams::resolved`] (indoor: a 5-inch propeller at 0.5 m; drone: six 15-inch
+/// [`SimParams::resolved`] (indoor: a 5-inch propeller at 1 m; drone: six 15-inch
 /// propellers on 0.6 m arms at 20 m).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -332,7 +332,7 @@ impl SimParams {
         let radius_m = p.radius_m.unwrap_or(if indoor { 0.0635 } else { 0.19 });
         let hub_radius_m = p.hub_radius_m.unwrap_or(radius_m * 0.12);
         let chord_m = p.chord_m.unwrap_or(radius_m * 0.3);
-        let distance_m = p.distance_m.unwrap_or(if indoor { 0.5 } else { 20.0 });
+        let distance_m = p.distance_m.unwrap_or(if indoor { 1.0 } else { 20.0 });
         let vibration_px = p.vibration_px.unwrap_or(if indoor { 0.0 } else { 0.2 });
         range(&mut pr, "duration_s", p.duration_s, 1e-3, 3600.0);
         range(&mut pr, "rpm", p.rpm, 0.0, 60_000.0);

@@ -72,6 +72,19 @@ fn interpolate(s: &[(i64, f64)], t: f64) -> f64 {
     w0 + (w1 - w0) * (t - t0) / (t1 - t0)
 }
 
+/// `f64::floor` without a libm call (the baseline x86-64 target has no rounding instruction).
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    let i = x as i64 as f64;
+    if i > x { i - 1.0 } else { i }
+}
+
+#[inline]
+pub fn ceil(x: f64) -> f64 {
+    let i = x as i64 as f64;
+    if i < x { i + 1.0 } else { i }
+}
+
 /// The phase over one chunk of time, tabulated every [`TABLE_US`] from `t0_us`. Chunks are
 /// chained by [`ChunkPhase::next`], so memory does not grow with the duration.
 #[derive(Clone, Debug)]
@@ -128,17 +141,60 @@ impl ChunkPhase {
 
     /// First time (us, fractional) at which the phase reaches `target`, or `None` when it is
     /// outside the chunk's phase range.
+    #[inline]
     pub fn time_of(&self, target: f64) -> Option<f64> {
+        self.time_and_rate(target).map(|(t, _)| t)
+    }
+
+    /// Like [`ChunkPhase::time_of`], with the angular speed there (rad/us).
+    #[inline]
+    pub fn time_and_rate(&self, target: f64) -> Option<(f64, f64)> {
         if target < self.start() || target > self.end() {
             return None;
         }
-        let j = self.phase.partition_point(|&p| p < target);
+        // The phase is nearly linear over a chunk: guess the node, then walk.
+        let last = self.phase.len() - 1;
+        let span = self.end() - self.start();
+        let mut j = if span > 0.0 { ceil(((target - self.start()) / span) * last as f64) as usize } else { 0 }.min(last);
+        while j > 0 && self.phase[j - 1] >= target {
+            j -= 1;
+        }
+        while j < last && self.phase[j] < target {
+            j += 1;
+        }
         if j == 0 {
-            return Some(self.t0_us as f64);
+            let rate = if last > 0 { (self.phase[1] - self.phase[0]) / TABLE_US as f64 } else { 0.0 };
+            return Some((self.t0_us as f64, rate));
         }
         let (p0, p1) = (self.phase[j - 1], self.phase[j]);
         let f = if p1 > p0 { (target - p0) / (p1 - p0) } else { 0.0 };
-        Some(self.t0_us as f64 + (j as f64 - 1.0 + f) * TABLE_US as f64)
+        Some((self.t0_us as f64 + (j as f64 - 1.0 + f) * TABLE_US as f64, (p1 - p0) / TABLE_US as f64))
+    }
+}
+
+/// A drone displacement (px) tabulated every [`TABLE_US`] over a chunk, for cheap per-event
+/// lookups.
+#[derive(Clone, Debug)]
+pub struct ChunkMotion {
+    pub t0_us: i64,
+    pub disp: Vec<[f64; 2]>,
+}
+
+impl ChunkMotion {
+    pub fn new(f: impl Fn(f64) -> [f64; 2], t0_us: i64, len_us: i64) -> ChunkMotion {
+        let n = (len_us / TABLE_US + 1) as usize;
+        ChunkMotion { t0_us, disp: (0..n).map(|i| f((t0_us + i as i64 * TABLE_US) as f64)).collect() }
+    }
+
+    /// Displacement at `t_us` (linear between nodes, clamped to the chunk).
+    #[inline]
+    pub fn at(&self, t_us: f64) -> [f64; 2] {
+        let last = self.disp.len() - 1;
+        let x = ((t_us - self.t0_us as f64) / TABLE_US as f64).clamp(0.0, last as f64);
+        let i = (x as usize).min(last.saturating_sub(1));
+        let f = x - i as f64;
+        let (a, b) = (self.disp[i], self.disp[(i + 1).min(last)]);
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
     }
 }
 

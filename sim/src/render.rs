@@ -12,7 +12,7 @@
 //! Body: a pixel fires when the moving body ellipse's boundary crosses its centre (linear
 //! motion within a chunk).
 
-use crate::profile::ChunkPhase;
+use crate::profile::{ChunkMotion, ChunkPhase, ceil, floor};
 use crate::scene::Scene;
 
 /// An event before sorting: time (us, fractional, before latency), pixel index, polarity.
@@ -34,28 +34,31 @@ struct RotorPixel {
     dphi: f64,
     kx: f64,
     ky: f64,
-    /// Events per edge crossing.
+    /// Sweep fractions of the events of an entering and an exiting crossing, in
+    /// `RotorRender::fractions[offset..offset + n]` and `[offset + n..offset + 2n]`.
+    offset: u32,
     n: u8,
-    threshold: f32,
 }
 
 /// Per-rotor pixel geometry, rebuilt when the drone drifted by more than a quarter pixel.
 #[derive(Clone, Debug)]
 pub struct RotorRender {
-    pixels: Vec<RotorPixel>,
+    pixel_count: usize,
+    fractions: Vec<f64>,
+    /// Pixel edges sorted by `base_mod`.
+    edges: Vec<Edge>,
+    max_dphi: f64,
     /// Displacement the geometry was built for.
     built_at: [f64; 2],
 }
 
-/// Sign-dependent sweep fractions of the events of one edge crossing.
-fn fractions(n: u8, c: f64, threshold: f64, entering: bool, out: &mut [f64; 32]) -> usize {
+/// Sweep fractions of the events of one edge crossing for blade/background ratio `c`.
+fn push_fractions(n: u8, c: f64, threshold: f64, entering: bool, out: &mut Vec<f64>) {
     let sign = if c > 1.0 { 1.0 } else { -1.0 };
-    let n = n.min(32) as usize;
-    for (k, o) in out.iter_mut().enumerate().take(n) {
+    for k in 0..n as usize {
         let kc = (k + 1) as f64 * threshold;
-        *o = if entering { ((sign * kc).exp() - 1.0) / (c - 1.0) } else { ((-sign * kc).exp() - 1.0) / (1.0 / c - 1.0) };
+        out.push(if entering { ((sign * kc).exp() - 1.0) / (c - 1.0) } else { ((-sign * kc).exp() - 1.0) / (1.0 / c - 1.0) });
     }
-    n
 }
 
 impl RotorRender {
@@ -66,11 +69,13 @@ impl RotorRender {
         let cy = r.centre[1] + displacement[1];
         let dir = r.direction as f64;
         let c = scene.blade_contrast.abs();
+        let ratio = scene.blade_contrast.exp();
         let mut pixels = Vec::new();
+        let mut fractions = Vec::new();
         let (x0, x1) = (((cx - ax - 1.0).floor().max(0.0)) as u32, ((cx + ax + 1.0).ceil().min(scene.width as f64 - 1.0)) as u32);
         let (y0, y1) = (((cy - ay - 1.0).floor().max(0.0)) as u32, ((cy + ay + 1.0).ceil().min(scene.height as f64 - 1.0)) as u32);
         if cx + ax < 0.0 || cy + ay < 0.0 || cx - ax > scene.width as f64 || cy - ay > scene.height as f64 {
-            return RotorRender { pixels, built_at: displacement };
+            return RotorRender { pixel_count: 0, fractions, edges: Vec::new(), max_dphi: 0.0, built_at: displacement };
         }
         let sy = scene.scale * scene.cos_tilt;
         for y in y0..=y1 {
@@ -92,6 +97,9 @@ impl RotorRender {
                 }
                 // The pixel's extent across the radial edge, in plane metres, over the radius.
                 let dphi = (sin.abs() / scene.scale + cos.abs() / sy) / rm;
+                let offset = fractions.len() as u32;
+                push_fractions(n, ratio, threshold as f64, true, &mut fractions);
+                push_fractions(n, ratio, threshold as f64, false, &mut fractions);
                 pixels.push(RotorPixel {
                     pix,
                     theta: dir * theta,
@@ -99,12 +107,38 @@ impl RotorRender {
                     dphi,
                     kx: sin / (rm * scene.scale),
                     ky: -cos / (rm * sy),
+                    offset,
                     n,
-                    threshold,
                 });
             }
         }
-        RotorRender { pixels, built_at: displacement }
+        let period = std::f64::consts::TAU / scene.blades as f64;
+        let mut edges: Vec<Edge> = Vec::with_capacity(2 * pixels.len());
+        let mut max_dphi: f64 = 0.0;
+        for px in &pixels {
+            max_dphi = max_dphi.max(px.dphi);
+            for (edge, entering) in [(px.theta - px.half_width, true), (px.theta + px.half_width, false)] {
+                let offset = px.offset + if entering { 0 } else { px.n as u32 };
+                let mut inline = [0.0f32; INLINE];
+                for (k, v) in inline.iter_mut().enumerate().take((px.n as usize).min(INLINE)) {
+                    *v = fractions[offset as usize + k] as f32;
+                }
+                edges.push(Edge {
+                    base_mod: (edge - 0.5 * px.dphi).rem_euclid(period),
+                    dphi: px.dphi,
+                    kx: px.kx as f32,
+                    ky: px.ky as f32,
+                    pix: px.pix,
+                    offset,
+                    n: px.n,
+                    inline,
+                    // Entering a blade darkens the pixel when the blade is darker.
+                    polarity: u8::from((scene.blade_contrast > 0.0) == entering),
+                });
+            }
+        }
+        edges.sort_by(|a, b| a.base_mod.total_cmp(&b.base_mod));
+        RotorRender { pixel_count: pixels.len(), fractions, edges, max_dphi, built_at: displacement }
     }
 
     pub fn built_at(&self) -> [f64; 2] {
@@ -112,59 +146,92 @@ impl RotorRender {
     }
 
     pub fn pixel_count(&self) -> usize {
-        self.pixels.len()
+        self.pixel_count
     }
 
     /// Appends the events whose (undisplaced) phase falls in the chunk.
-    pub fn events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, out: &mut Vec<RawEvent>) {
-        let r = &scene.rotors[rotor];
-        let dir = r.direction as f64;
-        let period = std::f64::consts::TAU / scene.blades as f64;
+    pub fn events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, out: &mut Vec<RawEvent>) {
         let (phi0, phi1) = (cp.start(), cp.end());
-        if phi1 <= phi0 {
+        if phi1 <= phi0 || self.edges.is_empty() {
             return;
         }
-        let c = scene.blade_contrast.exp();
-        // Entering a blade darkens the pixel when the blade is darker than the background.
-        let enter_p = u8::from(c > 1.0);
-        let mut fr = [0.0f64; 32];
-        let vib = scene.vibration_px > 0.0;
-        for px in &self.pixels {
-            for (edge, entering) in [(px.theta - px.half_width, true), (px.theta + px.half_width, false)] {
-                let base = edge - 0.5 * px.dphi;
-                // Sweeps [base + m P, base + m P + dphi] meeting [phi0, phi1).
-                let m0 = ((phi0 - base - px.dphi) / period).ceil();
-                let m1 = ((phi1 - base) / period).floor();
-                if m1 < m0 {
-                    continue;
-                }
-                let n = fractions(px.n, c, px.threshold as f64, entering, &mut fr);
-                let p = if entering { enter_p } else { 1 - enter_p };
-                let mut m = m0;
-                while m <= m1 {
-                    let start = base + m * period;
-                    for &f in &fr[..n] {
-                        let phase = start + f * px.dphi;
-                        if phase < phi0 || phase >= phi1 {
-                            continue;
-                        }
-                        let Some(mut t) = cp.time_of(phase) else { continue };
-                        if vib {
-                            let d = scene.displacement(t);
-                            let dtheta = dir * (px.kx * (d[0] - self.built_at[0]) + px.ky * (d[1] - self.built_at[1]));
-                            let omega = r.speed.at(t) * 1e-6;
-                            if omega > 0.0 {
-                                t += (dtheta / omega).clamp(-MAX_SHIFT_US, MAX_SHIFT_US);
-                            }
-                        }
-                        out.push(RawEvent { t, pix: px.pix, p });
-                    }
-                    m += 1.0;
-                }
+        let period = std::f64::consts::TAU / scene.blades as f64;
+        // Sweeps start at `base + m P` and last up to `max_dphi`: only edges whose base (mod P)
+        // lies in [phi0 - max_dphi, phi1) mod P can fire in this chunk.
+        let lo = phi0 - self.max_dphi;
+        if phi1 - lo >= period {
+            for e in &self.edges {
+                self.edge_events(scene, rotor, cp, motion, e, out);
+            }
+            return;
+        }
+        let lo_mod = lo.rem_euclid(period);
+        let hi_mod = lo_mod + (phi1 - lo);
+        let first = self.edges.partition_point(|e| e.base_mod < lo_mod);
+        let end = self.edges.partition_point(|e| e.base_mod < hi_mod.min(period));
+        for e in &self.edges[first..end] {
+            self.edge_events(scene, rotor, cp, motion, e, out);
+        }
+        if hi_mod > period {
+            let wrap_end = self.edges.partition_point(|e| e.base_mod < hi_mod - period);
+            for e in &self.edges[..wrap_end.min(first)] {
+                self.edge_events(scene, rotor, cp, motion, e, out);
             }
         }
     }
+
+    /// Events of one pixel edge whose sweeps fall in the chunk.
+    #[inline]
+    fn edge_events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, e: &Edge, out: &mut Vec<RawEvent>) {
+        let (phi0, phi1) = (cp.start(), cp.end());
+        let period = std::f64::consts::TAU / scene.blades as f64;
+        // Sweeps [base + m P, base + m P + dphi] meeting [phi0, phi1).
+        let m0 = ceil((phi0 - e.base_mod - e.dphi) / period);
+        let m1 = floor((phi1 - e.base_mod) / period);
+        let n = e.n as usize;
+        let moving = scene.vibration_px > 0.0 || scene.drift_px_s != [0.0, 0.0];
+        let dir = scene.rotors[rotor].direction as f64;
+        let mut m = m0;
+        while m <= m1 {
+            let start = e.base_mod + m * period;
+            for k in 0..n {
+                let f = if k < INLINE { e.inline[k] as f64 } else { self.fractions[e.offset as usize + k] };
+                let phase = start + f * e.dphi;
+                if phase < phi0 || phase >= phi1 {
+                    continue;
+                }
+                let Some((mut t, omega)) = cp.time_and_rate(phase) else { continue };
+                if moving && omega > 0.0 {
+                    let d = motion.at(t);
+                    let dtheta = dir * (e.kx as f64 * (d[0] - self.built_at[0]) + e.ky as f64 * (d[1] - self.built_at[1]));
+                    t += (dtheta / omega).clamp(-MAX_SHIFT_US, MAX_SHIFT_US);
+                }
+                out.push(RawEvent { t, pix: e.pix, p: e.polarity });
+            }
+            m += 1.0;
+        }
+    }
 }
+
+
+/// One edge of one pixel: the phase (mod the blade period) at which its sweep starts, and
+/// what its events need — stored together so the chunk loop streams through memory.
+#[derive(Clone, Debug)]
+struct Edge {
+    base_mod: f64,
+    dphi: f64,
+    kx: f32,
+    ky: f32,
+    pix: u32,
+    /// Sweep fractions in `RotorRender::fractions[offset..offset + n]`; the first
+    /// [`INLINE`] also in `inline`, which the hot loop reads (no cache miss per event).
+    offset: u32,
+    n: u8,
+    polarity: u8,
+    inline: [f32; INLINE],
+}
+
+const INLINE: usize = 6;
 
 /// Largest time shift the vibration correction may apply, us; the emitter holds events back
 /// by this much so shifted events stay in time order.

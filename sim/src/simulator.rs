@@ -15,7 +15,7 @@ use eventpro_events::{EventPacket, SensorSize};
 
 use crate::config::Resolved;
 use crate::noise::{Flicker, Streak, background, hot_pixels, rain, rain_rate};
-use crate::profile::ChunkPhase;
+use crate::profile::{ChunkMotion, ChunkPhase};
 use crate::render::{MAX_SHIFT_US, RawEvent, RotorRender, body_events};
 use crate::scene::Scene;
 
@@ -41,11 +41,12 @@ pub struct TruthSample {
     pub direction: i8,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Pending {
-    t: i64,
-    pix: u32,
-    p: u8,
+/// A pending event packed for sorting: `t << 23 | pixel << 1 | polarity` (t < 2^40 us,
+/// pixels < 2^22), so one integer sort orders by (t, pixel, polarity).
+type Key = u64;
+
+fn key(t: i64, pix: u32, p: u8) -> Key {
+    ((t.max(0) as u64) << 23) | ((pix as u64) << 1) | p as u64
 }
 
 pub struct Simulator {
@@ -63,8 +64,11 @@ pub struct Simulator {
     renders: Vec<RotorRender>,
     phases: Vec<Option<ChunkPhase>>,
     raw: Vec<RawEvent>,
-    pending: Vec<Pending>,
-    last_fire: Vec<i64>,
+    pending: Vec<Key>,
+    fresh: Vec<Key>,
+    merged: Vec<Key>,
+    /// Last event time of each pixel, us + 1 (0: never), 32 bits to stay cache-friendly.
+    last_fire: Vec<u32>,
     refractory_us: i64,
     latency_us: f64,
     jitter_us: f64,
@@ -131,7 +135,9 @@ impl Simulator {
             renders,
             raw: Vec::new(),
             pending: Vec::new(),
-            last_fire: vec![i64::MIN / 2; n_pix],
+            fresh: Vec::new(),
+            merged: Vec::new(),
+            last_fire: vec![0; n_pix],
             refractory_us: p.refractory_us.round() as i64,
             latency_us: p.latency_us * light,
             jitter_us: p.jitter_us * light,
@@ -185,19 +191,29 @@ impl Simulator {
         }
         if self.t0 < self.end_us {
             self.simulate_chunk(truth);
+            // The held-back events are sorted: sort the new ones and merge the two runs.
+            bucket_sort(&mut self.fresh, &mut self.merged);
+            merge(&self.pending, &self.fresh, &mut self.merged);
+            std::mem::swap(&mut self.pending, &mut self.merged);
+            self.fresh.clear();
         }
-        self.pending.sort_unstable_by_key(|e| (e.t, e.pix, e.p));
         let watermark = self.watermark();
-        let release = self.pending.partition_point(|e| e.t < watermark);
+        let release = self.pending.partition_point(|&k| ((k >> 23) as i64) < watermark);
         let w = self.scene.width;
-        for e in self.pending.drain(..release) {
-            let last = &mut self.last_fire[e.pix as usize];
-            if e.t - *last < self.refractory_us {
+        events.t.reserve(release);
+        events.x.reserve(release);
+        events.y.reserve(release);
+        events.p.reserve(release);
+        for &k in &self.pending[..release] {
+            let (t, pix, p) = ((k >> 23) as i64, ((k >> 1) & 0x3F_FFFF) as u32, (k & 1) as u8);
+            let last = &mut self.last_fire[pix as usize];
+            if *last != 0 && t - (*last as i64 - 1) < self.refractory_us {
                 continue;
             }
-            *last = e.t;
-            events.push(e.t, (e.pix % w) as u16, (e.pix / w) as u16, e.p);
+            *last = (t + 1).min(u32::MAX as i64) as u32;
+            events.push(t, (pix % w) as u16, (pix / w) as u16, p);
         }
+        self.pending.drain(..release);
         true
     }
 
@@ -208,6 +224,7 @@ impl Simulator {
         let mut rng = Pcg64Mcg::seed_from_u64(mix(self.seed, SALT_CHUNK + self.chunk));
         self.raw.clear();
         let drift = scene_drift(&self.scene, f0);
+        let motion = ChunkMotion::new(|t| self.scene.displacement(t), t0, t1 - t0);
         for k in 0..self.scene.rotors.len() {
             let b = self.renders[k].built_at();
             if (drift[0] - b[0]).hypot(drift[1] - b[1]) > 0.25 {
@@ -218,7 +235,7 @@ impl Simulator {
                 Some(prev) => prev.next(speed, t1 - t0),
                 None => ChunkPhase::new(speed, t0, t1 - t0, self.scene.rotors[k].phase0),
             };
-            self.renders[k].events(&self.scene, k, &cp, &mut self.raw);
+            self.renders[k].events(&self.scene, k, &cp, &motion, &mut self.raw);
             self.phases[k] = Some(cp);
         }
         // Truth at every interval boundary in the chunk, all propellers.
@@ -252,7 +269,7 @@ impl Simulator {
         let (lat, sigma) = (self.latency_us, self.jitter_us);
         let lo = -lat.min(6.0 * sigma);
         let hi = 6.0 * sigma;
-        self.pending.reserve(self.raw.len());
+        self.fresh.reserve(self.raw.len());
         for e in &self.raw {
             let jitter = if sigma > 0.0 {
                 let z: f64 = StandardNormal.sample(&mut rng);
@@ -260,11 +277,63 @@ impl Simulator {
             } else {
                 0.0
             };
-            self.pending.push(Pending { t: (e.t + lat + jitter).floor() as i64, pix: e.pix, p: e.p });
+            self.fresh.push(key((e.t + lat + jitter).floor() as i64, e.pix, e.p));
         }
         self.t0 = t1;
         self.chunk += 1;
     }
+}
+
+/// Sorts keys by counting them into one bucket per microsecond, then ordering each (small)
+/// bucket: linear in the events of a chunk, which span a few thousand microseconds.
+fn bucket_sort(keys: &mut Vec<Key>, scratch: &mut Vec<Key>) {
+    let (Some(&lo), Some(&hi)) = (keys.iter().min(), keys.iter().max()) else { return };
+    let (t_lo, t_hi) = ((lo >> 23) as usize, (hi >> 23) as usize);
+    let span = t_hi - t_lo + 1;
+    if span > 4 * keys.len() + 65_536 {
+        keys.sort_unstable();
+        return;
+    }
+    let mut start = vec![0usize; span + 1];
+    for &k in keys.iter() {
+        start[(k >> 23) as usize - t_lo + 1] += 1;
+    }
+    for i in 1..=span {
+        start[i] += start[i - 1];
+    }
+    scratch.clear();
+    scratch.resize(keys.len(), 0);
+    let mut fill = start.clone();
+    for &k in keys.iter() {
+        let b = (k >> 23) as usize - t_lo;
+        scratch[fill[b]] = k;
+        fill[b] += 1;
+    }
+    for b in 0..span {
+        let bucket = &mut scratch[start[b]..start[b + 1]];
+        if bucket.len() > 1 {
+            bucket.sort_unstable();
+        }
+    }
+    std::mem::swap(keys, scratch);
+}
+
+/// Merges two sorted runs into `out`.
+fn merge(a: &[Key], b: &[Key], out: &mut Vec<Key>) {
+    out.clear();
+    out.reserve(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if a[i] <= b[j] {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
 }
 
 /// The slow part of the displacement (drift only): rotor geometry is rebuilt when it moved.
