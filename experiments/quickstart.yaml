@@ -1,18 +1,18 @@
 # yaml-language-server: $schema=../schema/graph.schema.json
-# Quickstart: a real Prophesee recording (a dark dot on a spinning disc, 50 ms) through an
-# event-rate statistic into a table, and through the Rerun sink into ON/OFF event frames.
+# Quickstart: the simulated indoor testbed (one 2-blade propeller at 3000 RPM, 1 m in front of
+# a simulated Prophesee EVK4 HD) through an event-rate statistic into a table, its ground
+# truth into another, and event frames with the true blade outlines into a Rerun log.
+# Needs no data files.
 #   eventpro run experiments/quickstart.yaml
 #   eventpro view runs/quickstart/default
 name: quickstart
-description: Event rate and event frames of the spinner recording.
+description: Simulated indoor testbed at 3000 RPM — event rate, ground truth, event frames.
 seed: 1
 pace: max
 nodes:
   - id: cam
-    op: source.file
-    params:
-      path: ../../shared/data/prophesee/spinner_gen3_evt2.raw
-      packet_events: 8192
+    op: sim.propeller
+    params: { scene: indoor_testbed, rpm: 3000, blades: 2, duration_s: 0.2 }
   - id: rate
     op: stats.event_rate
     params: { window_us: 1000 }
@@ -21,7 +21,11 @@ nodes:
     op: sink.table
     params: { name: event_rate }
     inputs: { rows: rate.rows }
+  - id: truth
+    op: sink.table
+    params: { name: truth }
+    inputs: { rows: cam.truth }
   - id: viz
     op: sink.rerun
-    params: { frame_us: 2500 }
-    inputs: { events: cam.events }
+    params: { frame_us: 5000 }
+    inputs: { events: cam.events, truth: cam.truth }

@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
     name = "eventpro",
     version,
     about = "Reproducible event-camera propeller sensing: experiments are YAML graphs of operators.",
-    after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set rate.window_us=500 --out /tmp/runs\n  eventpro validate experiments/*.yaml\n  eventpro ops\n  eventpro inspect recording.raw\n  eventpro view runs/quickstart/default"
+    after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set rate.window_us=500 --out /tmp/runs\n  eventpro validate experiments/*.yaml\n  eventpro ops\n  eventpro inspect recording.raw\n  eventpro sim --scene drone --out drone.raw\n  eventpro view runs/quickstart/default"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -86,6 +86,27 @@ enum Command {
         #[arg(long)]
         sensor: Option<String>,
     },
+    /// Simulate propellers into an EVT 3.0 recording plus a ground-truth table.
+    #[command(after_help = "Examples:\n  eventpro sim --out rec.raw\n  eventpro sim --scene drone --rpm 4000 --duration 0.5 --seed 3 --out drone.raw\n  eventpro sim my_scene.yaml --blades 3 --out rec.raw   # scene file: sim.propeller params\n  eventpro inspect rec.raw")]
+    Sim {
+        /// A YAML file of `sim.propeller` params; flags override it.
+        scene_file: Option<PathBuf>,
+        /// indoor_testbed or drone.
+        #[arg(long)]
+        scene: Option<String>,
+        #[arg(long)]
+        rpm: Option<f64>,
+        #[arg(long)]
+        blades: Option<u32>,
+        /// Seconds of sensor time.
+        #[arg(long)]
+        duration: Option<f64>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The EVT 3.0 recording to write; the truth goes beside it as <stem>.truth.parquet/.csv.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Open a run's Rerun recording(s) in the viewer.
     #[command(after_help = "Example:\n  eventpro view runs/quickstart/default")]
     View { run: PathBuf },
@@ -105,6 +126,9 @@ fn main() -> ExitCode {
             commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref())
         }
         Command::View { run } => commands::view::view(&run),
+        Command::Sim { scene_file, scene, rpm, blades, duration, seed, out } => {
+            commands::sim::sim(scene_file.as_deref(), &commands::sim::SimOverrides { scene, rpm, blades, duration, seed }, &out)
+        }
     };
     match result {
         Ok(code) => code,

@@ -13,6 +13,8 @@ pub enum PortType {
     EventPacket,
     /// [`RowsMsg`]: rows for a table sink.
     Rows,
+    /// [`TruthMsg`]: ground truth of propellers (simulators).
+    PropellerTruth,
 }
 
 impl PortType {
@@ -20,7 +22,18 @@ impl PortType {
         match self {
             PortType::EventPacket => "EventPacket",
             PortType::Rows => "Rows",
+            PortType::PropellerTruth => "PropellerTruth",
         }
+    }
+
+    /// Whether an input of this type takes messages of type `from`: `Rows` inputs (table
+    /// sinks) take every message that converts to a table.
+    pub fn accepts(self, from: PortType) -> bool {
+        self == from || (self == PortType::Rows && from.is_tabular())
+    }
+
+    fn is_tabular(self) -> bool {
+        matches!(self, PortType::Rows | PortType::PropellerTruth)
     }
 }
 
@@ -45,11 +58,58 @@ pub struct RowsMsg {
     pub t_us: i64,
 }
 
+/// Ground truth of one propeller at one time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PropellerTruth {
+    pub propeller: u32,
+    pub t_us: i64,
+    pub rpm: f64,
+    /// Image angle of blade 0 (atan2 sense, rows down) in [0, 2 pi).
+    pub phase_rad: f64,
+    /// Rotation centre on the image, px.
+    pub cx: f64,
+    pub cy: f64,
+    /// Semi-major and semi-minor axes of the rotor disc on the image, px.
+    pub radius_px: f64,
+    pub radius_minor_px: f64,
+    pub blades: u32,
+    /// +1 when the image angle grows with time.
+    pub direction: i8,
+}
+
+/// Truth samples up to `t_us`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TruthMsg {
+    pub samples: Vec<PropellerTruth>,
+    pub t_us: i64,
+}
+
+impl TruthMsg {
+    /// Columns: `propeller`, `t_us` (µs), `rpm`, `phase_rad` (rad), `cx`, `cy`, `radius_px`,
+    /// `radius_minor_px` (px), `blades`, `direction` (+1/-1).
+    pub fn to_table(&self) -> Table {
+        use crate::table::ColumnData as C;
+        let s = &self.samples;
+        Table::new()
+            .with("propeller", "", C::U32(s.iter().map(|x| x.propeller).collect()))
+            .with("t_us", "us", C::I64(s.iter().map(|x| x.t_us).collect()))
+            .with("rpm", "rpm", C::F64(s.iter().map(|x| x.rpm).collect()))
+            .with("phase_rad", "rad", C::F64(s.iter().map(|x| x.phase_rad).collect()))
+            .with("cx", "px", C::F64(s.iter().map(|x| x.cx).collect()))
+            .with("cy", "px", C::F64(s.iter().map(|x| x.cy).collect()))
+            .with("radius_px", "px", C::F64(s.iter().map(|x| x.radius_px).collect()))
+            .with("radius_minor_px", "px", C::F64(s.iter().map(|x| x.radius_minor_px).collect()))
+            .with("blades", "", C::U32(s.iter().map(|x| x.blades).collect()))
+            .with("direction", "", C::I8(s.iter().map(|x| x.direction).collect()))
+    }
+}
+
 /// What an edge carries. Payloads are shared (`Arc`) so fan-out costs no copy.
 #[derive(Clone, Debug)]
 pub enum Message {
     Events(Arc<EventMsg>),
     Rows(Arc<RowsMsg>),
+    Truth(Arc<TruthMsg>),
 }
 
 impl Message {
@@ -57,6 +117,7 @@ impl Message {
         match self {
             Message::Events(_) => PortType::EventPacket,
             Message::Rows(_) => PortType::Rows,
+            Message::Truth(_) => PortType::PropellerTruth,
         }
     }
 
@@ -65,6 +126,7 @@ impl Message {
         match self {
             Message::Events(m) => m.t_end_us,
             Message::Rows(m) => m.t_us,
+            Message::Truth(m) => m.t_us,
         }
     }
 
@@ -73,6 +135,7 @@ impl Message {
         match self {
             Message::Events(m) => m.events.len() as u64,
             Message::Rows(m) => m.table.rows() as u64,
+            Message::Truth(m) => m.samples.len() as u64,
         }
     }
 
@@ -80,6 +143,22 @@ impl Message {
         match self {
             Message::Events(m) => Some(m),
             _ => None,
+        }
+    }
+
+    pub fn truth(&self) -> Option<&Arc<TruthMsg>> {
+        match self {
+            Message::Truth(m) => Some(m),
+            _ => None,
+        }
+    }
+
+    /// The message as table rows, when it is tabular.
+    pub fn to_table(&self) -> Option<std::borrow::Cow<'_, Table>> {
+        match self {
+            Message::Rows(m) => Some(std::borrow::Cow::Borrowed(&m.table)),
+            Message::Truth(m) => Some(std::borrow::Cow::Owned(m.to_table())),
+            Message::Events(_) => None,
         }
     }
 

@@ -25,6 +25,18 @@ pub struct PortSpec {
     pub name: &'static str,
     pub ty: PortType,
     pub doc: &'static str,
+    /// Inputs only: may stay unconnected.
+    pub optional: bool,
+}
+
+impl PortSpec {
+    pub const fn new(name: &'static str, ty: PortType, doc: &'static str) -> PortSpec {
+        PortSpec { name, ty, doc, optional: false }
+    }
+
+    pub const fn optional(name: &'static str, ty: PortType, doc: &'static str) -> PortSpec {
+        PortSpec { name, ty, doc, optional: true }
+    }
 }
 
 /// An operator declaration the registry reads.
@@ -50,10 +62,14 @@ impl OpSpec {
         self.outputs.iter().enumerate().find(|(_, p)| p.name == name)
     }
 
-    /// Names of the params, from the schema.
+    /// Names of the params, from the schema (following a top-level `$ref`).
     pub fn param_names(&self) -> Vec<String> {
         let schema = (self.params_schema)();
-        schema["properties"].as_object().map(|m| m.keys().cloned().collect()).unwrap_or_default()
+        let root = match schema.get("$ref").and_then(|r| r.as_str()).and_then(|r| r.strip_prefix("#/$defs/")) {
+            Some(name) => &schema["$defs"][name],
+            None => &schema,
+        };
+        root["properties"].as_object().map(|m| m.keys().cloned().collect()).unwrap_or_default()
     }
 }
 
@@ -90,7 +106,11 @@ impl PrepareContext {
         if path.is_absolute() {
             return path.to_path_buf();
         }
-        let origin = self.params.get(field).map(|v| v.span.file.to_string());
+        let mut value = Some(&self.params);
+        for part in field.split('.') {
+            value = value.and_then(|v| v.get(part));
+        }
+        let origin = value.map(|v| v.span.file.to_string());
         match origin {
             Some(f) if f.starts_with("--set") => path.to_path_buf(),
             Some(f) if std::path::Path::new(&f).is_file() => {

@@ -270,9 +270,9 @@ fn run_source(
         let mut msgs = out.take();
         let mut reached_limit = false;
         for (_, msg) in msgs.iter_mut() {
-            let first = match msg {
+            let first = match &*msg {
                 Message::Events(e) => e.events.first_t().unwrap_or(e.t_end_us),
-                Message::Rows(r) => r.t_us,
+                other => other.time_key(),
             };
             let start = *t0.get_or_insert(first);
             if let Some(limit) = limit_us {

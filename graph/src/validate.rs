@@ -175,7 +175,7 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
                 );
                 continue;
             };
-            if out_spec.ty != in_spec.ty {
+            if !in_spec.ty.accepts(out_spec.ty) {
                 d.push(
                     node_diag(
                         &input.from_span,
@@ -190,7 +190,7 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
             }
             edges.push(Edge { from, from_port, to, to_port, queue: input.queue.unwrap_or(spec.queue) });
         }
-        for p in op.inputs {
+        for p in op.inputs.iter().filter(|p| !p.optional) {
             if !n.inputs.iter().any(|i| i.port == p.name) {
                 d.push(node_diag(
                     &n.span,

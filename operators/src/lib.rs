@@ -18,6 +18,7 @@ pub fn registry() -> &'static Registry {
     REGISTRY.get_or_init(|| Registry {
         ops: vec![
             sources::file::SPEC,
+            sources::sim::SPEC,
             transforms::roi::SPEC,
             transforms::merge::SPEC,
             stats::event_rate::SPEC,

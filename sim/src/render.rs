@@ -237,44 +237,56 @@ const INLINE: usize = 6;
 /// by this much so shifted events stay in time order.
 pub const MAX_SHIFT_US: f64 = 200.0;
 
-/// Body-edge events over `[t0, t1)` from the body's displacement at both ends.
-pub fn body_events(scene: &Scene, thresholds: &[f32], t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+/// Body-edge events over `[t0, t1)`. A pixel's intensity follows the fraction of it the body
+/// covers (from the signed distance of its centre to the moving ellipse, linear across one
+/// pixel); it fires each time its log intensity has moved a threshold away from the level of
+/// its last event (`reference`, NaN until first seen), at the time (linear within the chunk)
+/// the level is crossed. Sub-pixel vibration thus fires only the pixels it changes enough.
+pub fn body_events(scene: &Scene, thresholds: &[f32], reference: &mut [f32], t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
     let Some(b) = &scene.body else { return };
     let d0 = scene.displacement(t0);
     let d1 = scene.displacement(t1);
-    let moved = (d1[0] - d0[0]).hypot(d1[1] - d0[1]);
-    if moved < 1e-9 {
-        return;
-    }
-    let reach = moved + 1.0;
     let (cx0, cy0) = (b.centre[0] + d0[0], b.centre[1] + d0[1]);
     let (cx1, cy1) = (b.centre[0] + d1[0], b.centre[1] + d1[1]);
     let [a, bb] = b.axes;
-    let xlo = ((cx0.min(cx1) - a - reach).floor().max(0.0)) as u32;
-    let xhi = ((cx0.max(cx1) + a + reach).ceil().min(scene.width as f64 - 1.0)) as u32;
-    let ylo = ((cy0.min(cy1) - bb - reach).floor().max(0.0)) as u32;
-    let yhi = ((cy0.max(cy1) + bb + reach).ceil().min(scene.height as f64 - 1.0)) as u32;
-    let level = |x: f64, y: f64, cx: f64, cy: f64| ((x - cx) / a).powi(2) + ((y - cy) / bb).powi(2) - 1.0;
-    let c = b.contrast.abs();
-    let darker = b.contrast < 0.0;
+    if a < 0.5 || bb < 0.5 {
+        return;
+    }
+    let xlo = ((cx0.min(cx1) - a - 2.0).floor().max(0.0)) as u32;
+    let xhi = ((cx0.max(cx1) + a + 2.0).ceil().min(scene.width as f64 - 1.0)) as u32;
+    let ylo = ((cy0.min(cy1) - bb - 2.0).floor().max(0.0)) as u32;
+    let yhi = ((cy0.max(cy1) + bb + 2.0).ceil().min(scene.height as f64 - 1.0)) as u32;
+    let k = b.contrast.exp() - 1.0;
+    // Log intensity relative to the background for a pixel whose centre is at (x, y).
+    let level = |x: f64, y: f64, cx: f64, cy: f64| {
+        let (u, v) = ((x - cx) / a, (y - cy) / bb);
+        let rho = u.hypot(v);
+        // Signed distance to the ellipse along the radial direction, in pixels.
+        let scale = if rho > 0.0 { ((u * a).powi(2) + (v * bb).powi(2)).sqrt() / rho } else { a.min(bb) };
+        let dist = (rho - 1.0) * scale;
+        let cover = (0.5 - dist).clamp(0.0, 1.0);
+        (1.0 + cover * k).ln()
+    };
     for y in ylo..=yhi {
         for x in xlo..=xhi {
             let (fx, fy) = (x as f64, y as f64);
-            let f0 = level(fx, fy, cx0, cy0);
-            let f1 = level(fx, fy, cx1, cy1);
-            if (f0 < 0.0) == (f1 < 0.0) {
-                continue;
+            let pix = (y * scene.width + x) as usize;
+            let l1 = level(fx, fy, cx1, cy1);
+            let r = reference[pix];
+            if r.is_nan() {
+                reference[pix] = level(fx, fy, cx0, cy0) as f32;
             }
-            let entering = f0 >= 0.0;
-            let t = t0 + (t1 - t0) * f0 / (f0 - f1);
-            let pix = y * scene.width + x;
-            let n = (c / thresholds[pix as usize] as f64).floor() as u32;
-            // Entering a darker body gives OFF events.
-            let p = u8::from(entering != darker);
-            let dwell = (t1 - t0) / moved;
-            for k in 0..n.min(32) {
-                out.push(RawEvent { t: t + dwell * (k as f64 + 0.5) / n as f64, pix, p });
+            let l0 = level(fx, fy, cx0, cy0);
+            let c = thresholds[pix] as f64;
+            let mut rf = reference[pix] as f64;
+            while (l1 - rf).abs() >= c {
+                let up = l1 > rf;
+                let target = if up { rf + c } else { rf - c };
+                let f = if (l1 - l0).abs() > 1e-12 { ((target - l0) / (l1 - l0)).clamp(0.0, 1.0) } else { 1.0 };
+                out.push(RawEvent { t: t0 + f * (t1 - t0), pix: pix as u32, p: u8::from(up) });
+                rf = target;
             }
+            reference[pix] = rf as f32;
         }
     }
 }

@@ -56,6 +56,8 @@ pub struct Simulator {
     chunk: u64,
     t0: i64,
     thresholds: Vec<f32>,
+    /// Log-intensity level of each pixel's last body event (NaN: not yet seen).
+    body_reference: Vec<f32>,
     hot: Vec<u32>,
     hot_rate_hz: f64,
     flicker: Flicker,
@@ -144,6 +146,7 @@ impl Simulator {
             ba_rate_hz: p.background_rate_hz * light,
             truth_interval_us: p.truth_interval_us,
             next_truth_us: 0,
+            body_reference: vec![f32::NAN; n_pix],
             thresholds,
             scene,
         }
@@ -260,7 +263,7 @@ impl Simulator {
             }
             self.next_truth_us += self.truth_interval_us;
         }
-        body_events(&self.scene, &self.thresholds, f0, f1, &mut self.raw);
+        body_events(&self.scene, &self.thresholds, &mut self.body_reference, f0, f1, &mut self.raw);
         background(&mut rng, self.scene.width, self.scene.height, self.ba_rate_hz, f0, f1, &mut self.raw);
         hot_pixels(&mut rng, &self.hot, self.hot_rate_hz, f0, f1, &mut self.raw);
         self.flicker.events(f0, f1, &mut self.raw);

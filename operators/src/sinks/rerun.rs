@@ -1,11 +1,16 @@
 //! `sink.rerun`: the only module that knows Rerun. Saves `logs/<name>.rrd` on the
 //! `sensor_time` timeline (seconds of sensor time): per window of `frame_us`, an image of the
 //! accumulated events (ON blue, OFF red on black; a pixel takes the colour of its last event)
-//! at `camera/events`, and the window's event count at `camera/event_count`.
+//! at `camera/events`, and the window's event count at `camera/event_count`. With `truth`
+//! connected (a simulator), the ground-truth rotor outlines and blades at the frame's end
+//! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
+//! at `truth/propeller_<k>/rpm`.
+
+use std::collections::BTreeMap;
 
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
-    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    BuildContext, Message, OpError, PropellerTruth, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
     Role, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
@@ -15,7 +20,10 @@ pub const SPEC: OpSpec = OpSpec {
     role: Role::Sink,
     doc: "Logs event frames (ON/OFF coloured, one per `frame_us` of sensor time) and per-frame event counts to \
           logs/<name>.rrd, viewable offline with `rerun logs/<name>.rrd` or `eventpro view RUN`.",
-    inputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "events to draw" }],
+    inputs: &[
+        PortSpec::new("events", PortType::EventPacket, "events to draw"),
+        PortSpec::optional("truth", PortType::PropellerTruth, "ground truth to overlay"),
+    ],
     outputs: &[],
     params_schema: params_schema::<RerunSinkParams>,
     prepare: prepare::<RerunSink>,
@@ -70,6 +78,8 @@ pub struct RerunSink {
     image: Vec<u8>,
     window_start: Option<i64>,
     count: u64,
+    /// Latest truth per propeller.
+    truth: BTreeMap<u32, PropellerTruth>,
 }
 
 fn rerun_err(e: impl std::fmt::Display) -> OpError {
@@ -97,6 +107,7 @@ impl OperatorFactory for RerunSink {
             image: Vec::new(),
             window_start: None,
             count: 0,
+            truth: BTreeMap::new(),
         }))
     }
 }
@@ -111,14 +122,39 @@ impl RerunSink {
             self.frames += 1;
         }
         self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
+        if !self.truth.is_empty() {
+            let strips: Vec<Vec<[f32; 2]>> = self.truth.values().flat_map(outline).collect();
+            let lines = rerun::LineStrips2D::new(strips).with_colors([rerun::Color::from_rgb(80, 255, 120)]);
+            self.rec.log("camera/truth", &lines).map_err(rerun_err)?;
+        }
         self.image.fill(0);
         self.count = 0;
         Ok(())
     }
 }
 
+/// A rotor's disc outline (ellipse) and one line per blade, in pixels.
+fn outline(t: &PropellerTruth) -> Vec<Vec<[f32; 2]>> {
+    let at = |angle: f64, r: f64| [(t.cx + r * angle.cos() * t.radius_px) as f32, (t.cy + r * angle.sin() * t.radius_minor_px) as f32];
+    let mut strips = vec![(0..=64).map(|i| at(std::f64::consts::TAU * i as f64 / 64.0, 1.0)).collect()];
+    for k in 0..t.blades {
+        let a = t.phase_rad + std::f64::consts::TAU * k as f64 / t.blades as f64;
+        strips.push(vec![at(a, 0.1), at(a, 1.0)]);
+    }
+    strips
+}
+
 impl Operator for RerunSink {
-    fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        if let Some(t) = msg.truth() {
+            for s in &t.samples {
+                self.rec.set_duration_secs("sensor_time", s.t_us as f64 * 1e-6);
+                self.rec.log(format!("truth/propeller_{}/rpm", s.propeller), &rerun::Scalars::single(s.rpm)).map_err(rerun_err)?;
+                self.truth.insert(s.propeller, s.clone());
+            }
+            return Ok(());
+        }
+        let _ = port;
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
             self.sensor = Some(m.sensor);

@@ -13,7 +13,7 @@ pub const SPEC: OpSpec = OpSpec {
     role: Role::Sink,
     doc: "Writes the rows it receives as a polars table, tables/<name>.parquet and tables/<name>.csv, atomically \
           (temporary file + rename), with a leading `trial` column.",
-    inputs: &[PortSpec { name: "rows", ty: PortType::Rows, doc: "rows to write" }],
+    inputs: &[PortSpec::new("rows", PortType::Rows, "rows to write")],
     outputs: &[],
     params_schema: params_schema::<TableSinkParams>,
     prepare: prepare::<TableSink>,
@@ -72,8 +72,8 @@ impl OperatorFactory for TableSink {
 
 impl Operator for TableSink {
     fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
-        if let Some(rows) = msg.rows() {
-            self.table.append(&rows.table)?;
+        if let Some(rows) = msg.to_table() {
+            self.table.append(&rows)?;
         }
         Ok(())
     }

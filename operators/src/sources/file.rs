@@ -18,7 +18,7 @@ pub const SPEC: OpSpec = OpSpec {
     doc: "Reads an event recording (EVT 2.0, EVT 3.0, DAT, AEDAT 4, CSV t,x,y,p) and streams it in time order as packets of \
           at most `packet_events` events. Truncated or corrupt input stops the run with the file and byte offset.",
     inputs: &[],
-    outputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "the recording's events" }],
+    outputs: &[PortSpec::new("events", PortType::EventPacket, "the recording's events")],
     params_schema: params_schema::<FileSourceParams>,
     prepare: prepare::<FileSource>,
 };

@@ -1,2 +1,3 @@
 //! Sources: where events enter a graph.
 pub mod file;
+pub mod sim;

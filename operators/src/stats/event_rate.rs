@@ -15,8 +15,8 @@ pub const SPEC: OpSpec = OpSpec {
     role: Role::Transform,
     doc: "Counts events, ON and OFF events per window of `window_us` sensor time. Rows: t_start_us, t_end_us (µs), events, \
           on_events, off_events (counts), rate_ev_per_s (events/s).",
-    inputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "events to count" }],
-    outputs: &[PortSpec { name: "rows", ty: PortType::Rows, doc: "one row per window" }],
+    inputs: &[PortSpec::new("events", PortType::EventPacket, "events to count")],
+    outputs: &[PortSpec::new("rows", PortType::Rows, "one row per window")],
     params_schema: params_schema::<EventRateParams>,
     prepare: prepare::<EventRate>,
 };

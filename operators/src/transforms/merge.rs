@@ -17,10 +17,10 @@ pub const SPEC: OpSpec = OpSpec {
     role: Role::Transform,
     doc: "Merges inputs `a` and `b` into one time-ordered event stream (ties: `a` first).",
     inputs: &[
-        PortSpec { name: "a", ty: PortType::EventPacket, doc: "first stream" },
-        PortSpec { name: "b", ty: PortType::EventPacket, doc: "second stream" },
+        PortSpec::new("a", PortType::EventPacket, "first stream"),
+        PortSpec::new("b", PortType::EventPacket, "second stream"),
     ],
-    outputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "merged stream" }],
+    outputs: &[PortSpec::new("events", PortType::EventPacket, "merged stream")],
     params_schema: params_schema::<MergeParams>,
     prepare: prepare::<Merge>,
 };

@@ -15,8 +15,8 @@ pub const SPEC: OpSpec = OpSpec {
     name: "filter.roi",
     role: Role::Transform,
     doc: "Keeps events with x0 <= x < x0 + width, y0 <= y < y0 + height and, when given, t_start_us <= t < t_end_us.",
-    inputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "events to filter" }],
-    outputs: &[PortSpec { name: "events", ty: PortType::EventPacket, doc: "events inside the region" }],
+    inputs: &[PortSpec::new("events", PortType::EventPacket, "events to filter")],
+    outputs: &[PortSpec::new("events", PortType::EventPacket, "events inside the region")],
     params_schema: params_schema::<RoiParams>,
     prepare: prepare::<Roi>,
 };
