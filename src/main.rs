@@ -87,7 +87,9 @@ enum Command {
         sensor: Option<String>,
     },
     /// Simulate propellers into an EVT 3.0 recording plus a ground-truth table.
-    #[command(after_help = "Examples:\n  eventpro sim --out rec.raw\n  eventpro sim --scene drone --rpm 4000 --duration 0.5 --seed 3 --out drone.raw\n  eventpro sim my_scene.yaml --blades 3 --out rec.raw   # scene file: sim.propeller params\n  eventpro inspect rec.raw")]
+    #[command(
+        after_help = "Examples:\n  eventpro sim --out rec.raw\n  eventpro sim --scene drone --rpm 4000 --duration 0.5 --seed 3 --out drone.raw\n  eventpro sim my_scene.yaml --blades 3 --out rec.raw   # scene file: sim.propeller params\n  eventpro inspect rec.raw"
+    )]
     Sim {
         /// A YAML file of `sim.propeller` params; flags override it.
         scene_file: Option<PathBuf>,

@@ -98,16 +98,7 @@ pub fn rain_rate(rain: Rain) -> f64 {
 
 /// Starts new streaks in `[t0, t1)` and emits the events of all live ones: each pixel row a
 /// drop enters fires ON, and OFF when its tail leaves.
-pub fn rain(
-    rng: &mut impl Rng,
-    streaks: &mut Vec<Streak>,
-    rate: f64,
-    width: u32,
-    height: u32,
-    t0: f64,
-    t1: f64,
-    out: &mut Vec<RawEvent>,
-) {
+pub fn rain(rng: &mut impl Rng, streaks: &mut Vec<Streak>, rate: f64, width: u32, height: u32, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
     for _ in 0..poisson(rng, rate * (t1 - t0) * 1e-6) {
         let t_start = rng.gen_range(t0..t1);
         streaks.push(Streak {

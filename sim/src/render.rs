@@ -213,7 +213,6 @@ impl RotorRender {
     }
 }
 
-
 /// One edge of one pixel: the phase (mod the blade period) at which its sweep starts, and
 /// what its events need — stored together so the chunk loop streams through memory.
 #[derive(Clone, Debug)]

@@ -108,11 +108,7 @@ fn on_off_follow_the_contrast_sign() {
             });
             let (ev, truth, sim) = run(&p, 1);
             let sides = edge_sides(&ev, &truth, &sim, p.rpm);
-            let wrong = sides
-                .iter()
-                .zip(&ev.p)
-                .filter(|(s, pol)| (**s == 1) != (**pol == leading_polarity))
-                .count();
+            let wrong = sides.iter().zip(&ev.p).filter(|(s, pol)| (**s == 1) != (**pol == leading_polarity)).count();
             assert_eq!(wrong, 0, "contrast {contrast}, direction {direction}: {wrong} of {} events with the wrong polarity", ev.len());
             let on = ev.on_count() as f64 / ev.len() as f64;
             assert!((on - 0.5).abs() < 0.02, "{on}");

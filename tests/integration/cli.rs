@@ -105,3 +105,44 @@ fn readme_lists_every_operator() {
         assert!(readme.contains(&format!("| `{name}` |")), "README's operator table lacks `{name}`");
     }
 }
+
+#[test]
+fn sim_writes_a_recording_and_its_truth() {
+    let dir = temp_dir("sim-cli");
+    let rec = dir.join("drone.raw");
+    let o = eventpro(&[
+        "sim",
+        "--scene",
+        "drone",
+        "--rpm",
+        "4000",
+        "--blades",
+        "3",
+        "--duration",
+        "0.05",
+        "--seed",
+        "3",
+        "--out",
+        &rec.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let truth = std::fs::read_to_string(dir.join("drone.truth.csv")).expect("truth csv");
+    let lines: Vec<&str> = truth.lines().collect();
+    assert_eq!(lines[0], "propeller,t_us,rpm,phase_rad,cx,cy,radius_px,radius_minor_px,blades,direction");
+    assert_eq!(lines.len(), 1 + 50 * 6, "6 propellers every ms for 50 ms");
+    assert!(lines[1].starts_with("0,0,4000") && lines[1].contains(",3,"), "{}", lines[1]);
+    assert!(dir.join("drone.truth.parquet").is_file());
+    let o = eventpro(&["inspect", &rec.display().to_string()]);
+    let t = text(&o);
+    assert!(t.contains("evt3") && t.contains("1280x720"), "{t}");
+    // A scene file with flags on top; a bad value is named.
+    let scene = dir.join("scene.yaml");
+    std::fs::write(&scene, "scene: drone\npropellers: 4\nview_angle_deg: 30\n").expect("scene");
+    let o = eventpro(&["sim", &scene.display().to_string(), "--duration", "0.02", "--out", &dir.join("quad.raw").display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(dir.join("quad.truth.csv")).expect("csv").lines().count(), 1 + 20 * 4);
+    std::fs::write(&scene, "scene: drone\npropellers: 5\nblade: 2\n").expect("scene");
+    let o = eventpro(&["sim", &scene.display().to_string(), "--out", &dir.join("bad.raw").display().to_string()]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("scene.yaml:3:1") && text(&o).contains("unknown field `blade`"), "{}", text(&o));
+}

@@ -50,18 +50,59 @@ fn metric(run: &Path, node: &str, name: &str) -> u64 {
 }
 
 #[test]
-fn quickstart_writes_event_rate_table_and_verified_rrd() {
-    let Some(data) = shared_data() else {
-        println!("SKIP: ../shared/data absent; the quickstart reads its spinner recording");
-        return;
-    };
+fn quickstart_runs_on_the_simulator_without_data() {
     let out = temp_dir("quickstart");
-    let path = data.join("prophesee/spinner_gen3_evt2.raw");
-    let runs = run_graph(&repo().join("experiments/quickstart.yaml"), &[set("cam.path", &path.display().to_string())], &out);
-    assert_eq!(runs.len(), 1);
+    let runs = run_graph(&repo().join("experiments/quickstart.yaml"), &[], &out);
     let (dir, complete) = &runs[0];
     assert!(complete);
     assert_eq!(dir, &out.join("quickstart/default"));
+    for f in ["tables/event_rate.parquet", "tables/truth.parquet", "tables/truth.csv", "tables/metrics.parquet", "logs/quickstart.rrd"] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    // 0.2 s of truth at 1 ms, one propeller at 3000 RPM.
+    let truth = read_parquet(&dir.join("tables/truth.parquet")).expect("truth");
+    assert_eq!(truth.height(), 200);
+    let events = column_sum(&dir.join("tables/event_rate.csv"), "events");
+    assert_eq!(metric(dir, "rate", "items_in"), events);
+    assert!(events > 1_000_000, "{events} events in 0.2 s");
+    let prov: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("provenance.json")).expect("prov")).expect("json");
+    assert_eq!(prov["data_sources"][0]["op"], "sim.propeller");
+    assert_eq!(prov["data_sources"][0]["params"]["rpm"], 3000.0);
+    verify_rrd(&dir.join("logs/quickstart.rrd"));
+}
+
+#[test]
+fn simulated_runs_are_deterministic_and_seeded() {
+    let graph = repo().join("experiments/quickstart.yaml");
+    let short = [set("cam.duration_s", "0.03"), set("viz.max_frames", "1")];
+    let a = run_graph(&graph, &short, &temp_dir("sim-a"));
+    let mut other = short.to_vec();
+    other.extend([set("cam.packet_events", "1000"), set("queue", "1")]);
+    let b = run_graph(&graph, &other, &temp_dir("sim-b"));
+    for t in ["event_rate", "truth"] {
+        let (pa, pb) = (a[0].0.join(format!("tables/{t}.parquet")), b[0].0.join(format!("tables/{t}.parquet")));
+        assert_eq!(std::fs::read(&pa).expect("a"), std::fs::read(&pb).expect("b"), "{t} differs with packet size / queue");
+    }
+    let mut seeded = short.to_vec();
+    seeded.push(set("seed", "2"));
+    let c = run_graph(&graph, &seeded, &temp_dir("sim-c"));
+    let (ra, rc) = (read_lines(&a[0].0.join("tables/event_rate.csv")), read_lines(&c[0].0.join("tables/event_rate.csv")));
+    assert_ne!(ra, rc, "another seed gives other noise");
+}
+
+#[test]
+fn spinner_recording_writes_event_rate_table_and_verified_rrd() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: ../shared/data absent; the spinner example reads a real recording");
+        return;
+    };
+    let out = temp_dir("spinner");
+    let path = data.join("prophesee/spinner_gen3_evt2.raw");
+    let runs = run_graph(&repo().join("experiments/examples/spinner.yaml"), &[set("cam.path", &path.display().to_string())], &out);
+    assert_eq!(runs.len(), 1);
+    let (dir, complete) = &runs[0];
+    assert!(complete);
+    assert_eq!(dir, &out.join("spinner/default"));
     for f in [
         "graph.resolved.yaml",
         "provenance.json",
@@ -69,7 +110,7 @@ fn quickstart_writes_event_rate_table_and_verified_rrd() {
         "tables/event_rate.csv",
         "tables/metrics.parquet",
         "tables/metrics.csv",
-        "logs/quickstart.rrd",
+        "logs/spinner.rrd",
     ] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
@@ -91,7 +132,7 @@ fn quickstart_writes_event_rate_table_and_verified_rrd() {
     assert_eq!(metric(dir, "rate", "items_in"), 539_481);
     assert_eq!(metric(dir, "viz", "items_in"), 539_481);
     assert_eq!(metric(dir, "rates", "items_in"), df.height() as u64);
-    verify_rrd(&dir.join("logs/quickstart.rrd"));
+    verify_rrd(&dir.join("logs/spinner.rrd"));
 }
 
 fn table_without_timing(path: &Path) -> Vec<String> {

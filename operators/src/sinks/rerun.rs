@@ -10,8 +10,8 @@ use std::collections::BTreeMap;
 
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
-    BuildContext, Message, OpError, PropellerTruth, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, check_range, checked, params_schema, prepare,
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    PropellerTruth, Role, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 

@@ -16,10 +16,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "events.merge",
     role: Role::Transform,
     doc: "Merges inputs `a` and `b` into one time-ordered event stream (ties: `a` first).",
-    inputs: &[
-        PortSpec::new("a", PortType::EventPacket, "first stream"),
-        PortSpec::new("b", PortType::EventPacket, "second stream"),
-    ],
+    inputs: &[PortSpec::new("a", PortType::EventPacket, "first stream"), PortSpec::new("b", PortType::EventPacket, "second stream")],
     outputs: &[PortSpec::new("events", PortType::EventPacket, "merged stream")],
     params_schema: params_schema::<MergeParams>,
     prepare: prepare::<Merge>,
