@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use eventpro_events::{EventPacket, Evt3Writer, SensorSize, open};
 
-fn decode_rate(path: &PathBuf, repeats: usize) -> (usize, f64) {
+fn decode_rate(path: &std::path::Path, repeats: usize) -> (usize, f64) {
     let mut best = f64::INFINITY;
     let mut n = 0;
     for _ in 0..repeats {

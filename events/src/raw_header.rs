@@ -59,10 +59,10 @@ impl PercentHeader {
     pub fn sensor_size(&self) -> Option<SensorSize> {
         if let Some(g) = self.get("geometry") {
             let mut it = g.split(['x', ',', ' ']).filter(|s| !s.is_empty());
-            if let (Some(w), Some(h)) = (it.next(), it.next()) {
-                if let (Ok(width), Ok(height)) = (w.parse(), h.parse()) {
-                    return Some(SensorSize { width, height });
-                }
+            if let (Some(w), Some(h)) = (it.next(), it.next())
+                && let (Ok(width), Ok(height)) = (w.parse(), h.parse())
+            {
+                return Some(SensorSize { width, height });
             }
         }
         if let Some(f) = self.get("format") {
@@ -79,10 +79,10 @@ impl PercentHeader {
                 return Some(SensorSize { width, height });
             }
         }
-        if let (Some(w), Some(h)) = (self.get("width"), self.get("height")) {
-            if let (Ok(width), Ok(height)) = (w.parse(), h.parse()) {
-                return Some(SensorSize { width, height });
-            }
+        if let (Some(w), Some(h)) = (self.get("width"), self.get("height"))
+            && let (Ok(width), Ok(height)) = (w.parse(), h.parse())
+        {
+            return Some(SensorSize { width, height });
         }
         let names = [self.get("plugin_name"), self.get("sensor_generation"), self.get("integrator_name")];
         names.into_iter().flatten().find_map(sensor_from_generation)

@@ -179,10 +179,10 @@ impl WordFile {
 /// Rejects an event outside the sensor, which only a corrupt file produces.
 #[inline]
 pub(crate) fn check_bounds(sensor: Option<SensorSize>, x: u32, y: u32, path: &Path, offset: u64) -> Result<(), ReadError> {
-    if let Some(s) = sensor {
-        if x >= s.width || y >= s.height {
-            return Err(ReadError::new(path, offset, ReadErrorKind::Corrupt(format!("event at x={x}, y={y} lies outside the {s} sensor"))));
-        }
+    if let Some(s) = sensor
+        && (x >= s.width || y >= s.height)
+    {
+        return Err(ReadError::new(path, offset, ReadErrorKind::Corrupt(format!("event at x={x}, y={y} lies outside the {s} sensor"))));
     }
     Ok(())
 }

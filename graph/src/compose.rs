@@ -148,19 +148,18 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
 fn merge_graph(base: &mut Yaml, child: &Yaml) {
     let Some(entries) = child.as_map() else { return };
     for (key, value) in entries {
-        if key.name == "nodes" {
-            if let (Some(base_nodes), Some(child_nodes)) = (base.get_mut("nodes"), value.as_seq()) {
-                if let YamlKind::Seq(list) = &mut base_nodes.kind {
-                    for node in child_nodes {
-                        let id = node.get("id").and_then(Yaml::as_str);
-                        match list.iter_mut().find(|n| id.is_some() && n.get("id").and_then(Yaml::as_str) == id) {
-                            Some(existing) => existing.merge_from(node),
-                            None => list.push(node.clone()),
-                        }
-                    }
-                    continue;
+        if key.name == "nodes"
+            && let (Some(base_nodes), Some(child_nodes)) = (base.get_mut("nodes"), value.as_seq())
+            && let YamlKind::Seq(list) = &mut base_nodes.kind
+        {
+            for node in child_nodes {
+                let id = node.get("id").and_then(Yaml::as_str);
+                match list.iter_mut().find(|n| id.is_some() && n.get("id").and_then(Yaml::as_str) == id) {
+                    Some(existing) => existing.merge_from(node),
+                    None => list.push(node.clone()),
                 }
             }
+            continue;
         }
         base.insert(key.clone(), value.clone());
     }

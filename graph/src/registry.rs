@@ -135,10 +135,13 @@ impl ParamProblem {
     }
 }
 
+/// Builds an operator from its checked params, once.
+pub type BuildFn = Box<dyn FnOnce(&BuildContext) -> Result<Box<dyn Operator>, OpError> + Send>;
+
 /// Checked params ready to build an operator, with their resolved (defaults filled) values.
 pub struct Prepared {
     pub resolved: serde_json::Value,
-    pub build: Box<dyn FnOnce(&BuildContext) -> Result<Box<dyn Operator>, OpError> + Send>,
+    pub build: BuildFn,
 }
 
 /// What an operator gets at construction: who it is, its seed, and (sinks only) where to write.

@@ -298,13 +298,13 @@ fn run_source(
             let end = t0.unwrap_or(0) + limit;
             msgs.retain(|(_, msg)| matches!(msg, Message::Events(_)) || msg.time_key() <= end);
         }
-        if pace == Pace::Realtime {
-            if let (Some(start), Some(key)) = (t0, msgs.iter().map(|(_, m)| m.time_key()).max()) {
-                let due = wall0 + Duration::from_micros((key - start).max(0) as u64);
-                let now = Instant::now();
-                if due > now {
-                    std::thread::sleep(due - now);
-                }
+        if pace == Pace::Realtime
+            && let (Some(start), Some(key)) = (t0, msgs.iter().map(|(_, m)| m.time_key()).max())
+        {
+            let due = wall0 + Duration::from_micros((key - start).max(0) as u64);
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
             }
         }
         send_all(&mut io.outputs, msgs, m);

@@ -201,20 +201,19 @@ pub fn validate(spec: GraphSpec, registry: &'static Registry) -> Result<Plan, Di
     }
     // Outputs that go nowhere make a transform dead weight.
     for (i, n) in spec.nodes.iter().enumerate() {
-        if let Some(op) = ops[i] {
-            if op.role == Role::Transform
-                && !edges.iter().any(|e| e.from == i)
-                && d.0.iter().all(|x| x.node.as_ref().is_none_or(|(id, _)| id != &n.id))
-            {
-                let outs: Vec<&str> = op.outputs.iter().map(|p| p.name).collect();
-                d.push(
-                    Diagnostic::new(
-                        &n.span,
-                        format!("no output of this node is connected (outputs: {}): connect it or remove it", outs.join(", ")),
-                    )
-                    .node(&n.id, Some(op.name)),
-                );
-            }
+        if let Some(op) = ops[i]
+            && op.role == Role::Transform
+            && !edges.iter().any(|e| e.from == i)
+            && d.0.iter().all(|x| x.node.as_ref().is_none_or(|(id, _)| id != &n.id))
+        {
+            let outs: Vec<&str> = op.outputs.iter().map(|p| p.name).collect();
+            d.push(
+                Diagnostic::new(
+                    &n.span,
+                    format!("no output of this node is connected (outputs: {}): connect it or remove it", outs.join(", ")),
+                )
+                .node(&n.id, Some(op.name)),
+            );
         }
     }
     if !spec.nodes.is_empty() && ops.iter().flatten().all(|op| op.role != Role::Sink) && ops.iter().all(Option::is_some) {

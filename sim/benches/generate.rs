@@ -10,7 +10,8 @@ use eventpro_sim::{SceneKind, SimParams, Simulator};
 fn main() {
     println!("| scene | events | scene rate (M ev/s of sensor time) | generated (M ev/s, one core) |");
     println!("|---|---:|---:|---:|");
-    let cases: [(&str, fn(&mut SimParams)); 4] = [
+    type Case = (&'static str, fn(&mut SimParams));
+    let cases: [Case; 4] = [
         ("indoor_testbed 3000 RPM", |p| p.scene = SceneKind::IndoorTestbed),
         ("drone 6x, 20 m, 3000 RPM", |p| p.scene = SceneKind::Drone),
         ("drone 6x, 10 m, 3000 RPM", |p| {

@@ -326,7 +326,7 @@ impl SimParams {
         if indoor && propellers != 1 {
             pr.push(Problem { field: "propellers".into(), message: format!("{propellers}: the indoor testbed has exactly 1 propeller") });
         }
-        if !indoor && !(propellers == 4 || propellers == 6) {
+        if !indoor && !matches!(propellers, 4 | 6) {
             pr.push(Problem { field: "propellers".into(), message: format!("{propellers}: a drone has 4 or 6 propellers") });
         }
         let radius_m = p.radius_m.unwrap_or(if indoor { 0.0635 } else { 0.19 });

@@ -96,44 +96,60 @@ pub fn rain_rate(rain: Rain) -> f64 {
     }
 }
 
-/// Starts new streaks in `[t0, t1)` and emits the events of all live ones: each pixel row a
-/// drop enters fires ON, and OFF when its tail leaves.
-pub fn rain(rng: &mut impl Rng, streaks: &mut Vec<Streak>, rate: f64, width: u32, height: u32, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
-    for _ in 0..poisson(rng, rate * (t1 - t0) * 1e-6) {
-        let t_start = rng.gen_range(t0..t1);
-        streaks.push(Streak {
-            x: rng.gen_range(0.0..width as f64),
-            y0: rng.gen_range(-40.0..height as f64),
-            vy: rng.gen_range(0.005..0.03),
-            t_start,
-            t_end: t_start + rng.gen_range(5_000.0..20_000.0),
-            width: rng.gen_range(1..=3),
-            length: rng.gen_range(3.0..12.0),
-        });
+/// Rain streaks alive over the view.
+pub struct RainField {
+    pub rate_per_s: f64,
+    pub width: u32,
+    pub height: u32,
+    streaks: Vec<Streak>,
+}
+
+impl RainField {
+    pub fn new(rain: Rain, width: u32, height: u32) -> RainField {
+        RainField { rate_per_s: rain_rate(rain), width, height, streaks: Vec::new() }
     }
-    for s in streaks.iter() {
-        let (a, b) = (t0.max(s.t_start), t1.min(s.t_end + s.length / s.vy));
-        if a >= b {
-            continue;
+
+    /// Starts new streaks in `[t0, t1)` and emits the events of all live ones: each pixel row
+    /// a drop enters fires ON, and OFF when its tail leaves.
+    pub fn events(&mut self, rng: &mut impl Rng, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+        let (width, height) = (self.width, self.height);
+        let streaks = &mut self.streaks;
+        for _ in 0..poisson(rng, self.rate_per_s * (t1 - t0) * 1e-6) {
+            let t_start = rng.gen_range(t0..t1);
+            streaks.push(Streak {
+                x: rng.gen_range(0.0..width as f64),
+                y0: rng.gen_range(-40.0..height as f64),
+                vy: rng.gen_range(0.005..0.03),
+                t_start,
+                t_end: t_start + rng.gen_range(5_000.0..20_000.0),
+                width: rng.gen_range(1..=3),
+                length: rng.gen_range(3.0..12.0),
+            });
         }
-        // Rows whose entry (ON) or exit (OFF) time falls in [a, b).
-        for (delay, p) in [(0.0, 1u8), (s.length / s.vy, 0u8)] {
-            let row_lo = (s.y0 + s.vy * (a - delay - s.t_start)).ceil().max(0.0);
-            let row_hi = (s.y0 + s.vy * (b - delay - s.t_start).min(s.t_end - s.t_start)).min(height as f64 - 1.0);
-            let mut row = row_lo;
-            while row <= row_hi {
-                let t = s.t_start + (row - s.y0) / s.vy + delay;
-                if t >= a && t < b {
-                    for dx in 0..s.width {
-                        let x = s.x as u32 + dx;
-                        if x < width {
-                            out.push(RawEvent { t, pix: row as u32 * width + x, p });
+        for s in streaks.iter() {
+            let (a, b) = (t0.max(s.t_start), t1.min(s.t_end + s.length / s.vy));
+            if a >= b {
+                continue;
+            }
+            // Rows whose entry (ON) or exit (OFF) time falls in [a, b).
+            for (delay, p) in [(0.0, 1u8), (s.length / s.vy, 0u8)] {
+                let row_lo = (s.y0 + s.vy * (a - delay - s.t_start)).ceil().max(0.0);
+                let row_hi = (s.y0 + s.vy * (b - delay - s.t_start).min(s.t_end - s.t_start)).min(height as f64 - 1.0);
+                let mut row = row_lo;
+                while row <= row_hi {
+                    let t = s.t_start + (row - s.y0) / s.vy + delay;
+                    if t >= a && t < b {
+                        for dx in 0..s.width {
+                            let x = s.x as u32 + dx;
+                            if x < width {
+                                out.push(RawEvent { t, pix: row as u32 * width + x, p });
+                            }
                         }
                     }
+                    row += 1.0;
                 }
-                row += 1.0;
             }
         }
+        streaks.retain(|s| s.t_end + s.length / s.vy >= t1);
     }
-    streaks.retain(|s| s.t_end + s.length / s.vy >= t1);
 }

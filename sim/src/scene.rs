@@ -73,7 +73,7 @@ impl Scene {
             let speed = Speed::new(&p.profile, rpm_of(k), r.series.as_ref().and_then(|s| s.get(k)));
             rotors.push(Rotor { index: k as u32, centre, direction, speed, phase0: rng.r#gen::<f64>() * std::f64::consts::TAU });
         }
-        let body = (p.scene == SceneKind::Drone && p.body_radius_m > 0.0).then(|| Body {
+        let body = (p.scene == SceneKind::Drone && p.body_radius_m > 0.0).then_some(Body {
             centre: mid,
             axes: [p.body_radius_m * scale, p.body_radius_m * scale * cos_tilt],
             contrast: p.body_contrast,

@@ -14,7 +14,7 @@ use rand_pcg::Pcg64Mcg;
 use eventpro_events::{EventPacket, SensorSize};
 
 use crate::config::Resolved;
-use crate::noise::{Flicker, Streak, background, hot_pixels, rain, rain_rate};
+use crate::noise::{Flicker, RainField, background, hot_pixels};
 use crate::profile::{ChunkMotion, ChunkPhase};
 use crate::render::{MAX_SHIFT_US, RawEvent, RotorRender, body_events};
 use crate::scene::Scene;
@@ -61,8 +61,7 @@ pub struct Simulator {
     hot: Vec<u32>,
     hot_rate_hz: f64,
     flicker: Flicker,
-    rain_rate: f64,
-    streaks: Vec<Streak>,
+    rain: RainField,
     renders: Vec<RotorRender>,
     phases: Vec<Option<ChunkPhase>>,
     raw: Vec<RawEvent>,
@@ -131,8 +130,7 @@ impl Simulator {
             hot,
             hot_rate_hz: p.hot_pixel_rate_hz,
             flicker: Flicker { freq_hz: p.flicker_hz, amplitude: p.flicker_amplitude, pixels: flicker_pixels },
-            rain_rate: rain_rate(p.rain),
-            streaks: Vec::new(),
+            rain: RainField::new(p.rain, p.camera.width, p.camera.height),
             phases: vec![None; scene.rotors.len()],
             renders,
             raw: Vec::new(),
@@ -267,7 +265,7 @@ impl Simulator {
         background(&mut rng, self.scene.width, self.scene.height, self.ba_rate_hz, f0, f1, &mut self.raw);
         hot_pixels(&mut rng, &self.hot, self.hot_rate_hz, f0, f1, &mut self.raw);
         self.flicker.events(f0, f1, &mut self.raw);
-        rain(&mut rng, &mut self.streaks, self.rain_rate, self.scene.width, self.scene.height, f0, f1, &mut self.raw);
+        self.rain.events(&mut rng, f0, f1, &mut self.raw);
 
         let (lat, sigma) = (self.latency_us, self.jitter_us);
         let lo = -lat.min(6.0 * sigma);

@@ -27,10 +27,10 @@ fn param_lines(schema: &Value) -> Vec<String> {
 
 pub fn ops(only: Option<&str>, json: bool) -> anyhow::Result<ExitCode> {
     let registry = eventpro_operators::registry();
-    if let Some(name) = only {
-        if registry.get(name).is_none() {
-            anyhow::bail!("unknown op `{name}` — known ops: {}", registry.names().join(", "));
-        }
+    if let Some(name) = only
+        && registry.get(name).is_none()
+    {
+        anyhow::bail!("unknown op `{name}` — known ops: {}", registry.names().join(", "));
     }
     let selected: Vec<_> = registry.ops.iter().filter(|o| only.is_none_or(|n| n == o.name)).collect();
     if json {

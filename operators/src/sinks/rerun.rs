@@ -60,10 +60,10 @@ impl Params for RerunSinkParams {
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
         check_range(&mut problems, "frame_us", self.frame_us, 100.0, 1e7);
-        if let Some(n) = &self.name {
-            if n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-                problems.push(ParamProblem::field("name", format!("`{n}`: expected letters, digits, `_` or `-`")));
-            }
+        if let Some(n) = &self.name
+            && (n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        {
+            problems.push(ParamProblem::field("name", format!("`{n}`: expected letters, digits, `_` or `-`")));
         }
         checked(problems, self)
     }
@@ -145,7 +145,7 @@ fn outline(t: &PropellerTruth) -> Vec<Vec<[f32; 2]>> {
 }
 
 impl Operator for RerunSink {
-    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+    fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         if let Some(t) = msg.truth() {
             for s in &t.samples {
                 self.rec.set_duration_secs("sensor_time", s.t_us as f64 * 1e-6);
@@ -154,7 +154,6 @@ impl Operator for RerunSink {
             }
             return Ok(());
         }
-        let _ = port;
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
             self.sensor = Some(m.sensor);

@@ -44,10 +44,10 @@ impl Params for RoiParams {
             problems
                 .push(ParamProblem::field("rect", format!("[{x0}, {y0}, {w}, {h}]: expected a non-empty rectangle within 65536x65536")));
         }
-        if let (Some(a), Some(b)) = (self.t_start_us, self.t_end_us) {
-            if b <= a {
-                problems.push(ParamProblem::field("t_end_us", format!("{b} must be after t_start_us {a}")));
-            }
+        if let (Some(a), Some(b)) = (self.t_start_us, self.t_end_us)
+            && b <= a
+        {
+            problems.push(ParamProblem::field("t_end_us", format!("{b} must be after t_start_us {a}")));
         }
         checked(problems, self)
     }
