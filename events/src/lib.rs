@@ -1,4 +1,5 @@
-//! Event packets (struct of arrays) and streaming readers/writers for event-camera files.
+//! Event packets (struct of arrays), propeller ground truth, and streaming readers/writers for
+//! event-camera files.
 //!
 //! Readers never panic on bad input and never stop silently: a truncated or corrupt file gives
 //! a [`ReadError`] naming the file and the byte offset where decoding failed.
@@ -17,6 +18,7 @@ mod format;
 mod packet;
 mod raw_header;
 mod reader;
+mod truth;
 
 pub use crate::csv::CsvWriter;
 pub use error::{ReadError, ReadErrorKind};
@@ -24,6 +26,7 @@ pub use evt3_writer::Evt3Writer;
 pub use format::Format;
 pub use packet::{EventPacket, SensorSize};
 pub use reader::{EventReader, StreamInfo, open, open_with, read_all};
+pub use truth::PropellerTruth;
 
 #[cfg(test)]
 mod manifest_tests;

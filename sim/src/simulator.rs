@@ -22,24 +22,8 @@ use crate::scene::Scene;
 /// Sensor time simulated per step, us.
 pub const CHUNK_US: i64 = 1000;
 
-/// Ground truth of one propeller at one time.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TruthSample {
-    pub propeller: u32,
-    pub t_us: i64,
-    pub rpm: f64,
-    /// Angle of blade 0 on the image, atan2 sense with rows down, in [0, 2 pi).
-    pub phase_rad: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// Semi-major axis of the rotor disc on the image, px.
-    pub radius_px: f64,
-    /// Semi-minor axis (the view angle foreshortens y), px.
-    pub radius_minor_px: f64,
-    pub blades: u32,
-    /// +1 when the image angle grows with time.
-    pub direction: i8,
-}
+/// The simulator's ground truth is the shared record type.
+pub type TruthSample = eventpro_events::PropellerTruth;
 
 /// A pending event packed for sorting: `t << 23 | pixel << 1 | polarity` (t < 2^40 us,
 /// pixels < 2^22), so one integer sort orders by (t, pixel, polarity).

@@ -56,37 +56,40 @@ pub fn convert(input: &Path, output: &Path, format: Option<&str>, sensor: Option
         None => reader.info().sensor,
     };
     let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let mut packet = EventPacket::default();
-    let mut n = 0u64;
-    match ext.as_str() {
+    let n = match ext.as_str() {
         "raw" | "evt3" => {
             let sensor =
                 sensor.ok_or_else(|| anyhow::anyhow!("{} has no sensor size in its header: pass --sensor WxH", input.display()))?;
             let mut w = Evt3Writer::create(output, sensor)?;
-            loop {
-                packet.clear();
-                if reader.read_into(&mut packet, 1 << 16)? == 0 {
-                    break;
-                }
-                n += packet.len() as u64;
-                w.write(&packet)?;
-            }
+            let n = copy_events(reader.as_mut(), |p| w.write(p))?;
             w.finish()?;
+            n
         }
         "csv" | "txt" => {
             let mut w = CsvWriter::create(output)?;
-            loop {
-                packet.clear();
-                if reader.read_into(&mut packet, 1 << 16)? == 0 {
-                    break;
-                }
-                n += packet.len() as u64;
-                w.write(&packet)?;
-            }
+            let n = copy_events(reader.as_mut(), |p| w.write(p))?;
             w.finish()?;
+            n
         }
         other => anyhow::bail!("{}: unknown output extension `{other}`: use .raw (EVT 3.0) or .csv", output.display()),
-    }
+    };
     println!("wrote {n} events to {}", output.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Streams every event of `reader` into `write`; returns the count.
+fn copy_events(
+    reader: &mut dyn eventpro_events::EventReader,
+    mut write: impl FnMut(&EventPacket) -> std::io::Result<()>,
+) -> anyhow::Result<u64> {
+    let mut packet = EventPacket::default();
+    let mut n = 0u64;
+    loop {
+        packet.clear();
+        if reader.read_into(&mut packet, 1 << 16)? == 0 {
+            return Ok(n);
+        }
+        n += packet.len() as u64;
+        write(&packet)?;
+    }
 }

@@ -67,8 +67,7 @@ pub fn sim(scene_file: Option<&Path>, o: &SimOverrides, out: &Path) -> anyhow::R
     }
     writer.finish()?;
     let wall = start.elapsed().as_secs_f64();
-    let samples = truth.iter().map(eventpro_operators::sources::sim::truth_sample).collect();
-    let table = TruthMsg { samples, t_us: 0 }.to_table();
+    let table = TruthMsg { samples: truth, t_us: 0 }.to_table();
     let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("rec");
     let dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let written = table.write(dir, &format!("{stem}.truth"), true, true)?;

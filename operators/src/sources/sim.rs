@@ -11,7 +11,7 @@ use eventpro_graph::{
     BuildContext, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
     PrepareContext, PropellerTruth, Role, TruthMsg, params_schema, prepare,
 };
-use eventpro_sim::{Resolved, SimParams, Simulator, TruthSample};
+use eventpro_sim::{Resolved, SimParams, Simulator};
 use serde::{Deserialize, Serialize};
 
 pub const SPEC: OpSpec = OpSpec {
@@ -49,7 +49,7 @@ pub struct SimSource {
     sim: Simulator,
     packet_events: usize,
     buffer: EventPacket,
-    truth: Vec<TruthSample>,
+    truth: Vec<PropellerTruth>,
 }
 
 impl OperatorFactory for SimSource {
@@ -58,21 +58,6 @@ impl OperatorFactory for SimSource {
     fn build(r: Resolved, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         let packet_events = r.p.packet_events as usize;
         Ok(Box::new(SimSource { sim: Simulator::new(r, ctx.seed), packet_events, buffer: EventPacket::default(), truth: Vec::new() }))
-    }
-}
-
-pub fn truth_sample(s: &TruthSample) -> PropellerTruth {
-    PropellerTruth {
-        propeller: s.propeller,
-        t_us: s.t_us,
-        rpm: s.rpm,
-        phase_rad: s.phase_rad,
-        cx: s.cx,
-        cy: s.cy,
-        radius_px: s.radius_px,
-        radius_minor_px: s.radius_minor_px,
-        blades: s.blades,
-        direction: s.direction,
     }
 }
 
@@ -93,7 +78,7 @@ impl Operator for SimSource {
         let sensor = self.sim.sensor();
         let more = self.sim.step(&mut self.buffer, &mut self.truth);
         if !self.truth.is_empty() {
-            let samples: Vec<PropellerTruth> = self.truth.drain(..).map(|s| truth_sample(&s)).collect();
+            let samples: Vec<PropellerTruth> = std::mem::take(&mut self.truth);
             let t_us = samples.last().map_or(0, |s| s.t_us);
             out.emit(1, Message::Truth(Arc::new(TruthMsg { samples, t_us })));
         }
