@@ -23,7 +23,12 @@ fn main() {
             p.rpm = 6000.0;
         }),
     ];
+    // `cargo bench -p eventpro-sim --bench generate -- drone` runs the matching cases only.
+    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
     for (name, f) in cases {
+        if !filter.is_empty() && !filter.iter().any(|x| name.contains(x.as_str())) {
+            continue;
+        }
         let mut p = SimParams::defaults().expect("defaults");
         p.duration_s = 1.0;
         f(&mut p);

@@ -7,7 +7,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Poisson};
 
 use crate::config::Rain;
-use crate::render::RawEvent;
+use crate::render::EventOut;
 
 /// Draws a Poisson count; zero for a non-positive mean.
 pub fn poisson(rng: &mut impl Rng, mean: f64) -> u64 {
@@ -18,20 +18,20 @@ pub fn poisson(rng: &mut impl Rng, mean: f64) -> u64 {
 }
 
 /// Uniform background activity over the whole sensor.
-pub fn background(rng: &mut impl Rng, width: u32, height: u32, rate_hz: f64, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+pub fn background(rng: &mut impl Rng, width: u32, height: u32, rate_hz: f64, t0: f64, t1: f64, out: &mut impl EventOut) {
     let n = poisson(rng, width as f64 * height as f64 * rate_hz * (t1 - t0) * 1e-6);
     for _ in 0..n {
         let pix = rng.gen_range(0..width * height);
-        out.push(RawEvent { t: rng.gen_range(t0..t1), pix, p: rng.r#gen::<bool>() as u8 });
+        out.push(rng.gen_range(t0..t1), pix, rng.r#gen::<bool>() as u8);
     }
 }
 
 /// Each hot pixel fires as a Poisson process of its own.
-pub fn hot_pixels(rng: &mut impl Rng, hot: &[u32], rate_hz: f64, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+pub fn hot_pixels(rng: &mut impl Rng, hot: &[u32], rate_hz: f64, t0: f64, t1: f64, out: &mut impl EventOut) {
     let mean = rate_hz * (t1 - t0) * 1e-6;
     for &pix in hot {
         for _ in 0..poisson(rng, mean) {
-            out.push(RawEvent { t: rng.gen_range(t0..t1), pix, p: rng.r#gen::<bool>() as u8 });
+            out.push(rng.gen_range(t0..t1), pix, rng.r#gen::<bool>() as u8);
         }
     }
 }
@@ -46,7 +46,7 @@ pub struct Flicker {
 }
 
 impl Flicker {
-    pub fn events(&self, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+    pub fn events(&self, t0: f64, t1: f64, out: &mut impl EventOut) {
         if self.freq_hz <= 0.0 || self.amplitude <= 0.0 {
             return;
         }
@@ -62,7 +62,7 @@ impl Flicker {
                         let first = ((t0 - phase / w) / period).ceil();
                         let mut t = first * period + phase / w;
                         while t < t1 {
-                            out.push(RawEvent { t, pix, p });
+                            out.push(t, pix, p);
                             t += period;
                         }
                     }
@@ -111,7 +111,7 @@ impl RainField {
 
     /// Starts new streaks in `[t0, t1)` and emits the events of all live ones: each pixel row
     /// a drop enters fires ON, and OFF when its tail leaves.
-    pub fn events(&mut self, rng: &mut impl Rng, t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+    pub fn events(&mut self, rng: &mut impl Rng, t0: f64, t1: f64, out: &mut impl EventOut) {
         let (width, height) = (self.width, self.height);
         let streaks = &mut self.streaks;
         for _ in 0..poisson(rng, self.rate_per_s * (t1 - t0) * 1e-6) {
@@ -142,7 +142,7 @@ impl RainField {
                         for dx in 0..s.width {
                             let x = s.x as u32 + dx;
                             if x < width {
-                                out.push(RawEvent { t, pix: row as u32 * width + x, p });
+                                out.push(t, row as u32 * width + x, p);
                             }
                         }
                     }

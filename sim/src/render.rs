@@ -15,12 +15,9 @@
 use crate::profile::{ChunkMotion, ChunkPhase, ceil, floor};
 use crate::scene::Scene;
 
-/// An event before sorting: time (us, fractional, before latency), pixel index, polarity.
-#[derive(Clone, Copy, Debug)]
-pub struct RawEvent {
-    pub t: f64,
-    pub pix: u32,
-    pub p: u8,
+/// Where generators put events: time (us, fractional, before latency), pixel index, polarity.
+pub trait EventOut {
+    fn push(&mut self, t: f64, pix: u32, p: u8);
 }
 
 /// A rotor pixel and what it needs per chunk.
@@ -150,7 +147,7 @@ impl RotorRender {
     }
 
     /// Appends the events whose (undisplaced) phase falls in the chunk.
-    pub fn events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, out: &mut Vec<RawEvent>) {
+    pub fn events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, out: &mut impl EventOut) {
         let (phi0, phi1) = (cp.start(), cp.end());
         if phi1 <= phi0 || self.edges.is_empty() {
             return;
@@ -182,7 +179,7 @@ impl RotorRender {
 
     /// Events of one pixel edge whose sweeps fall in the chunk.
     #[inline]
-    fn edge_events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, e: &Edge, out: &mut Vec<RawEvent>) {
+    fn edge_events(&self, scene: &Scene, rotor: usize, cp: &ChunkPhase, motion: &ChunkMotion, e: &Edge, out: &mut impl EventOut) {
         let (phi0, phi1) = (cp.start(), cp.end());
         let period = std::f64::consts::TAU / scene.blades as f64;
         // Sweeps [base + m P, base + m P + dphi] meeting [phi0, phi1).
@@ -206,7 +203,7 @@ impl RotorRender {
                     let dtheta = dir * (e.kx as f64 * (d[0] - self.built_at[0]) + e.ky as f64 * (d[1] - self.built_at[1]));
                     t += (dtheta / omega).clamp(-MAX_SHIFT_US, MAX_SHIFT_US);
                 }
-                out.push(RawEvent { t, pix: e.pix, p: e.polarity });
+                out.push(t, e.pix, e.polarity);
             }
             m += 1.0;
         }
@@ -241,7 +238,7 @@ pub const MAX_SHIFT_US: f64 = 200.0;
 /// pixel); it fires each time its log intensity has moved a threshold away from the level of
 /// its last event (`reference`, NaN until first seen), at the time (linear within the chunk)
 /// the level is crossed. Sub-pixel vibration thus fires only the pixels it changes enough.
-pub fn body_events(scene: &Scene, thresholds: &[f32], reference: &mut [f32], t0: f64, t1: f64, out: &mut Vec<RawEvent>) {
+pub fn body_events(scene: &Scene, thresholds: &[f32], reference: &mut [f32], t0: f64, t1: f64, out: &mut impl EventOut) {
     let Some(b) = &scene.body else { return };
     let d0 = scene.displacement(t0);
     let d1 = scene.displacement(t1);
@@ -266,10 +263,24 @@ pub fn body_events(scene: &Scene, thresholds: &[f32], reference: &mut [f32], t0:
         let cover = (0.5 - dist).clamp(0.0, 1.0);
         (1.0 + cover * k).ln()
     };
+    let moved = (cx1 - cx0).hypot(cy1 - cy0);
+    // Pixels farther than this from the boundary (in units of the ellipse) are fully inside
+    // or outside at both ends of the chunk; their level did not change.
+    let band = (1.0 + moved) / a.min(bb);
+    let (inner, outer) = ((1.0 - band).max(0.0).powi(2), (1.0 + band).powi(2));
+    let full = (1.0 + k).ln() as f32;
     for y in ylo..=yhi {
         for x in xlo..=xhi {
             let (fx, fy) = (x as f64, y as f64);
             let pix = (y * scene.width + x) as usize;
+            let rho2 = |cx: f64, cy: f64| ((fx - cx) / a).powi(2) + ((fy - cy) / bb).powi(2);
+            let (r0, r1) = (rho2(cx0, cy0), rho2(cx1, cy1));
+            if (r0 < inner && r1 < inner) || (r0 > outer && r1 > outer) {
+                if reference[pix].is_nan() {
+                    reference[pix] = if r1 < inner { full } else { 0.0 };
+                }
+                continue;
+            }
             let l1 = level(fx, fy, cx1, cy1);
             let r = reference[pix];
             if r.is_nan() {
@@ -282,7 +293,7 @@ pub fn body_events(scene: &Scene, thresholds: &[f32], reference: &mut [f32], t0:
                 let up = l1 > rf;
                 let target = if up { rf + c } else { rf - c };
                 let f = if (l1 - l0).abs() > 1e-12 { ((target - l0) / (l1 - l0)).clamp(0.0, 1.0) } else { 1.0 };
-                out.push(RawEvent { t: t0 + f * (t1 - t0), pix: pix as u32, p: u8::from(up) });
+                out.push(t0 + f * (t1 - t0), pix as u32, u8::from(up));
                 rf = target;
             }
             reference[pix] = rf as f32;

@@ -15,8 +15,9 @@ use eventpro_events::{EventPacket, SensorSize};
 
 use crate::config::Resolved;
 use crate::noise::{Flicker, RainField, background, hot_pixels};
+use crate::profile::floor;
 use crate::profile::{ChunkMotion, ChunkPhase};
-use crate::render::{MAX_SHIFT_US, RawEvent, RotorRender, body_events};
+use crate::render::{EventOut, MAX_SHIFT_US, RotorRender, body_events};
 use crate::scene::Scene;
 
 /// Sensor time simulated per step, us.
@@ -48,7 +49,6 @@ pub struct Simulator {
     rain: RainField,
     renders: Vec<RotorRender>,
     phases: Vec<Option<ChunkPhase>>,
-    raw: Vec<RawEvent>,
     pending: Vec<Key>,
     fresh: Vec<Key>,
     merged: Vec<Key>,
@@ -73,6 +73,30 @@ pub fn mix(seed: u64, salt: u64) -> u64 {
 const SALT_SCENE: u64 = 1;
 const SALT_PIXELS: u64 = 2;
 const SALT_CHUNK: u64 = 1 << 32;
+const SALT_JITTER: u64 = 1 << 40;
+
+/// Adds latency and clipped Gaussian jitter to each generated event and packs it for sorting.
+struct Stamper<'a> {
+    rng: Pcg64Mcg,
+    latency: f64,
+    sigma: f64,
+    lo: f64,
+    hi: f64,
+    keys: &'a mut Vec<Key>,
+}
+
+impl EventOut for Stamper<'_> {
+    #[inline]
+    fn push(&mut self, t: f64, pix: u32, p: u8) {
+        let jitter = if self.sigma > 0.0 {
+            let z: f64 = StandardNormal.sample(&mut self.rng);
+            (z * self.sigma).clamp(self.lo, self.hi)
+        } else {
+            0.0
+        };
+        self.keys.push(key(floor(t + self.latency + jitter) as i64, pix, p));
+    }
+}
 
 impl Simulator {
     pub fn new(r: Resolved, seed: u64) -> Simulator {
@@ -117,7 +141,6 @@ impl Simulator {
             rain: RainField::new(p.rain, p.camera.width, p.camera.height),
             phases: vec![None; scene.rotors.len()],
             renders,
-            raw: Vec::new(),
             pending: Vec::new(),
             fresh: Vec::new(),
             merged: Vec::new(),
@@ -207,7 +230,15 @@ impl Simulator {
         let t1 = (t0 + CHUNK_US).min(self.end_us);
         let (f0, f1) = (t0 as f64, t1 as f64);
         let mut rng = Pcg64Mcg::seed_from_u64(mix(self.seed, SALT_CHUNK + self.chunk));
-        self.raw.clear();
+        let (lat, sigma) = (self.latency_us, self.jitter_us);
+        let mut out = Stamper {
+            rng: Pcg64Mcg::seed_from_u64(mix(self.seed, SALT_JITTER + self.chunk)),
+            latency: lat,
+            sigma,
+            lo: -lat.min(6.0 * sigma),
+            hi: 6.0 * sigma,
+            keys: &mut self.fresh,
+        };
         let drift = scene_drift(&self.scene, f0);
         let motion = ChunkMotion::new(|t| self.scene.displacement(t), t0, t1 - t0);
         for k in 0..self.scene.rotors.len() {
@@ -220,7 +251,7 @@ impl Simulator {
                 Some(prev) => prev.next(speed, t1 - t0),
                 None => ChunkPhase::new(speed, t0, t1 - t0, self.scene.rotors[k].phase0),
             };
-            self.renders[k].events(&self.scene, k, &cp, &motion, &mut self.raw);
+            self.renders[k].events(&self.scene, k, &cp, &motion, &mut out);
             self.phases[k] = Some(cp);
         }
         // Truth at every interval boundary in the chunk, all propellers.
@@ -245,25 +276,11 @@ impl Simulator {
             }
             self.next_truth_us += self.truth_interval_us;
         }
-        body_events(&self.scene, &self.thresholds, &mut self.body_reference, f0, f1, &mut self.raw);
-        background(&mut rng, self.scene.width, self.scene.height, self.ba_rate_hz, f0, f1, &mut self.raw);
-        hot_pixels(&mut rng, &self.hot, self.hot_rate_hz, f0, f1, &mut self.raw);
-        self.flicker.events(f0, f1, &mut self.raw);
-        self.rain.events(&mut rng, f0, f1, &mut self.raw);
-
-        let (lat, sigma) = (self.latency_us, self.jitter_us);
-        let lo = -lat.min(6.0 * sigma);
-        let hi = 6.0 * sigma;
-        self.fresh.reserve(self.raw.len());
-        for e in &self.raw {
-            let jitter = if sigma > 0.0 {
-                let z: f64 = StandardNormal.sample(&mut rng);
-                (z * sigma).clamp(lo, hi)
-            } else {
-                0.0
-            };
-            self.fresh.push(key((e.t + lat + jitter).floor() as i64, e.pix, e.p));
-        }
+        body_events(&self.scene, &self.thresholds, &mut self.body_reference, f0, f1, &mut out);
+        background(&mut rng, self.scene.width, self.scene.height, self.ba_rate_hz, f0, f1, &mut out);
+        hot_pixels(&mut rng, &self.hot, self.hot_rate_hz, f0, f1, &mut out);
+        self.flicker.events(f0, f1, &mut out);
+        self.rain.events(&mut rng, f0, f1, &mut out);
         self.t0 = t1;
         self.chunk += 1;
     }
