@@ -92,6 +92,9 @@ pub struct ChunkPhase {
     pub t0_us: i64,
     /// Phase (rad, unbounded, non-decreasing) at `t0_us + i * TABLE_US`.
     pub phase: Vec<f64>,
+    /// Angular speed (rad/us) when it is constant over the chunk: inversion is then exact
+    /// division.
+    constant_rate: Option<f64>,
 }
 
 impl ChunkPhase {
@@ -110,7 +113,10 @@ impl ChunkPhase {
             acc += dt / 6.0 * (speed.at(a) + 4.0 * speed.at(0.5 * (a + b)) + speed.at(b));
             phase.push(acc);
         }
-        ChunkPhase { t0_us, phase }
+        let rate = |i: usize| (phase[i + 1] - phase[i]) / TABLE_US as f64;
+        let constant_rate = (n > 1 && rate(0) > 0.0 && (0..n - 1).all(|i| (rate(i) - rate(0)).abs() <= 1e-9 * rate(0)))
+            .then(|| (phase[n - 1] - phase[0]) / ((n - 1) as f64 * TABLE_US as f64));
+        ChunkPhase { t0_us, phase, constant_rate }
     }
 
     /// The chunk that follows this one.
@@ -151,6 +157,9 @@ impl ChunkPhase {
     pub fn time_and_rate(&self, target: f64) -> Option<(f64, f64)> {
         if target < self.start() || target > self.end() {
             return None;
+        }
+        if let Some(rate) = self.constant_rate {
+            return Some((self.t0_us as f64 + (target - self.start()) / rate, rate));
         }
         // The phase is nearly linear over a chunk: guess the node, then walk.
         let last = self.phase.len() - 1;

@@ -4,7 +4,7 @@
 //! Per chunk: edge events of every rotor and of the body, then noise; each event's time gets
 //! the illumination-dependent latency and jitter; events wait in a buffer until no later
 //! chunk can produce an earlier one (jitter is clipped at 6 sigma, vibration shifts at
-//! [`MAX_SHIFT_US`]), then leave sorted by (t, pixel, polarity) through the per-pixel
+//! [`MAX_SHIFT_US`]), then leave in time order (ties in generation order) through the per-pixel
 //! refractory filter.
 
 use rand::{Rng, SeedableRng};
@@ -26,8 +26,8 @@ pub const CHUNK_US: i64 = 1000;
 /// The simulator's ground truth is the shared record type.
 pub type TruthSample = eventpro_events::PropellerTruth;
 
-/// A pending event packed for sorting: `t << 23 | pixel << 1 | polarity` (t < 2^40 us,
-/// pixels < 2^22), so one integer sort orders by (t, pixel, polarity).
+/// A pending event packed in one integer: `t << 23 | pixel << 1 | polarity` (t < 2^40 us,
+/// pixels < 2^22).
 type Key = u64;
 
 fn key(t: i64, pix: u32, p: u8) -> Key {
@@ -286,14 +286,15 @@ impl Simulator {
     }
 }
 
-/// Sorts keys by counting them into one bucket per microsecond, then ordering each (small)
-/// bucket: linear in the events of a chunk, which span a few thousand microseconds.
+/// Sorts keys by time, stably (events of one microsecond keep their generation order, which
+/// is deterministic), counting them into one bucket per microsecond: linear in the events of
+/// a chunk, which span a few thousand microseconds.
 fn bucket_sort(keys: &mut Vec<Key>, scratch: &mut Vec<Key>) {
     let (Some(&lo), Some(&hi)) = (keys.iter().min(), keys.iter().max()) else { return };
     let (t_lo, t_hi) = ((lo >> 23) as usize, (hi >> 23) as usize);
     let span = t_hi - t_lo + 1;
     if span > 4 * keys.len() + 65_536 {
-        keys.sort_unstable();
+        keys.sort_by_key(|k| k >> 23);
         return;
     }
     let mut start = vec![0usize; span + 1];
@@ -311,22 +312,16 @@ fn bucket_sort(keys: &mut Vec<Key>, scratch: &mut Vec<Key>) {
         scratch[fill[b]] = k;
         fill[b] += 1;
     }
-    for b in 0..span {
-        let bucket = &mut scratch[start[b]..start[b + 1]];
-        if bucket.len() > 1 {
-            bucket.sort_unstable();
-        }
-    }
     std::mem::swap(keys, scratch);
 }
 
-/// Merges two sorted runs into `out`.
+/// Merges two time-sorted runs into `out`, `a` first at equal times.
 fn merge(a: &[Key], b: &[Key], out: &mut Vec<Key>) {
     out.clear();
     out.reserve(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
     while i < a.len() && j < b.len() {
-        if a[i] <= b[j] {
+        if a[i] >> 23 <= b[j] >> 23 {
             out.push(a[i]);
             i += 1;
         } else {
