@@ -113,6 +113,16 @@ impl Aedat4Reader {
             let mut hdr = [0u8; 8];
             let n = read_full(&mut self.file, &mut hdr).map_err(|e| err(&self.path(), self.offset, e.into()))?;
             if n == 0 {
+                if let Some(end) = self.end.filter(|&end| self.offset < end) {
+                    return Err(err(
+                        &self.path(),
+                        self.offset,
+                        ReadErrorKind::Truncated {
+                            what: "AEDAT4 packet stream (the header's data table lies beyond the end)",
+                            missing: end - self.offset,
+                        },
+                    ));
+                }
                 return Ok(false);
             }
             let packet_offset = self.offset;

@@ -89,3 +89,49 @@ fn evt3_matches_prophesee_reference_csv() {
     }
     assert_eq!(i, ours.len(), "event count");
 }
+
+/// Every format, cut short or damaged, fails with the file and a byte offset — never a panic.
+#[test]
+fn truncated_and_corrupt_real_files_are_located_errors() {
+    let Some(dir) = data_dir() else {
+        println!("SKIP: no ../shared/data; truncation of real files not checked");
+        return;
+    };
+    let tmp = std::env::temp_dir().join(format!("eventpro-trunc-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let cases = [
+        // (file, bytes to keep (negative: from the end), what the error says)
+        ("prophesee/spinner_gen3_evt2.raw", -3, "truncated EVT2 word"),
+        ("prophesee/street_gen41_evt3.raw", -1, "truncated EVT3 word"),
+        ("prophesee/ncars_sample.dat", -5, "truncated DAT record"),
+        ("aedat4/dvxplorer_person.aedat4", 500_000, "truncated AEDAT4 packet"),
+        ("aedat4/dvxplorer_person.aedat4", 40, "truncated AEDAT4 IOHeader"),
+    ];
+    for (file, keep, what) in cases {
+        let bytes = std::fs::read(dir.join(file)).unwrap();
+        let n = if keep < 0 { (bytes.len() as i64 + keep) as usize } else { keep as usize };
+        let path = tmp.join(file.replace('/', "_"));
+        std::fs::write(&path, &bytes[..n]).unwrap();
+        let result = open(&path).and_then(|mut r| eventpro_events::read_all(r.as_mut()).map(|e| e.len()));
+        let err = match result {
+            Err(e) => e,
+            Ok(events) => panic!("{file} cut to {n} bytes decoded {events} events without an error"),
+        };
+        let msg = err.to_string();
+        assert!(msg.contains(path.file_name().unwrap().to_str().unwrap()) && msg.contains("byte "), "{msg}");
+        assert!(msg.contains(what), "{file}: `{msg}` lacks `{what}`");
+    }
+    // A corrupt AEDAT4 payload: flip bytes inside the first packet.
+    let mut bytes = std::fs::read(dir.join("aedat4/dvxplorer_person.aedat4")).unwrap();
+    let start = 14 + 4 + i32::from_le_bytes(bytes[14..18].try_into().unwrap()) as usize + 8;
+    for b in &mut bytes[start..start + 64] {
+        *b ^= 0x5A;
+    }
+    let path = tmp.join("corrupt.aedat4");
+    std::fs::write(&path, &bytes).unwrap();
+    let err = match eventpro_events::read_all(open(&path).unwrap().as_mut()) {
+        Err(e) => e,
+        Ok(events) => panic!("a corrupt payload decoded {} events without an error", events.len()),
+    };
+    assert!(err.to_string().contains("corrupt data") && err.to_string().contains(&format!("byte {start}")), "{err}");
+}

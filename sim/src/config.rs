@@ -128,6 +128,9 @@ pub struct SimParams {
     /// (pixel rows down), -1 otherwise. Drone propellers alternate.
     #[serde(default = "d_direction")]
     pub direction: i8,
+    /// Per-propeller directions (+1/-1), overriding `direction` and the alternation.
+    #[serde(default)]
+    pub direction_per_propeller: Option<Vec<i8>>,
     /// Camera to rotor-plane distance, m.
     #[serde(default)]
     pub distance_m: Option<f64>,
@@ -174,7 +177,7 @@ pub struct SimParams {
     /// Background activity per pixel at 1000 lux, Hz.
     #[serde(default = "d_ba")]
     pub background_rate_hz: f64,
-    /// Fraction of hot pixels.
+    /// Fraction of hot pixels (their rate scales with illumination like background activity).
     #[serde(default = "d_hot_fraction")]
     pub hot_pixel_fraction: f64,
     /// Firing rate of a hot pixel, Hz.
@@ -354,6 +357,19 @@ impl SimParams {
         range(&mut pr, "blade_contrast", p.blade_contrast.abs(), 1e-3, 5.0);
         if p.direction != 1 && p.direction != -1 {
             pr.push(Problem { field: "direction".into(), message: format!("{}: expected 1 or -1", p.direction) });
+        }
+        if let Some(v) = &p.direction_per_propeller {
+            if v.len() != propellers as usize {
+                pr.push(Problem {
+                    field: "direction_per_propeller".into(),
+                    message: format!("{} values for {propellers} propellers", v.len()),
+                });
+            }
+            for (i, d) in v.iter().enumerate() {
+                if *d != 1 && *d != -1 {
+                    pr.push(Problem { field: format!("direction_per_propeller.{i}"), message: format!("{d}: expected 1 or -1") });
+                }
+            }
         }
         range(&mut pr, "distance_m", distance_m, 0.05, 500.0);
         range(&mut pr, "view_angle_deg", p.view_angle_deg, 0.0, 80.0);

@@ -1,7 +1,9 @@
 //! Noise processes: background activity, hot pixels, light flicker and rain streaks.
 //!
-//! Rates follow the sensor's illumination: background activity scales with sqrt(1000/lux)
-//! (shot-noise dominated leak events rise as light falls), as do latency and jitter.
+//! Rates follow the sensor's illumination: background activity and hot-pixel rates scale with
+//! sqrt(1000/lux) (shot-noise dominated leak events rise as light falls), as do latency and
+//! jitter. This square-root law is our modelling choice; the paper reports only that dim
+//! light (L1, 10 lux) brings more noise.
 
 use rand::Rng;
 use rand_distr::{Distribution, Poisson};

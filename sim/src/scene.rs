@@ -69,7 +69,8 @@ impl Scene {
                     [mid[0] + p.arm_m * beta.cos() * scale, mid[1] + p.arm_m * beta.sin() * scale * cos_tilt]
                 }
             };
-            let direction = if k % 2 == 0 { p.direction } else { -p.direction };
+            let alternating = if k % 2 == 0 { p.direction } else { -p.direction };
+            let direction = p.direction_per_propeller.as_ref().and_then(|d| d.get(k).copied()).unwrap_or(alternating);
             let speed = Speed::new(&p.profile, rpm_of(k), r.series.as_ref().and_then(|s| s.get(k)));
             rotors.push(Rotor { index: k as u32, centre, direction, speed, phase0: rng.r#gen::<f64>() * std::f64::consts::TAU });
         }

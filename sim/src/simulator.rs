@@ -136,7 +136,7 @@ impl Simulator {
             chunk: 0,
             t0: 0,
             hot,
-            hot_rate_hz: p.hot_pixel_rate_hz,
+            hot_rate_hz: p.hot_pixel_rate_hz * light,
             flicker: Flicker { freq_hz: p.flicker_hz, amplitude: p.flicker_amplitude, pixels: flicker_pixels },
             rain: RainField::new(p.rain, p.camera.width, p.camera.height),
             phases: vec![None; scene.rotors.len()],

@@ -161,6 +161,7 @@ fn noise_matches_its_parameters() {
         p.camera.height = 240;
     });
     let (ev, _, sim) = run(&p, 7);
+    // At the default 1000 lux the illumination factor is 1.
     let hot = sim.hot_pixel_count() as f64;
     let expected = hot * 500.0 * 0.5;
     assert!(hot > 700.0);
@@ -229,4 +230,17 @@ fn bad_params_are_all_reported() {
     let problems = p.resolved(|x| x.to_path_buf()).expect_err("invalid");
     let fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
     assert_eq!(fields, vec!["propellers", "blades", "lux"]);
+}
+
+#[test]
+fn per_propeller_directions_reach_the_truth() {
+    let p = params(|p| {
+        p.scene = SceneKind::Drone;
+        p.propellers = Some(4);
+        p.direction_per_propeller = Some(vec![1, 1, -1, 1]);
+        p.duration_s = 0.002;
+    });
+    let (_, truth, _) = run(&p, 1);
+    let dirs: Vec<i8> = truth.iter().take(4).map(|t| t.direction).collect();
+    assert_eq!(dirs, vec![1, 1, -1, 1]);
 }

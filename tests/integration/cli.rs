@@ -146,3 +146,17 @@ fn sim_writes_a_recording_and_its_truth() {
     assert!(!o.status.success());
     assert!(text(&o).contains("scene.yaml:3:1") && text(&o).contains("unknown field `blade`"), "{}", text(&o));
 }
+
+#[test]
+fn sim_same_seed_same_bytes() {
+    let dir = temp_dir("sim-bytes");
+    let run = |name: &str, seed: &str| {
+        let out = dir.join(name);
+        let o = eventpro(&["sim", "--scene", "drone", "--duration", "0.02", "--seed", seed, "--out", &out.display().to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        std::fs::read(out).expect("recording")
+    };
+    let (a, b, c) = (run("a.raw", "5"), run("b.raw", "5"), run("c.raw", "6"));
+    assert!(a == b, "same seed, different bytes");
+    assert!(a != c, "different seed, same bytes");
+}
