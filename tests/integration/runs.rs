@@ -231,3 +231,71 @@ fn sweep_writes_one_run_directory_per_trial() {
     }
     assert!(out.join("sweep/rate.window_us=2000,repeat=1/tables/event_rate.parquet").is_file());
 }
+
+const PANIC_PORTS: &[eventpro_graph::PortSpec] =
+    &[eventpro_graph::PortSpec::new("events", eventpro_graph::PortType::EventPacket, "events")];
+
+/// A transform that panics on its second message.
+struct Panicker(u32);
+
+impl eventpro_graph::Operator for Panicker {
+    fn process(
+        &mut self,
+        _port: usize,
+        msg: &eventpro_graph::Message,
+        out: &mut eventpro_graph::Outputs,
+    ) -> Result<(), eventpro_graph::OpError> {
+        self.0 += 1;
+        assert!(self.0 < 2, "boom on message {}", self.0);
+        out.emit(0, msg.clone());
+        Ok(())
+    }
+}
+
+impl eventpro_graph::OperatorFactory for Panicker {
+    type Params = eventpro_operators::transforms::merge::MergeParams;
+
+    fn build(_: (), _ctx: &eventpro_graph::BuildContext) -> Result<Box<dyn eventpro_graph::Operator>, eventpro_graph::OpError> {
+        Ok(Box::new(Panicker(0)))
+    }
+}
+
+#[test]
+fn operator_panic_stops_run_names_node_and_sinks_flush() {
+    use eventpro_graph::{OpSpec, PortSpec, PortType, Registry, Role};
+    // The real registry plus a test op that panics.
+    let mut ops: Vec<OpSpec> = eventpro_operators::registry().ops.iter().map(|o| OpSpec { ..*o }).collect();
+    ops.push(OpSpec {
+        name: "test.panic",
+        role: Role::Transform,
+        doc: "panics on its second message",
+        inputs: PANIC_PORTS,
+        outputs: PANIC_PORTS,
+        params_schema: eventpro_graph::params_schema::<eventpro_operators::transforms::merge::MergeParams>,
+        prepare: eventpro_graph::prepare::<Panicker>,
+    });
+    let registry: &'static Registry = Box::leak(Box::new(Registry { ops }));
+    let dir = temp_dir("panic");
+    let graph = dir.join("g.yaml");
+    let data = fixtures().join("data/dot64x48.csv");
+    std::fs::write(
+        &graph,
+        format!(
+            "name: panic\nnodes:\n  - {{ id: cam, op: source.file, params: {{ path: {}, packet_events: 50 }} }}\n  - {{ id: bad, op: test.panic, inputs: {{ events: cam.events }} }}\n  - {{ id: rate, op: stats.event_rate, inputs: {{ events: bad.events }} }}\n  - {{ id: out, op: sink.table, params: {{ name: event_rate }}, inputs: {{ rows: rate.rows }} }}\n",
+            data.display()
+        ),
+    )
+    .expect("graph");
+    let e = load(&graph, &[], registry).unwrap_or_else(|d| panic!("{d}"));
+    let p = plan(&e.composed, &e.trials[0], registry).unwrap_or_else(|d| panic!("{d}"));
+    let run = run_trial(&e.composed, &e.trials[0], p, &dir.join("runs"), &build(), &Progress::default()).expect("run dir");
+    assert!(!run.outcome.complete());
+    let f = &run.outcome.failures[0];
+    assert_eq!((f.node.as_str(), f.op.as_str()), ("bad", "test.panic"));
+    assert!(f.message.contains("panicked") && f.message.contains("boom on message 2"), "{}", f.message);
+    // The first packet made it through and was flushed.
+    assert_eq!(column_sum(&run.dir.join("tables/event_rate.csv"), "events"), 50);
+    let prov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.dir.join("provenance.json")).expect("prov")).expect("json");
+    assert_eq!(prov["status"], "incomplete");
+}
