@@ -262,7 +262,7 @@ impl eventpro_graph::OperatorFactory for Panicker {
 
 #[test]
 fn operator_panic_stops_run_names_node_and_sinks_flush() {
-    use eventpro_graph::{OpSpec, PortSpec, PortType, Registry, Role};
+    use eventpro_graph::{OpSpec, Registry, Role};
     // The real registry plus a test op that panics.
     let mut ops: Vec<OpSpec> = eventpro_operators::registry().ops.iter().map(|o| OpSpec { ..*o }).collect();
     ops.push(OpSpec {
