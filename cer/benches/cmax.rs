@@ -1,0 +1,50 @@
+//! Latency of one CMax estimate on one core: `cargo bench -p eventpro-cer --bench cmax`.
+//! Simulated indoor testbed and drone rotor batches; cold (global scan) and tracked (with the
+//! previous estimate as prior). Prints a table of median latency per estimate.
+
+use std::time::Instant;
+
+use eventpro_cer::{Batch, CmaxParams, WarpImage, estimate};
+use eventpro_events::EventPacket;
+use eventpro_sim::{SceneKind, SimParams, Simulator};
+
+fn main() {
+    println!("| scene | batch | events | mode | median latency (us) | evaluations | RPM (truth 3000) |");
+    println!("|---|---|---:|---|---:|---:|---:|");
+    for (scene, len_us) in [(SceneKind::IndoorTestbed, 2000i64), (SceneKind::Drone, 4000)] {
+        let mut p = SimParams::defaults().expect("defaults");
+        p.scene = scene;
+        p.duration_s = 0.2;
+        let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1);
+        let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
+        while sim.step(&mut ev, &mut truth) {}
+        let t = truth.iter().find(|t| t.propeller == 0).cloned().expect("truth");
+        let mut prior = None;
+        for mode in ["cold", "tracked"] {
+            let mut times = Vec::new();
+            let (mut evals, mut rpm, mut n) = (0, 0.0, 0);
+            for k in 0..40 {
+                let t0 = 10_000 + k * len_us;
+                let mid = t0 as f64 + len_us as f64 / 2.0;
+                let (mut x, mut y, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+                for i in 0..ev.len() {
+                    let (ex, ey) = (ev.x[i] as f64, ev.y[i] as f64);
+                    if ev.t[i] >= t0 && ev.t[i] < t0 + len_us && (ex - t.cx).hypot(ey - t.cy) <= t.radius_px {
+                        x.push(ex as f32);
+                        y.push(ey as f32);
+                        ts.push(((ev.t[i] as f64 - mid) * 1e-6) as f32);
+                    }
+                }
+                let b = Batch { x: &x, y: &y, t_s: &ts, cx: t.cx, cy: t.cy, radius: t.radius_px };
+                let mut img = WarpImage::default();
+                let start = Instant::now();
+                let e = estimate(&b, &CmaxParams::default(), if mode == "tracked" { prior } else { None }, &mut img).expect("estimate");
+                times.push(start.elapsed().as_secs_f64() * 1e6);
+                prior = Some(e.omega);
+                (evals, rpm, n) = (e.evaluations, e.rpm, x.len());
+            }
+            times.sort_by(f64::total_cmp);
+            println!("| {scene:?} | {} ms | {n} | {mode} | {:.0} | {evals} | {rpm:.2} |", len_us / 1000, times[times.len() / 2]);
+        }
+    }
+}

@@ -1,0 +1,347 @@
+//! Geometry-instructed event motion compensation (paper section 3.2).
+//!
+//! Each event of a propeller's batch is warped back to the reference time by rotating it
+//! about the rotor centre by `-omega (t_k - t_ref)` (section 3.2.2, rotation about the T
+//! axis only); the warped events are voted into an image `H`; the objective scores `H`; and
+//! Brent's method finds the best `omega` (section 3.2.1c).
+//!
+//! Choices where the paper is silent, each a parameter:
+//! - `t_ref` is the batch's middle (the optimum does not depend on it; a centred reference
+//!   halves the largest warp and so the coarse-scan size). Callers stamp the estimate with
+//!   the batch end.
+//! - `r_acc = sum exp(h)` overflows for large batches: counts are divided by
+//!   `count_scale` (default `max(1, N / 600)`, so `h <= 600` and `exp(h)` stays finite for
+//!   every batch size). Empty pixels contribute in closed form, so only touched pixels cost.
+//! - `epsilon` of `r_spa` defaults to 1 (an empty pixel then scores 1, any pixel with events
+//!   less).
+//! - The n-blade ambiguity and Brent's locality: with no prior, a coarse scan over the whole
+//!   `[rpm_min, rpm_max]` (both spin directions when `direction` is auto) at a step that
+//!   moves rim events by half a pixel picks the bracket (on a coarser image when the step
+//!   count would exceed `max_scan`); with a prior (the tracked previous estimate) the scan
+//!   covers only `prior * (1 +- track_window)`. Brent then refines within one step of the
+//!   best scan point. Aliases at `omega + 2 pi k / (n T)` align only the batch's two ends, so
+//!   they score below the true speed whenever events fill the batch in time.
+
+use crate::brent;
+
+/// What `H` is scored by (section 3.2.3; the last two for ablations).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// `r_acc + r_spa`, the paper's objective.
+    AccSpa,
+    /// `sum exp(h)` alone.
+    Acc,
+    /// `sum 1 / (exp(h) - 1 + eps)` alone.
+    Spa,
+    /// Image variance, the classic contrast-maximisation objective.
+    Variance,
+    /// Sum of squares of `H`.
+    SumOfSquares,
+}
+
+/// How a warped event votes into `H`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Voting {
+    Nearest,
+    Bilinear,
+}
+
+/// The sign of the rotation: +1 when atan2(y - cy, x - cx) grows with time (rows down).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    Auto,
+    Positive,
+    Negative,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct CmaxParams {
+    pub objective: Objective,
+    pub voting: Voting,
+    /// Gaussian blur of `H`, px (0: none).
+    pub blur_px: f64,
+    pub epsilon: f64,
+    /// Divides counts before `exp`; `None`: `max(1, N / 600)`.
+    pub count_scale: Option<f64>,
+    pub rpm_min: f64,
+    pub rpm_max: f64,
+    pub direction: Direction,
+    /// Relative half-width of the search around a prior.
+    pub track_window: f64,
+    /// Largest number of coarse-scan evaluations.
+    pub max_scan: usize,
+    /// Brent's tolerance, RPM.
+    pub tol_rpm: f64,
+}
+
+impl Default for CmaxParams {
+    fn default() -> Self {
+        CmaxParams {
+            objective: Objective::AccSpa,
+            voting: Voting::Nearest,
+            blur_px: 0.0,
+            epsilon: 1.0,
+            count_scale: None,
+            rpm_min: 500.0,
+            rpm_max: 12_000.0,
+            direction: Direction::Auto,
+            track_window: 0.1,
+            max_scan: 400,
+            tol_rpm: 0.01,
+        }
+    }
+}
+
+/// One propeller's events: coordinates (px) and times (s, relative to the reference).
+#[derive(Clone, Copy, Debug)]
+pub struct Batch<'a> {
+    pub x: &'a [f32],
+    pub y: &'a [f32],
+    pub t_s: &'a [f32],
+    pub cx: f64,
+    pub cy: f64,
+    /// Radius of the region voted into, px (the rotor disc).
+    pub radius: f64,
+}
+
+impl Batch<'_> {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Largest |t - t_ref|, s.
+    pub fn half_span(&self) -> f64 {
+        self.t_s.iter().fold(0.0f32, |m, t| m.max(t.abs())) as f64
+    }
+}
+
+/// The image of warped events, reused across evaluations.
+#[derive(Clone, Debug, Default)]
+pub struct WarpImage {
+    side: usize,
+    cells: Vec<f32>,
+    touched: Vec<u32>,
+    blurred: Vec<f32>,
+}
+
+impl WarpImage {
+    fn reset(&mut self, side: usize) {
+        if self.side != side {
+            self.side = side;
+            self.cells = vec![0.0; side * side];
+        } else {
+            for &i in &self.touched {
+                self.cells[i as usize] = 0.0;
+            }
+        }
+        self.touched.clear();
+    }
+
+    #[inline]
+    fn add(&mut self, i: usize, w: f32) {
+        let c = &mut self.cells[i];
+        if *c == 0.0 {
+            self.touched.push(i as u32);
+        }
+        *c += w;
+    }
+
+    /// The image values (after the last evaluation), row-major, `side x side`.
+    pub fn values(&self) -> (&[f32], usize) {
+        (&self.cells, self.side)
+    }
+}
+
+/// The objective at `omega` (rad/s, signed), voting into cells of `bin` pixels.
+pub fn objective(batch: &Batch, omega: f64, p: &CmaxParams, img: &mut WarpImage) -> f64 {
+    objective_binned(batch, omega, p, 1.0, img)
+}
+
+fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &mut WarpImage) -> f64 {
+    let half = batch.radius + 2.0;
+    let side = ((2.0 * half) / bin).ceil() as usize + 1;
+    img.reset(side);
+    let (ox, oy) = (batch.cx - half, batch.cy - half);
+    let inv = 1.0 / bin;
+    let lim = (side - 1) as f64;
+    for k in 0..batch.len() {
+        let (s, c) = (-(omega * batch.t_s[k] as f64)).sin_cos();
+        let (dx, dy) = (batch.x[k] as f64 - batch.cx, batch.y[k] as f64 - batch.cy);
+        let u = (batch.cx + dx * c - dy * s - ox) * inv;
+        let v = (batch.cy + dx * s + dy * c - oy) * inv;
+        match p.voting {
+            Voting::Nearest => {
+                let (iu, iv) = ((u + 0.5).floor(), (v + 0.5).floor());
+                if iu >= 0.0 && iv >= 0.0 && iu <= lim && iv <= lim {
+                    img.add(iv as usize * side + iu as usize, 1.0);
+                }
+            }
+            Voting::Bilinear => {
+                let (fu, fv) = (u.floor(), v.floor());
+                if fu >= 0.0 && fv >= 0.0 && fu < lim && fv < lim {
+                    let (a, b) = ((u - fu) as f32, (v - fv) as f32);
+                    let i = fv as usize * side + fu as usize;
+                    img.add(i, (1.0 - a) * (1.0 - b));
+                    img.add(i + 1, a * (1.0 - b));
+                    img.add(i + side, (1.0 - a) * b);
+                    img.add(i + side + 1, a * b);
+                }
+            }
+        }
+    }
+    let scale = p.count_scale.unwrap_or_else(|| (batch.len() as f64 / 600.0).max(1.0));
+    let cells = side * side;
+    if p.blur_px > 0.0 {
+        blur(img, p.blur_px / bin);
+        let values = std::mem::take(&mut img.blurred);
+        let score = score_all(&values, scale, p);
+        img.blurred = values;
+        return score;
+    }
+    let empty = (cells - img.touched.len()) as f64;
+    let mut sum = 0.0;
+    let mut sum_sq = 0.0;
+    for &i in &img.touched {
+        let h = img.cells[i as usize] as f64;
+        sum_sq += h * h;
+        sum += cell_score(h / scale, p);
+    }
+    match p.objective {
+        Objective::AccSpa => sum + empty * (1.0 + 1.0 / p.epsilon),
+        Objective::Acc => sum + empty,
+        Objective::Spa => sum + empty / p.epsilon,
+        Objective::Variance => {
+            let total: f64 = img.touched.iter().map(|&i| img.cells[i as usize] as f64).sum();
+            let mean = total / cells as f64;
+            sum_sq / cells as f64 - mean * mean
+        }
+        Objective::SumOfSquares => sum_sq,
+    }
+}
+
+#[inline]
+fn cell_score(h: f64, p: &CmaxParams) -> f64 {
+    match p.objective {
+        Objective::AccSpa => h.exp() + 1.0 / (h.exp_m1() + p.epsilon),
+        Objective::Acc => h.exp(),
+        Objective::Spa => 1.0 / (h.exp_m1() + p.epsilon),
+        Objective::Variance | Objective::SumOfSquares => 0.0,
+    }
+}
+
+fn score_all(values: &[f32], scale: f64, p: &CmaxParams) -> f64 {
+    match p.objective {
+        Objective::Variance => {
+            let n = values.len() as f64;
+            let mean = values.iter().map(|&v| v as f64).sum::<f64>() / n;
+            values.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n
+        }
+        Objective::SumOfSquares => values.iter().map(|&v| (v as f64).powi(2)).sum(),
+        _ => values.iter().map(|&v| cell_score(v as f64 / scale, p)).sum(),
+    }
+}
+
+/// Separable Gaussian blur of the cells into `img.blurred`.
+fn blur(img: &mut WarpImage, sigma: f64) {
+    let side = img.side;
+    let r = (3.0 * sigma).ceil() as isize;
+    let kernel: Vec<f32> = (-r..=r).map(|i| (-(i as f64).powi(2) / (2.0 * sigma * sigma)).exp() as f32).collect();
+    let norm: f32 = kernel.iter().sum();
+    let mut tmp = vec![0.0f32; side * side];
+    for y in 0..side {
+        for x in 0..side {
+            let mut acc = 0.0;
+            for (j, k) in kernel.iter().enumerate() {
+                let xx = x as isize + j as isize - r;
+                if xx >= 0 && (xx as usize) < side {
+                    acc += k * img.cells[y * side + xx as usize];
+                }
+            }
+            tmp[y * side + x] = acc / norm;
+        }
+    }
+    img.blurred.clear();
+    img.blurred.resize(side * side, 0.0);
+    for y in 0..side {
+        for x in 0..side {
+            let mut acc = 0.0;
+            for (j, k) in kernel.iter().enumerate() {
+                let yy = y as isize + j as isize - r;
+                if yy >= 0 && (yy as usize) < side {
+                    acc += k * tmp[yy as usize * side + x];
+                }
+            }
+            img.blurred[y * side + x] = acc / norm;
+        }
+    }
+}
+
+/// The best speed for a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Signed angular speed, rad/s.
+    pub omega: f64,
+    pub rpm: f64,
+    pub direction: i8,
+    pub objective: f64,
+    /// Objective evaluations spent.
+    pub evaluations: u32,
+}
+
+const RPM: f64 = std::f64::consts::TAU / 60.0;
+
+/// Finds the speed maximising the objective; `prior` is the tracked previous estimate
+/// (rad/s, signed). `None` for an empty batch or one without time extent.
+pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut WarpImage) -> Option<Estimate> {
+    let half_span = batch.half_span();
+    if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
+        return None;
+    }
+    let (lo, hi) = (p.rpm_min * RPM, p.rpm_max * RPM);
+    let mut ranges: Vec<(f64, f64)> = Vec::new();
+    if let Some(w) = prior.filter(|w| w.is_finite() && *w != 0.0) {
+        let (a, b) = (w.abs() * (1.0 - p.track_window), w.abs() * (1.0 + p.track_window));
+        let (a, b) = (a.max(lo), b.min(hi));
+        if a < b {
+            ranges.push(if w > 0.0 { (a, b) } else { (-b, -a) });
+        }
+    }
+    if ranges.is_empty() {
+        if p.direction != Direction::Negative {
+            ranges.push((lo, hi));
+        }
+        if p.direction != Direction::Positive {
+            ranges.push((-hi, -lo));
+        }
+    }
+    // A step that moves rim events by half a pixel.
+    let step = 0.5 / (batch.radius * half_span);
+    let mut evaluations = 0u32;
+    let mut best = (f64::NAN, f64::NEG_INFINITY, step);
+    for (a, b) in ranges {
+        let n = ((b - a) / step).ceil() as usize + 1;
+        let (n, bin) = if n > p.max_scan { (p.max_scan, (n as f64 / p.max_scan as f64).ceil()) } else { (n, 1.0) };
+        let dw = (b - a) / (n.max(2) - 1) as f64;
+        for i in 0..n.max(2) {
+            let w = a + dw * i as f64;
+            let r = objective_binned(batch, w, p, bin, img);
+            evaluations += 1;
+            if r > best.1 {
+                best = (w, r, dw);
+            }
+        }
+    }
+    let (w0, _, dw) = best;
+    if !w0.is_finite() {
+        return None;
+    }
+    let (w, r, n) = brent::maximise(|w| objective(batch, w, p, img), w0 - dw, w0 + dw, w0, p.tol_rpm * RPM, 100);
+    evaluations += n;
+    // Leave the image of the chosen speed behind for callers that show it.
+    objective(batch, w, p, img);
+    Some(Estimate { omega: w, rpm: w.abs() / RPM, direction: if w >= 0.0 { 1 } else { -1 }, objective: r, evaluations })
+}

@@ -1,0 +1,122 @@
+//! Known-answer tests of the estimator on simulated propellers.
+
+use eventpro_events::{EventPacket, PropellerTruth};
+use eventpro_sim::{SceneKind, SimParams, Simulator};
+
+use crate::cmax::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage, estimate, objective};
+
+fn simulate(f: impl FnOnce(&mut SimParams), seed: u64) -> (EventPacket, Vec<PropellerTruth>) {
+    let mut p = SimParams::defaults().expect("defaults");
+    p.duration_s = 0.05;
+    f(&mut p);
+    let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), seed);
+    let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
+    while sim.step(&mut ev, &mut truth) {}
+    (ev, truth)
+}
+
+struct Owned {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    t: Vec<f32>,
+}
+
+/// Events of `[t0, t0 + len)` inside propeller `k`'s disc, times relative to the middle.
+fn batch_of(ev: &EventPacket, truth: &PropellerTruth, t0: i64, len: i64) -> Owned {
+    let mid = t0 as f64 + len as f64 / 2.0;
+    let mut o = Owned { x: Vec::new(), y: Vec::new(), t: Vec::new() };
+    for i in 0..ev.len() {
+        let (x, y) = (ev.x[i] as f64, ev.y[i] as f64);
+        if ev.t[i] >= t0 && ev.t[i] < t0 + len && (x - truth.cx).hypot(y - truth.cy) <= truth.radius_px {
+            o.x.push(x as f32);
+            o.y.push(y as f32);
+            o.t.push(((ev.t[i] as f64 - mid) * 1e-6) as f32);
+        }
+    }
+    o
+}
+
+fn run(o: &Owned, truth: &PropellerTruth, p: &CmaxParams, prior: Option<f64>) -> crate::Estimate {
+    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth.cx, cy: truth.cy, radius: truth.radius_px };
+    estimate(&b, p, prior, &mut WarpImage::default()).expect("estimate")
+}
+
+/// Microseconds for a sixth of a turn at `rpm`.
+fn sixth_turn_us(rpm: f64) -> i64 {
+    (1e6 * 60.0 / rpm / 6.0) as i64
+}
+
+#[test]
+fn indoor_testbed_speed_within_a_tenth_of_a_percent() {
+    for rpm in [1500.0, 3000.0, 8000.0] {
+        let (ev, truth) = simulate(|p| p.rpm = rpm, 1);
+        let o = batch_of(&ev, &truth[0], 10_000, sixth_turn_us(rpm));
+        let e = run(&o, &truth[0], &CmaxParams::default(), None);
+        let err = (e.rpm - rpm).abs() / rpm;
+        assert!(err < 1e-3, "{rpm} RPM: estimated {:.2} ({:.3} %) from {} events", e.rpm, err * 100.0, o.x.len());
+        assert_eq!(e.direction, 1);
+    }
+}
+
+#[test]
+fn spin_direction_is_found() {
+    let (ev, truth) = simulate(|p| p.direction = -1, 2);
+    let e = run(&batch_of(&ev, &truth[0], 12_000, 2_000), &truth[0], &CmaxParams::default(), None);
+    assert_eq!(e.direction, -1);
+    assert!((e.rpm - 3000.0).abs() < 3.0, "{}", e.rpm);
+    // Told the wrong direction, it cannot find the speed there: the scan is one-sided.
+    let p = CmaxParams { direction: Direction::Positive, ..CmaxParams::default() };
+    let wrong = run(&batch_of(&ev, &truth[0], 12_000, 2_000), &truth[0], &p, None);
+    assert_eq!(wrong.direction, 1);
+}
+
+/// Propeller `k`'s truth nearest to `t_us` (the drone's centres vibrate).
+fn truth_at(truth: &[PropellerTruth], k: u32, t_us: i64) -> &PropellerTruth {
+    truth.iter().filter(|t| t.propeller == k).min_by_key(|t| (t.t_us - t_us).abs()).expect("truth")
+}
+
+#[test]
+fn drone_rotor_at_ten_metres_and_tracking_prior() {
+    let (ev, truth) = simulate(
+        |p| {
+            p.scene = SceneKind::Drone;
+            p.distance_m = Some(10.0);
+        },
+        3,
+    );
+    // A small disc (31 px) needs a longer batch: a third of a turn.
+    let len = 2 * sixth_turn_us(3000.0);
+    let t = truth_at(&truth, 2, 10_000 + len / 2);
+    let o = batch_of(&ev, t, 10_000, len);
+    let first = run(&o, t, &CmaxParams::default(), None);
+    assert!((first.rpm - 3000.0).abs() / 3000.0 < 3e-3, "{} from {} events", first.rpm, o.x.len());
+    // The tracked search spends far fewer evaluations.
+    let t = truth_at(&truth, 2, 17_000 + len / 2);
+    let o2 = batch_of(&ev, t, 17_000, len);
+    let tracked = run(&o2, t, &CmaxParams::default(), Some(first.omega));
+    assert!((tracked.rpm - 3000.0).abs() / 3000.0 < 3e-3, "{}", tracked.rpm);
+    assert!(tracked.evaluations * 3 < first.evaluations, "{} vs {}", tracked.evaluations, first.evaluations);
+}
+
+#[test]
+fn every_objective_and_voting_peaks_near_the_truth() {
+    let (ev, truth) = simulate(|p| p.rpm = 4000.0, 4);
+    let o = batch_of(&ev, &truth[0], 8_000, 2_000);
+    for objective in [Objective::AccSpa, Objective::Acc, Objective::Spa, Objective::Variance, Objective::SumOfSquares] {
+        for (voting, blur_px) in [(Voting::Nearest, 0.0), (Voting::Bilinear, 0.0), (Voting::Nearest, 1.0)] {
+            let p = CmaxParams { objective, voting, blur_px, direction: Direction::Positive, ..CmaxParams::default() };
+            let e = run(&o, &truth[0], &p, None);
+            assert!((e.rpm - 4000.0).abs() / 4000.0 < 5e-3, "{objective:?} {voting:?} blur {blur_px}: {}", e.rpm);
+        }
+    }
+}
+
+#[test]
+fn objective_is_finite_for_huge_batches() {
+    // Half a million events piled on one pixel: exp(h) as written would overflow.
+    let n = 500_000;
+    let (x, y, t) = (vec![10.0f32; n], vec![10.0f32; n], vec![0.0f32; n]);
+    let b = Batch { x: &x, y: &y, t_s: &t, cx: 10.0, cy: 10.0, radius: 5.0 };
+    let r = objective(&b, 100.0, &CmaxParams::default(), &mut WarpImage::default());
+    assert!(r.is_finite() && r > 0.0, "{r}");
+}
