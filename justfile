@@ -7,9 +7,10 @@ test:
     python3 -m pip install --quiet --disable-pip-version-check rerun-sdk==0.36.3 || echo "rerun-sdk not installed: .rrd verification will be skipped"
     cargo test --workspace
 
-# The main job: run the quickstart graph and print its run directory.
+# The main job: run the quickstart graph and print its run directory (dev profile: it shares
+# the test build, and the compute crates are optimised in it anyway).
 quickstart:
-    cargo run --release -- run experiments/quickstart.yaml
+    cargo run -- run experiments/quickstart.yaml
 
 # Benchmarks (release build): EVT3 decode throughput.
 bench:
@@ -26,4 +27,4 @@ schema:
 
 # Open a run's Rerun recordings, e.g. `just view runs/quickstart/default`.
 view RUN:
-    cargo run --release -- view {{RUN}}
+    cargo run -- view {{RUN}}
