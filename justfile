@@ -12,9 +12,11 @@ test:
 quickstart:
     cargo run -- run experiments/quickstart.yaml
 
-# Benchmarks (release build): EVT3 decode throughput.
+# Benchmarks (release build): EVT3 decode throughput, simulator generation speed, CMax latency.
 bench:
     cargo bench -p eventpro-events --bench decode
+    cargo bench -p eventpro-sim --bench generate
+    cargo bench -p eventpro-cer --bench cmax
 
 # fmt + clippy, warnings are errors.
 lint:
