@@ -3,6 +3,7 @@
 //! Operators know nothing about files or Rerun except sinks (and file sources), which are the
 //! only modules that touch the outside world.
 
+pub mod filter;
 pub mod sinks;
 pub mod sources;
 pub mod stats;
@@ -21,6 +22,7 @@ pub fn registry() -> &'static Registry {
             sources::sim::SPEC,
             transforms::roi::SPEC,
             transforms::merge::SPEC,
+            filter::heatmap::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
             sinks::rerun::SPEC,

@@ -119,3 +119,25 @@ fn params_check_rejects_bad_values_with_field_names() {
     let fields: Vec<_> = problems.iter().filter_map(|p| p.field.clone()).collect();
     assert_eq!(fields, vec!["rect", "t_end_us"]);
 }
+
+#[test]
+fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
+    // One 1000 us window, 5 px cells: cell A (0..5) gets 6 balanced events, cell B (10..15)
+    // 6 ON-only events, cell C (20..25) one event. Mean over non-empty cells = 13/3; a third
+    // of it is 1.44, so C (1 event) is dropped for its count, B for its polarity.
+    let mut op = build("filter.heatmap", "{ window_us: 1000, bin_px: 5 }");
+    let mut ev = Vec::new();
+    for i in 0..6 {
+        ev.push((10 * i as i64, 1, 1, (i % 2) as u8));
+        ev.push((10 * i as i64 + 1, 11, 1, 1));
+    }
+    ev.push((100, 21, 1, 1));
+    ev.sort();
+    ev.push((1500, 1, 1, 1)); // opens the next window, closing the first
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let kept: Vec<_> = out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
+    assert_eq!(kept[0].len(), 6, "cell A only");
+    assert!(kept[0].x.iter().all(|&x| x == 1));
+    assert_eq!(u64_col(&out, "dropped_count"), vec![1, 0]);
+    assert_eq!(u64_col(&out, "dropped_polarity"), vec![6, 1]);
+}

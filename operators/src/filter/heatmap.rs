@@ -1,0 +1,208 @@
+//! `filter.heatmap`: temporal distribution-informed event filtering (paper section 3.1.1).
+//!
+//! Events of each window of `window_us` (aligned to multiples of it in sensor time) are
+//! binned into `bin_px x bin_px` cells. A cell is dropped when its count is below
+//! `count_ratio` times the mean count of the window's non-empty cells (the paper: "three
+//! times lower" than the mean; we take the mean over non-empty cells, as empty ones hold
+//! nothing to drop), or when its ON share is further than `polarity_balance` from one half
+//! (rotation is bipolar, noise tends to be unipolar; the paper gives no threshold — ours
+//! keeps shares in [0.1, 0.9] by default). Kept events leave in time order, one window late.
+
+use std::sync::Arc;
+
+use eventpro_graph::events::{EventPacket, SensorSize};
+use eventpro_graph::{
+    BuildContext, ColumnData, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
+    PortType, PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "filter.heatmap",
+    role: Role::Transform,
+    doc: "Paper section 3.1.1: drops events of heatmap cells (bin_px x bin_px, per window_us) whose count is far below the \
+          window's mean or whose ON/OFF balance is off. Rows on `stats`: t_start_us, events_in, kept, dropped_count, \
+          dropped_polarity (counts per window).",
+    inputs: &[PortSpec::new("events", PortType::EventPacket, "events to filter")],
+    outputs: &[
+        PortSpec::new("events", PortType::EventPacket, "kept events"),
+        PortSpec::new("stats", PortType::Rows, "kept/dropped counts per window"),
+    ],
+    params_schema: params_schema::<HeatmapParams>,
+    prepare: prepare::<Heatmap>,
+};
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct HeatmapParams {
+    /// Window length, µs (10 to 1,000,000).
+    #[serde(default = "d_window")]
+    pub window_us: i64,
+    /// Cell side, px (1 to 256).
+    #[serde(default = "d_bin")]
+    pub bin_px: u32,
+    /// Drop cells with fewer events than this times the mean of non-empty cells (0 to 1).
+    #[serde(default = "d_ratio")]
+    pub count_ratio: f64,
+    /// Drop cells whose ON share differs from 0.5 by more than this (0 to 0.5; 0.5 keeps all).
+    #[serde(default = "d_balance")]
+    pub polarity_balance: f64,
+}
+
+fn d_window() -> i64 {
+    1000
+}
+fn d_bin() -> u32 {
+    5
+}
+fn d_ratio() -> f64 {
+    1.0 / 3.0
+}
+fn d_balance() -> f64 {
+    0.4
+}
+
+impl Params for HeatmapParams {
+    type Checked = HeatmapParams;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
+        let mut problems = Vec::new();
+        if !(10..=1_000_000).contains(&self.window_us) {
+            problems.push(ParamProblem::field("window_us", format!("{} is out of range: expected 10 to 1000000", self.window_us)));
+        }
+        if !(1..=256).contains(&self.bin_px) {
+            problems.push(ParamProblem::field("bin_px", format!("{} is out of range: expected 1 to 256", self.bin_px)));
+        }
+        check_range(&mut problems, "count_ratio", self.count_ratio, 0.0, 1.0);
+        check_range(&mut problems, "polarity_balance", self.polarity_balance, 0.0, 0.5);
+        checked(problems, self)
+    }
+}
+
+pub struct Heatmap {
+    p: HeatmapParams,
+    window: Option<i64>,
+    pending: EventPacket,
+    sensor: Option<SensorSize>,
+    counts: Vec<u32>,
+    on: Vec<u32>,
+    touched: Vec<usize>,
+    stats: [Vec<u64>; 4],
+    starts: Vec<i64>,
+}
+
+impl OperatorFactory for Heatmap {
+    type Params = HeatmapParams;
+
+    fn build(p: HeatmapParams, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(Heatmap {
+            p,
+            window: None,
+            pending: EventPacket::default(),
+            sensor: None,
+            counts: Vec::new(),
+            on: Vec::new(),
+            touched: Vec::new(),
+            stats: Default::default(),
+            starts: Vec::new(),
+        }))
+    }
+}
+
+impl Heatmap {
+    fn cols(&self, s: SensorSize) -> usize {
+        s.width.div_ceil(self.p.bin_px) as usize
+    }
+
+    /// Filters the pending window and emits what it keeps.
+    fn close(&mut self, start: i64, out: &mut Outputs) {
+        let Some(sensor) = self.sensor else { return };
+        let (bin, cols) = (self.p.bin_px as usize, self.cols(sensor));
+        let e = std::mem::take(&mut self.pending);
+        for i in 0..e.len() {
+            let c = e.y[i] as usize / bin * cols + e.x[i] as usize / bin;
+            if self.counts[c] == 0 {
+                self.touched.push(c);
+            }
+            self.counts[c] += 1;
+            self.on[c] += u32::from(e.p[i] != 0);
+        }
+        let mean = if self.touched.is_empty() { 0.0 } else { e.len() as f64 / self.touched.len() as f64 };
+        let min_count = mean * self.p.count_ratio;
+        let mut kept = EventPacket::with_capacity(e.len());
+        let (mut by_count, mut by_polarity) = (0u64, 0u64);
+        for i in 0..e.len() {
+            let c = e.y[i] as usize / bin * cols + e.x[i] as usize / bin;
+            let n = self.counts[c] as f64;
+            if n < min_count {
+                by_count += 1;
+            } else if (self.on[c] as f64 / n - 0.5).abs() > self.p.polarity_balance {
+                by_polarity += 1;
+            } else {
+                kept.push(e.t[i], e.x[i], e.y[i], e.p[i]);
+            }
+        }
+        for &c in &self.touched {
+            self.counts[c] = 0;
+            self.on[c] = 0;
+        }
+        self.touched.clear();
+        self.starts.push(start);
+        for (col, v) in self.stats.iter_mut().zip([e.len() as u64, kept.len() as u64, by_count, by_polarity]) {
+            col.push(v);
+        }
+        let t_end_us = start + self.p.window_us - 1;
+        out.emit(0, Message::Events(Arc::new(EventMsg { sensor, events: kept, t_end_us })));
+    }
+
+    fn flush_stats(&mut self, out: &mut Outputs) {
+        if self.starts.is_empty() {
+            return;
+        }
+        let [a, b, c, d] = std::mem::take(&mut self.stats);
+        let starts = std::mem::take(&mut self.starts);
+        let t_us = starts.last().copied().unwrap_or(0) + self.p.window_us;
+        let table = Table::new()
+            .with("t_start_us", "us", ColumnData::I64(starts))
+            .with("events_in", "events", ColumnData::U64(a))
+            .with("kept", "events", ColumnData::U64(b))
+            .with("dropped_count", "events", ColumnData::U64(c))
+            .with("dropped_polarity", "events", ColumnData::U64(d));
+        out.emit(1, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+    }
+}
+
+impl Operator for Heatmap {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Some(m) = msg.events() else { return Ok(()) };
+        if self.sensor != Some(m.sensor) {
+            self.sensor = Some(m.sensor);
+            let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
+            self.counts = vec![0; cells];
+            self.on = vec![0; cells];
+        }
+        let w = self.p.window_us;
+        for i in 0..m.events.len() {
+            let start = m.events.t[i].div_euclid(w) * w;
+            match self.window {
+                Some(s) if s == start => {}
+                Some(s) => {
+                    self.close(s, out);
+                    self.window = Some(start);
+                }
+                None => self.window = Some(start),
+            }
+            self.pending.push(m.events.t[i], m.events.x[i], m.events.y[i], m.events.p[i]);
+        }
+        self.flush_stats(out);
+        Ok(())
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        if let Some(s) = self.window.take() {
+            self.close(s, out);
+        }
+        self.flush_stats(out);
+        Ok(())
+    }
+}

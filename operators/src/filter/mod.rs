@@ -1,0 +1,2 @@
+//! Event filters (paper section 3.1).
+pub mod heatmap;
