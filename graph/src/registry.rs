@@ -162,6 +162,15 @@ pub struct BuildContext {
 pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + Sized {
     type Checked: Send + 'static;
     fn check(self, ctx: &PrepareContext) -> Result<Self::Checked, Vec<ParamProblem>>;
+
+    /// The params as recorded in `graph.resolved.yaml`: by default as given (with defaults);
+    /// path params make themselves absolute so the record stands on its own.
+    fn recorded(&self, _ctx: &PrepareContext) -> Self
+    where
+        Self: Clone,
+    {
+        self.clone()
+    }
 }
 
 /// An operator type: its params and how to build it from checked params.
@@ -171,10 +180,13 @@ pub trait OperatorFactory {
 }
 
 /// `OpSpec::prepare` for a factory.
-pub fn prepare<F: OperatorFactory + 'static>(yaml: &Yaml, ctx: &PrepareContext) -> Result<Prepared, Vec<ParamProblem>> {
+pub fn prepare<F: OperatorFactory + 'static>(yaml: &Yaml, ctx: &PrepareContext) -> Result<Prepared, Vec<ParamProblem>>
+where
+    F::Params: Clone,
+{
     let params: F::Params = from_yaml(yaml)
         .map_err(|e| vec![ParamProblem { field: (!e.path.is_empty()).then(|| e.path.join(".")), span: e.span, message: e.message }])?;
-    let resolved = serde_json::to_value(&params).unwrap_or(serde_json::Value::Null);
+    let resolved = serde_json::to_value(params.recorded(ctx)).unwrap_or(serde_json::Value::Null);
     let checked = params.check(ctx)?;
     Ok(Prepared { resolved, build: Box::new(move |bctx: &BuildContext| F::build(checked, bctx)) })
 }

@@ -69,6 +69,9 @@ fn quickstart_runs_on_the_simulator_without_data() {
     assert_eq!(prov["data_sources"][0]["op"], "sim.propeller");
     assert_eq!(prov["data_sources"][0]["params"]["rpm"], 3000.0);
     verify_rrd(&dir.join("logs/quickstart.rrd"));
+    if let Err(d) = load(&dir.join("graph.resolved.yaml"), &[], eventpro_operators::registry()) {
+        panic!("resolved graph does not validate:\n{d}");
+    }
 }
 
 #[test]
@@ -123,9 +126,12 @@ fn spinner_recording_writes_event_rate_table_and_verified_rrd() {
     assert_eq!(prov["status"], "complete");
     assert_eq!(prov["seed"], 1);
     assert!(prov["data_sources"][0]["params"]["path"].as_str().is_some_and(|p| p.ends_with("spinner_gen3_evt2.raw")));
-    // The resolved graph re-validates and carries every default.
+    // The resolved graph carries every default and re-validates where it lies.
     let resolved = std::fs::read_to_string(dir.join("graph.resolved.yaml")).expect("resolved");
     assert!(resolved.contains("packet_events: 8192") && resolved.contains("max_frames: 2000"), "{resolved}");
+    if let Err(d) = load(&dir.join("graph.resolved.yaml"), &[], eventpro_operators::registry()) {
+        panic!("resolved graph does not validate:\n{d}\n{resolved}");
+    }
     let metrics = read_lines(&dir.join("tables/metrics.csv"));
     assert_eq!(metrics.len(), 5, "header + 4 nodes");
     assert_eq!(metric(dir, "cam", "items_out"), 539_481);

@@ -58,6 +58,11 @@ pub struct CheckedFileSource {
 impl Params for FileSourceParams {
     type Checked = CheckedFileSource;
 
+    fn recorded(&self, ctx: &PrepareContext) -> Self {
+        let path = ctx.resolve("path", &self.path);
+        FileSourceParams { path: path.canonicalize().unwrap_or(path), ..self.clone() }
+    }
+
     fn check(self, ctx: &PrepareContext) -> Result<CheckedFileSource, Vec<ParamProblem>> {
         let mut problems = Vec::new();
         let path = ctx.resolve("path", &self.path);
