@@ -16,6 +16,12 @@ pub enum PortType {
     Rows,
     /// [`TruthMsg`]: ground truth of propellers (simulators).
     PropellerTruth,
+    /// [`PropellerEvents`]: one propeller's events with its centre (segmentation output).
+    PropellerEvents,
+    /// [`EventBatch`]: a batch of one propeller's events ready for a speed estimator.
+    EventBatch,
+    /// [`SpeedMsg`]: speed estimates.
+    SpeedEstimate,
 }
 
 impl PortType {
@@ -24,6 +30,9 @@ impl PortType {
             PortType::EventPacket => "EventPacket",
             PortType::Rows => "Rows",
             PortType::PropellerTruth => "PropellerTruth",
+            PortType::PropellerEvents => "PropellerEvents",
+            PortType::EventBatch => "EventBatch",
+            PortType::SpeedEstimate => "SpeedEstimate",
         }
     }
 
@@ -34,7 +43,7 @@ impl PortType {
     }
 
     fn is_tabular(self) -> bool {
-        matches!(self, PortType::Rows | PortType::PropellerTruth)
+        matches!(self, PortType::Rows | PortType::PropellerTruth | PortType::SpeedEstimate)
     }
 }
 
@@ -86,12 +95,92 @@ impl TruthMsg {
     }
 }
 
+/// One propeller's events of a window, with its rotation centre and disc radius (px).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PropellerEvents {
+    pub propeller: u32,
+    pub cx: f64,
+    pub cy: f64,
+    pub radius: f64,
+    pub sensor: SensorSize,
+    pub events: EventPacket,
+    pub t_end_us: i64,
+}
+
+/// A batch of one propeller's events (possibly downsampled) for a speed estimator.
+#[derive(Clone, Debug)]
+pub struct EventBatch {
+    pub propeller: u32,
+    pub cx: f64,
+    pub cy: f64,
+    pub radius: f64,
+    pub events: EventPacket,
+    pub t_start_us: i64,
+    pub t_end_us: i64,
+    /// Events in the batch before downsampling.
+    pub events_total: u32,
+    /// Bundles the batch holds (adaptive mode), else 1.
+    pub bundles: u32,
+    /// The batcher's current speed (rad/s, signed), a prior for the estimator.
+    pub prior_omega: Option<f64>,
+    /// Wall-clock time the batch's last event was available, for latency.
+    pub ready_at: std::time::Instant,
+}
+
+/// A speed estimate of one propeller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpeedEstimate {
+    pub propeller: u32,
+    /// End of the batch, us.
+    pub t_us: i64,
+    pub rpm: f64,
+    /// +1 when atan2(y - cy, x - cx) grows with time (rows down).
+    pub direction: i8,
+    pub cx: f64,
+    pub cy: f64,
+    pub method: String,
+    pub batch_events: u32,
+    pub objective: f64,
+    /// Wall-clock from the batch's last event being available to the estimate, us.
+    pub latency_us: f64,
+}
+
+/// Speed estimates up to `t_us`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpeedMsg {
+    pub estimates: Vec<SpeedEstimate>,
+    pub t_us: i64,
+}
+
+impl SpeedMsg {
+    /// Columns: `propeller`, `t_us` (µs, batch end), `rpm`, `direction` (+1/-1), `cx`, `cy`
+    /// (px), `method`, `batch_events`, `objective`, `latency_us` (µs).
+    pub fn to_table(&self) -> Table {
+        use crate::table::ColumnData as C;
+        let s = &self.estimates;
+        Table::new()
+            .with("propeller", "", C::U32(s.iter().map(|x| x.propeller).collect()))
+            .with("t_us", "us", C::I64(s.iter().map(|x| x.t_us).collect()))
+            .with("rpm", "rpm", C::F64(s.iter().map(|x| x.rpm).collect()))
+            .with("direction", "", C::I8(s.iter().map(|x| x.direction).collect()))
+            .with("cx", "px", C::F64(s.iter().map(|x| x.cx).collect()))
+            .with("cy", "px", C::F64(s.iter().map(|x| x.cy).collect()))
+            .with("method", "", C::Str(s.iter().map(|x| x.method.clone()).collect()))
+            .with("batch_events", "events", C::U32(s.iter().map(|x| x.batch_events).collect()))
+            .with("objective", "", C::F64(s.iter().map(|x| x.objective).collect()))
+            .with("latency_us", "us", C::F64(s.iter().map(|x| x.latency_us).collect()))
+    }
+}
+
 /// What an edge carries. Payloads are shared (`Arc`) so fan-out costs no copy.
 #[derive(Clone, Debug)]
 pub enum Message {
     Events(Arc<EventMsg>),
     Rows(Arc<RowsMsg>),
     Truth(Arc<TruthMsg>),
+    Propeller(Arc<PropellerEvents>),
+    Batch(Arc<EventBatch>),
+    Speed(Arc<SpeedMsg>),
 }
 
 impl Message {
@@ -100,6 +189,9 @@ impl Message {
             Message::Events(_) => PortType::EventPacket,
             Message::Rows(_) => PortType::Rows,
             Message::Truth(_) => PortType::PropellerTruth,
+            Message::Propeller(_) => PortType::PropellerEvents,
+            Message::Batch(_) => PortType::EventBatch,
+            Message::Speed(_) => PortType::SpeedEstimate,
         }
     }
 
@@ -109,6 +201,9 @@ impl Message {
             Message::Events(m) => m.t_end_us,
             Message::Rows(m) => m.t_us,
             Message::Truth(m) => m.t_us,
+            Message::Propeller(m) => m.t_end_us,
+            Message::Batch(m) => m.t_end_us,
+            Message::Speed(m) => m.t_us,
         }
     }
 
@@ -118,6 +213,9 @@ impl Message {
             Message::Events(m) => m.events.len() as u64,
             Message::Rows(m) => m.table.rows() as u64,
             Message::Truth(m) => m.samples.len() as u64,
+            Message::Propeller(m) => m.events.len() as u64,
+            Message::Batch(m) => m.events.len() as u64,
+            Message::Speed(m) => m.estimates.len() as u64,
         }
     }
 
@@ -140,7 +238,8 @@ impl Message {
         match self {
             Message::Rows(m) => Some(std::borrow::Cow::Borrowed(&m.table)),
             Message::Truth(m) => Some(std::borrow::Cow::Owned(m.to_table())),
-            Message::Events(_) => None,
+            Message::Speed(m) => Some(std::borrow::Cow::Owned(m.to_table())),
+            Message::Events(_) | Message::Propeller(_) | Message::Batch(_) => None,
         }
     }
 

@@ -3,9 +3,13 @@
 //! Operators know nothing about files or Rerun except sinks (and file sources), which are the
 //! only modules that touch the outside world.
 
+pub mod batch;
 pub mod filter;
+pub mod metrics;
+pub mod segment;
 pub mod sinks;
 pub mod sources;
+pub mod speed;
 pub mod stats;
 pub mod transforms;
 
@@ -23,6 +27,10 @@ pub fn registry() -> &'static Registry {
             transforms::roi::SPEC,
             transforms::merge::SPEC,
             filter::heatmap::SPEC,
+            segment::kmeans::SPEC,
+            batch::adaptive::SPEC,
+            speed::cmax::SPEC,
+            metrics::speed_error::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
             sinks::rerun::SPEC,

@@ -141,3 +141,106 @@ fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
     assert_eq!(u64_col(&out, "dropped_count"), vec![1, 0]);
     assert_eq!(u64_col(&out, "dropped_polarity"), vec![6, 1]);
 }
+
+fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
+    let Message::Events(e) = events(ts) else { unreachable!() };
+    Message::Propeller(Arc::new(eventpro_graph::PropellerEvents {
+        propeller: id,
+        cx: 32.0,
+        cy: 24.0,
+        radius: 20.0,
+        sensor: SENSOR,
+        events: e.events.clone(),
+        t_end_us: e.t_end_us,
+    }))
+}
+
+#[test]
+fn kmeans_finds_two_centres_and_keeps_their_ids() {
+    let mut op = build("segment.kmeans", "{ propellers: 2, window_us: 1000, centre_smoothing: 0 }");
+    let mut ev = Vec::new();
+    for w in 0..3i64 {
+        for i in 0..40i64 {
+            let a = i as f64 * 0.3;
+            ev.push((w * 1000 + i * 20, (10.0 + 3.0 * a.cos()).round() as u16, (10.0 + 3.0 * a.sin()).round() as u16, (i % 2) as u8));
+            ev.push((w * 1000 + i * 20 + 1, (50.0 + 3.0 * a.cos()).round() as u16, (30.0 + 3.0 * a.sin()).round() as u16, (i % 2) as u8));
+        }
+    }
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let msgs: Vec<_> = out.iter().filter_map(|(_, m)| if let Message::Propeller(p) = m { Some(p.clone()) } else { None }).collect();
+    assert_eq!(msgs.len(), 6, "two propellers, three windows");
+    for w in msgs.chunks(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert_eq!((a.propeller, b.propeller), (0, 1));
+        assert_eq!(a.events.len() + b.events.len(), 80);
+        // Ids stay with their blobs.
+        assert!((a.cx - msgs[0].cx).abs() < 0.5 && (b.cx - msgs[1].cx).abs() < 0.5);
+        assert!((a.cx - 10.0).abs() < 1.0 || (a.cx - 50.0).abs() < 1.0, "{}", a.cx);
+        assert!(a.radius > 2.0 && a.radius < 4.5, "{}", a.radius);
+    }
+}
+
+fn batches(out: &[(usize, Message)]) -> Vec<Arc<eventpro_graph::EventBatch>> {
+    out.iter().filter_map(|(_, m)| if let Message::Batch(b) = m { Some(b.clone()) } else { None }).collect()
+}
+
+#[test]
+fn fixed_batches_cut_at_exact_boundaries() {
+    let ev: Vec<_> = (0..100i64).map(|i| (i * 100, 30 + (i % 5) as u16, 20, (i % 2) as u8)).collect();
+    let mut op = build("batch.adaptive", "{ mode: fixed_time, batch_us: 3000, sample_events: 0 }");
+    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let spans: Vec<(i64, i64, usize)> = b.iter().map(|b| (b.t_start_us, b.t_end_us, b.events.len())).collect();
+    assert_eq!(spans[..3], [(0, 3000, 30), (3000, 6000, 30), (6000, 9000, 30)]);
+    assert_eq!(spans[3].2, 10, "the rest at the end of the stream");
+    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 40, sample_events: 0 }");
+    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    assert_eq!(b.iter().map(|b| b.events.len()).collect::<Vec<_>>(), vec![40, 40, 20]);
+    // Downsampling keeps exactly the target.
+    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 100, sample_events: 50 }");
+    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    assert_eq!((b[0].events.len(), b[0].events_total), (50, 100));
+}
+
+#[test]
+fn speed_error_interpolates_truth_and_matches_the_nearest_propeller() {
+    let mut op = build("metrics.speed_error", "{}");
+    let truth = |t_us: i64, propeller: u32, rpm: f64, cx: f64| eventpro_graph::PropellerTruth {
+        propeller,
+        t_us,
+        rpm,
+        phase_rad: 0.0,
+        cx,
+        cy: 10.0,
+        radius_px: 5.0,
+        radius_minor_px: 5.0,
+        blades: 2,
+        direction: 1,
+    };
+    let t = Message::Truth(Arc::new(eventpro_graph::TruthMsg {
+        samples: vec![truth(0, 0, 1000.0, 10.0), truth(0, 1, 5000.0, 80.0), truth(1000, 0, 2000.0, 10.0), truth(1000, 1, 5000.0, 80.0)],
+        t_us: 1000,
+    }));
+    let est = |propeller: u32, t_us: i64, rpm: f64, cx: f64| eventpro_graph::SpeedEstimate {
+        propeller,
+        t_us,
+        rpm,
+        direction: 1,
+        cx,
+        cy: 10.0,
+        method: "cmax".into(),
+        batch_events: 10,
+        objective: 1.0,
+        latency_us: 1.0,
+    };
+    // Segment ids are swapped relative to the truth's: matching goes by centre.
+    let e = Message::Speed(Arc::new(eventpro_graph::SpeedMsg {
+        estimates: vec![est(1, 500, 1515.0, 11.0), est(0, 500, 4950.0, 79.0)],
+        t_us: 500,
+    }));
+    let out = drive(op.as_mut(), vec![(1, t), (0, e)]);
+    let rows = out[0].1.rows().expect("rows");
+    let Some(ColumnData::OptF64(truth)) = rows.table.column("rpm_truth") else { panic!("rpm_truth") };
+    assert_eq!(truth, &vec![Some(1500.0), Some(5000.0)]);
+    let Some(ColumnData::OptF64(rel)) = rows.table.column("rel_error") else { panic!("rel_error") };
+    assert!((rel[0].unwrap_or(0.0) - 0.01).abs() < 1e-12 && (rel[1].unwrap_or(0.0) - 0.01).abs() < 1e-12, "{rel:?}");
+}

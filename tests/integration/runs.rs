@@ -305,3 +305,36 @@ fn operator_panic_stops_run_names_node_and_sinks_flush() {
         serde_json::from_str(&std::fs::read_to_string(run.dir.join("provenance.json")).expect("prov")).expect("json");
     assert_eq!(prov["status"], "incomplete");
 }
+
+/// Count Every Rotation end to end on the simulated testbed: filter, k-means, adaptive
+/// batches, CMax, scored against the simulator's truth.
+#[test]
+fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
+    let runs = run_graph(&repo().join("experiments/cer/indoor.yaml"), &[set("cam.duration_s", "0.2")], &temp_dir("cer"));
+    assert!(runs[0].1);
+    let df = read_parquet(&runs[0].0.join("tables/speed_estimates.parquet")).expect("speed_estimates");
+    let columns: Vec<&str> = df.get_column_names().iter().map(|c| c.as_str()).collect();
+    assert_eq!(
+        columns,
+        [
+            "trial",
+            "propeller",
+            "cx",
+            "cy",
+            "t_us",
+            "rpm",
+            "direction",
+            "rpm_truth",
+            "method",
+            "batch_events",
+            "latency_us",
+            "objective",
+            "rel_error"
+        ]
+    );
+    let rel = df.column("rel_error").expect("rel_error").as_materialized_series().f64().expect("f64").clone();
+    let errors: Vec<f64> = (0..rel.len()).filter_map(|i| rel.get(i)).collect();
+    assert!(errors.len() >= 40, "{} estimates", errors.len());
+    let rmae = 100.0 * errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(rmae < 0.2, "RMAE {rmae:.3} % over {} estimates", errors.len());
+}

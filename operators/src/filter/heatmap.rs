@@ -6,7 +6,10 @@
 //! times lower" than the mean; we take the mean over non-empty cells, as empty ones hold
 //! nothing to drop), or when its ON share is further than `polarity_balance` from one half
 //! (rotation is bipolar, noise tends to be unipolar; the paper gives no threshold — ours
-//! keeps shares in [0.1, 0.9] by default). Kept events leave in time order, one window late.
+//! keeps shares in [0.1, 0.9] by default). The window must outlast a blade's passage over a
+//! cell — both of its edges must fall in it for the cell to look bipolar — so the default is
+//! 5 ms (1 ms dropped 80 % of the simulated testbed's events and biased the centre by 1 px).
+//! Kept events leave in time order, one window late.
 
 use std::sync::Arc;
 
@@ -50,7 +53,7 @@ pub struct HeatmapParams {
 }
 
 fn d_window() -> i64 {
-    1000
+    5000
 }
 fn d_bin() -> u32 {
     5

@@ -1,0 +1,99 @@
+//! K-means on event coordinates (paper section 3.1.2): Lloyd iterations, warm-started from
+//! the previous window's centroids so propeller ids stay stable; the first window starts
+//! from a deterministic farthest-point traversal (the point farthest from the mean, then
+//! repeatedly the point farthest from the chosen centres), which separates distinct rotors
+//! without randomness.
+
+/// Centroids after at most `max_iter` Lloyd iterations from `init`; `labels[i]` is the
+/// centroid of point `i`. Points are `(x, y)`.
+pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &mut Vec<u32>) -> Vec<[f64; 2]> {
+    let k = init.len();
+    let mut c = init.to_vec();
+    labels.clear();
+    labels.resize(points.len(), 0);
+    if k == 0 || points.is_empty() {
+        return c;
+    }
+    for _ in 0..max_iter {
+        let mut sum = vec![[0.0f64; 3]; k];
+        let mut changed = false;
+        for (i, p) in points.iter().enumerate() {
+            let (x, y) = (p[0] as f64, p[1] as f64);
+            let mut best = (f64::INFINITY, 0u32);
+            for (j, cj) in c.iter().enumerate() {
+                let d = (x - cj[0]).powi(2) + (y - cj[1]).powi(2);
+                if d < best.0 {
+                    best = (d, j as u32);
+                }
+            }
+            if labels[i] != best.1 {
+                changed = true;
+                labels[i] = best.1;
+            }
+            let s = &mut sum[best.1 as usize];
+            s[0] += x;
+            s[1] += y;
+            s[2] += 1.0;
+        }
+        for (cj, s) in c.iter_mut().zip(&sum) {
+            if s[2] > 0.0 {
+                *cj = [s[0] / s[2], s[1] / s[2]];
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    c
+}
+
+/// Deterministic starting centres for `k` clusters.
+pub fn farthest_point_init(points: &[[f32; 2]], k: usize) -> Vec<[f64; 2]> {
+    if points.is_empty() || k == 0 {
+        return Vec::new();
+    }
+    let n = points.len() as f64;
+    let mean = points.iter().fold([0.0, 0.0], |m, p| [m[0] + p[0] as f64 / n, m[1] + p[1] as f64 / n]);
+    let far = |from: &[[f64; 2]]| {
+        points
+            .iter()
+            .map(|p| {
+                let d = from.iter().map(|c| (p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2)).fold(f64::INFINITY, f64::min);
+                (d, [p[0] as f64, p[1] as f64])
+            })
+            .fold((f64::NEG_INFINITY, [0.0, 0.0]), |a, b| if b.0 > a.0 { b } else { a })
+            .1
+    };
+    let mut centres = vec![far(&[mean])];
+    while centres.len() < k {
+        centres.push(far(&centres));
+    }
+    if k == 1 {
+        centres[0] = mean;
+    }
+    centres
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn separates_two_blobs_and_keeps_ids_when_warm_started() {
+        let mut pts = Vec::new();
+        for i in 0..100 {
+            let a = i as f32 * 0.1;
+            pts.push([10.0 + a.cos(), 10.0 + a.sin()]);
+            pts.push([50.0 + a.cos(), 20.0 + a.sin()]);
+        }
+        let mut labels = Vec::new();
+        let c = lloyd(&pts, &farthest_point_init(&pts, 2), 20, &mut labels);
+        let mut sorted = c.clone();
+        sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        assert!((sorted[0][0] - 10.0).abs() < 0.1 && (sorted[1][0] - 50.0).abs() < 0.1, "{c:?}");
+        // Warm start from swapped centres keeps that order.
+        let swapped = vec![c[1], c[0]];
+        let again = lloyd(&pts, &swapped, 20, &mut labels);
+        assert!((again[0][0] - c[1][0]).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,32 @@
+# yaml-language-server: $schema=../../schema/graph.schema.json
+# Count Every Rotation on a simulated hexacopter at 10 m (paper section 3; section 5.2 outdoor):
+# heatmap filter -> k-means segmentation -> adaptive batches -> CMax speed -> error vs truth.
+name: cer_drone
+seed: 7
+pace: max
+nodes:
+  - id: cam
+    op: sim.propeller
+    params: { scene: drone, distance_m: 10, rpm: 3000, duration_s: 0.5 }
+  - id: filter
+    op: filter.heatmap
+    params: { window_us: 5000, bin_px: 5 }
+    inputs: { events: cam.events }
+  - id: seg
+    op: segment.kmeans
+    params: { propellers: 6 }
+    inputs: { events: filter.events }
+  - id: batch
+    op: batch.adaptive
+    inputs: { events: seg.propeller_events }
+  - id: speed
+    op: cmax.rotation
+    params: { blades: 2, rpm_range: [500, 12000] }
+    inputs: { batches: batch.batches }
+  - id: score
+    op: metrics.speed_error
+    inputs: { estimates: speed.estimates, truth: cam.truth }
+  - id: table
+    op: sink.table
+    params: { name: speed_estimates }
+    inputs: { rows: score.rows }

@@ -1,0 +1,332 @@
+//! `batch.adaptive`: adaptive event feature representation (paper section 3.3).
+//!
+//! Modes (for ablations): `fixed_time` closes a batch every `batch_us`; `fixed_count` every
+//! `batch_events` events; `adaptive` (the paper's 3.3.1) grows a batch bundle by bundle
+//! (`bundle_us`): a candidate bundle joins while its consistency rate
+//! `lambda = |R(bundle) - R(last bundle)| / R(last bundle)` — both warped to the batch start
+//! with the current speed — stays below `lambda` and the batch has fewer than `max_bundles`
+//! bundles; otherwise the batch closes and the candidate starts the next one. The current
+//! speed is the batcher's own tracked CMax estimate (crate `eventpro-cer`, default
+//! objective) on each closed batch; before the first estimate a batch takes `max_bundles`
+//! bundles. Then density importance sampling (3.3.2) keeps `sample_events` events (0: all),
+//! density counted within `neighbourhood_px` and `neighbourhood_us`. The batch carries the
+//! speed the batcher had before it, as a prior.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use eventpro_cer::{Batch, CmaxParams, WarpImage};
+use eventpro_graph::events::EventPacket;
+use eventpro_graph::{
+    BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "batch.adaptive",
+    role: Role::Transform,
+    doc: "Paper section 3.3: consistency-driven dynamic batch size (or fixed_time / fixed_count for ablations) and \
+          density importance sampling of each batch.",
+    inputs: &[PortSpec::new("events", PortType::PropellerEvents, "segmented propeller events")],
+    outputs: &[PortSpec::new("batches", PortType::EventBatch, "event batches per propeller")],
+    params_schema: params_schema::<BatchParams>,
+    prepare: prepare::<AdaptiveBatcher>,
+};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BatchMode {
+    FixedTime,
+    FixedCount,
+    Adaptive,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BatchParams {
+    #[serde(default = "d_mode")]
+    pub mode: BatchMode,
+    /// fixed_time: batch length, µs.
+    #[serde(default = "d_batch_us")]
+    pub batch_us: i64,
+    /// fixed_count: events per batch.
+    #[serde(default = "d_batch_events")]
+    pub batch_events: u32,
+    /// adaptive: bundle length (Δt), µs.
+    #[serde(default = "d_bundle_us")]
+    pub bundle_us: i64,
+    /// adaptive: consistency-rate threshold δ.
+    #[serde(default = "d_lambda")]
+    pub lambda: f64,
+    /// adaptive: most bundles per batch (β).
+    #[serde(default = "d_max_bundles")]
+    pub max_bundles: u32,
+    /// Events kept by density importance sampling (0: keep all).
+    #[serde(default = "d_sample")]
+    pub sample_events: u32,
+    #[serde(default = "d_nb_px")]
+    pub neighbourhood_px: f64,
+    #[serde(default = "d_nb_us")]
+    pub neighbourhood_us: i64,
+    /// Speed range of the batcher's own tracking, RPM.
+    #[serde(default = "d_rpm_range")]
+    pub rpm_range: [f64; 2],
+}
+
+fn d_mode() -> BatchMode {
+    BatchMode::Adaptive
+}
+fn d_batch_us() -> i64 {
+    3000
+}
+fn d_batch_events() -> u32 {
+    3000
+}
+fn d_bundle_us() -> i64 {
+    500
+}
+fn d_lambda() -> f64 {
+    0.3
+}
+fn d_max_bundles() -> u32 {
+    8
+}
+fn d_sample() -> u32 {
+    1500
+}
+fn d_nb_px() -> f64 {
+    2.0
+}
+fn d_nb_us() -> i64 {
+    200
+}
+fn d_rpm_range() -> [f64; 2] {
+    [500.0, 12_000.0]
+}
+
+impl Params for BatchParams {
+    type Checked = BatchParams;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        for (field, v, lo, hi) in [
+            ("batch_us", self.batch_us, 50, 1_000_000),
+            ("bundle_us", self.bundle_us, 10, 100_000),
+            ("neighbourhood_us", self.neighbourhood_us, 1, 100_000),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                pr.push(ParamProblem::field(field, format!("{v} is out of range: expected {lo} to {hi}")));
+            }
+        }
+        if !(10..=10_000_000).contains(&self.batch_events) {
+            pr.push(ParamProblem::field("batch_events", format!("{} is out of range: expected 10 to 10000000", self.batch_events)));
+        }
+        if !(1..=1000).contains(&self.max_bundles) {
+            pr.push(ParamProblem::field("max_bundles", format!("{} is out of range: expected 1 to 1000", self.max_bundles)));
+        }
+        if self.sample_events != 0 && self.sample_events < 50 {
+            pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
+        }
+        check_range(&mut pr, "lambda", self.lambda, 0.0, 10.0);
+        check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
+        check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
+        check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
+        checked(pr, self)
+    }
+}
+
+/// One propeller's open batch.
+#[derive(Default)]
+struct Track {
+    cx: f64,
+    cy: f64,
+    radius: f64,
+    events: EventPacket,
+    /// Start of the open batch.
+    start: Option<i64>,
+    /// Adaptive: bundles accepted into the open batch; the next one is filling.
+    complete: u32,
+    omega: Option<f64>,
+}
+
+pub struct AdaptiveBatcher {
+    p: BatchParams,
+    seed: u64,
+    tracks: BTreeMap<u32, Track>,
+    img: WarpImage,
+    cmax: CmaxParams,
+}
+
+impl OperatorFactory for AdaptiveBatcher {
+    type Params = BatchParams;
+
+    fn build(p: BatchParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let cmax = CmaxParams { rpm_min: p.rpm_range[0], rpm_max: p.rpm_range[1], ..CmaxParams::default() };
+        Ok(Box::new(AdaptiveBatcher { p, seed: ctx.seed, tracks: BTreeMap::new(), img: WarpImage::default(), cmax }))
+    }
+}
+
+/// `R` of `events[range]` warped to `t_ref` at `omega`.
+fn score(
+    events: &EventPacket,
+    range: std::ops::Range<usize>,
+    t_ref: i64,
+    tr: &Track,
+    omega: f64,
+    p: &CmaxParams,
+    img: &mut WarpImage,
+) -> f64 {
+    let x: Vec<f32> = events.x[range.clone()].iter().map(|&v| v as f32).collect();
+    let y: Vec<f32> = events.y[range.clone()].iter().map(|&v| v as f32).collect();
+    let t: Vec<f32> = events.t[range].iter().map(|&v| ((v - t_ref) as f64 * 1e-6) as f32).collect();
+    eventpro_cer::objective(&Batch { x: &x, y: &y, t_s: &t, cx: tr.cx, cy: tr.cy, radius: tr.radius }, omega, p, img)
+}
+
+impl AdaptiveBatcher {
+    /// Closes the open batch of `id` over `events[..end]` (ending at `t_end`); the rest of the
+    /// events stay for a batch starting at `next_start`.
+    fn close(&mut self, id: u32, end: usize, t_end: i64, next_start: Option<i64>, out: &mut Outputs) {
+        let Some(tr) = self.tracks.get_mut(&id) else { return };
+        let Some(start) = tr.start else { return };
+        let rest = tr.events.split_off(end.min(tr.events.len()));
+        let all = std::mem::replace(&mut tr.events, rest);
+        let bundles = tr.complete.max(1);
+        tr.start = next_start;
+        tr.complete = 0;
+        if all.is_empty() {
+            return;
+        }
+        let total = all.len();
+        let kept = if self.p.sample_events > 0 {
+            let x: Vec<f32> = all.x.iter().map(|&v| v as f32).collect();
+            let y: Vec<f32> = all.y.iter().map(|&v| v as f32).collect();
+            let idx = eventpro_cer::sample::density_sample(
+                &x,
+                &y,
+                &all.t,
+                self.p.neighbourhood_px as f32,
+                self.p.neighbourhood_us,
+                self.p.sample_events as usize,
+                self.seed ^ (start as u64).wrapping_mul(0x9e37_79b9) ^ id as u64,
+            );
+            let mut k = EventPacket::with_capacity(idx.len());
+            for i in idx {
+                k.push(all.t[i], all.x[i], all.y[i], all.p[i]);
+            }
+            k
+        } else {
+            all
+        };
+        let prior = tr.omega;
+        if self.p.mode == BatchMode::Adaptive {
+            // Update the speed the next consistency checks warp with.
+            let mid = (start + t_end) / 2;
+            let x: Vec<f32> = kept.x.iter().map(|&v| v as f32).collect();
+            let y: Vec<f32> = kept.y.iter().map(|&v| v as f32).collect();
+            let t: Vec<f32> = kept.t.iter().map(|&v| ((v - mid) as f64 * 1e-6) as f32).collect();
+            let b = Batch { x: &x, y: &y, t_s: &t, cx: tr.cx, cy: tr.cy, radius: tr.radius };
+            if let Some(e) = eventpro_cer::estimate(&b, &self.cmax, tr.omega, &mut self.img) {
+                tr.omega = Some(e.omega);
+            }
+        }
+        let batch = EventBatch {
+            propeller: id,
+            cx: tr.cx,
+            cy: tr.cy,
+            radius: tr.radius,
+            events: kept,
+            t_start_us: start,
+            t_end_us: t_end,
+            events_total: total as u32,
+            bundles,
+            prior_omega: prior,
+            ready_at: Instant::now(),
+        };
+        out.emit(0, Message::Batch(Arc::new(batch)));
+    }
+
+    /// Adaptive mode: the bundle filling in track `id` completed before `t`; accept it or close.
+    fn bundle_complete(&mut self, id: u32, out: &mut Outputs) {
+        let (d, beta, delta) = (self.p.bundle_us, self.p.max_bundles, self.p.lambda);
+        let Some(tr) = self.tracks.get(&id) else { return };
+        let Some(start) = tr.start else { return };
+        let cand_start = start + tr.complete as i64 * d;
+        let cand_end = cand_start + d;
+        let k0 = tr.events.t.partition_point(|&x| x < cand_start - d);
+        let k1 = tr.events.t.partition_point(|&x| x < cand_start);
+        let k2 = tr.events.t.partition_point(|&x| x < cand_end);
+        let consistent = match (tr.complete, tr.omega) {
+            (0, _) | (_, None) => true,
+            _ if k1 == k2 || k0 == k1 => true,
+            (_, Some(w)) => {
+                let rk = score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img);
+                let rm = score(&tr.events, k1..k2, start, tr, w, &self.cmax, &mut self.img);
+                rk != 0.0 && ((rm - rk) / rk).abs() < delta
+            }
+        };
+        if consistent {
+            let tr = self.tracks.entry(id).or_default();
+            tr.complete += 1;
+            if tr.complete >= beta {
+                self.close(id, k2, cand_end, Some(cand_end), out);
+            }
+        } else {
+            // The candidate starts the next batch, as its first (accepted) bundle.
+            self.close(id, k1, cand_start, Some(cand_start), out);
+            if let Some(tr) = self.tracks.get_mut(&id) {
+                tr.complete = 1;
+            }
+        }
+    }
+}
+
+impl BatchParams {
+    fn bundle_start(&self, t: i64) -> i64 {
+        let len = if self.mode == BatchMode::FixedTime { self.batch_us } else { self.bundle_us };
+        t.div_euclid(len) * len
+    }
+}
+
+impl Operator for AdaptiveBatcher {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Propeller(m) = msg else { return Ok(()) };
+        let id = m.propeller;
+        {
+            let tr = self.tracks.entry(id).or_default();
+            (tr.cx, tr.cy, tr.radius) = (m.cx, m.cy, m.radius);
+        }
+        for i in 0..m.events.len() {
+            let t = m.events.t[i];
+            loop {
+                let tr = self.tracks.entry(id).or_default();
+                let start = *tr.start.get_or_insert_with(|| self.p.bundle_start(t));
+                let n = tr.events.len();
+                match self.p.mode {
+                    BatchMode::FixedTime if t >= start + self.p.batch_us => {
+                        let end = start + self.p.batch_us;
+                        self.close(id, n, end, Some(self.p.bundle_start(t)), out);
+                    }
+                    BatchMode::FixedCount if n >= self.p.batch_events as usize => {
+                        let t_end = tr.events.last_t().unwrap_or(t);
+                        self.close(id, n, t_end, Some(t), out);
+                    }
+                    BatchMode::Adaptive if t >= start + (tr.complete as i64 + 1) * self.p.bundle_us => self.bundle_complete(id, out),
+                    _ => break,
+                }
+            }
+            self.tracks.entry(id).or_default().events.push(t, m.events.x[i], m.events.y[i], m.events.p[i]);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        let ids: Vec<u32> = self.tracks.keys().copied().collect();
+        for id in ids {
+            let (n, t_end) = self.tracks.get(&id).map_or((0, 0), |t| (t.events.len(), t.events.last_t().unwrap_or(0)));
+            self.close(id, n, t_end, None, out);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,2 @@
+//! Scoring against ground truth.
+pub mod speed_error;

@@ -1,0 +1,2 @@
+//! Propeller segmentation (paper section 3.1.2).
+pub mod kmeans;

@@ -1,0 +1,204 @@
+//! `cmax.rotation`: geometry-instructed event motion compensation (paper section 3.2), the
+//! estimator of crate `eventpro-cer` on each batch. Tracks each propeller's speed and uses
+//! it (else the batcher's prior) to search near it; the n-blade aliases
+//! `omega +- 2 pi / (n T)` of a batch of span T are checked explicitly and the best kept.
+//! Voting defaults to bilinear: its sub-pixel sensitivity cut the simulated testbed's RMAE
+//! from 0.20 % (nearest) to 0.07 % on 1500-event batches.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use eventpro_cer::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage};
+use eventpro_graph::{
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    Role, SpeedEstimate, SpeedMsg, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "cmax.rotation",
+    role: Role::Transform,
+    doc: "Paper section 3.2: warps each batch about the rotor centre by -omega (t - t_ref), scores the image of warped \
+          events (r_acc + r_spa, or an ablation objective) and maximises it with Brent's method within rpm_range.",
+    inputs: &[PortSpec::new("batches", PortType::EventBatch, "event batches")],
+    outputs: &[PortSpec::new("estimates", PortType::SpeedEstimate, "one estimate per batch")],
+    params_schema: params_schema::<CmaxOpParams>,
+    prepare: prepare::<CmaxRotation>,
+};
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveName {
+    AccSpa,
+    Acc,
+    Spa,
+    Variance,
+    SumOfSquares,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum VotingName {
+    Nearest,
+    Bilinear,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CmaxOpParams {
+    #[serde(default = "d_objective")]
+    pub objective: ObjectiveName,
+    #[serde(default = "d_voting")]
+    pub voting: VotingName,
+    /// Gaussian blur of the warped image, px (0: none).
+    #[serde(default)]
+    pub blur_px: f64,
+    /// ε of r_spa.
+    #[serde(default = "d_eps")]
+    pub epsilon: f64,
+    /// Search range, RPM.
+    #[serde(default = "d_range")]
+    pub rpm_range: [f64; 2],
+    /// Spin direction: 0 (find it), 1 or -1.
+    #[serde(default)]
+    pub direction: i8,
+    /// Blades per propeller, for the alias check.
+    #[serde(default = "d_blades")]
+    pub blades: u32,
+    /// Relative half-width of the search around the tracked speed.
+    #[serde(default = "d_track")]
+    pub track_window: f64,
+    /// Brent's tolerance, RPM.
+    #[serde(default = "d_tol")]
+    pub tol_rpm: f64,
+}
+
+fn d_objective() -> ObjectiveName {
+    ObjectiveName::AccSpa
+}
+fn d_voting() -> VotingName {
+    VotingName::Bilinear
+}
+fn d_eps() -> f64 {
+    1.0
+}
+fn d_range() -> [f64; 2] {
+    [500.0, 12_000.0]
+}
+fn d_blades() -> u32 {
+    2
+}
+fn d_track() -> f64 {
+    0.1
+}
+fn d_tol() -> f64 {
+    0.01
+}
+
+pub struct Checked {
+    p: CmaxParams,
+    blades: u32,
+}
+
+impl Params for CmaxOpParams {
+    type Checked = Checked;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        check_range(&mut pr, "blur_px", self.blur_px, 0.0, 20.0);
+        check_range(&mut pr, "epsilon", self.epsilon, 1e-9, 1e6);
+        check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
+        check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
+        check_range(&mut pr, "track_window", self.track_window, 0.001, 1.0);
+        check_range(&mut pr, "tol_rpm", self.tol_rpm, 1e-6, 100.0);
+        if !matches!(self.direction, -1..=1) {
+            pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
+        }
+        if !(2..=12).contains(&self.blades) {
+            pr.push(ParamProblem::field("blades", format!("{} is out of range: expected 2 to 12", self.blades)));
+        }
+        let p = CmaxParams {
+            objective: match self.objective {
+                ObjectiveName::AccSpa => Objective::AccSpa,
+                ObjectiveName::Acc => Objective::Acc,
+                ObjectiveName::Spa => Objective::Spa,
+                ObjectiveName::Variance => Objective::Variance,
+                ObjectiveName::SumOfSquares => Objective::SumOfSquares,
+            },
+            voting: match self.voting {
+                VotingName::Nearest => Voting::Nearest,
+                VotingName::Bilinear => Voting::Bilinear,
+            },
+            blur_px: self.blur_px,
+            epsilon: self.epsilon,
+            rpm_min: self.rpm_range[0],
+            rpm_max: self.rpm_range[1],
+            direction: match self.direction {
+                1 => Direction::Positive,
+                -1 => Direction::Negative,
+                _ => Direction::Auto,
+            },
+            track_window: self.track_window,
+            tol_rpm: self.tol_rpm,
+            ..CmaxParams::default()
+        };
+        checked(pr, Checked { p, blades: self.blades })
+    }
+}
+
+pub struct CmaxRotation {
+    c: Checked,
+    tracked: BTreeMap<u32, f64>,
+    img: WarpImage,
+}
+
+impl OperatorFactory for CmaxRotation {
+    type Params = CmaxOpParams;
+
+    fn build(c: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(CmaxRotation { c, tracked: BTreeMap::new(), img: WarpImage::default() }))
+    }
+}
+
+impl Operator for CmaxRotation {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Batch(b) = msg else { return Ok(()) };
+        let mid = (b.t_start_us + b.t_end_us) / 2;
+        let x: Vec<f32> = b.events.x.iter().map(|&v| v as f32).collect();
+        let y: Vec<f32> = b.events.y.iter().map(|&v| v as f32).collect();
+        let t: Vec<f32> = b.events.t.iter().map(|&v| ((v - mid) as f64 * 1e-6) as f32).collect();
+        let batch = Batch { x: &x, y: &y, t_s: &t, cx: b.cx, cy: b.cy, radius: b.radius };
+        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
+        let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
+        // The n-blade aliases of this batch's span.
+        let span = 2.0 * batch.half_span();
+        if span > 0.0 {
+            for k in [-1.0, 1.0] {
+                let alias = e.omega + k * std::f64::consts::TAU / (self.c.blades as f64 * span);
+                let rpm = alias.abs() * 60.0 / std::f64::consts::TAU;
+                let in_range = rpm >= self.c.p.rpm_min && rpm <= self.c.p.rpm_max && alias.signum() == e.omega.signum();
+                if in_range
+                    && let Some(a) = eventpro_cer::estimate(&batch, &self.c.p, Some(alias), &mut self.img)
+                    && a.objective > e.objective
+                {
+                    e = a;
+                }
+            }
+        }
+        self.tracked.insert(b.propeller, e.omega);
+        let estimate = SpeedEstimate {
+            propeller: b.propeller,
+            t_us: b.t_end_us,
+            rpm: e.rpm,
+            direction: e.direction,
+            cx: b.cx,
+            cy: b.cy,
+            method: "cmax".into(),
+            batch_events: b.events.len() as u32,
+            objective: e.objective,
+            latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
+        };
+        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        Ok(())
+    }
+}

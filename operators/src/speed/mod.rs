@@ -1,0 +1,2 @@
+//! Propeller speed estimators.
+pub mod cmax;
