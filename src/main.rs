@@ -109,6 +109,27 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
+    #[command(
+        after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
+    )]
+    Estimate {
+        file: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        propellers: u32,
+        #[arg(long, default_value_t = 2)]
+        blades: u32,
+        /// cmax (evtach and eeppr arrive with the baselines).
+        #[arg(long, default_value = "cmax")]
+        method: String,
+        #[arg(long, default_value = "500:12000")]
+        rpm_range: String,
+        /// Run directory root (default: runs/estimate-<file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Open a run's Rerun recording(s) in the viewer.
     #[command(after_help = "Example:\n  eventpro view runs/quickstart/default")]
     View { run: PathBuf },
@@ -128,6 +149,17 @@ fn main() -> ExitCode {
             commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref())
         }
         Command::View { run } => commands::view::view(&run),
+        Command::Estimate { file, propellers, blades, method, rpm_range, out, seed } => {
+            commands::estimate::estimate(&commands::estimate::EstimateArgs {
+                file: &file,
+                propellers,
+                blades,
+                method: &method,
+                rpm_range: &rpm_range,
+                out: out.as_deref(),
+                seed,
+            })
+        }
         Command::Sim { scene_file, scene, rpm, blades, duration, seed, out } => {
             commands::sim::sim(scene_file.as_deref(), &commands::sim::SimOverrides { scene, rpm, blades, duration, seed }, &out)
         }

@@ -1,3 +1,4 @@
+pub mod estimate;
 pub mod files;
 pub mod graph;
 pub mod ops;

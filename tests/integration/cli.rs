@@ -160,3 +160,21 @@ fn sim_same_seed_same_bytes() {
     assert!(a == b, "same seed, different bytes");
     assert!(a != c, "different seed, same bytes");
 }
+
+#[test]
+fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
+    let dir = temp_dir("estimate");
+    let rec = dir.join("rec.raw");
+    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.1", "--seed", "9", "--out", &rec.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--out", &dir.join("run").display().to_string()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let median: f64 =
+        t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("no median in:\n{t}"));
+    assert!((median - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
+    assert!(dir.join("run/estimate/default/tables/speed_estimates.csv").is_file());
+    assert!(dir.join("run/estimate/default/logs/estimate.rrd").is_file());
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "eeppr"]);
+    assert!(!o.status.success() && text(&o).contains("only `cmax`"), "{}", text(&o));
+}

@@ -1,0 +1,100 @@
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use eventpro_graph::run::{load, plan, run_trial};
+use eventpro_graph::runtime::Progress;
+
+pub struct EstimateArgs<'a> {
+    pub file: &'a Path,
+    pub propellers: u32,
+    pub blades: u32,
+    pub method: &'a str,
+    pub rpm_range: &'a str,
+    pub out: Option<&'a Path>,
+    pub seed: u64,
+}
+
+/// Runs the built-in Count Every Rotation graph on a recording and summarises the speeds.
+pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
+    if a.method != "cmax" {
+        anyhow::bail!("--method `{}`: only `cmax` is available so far (evtach and eeppr arrive with the baselines)", a.method);
+    }
+    let (lo, hi) = a
+        .rpm_range
+        .split_once(':')
+        .and_then(|(l, h)| Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?)))
+        .filter(|(l, h)| l > &0.0 && h > l)
+        .ok_or_else(|| anyhow::anyhow!("--rpm-range `{}`: expected A:B with 0 < A < B, e.g. 500:12000", a.rpm_range))?;
+    let file = a.file.canonicalize().with_context(|| format!("cannot read {}", a.file.display()))?;
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("recording").to_string();
+    let root = a.out.map_or_else(|| Path::new("runs").join(format!("estimate-{stem}")), Path::to_path_buf);
+    std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
+    let graph = root.join("estimate.yaml");
+    let text = format!(
+        "# Written by `eventpro estimate`: Count Every Rotation on {file}.\n\
+         name: estimate\nseed: {seed}\npace: max\nnodes:\n\
+         \x20 - {{ id: cam, op: source.file, params: {{ path: \"{file}\" }} }}\n\
+         \x20 - {{ id: filter, op: filter.heatmap, inputs: {{ events: cam.events }} }}\n\
+         \x20 - {{ id: seg, op: segment.kmeans, params: {{ propellers: {k} }}, inputs: {{ events: filter.events }} }}\n\
+         \x20 - {{ id: batch, op: batch.adaptive, params: {{ rpm_range: [{lo}, {hi}] }}, inputs: {{ events: seg.propeller_events }} }}\n\
+         \x20 - {{ id: speed, op: cmax.rotation, params: {{ blades: {n}, rpm_range: [{lo}, {hi}] }}, inputs: {{ batches: batch.batches }} }}\n\
+         \x20 - {{ id: score, op: metrics.speed_error, inputs: {{ estimates: speed.estimates }} }}\n\
+         \x20 - {{ id: table, op: sink.table, params: {{ name: speed_estimates }}, inputs: {{ rows: score.rows }} }}\n\
+         \x20 - {{ id: viz, op: sink.rerun, inputs: {{ events: cam.events }} }}\n",
+        file = file.display().to_string().replace('"', "\\\""),
+        seed = a.seed,
+        k = a.propellers,
+        n = a.blades,
+    );
+    std::fs::write(&graph, text)?;
+    let registry = eventpro_operators::registry();
+    let e = match load(&graph, &[], registry) {
+        Ok(e) => e,
+        Err(d) => {
+            eprintln!("{d}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let trial = &e.trials[0];
+    let p = plan(&e.composed, trial, registry).map_err(|d| anyhow::anyhow!("{d}"))?;
+    let run = run_trial(&e.composed, trial, p, &root, &super::build_info(), &Progress::default())?;
+    for f in &run.outcome.failures {
+        eprintln!("error: {f}");
+    }
+    let df = eventpro_graph::table::read_parquet(&run.dir.join("tables/speed_estimates.parquet"))?;
+    summarise(&df)?;
+    println!("{}", run.dir.display());
+    Ok(if run.outcome.complete() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// Prints each propeller's speed over time (about 10 rows, seconds from its first estimate)
+/// and its median.
+fn summarise(df: &polars::prelude::DataFrame) -> anyhow::Result<()> {
+    let prop = df.column("propeller")?.as_materialized_series().u32()?.clone();
+    let t = df.column("t_us")?.as_materialized_series().i64()?.clone();
+    let rpm = df.column("rpm")?.as_materialized_series().f64()?.clone();
+    let dir = df.column("direction")?.as_materialized_series().i8()?.clone();
+    let mut by: std::collections::BTreeMap<u32, Vec<(i64, f64, i8)>> = Default::default();
+    for i in 0..df.height() {
+        if let (Some(p), Some(t), Some(r), Some(d)) = (prop.get(i), t.get(i), rpm.get(i), dir.get(i)) {
+            by.entry(p).or_default().push((t, r, d));
+        }
+    }
+    if by.is_empty() {
+        println!("no speed estimates (too few events in the rotor region?)");
+    }
+    let t0 = by.values().flat_map(|r| r.first()).map(|r| r.0).min().unwrap_or(0);
+    for (p, rows) in &by {
+        let mut sorted: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let dirs: i32 = rows.iter().map(|r| r.2 as i32).sum();
+        println!("propeller {p}: {} estimates, median {median:.1} RPM, direction {}", rows.len(), if dirs >= 0 { "+1" } else { "-1" });
+        let step = rows.len().div_ceil(10).max(1);
+        for r in rows.iter().step_by(step) {
+            println!("  t = {:>9.4} s  {:>9.1} RPM", (r.0 - t0) as f64 * 1e-6, r.1);
+        }
+    }
+    Ok(())
+}
