@@ -91,10 +91,11 @@ fn extends_and_set_override_the_base() {
 
 #[test]
 fn every_experiment_validates() {
-    let Some(_) = crate::support::shared_data() else {
-        println!("SKIP: experiments read ../shared/data, which is absent");
-        return;
-    };
+    // Simulated experiments need no data; the examples read ../shared/data.
+    let with_data = crate::support::shared_data().is_some();
+    if !with_data {
+        println!("SKIP: experiments/examples read ../shared/data, which is absent; validating the rest");
+    }
     let root = crate::support::repo().join("experiments");
     let mut stack = vec![root];
     let mut n = 0;
@@ -102,7 +103,9 @@ fn every_experiment_validates() {
         for e in std::fs::read_dir(&dir).expect("dir").flatten() {
             let p = e.path();
             if p.is_dir() {
-                stack.push(p);
+                if with_data || p.file_name().is_none_or(|n| n != "examples") {
+                    stack.push(p);
+                }
             } else if p.extension().is_some_and(|x| x == "yaml") {
                 n += 1;
                 if let Err(d) = load(&p, &[], eventpro_operators::registry()) {
