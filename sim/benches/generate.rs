@@ -8,7 +8,7 @@ use eventpro_events::EventPacket;
 use eventpro_sim::{SceneKind, SimParams, Simulator};
 
 fn main() {
-    println!("| scene | events | scene rate (M ev/s of sensor time) | generated (M ev/s, one core) |");
+    println!("| scene | events | scene rate (M ev/s of sensor time) | generated (M ev/s, one core, best of 3) |");
     println!("|---|---:|---:|---:|");
     type Case = (&'static str, fn(&mut SimParams));
     let cases: [Case; 4] = [
@@ -32,17 +32,22 @@ fn main() {
         let mut p = SimParams::defaults().expect("defaults");
         p.duration_s = 1.0;
         f(&mut p);
-        let r = p.resolved(|x| x.to_path_buf()).expect("valid");
-        let start = Instant::now();
-        let mut sim = Simulator::new(r, 1);
-        let mut ev = EventPacket::default();
-        let mut truth = Vec::new();
+        // Best of three: this machine's speed varies between runs.
+        let mut best = f64::INFINITY;
         let mut n = 0usize;
-        while sim.step(&mut ev, &mut truth) {
-            n += ev.len();
-            ev.clear();
+        for _ in 0..3 {
+            let r = p.resolved(|x| x.to_path_buf()).expect("valid");
+            let start = Instant::now();
+            let mut sim = Simulator::new(r, 1);
+            let mut ev = EventPacket::default();
+            let mut truth = Vec::new();
+            n = 0;
+            while sim.step(&mut ev, &mut truth) {
+                n += ev.len();
+                ev.clear();
+            }
+            best = best.min(start.elapsed().as_secs_f64());
         }
-        let wall = start.elapsed().as_secs_f64();
-        println!("| {name} | {n} | {:.2} | {:.1} |", n as f64 / p.duration_s / 1e6, n as f64 / wall / 1e6);
+        println!("| {name} | {n} | {:.2} | {:.1} |", n as f64 / p.duration_s / 1e6, n as f64 / best / 1e6);
     }
 }
