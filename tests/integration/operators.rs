@@ -244,3 +244,17 @@ fn speed_error_interpolates_truth_and_matches_the_nearest_propeller() {
     let Some(ColumnData::OptF64(rel)) = rows.table.column("rel_error") else { panic!("rel_error") };
     assert!((rel[0].unwrap_or(0.0) - 0.01).abs() < 1e-12 && (rel[1].unwrap_or(0.0) - 0.01).abs() < 1e-12, "{rel:?}");
 }
+
+#[test]
+fn adaptive_with_an_infinite_budget_is_one_fixed_batch() {
+    // Oracle: when neither consistency nor the bundle cap can close a batch, the adaptive
+    // batcher yields exactly the single batch a long fixed-time batcher yields.
+    let ev: Vec<_> = (0..400i64).map(|i| (i * 97, 20 + (i % 23) as u16, 10 + (i % 17) as u16, (i % 2) as u8)).collect();
+    let mut adaptive = build("batch.adaptive", "{ mode: adaptive, bundle_us: 1000, lambda: 1e12, max_bundles: 1000, sample_events: 0 }");
+    let mut fixed = build("batch.adaptive", "{ mode: fixed_time, batch_us: 1000000, sample_events: 0 }");
+    let a = batches(&drive(adaptive.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let f = batches(&drive(fixed.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    assert_eq!((a.len(), f.len()), (1, 1));
+    assert_eq!(a[0].events, f[0].events);
+    assert_eq!(a[0].events.len(), 400);
+}

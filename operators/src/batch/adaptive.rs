@@ -57,7 +57,7 @@ pub struct BatchParams {
     /// adaptive: bundle length (Δt), µs.
     #[serde(default = "d_bundle_us")]
     pub bundle_us: i64,
-    /// adaptive: consistency-rate threshold δ.
+    /// adaptive: consistency-rate threshold δ (a huge value never closes for consistency).
     #[serde(default = "d_lambda")]
     pub lambda: f64,
     /// adaptive: most bundles per batch (β).
@@ -129,7 +129,7 @@ impl Params for BatchParams {
         if self.sample_events != 0 && self.sample_events < 50 {
             pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
         }
-        check_range(&mut pr, "lambda", self.lambda, 0.0, 10.0);
+        check_range(&mut pr, "lambda", self.lambda, 0.0, 1e12);
         check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
         check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
