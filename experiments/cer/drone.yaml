@@ -30,3 +30,7 @@ nodes:
     op: sink.table
     params: { name: speed_estimates }
     inputs: { rows: score.rows }
+  - id: viz
+    op: sink.rerun
+    params: { frame_us: 5000, max_frames: 40 }
+    inputs: { events: cam.events, truth: cam.truth, segments: seg.propeller_events, estimates: speed.estimates, images: speed.images }

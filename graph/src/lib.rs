@@ -15,7 +15,9 @@ pub mod yaml;
 
 pub use diag::{Diagnostic, Diagnostics};
 pub use eventpro_events as events;
-pub use message::{EventBatch, EventMsg, Message, PortType, PropellerEvents, PropellerTruth, RowsMsg, SpeedEstimate, SpeedMsg, TruthMsg};
+pub use message::{
+    EventBatch, EventMsg, Message, PortType, PropellerEvents, PropellerTruth, RowsMsg, SpeedEstimate, SpeedMsg, TruthMsg, WarpedImage,
+};
 pub use registry::{
     BuildContext, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext, Registry, Role,
     check_range, checked, prepare, schema as params_schema,

@@ -22,6 +22,8 @@ pub enum PortType {
     EventBatch,
     /// [`SpeedMsg`]: speed estimates.
     SpeedEstimate,
+    /// [`WarpedImage`]: an estimator's image of warped events, for viewing.
+    WarpedImage,
 }
 
 impl PortType {
@@ -33,6 +35,7 @@ impl PortType {
             PortType::PropellerEvents => "PropellerEvents",
             PortType::EventBatch => "EventBatch",
             PortType::SpeedEstimate => "SpeedEstimate",
+            PortType::WarpedImage => "WarpedImage",
         }
     }
 
@@ -172,6 +175,21 @@ impl SpeedMsg {
     }
 }
 
+/// The image of a batch's events warped at the estimated speed, next to the same events
+/// unwarped (the paper's Fig. 9 picture): `side x side` counts, row-major, covering
+/// `[cx - side/2, cx + side/2]` and likewise in y.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WarpedImage {
+    pub propeller: u32,
+    pub t_us: i64,
+    pub rpm: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub side: usize,
+    pub warped: Vec<f32>,
+    pub unwarped: Vec<f32>,
+}
+
 /// What an edge carries. Payloads are shared (`Arc`) so fan-out costs no copy.
 #[derive(Clone, Debug)]
 pub enum Message {
@@ -181,6 +199,7 @@ pub enum Message {
     Propeller(Arc<PropellerEvents>),
     Batch(Arc<EventBatch>),
     Speed(Arc<SpeedMsg>),
+    Image(Arc<WarpedImage>),
 }
 
 impl Message {
@@ -192,6 +211,7 @@ impl Message {
             Message::Propeller(_) => PortType::PropellerEvents,
             Message::Batch(_) => PortType::EventBatch,
             Message::Speed(_) => PortType::SpeedEstimate,
+            Message::Image(_) => PortType::WarpedImage,
         }
     }
 
@@ -204,6 +224,7 @@ impl Message {
             Message::Propeller(m) => m.t_end_us,
             Message::Batch(m) => m.t_end_us,
             Message::Speed(m) => m.t_us,
+            Message::Image(m) => m.t_us,
         }
     }
 
@@ -216,6 +237,7 @@ impl Message {
             Message::Propeller(m) => m.events.len() as u64,
             Message::Batch(m) => m.events.len() as u64,
             Message::Speed(m) => m.estimates.len() as u64,
+            Message::Image(_) => 1,
         }
     }
 
@@ -239,7 +261,7 @@ impl Message {
             Message::Rows(m) => Some(std::borrow::Cow::Borrowed(&m.table)),
             Message::Truth(m) => Some(std::borrow::Cow::Owned(m.to_table())),
             Message::Speed(m) => Some(std::borrow::Cow::Owned(m.to_table())),
-            Message::Events(_) | Message::Propeller(_) | Message::Batch(_) => None,
+            Message::Events(_) | Message::Propeller(_) | Message::Batch(_) | Message::Image(_) => None,
         }
     }
 

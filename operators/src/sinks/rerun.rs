@@ -4,7 +4,11 @@
 //! at `camera/events`, and the window's event count at `camera/event_count`. With `truth`
 //! connected (a simulator), the ground-truth rotor outlines and blades at the frame's end
 //! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
-//! at `truth/propeller_<k>/rpm`.
+//! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
+//! segmentation (`camera/segments`: each propeller's events in its colour, its centre and
+//! disc, at most once per frame), estimated speeds (`speed/propeller_<k>/rpm`, beside the
+//! truth series) and the estimator's image of warped events next to the unwarped one
+//! (`cmax/propeller_<k>/warped` and `/unwarped`, the paper's Fig. 9 picture).
 
 use std::collections::BTreeMap;
 
@@ -23,6 +27,9 @@ pub const SPEC: OpSpec = OpSpec {
     inputs: &[
         PortSpec::new("events", PortType::EventPacket, "events to draw"),
         PortSpec::optional("truth", PortType::PropellerTruth, "ground truth to overlay"),
+        PortSpec::optional("segments", PortType::PropellerEvents, "segmentation: events coloured by propeller, centres"),
+        PortSpec::optional("estimates", PortType::SpeedEstimate, "speed series"),
+        PortSpec::optional("images", PortType::WarpedImage, "warped / unwarped event images"),
     ],
     outputs: &[],
     params_schema: params_schema::<RerunSinkParams>,
@@ -80,6 +87,16 @@ pub struct RerunSink {
     count: u64,
     /// Latest truth per propeller.
     truth: BTreeMap<u32, PropellerTruth>,
+    /// Frame start of the last segmentation logged, per propeller.
+    segments_logged: BTreeMap<u32, i64>,
+}
+
+const PALETTE: [[u8; 3]; 6] = [[255, 200, 40], [40, 220, 255], [255, 90, 200], [120, 255, 80], [255, 140, 40], [160, 120, 255]];
+
+/// Counts to 8-bit grey, scaled by the image's maximum.
+fn grey(values: &[f32]) -> Vec<u8> {
+    let max = values.iter().copied().fold(0.0f32, f32::max).max(1e-9);
+    values.iter().map(|v| (255.0 * v / max).round().clamp(0.0, 255.0) as u8).collect()
 }
 
 fn rerun_err(e: impl std::fmt::Display) -> OpError {
@@ -108,6 +125,7 @@ impl OperatorFactory for RerunSink {
             window_start: None,
             count: 0,
             truth: BTreeMap::new(),
+            segments_logged: BTreeMap::new(),
         }))
     }
 }
@@ -146,6 +164,56 @@ fn outline(t: &PropellerTruth) -> Vec<Vec<[f32; 2]>> {
 
 impl Operator for RerunSink {
     fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        match msg {
+            Message::Speed(m) => {
+                for e in &m.estimates {
+                    self.rec.set_duration_secs("sensor_time", e.t_us as f64 * 1e-6);
+                    self.rec.log(format!("speed/propeller_{}/rpm", e.propeller), &rerun::Scalars::single(e.rpm)).map_err(rerun_err)?;
+                }
+                return Ok(());
+            }
+            Message::Image(m) => {
+                self.rec.set_duration_secs("sensor_time", m.t_us as f64 * 1e-6);
+                let side = [m.side as u32, m.side as u32];
+                let base = format!("cmax/propeller_{}", m.propeller);
+                self.rec.log(format!("{base}/warped"), &rerun::Image::from_l8(grey(&m.warped), side)).map_err(rerun_err)?;
+                self.rec.log(format!("{base}/unwarped"), &rerun::Image::from_l8(grey(&m.unwarped), side)).map_err(rerun_err)?;
+                return Ok(());
+            }
+            Message::Propeller(m) => {
+                let frame = m.t_end_us.div_euclid(self.frame_us) * self.frame_us;
+                if self.segments_logged.get(&m.propeller) == Some(&frame) {
+                    return Ok(());
+                }
+                self.segments_logged.insert(m.propeller, frame);
+                self.rec.set_duration_secs("sensor_time", m.t_end_us as f64 * 1e-6);
+                let colour = PALETTE[m.propeller as usize % PALETTE.len()];
+                let points: Vec<[f32; 2]> = m.events.x.iter().zip(&m.events.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
+                let base = format!("camera/segments/propeller_{}", m.propeller);
+                let pts = rerun::Points2D::new(points)
+                    .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
+                    .with_radii([0.5f32]);
+                self.rec.log(format!("{base}/events"), &pts).map_err(rerun_err)?;
+                let disc: Vec<[f32; 2]> = (0..=64)
+                    .map(|i| {
+                        let a = std::f64::consts::TAU * i as f64 / 64.0;
+                        [(m.cx + m.radius * a.cos()) as f32, (m.cy + m.radius * a.sin()) as f32]
+                    })
+                    .collect();
+                self.rec
+                    .log(
+                        format!("{base}/disc"),
+                        &rerun::LineStrips2D::new([disc]).with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])]),
+                    )
+                    .map_err(rerun_err)?;
+                let centre = rerun::Points2D::new([[m.cx as f32, m.cy as f32]])
+                    .with_radii([3.0f32])
+                    .with_colors([rerun::Color::from_rgb(255, 255, 255)]);
+                self.rec.log(format!("{base}/centre"), &centre).map_err(rerun_err)?;
+                return Ok(());
+            }
+            _ => {}
+        }
         if let Some(t) = msg.truth() {
             for s in &t.samples {
                 self.rec.set_duration_secs("sensor_time", s.t_us as f64 * 1e-6);

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use eventpro_cer::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, SpeedEstimate, SpeedMsg, check_range, checked, params_schema, prepare,
+    Role, SpeedEstimate, SpeedMsg, WarpedImage, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -21,7 +21,10 @@ pub const SPEC: OpSpec = OpSpec {
     doc: "Paper section 3.2: warps each batch about the rotor centre by -omega (t - t_ref), scores the image of warped \
           events (r_acc + r_spa, or an ablation objective) and maximises it with Brent's method within rpm_range.",
     inputs: &[PortSpec::new("batches", PortType::EventBatch, "event batches")],
-    outputs: &[PortSpec::new("estimates", PortType::SpeedEstimate, "one estimate per batch")],
+    outputs: &[
+        PortSpec::new("estimates", PortType::SpeedEstimate, "one estimate per batch"),
+        PortSpec::new("images", PortType::WarpedImage, "warped and unwarped images of every `image_every`-th batch"),
+    ],
     params_schema: params_schema::<CmaxOpParams>,
     prepare: prepare::<CmaxRotation>,
 };
@@ -71,6 +74,13 @@ pub struct CmaxOpParams {
     /// Brent's tolerance, RPM.
     #[serde(default = "d_tol")]
     pub tol_rpm: f64,
+    /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
+    #[serde(default = "d_image_every")]
+    pub image_every: u32,
+}
+
+fn d_image_every() -> u32 {
+    25
 }
 
 fn d_objective() -> ObjectiveName {
@@ -98,6 +108,7 @@ fn d_tol() -> f64 {
 pub struct Checked {
     p: CmaxParams,
     blades: u32,
+    image_every: u32,
 }
 
 impl Params for CmaxOpParams {
@@ -142,7 +153,7 @@ impl Params for CmaxOpParams {
             tol_rpm: self.tol_rpm,
             ..CmaxParams::default()
         };
-        checked(pr, Checked { p, blades: self.blades })
+        checked(pr, Checked { p, blades: self.blades, image_every: self.image_every })
     }
 }
 
@@ -150,13 +161,14 @@ pub struct CmaxRotation {
     c: Checked,
     tracked: BTreeMap<u32, f64>,
     img: WarpImage,
+    batches_seen: BTreeMap<u32, u32>,
 }
 
 impl OperatorFactory for CmaxRotation {
     type Params = CmaxOpParams;
 
     fn build(c: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(CmaxRotation { c, tracked: BTreeMap::new(), img: WarpImage::default() }))
+        Ok(Box::new(CmaxRotation { c, tracked: BTreeMap::new(), img: WarpImage::default(), batches_seen: BTreeMap::new() }))
     }
 }
 
@@ -199,6 +211,17 @@ impl Operator for CmaxRotation {
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
         };
         out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        let seen = self.batches_seen.entry(b.propeller).or_insert(0);
+        *seen += 1;
+        if self.c.image_every > 0 && (*seen - 1) % self.c.image_every == 0 {
+            eventpro_cer::objective(&batch, e.omega, &self.c.p, &mut self.img);
+            let (warped, side) = self.img.values();
+            let warped = warped.to_vec();
+            eventpro_cer::objective(&batch, 0.0, &self.c.p, &mut self.img);
+            let unwarped = self.img.values().0.to_vec();
+            let image = WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: b.cx, cy: b.cy, side, warped, unwarped };
+            out.emit(1, Message::Image(Arc::new(image)));
+        }
         Ok(())
     }
 }
