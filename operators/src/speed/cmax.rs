@@ -213,7 +213,7 @@ impl Operator for CmaxRotation {
         out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
         let seen = self.batches_seen.entry(b.propeller).or_insert(0);
         *seen += 1;
-        if self.c.image_every > 0 && (*seen - 1) % self.c.image_every == 0 {
+        if self.c.image_every > 0 && (*seen - 1).is_multiple_of(self.c.image_every) {
             eventpro_cer::objective(&batch, e.omega, &self.c.p, &mut self.img);
             let (warped, side) = self.img.values();
             let warped = warped.to_vec();
