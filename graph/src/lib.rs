@@ -20,6 +20,6 @@ pub use message::{
 };
 pub use registry::{
     BuildContext, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext, Registry, Role,
-    check_range, checked, prepare, schema as params_schema,
+    Windows, check_int_range, check_range, checked, prepare, schema as params_schema,
 };
 pub use table::{ColumnData, Table, TableError};

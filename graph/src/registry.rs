@@ -267,6 +267,41 @@ pub fn check_range(problems: &mut Vec<ParamProblem>, field: &str, value: f64, mi
     }
 }
 
+/// Integer range checks shared by params.
+pub fn check_int_range(problems: &mut Vec<ParamProblem>, field: &str, value: i64, min: i64, max: i64) {
+    if !(min..=max).contains(&value) {
+        problems.push(ParamProblem::field(field, format!("{value} is out of range: expected {min} to {max}")));
+    }
+}
+
+/// Fixed windows of sensor time, aligned to multiples of their length so they do not depend
+/// on packet sizes. `advance(t)` returns the start of the window that `t` closes, if any.
+#[derive(Clone, Copy, Debug)]
+pub struct Windows {
+    pub len_us: i64,
+    current: Option<i64>,
+}
+
+impl Windows {
+    pub fn new(len_us: i64) -> Windows {
+        Windows { len_us, current: None }
+    }
+
+    #[inline]
+    pub fn advance(&mut self, t: i64) -> Option<i64> {
+        let start = t.div_euclid(self.len_us) * self.len_us;
+        match self.current.replace(start) {
+            Some(s) if s != start => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The open window's start, closing it (end of stream).
+    pub fn finish(&mut self) -> Option<i64> {
+        self.current.take()
+    }
+}
+
 /// `Ok(v)` when there are no problems.
 pub fn checked<T>(problems: Vec<ParamProblem>, v: T) -> Result<T, Vec<ParamProblem>> {
     if problems.is_empty() { Ok(v) } else { Err(problems) }

@@ -20,7 +20,7 @@ use eventpro_cer::{Batch, CmaxParams, WarpImage};
 use eventpro_graph::events::EventPacket;
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, check_int_range, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -120,12 +120,8 @@ impl Params for BatchParams {
                 pr.push(ParamProblem::field(field, format!("{v} is out of range: expected {lo} to {hi}")));
             }
         }
-        if !(10..=10_000_000).contains(&self.batch_events) {
-            pr.push(ParamProblem::field("batch_events", format!("{} is out of range: expected 10 to 10000000", self.batch_events)));
-        }
-        if !(1..=1000).contains(&self.max_bundles) {
-            pr.push(ParamProblem::field("max_bundles", format!("{} is out of range: expected 1 to 1000", self.max_bundles)));
-        }
+        check_int_range(&mut pr, "batch_events", self.batch_events as i64, 10, 10_000_000);
+        check_int_range(&mut pr, "max_bundles", self.max_bundles as i64, 1, 1000);
         if self.sample_events != 0 && self.sample_events < 50 {
             pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
         }

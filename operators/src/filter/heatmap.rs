@@ -16,7 +16,7 @@ use std::sync::Arc;
 use eventpro_graph::events::{EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, ColumnData, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
-    PortType, PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
+    PortType, PrepareContext, Role, RowsMsg, Table, Windows, check_int_range, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -70,12 +70,8 @@ impl Params for HeatmapParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        if !(10..=1_000_000).contains(&self.window_us) {
-            problems.push(ParamProblem::field("window_us", format!("{} is out of range: expected 10 to 1000000", self.window_us)));
-        }
-        if !(1..=256).contains(&self.bin_px) {
-            problems.push(ParamProblem::field("bin_px", format!("{} is out of range: expected 1 to 256", self.bin_px)));
-        }
+        check_int_range(&mut problems, "window_us", self.window_us, 10, 1_000_000);
+        check_int_range(&mut problems, "bin_px", self.bin_px as i64, 1, 256);
         check_range(&mut problems, "count_ratio", self.count_ratio, 0.0, 1.0);
         check_range(&mut problems, "polarity_balance", self.polarity_balance, 0.0, 0.5);
         checked(problems, self)
@@ -84,7 +80,7 @@ impl Params for HeatmapParams {
 
 pub struct Heatmap {
     p: HeatmapParams,
-    window: Option<i64>,
+    window: Windows,
     pending: EventPacket,
     sensor: Option<SensorSize>,
     counts: Vec<u32>,
@@ -99,8 +95,8 @@ impl OperatorFactory for Heatmap {
 
     fn build(p: HeatmapParams, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(Heatmap {
+            window: Windows::new(p.window_us),
             p,
-            window: None,
             pending: EventPacket::default(),
             sensor: None,
             counts: Vec::new(),
@@ -184,16 +180,9 @@ impl Operator for Heatmap {
             self.counts = vec![0; cells];
             self.on = vec![0; cells];
         }
-        let w = self.p.window_us;
         for i in 0..m.events.len() {
-            let start = m.events.t[i].div_euclid(w) * w;
-            match self.window {
-                Some(s) if s == start => {}
-                Some(s) => {
-                    self.close(s, out);
-                    self.window = Some(start);
-                }
-                None => self.window = Some(start),
+            if let Some(closed) = self.window.advance(m.events.t[i]) {
+                self.close(closed, out);
             }
             self.pending.push(m.events.t[i], m.events.x[i], m.events.y[i], m.events.p[i]);
         }
@@ -202,7 +191,7 @@ impl Operator for Heatmap {
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        if let Some(s) = self.window.take() {
+        if let Some(s) = self.window.finish() {
             self.close(s, out);
         }
         self.flush_stats(out);

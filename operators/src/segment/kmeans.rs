@@ -14,7 +14,7 @@ use std::sync::Arc;
 use eventpro_graph::events::EventPacket;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    PropellerEvents, Role, check_range, checked, params_schema, prepare,
+    PropellerEvents, Role, Windows, check_int_range, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -70,15 +70,9 @@ impl Params for KmeansParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        if !(1..=16).contains(&self.propellers) {
-            problems.push(ParamProblem::field("propellers", format!("{} is out of range: expected 1 to 16", self.propellers)));
-        }
-        if !(100..=1_000_000).contains(&self.window_us) {
-            problems.push(ParamProblem::field("window_us", format!("{} is out of range: expected 100 to 1000000", self.window_us)));
-        }
-        if !(1..=1000).contains(&self.max_iter) {
-            problems.push(ParamProblem::field("max_iter", format!("{} is out of range: expected 1 to 1000", self.max_iter)));
-        }
+        check_int_range(&mut problems, "propellers", self.propellers as i64, 1, 16);
+        check_int_range(&mut problems, "window_us", self.window_us, 100, 1_000_000);
+        check_int_range(&mut problems, "max_iter", self.max_iter as i64, 1, 1000);
         check_range(&mut problems, "centre_smoothing", self.centre_smoothing, 0.0, 0.99);
         check_range(&mut problems, "radius_quantile", self.radius_quantile, 0.5, 1.0);
         checked(problems, self)
@@ -87,7 +81,7 @@ impl Params for KmeansParams {
 
 pub struct Kmeans {
     p: KmeansParams,
-    window: Option<i64>,
+    window: Windows,
     pending: EventPacket,
     sensor: Option<eventpro_graph::events::SensorSize>,
     centres: Vec<[f64; 2]>,
@@ -98,7 +92,14 @@ impl OperatorFactory for Kmeans {
     type Params = KmeansParams;
 
     fn build(p: KmeansParams, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(Kmeans { p, window: None, pending: EventPacket::default(), sensor: None, centres: Vec::new(), smoothed: Vec::new() }))
+        Ok(Box::new(Kmeans {
+            window: Windows::new(p.window_us),
+            p,
+            pending: EventPacket::default(),
+            sensor: None,
+            centres: Vec::new(),
+            smoothed: Vec::new(),
+        }))
     }
 }
 
@@ -154,16 +155,9 @@ impl Operator for Kmeans {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Some(m) = msg.events() else { return Ok(()) };
         self.sensor = Some(m.sensor);
-        let w = self.p.window_us;
         for i in 0..m.events.len() {
-            let start = m.events.t[i].div_euclid(w) * w;
-            match self.window {
-                Some(s) if s == start => {}
-                Some(s) => {
-                    self.close(s, out);
-                    self.window = Some(start);
-                }
-                None => self.window = Some(start),
+            if let Some(closed) = self.window.advance(m.events.t[i]) {
+                self.close(closed, out);
             }
             self.pending.push(m.events.t[i], m.events.x[i], m.events.y[i], m.events.p[i]);
         }
@@ -171,7 +165,7 @@ impl Operator for Kmeans {
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        if let Some(s) = self.window.take() {
+        if let Some(s) = self.window.finish() {
             self.close(s, out);
         }
         Ok(())

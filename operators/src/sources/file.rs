@@ -8,7 +8,7 @@ use std::sync::Arc;
 use eventpro_graph::events::{self, EventPacket, EventReader, Format, SensorSize};
 use eventpro_graph::{
     BuildContext, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, checked, params_schema, prepare,
+    PrepareContext, Role, check_int_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -90,9 +90,7 @@ impl Params for FileSourceParams {
             }
             None => None,
         };
-        if !(1..=10_000_000).contains(&self.packet_events) {
-            problems.push(ParamProblem::field("packet_events", format!("{} is out of range: expected 1 to 10000000", self.packet_events)));
-        }
+        check_int_range(&mut problems, "packet_events", self.packet_events as i64, 1, 10_000_000);
         checked(problems, CheckedFileSource { path, format, sensor, packet_events: self.packet_events as usize })
     }
 }

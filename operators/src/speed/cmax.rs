@@ -11,7 +11,7 @@ use std::sync::Arc;
 use eventpro_cer::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, SpeedEstimate, SpeedMsg, WarpedImage, check_range, checked, params_schema, prepare,
+    Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -125,9 +125,7 @@ impl Params for CmaxOpParams {
         if !matches!(self.direction, -1..=1) {
             pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
         }
-        if !(2..=12).contains(&self.blades) {
-            pr.push(ParamProblem::field("blades", format!("{} is out of range: expected 2 to 12", self.blades)));
-        }
+        check_int_range(&mut pr, "blades", self.blades as i64, 2, 12);
         let p = CmaxParams {
             objective: match self.objective {
                 ObjectiveName::AccSpa => Objective::AccSpa,

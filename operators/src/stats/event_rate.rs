@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use eventpro_graph::{
     BuildContext, ColumnData, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, Table, checked, params_schema, prepare,
+    PrepareContext, Role, RowsMsg, Table, check_int_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -38,9 +38,7 @@ impl Params for EventRateParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<i64, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        if !(1..=60_000_000).contains(&self.window_us) {
-            problems.push(ParamProblem::field("window_us", format!("{} is out of range: expected 1 to 60000000", self.window_us)));
-        }
+        check_int_range(&mut problems, "window_us", self.window_us, 1, 60_000_000);
         checked(problems, self.window_us)
     }
 }
