@@ -18,6 +18,8 @@ nodes:
     inputs: { events: filter.events }
   - id: batch
     op: batch.adaptive
+    # Small discs (31 px at 10 m) need batches spanning more rotation than the λ test keeps.
+    params: { min_rotation_deg: 30, max_bundles: 40 }
     inputs: { events: seg.propeller_events }
   - id: speed
     op: cmax.rotation

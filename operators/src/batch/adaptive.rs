@@ -70,6 +70,11 @@ pub struct BatchParams {
     pub neighbourhood_px: f64,
     #[serde(default = "d_nb_us")]
     pub neighbourhood_us: i64,
+    /// adaptive: a batch spans at least this rotation (at the tracked speed) before the
+    /// consistency test may close it, degrees (0: off). Our addition: short batches on small
+    /// discs are too coarse for CMax (see the module doc).
+    #[serde(default = "d_min_rotation")]
+    pub min_rotation_deg: f64,
     /// Speed range of the batcher's own tracking, RPM.
     #[serde(default = "d_rpm_range")]
     pub rpm_range: [f64; 2],
@@ -102,6 +107,9 @@ fn d_nb_px() -> f64 {
 fn d_nb_us() -> i64 {
     200
 }
+fn d_min_rotation() -> f64 {
+    0.0
+}
 fn d_rpm_range() -> [f64; 2] {
     [500.0, 12_000.0]
 }
@@ -127,6 +135,7 @@ impl Params for BatchParams {
         }
         check_range(&mut pr, "lambda", self.lambda, 0.0, 1e12);
         check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
+        check_range(&mut pr, "min_rotation_deg", self.min_rotation_deg, 0.0, 360.0);
         check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
         checked(pr, self)
@@ -253,8 +262,11 @@ impl AdaptiveBatcher {
         let k0 = tr.events.t.partition_point(|&x| x < cand_start - d);
         let k1 = tr.events.t.partition_point(|&x| x < cand_start);
         let k2 = tr.events.t.partition_point(|&x| x < cand_end);
+        let span_rad = tr.omega.map_or(0.0, |w| w.abs() * (cand_start - start) as f64 * 1e-6);
+        let too_short = span_rad < self.p.min_rotation_deg.to_radians();
         let consistent = match (tr.complete, tr.omega) {
             (0, _) | (_, None) => true,
+            _ if too_short => true,
             _ if k1 == k2 || k0 == k1 => true,
             (_, Some(w)) => {
                 let rk = score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img);
