@@ -190,8 +190,8 @@ fn fixed_batches_cut_at_exact_boundaries() {
     let mut op = build("batch.adaptive", "{ mode: fixed_time, batch_us: 3000, sample_events: 0 }");
     let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
     let spans: Vec<(i64, i64, usize)> = b.iter().map(|b| (b.t_start_us, b.t_end_us, b.events.len())).collect();
-    assert_eq!(spans[..3], [(0, 3000, 30), (3000, 6000, 30), (6000, 9000, 30)]);
-    assert_eq!(spans[3].2, 10, "the rest at the end of the stream");
+    // The last 900 us are under half a batch: no sliver batch at the end.
+    assert_eq!(spans, [(0, 3000, 30), (3000, 6000, 30), (6000, 9000, 30)]);
     let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 40, sample_events: 0 }");
     let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
     assert_eq!(b.iter().map(|b| b.events.len()).collect::<Vec<_>>(), vec![40, 40, 20]);
@@ -251,7 +251,8 @@ fn adaptive_with_an_infinite_budget_is_one_fixed_batch() {
     // batcher yields exactly the single batch a long fixed-time batcher yields.
     let ev: Vec<_> = (0..400i64).map(|i| (i * 97, 20 + (i % 23) as u16, 10 + (i % 17) as u16, (i % 2) as u8)).collect();
     let mut adaptive = build("batch.adaptive", "{ mode: adaptive, bundle_us: 1000, lambda: 1e12, max_bundles: 1000, sample_events: 0 }");
-    let mut fixed = build("batch.adaptive", "{ mode: fixed_time, batch_us: 1000000, sample_events: 0 }");
+    // 60 ms: longer than the 38.7 ms stream, and the stream is over half of it.
+    let mut fixed = build("batch.adaptive", "{ mode: fixed_time, batch_us: 60000, sample_events: 0 }");
     let a = batches(&drive(adaptive.as_mut(), vec![(0, propeller_events(0, &ev))]));
     let f = batches(&drive(fixed.as_mut(), vec![(0, propeller_events(0, &ev))]));
     assert_eq!((a.len(), f.len()), (1, 1));

@@ -329,11 +329,23 @@ impl Operator for AdaptiveBatcher {
         Ok(())
     }
 
+    /// The stream's last, partial batch is emitted only when it is at least half a nominal
+    /// batch (fixed_time: half of `batch_us`; fixed_count: half of `batch_events`; adaptive:
+    /// one complete bundle): a sliver at the end would only add a poor estimate.
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let ids: Vec<u32> = self.tracks.keys().copied().collect();
         for id in ids {
-            let (n, t_end) = self.tracks.get(&id).map_or((0, 0), |t| (t.events.len(), t.events.last_t().unwrap_or(0)));
-            self.close(id, n, t_end, None, out);
+            let Some(tr) = self.tracks.get(&id) else { continue };
+            let (n, t_end) = (tr.events.len(), tr.events.last_t().unwrap_or(0));
+            let span = tr.start.map_or(0, |s| t_end - s);
+            let enough = match self.p.mode {
+                BatchMode::FixedTime => 2 * span >= self.p.batch_us,
+                BatchMode::FixedCount => 2 * n >= self.p.batch_events as usize,
+                BatchMode::Adaptive => tr.complete >= 1 && span >= self.p.bundle_us,
+            };
+            if enough {
+                self.close(id, n, t_end, None, out);
+            }
         }
         Ok(())
     }

@@ -174,9 +174,18 @@ impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
         let mid = (b.t_start_us + b.t_end_us) / 2;
-        let x: Vec<f32> = b.events.x.iter().map(|&v| v as f32).collect();
-        let y: Vec<f32> = b.events.y.iter().map(|&v| v as f32).collect();
-        let t: Vec<f32> = b.events.t.iter().map(|&v| ((v - mid) as f64 * 1e-6) as f32).collect();
+        // Only the rotor disc: events the segmentation assigned but that lie beyond its
+        // radius (a neighbour's or the body's edges) would vote as noise.
+        let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        let r2 = b.radius * b.radius;
+        for i in 0..b.events.len() {
+            let (ex, ey) = (b.events.x[i] as f64, b.events.y[i] as f64);
+            if (ex - b.cx).powi(2) + (ey - b.cy).powi(2) <= r2 {
+                x.push(ex as f32);
+                y.push(ey as f32);
+                t.push(((b.events.t[i] - mid) as f64 * 1e-6) as f32);
+            }
+        }
         let batch = Batch { x: &x, y: &y, t_s: &t, cx: b.cx, cy: b.cy, radius: b.radius };
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
@@ -204,7 +213,7 @@ impl Operator for CmaxRotation {
             cx: b.cx,
             cy: b.cy,
             method: "cmax".into(),
-            batch_events: b.events.len() as u32,
+            batch_events: x.len() as u32,
             objective: e.objective,
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
         };
