@@ -1,7 +1,8 @@
 //! Structure-aware batch downsampling (paper section 3.3.2, density importance sampling):
-//! each event's local density is the number of events within `radius_px` and `radius_us`
-//! of it; events are then drawn without replacement with probability proportional to density
-//! until `target` remain. Drawing uses a seeded generator (splitmix64) and an exponential-key
+//! each event's local density is the number of events in its neighbourhood of `radius_px`
+//! and `radius_us` — counted, in linear time, over the 3x3x3 block of grid cells of that size
+//! around it (a box rather than a ball: our approximation) — and events are then drawn
+//! without replacement with probability proportional to density until `target` remain. Drawing uses a seeded generator (splitmix64) and an exponential-key
 //! (Efraimidis-Spirakis) weighted sample, so the subset is deterministic for a seed.
 
 /// Indices (sorted) of the kept events.
@@ -10,23 +11,25 @@ pub fn density_sample(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius
     if n <= target {
         return (0..n).collect();
     }
-    // Events are time-ordered: neighbours lie in a sliding window of time.
-    let mut density = vec![0u32; n];
-    let r2 = radius_px * radius_px;
-    let mut lo = 0;
+    let cell = |i: usize| ((x[i] / radius_px).floor() as i64, (y[i] / radius_px).floor() as i64, t_us[i].div_euclid(radius_us.max(1)));
+    let mut counts: std::collections::HashMap<(i64, i64, i64), u32> = std::collections::HashMap::with_capacity(n);
     for i in 0..n {
-        while t_us[lo] < t_us[i] - radius_us {
-            lo += 1;
-        }
-        let mut j = lo;
-        while j < n && t_us[j] <= t_us[i] + radius_us {
-            let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
-            if dx * dx + dy * dy <= r2 {
-                density[i] += 1;
-            }
-            j += 1;
-        }
+        *counts.entry(cell(i)).or_insert(0) += 1;
     }
+    let density: Vec<u32> = (0..n)
+        .map(|i| {
+            let (cx, cy, ct) = cell(i);
+            let mut d = 0;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dt in -1..=1 {
+                        d += counts.get(&(cx + dx, cy + dy, ct + dt)).copied().unwrap_or(0);
+                    }
+                }
+            }
+            d
+        })
+        .collect();
     let mut state = seed;
     let mut keyed: Vec<(f64, usize)> = (0..n)
         .map(|i| {

@@ -189,7 +189,8 @@ impl Operator for CmaxRotation {
         let batch = Batch { x: &x, y: &y, t_s: &t, cx: b.cx, cy: b.cy, radius: b.radius };
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
-        // The n-blade aliases of this batch's span.
+        // The n-blade aliases of this batch's span: one evaluation each, refined only when
+        // one scores above the estimate.
         let span = 2.0 * batch.half_span();
         if span > 0.0 {
             for k in [-1.0, 1.0] {
@@ -197,6 +198,7 @@ impl Operator for CmaxRotation {
                 let rpm = alias.abs() * 60.0 / std::f64::consts::TAU;
                 let in_range = rpm >= self.c.p.rpm_min && rpm <= self.c.p.rpm_max && alias.signum() == e.omega.signum();
                 if in_range
+                    && eventpro_cer::objective(&batch, alias, &self.c.p, &mut self.img) > e.objective
                     && let Some(a) = eventpro_cer::estimate(&batch, &self.c.p, Some(alias), &mut self.img)
                     && a.objective > e.objective
                 {
