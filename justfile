@@ -12,11 +12,13 @@ test:
 quickstart:
     cargo run -- run experiments/quickstart.yaml
 
-# Benchmarks (release build): EVT3 decode throughput, simulator generation speed, CMax latency.
+# Benchmarks (release build): EVT3 decode throughput, simulator generation speed, CMax latency,
+# the Count Every Rotation pipeline end to end.
 bench:
     cargo bench -p eventpro-events --bench decode
     cargo bench -p eventpro-sim --bench generate
     cargo bench -p eventpro-cer --bench cmax
+    cargo bench --bench pipeline
 
 # fmt + clippy, warnings are errors.
 lint:
