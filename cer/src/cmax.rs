@@ -119,6 +119,41 @@ impl Batch<'_> {
     }
 }
 
+/// Event coordinates as CMax takes them: px as `f32`, times in seconds from a reference.
+#[derive(Clone, Debug, Default)]
+pub struct Coords {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub t_s: Vec<f32>,
+}
+
+impl Coords {
+    /// Events `range` of a packet, times relative to `t_ref_us`; with `disc = (cx, cy, r)`
+    /// only the events within `r` of the centre.
+    pub fn from_packet(
+        e: &eventpro_events::EventPacket,
+        range: std::ops::Range<usize>,
+        t_ref_us: i64,
+        disc: Option<(f64, f64, f64)>,
+    ) -> Coords {
+        let mut c = Coords::default();
+        for i in range {
+            let (x, y) = (e.x[i] as f64, e.y[i] as f64);
+            if disc.is_some_and(|(cx, cy, r)| (x - cx).powi(2) + (y - cy).powi(2) > r * r) {
+                continue;
+            }
+            c.x.push(x as f32);
+            c.y.push(y as f32);
+            c.t_s.push(((e.t[i] - t_ref_us) as f64 * 1e-6) as f32);
+        }
+        c
+    }
+
+    pub fn batch(&self, cx: f64, cy: f64, radius: f64) -> Batch<'_> {
+        Batch { x: &self.x, y: &self.y, t_s: &self.t_s, cx, cy, radius }
+    }
+}
+
 /// The image of warped events, reused across evaluations.
 #[derive(Clone, Debug, Default)]
 pub struct WarpImage {

@@ -8,7 +8,7 @@ pub mod cmax;
 pub mod kmeans;
 pub mod sample;
 
-pub use cmax::{Batch, CmaxParams, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
+pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
 
 #[cfg(test)]
 mod tests;

@@ -40,7 +40,6 @@ struct RotorPixel {
 /// Per-rotor pixel geometry, rebuilt when the drone drifted by more than a quarter pixel.
 #[derive(Clone, Debug)]
 pub struct RotorRender {
-    pixel_count: usize,
     fractions: Vec<f64>,
     /// Pixel edges sorted by `base_mod`.
     edges: Vec<Edge>,
@@ -72,7 +71,7 @@ impl RotorRender {
         let (x0, x1) = (((cx - ax - 1.0).floor().max(0.0)) as u32, ((cx + ax + 1.0).ceil().min(scene.width as f64 - 1.0)) as u32);
         let (y0, y1) = (((cy - ay - 1.0).floor().max(0.0)) as u32, ((cy + ay + 1.0).ceil().min(scene.height as f64 - 1.0)) as u32);
         if cx + ax < 0.0 || cy + ay < 0.0 || cx - ax > scene.width as f64 || cy - ay > scene.height as f64 {
-            return RotorRender { pixel_count: 0, fractions, edges: Vec::new(), max_dphi: 0.0, built_at: displacement };
+            return RotorRender { fractions, edges: Vec::new(), max_dphi: 0.0, built_at: displacement };
         }
         let sy = scene.scale * scene.cos_tilt;
         for y in y0..=y1 {
@@ -135,15 +134,11 @@ impl RotorRender {
             }
         }
         edges.sort_by(|a, b| a.base_mod.total_cmp(&b.base_mod));
-        RotorRender { pixel_count: pixels.len(), fractions, edges, max_dphi, built_at: displacement }
+        RotorRender { fractions, edges, max_dphi, built_at: displacement }
     }
 
     pub fn built_at(&self) -> [f64; 2] {
         self.built_at
-    }
-
-    pub fn pixel_count(&self) -> usize {
-        self.pixel_count
     }
 
     /// Appends the events whose (undisplaced) phase falls in the chunk.

@@ -169,16 +169,6 @@ impl Simulator {
         self.hot.len()
     }
 
-    /// Pixels each rotor's blades sweep (for rate checks).
-    pub fn rotor_pixels(&self) -> Vec<usize> {
-        self.renders.iter().map(RotorRender::pixel_count).collect()
-    }
-
-    /// Sensor time up to which all events have been released.
-    pub fn released_until(&self) -> i64 {
-        self.watermark()
-    }
-
     pub fn finished(&self) -> bool {
         self.t0 >= self.end_us && self.pending.is_empty()
     }

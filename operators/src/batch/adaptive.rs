@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use eventpro_cer::{Batch, CmaxParams, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, WarpImage};
 use eventpro_graph::events::EventPacket;
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -183,10 +183,8 @@ fn score(
     p: &CmaxParams,
     img: &mut WarpImage,
 ) -> f64 {
-    let x: Vec<f32> = events.x[range.clone()].iter().map(|&v| v as f32).collect();
-    let y: Vec<f32> = events.y[range.clone()].iter().map(|&v| v as f32).collect();
-    let t: Vec<f32> = events.t[range].iter().map(|&v| ((v - t_ref) as f64 * 1e-6) as f32).collect();
-    eventpro_cer::objective(&Batch { x: &x, y: &y, t_s: &t, cx: tr.cx, cy: tr.cy, radius: tr.radius }, omega, p, img)
+    let c = Coords::from_packet(events, range, t_ref, None);
+    eventpro_cer::objective(&c.batch(tr.cx, tr.cy, tr.radius), omega, p, img)
 }
 
 impl AdaptiveBatcher {
@@ -205,11 +203,10 @@ impl AdaptiveBatcher {
         }
         let total = all.len();
         let kept = if self.p.sample_events > 0 {
-            let x: Vec<f32> = all.x.iter().map(|&v| v as f32).collect();
-            let y: Vec<f32> = all.y.iter().map(|&v| v as f32).collect();
+            let c = Coords::from_packet(&all, 0..all.len(), start, None);
             let idx = eventpro_cer::sample::density_sample(
-                &x,
-                &y,
+                &c.x,
+                &c.y,
                 &all.t,
                 self.p.neighbourhood_px as f32,
                 self.p.neighbourhood_us,
@@ -227,12 +224,8 @@ impl AdaptiveBatcher {
         let prior = tr.omega;
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
-            let mid = (start + t_end) / 2;
-            let x: Vec<f32> = kept.x.iter().map(|&v| v as f32).collect();
-            let y: Vec<f32> = kept.y.iter().map(|&v| v as f32).collect();
-            let t: Vec<f32> = kept.t.iter().map(|&v| ((v - mid) as f64 * 1e-6) as f32).collect();
-            let b = Batch { x: &x, y: &y, t_s: &t, cx: tr.cx, cy: tr.cy, radius: tr.radius };
-            if let Some(e) = eventpro_cer::estimate(&b, &self.cmax, tr.omega, &mut self.img) {
+            let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, None);
+            if let Some(e) = eventpro_cer::estimate(&c.batch(tr.cx, tr.cy, tr.radius), &self.cmax, tr.omega, &mut self.img) {
                 tr.omega = Some(e.omega);
             }
         }

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    PropellerTruth, Role, check_range, checked, params_schema, prepare,
+    PropellerTruth, Role, Windows, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -83,7 +83,7 @@ pub struct RerunSink {
     frames: u32,
     sensor: Option<SensorSize>,
     image: Vec<u8>,
-    window_start: Option<i64>,
+    frames_clock: Windows,
     count: u64,
     /// Latest truth per propeller.
     truth: BTreeMap<u32, PropellerTruth>,
@@ -122,7 +122,7 @@ impl OperatorFactory for RerunSink {
             frames: 0,
             sensor: None,
             image: Vec::new(),
-            window_start: None,
+            frames_clock: Windows::new(p.frame_us.round() as i64),
             count: 0,
             truth: BTreeMap::new(),
             segments_logged: BTreeMap::new(),
@@ -229,15 +229,8 @@ impl Operator for RerunSink {
         }
         let w = m.sensor.width as usize;
         for i in 0..m.events.len() {
-            let t = m.events.t[i];
-            let start = t.div_euclid(self.frame_us) * self.frame_us;
-            match self.window_start {
-                Some(s) if s == start => {}
-                Some(s) => {
-                    self.log_window(s)?;
-                    self.window_start = Some(start);
-                }
-                None => self.window_start = Some(start),
+            if let Some(closed) = self.frames_clock.advance(m.events.t[i]) {
+                self.log_window(closed)?;
             }
             let px = (m.events.y[i] as usize * w + m.events.x[i] as usize) * 3;
             let rgb = if m.events.p[i] != 0 { ON_RGB } else { OFF_RGB };
@@ -250,7 +243,7 @@ impl Operator for RerunSink {
     }
 
     fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
-        if let Some(s) = self.window_start.take() {
+        if let Some(s) = self.frames_clock.finish() {
             self.log_window(s)?;
         }
         self.rec.flush_blocking().map_err(rerun_err)?;

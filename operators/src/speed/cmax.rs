@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use eventpro_cer::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
     Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
@@ -173,20 +173,10 @@ impl OperatorFactory for CmaxRotation {
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
-        let mid = (b.t_start_us + b.t_end_us) / 2;
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise.
-        let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
-        let r2 = b.radius * b.radius;
-        for i in 0..b.events.len() {
-            let (ex, ey) = (b.events.x[i] as f64, b.events.y[i] as f64);
-            if (ex - b.cx).powi(2) + (ey - b.cy).powi(2) <= r2 {
-                x.push(ex as f32);
-                y.push(ey as f32);
-                t.push(((b.events.t[i] - mid) as f64 * 1e-6) as f32);
-            }
-        }
-        let batch = Batch { x: &x, y: &y, t_s: &t, cx: b.cx, cy: b.cy, radius: b.radius };
+        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, Some((b.cx, b.cy, b.radius)));
+        let batch = coords.batch(b.cx, b.cy, b.radius);
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
         // The n-blade aliases of this batch's span: one evaluation each, refined only when
@@ -215,7 +205,7 @@ impl Operator for CmaxRotation {
             cx: b.cx,
             cy: b.cy,
             method: "cmax".into(),
-            batch_events: x.len() as u32,
+            batch_events: coords.x.len() as u32,
             objective: e.objective,
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
         };
