@@ -173,6 +173,19 @@ pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + Sized {
     }
 }
 
+/// The params of an operator that takes none (an empty mapping, or none at all).
+#[derive(Clone, Debug, Default, serde::Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+
+impl Params for NoParams {
+    type Checked = ();
+
+    fn check(self, _ctx: &PrepareContext) -> Result<(), Vec<ParamProblem>> {
+        Ok(())
+    }
+}
+
 /// An operator type: its params and how to build it from checked params.
 pub trait OperatorFactory {
     type Params: Params;

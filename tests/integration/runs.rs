@@ -259,7 +259,7 @@ impl eventpro_graph::Operator for Panicker {
 }
 
 impl eventpro_graph::OperatorFactory for Panicker {
-    type Params = eventpro_operators::transforms::merge::MergeParams;
+    type Params = eventpro_graph::NoParams;
 
     fn build(_: (), _ctx: &eventpro_graph::BuildContext) -> Result<Box<dyn eventpro_graph::Operator>, eventpro_graph::OpError> {
         Ok(Box::new(Panicker(0)))
@@ -277,7 +277,7 @@ fn operator_panic_stops_run_names_node_and_sinks_flush() {
         doc: "panics on its second message",
         inputs: PANIC_PORTS,
         outputs: PANIC_PORTS,
-        params_schema: eventpro_graph::params_schema::<eventpro_operators::transforms::merge::MergeParams>,
+        params_schema: eventpro_graph::params_schema::<eventpro_graph::NoParams>,
         prepare: eventpro_graph::prepare::<Panicker>,
     });
     let registry: &'static Registry = Box::leak(Box::new(Registry { ops }));

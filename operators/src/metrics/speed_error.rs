@@ -13,10 +13,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_graph::{
-    BuildContext, ColumnData, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, SpeedEstimate, Table, params_schema, prepare,
+    BuildContext, ColumnData, Message, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, PortSpec, PortType, Role, RowsMsg,
+    SpeedEstimate, Table, params_schema, prepare,
 };
-use serde::{Deserialize, Serialize};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "metrics.speed_error",
@@ -28,22 +27,9 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::optional("truth", PortType::PropellerTruth, "ground truth"),
     ],
     outputs: &[PortSpec::new("rows", PortType::Rows, "speed_estimates rows")],
-    params_schema: params_schema::<SpeedErrorParams>,
+    params_schema: params_schema::<NoParams>,
     prepare: prepare::<SpeedError>,
 };
-
-/// `metrics.speed_error` has no params.
-#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SpeedErrorParams {}
-
-impl Params for SpeedErrorParams {
-    type Checked = ();
-
-    fn check(self, _ctx: &PrepareContext) -> Result<(), Vec<ParamProblem>> {
-        Ok(())
-    }
-}
 
 pub struct SpeedError {
     estimates: Vec<SpeedEstimate>,
@@ -52,7 +38,7 @@ pub struct SpeedError {
 }
 
 impl OperatorFactory for SpeedError {
-    type Params = SpeedErrorParams;
+    type Params = NoParams;
 
     fn build(_: (), _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(SpeedError { estimates: Vec::new(), truth: BTreeMap::new() }))

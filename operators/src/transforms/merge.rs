@@ -7,10 +7,9 @@ use std::sync::Arc;
 
 use eventpro_graph::events::{EventPacket, SensorSize};
 use eventpro_graph::{
-    BuildContext, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, params_schema, prepare,
+    BuildContext, EventMsg, Message, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, PortSpec, PortType, Role,
+    params_schema, prepare,
 };
-use serde::{Deserialize, Serialize};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "events.merge",
@@ -18,22 +17,9 @@ pub const SPEC: OpSpec = OpSpec {
     doc: "Merges inputs `a` and `b` into one time-ordered event stream (ties: `a` first).",
     inputs: &[PortSpec::new("a", PortType::EventPacket, "first stream"), PortSpec::new("b", PortType::EventPacket, "second stream")],
     outputs: &[PortSpec::new("events", PortType::EventPacket, "merged stream")],
-    params_schema: params_schema::<MergeParams>,
+    params_schema: params_schema::<NoParams>,
     prepare: prepare::<Merge>,
 };
-
-/// `events.merge` has no params.
-#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct MergeParams {}
-
-impl Params for MergeParams {
-    type Checked = ();
-
-    fn check(self, _ctx: &PrepareContext) -> Result<(), Vec<ParamProblem>> {
-        Ok(())
-    }
-}
 
 pub struct Merge {
     pending: [EventPacket; 2],
@@ -42,7 +28,7 @@ pub struct Merge {
 }
 
 impl OperatorFactory for Merge {
-    type Params = MergeParams;
+    type Params = NoParams;
 
     fn build(_: (), _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(Merge { pending: Default::default(), watermark: [i64::MIN; 2], sensor: None }))
