@@ -49,15 +49,9 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     );
     std::fs::write(&graph, text)?;
     let registry = eventpro_operators::registry();
-    let e = match load(&graph, &[], registry) {
-        Ok(e) => e,
-        Err(d) => {
-            eprintln!("{d}");
-            return Ok(ExitCode::from(2));
-        }
-    };
+    let e = load(&graph, &[], registry).map_err(super::InvalidGraph)?;
     let trial = &e.trials[0];
-    let p = plan(&e.composed, trial, registry).map_err(|d| anyhow::anyhow!("{d}"))?;
+    let p = plan(&e.composed, trial, registry).map_err(super::InvalidGraph)?;
     let run = run_trial(&e.composed, trial, p, &root, &super::build_info(), &Progress::default())?;
     for f in &run.outcome.failures {
         eprintln!("error: {f}");

@@ -6,15 +6,9 @@ use eventpro_graph::run::{load, plan};
 /// Prints the first trial's graph as Mermaid or DOT: nodes with their ops, edges with ports and types.
 pub fn graph(path: &Path, format: &str) -> anyhow::Result<ExitCode> {
     let registry = eventpro_operators::registry();
-    let experiment = match load(path, &[], registry) {
-        Ok(e) => e,
-        Err(d) => {
-            eprintln!("{d}");
-            return Ok(ExitCode::from(2));
-        }
-    };
+    let experiment = load(path, &[], registry).map_err(super::InvalidGraph)?;
     let Some(trial) = experiment.trials.first() else { return Ok(ExitCode::SUCCESS) };
-    let plan = plan(&experiment.composed, trial, registry).map_err(|d| anyhow::anyhow!("{d}"))?;
+    let plan = plan(&experiment.composed, trial, registry).map_err(super::InvalidGraph)?;
     let dot = format == "dot";
     println!("{}", if dot { format!("digraph \"{}\" {{\n  rankdir=LR;", plan.spec.name) } else { "flowchart LR".into() });
     for n in &plan.nodes {

@@ -26,3 +26,15 @@ pub fn build_info() -> eventpro_graph::run::BuildInfo {
         git_revision: env!("EVENTPRO_GIT_REVISION").to_string(),
     }
 }
+
+/// A graph that failed validation: `main` prints its located problems and exits with 2.
+#[derive(Debug)]
+pub struct InvalidGraph(pub eventpro_graph::Diagnostics);
+
+impl std::fmt::Display for InvalidGraph {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for InvalidGraph {}

@@ -12,13 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> anyhow::Result<ExitCode> {
     let sets = super::parse_sets(sets)?;
     let registry = eventpro_operators::registry();
-    let experiment = match load(graph, &sets, registry) {
-        Ok(e) => e,
-        Err(d) => {
-            eprintln!("{d}");
-            return Ok(ExitCode::from(2));
-        }
-    };
+    let experiment = load(graph, &sets, registry).map_err(super::InvalidGraph)?;
     let build = super::build_info();
     let bars = MultiProgress::with_draw_target(if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() });
     let trials_bar = bars.add(ProgressBar::new(experiment.trials.len() as u64));
@@ -32,13 +26,7 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> an
     let mut dirs = Vec::new();
     for trial in &experiment.trials {
         trials_bar.set_message(trial.name.clone());
-        let plan = match plan(&experiment.composed, trial, registry) {
-            Ok(p) => p,
-            Err(d) => {
-                eprintln!("{d}");
-                return Ok(ExitCode::from(2));
-            }
-        };
+        let plan = plan(&experiment.composed, trial, registry).map_err(super::InvalidGraph)?;
         let root = runs_root(&plan, out);
         let progress = Arc::new(Progress::default());
         let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
