@@ -11,10 +11,18 @@ use eventpro_sim::{SceneKind, SimParams, Simulator};
 fn main() {
     println!("| scene | batch | events | mode | median latency (us) | evaluations | RPM (truth 3000) |");
     println!("|---|---|---:|---|---:|---:|---:|");
-    for (scene, len_us) in [(SceneKind::IndoorTestbed, 2000i64), (SceneKind::Drone, 4000)] {
+    // Batch lengths and sizes as the CER graphs use them: experiments/cer/indoor.yaml (4 ms,
+    // 1500 sampled events), drone.yaml (a half turn at 3000 RPM, 1500 sampled events);
+    // `sample 0` votes every event of the batch.
+    for (scene, len_us, sample) in [
+        (SceneKind::IndoorTestbed, 2000i64, 0usize),
+        (SceneKind::IndoorTestbed, 4000, 1500),
+        (SceneKind::Drone, 4000, 0),
+        (SceneKind::Drone, 10_000, 1500),
+    ] {
         let mut p = SimParams::defaults().expect("defaults");
         p.scene = scene;
-        p.duration_s = 0.2;
+        p.duration_s = 0.45;
         let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1);
         let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
         while sim.step(&mut ev, &mut truth) {}
@@ -34,6 +42,12 @@ fn main() {
                         y.push(ey as f32);
                         ts.push(((ev.t[i] as f64 - mid) * 1e-6) as f32);
                     }
+                }
+                if sample > 0 {
+                    let t_us: Vec<i64> = ts.iter().map(|&t| (t as f64 * 1e6) as i64).collect();
+                    let keep = eventpro_cer::sample::density_sample(&x, &y, &t_us, 2.0, 200, sample, k as u64);
+                    (x, y, ts) =
+                        (keep.iter().map(|&i| x[i]).collect(), keep.iter().map(|&i| y[i]).collect(), keep.iter().map(|&i| ts[i]).collect());
                 }
                 let b = Batch { x: &x, y: &y, t_s: &ts, cx: t.cx, cy: t.cy, radius: t.radius_px };
                 let mut img = WarpImage::default();

@@ -149,6 +149,15 @@ impl Coords {
         c
     }
 
+    /// Keeps every `stride`-th event (the first, then each `stride` on).
+    pub fn keep_every(&mut self, stride: usize) {
+        if stride > 1 {
+            for v in [&mut self.x, &mut self.y, &mut self.t_s] {
+                *v = v.iter().step_by(stride).copied().collect();
+            }
+        }
+    }
+
     pub fn batch(&self, cx: f64, cy: f64, radius: f64) -> Batch<'_> {
         Batch { x: &self.x, y: &self.y, t_s: &self.t_s, cx, cy, radius }
     }
@@ -159,30 +168,45 @@ impl Coords {
 pub struct WarpImage {
     side: usize,
     cells: Vec<f32>,
+    /// The first `touched_len` entries are the cells holding votes; the rest is scratch.
     touched: Vec<u32>,
+    touched_len: usize,
     blurred: Vec<f32>,
+    /// Per event: cos and sin of its warp angle at the speed being evaluated.
+    cos: Vec<f64>,
+    sin: Vec<f64>,
 }
 
 impl WarpImage {
-    fn reset(&mut self, side: usize) {
+    /// Clears the image for `side x side` cells and up to `votes` additions.
+    fn reset(&mut self, side: usize, votes: usize) {
         if self.side != side {
             self.side = side;
             self.cells = vec![0.0; side * side];
         } else {
-            for &i in &self.touched {
+            for &i in &self.touched[..self.touched_len] {
                 self.cells[i as usize] = 0.0;
             }
         }
-        self.touched.clear();
+        self.touched_len = 0;
+        if self.touched.len() < votes {
+            self.touched.resize(votes, 0);
+        }
     }
 
+    /// Adds a vote; the first positive vote of a cell records it as touched. Branch-free:
+    /// whether a cell was empty is unpredictable, and mispredictions cost more than the write.
     #[inline]
     fn add(&mut self, i: usize, w: f32) {
         let c = &mut self.cells[i];
-        if *c == 0.0 {
-            self.touched.push(i as u32);
-        }
+        let first = (*c == 0.0) & (w > 0.0);
         *c += w;
+        self.touched[self.touched_len] = i as u32;
+        self.touched_len += first as usize;
+    }
+
+    fn touched(&self) -> &[u32] {
+        &self.touched[..self.touched_len]
     }
 
     /// The image values (after the last evaluation), row-major, `side x side`.
@@ -197,29 +221,44 @@ pub fn objective(batch: &Batch, omega: f64, p: &CmaxParams, img: &mut WarpImage)
 }
 
 fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &mut WarpImage) -> f64 {
+    img.cos.clear();
+    img.sin.clear();
+    for &t in batch.t_s {
+        let (s, c) = sin_cos(-omega * t as f64);
+        img.cos.push(c);
+        img.sin.push(s);
+    }
+    score_rotated(batch, p, bin, img)
+}
+
+/// The objective of the batch rotated by the angles in `img.cos` / `img.sin`.
+fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -> f64 {
     let half = batch.radius + 2.0;
     let side = ((2.0 * half) / bin).ceil() as usize + 1;
-    img.reset(side);
+    // One spare slot: `add` writes before it knows whether the cell was new.
+    img.reset(side, 4 * batch.len() + 1);
     let (ox, oy) = (batch.cx - half, batch.cy - half);
     let inv = 1.0 / bin;
     let lim = (side - 1) as f64;
     for k in 0..batch.len() {
-        let (s, c) = (-(omega * batch.t_s[k] as f64)).sin_cos();
+        let (c, s) = (img.cos[k], img.sin[k]);
         let (dx, dy) = (batch.x[k] as f64 - batch.cx, batch.y[k] as f64 - batch.cy);
         let u = (batch.cx + dx * c - dy * s - ox) * inv;
         let v = (batch.cy + dx * s + dy * c - oy) * inv;
+        // Truncation is floor for the non-negative coordinates kept (and avoids a libm
+        // call on targets without SSE4.1).
         match p.voting {
             Voting::Nearest => {
-                let (iu, iv) = ((u + 0.5).floor(), (v + 0.5).floor());
-                if iu >= 0.0 && iv >= 0.0 && iu <= lim && iv <= lim {
-                    img.add(iv as usize * side + iu as usize, 1.0);
+                let (u, v) = (u + 0.5, v + 0.5);
+                if u >= 0.0 && v >= 0.0 && u < lim + 1.0 && v < lim + 1.0 {
+                    img.add(v as usize * side + u as usize, 1.0);
                 }
             }
             Voting::Bilinear => {
-                let (fu, fv) = (u.floor(), v.floor());
-                if fu >= 0.0 && fv >= 0.0 && fu < lim && fv < lim {
-                    let (a, b) = ((u - fu) as f32, (v - fv) as f32);
-                    let i = fv as usize * side + fu as usize;
+                if u >= 0.0 && v >= 0.0 && u < lim && v < lim {
+                    let (iu, iv) = (u as usize, v as usize);
+                    let (a, b) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
+                    let i = iv * side + iu;
                     img.add(i, (1.0 - a) * (1.0 - b));
                     img.add(i + 1, a * (1.0 - b));
                     img.add(i + side, (1.0 - a) * b);
@@ -237,10 +276,10 @@ fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &m
         img.blurred = values;
         return score;
     }
-    let empty = (cells - img.touched.len()) as f64;
+    let empty = (cells - img.touched().len()) as f64;
     let mut sum = 0.0;
     let mut sum_sq = 0.0;
-    for &i in &img.touched {
+    for &i in img.touched() {
         let h = img.cells[i as usize] as f64;
         sum_sq += h * h;
         sum += cell_score(h / scale, p);
@@ -250,7 +289,7 @@ fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &m
         Objective::Acc => sum + empty,
         Objective::Spa => sum + empty / p.epsilon,
         Objective::Variance => {
-            let total: f64 = img.touched.iter().map(|&i| img.cells[i as usize] as f64).sum();
+            let total: f64 = img.touched().iter().map(|&i| img.cells[i as usize] as f64).sum();
             let mean = total / cells as f64;
             sum_sq / cells as f64 - mean * mean
         }
@@ -261,7 +300,12 @@ fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &m
 #[inline]
 fn cell_score(h: f64, p: &CmaxParams) -> f64 {
     match p.objective {
-        Objective::AccSpa => h.exp() + 1.0 / (h.exp_m1() + p.epsilon),
+        Objective::AccSpa => {
+            // One exponential for both terms: exp(h) - 1 loses only absolute precision
+            // ~1e-16, far below what separates candidate speeds.
+            let e = h.exp();
+            e + 1.0 / (e - 1.0 + p.epsilon)
+        }
         Objective::Acc => h.exp(),
         Objective::Spa => 1.0 / (h.exp_m1() + p.epsilon),
         Objective::Variance | Objective::SumOfSquares => 0.0,
@@ -329,6 +373,28 @@ pub struct Estimate {
 
 const RPM: f64 = std::f64::consts::TAU / 60.0;
 
+/// `(sin a, cos a)` to ~1e-11 absolute: reduction to `[-pi/4, pi/4]` by quarter turns,
+/// then Taylor polynomials (to x^11 and x^12). Warps of a few hundred pixels need far less;
+/// libm's `sin_cos` cost a third of each objective evaluation.
+#[inline]
+pub fn sin_cos(a: f64) -> (f64, f64) {
+    use std::f64::consts::FRAC_PI_2;
+    let q = (a * (1.0 / FRAC_PI_2)).round();
+    // Two-part pi/2 keeps the reduction exact enough for |a| up to ~1e6.
+    let r = (a - q * FRAC_PI_2) - q * 6.123_233_995_736_766e-17;
+    let r2 = r * r;
+    let s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362_880.0 + r2 * (-1.0 / 39_916_800.0))))));
+    let c = 1.0
+        + r2 * (-0.5
+            + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40_320.0 + r2 * (-1.0 / 3_628_800.0 + r2 * (1.0 / 479_001_600.0))))));
+    match (q as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// Finds the speed maximising the objective; `prior` is the tracked previous estimate
 /// (rad/s, signed). `None` for an empty batch or one without time extent.
 pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut WarpImage) -> Option<Estimate> {
@@ -361,9 +427,27 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
         let n = ((b - a) / step).ceil() as usize + 1;
         let (n, bin) = if n > p.max_scan { (p.max_scan, (n as f64 / p.max_scan as f64).ceil()) } else { (n, 1.0) };
         let dw = (b - a) / (n.max(2) - 1) as f64;
+        // Equally spaced speeds: each event's rotation advances by a fixed per-event step,
+        // so the scan needs one complex multiplication per event and speed, not a sin_cos.
+        img.cos.clear();
+        img.sin.clear();
+        let mut step = Vec::with_capacity(batch.len());
+        for &t in batch.t_s {
+            let (s, c) = sin_cos(-a * t as f64);
+            img.cos.push(c);
+            img.sin.push(s);
+            step.push(sin_cos(-dw * t as f64));
+        }
         for i in 0..n.max(2) {
+            if i > 0 {
+                for (k, &(ss, cs)) in step.iter().enumerate() {
+                    let (c, s) = (img.cos[k], img.sin[k]);
+                    img.cos[k] = c * cs - s * ss;
+                    img.sin[k] = s * cs + c * ss;
+                }
+            }
             let w = a + dw * i as f64;
-            let r = objective_binned(batch, w, p, bin, img);
+            let r = score_rotated(batch, p, bin, img);
             evaluations += 1;
             if r > best.1 {
                 best = (w, r, dw);

@@ -47,6 +47,28 @@ pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &m
     c
 }
 
+/// Mean shift with a flat disc kernel: `iters` times, `c` becomes the mean of the points
+/// `(x[i], y[i])` within `radius` of it (unchanged when none are).
+pub fn disc_mean(x: &[u16], y: &[u16], mut c: [f64; 2], radius: f64, iters: usize) -> [f64; 2] {
+    let r2 = radius * radius;
+    for _ in 0..iters {
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
+        for (&px, &py) in x.iter().zip(y) {
+            let (dx, dy) = (px as f64 - c[0], py as f64 - c[1]);
+            if dx * dx + dy * dy <= r2 {
+                sx += dx;
+                sy += dy;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            break;
+        }
+        c = [c[0] + sx / n as f64, c[1] + sy / n as f64];
+    }
+    c
+}
+
 /// Deterministic starting centres for `k` clusters.
 pub fn farthest_point_init(points: &[[f32; 2]], k: usize) -> Vec<[f64; 2]> {
     if points.is_empty() || k == 0 {
@@ -77,6 +99,18 @@ pub fn farthest_point_init(points: &[[f32; 2]], k: usize) -> Vec<[f64; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn disc_mean_ignores_points_beyond_the_disc() {
+        // A ring of 8 points about (50, 50) plus a far cluster that pulls the plain mean away.
+        let ring = [(60, 50), (40, 50), (50, 60), (50, 40), (57, 57), (43, 43), (57, 43), (43, 57)];
+        let (mut x, mut y): (Vec<u16>, Vec<u16>) = ring.iter().copied().unzip();
+        x.extend([90, 91, 92]);
+        y.extend([50, 50, 50]);
+        let c = disc_mean(&x, &y, [52.0, 50.0], 15.0, 5);
+        assert!((c[0] - 50.0).abs() < 1e-9 && (c[1] - 50.0).abs() < 1e-9, "{c:?}");
+        assert_eq!(disc_mean(&x, &y, [52.0, 50.0], 15.0, 0), [52.0, 50.0], "0 iterations: unchanged");
+    }
 
     #[test]
     fn separates_two_blobs_and_keeps_ids_when_warm_started() {

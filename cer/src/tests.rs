@@ -120,3 +120,15 @@ fn objective_is_finite_for_huge_batches() {
     let r = objective(&b, 100.0, &CmaxParams::default(), &mut WarpImage::default());
     assert!(r.is_finite() && r > 0.0, "{r}");
 }
+
+#[test]
+fn fast_sin_cos_matches_libm() {
+    let mut worst: f64 = 0.0;
+    for i in -200_000..=200_000 {
+        let a = i as f64 * 1.37e-3;
+        let (s, c) = crate::cmax::sin_cos(a);
+        let (es, ec) = a.sin_cos();
+        worst = worst.max((s - es).abs()).max((c - ec).abs());
+    }
+    assert!(worst < 1e-10, "worst error {worst:e}");
+}

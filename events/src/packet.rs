@@ -53,10 +53,15 @@ impl EventPacket {
 
     /// Appends all events of `other`.
     pub fn extend_from(&mut self, other: &EventPacket) {
-        self.t.extend_from_slice(&other.t);
-        self.x.extend_from_slice(&other.x);
-        self.y.extend_from_slice(&other.y);
-        self.p.extend_from_slice(&other.p);
+        self.extend_from_range(other, 0..other.len());
+    }
+
+    /// Appends events `range` of `other`.
+    pub fn extend_from_range(&mut self, other: &EventPacket, range: std::ops::Range<usize>) {
+        self.t.extend_from_slice(&other.t[range.clone()]);
+        self.x.extend_from_slice(&other.x[range.clone()]);
+        self.y.extend_from_slice(&other.y[range.clone()]);
+        self.p.extend_from_slice(&other.p[range]);
     }
 
     /// Keeps only events with `t < t_end`; returns how many were dropped.

@@ -309,6 +309,21 @@ impl Windows {
         }
     }
 
+    /// Splits a packet's (sorted) times into runs inside one window each: `(closed, range)`
+    /// where `closed` is the start of the window the run's first event closes, if any.
+    pub fn segments(&mut self, t: &[i64]) -> Vec<(Option<i64>, std::ops::Range<usize>)> {
+        let mut runs = Vec::new();
+        let mut i = 0;
+        while i < t.len() {
+            let closed = self.advance(t[i]);
+            let end_t = self.current.map_or(i64::MAX, |s| s.saturating_add(self.len_us));
+            let end = i + t[i..].partition_point(|&x| x < end_t).max(1);
+            runs.push((closed, i..end));
+            i = end;
+        }
+        runs
+    }
+
     /// The open window's start, closing it (end of stream).
     pub fn finish(&mut self) -> Option<i64> {
         self.current.take()

@@ -75,6 +75,11 @@ pub struct BatchParams {
     /// discs are too coarse for CMax (see the module doc).
     #[serde(default = "d_min_rotation")]
     pub min_rotation_deg: f64,
+    /// Events (an evenly strided subset of the kept ones) the batcher's own tracking
+    /// estimate uses: it only steers the consistency test, so it may be coarser than the
+    /// speed estimator downstream (0: all kept events).
+    #[serde(default = "d_tracking_events")]
+    pub tracking_events: u32,
     /// Speed range of the batcher's own tracking, RPM.
     #[serde(default = "d_rpm_range")]
     pub rpm_range: [f64; 2],
@@ -110,6 +115,9 @@ fn d_nb_us() -> i64 {
 fn d_min_rotation() -> f64 {
     0.0
 }
+fn d_tracking_events() -> u32 {
+    400
+}
 fn d_rpm_range() -> [f64; 2] {
     [500.0, 12_000.0]
 }
@@ -130,6 +138,9 @@ impl Params for BatchParams {
         }
         check_int_range(&mut pr, "batch_events", self.batch_events as i64, 10, 10_000_000);
         check_int_range(&mut pr, "max_bundles", self.max_bundles as i64, 1, 1000);
+        if self.tracking_events != 0 && self.tracking_events < 50 {
+            pr.push(ParamProblem::field("tracking_events", format!("{}: expected 0 (all) or at least 50", self.tracking_events)));
+        }
         if self.sample_events != 0 && self.sample_events < 50 {
             pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
         }
@@ -154,6 +165,9 @@ struct Track {
     /// Adaptive: bundles accepted into the open batch; the next one is filling.
     complete: u32,
     omega: Option<f64>,
+    /// The last bundle score: (batch start, bundle start, omega bits, R). The candidate
+    /// scored in one consistency test is the reference bundle of the next.
+    scored: Option<(i64, i64, u64, f64)>,
 }
 
 pub struct AdaptiveBatcher {
@@ -168,7 +182,7 @@ impl OperatorFactory for AdaptiveBatcher {
     type Params = BatchParams;
 
     fn build(p: BatchParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        let cmax = CmaxParams { rpm_min: p.rpm_range[0], rpm_max: p.rpm_range[1], ..CmaxParams::default() };
+        let cmax = CmaxParams { rpm_min: p.rpm_range[0], rpm_max: p.rpm_range[1], tol_rpm: 0.5, ..CmaxParams::default() };
         Ok(Box::new(AdaptiveBatcher { p, seed: ctx.seed, tracks: BTreeMap::new(), img: WarpImage::default(), cmax }))
     }
 }
@@ -224,7 +238,8 @@ impl AdaptiveBatcher {
         let prior = tr.omega;
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
-            let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, None);
+            let mut c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, None);
+            c.keep_every(c.x.len().div_ceil(self.p.tracking_events.max(1) as usize));
             if let Some(e) = eventpro_cer::estimate(&c.batch(tr.cx, tr.cy, tr.radius), &self.cmax, tr.omega, &mut self.img) {
                 tr.omega = Some(e.omega);
             }
@@ -262,8 +277,12 @@ impl AdaptiveBatcher {
             _ if too_short => true,
             _ if k1 == k2 || k0 == k1 => true,
             (_, Some(w)) => {
-                let rk = score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img);
+                let rk = match tr.scored {
+                    Some((s, b, bits, r)) if s == start && b == cand_start - d && bits == w.to_bits() => r,
+                    _ => score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img),
+                };
                 let rm = score(&tr.events, k1..k2, start, tr, w, &self.cmax, &mut self.img);
+                self.tracks.entry(id).or_default().scored = Some((start, cand_start, w.to_bits(), rm));
                 rk != 0.0 && ((rm - rk) / rk).abs() < delta
             }
         };
@@ -298,7 +317,8 @@ impl Operator for AdaptiveBatcher {
             let tr = self.tracks.entry(id).or_default();
             (tr.cx, tr.cy, tr.radius) = (m.cx, m.cy, m.radius);
         }
-        for i in 0..m.events.len() {
+        let mut i = 0;
+        while i < m.events.len() {
             let t = m.events.t[i];
             loop {
                 let tr = self.tracks.entry(id).or_default();
@@ -317,14 +337,25 @@ impl Operator for AdaptiveBatcher {
                     _ => break,
                 }
             }
-            self.tracks.entry(id).or_default().events.push(t, m.events.x[i], m.events.y[i], m.events.p[i]);
+            // Every event before the open batch's next boundary joins it without a check.
+            let tr = self.tracks.entry(id).or_default();
+            let start = tr.start.unwrap_or(t);
+            let rest = &m.events.t[i..];
+            let run = match self.p.mode {
+                BatchMode::FixedTime => rest.partition_point(|&x| x < start + self.p.batch_us),
+                BatchMode::Adaptive => rest.partition_point(|&x| x < start + (tr.complete as i64 + 1) * self.p.bundle_us),
+                BatchMode::FixedCount => (self.p.batch_events as usize - tr.events.len()).min(rest.len()),
+            };
+            let end = i + run.max(1);
+            tr.events.extend_from_range(&m.events, i..end);
+            i = end;
         }
         Ok(())
     }
 
     /// The stream's last, partial batch is emitted only when it is at least half a nominal
     /// batch (fixed_time: half of `batch_us`; fixed_count: half of `batch_events`; adaptive:
-    /// one complete bundle): a sliver at the end would only add a poor estimate.
+    /// one complete bundle and `min_rotation_deg`): a sliver at the end would only add a poor estimate.
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let ids: Vec<u32> = self.tracks.keys().copied().collect();
         for id in ids {
@@ -334,7 +365,10 @@ impl Operator for AdaptiveBatcher {
             let enough = match self.p.mode {
                 BatchMode::FixedTime => 2 * span >= self.p.batch_us,
                 BatchMode::FixedCount => 2 * n >= self.p.batch_events as usize,
-                BatchMode::Adaptive => tr.complete >= 1 && span >= self.p.bundle_us,
+                BatchMode::Adaptive => {
+                    let turned = tr.omega.map_or(0.0, |w| w.abs() * span as f64 * 1e-6);
+                    tr.complete >= 1 && span >= self.p.bundle_us && turned >= self.p.min_rotation_deg.to_radians()
+                }
             };
             if enough {
                 self.close(id, n, t_end, None, out);

@@ -86,6 +86,9 @@ pub struct Heatmap {
     counts: Vec<u32>,
     on: Vec<u32>,
     touched: Vec<usize>,
+    /// Cell column of each pixel column, and first cell of each pixel row.
+    col_of: Vec<u32>,
+    row_of: Vec<u32>,
     stats: [Vec<u64>; 4],
     starts: Vec<i64>,
 }
@@ -102,6 +105,8 @@ impl OperatorFactory for Heatmap {
             counts: Vec::new(),
             on: Vec::new(),
             touched: Vec::new(),
+            col_of: Vec::new(),
+            row_of: Vec::new(),
             stats: Default::default(),
             starts: Vec::new(),
         }))
@@ -118,8 +123,22 @@ impl Heatmap {
         let Some(sensor) = self.sensor else { return };
         let (bin, cols) = (self.p.bin_px as usize, self.cols(sensor));
         let e = std::mem::take(&mut self.pending);
-        for i in 0..e.len() {
-            let c = e.y[i] as usize / bin * cols + e.x[i] as usize / bin;
+        // Cell of every event, by table lookups (an integer division per event costs more).
+        if self.col_of.len() != sensor.width as usize || self.row_of.len() != sensor.height as usize {
+            self.col_of = (0..sensor.width as usize).map(|x| (x / bin) as u32).collect();
+            self.row_of = (0..sensor.height as usize).map(|y| (y / bin * cols) as u32).collect();
+        }
+        // Coordinates beyond the sensor (a reader's business to reject) count in the edge cell.
+        let (last_col, last_row) = (self.col_of.last().copied().unwrap_or(0), self.row_of.last().copied().unwrap_or(0));
+        let cell: Vec<usize> =
+            e.x.iter()
+                .zip(&e.y)
+                .map(|(&x, &y)| {
+                    let row = self.row_of.get(y as usize).copied().unwrap_or(last_row);
+                    (row + self.col_of.get(x as usize).copied().unwrap_or(last_col)) as usize
+                })
+                .collect();
+        for (i, &c) in cell.iter().enumerate() {
             if self.counts[c] == 0 {
                 self.touched.push(c);
             }
@@ -130,8 +149,7 @@ impl Heatmap {
         let min_count = mean * self.p.count_ratio;
         let mut kept = EventPacket::with_capacity(e.len());
         let (mut by_count, mut by_polarity) = (0u64, 0u64);
-        for i in 0..e.len() {
-            let c = e.y[i] as usize / bin * cols + e.x[i] as usize / bin;
+        for (i, &c) in cell.iter().enumerate() {
             let n = self.counts[c] as f64;
             if n < min_count {
                 by_count += 1;
@@ -180,11 +198,11 @@ impl Operator for Heatmap {
             self.counts = vec![0; cells];
             self.on = vec![0; cells];
         }
-        for i in 0..m.events.len() {
-            if let Some(closed) = self.window.advance(m.events.t[i]) {
+        for (closed, run) in self.window.segments(&m.events.t) {
+            if let Some(closed) = closed {
                 self.close(closed, out);
             }
-            self.pending.push(m.events.t[i], m.events.x[i], m.events.y[i], m.events.p[i]);
+            self.pending.extend_from_range(&m.events, run);
         }
         self.flush_stats(out);
         Ok(())
