@@ -136,13 +136,13 @@ mod tests {
         assert_eq!(both[..200], first[..]);
         assert_eq!(both[200..], second[..]);
         // Brute force on the grid path.
-        for i in 0..200 {
+        for (i, &got) in first.iter().enumerate() {
             let c = |j: usize| ((x[j] / 2.0).floor() as i64, (y[j] / 2.0).floor() as i64, t[j].div_euclid(100));
             let expect = (0..200).filter(|&j| {
                 let (a, b) = (c(i), c(j));
                 (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
             });
-            assert_eq!(first[i], expect.count() as u32, "event {i}");
+            assert_eq!(got, expect.count() as u32, "event {i}");
         }
     }
 }
