@@ -23,6 +23,7 @@
 //!   they score below the true speed whenever events fill the batch in time.
 
 use crate::brent;
+use eventpro_events::Disc;
 
 /// What `H` is scored by (section 3.2.3; the last two for ablations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -128,18 +129,14 @@ pub struct Coords {
 }
 
 impl Coords {
-    /// Events `range` of a packet, times relative to `t_ref_us`; with `disc = (cx, cy, r)`
-    /// only the events within `r` of the centre.
-    pub fn from_packet(
-        e: &eventpro_events::EventPacket,
-        range: std::ops::Range<usize>,
-        t_ref_us: i64,
-        disc: Option<(f64, f64, f64)>,
-    ) -> Coords {
+    /// Events `range` of a packet in the disc's rectified frame (where it is a circle),
+    /// times relative to `t_ref_us`; with `clip`, only the events within the disc.
+    pub fn from_packet(e: &eventpro_events::EventPacket, range: std::ops::Range<usize>, t_ref_us: i64, disc: &Disc, clip: bool) -> Coords {
         let mut c = Coords::default();
+        let r2 = disc.radius * disc.radius;
         for i in range {
-            let (x, y) = (e.x[i] as f64, e.y[i] as f64);
-            if disc.is_some_and(|(cx, cy, r)| (x - cx).powi(2) + (y - cy).powi(2) > r * r) {
+            let (x, y) = disc.rectify(e.x[i] as f64, e.y[i] as f64);
+            if clip && (x - disc.cx).powi(2) + (y - disc.cy).powi(2) > r2 {
                 continue;
             }
             c.x.push(x as f32);
@@ -158,8 +155,9 @@ impl Coords {
         }
     }
 
-    pub fn batch(&self, cx: f64, cy: f64, radius: f64) -> Batch<'_> {
-        Batch { x: &self.x, y: &self.y, t_s: &self.t_s, cx, cy, radius }
+    /// The batch about `disc`'s centre (in its rectified frame).
+    pub fn batch(&self, disc: &Disc) -> Batch<'_> {
+        Batch { x: &self.x, y: &self.y, t_s: &self.t_s, cx: disc.cx, cy: disc.cy, radius: disc.radius }
     }
 }
 

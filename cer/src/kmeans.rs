@@ -69,6 +69,68 @@ pub fn disc_mean(x: &[u16], y: &[u16], mut c: [f64; 2], radius: f64, iters: usiz
     c
 }
 
+/// Whether each point lies in a dense cell of a `cell_px` grid: a cell holding at least
+/// `fraction` of the 90th-percentile count of occupied cells. Farthest-point starts and
+/// Lloyd iterations over all points chase isolated noise events; over these they stay on
+/// the rotors.
+pub fn dense_mask(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<bool> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let cell = |v: f32| (v / cell_px).floor() as i64;
+    let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+    for p in points {
+        for a in 0..2 {
+            lo[a] = lo[a].min(cell(p[a]));
+            hi[a] = hi[a].max(cell(p[a]));
+        }
+    }
+    let cols = (hi[0] - lo[0] + 1) as usize;
+    let rows = (hi[1] - lo[1] + 1) as usize;
+    let index: Vec<usize> = points.iter().map(|p| (cell(p[1]) - lo[1]) as usize * cols + (cell(p[0]) - lo[0]) as usize).collect();
+    // Sensor coordinates keep the grid small; a far-flung point set falls back to a map.
+    let (per_point, mut occupied): (Vec<u32>, Vec<u32>) = if cols.saturating_mul(rows) <= 1 << 22 {
+        let mut grid = vec![0u32; cols * rows];
+        for &i in &index {
+            grid[i] += 1;
+        }
+        (index.iter().map(|&i| grid[i]).collect(), grid.into_iter().filter(|&c| c > 0).collect())
+    } else {
+        let mut map: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
+        for &i in &index {
+            *map.entry(i).or_insert(0) += 1;
+        }
+        (index.iter().map(|i| map.get(i).copied().unwrap_or(0)).collect(), map.into_values().collect())
+    };
+    let rank = (occupied.len() - 1) * 9 / 10;
+    let p90 = *occupied.select_nth_unstable(rank).1;
+    let min = (fraction * p90 as f64).max(1.0);
+    per_point.iter().map(|&c| c as f64 >= min).collect()
+}
+
+/// The points in dense cells (see [`dense_mask`]).
+pub fn dense_points(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<[f32; 2]> {
+    points.iter().zip(dense_mask(points, cell_px, fraction)).filter(|(_, d)| *d).map(|(p, _)| *p).collect()
+}
+
+/// Index of the nearest centre to each point.
+pub fn assign(points: &[[f32; 2]], centres: &[[f64; 2]]) -> Vec<u32> {
+    points
+        .iter()
+        .map(|p| {
+            let (x, y) = (p[0] as f64, p[1] as f64);
+            let mut best = (f64::INFINITY, 0u32);
+            for (j, c) in centres.iter().enumerate() {
+                let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
+                if d < best.0 {
+                    best = (d, j as u32);
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
 /// Deterministic starting centres for `k` clusters.
 pub fn farthest_point_init(points: &[[f32; 2]], k: usize) -> Vec<[f64; 2]> {
     if points.is_empty() || k == 0 {
@@ -99,6 +161,17 @@ pub fn farthest_point_init(points: &[[f32; 2]], k: usize) -> Vec<[f64; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dense_points_drop_isolated_noise() {
+        let mut pts: Vec<[f32; 2]> = (0..200).map(|i| [100.0 + (i % 10) as f32 * 0.3, 50.0 + (i / 10) as f32 * 0.2]).collect();
+        pts.extend((0..200).map(|i| [300.0 + (i % 10) as f32 * 0.3, 80.0 + (i / 10) as f32 * 0.2]));
+        pts.extend([[5.0, 5.0], [600.0, 400.0], [900.0, 10.0]]);
+        let dense = dense_points(&pts, 8.0, 0.2);
+        assert_eq!(dense.len(), 400, "the three isolated points go");
+        let c = farthest_point_init(&dense, 2);
+        assert!(c.iter().any(|c| c[0] < 110.0) && c.iter().any(|c| c[0] > 290.0), "{c:?}");
+    }
 
     #[test]
     fn disc_mean_ignores_points_beyond_the_disc() {

@@ -10,6 +10,7 @@
 mod aedat4;
 mod csv;
 mod dat;
+mod disc;
 mod error;
 mod evt2;
 mod evt3;
@@ -21,6 +22,7 @@ mod reader;
 mod truth;
 
 pub use crate::csv::CsvWriter;
+pub use disc::Disc;
 pub use error::{ReadError, ReadErrorKind};
 pub use evt3_writer::Evt3Writer;
 pub use format::Format;

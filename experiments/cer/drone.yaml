@@ -21,9 +21,10 @@ nodes:
     inputs: { events: filter.events }
   - id: batch
     op: batch.adaptive
-    # Small discs (31 px at 10 m) need batches spanning more rotation than the λ test keeps:
-    # a half turn (RMAE 0.77 % at 30 degrees, 0.38 % at 180, polarity test on).
-    params: { min_rotation_deg: 180, max_bundles: 40 }
+    # Small discs need batches spanning more rotation than the λ test keeps: a 400 px rim
+    # travel is 2 turns at 10 m (31 px discs), 10 turns at 50 m (6 px). Shorter is faster
+    # but coarser: experiments/ablations/rim_travel.yaml measures the trade-off.
+    params: { min_rim_travel_px: 400, max_bundles: 40 }
     inputs: { events: seg.propeller_events }
   - id: speed
     op: cmax.rotation

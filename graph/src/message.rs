@@ -102,9 +102,8 @@ impl TruthMsg {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PropellerEvents {
     pub propeller: u32,
-    pub cx: f64,
-    pub cy: f64,
-    pub radius: f64,
+    /// Where the rotor disc is: its centre is the rotation centre.
+    pub disc: eventpro_events::Disc,
     pub sensor: SensorSize,
     pub events: EventPacket,
     pub t_end_us: i64,
@@ -114,9 +113,7 @@ pub struct PropellerEvents {
 #[derive(Clone, Debug)]
 pub struct EventBatch {
     pub propeller: u32,
-    pub cx: f64,
-    pub cy: f64,
-    pub radius: f64,
+    pub disc: eventpro_events::Disc,
     pub events: EventPacket,
     pub t_start_us: i64,
     pub t_end_us: i64,

@@ -146,9 +146,7 @@ fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
     let Message::Events(e) = events(ts) else { unreachable!() };
     Message::Propeller(Arc::new(eventpro_graph::PropellerEvents {
         propeller: id,
-        cx: 32.0,
-        cy: 24.0,
-        radius: 20.0,
+        disc: eventpro_graph::events::Disc::circle(32.0, 24.0, 20.0),
         sensor: SENSOR,
         events: e.events.clone(),
         t_end_us: e.t_end_us,
@@ -174,10 +172,59 @@ fn kmeans_finds_two_centres_and_keeps_their_ids() {
         assert_eq!((a.propeller, b.propeller), (0, 1));
         assert_eq!(a.events.len() + b.events.len(), 80);
         // Ids stay with their blobs.
-        assert!((a.cx - msgs[0].cx).abs() < 0.5 && (b.cx - msgs[1].cx).abs() < 0.5);
-        assert!((a.cx - 10.0).abs() < 1.0 || (a.cx - 50.0).abs() < 1.0, "{}", a.cx);
-        assert!(a.radius > 2.0 && a.radius < 4.5, "{}", a.radius);
+        assert!((a.disc.cx - msgs[0].disc.cx).abs() < 0.5 && (b.disc.cx - msgs[1].disc.cx).abs() < 0.5);
+        assert!((a.disc.cx - 10.0).abs() < 1.0 || (a.disc.cx - 50.0).abs() < 1.0, "{}", a.disc.cx);
+        assert!(a.disc.radius > 2.0 && a.disc.radius < 4.5, "{}", a.disc.radius);
     }
+}
+
+#[test]
+fn kmeans_ignores_isolated_noise_events() {
+    // One dense ring of events and three isolated events far away in each window: the centre
+    // stays on the ring and the stray events join no propeller.
+    let mut op = build("segment.kmeans", "{ propellers: 1, window_us: 1000, centre_smoothing: 0 }");
+    let mut ev = Vec::new();
+    for w in 0..2i64 {
+        for i in 0..200i64 {
+            let a = i as f64 * 0.7;
+            let r = 2.0 + (i % 5) as f64;
+            ev.push((w * 1000 + i * 4, (30.0 + r * a.cos()).round() as u16, (20.0 + r * a.sin()).round() as u16, (i % 2) as u8));
+        }
+        for (k, (x, y)) in [(1u16, 1u16), (62, 46), (60, 2)].into_iter().enumerate() {
+            ev.push((w * 1000 + 900 + k as i64, x, y, 1));
+        }
+    }
+    ev.sort();
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let msgs: Vec<_> = out.iter().filter_map(|(_, m)| if let Message::Propeller(p) = m { Some(p.clone()) } else { None }).collect();
+    assert_eq!(msgs.len(), 2);
+    for m in msgs {
+        assert_eq!(m.events.len(), 200, "the stray events are dropped");
+        assert!((m.disc.cx - 30.0).abs() < 0.3 && (m.disc.cy - 20.0).abs() < 0.3, "{:?}", m.disc);
+    }
+}
+
+#[test]
+fn kmeans_fits_the_ellipse_of_an_oblique_disc() {
+    // Events over a disc of radius 20 squashed to half height and turned 30 degrees, spread
+    // over 60 ms: after a quarter of the shape memory the fit reports axis ratio ~0.5.
+    let mut op = build("segment.kmeans", "{ propellers: 1, window_us: 2000, shape_memory_us: 40000 }");
+    let (s, c) = (30f64.to_radians()).sin_cos();
+    let mut ev = Vec::new();
+    for i in 0..60_000i64 {
+        // A deterministic low-discrepancy fill of the unit disc.
+        let (u, v) = ((i as f64 * 0.618_034) % 1.0, (i as f64 * 0.754_877_7) % 1.0);
+        let (r, a) = (20.0 * u.sqrt(), std::f64::consts::TAU * v);
+        let (px, py) = (r * a.cos(), 0.5 * r * a.sin());
+        ev.push((i, (32.0 + px * c - py * s).round() as u16, (24.0 + px * s + py * c).round() as u16, (i % 2) as u8));
+    }
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let last =
+        out.iter().filter_map(|(_, m)| if let Message::Propeller(p) = m { Some(p.clone()) } else { None }).next_back().expect("messages");
+    let d = last.disc;
+    assert!((d.axis_ratio - 0.5).abs() < 0.05, "{d:?}");
+    assert!((d.major_angle_rad - 30f64.to_radians()).abs() < 0.05, "{d:?}");
+    assert!((d.radius - 20.0).abs() < 2.0, "{d:?}");
 }
 
 fn batches(out: &[(usize, Message)]) -> Vec<Arc<eventpro_graph::EventBatch>> {

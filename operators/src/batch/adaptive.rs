@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use eventpro_cer::{CmaxParams, Coords, WarpImage};
-use eventpro_graph::events::EventPacket;
+use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
     PrepareContext, Role, check_int_range, check_range, checked, params_schema, prepare,
@@ -70,11 +70,13 @@ pub struct BatchParams {
     pub neighbourhood_px: f64,
     #[serde(default = "d_nb_us")]
     pub neighbourhood_us: i64,
-    /// adaptive: a batch spans at least this rotation (at the tracked speed) before the
-    /// consistency test may close it, degrees (0: off). Our addition: short batches on small
-    /// discs are too coarse for CMax (see the module doc).
-    #[serde(default = "d_min_rotation")]
-    pub min_rotation_deg: f64,
+    /// adaptive: before the consistency test may close a batch, its rim must have travelled
+    /// this far at the tracked speed, px (angle times disc radius; 0: off). Our addition:
+    /// CMax resolves the angle to a fraction of a pixel at the rim, so a batch's relative
+    /// error is about that fraction over the rim travel, whatever the disc size; the λ test
+    /// alone closes batches on small (distant) discs long before that is small.
+    #[serde(default)]
+    pub min_rim_travel_px: f64,
     /// Events (an evenly strided subset of the kept ones) the batcher's own tracking
     /// estimate uses: it only steers the consistency test, so it may be coarser than the
     /// speed estimator downstream (0: all kept events).
@@ -112,9 +114,6 @@ fn d_nb_px() -> f64 {
 fn d_nb_us() -> i64 {
     200
 }
-fn d_min_rotation() -> f64 {
-    0.0
-}
 fn d_tracking_events() -> u32 {
     400
 }
@@ -146,7 +145,7 @@ impl Params for BatchParams {
         }
         check_range(&mut pr, "lambda", self.lambda, 0.0, 1e12);
         check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
-        check_range(&mut pr, "min_rotation_deg", self.min_rotation_deg, 0.0, 360.0);
+        check_range(&mut pr, "min_rim_travel_px", self.min_rim_travel_px, 0.0, 1e5);
         check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
         checked(pr, self)
@@ -156,9 +155,7 @@ impl Params for BatchParams {
 /// One propeller's open batch.
 #[derive(Default)]
 struct Track {
-    cx: f64,
-    cy: f64,
-    radius: f64,
+    disc: Disc,
     events: EventPacket,
     /// Start of the open batch.
     start: Option<i64>,
@@ -197,8 +194,8 @@ fn score(
     p: &CmaxParams,
     img: &mut WarpImage,
 ) -> f64 {
-    let c = Coords::from_packet(events, range, t_ref, None);
-    eventpro_cer::objective(&c.batch(tr.cx, tr.cy, tr.radius), omega, p, img)
+    let c = Coords::from_packet(events, range, t_ref, &tr.disc, false);
+    eventpro_cer::objective(&c.batch(&tr.disc), omega, p, img)
 }
 
 impl AdaptiveBatcher {
@@ -217,7 +214,7 @@ impl AdaptiveBatcher {
         }
         let total = all.len();
         let kept = if self.p.sample_events > 0 {
-            let c = Coords::from_packet(&all, 0..all.len(), start, None);
+            let c = Coords::from_packet(&all, 0..all.len(), start, &tr.disc, false);
             let idx = eventpro_cer::sample::density_sample(
                 &c.x,
                 &c.y,
@@ -238,17 +235,15 @@ impl AdaptiveBatcher {
         let prior = tr.omega;
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
-            let mut c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, None);
+            let mut c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
             c.keep_every(c.x.len().div_ceil(self.p.tracking_events.max(1) as usize));
-            if let Some(e) = eventpro_cer::estimate(&c.batch(tr.cx, tr.cy, tr.radius), &self.cmax, tr.omega, &mut self.img) {
+            if let Some(e) = eventpro_cer::estimate(&c.batch(&tr.disc), &self.cmax, tr.omega, &mut self.img) {
                 tr.omega = Some(e.omega);
             }
         }
         let batch = EventBatch {
             propeller: id,
-            cx: tr.cx,
-            cy: tr.cy,
-            radius: tr.radius,
+            disc: tr.disc,
             events: kept,
             t_start_us: start,
             t_end_us: t_end,
@@ -270,8 +265,11 @@ impl AdaptiveBatcher {
         let k0 = tr.events.t.partition_point(|&x| x < cand_start - d);
         let k1 = tr.events.t.partition_point(|&x| x < cand_start);
         let k2 = tr.events.t.partition_point(|&x| x < cand_end);
-        let span_rad = tr.omega.map_or(0.0, |w| w.abs() * (cand_start - start) as f64 * 1e-6);
-        let too_short = span_rad < self.p.min_rotation_deg.to_radians();
+        let travel = |t: i64| tr.omega.map_or(0.0, |w| w.abs() * (t - start) as f64 * 1e-6) * tr.disc.radius;
+        let too_short = travel(cand_start) < self.p.min_rim_travel_px;
+        // The cap β yields to the rim-travel minimum once a speed is known (the tracked speed
+        // stays above rpm_range.0, so the wait is bounded).
+        let may_cap = tr.omega.is_none() || travel(cand_end) >= self.p.min_rim_travel_px;
         let consistent = match (tr.complete, tr.omega) {
             (0, _) | (_, None) => true,
             _ if too_short => true,
@@ -289,7 +287,7 @@ impl AdaptiveBatcher {
         if consistent {
             let tr = self.tracks.entry(id).or_default();
             tr.complete += 1;
-            if tr.complete >= beta {
+            if tr.complete >= beta && may_cap {
                 self.close(id, k2, cand_end, Some(cand_end), out);
             }
         } else {
@@ -315,7 +313,7 @@ impl Operator for AdaptiveBatcher {
         let id = m.propeller;
         {
             let tr = self.tracks.entry(id).or_default();
-            (tr.cx, tr.cy, tr.radius) = (m.cx, m.cy, m.radius);
+            tr.disc = m.disc;
         }
         let mut i = 0;
         while i < m.events.len() {
@@ -355,7 +353,7 @@ impl Operator for AdaptiveBatcher {
 
     /// The stream's last, partial batch is emitted only when it is at least half a nominal
     /// batch (fixed_time: half of `batch_us`; fixed_count: half of `batch_events`; adaptive:
-    /// one complete bundle and `min_rotation_deg`): a sliver at the end would only add a poor estimate.
+    /// one complete bundle and `min_rim_travel_px`): a sliver at the end would only add a poor estimate.
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let ids: Vec<u32> = self.tracks.keys().copied().collect();
         for id in ids {
@@ -367,7 +365,7 @@ impl Operator for AdaptiveBatcher {
                 BatchMode::FixedCount => 2 * n >= self.p.batch_events as usize,
                 BatchMode::Adaptive => {
                     let turned = tr.omega.map_or(0.0, |w| w.abs() * span as f64 * 1e-6);
-                    tr.complete >= 1 && span >= self.p.bundle_us && turned >= self.p.min_rotation_deg.to_radians()
+                    tr.complete >= 1 && span >= self.p.bundle_us && turned * tr.disc.radius >= self.p.min_rim_travel_px
                 }
             };
             if enough {

@@ -2,7 +2,10 @@
 //!
 //! Events of each window of `window_us` are clustered into `propellers` groups by k-means on
 //! their coordinates, warm-started from the previous window's centroids so ids stay stable
-//! (first window: a deterministic farthest-point start). Each cluster's centroid is its
+//! (first window: a deterministic farthest-point start; a cluster left nearly empty restarts
+//! the next window). Our addition against noise that the filter leaves (distant drones): Lloyd
+//! runs on the events of dense 8 px grid cells only, and events farther than twice the dense
+//! members' median distance from every centre are dropped.. Each cluster's centroid is its
 //! rotation centre (blade patterns are n-fold symmetric about it), smoothed over windows by
 //! `centre_smoothing` (exponential, 0 = none); its radius is the `radius_quantile` of the
 //! members' distances to it; with `centre_refine_iters` the centre is first moved to the
@@ -12,7 +15,7 @@
 
 use std::sync::Arc;
 
-use eventpro_graph::events::EventPacket;
+use eventpro_graph::events::{Disc, EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
     PropellerEvents, Role, Windows, check_int_range, check_range, checked, params_schema, prepare,
@@ -54,6 +57,31 @@ pub struct KmeansParams {
     /// 0.8 px offset cost one simulated drone rotor 2 % error). 0: the paper's centroid.
     #[serde(default = "d_refine")]
     pub centre_refine_iters: u32,
+    /// Our addition for oblique views: fit each disc's ellipse (axis ratio and direction)
+    /// from the area moments of the pixels that fired within `shape_memory_us` near the
+    /// centre: once the blades have swept every angle those pixels fill the projected disc,
+    /// whatever the event density. (Moments of the events themselves carry the anisotropy
+    /// of the few sectors the blades swept lately.) Speed estimators then rotate events in
+    /// the rectified frame, where the disc is a circle.
+    #[serde(default = "d_fit_ellipse")]
+    pub fit_ellipse: bool,
+    /// How long a pixel that fired counts as part of the disc, µs; the fit starts after a
+    /// quarter of it, so it must span a few rotations.
+    #[serde(default = "d_shape_memory")]
+    pub shape_memory_us: i64,
+    /// Views closer to fronto-parallel than this are taken as circles (deg).
+    #[serde(default = "d_min_tilt")]
+    pub min_tilt_deg: f64,
+}
+
+fn d_fit_ellipse() -> bool {
+    true
+}
+fn d_shape_memory() -> i64 {
+    100_000
+}
+fn d_min_tilt() -> f64 {
+    10.0
 }
 
 fn d_refine() -> u32 {
@@ -85,6 +113,8 @@ impl Params for KmeansParams {
         check_int_range(&mut problems, "window_us", self.window_us, 100, 1_000_000);
         check_int_range(&mut problems, "max_iter", self.max_iter as i64, 1, 1000);
         check_int_range(&mut problems, "centre_refine_iters", self.centre_refine_iters as i64, 0, 100);
+        check_int_range(&mut problems, "shape_memory_us", self.shape_memory_us, 1, 100_000_000);
+        check_range(&mut problems, "min_tilt_deg", self.min_tilt_deg, 0.0, 80.0);
         check_range(&mut problems, "centre_smoothing", self.centre_smoothing, 0.0, 0.99);
         check_range(&mut problems, "radius_quantile", self.radius_quantile, 0.5, 1.0);
         checked(problems, self)
@@ -98,6 +128,11 @@ pub struct Kmeans {
     sensor: Option<eventpro_graph::events::SensorSize>,
     centres: Vec<[f64; 2]>,
     smoothed: Vec<[f64; 2]>,
+    /// Per cluster: the disc last fitted (kept through a partial window).
+    discs: Vec<Disc>,
+    /// Per pixel (row-major): the time it last fired, µs.
+    last_fired: Vec<i64>,
+    first_window: Option<i64>,
 }
 
 impl OperatorFactory for Kmeans {
@@ -111,68 +146,194 @@ impl OperatorFactory for Kmeans {
             sensor: None,
             centres: Vec::new(),
             smoothed: Vec::new(),
+            discs: Vec::new(),
+            last_fired: Vec::new(),
+            first_window: None,
         }))
     }
 }
+
+/// Grid cell and density share that gate the first window's farthest-point start
+/// (`eventpro_cer::kmeans::dense_points`).
+const INIT_CELL_PX: f32 = 8.0;
+const INIT_DENSE_FRACTION: f64 = 0.2;
+/// Events farther from their centre than this multiple of the dense members' median
+/// distance (plus one grid cell) are noise, not rotor (a filled disc's median is 0.71 R).
+const OUTLIER_REACH: f64 = 2.0;
+/// A cluster with less than this share of an even split of the window's events is lost.
+const LOST_CLUSTER_SHARE: f64 = 0.05;
 
 /// The refining disc is this much wider than the quantile radius: cut at the rim, a
 /// window's few blade sectors make the mean wander by pixels; a margin keeps the whole disc.
 const REFINE_MARGIN: f64 = 1.25;
 
-/// The `q` quantile of the events' distances to `c` (`None` without events).
-fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64) -> Option<f64> {
-    let mut dist: Vec<f64> = e.x.iter().zip(&e.y).map(|(&x, &y)| ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2)).sqrt()).collect();
+/// Mean of (dx^2, dy^2, dx dy) over the pixels within `radius` of `c` that fired at or after
+/// `since` (`None` when none did).
+fn area_moments(last_fired: &[i64], sensor: SensorSize, c: [f64; 2], radius: f64, since: i64) -> Option<[f64; 3]> {
+    let (w, h) = (sensor.width as i64, sensor.height as i64);
+    let (x0, x1) = (((c[0] - radius).floor() as i64).max(0), ((c[0] + radius).ceil() as i64).min(w - 1));
+    let (y0, y1) = (((c[1] - radius).floor() as i64).max(0), ((c[1] + radius).ceil() as i64).min(h - 1));
+    let (mut m, mut n) = ([0.0; 3], 0usize);
+    for y in y0..=y1 {
+        let dy = y as f64 - c[1];
+        for x in x0..=x1 {
+            let dx = x as f64 - c[0];
+            if dx * dx + dy * dy <= radius * radius && last_fired[(y * w + x) as usize] >= since {
+                m[0] += dx * dx;
+                m[1] += dy * dy;
+                m[2] += dx * dy;
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| m.map(|v| v / n as f64))
+}
+
+/// Axis ratio (minor / major) and major-axis direction of the ellipse with these moments.
+fn ellipse_of(m: [f64; 3]) -> (f64, f64) {
+    let (a, b, c) = (m[0], m[1], m[2]);
+    let mid = (a + b) / 2.0;
+    let half = ((a - b) / 2.0).hypot(c);
+    let (major, minor) = (mid + half, (mid - half).max(0.0));
+    if major <= 0.0 {
+        return (1.0, 0.0);
+    }
+    ((minor / major).sqrt().clamp(0.05, 1.0), 0.5 * (2.0 * c).atan2(a - b))
+}
+
+/// The `q` quantile of the events' distances to the centre in the disc's rectified frame.
+fn quantile_rectified(e: &EventPacket, disc: &Disc, q: f64) -> Option<f64> {
+    let mut dist: Vec<f64> =
+        e.x.iter()
+            .zip(&e.y)
+            .map(|(&x, &y)| {
+                let (u, v) = disc.rectify(x as f64, y as f64);
+                (u - disc.cx).hypot(v - disc.cy)
+            })
+            .collect();
     let rank = ((dist.len().checked_sub(1)?) as f64 * q).round() as usize;
     Some(*dist.select_nth_unstable_by(rank, f64::total_cmp).1)
 }
 
+/// The `q` quantile of the events' distances to `c` (`None` without events).
+fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64) -> Option<f64> {
+    quantile_rectified(e, &Disc::circle(c[0], c[1], 0.0), q)
+}
+
 impl Kmeans {
-    fn close(&mut self, start: i64, out: &mut Outputs) {
+    /// The disc about centre `c` of a cluster's events: radius the `radius_quantile` of
+    /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels.
+    fn fit_disc(&self, c: [f64; 2], members: &EventPacket, sensor: SensorSize, start: i64) -> Option<Disc> {
+        let q = self.p.radius_quantile;
+        let radius = quantile_distance(members, c, q)?;
+        let disc = Disc::circle(c[0], c[1], radius.max(1.0));
+        if !self.p.fit_ellipse {
+            return Some(disc);
+        }
+        let since = start + self.p.window_us - self.p.shape_memory_us;
+        let Some(avg) = area_moments(&self.last_fired, sensor, c, REFINE_MARGIN * radius, since) else { return Some(disc) };
+        let (ratio, angle) = ellipse_of(avg);
+        // Until a quarter memory has passed the blades may not have covered the disc.
+        let settled = start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us / 4;
+        if !settled || ratio >= self.p.min_tilt_deg.to_radians().cos() {
+            return Some(disc);
+        }
+        let ellipse = Disc { axis_ratio: ratio, major_angle_rad: angle, ..disc };
+        Some(Disc { radius: quantile_rectified(members, &ellipse, q).unwrap_or(radius).max(1.0), ..ellipse })
+    }
+
+    /// Clusters the pending window. A `partial` window (the stream's last) keeps the centres
+    /// it has: the few events of a cut window cover the discs unevenly and would pull them.
+    fn close(&mut self, start: i64, partial: bool, out: &mut Outputs) {
         let (Some(sensor), false) = (self.sensor, self.pending.is_empty()) else { return };
         let e = std::mem::take(&mut self.pending);
         let points: Vec<[f32; 2]> = e.x.iter().zip(&e.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
         let k = self.p.propellers as usize;
-        let init = if self.centres.len() == k { self.centres.clone() } else { eventpro_cer::kmeans::farthest_point_init(&points, k) };
-        let mut labels = Vec::new();
-        self.centres = eventpro_cer::kmeans::lloyd(&points, &init, self.p.max_iter as usize, &mut labels);
-        let mut members = vec![EventPacket::default(); self.centres.len()];
-        for (i, &label) in labels.iter().enumerate() {
-            members[label as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
+        // Lloyd runs on the events of dense cells (noise cannot capture a centre); every
+        // event then joins its nearest centre, unless far beyond that cluster's dense core.
+        let mask = eventpro_cer::kmeans::dense_mask(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
+        let dense: Vec<[f32; 2]> = points.iter().zip(&mask).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
+        let fit_on = if dense.len() >= k { &dense } else { &points };
+        let init = if self.centres.len() == k { self.centres.clone() } else { eventpro_cer::kmeans::farthest_point_init(fit_on, k) };
+        let keep_centres = partial && self.centres.len() == k && self.smoothed.len() == k;
+        if !keep_centres {
+            let mut dense_labels = Vec::new();
+            self.centres = eventpro_cer::kmeans::lloyd(fit_on, &init, self.p.max_iter as usize, &mut dense_labels);
         }
-        let q = self.p.radius_quantile;
-        let centres: Vec<[f64; 2]> = self
-            .centres
-            .iter()
-            .zip(&members)
-            .map(|(&c, m)| match quantile_distance(m, c, q) {
-                Some(r) => eventpro_cer::kmeans::disc_mean(&m.x, &m.y, c, REFINE_MARGIN * r, self.p.centre_refine_iters as usize),
-                None => c,
+        let labels = eventpro_cer::kmeans::assign(&points, &self.centres);
+        let reach: Vec<f64> = (0..self.centres.len())
+            .map(|j| {
+                let c = self.centres[j];
+                let mut d: Vec<f64> = points
+                    .iter()
+                    .zip(&labels)
+                    .zip(&mask)
+                    .filter(|((_, l), m)| **l as usize == j && **m)
+                    .map(|((p, _), _)| ((p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2)).sqrt())
+                    .collect();
+                if d.is_empty() {
+                    return f64::INFINITY;
+                }
+                let mid = d.len() / 2;
+                OUTLIER_REACH * *d.select_nth_unstable_by(mid, f64::total_cmp).1 + INIT_CELL_PX as f64
             })
             .collect();
-        if self.smoothed.len() != centres.len() {
-            self.smoothed = centres;
-        } else {
-            let a = self.p.centre_smoothing;
-            for (s, c) in self.smoothed.iter_mut().zip(&centres) {
-                *s = [a * s[0] + (1.0 - a) * c[0], a * s[1] + (1.0 - a) * c[1]];
+        let mut members = vec![EventPacket::default(); self.centres.len()];
+        for (i, &label) in labels.iter().enumerate() {
+            let (j, c) = (label as usize, self.centres[label as usize]);
+            if (points[i][0] as f64 - c[0]).powi(2) + (points[i][1] as f64 - c[1]).powi(2) <= reach[j] * reach[j] {
+                members[j].push(e.t[i], e.x[i], e.y[i], e.p[i]);
             }
         }
+        // A cluster holding almost nothing has lost its rotor (or caught noise): start the
+        // next window afresh. Ids may then change, which beats a permanently wrong cluster.
+        if !keep_centres && members.iter().any(|m| (m.len() as f64) < LOST_CLUSTER_SHARE * e.len() as f64 / k as f64) {
+            self.centres.clear();
+            self.smoothed.clear();
+            self.discs.clear();
+        }
+        let q = self.p.radius_quantile;
+        if !keep_centres {
+            let centres: Vec<[f64; 2]> = self
+                .centres
+                .iter()
+                .zip(&members)
+                .map(|(&c, m)| match quantile_distance(m, c, q) {
+                    Some(r) => eventpro_cer::kmeans::disc_mean(&m.x, &m.y, c, REFINE_MARGIN * r, self.p.centre_refine_iters as usize),
+                    None => c,
+                })
+                .collect();
+            if self.smoothed.len() != centres.len() {
+                self.smoothed = centres;
+            } else {
+                let a = self.p.centre_smoothing;
+                for (s, c) in self.smoothed.iter_mut().zip(&centres) {
+                    *s = [a * s[0] + (1.0 - a) * c[0], a * s[1] + (1.0 - a) * c[1]];
+                }
+            }
+        }
+        self.first_window.get_or_insert(start);
+        let w = sensor.width as usize;
+        if self.p.fit_ellipse {
+            self.last_fired.resize(w * sensor.height as usize, i64::MIN);
+            for i in 0..e.len() {
+                if let Some(p) = self.last_fired.get_mut(e.y[i] as usize * w + e.x[i] as usize) {
+                    *p = e.t[i];
+                }
+            }
+        }
+        self.discs.resize(self.smoothed.len(), Disc::default());
         for (j, (c, members)) in self.smoothed.iter().zip(members).enumerate() {
-            let Some(radius) = quantile_distance(&members, *c, q) else { continue };
-            let radius = radius.max(1.0);
+            if members.is_empty() {
+                continue;
+            }
+            if !keep_centres || self.discs[j].radius == 0.0 {
+                let Some(disc) = self.fit_disc(*c, &members, sensor, start) else { continue };
+                self.discs[j] = disc;
+            }
+            let disc = self.discs[j];
             let t_end_us = start + self.p.window_us - 1;
-            out.emit(
-                0,
-                Message::Propeller(Arc::new(PropellerEvents {
-                    propeller: j as u32,
-                    cx: c[0],
-                    cy: c[1],
-                    radius,
-                    sensor,
-                    events: members,
-                    t_end_us,
-                })),
-            );
+            out.emit(0, Message::Propeller(Arc::new(PropellerEvents { propeller: j as u32, disc, sensor, events: members, t_end_us })));
         }
     }
 }
@@ -183,7 +344,7 @@ impl Operator for Kmeans {
         self.sensor = Some(m.sensor);
         for (closed, run) in self.window.segments(&m.events.t) {
             if let Some(closed) = closed {
-                self.close(closed, out);
+                self.close(closed, false, out);
             }
             self.pending.extend_from_range(&m.events, run);
         }
@@ -192,7 +353,7 @@ impl Operator for Kmeans {
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         if let Some(s) = self.window.finish() {
-            self.close(s, out);
+            self.close(s, true, out);
         }
         Ok(())
     }

@@ -194,19 +194,14 @@ impl Operator for RerunSink {
                     .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
                     .with_radii([0.5f32]);
                 self.rec.log(format!("{base}/events"), &pts).map_err(rerun_err)?;
-                let disc: Vec<[f32; 2]> = (0..=64)
-                    .map(|i| {
-                        let a = std::f64::consts::TAU * i as f64 / 64.0;
-                        [(m.cx + m.radius * a.cos()) as f32, (m.cy + m.radius * a.sin()) as f32]
-                    })
-                    .collect();
+                let disc: Vec<[f32; 2]> = m.disc.outline(64).iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
                 self.rec
                     .log(
                         format!("{base}/disc"),
                         &rerun::LineStrips2D::new([disc]).with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])]),
                     )
                     .map_err(rerun_err)?;
-                let centre = rerun::Points2D::new([[m.cx as f32, m.cy as f32]])
+                let centre = rerun::Points2D::new([[m.disc.cx as f32, m.disc.cy as f32]])
                     .with_radii([3.0f32])
                     .with_colors([rerun::Color::from_rgb(255, 255, 255)]);
                 self.rec.log(format!("{base}/centre"), &centre).map_err(rerun_err)?;

@@ -175,8 +175,8 @@ impl Operator for CmaxRotation {
         let Message::Batch(b) = msg else { return Ok(()) };
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise.
-        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, Some((b.cx, b.cy, b.radius)));
-        let batch = coords.batch(b.cx, b.cy, b.radius);
+        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
+        let batch = coords.batch(&b.disc);
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
         // The n-blade aliases of this batch's span: one evaluation each, refined only when
@@ -202,8 +202,8 @@ impl Operator for CmaxRotation {
             t_us: b.t_end_us,
             rpm: e.rpm,
             direction: e.direction,
-            cx: b.cx,
-            cy: b.cy,
+            cx: b.disc.cx,
+            cy: b.disc.cy,
             method: "cmax".into(),
             batch_events: coords.x.len() as u32,
             objective: e.objective,
@@ -218,7 +218,8 @@ impl Operator for CmaxRotation {
             let warped = warped.to_vec();
             eventpro_cer::objective(&batch, 0.0, &self.c.p, &mut self.img);
             let unwarped = self.img.values().0.to_vec();
-            let image = WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: b.cx, cy: b.cy, side, warped, unwarped };
+            let image =
+                WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: b.disc.cx, cy: b.disc.cy, side, warped, unwarped };
             out.emit(1, Message::Image(Arc::new(image)));
         }
         Ok(())
