@@ -17,10 +17,15 @@
 //! - The n-blade ambiguity and Brent's locality: with no prior, a coarse scan over the whole
 //!   `[rpm_min, rpm_max]` (both spin directions when `direction` is auto) at a step that
 //!   moves rim events by half a pixel picks the bracket (on a coarser image when the step
-//!   count would exceed `max_scan`); with a prior (the tracked previous estimate) the scan
-//!   covers only `prior * (1 +- track_window)`. Brent then refines within one step of the
-//!   best scan point. Aliases at `omega + 2 pi k / (n T)` align only the batch's two ends, so
-//!   they score below the true speed whenever events fill the batch in time.
+//!   count would exceed `max_scan`, then at full resolution within the best coarse step);
+//!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
+//!   track_window_min)`, widened to `track_window` when the best lies on its edge. Brent then
+//!   refines within one step of the best scan point. Aliases at `omega + 2 pi k / (n T)`
+//!   align only the batch's two ends, so they score below the true speed whenever events
+//!   fill the batch in time.
+//! - Oblique views (our extension of the paper's fronto-parallel model): callers pass events
+//!   in the rectified frame of the rotor's ellipse ([`Coords::from_packet`] with a
+//!   [`Disc`]), where the rotation is a rotation again.
 
 use crate::brent;
 use eventpro_events::Disc;
@@ -69,8 +74,15 @@ pub struct CmaxParams {
     pub direction: Direction,
     /// Relative half-width of the search around a prior.
     pub track_window: f64,
-    /// Largest number of coarse-scan evaluations.
+    /// The narrower window searched first around a prior; the full `track_window` follows
+    /// only when the best speed lies on its edge.
+    pub track_window_min: f64,
+    /// Largest number of coarse-scan evaluations without a prior.
     pub max_scan: usize,
+    /// The same around a prior: long batches need many half-pixel steps to cover
+    /// `track_window`, so the scan runs on a coarser image and then on the full one within
+    /// the best coarse step.
+    pub max_tracked_scan: usize,
     /// Brent's tolerance, RPM.
     pub tol_rpm: f64,
 }
@@ -87,8 +99,10 @@ impl Default for CmaxParams {
             rpm_max: 12_000.0,
             direction: Direction::Auto,
             track_window: 0.1,
+            track_window_min: 0.02,
             max_scan: 400,
-            tol_rpm: 0.01,
+            max_tracked_scan: 8,
+            tol_rpm: 0.1,
         }
     }
 }
@@ -192,17 +206,6 @@ impl WarpImage {
         }
     }
 
-    /// Adds a vote; the first positive vote of a cell records it as touched. Branch-free:
-    /// whether a cell was empty is unpredictable, and mispredictions cost more than the write.
-    #[inline]
-    fn add(&mut self, i: usize, w: f32) {
-        let c = &mut self.cells[i];
-        let first = (*c == 0.0) & (w > 0.0);
-        *c += w;
-        self.touched[self.touched_len] = i as u32;
-        self.touched_len += first as usize;
-    }
-
     fn touched(&self) -> &[u32] {
         &self.touched[..self.touched_len]
     }
@@ -238,18 +241,32 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     let (ox, oy) = (batch.cx - half, batch.cy - half);
     let inv = 1.0 / bin;
     let lim = (side - 1) as f64;
+    // Locals, not fields: the compiler cannot keep `img`'s vectors in registers across
+    // stores into them. `add` is branch-free (whether a cell was empty is unpredictable):
+    // it always writes the index and advances only for a cell's first positive vote.
+    let WarpImage { cells, touched, touched_len, cos, sin, .. } = img;
+    let (cells, touched, cos, sin) = (&mut cells[..], &mut touched[..], &cos[..], &sin[..]);
+    let mut len = 0usize;
+    let mut add = |i: usize, w: f32| {
+        let c = &mut cells[i];
+        let first = (*c == 0.0) & (w > 0.0);
+        *c += w;
+        touched[len] = i as u32;
+        len += first as usize;
+    };
+    let (cx, cy) = (batch.cx, batch.cy);
     for k in 0..batch.len() {
-        let (c, s) = (img.cos[k], img.sin[k]);
-        let (dx, dy) = (batch.x[k] as f64 - batch.cx, batch.y[k] as f64 - batch.cy);
-        let u = (batch.cx + dx * c - dy * s - ox) * inv;
-        let v = (batch.cy + dx * s + dy * c - oy) * inv;
+        let (c, s) = (cos[k], sin[k]);
+        let (dx, dy) = (batch.x[k] as f64 - cx, batch.y[k] as f64 - cy);
+        let u = (cx + dx * c - dy * s - ox) * inv;
+        let v = (cy + dx * s + dy * c - oy) * inv;
         // Truncation is floor for the non-negative coordinates kept (and avoids a libm
         // call on targets without SSE4.1).
         match p.voting {
             Voting::Nearest => {
                 let (u, v) = (u + 0.5, v + 0.5);
                 if u >= 0.0 && v >= 0.0 && u < lim + 1.0 && v < lim + 1.0 {
-                    img.add(v as usize * side + u as usize, 1.0);
+                    add(v as usize * side + u as usize, 1.0);
                 }
             }
             Voting::Bilinear => {
@@ -257,14 +274,15 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
                     let (iu, iv) = (u as usize, v as usize);
                     let (a, b) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
                     let i = iv * side + iu;
-                    img.add(i, (1.0 - a) * (1.0 - b));
-                    img.add(i + 1, a * (1.0 - b));
-                    img.add(i + side, (1.0 - a) * b);
-                    img.add(i + side + 1, a * b);
+                    add(i, (1.0 - a) * (1.0 - b));
+                    add(i + 1, a * (1.0 - b));
+                    add(i + side, (1.0 - a) * b);
+                    add(i + side + 1, a * b);
                 }
             }
         }
     }
+    *touched_len = len;
     let scale = p.count_scale.unwrap_or_else(|| (batch.len() as f64 / 600.0).max(1.0));
     let cells = side * side;
     if p.blur_px > 0.0 {
@@ -393,6 +411,52 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     }
 }
 
+/// The best of an evenly spaced scan.
+struct Scan {
+    omega: f64,
+    score: f64,
+    /// Spacing of the scanned speeds.
+    step: f64,
+    /// Cell size of the image scanned, px.
+    bin: f64,
+    /// Whether the best is the first or last speed scanned.
+    at_edge: bool,
+}
+
+/// Scores `n` (at least 2) evenly spaced speeds from `a` to `b` on an image of `bin` px cells.
+fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: &mut WarpImage) -> Scan {
+    let n = n.max(2);
+    let dw = (b - a) / (n - 1) as f64;
+    // Equally spaced speeds: each event's rotation advances by a fixed per-event step,
+    // so the scan needs one complex multiplication per event and speed, not a sin_cos.
+    img.cos.clear();
+    img.sin.clear();
+    let mut step = Vec::with_capacity(batch.len());
+    for &t in batch.t_s {
+        let (s, c) = sin_cos(-a * t as f64);
+        img.cos.push(c);
+        img.sin.push(s);
+        step.push(sin_cos(-dw * t as f64));
+    }
+    let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, bin, at_edge: false };
+    for i in 0..n {
+        if i > 0 {
+            for (k, &(ss, cs)) in step.iter().enumerate() {
+                let (c, s) = (img.cos[k], img.sin[k]);
+                img.cos[k] = c * cs - s * ss;
+                img.sin[k] = s * cs + c * ss;
+            }
+        }
+        let r = score_rotated(batch, p, bin, img);
+        if r > best.score {
+            best.omega = a + dw * i as f64;
+            best.score = r;
+            best.at_edge = i == 0 || i == n - 1;
+        }
+    }
+    best
+}
+
 /// Finds the speed maximising the objective; `prior` is the tracked previous estimate
 /// (rad/s, signed). `None` for an empty batch or one without time extent.
 pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut WarpImage) -> Option<Estimate> {
@@ -401,61 +465,67 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
         return None;
     }
     let (lo, hi) = (p.rpm_min * RPM, p.rpm_max * RPM);
-    let mut ranges: Vec<(f64, f64)> = Vec::new();
-    if let Some(w) = prior.filter(|w| w.is_finite() && *w != 0.0) {
-        let (a, b) = (w.abs() * (1.0 - p.track_window), w.abs() * (1.0 + p.track_window));
-        let (a, b) = (a.max(lo), b.min(hi));
-        if a < b {
-            ranges.push(if w > 0.0 { (a, b) } else { (-b, -a) });
-        }
-    }
-    if ranges.is_empty() {
-        if p.direction != Direction::Negative {
-            ranges.push((lo, hi));
-        }
-        if p.direction != Direction::Positive {
-            ranges.push((-hi, -lo));
-        }
-    }
     // A step that moves rim events by half a pixel.
     let step = 0.5 / (batch.radius * half_span);
     let mut evaluations = 0u32;
-    let mut best = (f64::NAN, f64::NEG_INFINITY, step);
-    for (a, b) in ranges {
-        let n = ((b - a) / step).ceil() as usize + 1;
-        let (n, bin) = if n > p.max_scan { (p.max_scan, (n as f64 / p.max_scan as f64).ceil()) } else { (n, 1.0) };
-        let dw = (b - a) / (n.max(2) - 1) as f64;
-        // Equally spaced speeds: each event's rotation advances by a fixed per-event step,
-        // so the scan needs one complex multiplication per event and speed, not a sin_cos.
-        img.cos.clear();
-        img.sin.clear();
-        let mut step = Vec::with_capacity(batch.len());
-        for &t in batch.t_s {
-            let (s, c) = sin_cos(-a * t as f64);
-            img.cos.push(c);
-            img.sin.push(s);
-            step.push(sin_cos(-dw * t as f64));
+    let mut search = |ranges: &[(f64, f64)], max_scan: usize, img: &mut WarpImage| {
+        let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, bin: 1.0, at_edge: false };
+        for &(a, b) in ranges {
+            let n = ((b - a) / step).ceil() as usize + 1;
+            let (n, bin) = if n > max_scan { (max_scan, (n as f64 / max_scan as f64).ceil()) } else { (n, 1.0) };
+            let s = scan(batch, p, a, b, n, bin, img);
+            evaluations += n.max(2) as u32;
+            if s.score > best.score {
+                best = s;
+            }
         }
-        for i in 0..n.max(2) {
-            if i > 0 {
-                for (k, &(ss, cs)) in step.iter().enumerate() {
-                    let (c, s) = (img.cos[k], img.sin[k]);
-                    img.cos[k] = c * cs - s * ss;
-                    img.sin[k] = s * cs + c * ss;
+        if best.omega.is_finite() && best.bin > 1.0 {
+            // The coarse image located the peak within one of its steps: scan that bracket
+            // on the full-resolution image before refining.
+            let (a, b) = (best.omega - best.step, best.omega + best.step);
+            let n = ((b - a) / step).ceil() as usize + 1;
+            best = Scan { at_edge: best.at_edge, ..scan(batch, p, a, b, n, 1.0, img) };
+            evaluations += n.max(2) as u32;
+        }
+        best
+    };
+    let around = |w: f64, window: f64| {
+        let (a, b) = ((w.abs() * (1.0 - window)).max(lo), (w.abs() * (1.0 + window)).min(hi));
+        (a < b).then_some(if w > 0.0 { (a, b) } else { (-b, -a) })
+    };
+    let prior = prior.filter(|w| w.is_finite() && *w != 0.0);
+    // Around a prior: the narrow window first, the full one when the best speed sits on the
+    // narrow window's edge (the speed moved further than it allows).
+    let mut best = None;
+    if let Some(w) = prior {
+        for window in [p.track_window_min.min(p.track_window), p.track_window] {
+            if let Some(range) = around(w, window) {
+                let s = search(&[range], p.max_tracked_scan, img);
+                let done = !s.at_edge || window >= p.track_window;
+                best = Some(s);
+                if done {
+                    break;
                 }
             }
-            let w = a + dw * i as f64;
-            let r = score_rotated(batch, p, bin, img);
-            evaluations += 1;
-            if r > best.1 {
-                best = (w, r, dw);
-            }
         }
     }
-    let (w0, _, dw) = best;
-    if !w0.is_finite() {
+    let best = match best {
+        Some(b) => b,
+        None => {
+            let mut ranges = Vec::new();
+            if p.direction != Direction::Negative {
+                ranges.push((lo, hi));
+            }
+            if p.direction != Direction::Positive {
+                ranges.push((-hi, -lo));
+            }
+            search(&ranges, p.max_scan, img)
+        }
+    };
+    if !best.omega.is_finite() {
         return None;
     }
+    let (w0, dw) = (best.omega, best.step);
     let (w, r, n) = brent::maximise(|w| objective(batch, w, p, img), w0 - dw, w0 + dw, w0, p.tol_rpm * RPM, 100);
     evaluations += n;
     // Leave the image of the chosen speed behind for callers that show it.

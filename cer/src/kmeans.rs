@@ -77,7 +77,7 @@ pub fn dense_mask(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<bool>
     if points.is_empty() {
         return Vec::new();
     }
-    let cell = |v: f32| (v / cell_px).floor() as i64;
+    let cell = |v: f32| crate::sample::floor(v / cell_px);
     let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
     for p in points {
         for a in 0..2 {

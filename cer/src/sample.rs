@@ -10,7 +10,7 @@ const DENSE_GRID_MAX_CELLS: usize = 1 << 21;
 
 /// `v.floor() as i64` without the libm call `floorf` is on targets without SSE4.1.
 #[inline]
-fn floor(v: f32) -> i64 {
+pub(crate) fn floor(v: f32) -> i64 {
     let t = v as i64;
     t - i64::from((t as f32) > v)
 }

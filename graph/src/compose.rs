@@ -175,7 +175,7 @@ pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnosti
         }
         return Err(Diagnostic::new(
             &key.span,
-            format!("`{}`: expected `node.param`, `node.op` or a run setting ({})", key.name, RUN_SETTINGS.join(", ")),
+            format!("`{}`: expected `node.param`, `node.op`, `node.params` or a run setting ({})", key.name, RUN_SETTINGS.join(", ")),
         ));
     }
     let node_ids: Vec<String> =
@@ -189,6 +189,14 @@ pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnosti
     let mut rest = &parts[1..];
     if rest == ["op"] {
         node.insert(Key { name: "op".into(), span: key.span.clone() }, value);
+        return Ok(());
+    }
+    if rest == ["params"] {
+        // A whole params map: what swapping `op` for one with other params needs.
+        if value.as_map().is_none() {
+            return Err(Diagnostic::new(&key.span, format!("`{}`: expected a map of params, found {}", key.name, value.display_short())));
+        }
+        node.insert(Key { name: "params".into(), span: key.span.clone() }, value);
         return Ok(());
     }
     if rest.first() == Some(&"params") {
@@ -263,4 +271,25 @@ fn trial_value(v: &Yaml) -> String {
         _ => v.display_short(),
     };
     s.chars().map(|c| if c.is_alphanumeric() || "._-+=".contains(c) { c } else { '_' }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_params_replaces_the_whole_map_and_rejects_a_scalar() {
+        let mut doc = Yaml::parse("nodes:\n  - { id: speed, op: cmax.rotation, params: { blades: 2, rpm_range: [1, 2] } }\n", "g.yaml")
+            .expect("yaml");
+        let key = |name: &str| Key { name: name.into(), span: Span::unknown() };
+        apply_set(&mut doc, &key("speed.op"), Yaml::parse_value("baseline.eeppr", "set").expect("v")).expect("op");
+        apply_set(&mut doc, &key("speed.params"), Yaml::parse_value("{ blades: 3 }", "set").expect("v")).expect("params");
+        let node = &doc.get("nodes").and_then(Yaml::as_seq).expect("nodes")[0];
+        assert_eq!(node.get("op").and_then(Yaml::as_str), Some("baseline.eeppr"));
+        let params = node.get("params").and_then(Yaml::as_map).expect("params");
+        assert_eq!(params.len(), 1, "rpm_range is gone");
+        assert_eq!(node.get("params").and_then(|p| p.get("blades")).and_then(Yaml::as_i64), Some(3));
+        let err = apply_set(&mut doc, &key("speed.params"), Yaml::parse_value("3", "set").expect("v")).expect_err("scalar");
+        assert!(err.to_string().contains("expected a map of params"), "{err}");
+    }
 }

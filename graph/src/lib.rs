@@ -2,6 +2,7 @@
 //! messages on edges, the actor runtime with its metrics, and run directories.
 
 pub mod compose;
+pub mod cpu_time;
 pub mod diag;
 pub mod message;
 pub mod registry;

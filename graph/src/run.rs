@@ -157,7 +157,7 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
 
 /// The `metrics` table: one row per node. Columns: `trial`, `node`, `op`, `role`,
 /// `messages_in`, `items_in`, `messages_out`, `items_out` (counts; items are events or rows),
-/// `busy_ms` (ms inside the operator), `queue_high_water` (messages), `latency_p50_us`,
+/// `busy_ms` (wall ms inside the operator), `cpu_ms` (CPU ms of its thread), `queue_high_water` (messages), `latency_p50_us`, `cpu_p50_us` (CPU per call),
 /// `latency_p99_us` (µs per call).
 pub fn metrics_table(outcome: &RunOutcome, trial: &str) -> Table {
     let m = &outcome.metrics;
@@ -172,9 +172,11 @@ pub fn metrics_table(outcome: &RunOutcome, trial: &str) -> Table {
         .with("messages_out", "messages", col_u64(|x| x.messages_out))
         .with("items_out", "items", col_u64(|x| x.items_out))
         .with("busy_ms", "ms", ColumnData::F64(m.iter().map(|x| x.busy.as_secs_f64() * 1e3).collect()))
+        .with("cpu_ms", "ms", ColumnData::OptF64(m.iter().map(|x| x.cpu.map(|c| c.as_secs_f64() * 1e3)).collect()))
         .with("queue_high_water", "messages", col_u64(|x| x.queue_high_water))
         .with("latency_p50_us", "us", ColumnData::OptF64(m.iter().map(|x| x.latency_quantile_us(0.5)).collect()))
         .with("latency_p99_us", "us", ColumnData::OptF64(m.iter().map(|x| x.latency_quantile_us(0.99)).collect()))
+        .with("cpu_p50_us", "us", ColumnData::OptF64(m.iter().map(|x| x.cpu_quantile_us(0.5)).collect()))
 }
 
 /// The trial's document with every node's params replaced by its resolved params.

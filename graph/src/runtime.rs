@@ -42,24 +42,40 @@ pub struct NodeMetrics {
     pub items_in: u64,
     pub messages_out: u64,
     pub items_out: u64,
+    /// Wall time inside `process`/`produce` (includes waiting for a core).
     pub busy: Duration,
+    /// CPU time of the node's thread over the run (`None` without a per-thread clock).
+    pub cpu: Option<Duration>,
     /// Most messages seen waiting on one input edge (channel plus local merge queue).
     pub queue_high_water: u64,
     /// Duration of each `process`/`produce` call.
     pub latencies_ns: Vec<u64>,
+    /// CPU time of each call (empty without a per-thread clock).
+    pub cpu_ns: Vec<u64>,
 }
 
 impl NodeMetrics {
     pub fn latency_quantile_us(&self, q: f64) -> Option<f64> {
-        if self.latencies_ns.is_empty() {
-            return None;
-        }
-        let mut v = self.latencies_ns.clone();
-        v.sort_unstable();
-        let i = ((v.len() - 1) as f64 * q).round() as usize;
-        Some(v[i] as f64 / 1e3)
+        quantile_us(&self.latencies_ns, q)
+    }
+
+    /// Quantile of the CPU time per call, µs.
+    pub fn cpu_quantile_us(&self, q: f64) -> Option<f64> {
+        quantile_us(&self.cpu_ns, q)
     }
 }
+
+fn quantile_us(ns: &[u64], q: f64) -> Option<f64> {
+    if ns.is_empty() {
+        return None;
+    }
+    let mut v = ns.to_vec();
+    v.sort_unstable();
+    let i = ((v.len() - 1) as f64 * q).round() as usize;
+    Some(v[i] as f64 / 1e3)
+}
+
+impl NodeMetrics {}
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NodeFailure {
@@ -191,6 +207,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
                         _ => run_consumer(op.as_mut(), node_io, m, &node_aborted),
                     }
                 }));
+                m.cpu = crate::cpu_time::thread_cpu_time();
                 let message = match result {
                     Ok(Ok(())) => return,
                     Ok(Err(e)) => e.to_string(),
@@ -242,11 +259,15 @@ fn send_all(outputs: &mut [Vec<Sender<Message>>], msgs: Vec<(usize, Message)>, m
 }
 
 fn timed<T>(m: &mut NodeMetrics, f: impl FnOnce() -> T) -> T {
+    let cpu0 = crate::cpu_time::thread_cpu_time();
     let t = Instant::now();
     let r = f();
     let dt = t.elapsed();
     m.busy += dt;
     m.latencies_ns.push(dt.as_nanos() as u64);
+    if let (Some(a), Some(b)) = (cpu0, crate::cpu_time::thread_cpu_time()) {
+        m.cpu_ns.push(b.saturating_sub(a).as_nanos() as u64);
+    }
     r
 }
 

@@ -208,7 +208,7 @@ fn quantile_rectified(e: &EventPacket, disc: &Disc, q: f64) -> Option<f64> {
             .zip(&e.y)
             .map(|(&x, &y)| {
                 let (u, v) = disc.rectify(x as f64, y as f64);
-                (u - disc.cx).hypot(v - disc.cy)
+                ((u - disc.cx).powi(2) + (v - disc.cy).powi(2)).sqrt()
             })
             .collect();
     let rank = ((dist.len().checked_sub(1)?) as f64 * q).round() as usize;
@@ -261,16 +261,23 @@ impl Kmeans {
             self.centres = eventpro_cer::kmeans::lloyd(fit_on, &init, self.p.max_iter as usize, &mut dense_labels);
         }
         let labels = eventpro_cer::kmeans::assign(&points, &self.centres);
-        let reach: Vec<f64> = (0..self.centres.len())
-            .map(|j| {
-                let c = self.centres[j];
-                let mut d: Vec<f64> = points
-                    .iter()
-                    .zip(&labels)
-                    .zip(&mask)
-                    .filter(|((_, l), m)| **l as usize == j && **m)
-                    .map(|((p, _), _)| ((p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2)).sqrt())
-                    .collect();
+        let dist: Vec<f64> = points
+            .iter()
+            .zip(&labels)
+            .map(|(p, &l)| {
+                let c = self.centres[l as usize];
+                ((p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2)).sqrt()
+            })
+            .collect();
+        let mut dense_dist = vec![Vec::new(); self.centres.len()];
+        for ((&l, &d), &m) in labels.iter().zip(&dist).zip(&mask) {
+            if m {
+                dense_dist[l as usize].push(d);
+            }
+        }
+        let reach: Vec<f64> = dense_dist
+            .iter_mut()
+            .map(|d| {
                 if d.is_empty() {
                     return f64::INFINITY;
                 }
@@ -279,10 +286,9 @@ impl Kmeans {
             })
             .collect();
         let mut members = vec![EventPacket::default(); self.centres.len()];
-        for (i, &label) in labels.iter().enumerate() {
-            let (j, c) = (label as usize, self.centres[label as usize]);
-            if (points[i][0] as f64 - c[0]).powi(2) + (points[i][1] as f64 - c[1]).powi(2) <= reach[j] * reach[j] {
-                members[j].push(e.t[i], e.x[i], e.y[i], e.p[i]);
+        for (i, (&l, &d)) in labels.iter().zip(&dist).enumerate() {
+            if d <= reach[l as usize] {
+                members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
             }
         }
         // A cluster holding almost nothing has lost its rotor (or caught noise): start the

@@ -71,6 +71,10 @@ pub struct CmaxOpParams {
     /// Relative half-width of the search around the tracked speed.
     #[serde(default = "d_track")]
     pub track_window: f64,
+    /// The narrower window searched first; `track_window` follows only when the best speed
+    /// lies on its edge.
+    #[serde(default = "d_track_min")]
+    pub track_window_min: f64,
     /// Brent's tolerance, RPM.
     #[serde(default = "d_tol")]
     pub tol_rpm: f64,
@@ -101,8 +105,11 @@ fn d_blades() -> u32 {
 fn d_track() -> f64 {
     0.1
 }
+fn d_track_min() -> f64 {
+    0.02
+}
 fn d_tol() -> f64 {
-    0.01
+    0.1
 }
 
 pub struct Checked {
@@ -121,6 +128,7 @@ impl Params for CmaxOpParams {
         check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
         check_range(&mut pr, "track_window", self.track_window, 0.001, 1.0);
+        check_range(&mut pr, "track_window_min", self.track_window_min, 0.001, self.track_window);
         check_range(&mut pr, "tol_rpm", self.tol_rpm, 1e-6, 100.0);
         if !matches!(self.direction, -1..=1) {
             pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
@@ -148,6 +156,7 @@ impl Params for CmaxOpParams {
                 _ => Direction::Auto,
             },
             track_window: self.track_window,
+            track_window_min: self.track_window_min,
             tol_rpm: self.tol_rpm,
             ..CmaxParams::default()
         };
