@@ -27,7 +27,7 @@ enum Command {
     )]
     Run {
         graph: PathBuf,
-        /// Override a parameter: `node.param=value` (YAML value), `node.op=other.op` (with `node.params={...}` to replace its params), or `seed=N`.
+        /// Override a parameter: `node.param=value` (YAML value), `node.op=other.op` (with `node.params={...}` to replace its params), `seed=N` or `repeats=N`.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
         /// Root of run directories (default: the graph's `out`, else ./runs).

@@ -132,3 +132,54 @@ fn fast_sin_cos_matches_libm() {
     }
     assert!(worst < 1e-10, "worst error {worst:e}");
 }
+
+#[test]
+fn eeppr_recovers_a_constant_speed_from_the_blade_pass_period() {
+    // 2400 RPM, 2 blades: the appearance repeats at 80 Hz (12.5 ms, 125 bins of 100 us).
+    let (ev, truth) = simulate(
+        |p| {
+            p.rpm = 2400.0;
+            p.duration_s = 0.22;
+            p.camera.width = 640;
+            p.camera.height = 480;
+        },
+        4,
+    );
+    let t = &truth[0];
+    let roi = crate::eeppr::Roi {
+        x0: (t.cx - t.radius_px) as u16,
+        y0: (t.cy - t.radius_px) as u16,
+        x1: (t.cx + t.radius_px) as u16,
+        y1: (t.cy + t.radius_px) as u16,
+    };
+    let r = crate::eeppr::estimate(&ev, roi, 200_000, &crate::eeppr::EepprParams::default());
+    let f = r.frequency_hz.expect("a frequency");
+    assert!((f - 80.0).abs() < 0.5, "{f} Hz, windows {:?}", r.windows.iter().map(|w| w.frequency_hz).collect::<Vec<_>>());
+}
+
+#[test]
+fn evtach_registration_tracks_a_constant_speed() {
+    use crate::evtach::{IcpParams, KdTree, icp, unalias};
+    let rpm = 3000.0;
+    let (ev, truth) = simulate(|p| p.rpm = rpm, 5);
+    let t = &truth[0];
+    let slice = |t0: i64| -> Vec<[f64; 2]> {
+        (0..ev.len())
+            .filter(|&i| ev.t[i] >= t0 && ev.t[i] < t0 + 500 && i % 3 == 0)
+            .map(|i| [ev.x[i] as f64 - t.cx, ev.y[i] as f64 - t.cy])
+            .collect()
+    };
+    let (mut omega, mut errors) = (0.0f64, Vec::new());
+    let mut prev = slice(5000);
+    for k in 1..40 {
+        let cur = slice(5000 + 500 * k);
+        let tree = KdTree::new(&cur);
+        let r = icp(&prev, &vec![1.0; prev.len()], &tree, omega * 5e-4, &IcpParams::default()).expect("registration");
+        omega = unalias(r.angle, 2, omega * 5e-4) / 5e-4;
+        errors.push((omega.abs() * 60.0 / std::f64::consts::TAU - rpm).abs() / rpm);
+        prev = cur;
+    }
+    let rmae = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(rmae < 0.03, "RMAE {:.2} %", 100.0 * rmae);
+    assert!(omega > 0.0, "the default scene spins with +1 direction");
+}

@@ -7,7 +7,9 @@
 //! `node.param` (or `node.params.param.sub`), `node.op` to swap a component, or a run setting
 //! (`seed`, `duration_s`, `pace`, `queue`, `name`, `out`). `sweep` maps paths to value lists;
 //! its grid (in file order) times `repeats` gives the trials; repeat `r` runs with seed
-//! `seed + r`.
+//! `seed + r`. `cases` maps case names to `set`-style maps, for settings that must change
+//! together (a scene and its segmentation, say); each case multiplies the grid, and its
+//! trials are named `case=<name>,...`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -35,6 +37,8 @@ pub struct Composed {
     pub file: PathBuf,
     pub doc: Yaml,
     pub sweep: Vec<(Key, Vec<Yaml>)>,
+    /// Named groups of settings; empty: one unnamed case.
+    pub cases: Vec<(Key, Vec<(Key, Yaml)>)>,
     pub repeats: u32,
 }
 
@@ -54,6 +58,17 @@ pub fn compose(path: &Path, extra: &[(String, Yaml)]) -> Result<Composed, Diagno
     let mut diags = Diagnostics::default();
     for (p, value) in extra {
         let key = Key { name: p.clone(), span: value.span.clone() };
+        if p == "repeats" {
+            // The trial count, not a graph setting: what a quick profile changes.
+            match value.as_i64() {
+                Some(n) if (1..=100_000).contains(&n) => composed.repeats = n as u32,
+                _ => diags.push(Diagnostic::new(
+                    &value.span,
+                    format!("`repeats`: expected an integer from 1 to 100000, found {}", value.display_short()),
+                )),
+            }
+            continue;
+        }
         if let Err(d) = apply_set(&mut composed.doc, &key, value.clone()) {
             diags.push(d);
         }
@@ -82,6 +97,7 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
     let extends = take(&mut doc, "extends");
     let sets = take(&mut doc, "set");
     let sweep = take(&mut doc, "sweep");
+    let cases = take(&mut doc, "cases");
     let repeats = take(&mut doc, "repeats");
 
     let mut composed = match extends {
@@ -96,10 +112,10 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
             None => {
                 diags.push(Diagnostic::new(&value.span, format!("`extends` must be a file path, found {}", value.type_name())));
                 let _ = key;
-                Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), repeats: 1 }
+                Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), cases: Vec::new(), repeats: 1 }
             }
         },
-        None => Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), repeats: 1 },
+        None => Composed { file: path.to_path_buf(), doc, sweep: Vec::new(), cases: Vec::new(), repeats: 1 },
     };
     if let Some((_, sets)) = sets {
         match sets.as_map() {
@@ -131,6 +147,23 @@ fn load(path: &Path, from: Option<&Span>, stack: &mut Vec<PathBuf>) -> Result<Co
                 }
             }
             None => diags.push(Diagnostic::new(&sweep.span, "`sweep` must map paths to lists of values")),
+        }
+    }
+    if let Some((_, cases)) = cases {
+        match cases.as_map() {
+            Some(entries) if !entries.is_empty() => {
+                composed.cases.clear();
+                for (name, sets) in entries {
+                    match sets.as_map() {
+                        Some(sets) => composed.cases.push((name.clone(), sets.to_vec())),
+                        None => diags.push(Diagnostic::new(
+                            &sets.span,
+                            format!("case `{}`: expected a map of `node.param` paths to values, found {}", name.name, sets.display_short()),
+                        )),
+                    }
+                }
+            }
+            _ => diags.push(Diagnostic::new(&cases.span, "`cases` must map case names to maps of `node.param` paths to values")),
         }
     }
     if let Some((_, r)) = repeats {
@@ -240,24 +273,35 @@ pub fn trials(c: &Composed) -> Result<Vec<Trial>, Diagnostics> {
     let base_seed = c.doc.get("seed").and_then(Yaml::as_i64).unwrap_or(0);
     let mut diags = Diagnostics::default();
     let mut out = Vec::new();
-    for point in &points {
-        for repeat in 0..c.repeats {
-            let mut doc = c.doc.clone();
-            for (k, v) in point {
-                if let Err(d) = apply_set(&mut doc, k, v.clone()) {
-                    diags.push(d);
+    let unnamed = [(Key { name: String::new(), span: c.doc.span.clone() }, Vec::new())];
+    let cases: &[(Key, Vec<(Key, Yaml)>)] = if c.cases.is_empty() { &unnamed } else { &c.cases };
+    for (case, sets) in cases {
+        for point in &points {
+            for repeat in 0..c.repeats {
+                let mut doc = c.doc.clone();
+                for (k, v) in sets.iter().chain(point) {
+                    if let Err(d) = apply_set(&mut doc, k, v.clone()) {
+                        diags.push(d);
+                    }
                 }
+                if c.repeats > 1 {
+                    let span = doc.get("seed").map_or_else(|| doc.span.clone(), |s| s.span.clone());
+                    doc.insert(Key { name: "seed".into(), span: span.clone() }, Yaml::new(YamlKind::Int(base_seed + repeat as i64), span));
+                }
+                let mut parts: Vec<String> = Vec::new();
+                let mut labelled: Vec<(String, Yaml)> = Vec::new();
+                if !case.name.is_empty() {
+                    parts.push(format!("case={}", trial_value(&Yaml::new(YamlKind::Str(case.name.clone()), case.span.clone()))));
+                    labelled.push(("case".into(), Yaml::new(YamlKind::Str(case.name.clone()), case.span.clone())));
+                }
+                parts.extend(point.iter().map(|(k, v)| format!("{}={}", k.name, trial_value(v))));
+                labelled.extend(point.iter().map(|(k, v)| (k.name.clone(), v.clone())));
+                if c.repeats > 1 {
+                    parts.push(format!("repeat={repeat}"));
+                }
+                let name = if parts.is_empty() { "default".to_string() } else { parts.join(",") };
+                out.push(Trial { name, doc, point: labelled, repeat });
             }
-            if c.repeats > 1 {
-                let span = doc.get("seed").map_or_else(|| doc.span.clone(), |s| s.span.clone());
-                doc.insert(Key { name: "seed".into(), span: span.clone() }, Yaml::new(YamlKind::Int(base_seed + repeat as i64), span));
-            }
-            let mut parts: Vec<String> = point.iter().map(|(k, v)| format!("{}={}", k.name, trial_value(v))).collect();
-            if c.repeats > 1 {
-                parts.push(format!("repeat={repeat}"));
-            }
-            let name = if parts.is_empty() { "default".to_string() } else { parts.join(",") };
-            out.push(Trial { name, doc, point: point.iter().map(|(k, v)| (k.name.clone(), v.clone())).collect(), repeat });
         }
     }
     diags.0.dedup();

@@ -18,6 +18,17 @@ pub fn thread_cpu_time() -> Option<Duration> {
     }
 }
 
+/// `f()` and the CPU time it took, µs (NaN without a per-thread clock).
+pub fn cpu_timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let start = thread_cpu_time();
+    let r = f();
+    let us = match (start, thread_cpu_time()) {
+        (Some(a), Some(b)) => b.saturating_sub(a).as_secs_f64() * 1e6,
+        _ => f64::NAN,
+    };
+    (r, us)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -141,8 +141,11 @@ pub struct SpeedEstimate {
     pub method: String,
     pub batch_events: u32,
     pub objective: f64,
-    /// Wall-clock from the batch's last event being available to the estimate, us.
+    /// Wall-clock from the batch's last event being available to the estimate, us
+    /// (includes waiting in queues when the estimator falls behind the stream).
     pub latency_us: f64,
+    /// CPU time the estimator spent on this estimate, us (NaN without a thread clock).
+    pub compute_us: f64,
 }
 
 /// Speed estimates up to `t_us`.
@@ -154,7 +157,7 @@ pub struct SpeedMsg {
 
 impl SpeedMsg {
     /// Columns: `propeller`, `t_us` (µs, batch end), `rpm`, `direction` (+1/-1), `cx`, `cy`
-    /// (px), `method`, `batch_events`, `objective`, `latency_us` (µs).
+    /// (px), `method`, `batch_events`, `objective`, `latency_us` (µs), `compute_us` (µs).
     pub fn to_table(&self) -> Table {
         use crate::table::ColumnData as C;
         let s = &self.estimates;
@@ -169,6 +172,7 @@ impl SpeedMsg {
             .with("batch_events", "events", C::U32(s.iter().map(|x| x.batch_events).collect()))
             .with("objective", "", C::F64(s.iter().map(|x| x.objective).collect()))
             .with("latency_us", "us", C::F64(s.iter().map(|x| x.latency_us).collect()))
+            .with("compute_us", "us", C::F64(s.iter().map(|x| x.compute_us).collect()))
     }
 }
 

@@ -86,6 +86,7 @@ pub fn graph_schema(registry: &Registry) -> Value {
             "extends": { "type": "string", "description": "Base graph file, relative to this one." },
             "set": { "type": "object", "description": "`node.param: value` overrides." },
             "sweep": { "type": "object", "additionalProperties": { "type": "array", "minItems": 1 } },
+            "cases": { "type": "object", "additionalProperties": { "type": "object" } },
             "repeats": { "type": "integer", "minimum": 1 },
             "nodes": { "type": "array", "items": { "$ref": "#/$defs/node" } }
         },

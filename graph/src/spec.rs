@@ -148,7 +148,9 @@ pub fn parse(doc: &Yaml, base_dir: PathBuf) -> Result<GraphSpec, Diagnostics> {
                     None => d.push(Diagnostic::new(&v.span, format!("`nodes`: expected a list of nodes, found {}", v.type_name()))),
                 }
             }
-            other => d.push(unknown_key(&key.span, "graph key", other, &[GRAPH_KEYS, &["extends", "set", "sweep", "repeats"]].concat())),
+            other => {
+                d.push(unknown_key(&key.span, "graph key", other, &[GRAPH_KEYS, &["extends", "set", "sweep", "cases", "repeats"]].concat()))
+            }
         }
     }
     if spec.name.is_empty() && !d.0.iter().any(|x| x.message.starts_with("`name`")) {

@@ -278,6 +278,7 @@ fn speed_error_interpolates_truth_and_matches_the_nearest_propeller() {
         batch_events: 10,
         objective: 1.0,
         latency_us: 1.0,
+        compute_us: 1.0,
     };
     // Segment ids are swapped relative to the truth's: matching goes by centre.
     let e = Message::Speed(Arc::new(eventpro_graph::SpeedMsg {

@@ -328,6 +328,7 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
             "method",
             "batch_events",
             "latency_us",
+            "compute_us",
             "objective",
             "rel_error"
         ]

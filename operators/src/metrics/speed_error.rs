@@ -6,7 +6,7 @@
 //!
 //! Columns: `propeller` (u32), `cx`, `cy` (px), `t_us` (i64, batch end), `rpm` (f64),
 //! `direction` (i8), `rpm_truth` (f64, null without truth), `method`, `batch_events` (u32),
-//! `latency_us` (f64), `objective` (f64), `rel_error` (f64, |rpm - truth| / truth, null
+//! `latency_us` (f64), `compute_us` (f64, CPU per estimate), `objective` (f64), `rel_error` (f64, |rpm - truth| / truth, null
 //! without truth). The paper's RMAE (section 5.2.1) is the mean of `rel_error` times 100 %.
 
 use std::collections::BTreeMap;
@@ -21,7 +21,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "metrics.speed_error",
     role: Role::Transform,
     doc: "Joins speed estimates with ground truth (optional) into `speed_estimates` rows: propeller, cx, cy, t_us, rpm, \
-          direction, rpm_truth, method, batch_events, latency_us, objective, rel_error.",
+          direction, rpm_truth, method, batch_events, latency_us, compute_us, objective, rel_error.",
     inputs: &[
         PortSpec::new("estimates", PortType::SpeedEstimate, "speed estimates"),
         PortSpec::optional("truth", PortType::PropellerTruth, "ground truth"),
@@ -98,6 +98,7 @@ impl Operator for SpeedError {
             .with("method", "", ColumnData::Str(e.iter().map(|x| x.method.clone()).collect()))
             .with("batch_events", "events", ColumnData::U32(e.iter().map(|x| x.batch_events).collect()))
             .with("latency_us", "us", ColumnData::F64(e.iter().map(|x| x.latency_us).collect()))
+            .with("compute_us", "us", ColumnData::F64(e.iter().map(|x| x.compute_us).collect()))
             .with("objective", "", ColumnData::F64(e.iter().map(|x| x.objective).collect()))
             .with("rel_error", "", ColumnData::OptF64(rel));
         out.emit(0, Message::Rows(Arc::new(RowsMsg { table, t_us })));

@@ -9,9 +9,10 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
+use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::{
-    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
+    BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -179,17 +180,16 @@ impl OperatorFactory for CmaxRotation {
     }
 }
 
-impl Operator for CmaxRotation {
-    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
-        let Message::Batch(b) = msg else { return Ok(()) };
+impl CmaxRotation {
+    /// The batch's estimate (with the n-blade aliases of its span checked) and its events.
+    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords)> {
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise.
         let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
         let batch = coords.batch(&b.disc);
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
-        let Some(mut e) = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img) else { return Ok(()) };
-        // The n-blade aliases of this batch's span: one evaluation each, refined only when
-        // one scores above the estimate.
+        let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
+        // One evaluation per alias, refined only when one scores above the estimate.
         let span = 2.0 * batch.half_span();
         if span > 0.0 {
             for k in [-1.0, 1.0] {
@@ -205,6 +205,16 @@ impl Operator for CmaxRotation {
                 }
             }
         }
+        Some((e, coords))
+    }
+}
+
+impl Operator for CmaxRotation {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Batch(b) = msg else { return Ok(()) };
+        let (found, compute_us) = cpu_timed(|| self.estimate(b));
+        let Some((e, coords)) = found else { return Ok(()) };
+        let batch = coords.batch(&b.disc);
         self.tracked.insert(b.propeller, e.omega);
         let estimate = SpeedEstimate {
             propeller: b.propeller,
@@ -217,6 +227,7 @@ impl Operator for CmaxRotation {
             batch_events: coords.x.len() as u32,
             objective: e.objective,
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
+            compute_us,
         };
         out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
         let seen = self.batches_seen.entry(b.propeller).or_insert(0);

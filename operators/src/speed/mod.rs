@@ -1,2 +1,5 @@
-//! Propeller speed estimators.
+//! Propeller speed estimators: ours (`cmax`) and the paper's baselines, and a merge.
 pub mod cmax;
+pub mod eeppr;
+pub mod evtach;
+pub mod merge;

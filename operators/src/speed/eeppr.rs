@@ -1,0 +1,147 @@
+//! `baseline.eeppr`: the EEPPR baseline (Kolář et al. 2024; paper section 5.2) on each
+//! propeller, a drop-in for `cmax.rotation` (same `batches` input, same estimates). The
+//! method is `eventpro_cer::eeppr`: it needs every event, so feed it batches without
+//! downsampling (`batch.adaptive` with `sample_events: 0`). Batches accumulate per propeller
+//! until `read_us` of events are in hand; then one estimate, and the next read starts.
+//! The ROI is the bounding square of the propeller's disc. EEPPR measures the period of the
+//! appearance: `rpm = 60 f / blades`, with `f` (Hz, the blade-pass frequency for symmetric
+//! blades) in the estimate's `objective`. It cannot tell the spin direction: `direction` 0.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use eventpro_cer::eeppr::{EepprParams, Roi};
+use eventpro_graph::cpu_time::cpu_timed;
+use eventpro_graph::events::{Disc, EventPacket};
+use eventpro_graph::{
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    Role, SpeedEstimate, SpeedMsg, check_int_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "baseline.eeppr",
+    role: Role::Transform,
+    doc: "Baseline (paper 5.2): EEPPR, the period of each propeller's appearance by 3-D correlation of a ternary voxel \
+          grid with its own first events; rpm = 60 f / blades.",
+    inputs: &[PortSpec::new("batches", PortType::EventBatch, "event batches (not downsampled)")],
+    outputs: &[PortSpec::new("estimates", PortType::SpeedEstimate, "one estimate per read window and propeller")],
+    params_schema: params_schema::<EepprOpParams>,
+    prepare: prepare::<Eeppr>,
+};
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EepprOpParams {
+    /// Events read per estimate, µs (the reference: 0.5 s with a ROI).
+    #[serde(default = "d_read")]
+    pub read_us: i64,
+    /// Voxel bin, µs.
+    #[serde(default = "d_aggreg")]
+    pub aggreg_t_us: i64,
+    /// Window side, px (a smaller ROI is one window of its size).
+    #[serde(default = "d_window")]
+    pub window_px: u32,
+    /// Events a window and its template need.
+    #[serde(default = "d_events")]
+    pub template_events: u32,
+    /// Blades per propeller: the appearance repeats `blades` times per turn.
+    #[serde(default = "d_blades")]
+    pub blades: u32,
+}
+
+fn d_read() -> i64 {
+    500_000
+}
+fn d_aggreg() -> i64 {
+    100
+}
+fn d_window() -> u32 {
+    45
+}
+fn d_events() -> u32 {
+    1800
+}
+fn d_blades() -> u32 {
+    2
+}
+
+impl Params for EepprOpParams {
+    type Checked = EepprOpParams;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        check_int_range(&mut pr, "read_us", self.read_us, 1000, 10_000_000);
+        check_int_range(&mut pr, "aggreg_t_us", self.aggreg_t_us, 1, self.read_us.max(1) / 8);
+        check_int_range(&mut pr, "window_px", self.window_px as i64, 2, 1024);
+        check_int_range(&mut pr, "template_events", self.template_events as i64, 1, 100_000_000);
+        check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
+        checked(pr, self)
+    }
+}
+
+#[derive(Default)]
+struct Reading {
+    events: EventPacket,
+    start: Option<i64>,
+    disc: Disc,
+}
+
+pub struct Eeppr {
+    p: EepprOpParams,
+    method: EepprParams,
+    reading: BTreeMap<u32, Reading>,
+}
+
+impl OperatorFactory for Eeppr {
+    type Params = EepprOpParams;
+
+    fn build(p: EepprOpParams, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let method = EepprParams {
+            aggreg_t_us: p.aggreg_t_us,
+            window_px: p.window_px as usize,
+            template_events: p.template_events as usize,
+            ..EepprParams::default()
+        };
+        Ok(Box::new(Eeppr { p, method, reading: BTreeMap::new() }))
+    }
+}
+
+/// The disc's bounding square, clipped to non-negative pixels.
+fn roi_of(d: &Disc) -> Roi {
+    let clip = |v: f64| v.clamp(0.0, u16::MAX as f64) as u16;
+    Roi { x0: clip(d.cx - d.radius), y0: clip(d.cy - d.radius), x1: clip(d.cx + d.radius), y1: clip(d.cy + d.radius) }
+}
+
+impl Operator for Eeppr {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Batch(b) = msg else { return Ok(()) };
+        let r = self.reading.entry(b.propeller).or_default();
+        let start = *r.start.get_or_insert(b.t_start_us);
+        r.events.extend_from(&b.events);
+        r.disc = b.disc;
+        if b.t_end_us - start < self.p.read_us {
+            return Ok(());
+        }
+        let events = std::mem::take(&mut r.events);
+        r.start = None;
+        let disc = r.disc;
+        let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), self.p.read_us, &self.method));
+        let Some(f) = result.frequency_hz else { return Ok(()) };
+        let estimate = SpeedEstimate {
+            propeller: b.propeller,
+            t_us: b.t_end_us,
+            rpm: 60.0 * f / self.p.blades as f64,
+            direction: 0,
+            cx: disc.cx,
+            cy: disc.cy,
+            method: "eeppr".into(),
+            batch_events: events.len() as u32,
+            objective: f,
+            latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
+            compute_us,
+        };
+        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        Ok(())
+    }
+}
