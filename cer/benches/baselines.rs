@@ -10,6 +10,9 @@ use eventpro_cer::evtach::{IcpParams, KdTree, icp, unalias};
 use eventpro_events::EventPacket;
 use eventpro_sim::{SceneKind, SimParams, Simulator};
 
+/// A slice's points and weights.
+type Cloud = (Vec<[f64; 2]>, Vec<f64>);
+
 fn simulate(rpm: f64, seconds: f64) -> (EventPacket, f64, f64, f64) {
     let mut p = SimParams::defaults().expect("defaults");
     p.scene = SceneKind::IndoorTestbed;
@@ -74,7 +77,8 @@ fn main() {
         let (ev, cx, cy, _) = simulate(rpm, 0.2);
         for slice_us in [250i64, 500, 1000] {
             for weighted in [false, true] {
-                let (mut prev, mut omega): (Option<(Vec<[f64; 2]>, Vec<f64>)>, f64) = (None, 0.0);
+                let mut prev: Option<Cloud> = None;
+                let mut omega = 0.0;
                 let (mut errors, mut times) = (Vec::new(), Vec::new());
                 let mut i = 0;
                 let mut t_start = 10_000i64;
