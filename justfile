@@ -7,18 +7,26 @@ test:
     python3 -m pip install --quiet --disable-pip-version-check rerun-sdk==0.36.3 || echo "rerun-sdk not installed: .rrd verification will be skipped"
     cargo test --workspace
 
-# The main job: run the quickstart graph and print its run directory (dev profile: it shares
-# the test build, and the compute crates are optimised in it anyway).
+# Run the quickstart graph and print its run directory (dev profile, shared with the tests).
 quickstart:
     cargo run -- run experiments/quickstart.yaml
 
-# Benchmarks (release build): EVT3 decode throughput, simulator generation speed, CMax latency,
-# the Count Every Rotation pipeline end to end.
+# Benchmarks, release build (decode, simulator, CMax, baselines, the CER pipeline end to end).
 bench:
     cargo bench -p eventpro-events --bench decode
     cargo bench -p eventpro-sim --bench generate
     cargo bench -p eventpro-cer --bench cmax
+    cargo bench -p eventpro-cer --bench baselines
     cargo bench --bench pipeline
+
+# The paper's evaluation, every experiments/paper/*.yaml then figures and REPORT.md
+# (`just paper-figures` full into reports/out; `just paper-figures quick` into reports/out-quick).
+paper-figures PROFILE="full":
+    cargo run --release -- paper-figures {{ if PROFILE == "quick" { "--quick" } else { "" } }}
+
+# Figures and REPORT.md again from existing runs, e.g. `just report reports/out`.
+report OUT="reports/out":
+    cargo run --release -- report {{OUT}}/runs --out {{OUT}}
 
 # fmt + clippy, warnings are errors.
 lint:

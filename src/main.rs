@@ -119,7 +119,7 @@ enum Command {
         propellers: u32,
         #[arg(long, default_value_t = 2)]
         blades: u32,
-        /// cmax (evtach and eeppr arrive with the baselines).
+        /// cmax (ours), evtach or eeppr (the paper's baselines).
         #[arg(long, default_value = "cmax")]
         method: String,
         #[arg(long, default_value = "500:12000")]
@@ -129,6 +129,35 @@ enum Command {
         out: Option<PathBuf>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+    },
+    /// Run every experiment of the paper's evaluation (trials in parallel, unchanged trials
+    /// skipped) and write its figures, their data and REPORT.md.
+    #[command(
+        name = "paper-figures",
+        after_help = "Examples:\n  eventpro paper-figures            # full profile, into reports/out\n  eventpro paper-figures --quick    # few trials, into reports/out-quick\n  eventpro paper-figures --jobs 2 --out /tmp/paper"
+    )]
+    PaperFigures {
+        /// Few trials (the graphs under <experiments>/quick/ where present).
+        #[arg(long)]
+        quick: bool,
+        /// Where the graph files are.
+        #[arg(long, default_value = "experiments/paper")]
+        experiments: PathBuf,
+        /// Output root: runs/, figures/, data/, REPORT.md (default reports/out or reports/out-quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Trials run at once (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Regenerate the paper's figures and REPORT.md from existing runs (no re-running).
+    #[command(after_help = "Example:\n  eventpro report reports/out/runs --out /tmp/report")]
+    Report {
+        runs: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Open a run's Rerun recording(s) in the viewer.
     #[command(after_help = "Example:\n  eventpro view runs/quickstart/default")]
@@ -149,6 +178,14 @@ fn main() -> ExitCode {
             commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref())
         }
         Command::View { run } => commands::view::view(&run),
+        Command::PaperFigures { quick, experiments, out, jobs, quiet } => commands::paper::paper_figures(&commands::paper::PaperArgs {
+            experiments: &experiments,
+            quick,
+            out: out.as_deref(),
+            jobs,
+            quiet,
+        }),
+        Command::Report { runs, out } => commands::paper::report(&runs, &out),
         Command::Estimate { file, propellers, blades, method, rpm_range, out, seed } => {
             commands::estimate::estimate(&commands::estimate::EstimateArgs {
                 file: &file,

@@ -104,15 +104,7 @@ pub fn run_trial(
         let d = dir.join(sub);
         std::fs::create_dir_all(&d).map_err(io_err(&d))?;
     }
-    let resolved = resolved_doc(&trial.doc, &plan);
-    let text = format!(
-        "# Resolved from {} (trial `{}`) by eventpro {} at {}.\n{}",
-        composed.file.display(),
-        trial.name,
-        build.version,
-        build.git_revision,
-        resolved.to_yaml_string()
-    );
+    let text = resolved_text(composed, trial, &plan, build);
     write_file(&dir.join("graph.resolved.yaml"), text.as_bytes())?;
 
     let started = std::time::SystemTime::now();
@@ -120,7 +112,7 @@ pub fn run_trial(
         "graph_file": composed.file.display().to_string(),
         "graph_name": plan.spec.name,
         "trial": trial.name,
-        "sweep_point": trial.point.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.display_short()))).collect::<serde_json::Map<_, _>>(),
+        "sweep_point": trial.point.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.as_str().map_or_else(|| v.display_short(), String::from)))).collect::<serde_json::Map<_, _>>(),
         "repeat": trial.repeat,
         "seed": plan.spec.seed,
         "pace": plan.spec.pace,
@@ -147,6 +139,19 @@ pub fn run_trial(
     let pretty = serde_json::to_string_pretty(&provenance).unwrap_or_else(|_| provenance.to_string());
     write_file(&dir.join("provenance.json"), pretty.as_bytes())?;
     Ok(TrialRun { trial: trial.name.clone(), dir, outcome })
+}
+
+/// The trial's resolved graph as written to `graph.resolved.yaml` (with a header naming the
+/// file it came from and the eventpro build): what a cache key of the trial hashes.
+pub fn resolved_text(composed: &Composed, trial: &Trial, plan: &Plan, build: &BuildInfo) -> String {
+    format!(
+        "# Resolved from {} (trial `{}`) by eventpro {} at {}.\n{}",
+        composed.file.display(),
+        trial.name,
+        build.version,
+        build.git_revision,
+        resolved_doc(&trial.doc, plan).to_yaml_string()
+    )
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
@@ -213,10 +218,14 @@ pub fn json_to_yaml(v: &serde_json::Value) -> Yaml {
     Yaml::new(kind, Span::unknown())
 }
 
-fn host_description() -> serde_json::Value {
+pub fn host_description() -> serde_json::Value {
     let hostname = std::fs::read_to_string("/etc/hostname").map(|s| s.trim().to_string()).unwrap_or_else(|_| "unknown".into());
     let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    serde_json::json!({ "hostname": hostname, "os": std::env::consts::OS, "arch": std::env::consts::ARCH, "cpus": cpus })
+    let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split_once(':')).map(|(_, v)| v.trim().to_string()))
+        .unwrap_or_else(|| "unknown".into());
+    serde_json::json!({ "hostname": hostname, "os": std::env::consts::OS, "arch": std::env::consts::ARCH, "cpus": cpus, "cpu_model": cpu_model })
 }
 
 /// UTC timestamp `YYYY-MM-DDTHH:MM:SSZ`.

@@ -17,9 +17,14 @@ pub struct EstimateArgs<'a> {
 
 /// Runs the built-in Count Every Rotation graph on a recording and summarises the speeds.
 pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
-    if a.method != "cmax" {
-        anyhow::bail!("--method `{}`: only `cmax` is available so far (evtach and eeppr arrive with the baselines)", a.method);
-    }
+    // The estimator node and the batches it takes: ours adaptive and sampled, the baselines'
+    // every event in fixed slices (0.5 ms for Ev-Tach's registration).
+    let (speed_op, batch_params) = match a.method {
+        "cmax" => ("cmax.rotation", String::new()),
+        "evtach" => ("baseline.evtach", "mode: fixed_time, batch_us: 500, sample_events: 0, ".to_string()),
+        "eeppr" => ("baseline.eeppr", "mode: fixed_time, batch_us: 1000, sample_events: 0, ".to_string()),
+        other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
+    };
     let (lo, hi) = a
         .rpm_range
         .split_once(':')
@@ -35,10 +40,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         "# Written by `eventpro estimate`: Count Every Rotation on {file}.\n\
          name: estimate\nseed: {seed}\npace: max\nnodes:\n\
          \x20 - {{ id: cam, op: source.file, params: {{ path: \"{file}\" }} }}\n\
-         \x20 - {{ id: filter, op: filter.heatmap, inputs: {{ events: cam.events }} }}\n\
+         \x20 - {{ id: filter, op: filter.heatmap, params: {{ {filter_params} }}, inputs: {{ events: cam.events }} }}\n\
          \x20 - {{ id: seg, op: segment.kmeans, params: {{ propellers: {k} }}, inputs: {{ events: filter.events }} }}\n\
-         \x20 - {{ id: batch, op: batch.adaptive, params: {{ rpm_range: [{lo}, {hi}] }}, inputs: {{ events: seg.propeller_events }} }}\n\
-         \x20 - {{ id: speed, op: cmax.rotation, params: {{ blades: {n}, rpm_range: [{lo}, {hi}] }}, inputs: {{ batches: batch.batches }} }}\n\
+         \x20 - {{ id: batch, op: batch.adaptive, params: {{ {batch_params}rpm_range: [{lo}, {hi}] }}, inputs: {{ events: seg.propeller_events }} }}\n\
+         \x20 - {{ id: speed, op: {speed_op}, params: {{ blades: {n}{range} }}, inputs: {{ batches: batch.batches }} }}\n\
          \x20 - {{ id: score, op: metrics.speed_error, inputs: {{ estimates: speed.estimates }} }}\n\
          \x20 - {{ id: table, op: sink.table, params: {{ name: speed_estimates }}, inputs: {{ rows: score.rows }} }}\n\
          \x20 - {{ id: viz, op: sink.rerun, inputs: {{ events: cam.events }} }}\n",
@@ -46,6 +51,9 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         seed = a.seed,
         k = a.propellers,
         n = a.blades,
+        // The baselines register whole swept bands, which the polarity test cuts.
+        filter_params = if a.method == "cmax" { "" } else { "polarity_balance: 0.5" },
+        range = if a.method == "cmax" { format!(", rpm_range: [{lo}, {hi}]") } else { String::new() },
     );
     std::fs::write(&graph, text)?;
     let registry = eventpro_operators::registry();
@@ -84,7 +92,12 @@ fn summarise(df: &polars::prelude::DataFrame) -> anyhow::Result<()> {
         sorted.sort_by(f64::total_cmp);
         let median = sorted[sorted.len() / 2];
         let dirs: i32 = rows.iter().map(|r| r.2 as i32).sum();
-        println!("propeller {p}: {} estimates, median {median:.1} RPM, direction {}", rows.len(), if dirs >= 0 { "+1" } else { "-1" });
+        let direction = match dirs.signum() {
+            1 => "+1",
+            -1 => "-1",
+            _ => "unknown",
+        };
+        println!("propeller {p}: {} estimates, median {median:.1} RPM, direction {direction}", rows.len());
         let step = rows.len().div_ceil(10).max(1);
         for r in rows.iter().step_by(step) {
             println!("  t = {:>9.4} s  {:>9.1} RPM", (r.0 - t0) as f64 * 1e-6, r.1);

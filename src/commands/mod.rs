@@ -2,6 +2,7 @@ pub mod estimate;
 pub mod files;
 pub mod graph;
 pub mod ops;
+pub mod paper;
 pub mod run;
 pub mod sim;
 pub mod validate;

@@ -175,6 +175,11 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!((median - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
     assert!(dir.join("run/estimate/default/tables/speed_estimates.csv").is_file());
     assert!(dir.join("run/estimate/default/logs/estimate.rrd").is_file());
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "eeppr"]);
-    assert!(!o.status.success() && text(&o).contains("only `cmax`"), "{}", text(&o));
+    // The baselines through the same command; EEPPR cannot tell the direction.
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "evtach", "--out", &dir.join("evtach").display().to_string()]);
+    let t = text(&o);
+    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
+    assert!(!o.status.success() && text(&o).contains("expected cmax, evtach or eeppr"), "{}", text(&o));
 }

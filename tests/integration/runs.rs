@@ -339,3 +339,36 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
     let rmae = 100.0 * errors.iter().sum::<f64>() / errors.len() as f64;
     assert!(rmae < 0.2, "RMAE {rmae:.3} % over {} estimates", errors.len());
 }
+
+#[test]
+fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_trials() {
+    let out = crate::support::temp_dir("paper-quick");
+    let experiments = crate::support::repo().join("experiments/paper");
+    let args =
+        ["paper-figures", "--quick", "--quiet", "--experiments", experiments.to_str().expect("utf8"), "--out", out.to_str().expect("utf8")];
+    let first = crate::support::eventpro(&args);
+    assert!(first.status.success(), "{}", crate::support::text(&first));
+    let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
+    for needle in ["Fig. 14", "Fig. 15", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"] {
+        assert!(report.contains(needle), "REPORT.md lacks `{needle}`:\n{report}");
+    }
+    for fig in ["fig14_overall", "fig15_robustness"] {
+        let png = std::fs::metadata(out.join(format!("figures/{fig}.png"))).expect("png");
+        assert!(png.len() > 10_000, "{fig}.png is {} bytes", png.len());
+        let rows = crate::support::read_lines(&out.join(format!("data/{fig}.csv")));
+        assert!(rows.len() > 3, "{fig}.csv: {rows:?}");
+        // Every method produced numbers for at least one trial.
+        for m in ["cmax", "evtach", "eeppr"] {
+            assert!(rows.iter().any(|r| r.contains(m) && r.split(',').nth(4).is_some_and(|v| !v.is_empty())), "{fig}: no {m} RMAE");
+        }
+    }
+    // Nothing changed: every trial is skipped, the report is rebuilt.
+    let second = crate::support::eventpro(&args);
+    let text = crate::support::text(&second);
+    assert!(second.status.success() && text.contains(" 0 run, 10 unchanged"), "{text}");
+    // The report alone, from the runs.
+    let again = out.join("again");
+    let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);
+    assert!(rep.status.success(), "{}", crate::support::text(&rep));
+    assert!(again.join("figures/fig14_overall.png").exists() && again.join("REPORT.md").exists());
+}
