@@ -25,20 +25,6 @@ fn simulate(rpm: f64, seconds: f64) -> (EventPacket, f64, f64, f64) {
     (ev, t.cx, t.cy, t.radius_px)
 }
 
-fn dense(grid: &VoxelGrid, pixels: &[usize], depth: usize) -> Vec<i64> {
-    let rows: Vec<Vec<i8>> = pixels
-        .iter()
-        .map(|&px| {
-            let mut v = vec![0i8; grid.bins];
-            for &(b, p) in &grid.pixels[px] {
-                v[b as usize] = p;
-            }
-            v
-        })
-        .collect();
-    (0..=grid.bins - depth).map(|lag| rows.iter().map(|v| (0..depth).map(|d| (v[d] * v[lag + d]) as i64).sum::<i64>()).sum()).collect()
-}
-
 fn main() {
     println!(
         "| EEPPR, indoor | RPM | ROI (px) | estimate, sparse (ms) | RPM estimated | one window: dense (ms) | sparse (ms) | speed-up |"
@@ -57,7 +43,7 @@ fn main() {
         let pixels: Vec<usize> = (0..45).flat_map(|y| (0..45).map(move |x| y * grid.width + x)).collect();
         let depth = 20;
         let t0 = Instant::now();
-        let d = dense(&grid, &pixels, depth);
+        let d = eeppr::dense_correlation(&grid, &pixels, depth);
         let dense_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t1 = Instant::now();
         let s = eeppr::correlate(&grid, &pixels, depth);

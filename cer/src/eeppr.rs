@@ -175,6 +175,24 @@ pub fn correlate(grid: &VoxelGrid, pixels: &[usize], depth: usize) -> Vec<i64> {
     out
 }
 
+/// The dense 3-D correlation the reference computes (a `conv3d` over every voxel), for
+/// checking and timing [`correlate`] against: same values, far more work.
+pub fn dense_correlation(grid: &VoxelGrid, pixels: &[usize], depth: usize) -> Vec<i64> {
+    let rows: Vec<Vec<i8>> = pixels
+        .iter()
+        .map(|&px| {
+            let mut v = vec![0i8; grid.bins];
+            for &(b, p) in &grid.pixels[px] {
+                v[b as usize] = p;
+            }
+            v
+        })
+        .collect();
+    (0..=grid.bins.saturating_sub(depth))
+        .map(|lag| rows.iter().map(|v| (0..depth).map(|d| (v[d] * v[lag + d]) as i64).sum::<i64>()).sum())
+        .collect()
+}
+
 /// Local maxima of `x` (plateaus: their middle, left-biased), never the first or last sample.
 pub fn local_maxima(x: &[f64]) -> Vec<usize> {
     let mut peaks = Vec::new();
@@ -340,21 +358,6 @@ pub fn estimate(events: &EventPacket, roi: Roi, read_t_us: i64, p: &EepprParams)
 mod tests {
     use super::*;
 
-    /// The dense 3-D correlation the reference computes (a `conv3d`), for comparison.
-    fn dense_correlate(grid: &VoxelGrid, pixels: &[usize], depth: usize) -> Vec<i64> {
-        let dense: Vec<Vec<i8>> = pixels
-            .iter()
-            .map(|&px| {
-                let mut v = vec![0i8; grid.bins];
-                for &(b, p) in &grid.pixels[px] {
-                    v[b as usize] = p;
-                }
-                v
-            })
-            .collect();
-        (0..=grid.bins - depth).map(|lag| dense.iter().map(|v| (0..depth).map(|d| (v[d] * v[lag + d]) as i64).sum::<i64>()).sum()).collect()
-    }
-
     fn packet(events: &[(i64, u16, u16, u8)]) -> EventPacket {
         let mut p = EventPacket::default();
         for &(t, x, y, pol) in events {
@@ -393,7 +396,7 @@ mod tests {
         let pixels: Vec<usize> = (0..4).collect();
         // Template depth: 8 events are reached within bins 0..=5 (ON at 0, OFF at 5).
         let corr = correlate(&g, &pixels, 6);
-        assert!(corr == dense_correlate(&g, &pixels, 6), "sparse and dense agree");
+        assert!(corr == dense_correlation(&g, &pixels, 6), "sparse and dense agree");
         // Lag 0 self-match 8; lags 10, 20, ... repeat it; lags 5, 15, ... anti-correlate.
         assert_eq!((corr[0], corr[10], corr[5], corr[3]), (8, 8, -8, 0));
         let r = estimate(&e, roi, 10_000, &p);
@@ -416,7 +419,7 @@ mod tests {
         let g = VoxelGrid::new(&packet(&ev), Roi { x0: 0, y0: 0, x1: 5, y1: 4 }, 40_000, 100);
         let pixels: Vec<usize> = (0..30).collect();
         for depth in [1, 7, 40] {
-            assert!(correlate(&g, &pixels, depth) == dense_correlate(&g, &pixels, depth), "depth {depth}");
+            assert!(correlate(&g, &pixels, depth) == dense_correlation(&g, &pixels, depth), "depth {depth}");
         }
     }
 

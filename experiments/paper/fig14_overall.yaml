@@ -14,9 +14,10 @@ repeats: 3
 nodes:
   - id: cam
     op: sim.propeller
-    # A motor under PWM control does not hold its speed exactly: +-30 RPM at 3 Hz (our
-    # modelling choice), so a method that averages over a long read pays for it.
-    params: { scene: indoor_testbed, rpm: 3000, duration_s: 1.0, profile: { kind: ripple, amplitude_rpm: 30, freq_hz: 3 } }
+    # A motor under PWM control does not hold its speed exactly: +-30 RPM at 2.7 Hz (our
+    # modelling choice; 2.7 Hz so no estimate time falls on a zero of the ripple), so a
+    # method that averages over a long read pays for it.
+    params: { scene: indoor_testbed, rpm: 3000, duration_s: 1.0, profile: { kind: ripple, amplitude_rpm: 30, freq_hz: 2.7 } }
   - id: filter
     op: filter.heatmap
     params: { window_us: 5000, bin_px: 5 }

@@ -2,6 +2,7 @@
 //! log-scaled axes (the methods differ by orders of magnitude).
 
 use plotters::coord::Shift;
+use plotters::coord::combinators::LogCoord;
 use plotters::prelude::*;
 
 use crate::ReportError;
@@ -87,6 +88,45 @@ pub fn log_range(values: impl Iterator<Item = f64>, floor: f64) -> (f64, f64) {
     (lo, if hi <= lo { lo * 10.0 } else { hi })
 }
 
+type LogChart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, LogCoord<f64>>>;
+
+/// A titled chart with named, evenly spaced x positions and a log y axis from `lo` to `hi`,
+/// its mesh and labels drawn.
+fn categorical_log_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    title: &str,
+    x_label: Option<&str>,
+    y_label: &str,
+    names: &[String],
+    (lo, hi): (f64, f64),
+) -> Result<LogChart<'a, 'b>, String> {
+    let n = names.len();
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (lo..hi).log_scale())
+        .map_err(|e| e.to_string())?;
+    let label = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-6 && i >= 0.0 { names.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&label)
+        .y_desc(y_label)
+        .y_label_formatter(&|v| format_tick(*v))
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 16));
+    if let Some(x) = x_label {
+        mesh.x_desc(x);
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 /// One panel of box plots, one box per group (method), on a log y axis. Values at or below
 /// zero are drawn at the axis floor.
 pub fn box_panel(
@@ -97,28 +137,8 @@ pub fn box_panel(
     groups: &[(&str, RGBColor, Vec<f64>)],
 ) -> Result<(), String> {
     let (lo, hi) = log_range(groups.iter().flat_map(|g| g.2.iter().copied()), floor);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-0.5f64..(groups.len() as f64 - 0.5), (lo..hi).log_scale())
-        .map_err(|e| e.to_string())?;
-    let labels: Vec<String> = groups.iter().map(|g| g.0.to_string()).collect();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(groups.len())
-        .x_label_formatter(&|x| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 { labels.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
-        })
-        .y_desc(y_label)
-        .y_label_formatter(&|v| format_tick(*v))
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 16))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let names: Vec<String> = groups.iter().map(|g| g.0.to_string()).collect();
+    let mut chart = categorical_log_chart(area, title, None, y_label, &names, (lo, hi))?;
     for (i, (_, colour, values)) in groups.iter().enumerate() {
         let clamp = |v: f64| v.max(lo);
         let x = i as f64;
@@ -162,30 +182,7 @@ pub fn line_panel(
     series: &[Series],
 ) -> Result<(), String> {
     let (lo, hi) = log_range(series.iter().flat_map(|s| s.2.iter().map(|p| p.1)), floor);
-    let n = x_names.len();
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (lo..hi).log_scale())
-        .map_err(|e| e.to_string())?;
-    let names = x_names.to_vec();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|x| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 { names.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
-        })
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .y_label_formatter(&|v| format_tick(*v))
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 16))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = categorical_log_chart(area, title, Some(x_label), y_label, x_names, (lo, hi))?;
     for (_, colour, points) in series {
         let pts: Vec<(f64, f64)> = points.iter().filter(|p| p.1.is_finite()).map(|&(i, y)| (i as f64, y.max(lo))).collect();
         let c = *colour;
