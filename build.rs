@@ -11,4 +11,9 @@ fn main() {
     println!("cargo:rustc-env=EVENTPRO_GIT_REVISION={rev}");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/index");
+    // An edit to any source makes the tree dirty: describe it again (cargo scans these
+    // directories recursively).
+    for dir in ["src", "graph", "operators", "cer", "events", "sim", "reports", "Cargo.toml"] {
+        println!("cargo:rerun-if-changed={dir}");
+    }
 }
