@@ -24,9 +24,10 @@ nodes:
     # Small discs need batches spanning more rotation than the λ test keeps: a 400 px rim
     # travel is 2 turns at 10 m (31 px discs), 10 turns at 50 m (6 px). Shorter is faster
     # but coarser: experiments/ablations/rim_travel.yaml measures the trade-off.
-    # 1000 sampled events keep a CMax estimate under 1 ms here (RMAE 0.039 % against 0.030 %
-    # with 1500, seed 7).
-    params: { min_rim_travel_px: 400, max_bundles: 40, sample_events: 1000 }
+    # Sampled events: 1500 (the default) meet RMAE <= 0.3 % in 36 of drone_conditions.yaml's
+    # 48 trials at 0.9-1.2 ms CPU per estimate; 1000 take 0.7-0.9 ms but meet it in
+    # only 26 (seed 7; 10 m: 0.030 % against 0.039 %).
+    params: { min_rim_travel_px: 400, max_bundles: 40 }
     inputs: { events: seg.propeller_events }
   - id: speed
     op: cmax.rotation
