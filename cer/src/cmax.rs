@@ -346,31 +346,30 @@ fn blur(img: &mut WarpImage, sigma: f64) {
     let r = (3.0 * sigma).ceil() as isize;
     let kernel: Vec<f32> = (-r..=r).map(|i| (-(i as f64).powi(2) / (2.0 * sigma * sigma)).exp() as f32).collect();
     let norm: f32 = kernel.iter().sum();
-    let mut tmp = vec![0.0f32; side * side];
-    for y in 0..side {
-        for x in 0..side {
-            let mut acc = 0.0;
-            for (j, k) in kernel.iter().enumerate() {
-                let xx = x as isize + j as isize - r;
-                if xx >= 0 && (xx as usize) < side {
-                    acc += k * img.cells[y * side + xx as usize];
-                }
-            }
-            tmp[y * side + x] = acc / norm;
-        }
-    }
+    let kernel: Vec<f32> = kernel.iter().map(|k| k / norm).collect();
+    let mut rows = vec![0.0f32; side * side];
+    blur_pass(&img.cells, &mut rows, side, &kernel, 1);
     img.blurred.clear();
     img.blurred.resize(side * side, 0.0);
+    blur_pass(&rows, &mut img.blurred, side, &kernel, side);
+}
+
+/// One 1-D pass of a normalised kernel over a `side x side` image, along the axis whose
+/// neighbours are `stride` cells apart (1: rows, `side`: columns); zero beyond the edges.
+fn blur_pass(src: &[f32], dst: &mut [f32], side: usize, kernel: &[f32], stride: usize) {
+    let r = (kernel.len() / 2) as isize;
     for y in 0..side {
         for x in 0..side {
+            let along = if stride == 1 { x } else { y } as isize;
             let mut acc = 0.0;
             for (j, k) in kernel.iter().enumerate() {
-                let yy = y as isize + j as isize - r;
-                if yy >= 0 && (yy as usize) < side {
-                    acc += k * tmp[yy as usize * side + x];
+                let p = along + j as isize - r;
+                if p >= 0 && (p as usize) < side {
+                    let (px, py) = if stride == 1 { (p as usize, y) } else { (x, p as usize) };
+                    acc += k * src[py * side + px];
                 }
             }
-            img.blurred[y * side + x] = acc / norm;
+            dst[y * side + x] = acc;
         }
     }
 }

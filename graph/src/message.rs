@@ -156,23 +156,41 @@ pub struct SpeedMsg {
 }
 
 impl SpeedMsg {
-    /// Columns: `propeller`, `t_us` (µs, batch end), `rpm`, `direction` (+1/-1), `cx`, `cy`
-    /// (px), `method`, `batch_events`, `objective`, `latency_us` (µs), `compute_us` (µs).
+    /// The `speed_estimates` columns without truth (see [`estimates_table`]).
     pub fn to_table(&self) -> Table {
-        use crate::table::ColumnData as C;
-        let s = &self.estimates;
-        Table::new()
-            .with("propeller", "", C::U32(s.iter().map(|x| x.propeller).collect()))
-            .with("t_us", "us", C::I64(s.iter().map(|x| x.t_us).collect()))
-            .with("rpm", "rpm", C::F64(s.iter().map(|x| x.rpm).collect()))
-            .with("direction", "", C::I8(s.iter().map(|x| x.direction).collect()))
-            .with("cx", "px", C::F64(s.iter().map(|x| x.cx).collect()))
-            .with("cy", "px", C::F64(s.iter().map(|x| x.cy).collect()))
-            .with("method", "", C::Str(s.iter().map(|x| x.method.clone()).collect()))
-            .with("batch_events", "events", C::U32(s.iter().map(|x| x.batch_events).collect()))
-            .with("objective", "", C::F64(s.iter().map(|x| x.objective).collect()))
-            .with("latency_us", "us", C::F64(s.iter().map(|x| x.latency_us).collect()))
-            .with("compute_us", "us", C::F64(s.iter().map(|x| x.compute_us).collect()))
+        estimates_table(&self.estimates, None)
+    }
+}
+
+/// Per estimate: the truth speed (RPM) and the relative error, each when known.
+pub type TruthColumns = (Vec<Option<f64>>, Vec<Option<f64>>);
+
+/// The `speed_estimates` table: `propeller`, `cx`, `cy` (px), `t_us` (µs, batch end), `rpm`,
+/// `direction` (+1/-1, 0 unknown), [`rpm_truth`], `method`, `batch_events`, `latency_us`,
+/// `compute_us` (µs), `objective`, [`rel_error`]; the bracketed columns come with `truth`
+/// (per estimate: the truth speed and the relative error, when known).
+pub fn estimates_table(s: &[SpeedEstimate], truth: Option<TruthColumns>) -> Table {
+    use crate::table::ColumnData as C;
+    let (rpm_truth, rel_error) = truth.unzip();
+    let mut t = Table::new()
+        .with("propeller", "", C::U32(s.iter().map(|x| x.propeller).collect()))
+        .with("cx", "px", C::F64(s.iter().map(|x| x.cx).collect()))
+        .with("cy", "px", C::F64(s.iter().map(|x| x.cy).collect()))
+        .with("t_us", "us", C::I64(s.iter().map(|x| x.t_us).collect()))
+        .with("rpm", "rpm", C::F64(s.iter().map(|x| x.rpm).collect()))
+        .with("direction", "", C::I8(s.iter().map(|x| x.direction).collect()));
+    if let Some(v) = rpm_truth {
+        t = t.with("rpm_truth", "rpm", C::OptF64(v));
+    }
+    t = t
+        .with("method", "", C::Str(s.iter().map(|x| x.method.clone()).collect()))
+        .with("batch_events", "events", C::U32(s.iter().map(|x| x.batch_events).collect()))
+        .with("latency_us", "us", C::F64(s.iter().map(|x| x.latency_us).collect()))
+        .with("compute_us", "us", C::F64(s.iter().map(|x| x.compute_us).collect()))
+        .with("objective", "", C::F64(s.iter().map(|x| x.objective).collect()));
+    match rel_error {
+        Some(v) => t.with("rel_error", "", C::OptF64(v)),
+        None => t,
     }
 }
 

@@ -13,8 +13,8 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_graph::{
-    BuildContext, ColumnData, Message, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, PortSpec, PortType, Role, RowsMsg,
-    SpeedEstimate, Table, params_schema, prepare,
+    BuildContext, Message, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, PortSpec, PortType, Role, RowsMsg, SpeedEstimate,
+    params_schema, prepare,
 };
 
 pub const SPEC: OpSpec = OpSpec {
@@ -87,20 +87,7 @@ impl Operator for SpeedError {
             .collect();
         let rel: Vec<Option<f64>> = e.iter().zip(&truth).map(|(x, t)| t.filter(|t| *t > 0.0).map(|t| (x.rpm - t).abs() / t)).collect();
         let t_us = e.iter().map(|x| x.t_us).max().unwrap_or(0);
-        let table = Table::new()
-            .with("propeller", "", ColumnData::U32(e.iter().map(|x| x.propeller).collect()))
-            .with("cx", "px", ColumnData::F64(e.iter().map(|x| x.cx).collect()))
-            .with("cy", "px", ColumnData::F64(e.iter().map(|x| x.cy).collect()))
-            .with("t_us", "us", ColumnData::I64(e.iter().map(|x| x.t_us).collect()))
-            .with("rpm", "rpm", ColumnData::F64(e.iter().map(|x| x.rpm).collect()))
-            .with("direction", "", ColumnData::I8(e.iter().map(|x| x.direction).collect()))
-            .with("rpm_truth", "rpm", ColumnData::OptF64(truth))
-            .with("method", "", ColumnData::Str(e.iter().map(|x| x.method.clone()).collect()))
-            .with("batch_events", "events", ColumnData::U32(e.iter().map(|x| x.batch_events).collect()))
-            .with("latency_us", "us", ColumnData::F64(e.iter().map(|x| x.latency_us).collect()))
-            .with("compute_us", "us", ColumnData::F64(e.iter().map(|x| x.compute_us).collect()))
-            .with("objective", "", ColumnData::F64(e.iter().map(|x| x.objective).collect()))
-            .with("rel_error", "", ColumnData::OptF64(rel));
+        let table = eventpro_graph::message::estimates_table(&e, Some((truth, rel)));
         out.emit(0, Message::Rows(Arc::new(RowsMsg { table, t_us })));
         Ok(())
     }
