@@ -16,8 +16,9 @@
 //!   less).
 //! - The n-blade ambiguity and Brent's locality: with no prior, a coarse scan over the whole
 //!   `[rpm_min, rpm_max]` (both spin directions when `direction` is auto) at a step that
-//!   moves rim events by half a pixel picks the bracket (on a coarser image when the step
-//!   count would exceed `max_scan`, then at full resolution within the best coarse step);
+//!   moves rim events by half a pixel picks the bracket (when the step count would exceed
+//!   `max_scan`: first coarser — cells up to a sixth of the radius, then only the batch's
+//!   middle in time — and at full resolution within the best few coarse peaks);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
 //!   track_window_min)`, widened to `track_window` when the best lies on its edge. Brent then
 //!   refines within one step of the best scan point. Aliases at `omega + 2 pi k / (n T)`
@@ -416,11 +417,20 @@ struct Scan {
     score: f64,
     /// Spacing of the scanned speeds.
     step: f64,
-    /// Cell size of the image scanned, px.
-    bin: f64,
     /// Whether the best is the first or last speed scanned.
     at_edge: bool,
+    /// The best local maxima of the scan, best first (at most [`REFINED_PEAKS`]).
+    peaks: Vec<(f64, f64)>,
 }
+
+/// Local maxima of a coarse scan refined at full resolution: a coarse image can rank the
+/// true peak second (its cells smear the sharp full-resolution optimum), so the best few are
+/// refined and the best of those wins (measured: one first estimate in 15 was 1 % off with
+/// only the best refined, drone at 10 m).
+const REFINED_PEAKS: usize = 3;
+
+/// A coarse scan's cells are at most `radius / this`.
+const MIN_COARSE_CELLS_PER_RADIUS: f64 = 6.0;
 
 /// Scores `n` (at least 2) evenly spaced speeds from `a` to `b` on an image of `bin` px cells.
 fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: &mut WarpImage) -> Scan {
@@ -437,7 +447,8 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
         img.sin.push(s);
         step.push(sin_cos(-dw * t as f64));
     }
-    let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, bin, at_edge: false };
+    let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, at_edge: false, peaks: Vec::new() };
+    let mut scores = Vec::with_capacity(n);
     for i in 0..n {
         if i > 0 {
             for (k, &(ss, cs)) in step.iter().enumerate() {
@@ -447,12 +458,21 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
             }
         }
         let r = score_rotated(batch, p, bin, img);
+        scores.push(r);
         if r > best.score {
             best.omega = a + dw * i as f64;
             best.score = r;
             best.at_edge = i == 0 || i == n - 1;
         }
     }
+    let at = |i: usize| scores.get(i).copied().unwrap_or(f64::NEG_INFINITY);
+    let mut peaks: Vec<(f64, f64)> = (0..scores.len())
+        .filter(|&i| at(i) >= at(i.wrapping_sub(1)) && at(i) > at(i + 1))
+        .map(|i| (a + dw * i as f64, scores[i]))
+        .collect();
+    peaks.sort_by(|x, y| y.1.total_cmp(&x.1));
+    peaks.truncate(REFINED_PEAKS);
+    best.peaks = peaks;
     best
 }
 
@@ -467,24 +487,59 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     // A step that moves rim events by half a pixel.
     let step = 0.5 / (batch.radius * half_span);
     let mut evaluations = 0u32;
-    let mut search = |ranges: &[(f64, f64)], max_scan: usize, img: &mut WarpImage| {
-        let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, bin: 1.0, at_edge: false };
+    // Around a prior the window is narrow: one coarse scan on bigger cells, its best step
+    // refined. A `global` scan (the whole speed range) is coarsened two ways — bigger cells
+    // (at most a sixth of the radius: bigger ones leave a small disc a few cells wide and
+    // its peak unresolved, 50 m, 6.5 px discs) and only the batch's middle in time — and the
+    // best few peaks of both are refined: neither alone found the first speed of every rotor
+    // at 10-50 m.
+    let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage| {
+        let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
+        let mut candidates = Vec::new();
         for &(a, b) in ranges {
             let n = ((b - a) / step).ceil() as usize + 1;
-            let (n, bin) = if n > max_scan { (max_scan, (n as f64 / max_scan as f64).ceil()) } else { (n, 1.0) };
-            let s = scan(batch, p, a, b, n, bin, img);
-            evaluations += n.max(2) as u32;
-            if s.score > best.score {
-                best = s;
+            if n <= max_scan {
+                let s = scan(batch, p, a, b, n, 1.0, img);
+                evaluations += n.max(2) as u32;
+                if s.score > best.score {
+                    best = s;
+                }
+                continue;
+            }
+            let factor = (n as f64 / max_scan as f64).ceil();
+            let cell_cap = (batch.radius / MIN_COARSE_CELLS_PER_RADIUS).floor().max(1.0);
+            let variants: &[(f64, f64)] = if global { &[(cell_cap.min(factor), 1.0), (1.0, factor)] } else { &[(factor, 1.0)] };
+            for &(bin, time_factor) in variants {
+                let s = if time_factor > 1.0 {
+                    let keep = half_span / time_factor;
+                    let mut mid = Coords::default();
+                    for k in (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep) {
+                        mid.x.push(batch.x[k]);
+                        mid.y.push(batch.y[k]);
+                        mid.t_s.push(batch.t_s[k]);
+                    }
+                    scan(&Batch { x: &mid.x, y: &mid.y, t_s: &mid.t_s, ..*batch }, p, a, b, max_scan, bin, img)
+                } else {
+                    scan(batch, p, a, b, max_scan, bin, img)
+                };
+                evaluations += max_scan as u32;
+                best.at_edge |= s.score > best.score && s.at_edge;
+                let refined = if global { REFINED_PEAKS } else { 1 };
+                candidates.extend(s.peaks.iter().take(refined).map(|&(w, _)| (w, s.step)));
+                if s.peaks.is_empty() && s.omega.is_finite() {
+                    candidates.push((s.omega, s.step));
+                }
             }
         }
-        if best.omega.is_finite() && best.bin > 1.0 {
-            // The coarse image located the peak within one of its steps: scan that bracket
-            // on the full-resolution image before refining.
-            let (a, b) = (best.omega - best.step, best.omega + best.step);
+        // Each coarse candidate's bracket is scanned on the full-resolution batch; the best wins.
+        for &(w, coarse_step) in &candidates {
+            let (a, b) = (w - coarse_step, w + coarse_step);
             let n = ((b - a) / step).ceil() as usize + 1;
-            best = Scan { at_edge: best.at_edge, ..scan(batch, p, a, b, n, 1.0, img) };
+            let s = scan(batch, p, a, b, n, 1.0, img);
             evaluations += n.max(2) as u32;
+            if s.score > best.score {
+                best = Scan { at_edge: best.at_edge, ..s };
+            }
         }
         best
     };
@@ -499,7 +554,7 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     if let Some(w) = prior {
         for window in [p.track_window_min.min(p.track_window), p.track_window] {
             if let Some(range) = around(w, window) {
-                let s = search(&[range], p.max_tracked_scan, img);
+                let s = search(&[range], p.max_tracked_scan, false, img);
                 let done = !s.at_edge || window >= p.track_window;
                 best = Some(s);
                 if done {
@@ -518,7 +573,7 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
             if p.direction != Direction::Positive {
                 ranges.push((-hi, -lo));
             }
-            search(&ranges, p.max_scan, img)
+            search(&ranges, p.max_scan, true, img)
         }
     };
     if !best.omega.is_finite() {

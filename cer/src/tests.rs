@@ -183,3 +183,34 @@ fn evtach_registration_tracks_a_constant_speed() {
     assert!(rmae < 0.03, "RMAE {:.2} %", 100.0 * rmae);
     assert!(omega > 0.0, "the default scene spins with +1 direction");
 }
+
+#[test]
+fn global_scan_finds_a_distant_small_rotor_in_a_long_noisy_batch() {
+    // 50 m at 100 lux: 6-7 px discs, dense background activity. A 180 ms batch (9 turns)
+    // thinned to 1500 events, its disc drawn 1.5 times too wide (as noise made the
+    // segmentation's radius). A coarse scan on cells a few pixels wide left such a disc a
+    // few cells across and picked the 2x alias; the middle-in-time coarse scan finds it.
+    let (ev, truth) = simulate(
+        |p| {
+            p.scene = SceneKind::Drone;
+            p.distance_m = Some(50.0);
+            p.lux = 100.0;
+            p.duration_s = 0.2;
+        },
+        7,
+    );
+    for k in 0..6 {
+        let t = truth_at(&truth, k, 110_000);
+        let wide = PropellerTruth { radius_px: 1.5 * t.radius_px, ..t.clone() };
+        let mut o = batch_of(&ev, &wide, 20_000, 180_000);
+        let stride = o.x.len().div_ceil(1500);
+        for v in [&mut o.x, &mut o.y, &mut o.t] {
+            *v = v.iter().step_by(stride).copied().collect();
+        }
+        let e = run(&o, &wide, &CmaxParams::default(), None);
+        let err = (e.rpm - t.rpm).abs() / t.rpm;
+        // Unfiltered noise and the neighbours' edges in the wide disc cost precision (0.3 %);
+        // a false peak or alias is off by 10 % or more.
+        assert!(err < 1e-2, "rotor {k}: {:.1} RPM against {:.1} ({} events, r {:.1} px)", e.rpm, t.rpm, o.x.len(), wide.radius_px);
+    }
+}

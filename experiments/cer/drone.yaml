@@ -24,9 +24,9 @@ nodes:
     # Small discs need batches spanning more rotation than the λ test keeps: a 400 px rim
     # travel is 2 turns at 10 m (31 px discs), 10 turns at 50 m (6 px). Shorter is faster
     # but coarser: experiments/ablations/rim_travel.yaml measures the trade-off.
-    # Sampled events: 1500 (the default) meet RMAE <= 0.3 % in 36 of drone_conditions.yaml's
-    # 48 trials at 0.9-1.2 ms CPU per estimate; 1000 take 0.7-0.9 ms but meet it in
-    # only 26 (seed 7; 10 m: 0.030 % against 0.039 %).
+    # Sampled events: 1500 (the default) meet RMAE <= 0.3 % in all 48 of
+    # drone_conditions.yaml's trials (seeds 3, 7, 11; worst 0.20 %, seed 7) at 0.93 ms median
+    # CPU per estimate; 1000 meet it too (seed 7) at 0.85 ms, with less margin.
     params: { min_rim_travel_px: 400, max_bundles: 40 }
     inputs: { events: seg.propeller_events }
   - id: speed

@@ -142,6 +142,60 @@ fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
     assert_eq!(u64_col(&out, "dropped_polarity"), vec![6, 1]);
 }
 
+#[test]
+fn heatmap_count_reference_events_resists_dense_background_noise() {
+    // One cell with 30 balanced events and 20 cells with one noise event each. Mean over
+    // non-empty cells: 50/21 = 2.4, a third is 0.79, so `cells` keeps everything; the
+    // event-weighted mean (900 + 20) / 50 = 18.4, a third is 6.1, so `events` drops the noise.
+    let mut ev: Vec<(i64, u16, u16, u8)> = (0..30).map(|i| (i as i64 * 10, 2, 2, (i % 2) as u8)).collect();
+    for k in 0..20u16 {
+        ev.push((5 + k as i64 * 13, 7 + 5 * (k % 10), 12 + 5 * (k / 10) * 2, (k % 2) as u8));
+    }
+    ev.sort();
+    ev.push((1500, 1, 1, 1));
+    for (reference, kept) in [("cells", 50), ("events", 30)] {
+        let mut op =
+            build("filter.heatmap", &format!("{{ window_us: 1000, bin_px: 5, polarity_balance: 0.5, count_reference: {reference} }}"));
+        let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+        assert_eq!(u64_col(&out, "kept")[0], kept, "{reference}");
+    }
+}
+
+/// A two-blade bar spinning at `rpm` about (32, 24): events along both blades, radius 3-18
+/// px, every 20 us for `len_us`.
+fn spinning_bar(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
+    let omega = rpm * std::f64::consts::TAU / 60.0;
+    let mut ev = Vec::new();
+    for t in (0..len_us).step_by(20) {
+        let a = omega * t as f64 * 1e-6;
+        for r in 3..=18 {
+            for side in [1.0, -1.0] {
+                let (x, y) = (32.0 + side * r as f64 * a.cos(), 24.0 + side * r as f64 * a.sin());
+                ev.push((t, x.round() as u16, y.round() as u16, (r % 2) as u8));
+            }
+        }
+    }
+    ev
+}
+
+#[test]
+fn adaptive_first_batch_waits_for_the_rim_travel() {
+    // 3000 RPM on a 20 px disc: 400 px of rim travel is 20 rad, 63.7 ms. The first 8 bundles
+    // (4 ms) only warm the tracked speed up; the first batch then grows to that travel.
+    let ev = spinning_bar(3000.0, 150_000);
+    let first_span = |params: &str| {
+        let mut op = build("batch.adaptive", params);
+        let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+        (b[0].t_end_us - b[0].t_start_us, b[0].prior_omega)
+    };
+    let (span, prior) = first_span("{ bundle_us: 500, max_bundles: 8, min_rim_travel_px: 400, sample_events: 0 }");
+    assert!((63_500..=66_000).contains(&span), "first batch {span} us");
+    // The warm-up speed is no prior: the first full batch is searched over the whole range.
+    assert_eq!(prior, None);
+    let (span, _) = first_span("{ bundle_us: 500, max_bundles: 8, sample_events: 0 }");
+    assert_eq!(span, 4000, "without a rim travel the first batch is the bundle cap");
+}
+
 fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
     let Message::Events(e) = events(ts) else { unreachable!() };
     Message::Propeller(Arc::new(eventpro_graph::PropellerEvents {

@@ -162,6 +162,8 @@ struct Track {
     /// Adaptive: bundles accepted into the open batch; the next one is filling.
     complete: u32,
     omega: Option<f64>,
+    /// `omega` comes from the warm-up bundles only: too short a span to trust as a prior.
+    warm_up_only: bool,
     /// The last bundle score: (batch start, bundle start, omega bits, R). The candidate
     /// scored in one consistency test is the reference bundle of the next.
     scored: Option<(i64, i64, u64, f64)>,
@@ -198,6 +200,20 @@ fn score(
     eventpro_cer::objective(&c.batch(&tr.disc), omega, p, img)
 }
 
+/// The batcher's own speed estimate on `c` (an evenly strided subset of `tracking_events`
+/// of it), searched near `prior` when there is one.
+fn track_speed(
+    mut c: Coords,
+    disc: &Disc,
+    prior: Option<f64>,
+    tracking_events: u32,
+    cmax: &CmaxParams,
+    img: &mut WarpImage,
+) -> Option<f64> {
+    c.keep_every(c.x.len().div_ceil(tracking_events.max(1) as usize));
+    eventpro_cer::estimate(&c.batch(disc), cmax, prior, img).map(|e| e.omega)
+}
+
 impl AdaptiveBatcher {
     /// Closes the open batch of `id` over `events[..end]` (ending at `t_end`); the rest of the
     /// events stay for a batch starting at `next_start`.
@@ -232,13 +248,15 @@ impl AdaptiveBatcher {
         } else {
             all
         };
-        let prior = tr.omega;
+        // A warm-up speed from one short span can sit on a false peak (1 in 6 rotors at 30 m);
+        // the first full batch is searched over the whole range instead.
+        let prior = tr.omega.filter(|_| !tr.warm_up_only);
+        tr.warm_up_only = false;
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
-            let mut c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
-            c.keep_every(c.x.len().div_ceil(self.p.tracking_events.max(1) as usize));
-            if let Some(e) = eventpro_cer::estimate(&c.batch(&tr.disc), &self.cmax, tr.omega, &mut self.img) {
-                tr.omega = Some(e.omega);
+            let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
+            if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img) {
+                tr.omega = Some(w);
             }
         }
         let batch = EventBatch {
@@ -287,7 +305,17 @@ impl AdaptiveBatcher {
         if consistent {
             let tr = self.tracks.entry(id).or_default();
             tr.complete += 1;
-            if tr.complete >= beta && may_cap {
+            if tr.complete >= beta && tr.omega.is_none() && self.p.min_rim_travel_px > 0.0 {
+                // Warm-up: the first β bundles only give the tracked speed; the batch grows on
+                // until its rim travel is reached, so the first estimate is as fine as the rest.
+                let c = Coords::from_packet(&tr.events, 0..k2, (start + cand_end) / 2, &tr.disc, false);
+                let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img);
+                tr.omega = w;
+                tr.warm_up_only = w.is_some();
+                if w.is_none_or(|w| w.abs() * (cand_end - start) as f64 * 1e-6 * tr.disc.radius >= self.p.min_rim_travel_px) {
+                    self.close(id, k2, cand_end, Some(cand_end), out);
+                }
+            } else if tr.complete >= beta && may_cap {
                 self.close(id, k2, cand_end, Some(cand_end), out);
             }
         } else {

@@ -2,14 +2,21 @@
 //!
 //! Events of each window of `window_us` (aligned to multiples of it in sensor time) are
 //! binned into `bin_px x bin_px` cells. A cell is dropped when its count is below
-//! `count_ratio` times the mean count of the window's non-empty cells (the paper: "three
-//! times lower" than the mean; we take the mean over non-empty cells, as empty ones hold
-//! nothing to drop), or when its ON share is further than `polarity_balance` from one half
+//! `count_ratio` times a reference count (the paper: "three times lower" than the mean), or when its ON share is further than `polarity_balance` from one half
 //! (rotation is bipolar, noise tends to be unipolar; the paper gives no threshold — ours
 //! keeps shares in [0.1, 0.9] by default). The window must outlast a blade's passage over a
 //! cell — both of its edges must fall in it for the cell to look bipolar — so the default is
 //! 5 ms (1 ms dropped 80 % of the simulated testbed's events and biased the centre by 1 px).
 //! Kept events leave in time order, one window late.
+//!
+//! Which mean the paper means is not said; `count_reference` chooses:
+//! - `cells`: the mean count of the window's non-empty cells (empty ones hold nothing to
+//!   drop). Under dense background activity most non-empty cells hold one noise event, the
+//!   mean falls to about one and nothing is dropped (50 m, 100 lux: 100 % kept).
+//! - `events` (default): the event-weighted mean, sum(c^2) / sum(c) — the count of the cell
+//!   an average event lies in. Rotor cells hold most events, so the reference stays at a
+//!   rotor cell's count however many cells the noise touches; partial rim cells below a
+//!   third of it go with the noise.
 
 use std::sync::Arc;
 
@@ -50,6 +57,20 @@ pub struct HeatmapParams {
     /// Drop cells whose ON share differs from 0.5 by more than this (0 to 0.5; 0.5 keeps all).
     #[serde(default = "d_balance")]
     pub polarity_balance: f64,
+    /// The mean `count_ratio` applies to: `events` (event-weighted) or `cells` (non-empty cells).
+    #[serde(default)]
+    pub count_reference: CountReference,
+}
+
+/// The reference count of the count test (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CountReference {
+    /// sum(c^2) / sum(c) over the window's cells.
+    #[default]
+    Events,
+    /// Events over non-empty cells.
+    Cells,
 }
 
 fn d_window() -> i64 {
@@ -145,8 +166,15 @@ impl Heatmap {
             self.counts[c] += 1;
             self.on[c] += u32::from(e.p[i] != 0);
         }
-        let mean = if self.touched.is_empty() { 0.0 } else { e.len() as f64 / self.touched.len() as f64 };
-        let min_count = mean * self.p.count_ratio;
+        let reference = match self.p.count_reference {
+            _ if self.touched.is_empty() => 0.0,
+            CountReference::Cells => e.len() as f64 / self.touched.len() as f64,
+            CountReference::Events => {
+                let squares: f64 = self.touched.iter().map(|&c| (self.counts[c] as f64).powi(2)).sum();
+                squares / e.len() as f64
+            }
+        };
+        let min_count = reference * self.p.count_ratio;
         let mut kept = EventPacket::with_capacity(e.len());
         let (mut by_count, mut by_polarity) = (0u64, 0u64);
         for (i, &c) in cell.iter().enumerate() {
