@@ -429,6 +429,9 @@ struct Scan {
 /// only the best refined, drone at 10 m).
 const REFINED_PEAKS: usize = 3;
 
+/// Events a global coarse scan runs on at most (an even subset).
+const GLOBAL_COARSE_EVENTS: usize = 600;
+
 /// A coarse scan's cells are at most `radius / this`.
 const MIN_COARSE_CELLS_PER_RADIUS: f64 = 6.0;
 
@@ -510,15 +513,19 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
             let cell_cap = (batch.radius / MIN_COARSE_CELLS_PER_RADIUS).floor().max(1.0);
             let variants: &[(f64, f64)] = if global { &[(cell_cap.min(factor), 1.0), (1.0, factor)] } else { &[(factor, 1.0)] };
             for &(bin, time_factor) in variants {
-                let s = if time_factor > 1.0 {
-                    let keep = half_span / time_factor;
-                    let mut mid = Coords::default();
-                    for k in (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep) {
-                        mid.x.push(batch.x[k]);
-                        mid.y.push(batch.y[k]);
-                        mid.t_s.push(batch.t_s[k]);
+                // A global coarse scan only nominates peaks for the full-resolution pass, so
+                // it runs on an even subset of at most `GLOBAL_COARSE_EVENTS` events.
+                let keep = half_span / time_factor;
+                let in_span: Vec<usize> = (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep).collect();
+                let stride = if global { in_span.len().div_ceil(GLOBAL_COARSE_EVENTS).max(1) } else { 1 };
+                let s = if stride > 1 || in_span.len() < batch.len() {
+                    let mut sub = Coords::default();
+                    for &k in in_span.iter().step_by(stride) {
+                        sub.x.push(batch.x[k]);
+                        sub.y.push(batch.y[k]);
+                        sub.t_s.push(batch.t_s[k]);
                     }
-                    scan(&Batch { x: &mid.x, y: &mid.y, t_s: &mid.t_s, ..*batch }, p, a, b, max_scan, bin, img)
+                    scan(&Batch { x: &sub.x, y: &sub.y, t_s: &sub.t_s, ..*batch }, p, a, b, max_scan, bin, img)
                 } else {
                     scan(batch, p, a, b, max_scan, bin, img)
                 };
@@ -531,8 +538,14 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
                 }
             }
         }
-        // Each coarse candidate's bracket is scanned on the full-resolution batch; the best wins.
+        // Each coarse candidate's bracket is scanned on the full-resolution batch; the best
+        // wins. Both coarse variants often nominate the same peak: it is scanned once.
+        let mut scanned: Vec<(f64, f64)> = Vec::with_capacity(candidates.len());
         for &(w, coarse_step) in &candidates {
+            if scanned.iter().any(|&(v, step)| (v - w).abs() <= step.min(coarse_step)) {
+                continue;
+            }
+            scanned.push((w, coarse_step));
             let (a, b) = (w - coarse_step, w + coarse_step);
             let n = ((b - a) / step).ceil() as usize + 1;
             let s = scan(batch, p, a, b, n, 1.0, img);
