@@ -23,7 +23,12 @@ fn main() {
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
     std::fs::create_dir_all(&out).expect("temp dir");
+    // `cargo bench --bench pipeline -- drone file`: only rows whose name holds every word.
+    let words: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     for (graph, source) in [("indoor", "sim"), ("indoor", "file"), ("drone", "sim"), ("drone", "file")] {
+        if !words.iter().all(|w| format!("{graph} {source}").contains(w.as_str())) {
+            continue;
+        }
         let sim_graph = repo.join(format!("experiments/cer/{graph}.yaml"));
         let path = if source == "sim" { sim_graph } else { recorded_variant(&sim_graph, &out) };
         let sets =

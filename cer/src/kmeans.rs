@@ -113,22 +113,23 @@ pub fn dense_points(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<[f3
     points.iter().zip(dense_mask(points, cell_px, fraction)).filter(|(_, d)| *d).map(|(p, _)| *p).collect()
 }
 
-/// Index of the nearest centre to each point.
-pub fn assign(points: &[[f32; 2]], centres: &[[f64; 2]]) -> Vec<u32> {
-    points
-        .iter()
-        .map(|p| {
-            let (x, y) = (p[0] as f64, p[1] as f64);
-            let mut best = (f64::INFINITY, 0u32);
-            for (j, c) in centres.iter().enumerate() {
-                let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
-                if d < best.0 {
-                    best = (d, j as u32);
-                }
+/// Index of the nearest centre to each point and the distance to it.
+pub fn assign_with_distance(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u32>, Vec<f64>) {
+    let mut labels = Vec::with_capacity(points.len());
+    let mut dist = Vec::with_capacity(points.len());
+    for p in points {
+        let (x, y) = (p[0] as f64, p[1] as f64);
+        let mut best = (f64::INFINITY, 0u32);
+        for (j, c) in centres.iter().enumerate() {
+            let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
+            if d < best.0 {
+                best = (d, j as u32);
             }
-            best.1
-        })
-        .collect()
+        }
+        labels.push(best.1);
+        dist.push(best.0.sqrt());
+    }
+    (labels, dist)
 }
 
 /// Deterministic starting centres for `k` clusters.

@@ -15,28 +15,61 @@ pub(crate) fn floor(v: f32) -> i64 {
     t - i64::from((t as f32) > v)
 }
 
+/// Each event's grid cell `(x, y, t)` at cell sizes `radius_px` and `radius_us`.
+fn cells<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<[i64; 3]> {
+    let (inv, ru) = (1.0 / radius_px, radius_us.max(1));
+    // Batches arrive in time order: the time cell then advances by comparison, without an
+    // integer division per event; out-of-order events take the division.
+    let mut t_cell = t_us.first().map_or(0, |t| t.div_euclid(ru));
+    let mut next = (t_cell + 1) * ru;
+    x.iter()
+        .zip(y)
+        .zip(t_us)
+        .map(|((&x, &y), &t)| {
+            if t >= next || t < next - ru {
+                t_cell = if t >= next && t < next + ru { t_cell + 1 } else { t.div_euclid(ru) };
+                next = (t_cell + 1) * ru;
+            }
+            [floor(x.into() * inv), floor(y.into() * inv), t_cell]
+        })
+        .collect()
+}
+
 /// Each event's count of events in the 3x3x3 block of grid cells around its own.
-fn densities(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<u32> {
+fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<u32> {
     let n = x.len();
-    let cell = |i: usize| (floor(x[i] / radius_px), floor(y[i] / radius_px), t_us[i].div_euclid(radius_us.max(1)));
-    let cells: Vec<(i64, i64, i64)> = (0..n).map(cell).collect();
-    let lo = cells.iter().fold((i64::MAX, i64::MAX, i64::MAX), |m, c| (m.0.min(c.0), m.1.min(c.1), m.2.min(c.2)));
-    let hi = cells.iter().fold((i64::MIN, i64::MIN, i64::MIN), |m, c| (m.0.max(c.0), m.1.max(c.1), m.2.max(c.2)));
-    // A one-cell margin on every side lets the 27 lookups skip bounds checks.
-    let dims = [hi.0 - lo.0 + 3, hi.1 - lo.1 + 3, hi.2 - lo.2 + 3];
+    let cells = cells(x, y, t_us, radius_px, radius_us);
+    let lo = cells.iter().fold([i64::MAX; 3], |m, c| [m[0].min(c[0]), m[1].min(c[1]), m[2].min(c[2])]);
+    let hi = cells.iter().fold([i64::MIN; 3], |m, c| [m[0].max(c[0]), m[1].max(c[1]), m[2].max(c[2])]);
+    // A one-cell margin on every side lets the lookups skip bounds checks.
+    let dims = [hi[0] - lo[0] + 3, hi[1] - lo[1] + 3, hi[2] - lo[2] + 3];
     let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
     match volume {
         Some(volume) if volume <= DENSE_GRID_MAX_CELLS.max(4 * n) => {
             let (sx, sy) = (dims[0] as usize, dims[0] as usize * dims[1] as usize);
-            let index = |c: &(i64, i64, i64)| (c.0 - lo.0 + 1) as usize + (c.1 - lo.1 + 1) as usize * sx + (c.2 - lo.2 + 1) as usize * sy;
-            let mut grid = vec![0u32; volume];
-            for c in &cells {
-                grid[index(c)] += 1;
-            }
-            cells
+            let index: Vec<usize> = cells
                 .iter()
-                .map(|c| {
-                    let centre = index(c);
+                .map(|c| (c[0] - lo[0] + 1) as usize + (c[1] - lo[1] + 1) as usize * sx + (c[2] - lo[2] + 1) as usize * sy)
+                .collect();
+            let mut grid = vec![0u32; volume];
+            for &i in &index {
+                grid[i] += 1;
+            }
+            if volume <= SEPARABLE_CELLS_PER_EVENT * n {
+                // Box sums by three separable passes (9 reads per cell), then one read per
+                // event. Each row, plane and the volume begin and end in margin cells, so the
+                // neighbours a pass reads across a row's end hold zero.
+                for stride in [1, sx, sy] {
+                    let src = grid.clone();
+                    for i in stride..volume - stride {
+                        grid[i] = src[i - stride] + src[i] + src[i + stride];
+                    }
+                }
+                return index.iter().map(|&i| grid[i]).collect();
+            }
+            index
+                .iter()
+                .map(|&centre| {
                     let mut d = 0;
                     for dt in [centre - sy, centre, centre + sy] {
                         for row in [dt - sx, dt, dt + sx] {
@@ -48,18 +81,18 @@ fn densities(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius_us: i64)
                 .collect()
         }
         _ => {
-            let mut counts: std::collections::HashMap<(i64, i64, i64), u32> = std::collections::HashMap::with_capacity(n);
+            let mut counts: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::with_capacity(n);
             for c in &cells {
                 *counts.entry(*c).or_insert(0) += 1;
             }
             cells
                 .iter()
-                .map(|&(cx, cy, ct)| {
+                .map(|c| {
                     let mut d = 0;
                     for dx in -1..=1 {
                         for dy in -1..=1 {
                             for dt in -1..=1 {
-                                d += counts.get(&(cx + dx, cy + dy, ct + dt)).copied().unwrap_or(0);
+                                d += counts.get(&[c[0] + dx, c[1] + dy, c[2] + dt]).copied().unwrap_or(0);
                             }
                         }
                     }
@@ -70,8 +103,38 @@ fn densities(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius_us: i64)
     }
 }
 
-/// Indices (sorted) of the kept events.
-pub fn density_sample(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius_us: i64, target: usize, seed: u64) -> Vec<usize> {
+/// Grids up to this many cells per event take separable box sums (cheaper than 27 lookups
+/// per event once the grid is not much larger than the event count).
+const SEPARABLE_CELLS_PER_EVENT: usize = 3;
+
+/// `ln(u)` for `u` in (0, 1] to ~1e-9 relative: exponent split, then `2 atanh(s)` with
+/// `s = (m - 1) / (m + 1)`, `|s| <= 0.172` for a mantissa `m` in [0.707, 1.414). libm's
+/// `log` cost a fifth of the sampler; a key's last digits do not change which events win.
+#[inline]
+fn fast_ln(u: f64) -> f64 {
+    let bits = u.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let series = s * (2.0 + s2 * (2.0 / 3.0 + s2 * (2.0 / 5.0 + s2 * (2.0 / 7.0 + s2 * (2.0 / 9.0 + s2 * (2.0 / 11.0))))));
+    e as f64 * std::f64::consts::LN_2 + series
+}
+
+/// Indices (sorted) of the kept events. Coordinates in pixels (any float-convertible type).
+pub fn density_sample<T: Copy + Into<f32>>(
+    x: &[T],
+    y: &[T],
+    t_us: &[i64],
+    radius_px: f32,
+    radius_us: i64,
+    target: usize,
+    seed: u64,
+) -> Vec<usize> {
     let n = x.len();
     if n <= target {
         return (0..n).collect();
@@ -87,7 +150,7 @@ pub fn density_sample(x: &[f32], y: &[f32], t_us: &[i64], radius_px: f32, radius
             z ^= z >> 31;
             let u = ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
             // Key u^(1/w): the largest keys form a weighted sample without replacement.
-            (u.ln() / density[i].max(1) as f64, i)
+            (fast_ln(u) / density[i].max(1) as f64, i)
         })
         .collect();
     keyed.select_nth_unstable_by(target - 1, |a, b| b.0.total_cmp(&a.0));
@@ -131,6 +194,7 @@ mod tests {
             t.push(if i < 200 { i * 10 } else { 1_000_000_000_000 + i * 10 });
         }
         let both = densities(&x, &y, &t, 2.0, 100);
+        assert!(both.iter().all(|&d| d > 0));
         let first = densities(&x[..200], &y[..200], &t[..200], 2.0, 100);
         let second = densities(&x[200..], &y[200..], &t[200..], 2.0, 100);
         assert_eq!(both[..200], first[..]);
@@ -144,5 +208,52 @@ mod tests {
             });
             assert_eq!(got, expect.count() as u32, "event {i}");
         }
+    }
+
+    #[test]
+    fn separable_box_sums_match_the_lookups_and_brute_force() {
+        // Sparse events in a wide box take the 27 lookups; the same events packed densely
+        // take separable sums. Both must equal a brute-force count; so must out-of-order times.
+        let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..3000i64 {
+            x.push(((i * 7919) % 23) as f32 * 0.7);
+            y.push(((i * 104_729) % 19) as f32 * 0.6);
+            t.push((i * 13) % 4000 + if i % 11 == 0 { 50 } else { 0 });
+        }
+        let brute = |x: &[f32], y: &[f32], t: &[i64], r: f32, ru: i64| -> Vec<u32> {
+            let c = |j: usize| ((x[j] / r).floor() as i64, (y[j] / r).floor() as i64, t[j].div_euclid(ru));
+            (0..x.len())
+                .map(|i| {
+                    let a = c(i);
+                    (0..x.len())
+                        .filter(|&j| {
+                            let b = c(j);
+                            (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
+                        })
+                        .count() as u32
+                })
+                .collect()
+        };
+        for (r, ru) in [(2.0, 200), (0.5, 20)] {
+            let cells = cells(&x, &y, &t, r, ru);
+            let dims: usize = (0..3)
+                .map(|a| (cells.iter().map(|c| c[a]).max().unwrap_or(0) - cells.iter().map(|c| c[a]).min().unwrap_or(0) + 3) as usize)
+                .product();
+            eprintln!("r {r} ru {ru}: {dims} cells for {} events", x.len());
+            assert_eq!(densities(&x, &y, &t, r, ru), brute(&x, &y, &t, r, ru), "r {r}, ru {ru}");
+        }
+        let mut sorted = t.clone();
+        sorted.sort_unstable();
+        assert_eq!(densities(&x, &y, &sorted, 2.0, 200), brute(&x, &y, &sorted, 2.0, 200));
+    }
+
+    #[test]
+    fn fast_ln_matches_libm() {
+        for k in 1..100_000u64 {
+            let u = k as f64 / 100_000.0;
+            let (a, b) = (fast_ln(u), u.ln());
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-3), "{u}: {a} vs {b}");
+        }
+        assert!((fast_ln(1.1e-16) - 1.1e-16f64.ln()).abs() < 1e-8);
     }
 }

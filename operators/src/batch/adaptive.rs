@@ -230,10 +230,10 @@ impl AdaptiveBatcher {
         }
         let total = all.len();
         let kept = if self.p.sample_events > 0 {
-            let c = Coords::from_packet(&all, 0..all.len(), start, &tr.disc, false);
+            // Densities in sensor pixels, where the events were counted (not the rectified frame).
             let idx = eventpro_cer::sample::density_sample(
-                &c.x,
-                &c.y,
+                &all.x,
+                &all.y,
                 &all.t,
                 self.p.neighbourhood_px as f32,
                 self.p.neighbourhood_us,

@@ -160,6 +160,8 @@ const INIT_DENSE_FRACTION: f64 = 0.2;
 /// Events farther from their centre than this multiple of the dense members' median
 /// distance (plus one grid cell) are noise, not rotor (a filled disc's median is 0.71 R).
 const OUTLIER_REACH: f64 = 2.0;
+/// Most (dense) events a window's Lloyd iterations run on.
+const LLOYD_POINTS: usize = 4096;
 /// A cluster with less than this share of an even split of the window's events is lost.
 const LOST_CLUSTER_SHARE: f64 = 0.05;
 
@@ -254,21 +256,23 @@ impl Kmeans {
         let mask = eventpro_cer::kmeans::dense_mask(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
         let dense: Vec<[f32; 2]> = points.iter().zip(&mask).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
         let fit_on = if dense.len() >= k { &dense } else { &points };
+        // Lloyd needs the cluster shapes, not every event: an even subset of at most
+        // LLOYD_POINTS (the centres are then refined on all members by the disc mean).
+        let stride = fit_on.len().div_ceil(LLOYD_POINTS).max(1);
+        let strided: Vec<[f32; 2]>;
+        let fit_on = if stride > 1 {
+            strided = fit_on.iter().step_by(stride).copied().collect();
+            &strided
+        } else {
+            fit_on
+        };
         let init = if self.centres.len() == k { self.centres.clone() } else { eventpro_cer::kmeans::farthest_point_init(fit_on, k) };
         let keep_centres = partial && self.centres.len() == k && self.smoothed.len() == k;
         if !keep_centres {
             let mut dense_labels = Vec::new();
             self.centres = eventpro_cer::kmeans::lloyd(fit_on, &init, self.p.max_iter as usize, &mut dense_labels);
         }
-        let labels = eventpro_cer::kmeans::assign(&points, &self.centres);
-        let dist: Vec<f64> = points
-            .iter()
-            .zip(&labels)
-            .map(|(p, &l)| {
-                let c = self.centres[l as usize];
-                ((p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2)).sqrt()
-            })
-            .collect();
+        let (labels, dist) = eventpro_cer::kmeans::assign_with_distance(&points, &self.centres);
         let mut dense_dist = vec![Vec::new(); self.centres.len()];
         for ((&l, &d), &m) in labels.iter().zip(&dist).zip(&mask) {
             if m {
@@ -285,7 +289,11 @@ impl Kmeans {
                 OUTLIER_REACH * *d.select_nth_unstable_by(mid, f64::total_cmp).1 + INIT_CELL_PX as f64
             })
             .collect();
-        let mut members = vec![EventPacket::default(); self.centres.len()];
+        let mut sizes = vec![0usize; self.centres.len()];
+        for &l in &labels {
+            sizes[l as usize] += 1;
+        }
+        let mut members: Vec<EventPacket> = sizes.iter().map(|&n| EventPacket::with_capacity(n)).collect();
         for (i, (&l, &d)) in labels.iter().zip(&dist).enumerate() {
             if d <= reach[l as usize] {
                 members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
