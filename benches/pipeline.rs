@@ -4,7 +4,8 @@
 //! whole graph, the CMax node's per-batch latency (p50) and the RMAE against the truth.
 //! Each graph runs twice: with the simulator as its source (which then costs CPU too), and
 //! replaying the same scene from an EVT 3.0 recording (`source.file`), as a deployed
-//! pipeline would read a camera.
+//! pipeline would read a camera; the drone replay also for 2 s (the sustained rate).
+//! `cargo bench --bench pipeline -- drone file` runs only the rows whose label holds every word.
 
 use std::path::PathBuf;
 
@@ -25,12 +26,20 @@ fn main() {
     std::fs::create_dir_all(&out).expect("temp dir");
     // `cargo bench --bench pipeline -- drone file`: only rows whose name holds every word.
     let words: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
-    for (graph, source) in [("indoor", "sim"), ("indoor", "file"), ("drone", "sim"), ("drone", "file")] {
-        if !words.iter().all(|w| format!("{graph} {source}").contains(w.as_str())) {
+    // The last row replays 2 s: a sustained rate, where each rotor's one cold start (a
+    // global speed scan, ~25 ms CPU) weighs a quarter as much as in the 0.5 s scenes.
+    let rows =
+        [("indoor", "sim", None), ("indoor", "file", None), ("drone", "sim", None), ("drone", "file", None), ("drone", "file", Some(2.0))];
+    for (graph, source, seconds) in rows {
+        let label = match seconds {
+            Some(s) => format!("{graph} ({source}, {s} s)"),
+            None => format!("{graph} ({source})"),
+        };
+        if !words.iter().all(|w| label.contains(w.as_str())) {
             continue;
         }
         let sim_graph = repo.join(format!("experiments/cer/{graph}.yaml"));
-        let path = if source == "sim" { sim_graph } else { recorded_variant(&sim_graph, &out) };
+        let path = if source == "sim" { sim_graph } else { recorded_variant(&sim_graph, seconds, &out) };
         let sets =
             if source == "sim" { vec![("viz.max_frames".to_string(), Yaml::parse_value("1", "bench").expect("yaml"))] } else { Vec::new() };
         let e = load(&path, &sets, registry).unwrap_or_else(|d| panic!("{d}"));
@@ -64,7 +73,7 @@ fn main() {
         let rmae = 100.0 * errors.iter().sum::<f64>() / errors.len().max(1) as f64;
         let wall = run.outcome.wall.as_secs_f64();
         println!(
-            "| {graph} ({source}) | {events} | {wall:.2} | {:.2} | {total_cpu:.2} | {:.2} | {cmax:.0} | {cmax_cpu:.0} | {} | {rmae:.3} | {} |",
+            "| {label} | {events} | {wall:.2} | {:.2} | {total_cpu:.2} | {:.2} | {cmax:.0} | {cmax_cpu:.0} | {} | {rmae:.3} | {} |",
             events as f64 / wall / 1e6,
             events as f64 / total_cpu / 1e6,
             errors.len(),
@@ -76,16 +85,20 @@ fn main() {
 
 /// Records the graph's simulated scene to EVT 3.0 and writes a copy of the graph that reads
 /// it with `source.file` (no truth, so no scoring and no viewer).
-fn recorded_variant(graph: &std::path::Path, dir: &std::path::Path) -> PathBuf {
+/// `seconds` overrides the scene's duration.
+fn recorded_variant(graph: &std::path::Path, seconds: Option<f64>, dir: &std::path::Path) -> PathBuf {
     let text = std::fs::read_to_string(graph).expect("graph");
     let mut doc = Yaml::parse(&text, &graph.display().to_string()).expect("yaml");
     let nodes = doc.get("nodes").and_then(Yaml::as_seq).expect("nodes").to_vec();
     let id = |n: &Yaml| n.get("id").and_then(Yaml::as_str).unwrap_or_default().to_string();
     let cam = nodes.iter().find(|n| id(n) == "cam").expect("cam node");
-    let params: eventpro_sim::SimParams = eventpro_graph::yaml::from_yaml(cam.get("params").expect("params")).expect("sim params");
+    let mut params: eventpro_sim::SimParams = eventpro_graph::yaml::from_yaml(cam.get("params").expect("params")).expect("sim params");
+    if let Some(s) = seconds {
+        params.duration_s = s;
+    }
     assert!(params.rpm_per_propeller.is_none() && params.rpm == 3000.0, "the replay row scores against 3000 RPM");
     let stem = graph.file_stem().and_then(|s| s.to_str()).unwrap_or("graph");
-    let raw = dir.join(format!("{stem}.raw"));
+    let raw = dir.join(format!("{stem}_{}s.raw", params.duration_s));
     let mut sim = eventpro_sim::Simulator::new(params.resolved(|p| p.to_path_buf()).expect("valid"), 7);
     let mut writer = eventpro_events::Evt3Writer::create(&raw, sim.sensor()).expect("create");
     let (mut ev, mut truth) = (eventpro_events::EventPacket::default(), Vec::new());
@@ -110,7 +123,7 @@ fn recorded_variant(graph: &std::path::Path, dir: &std::path::Path) -> PathBuf {
         Key { name: "nodes".into(), span: eventpro_graph::yaml::Span::unknown() },
         Yaml::new(YamlKind::Seq(replaced), eventpro_graph::yaml::Span::unknown()),
     );
-    let path = dir.join(format!("{stem}_recorded.yaml"));
+    let path = dir.join(format!("{stem}_{}s_recorded.yaml", params.duration_s));
     std::fs::write(&path, doc.to_yaml_string()).expect("write graph");
     path
 }

@@ -149,8 +149,12 @@ impl Coords {
     pub fn from_packet(e: &eventpro_events::EventPacket, range: std::ops::Range<usize>, t_ref_us: i64, disc: &Disc, clip: bool) -> Coords {
         let mut c = Coords::default();
         let r2 = disc.radius * disc.radius;
+        let rectify = disc.rectifier();
+        c.x.reserve(range.len());
+        c.y.reserve(range.len());
+        c.t_s.reserve(range.len());
         for i in range {
-            let (x, y) = disc.rectify(e.x[i] as f64, e.y[i] as f64);
+            let (x, y) = rectify.apply(e.x[i] as f64, e.y[i] as f64);
             if clip && (x - disc.cx).powi(2) + (y - disc.cy).powi(2) > r2 {
                 continue;
             }

@@ -113,8 +113,8 @@ pub fn dense_points(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<[f3
     points.iter().zip(dense_mask(points, cell_px, fraction)).filter(|(_, d)| *d).map(|(p, _)| *p).collect()
 }
 
-/// Index of the nearest centre to each point and the distance to it.
-pub fn assign_with_distance(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u32>, Vec<f64>) {
+/// Index of the nearest centre to each point and the squared distance to it.
+pub fn assign_nearest(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u32>, Vec<f64>) {
     let mut labels = Vec::with_capacity(points.len());
     let mut dist = Vec::with_capacity(points.len());
     for p in points {
@@ -127,7 +127,7 @@ pub fn assign_with_distance(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u
             }
         }
         labels.push(best.1);
-        dist.push(best.0.sqrt());
+        dist.push(best.0);
     }
     (labels, dist)
 }

@@ -15,92 +15,113 @@ pub(crate) fn floor(v: f32) -> i64 {
     t - i64::from((t as f32) > v)
 }
 
+/// Each event's count of events in the 3x3x3 block of grid cells around its own.
+fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<u32> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    // Cells are monotonic in each coordinate: the extreme cells are the extremes' cells.
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    let (mut t_lo, mut t_hi) = (i64::MAX, i64::MIN);
+    for ((&x, &y), &t) in x.iter().zip(y).zip(t_us) {
+        let (x, y) = (x.into(), y.into());
+        lo = [lo[0].min(x), lo[1].min(y)];
+        hi = [hi[0].max(x), hi[1].max(y)];
+        (t_lo, t_hi) = (t_lo.min(t), t_hi.max(t));
+    }
+    let (inv, ru) = (1.0 / radius_px, radius_us.max(1));
+    let lo_cell = [floor(lo[0] * inv), floor(lo[1] * inv), t_lo.div_euclid(ru)];
+    let hi_cell = [floor(hi[0] * inv), floor(hi[1] * inv), t_hi.div_euclid(ru)];
+    // A one-cell margin on every side lets the lookups skip bounds checks.
+    let dims = [0, 1, 2].map(|a| hi_cell[a] - lo_cell[a] + 3);
+    let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
+    let Some(volume) = volume.filter(|&v| v <= DENSE_GRID_MAX_CELLS.max(4 * n)) else {
+        return densities_by_map(&cells(x, y, t_us, radius_px, radius_us));
+    };
+    let (sx, sy) = (dims[0] as usize, dims[0] as usize * dims[1] as usize);
+    let base = [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]];
+    let index: Vec<u32> = cells_iter(x, y, t_us, radius_px, radius_us)
+        .map(|c| ((c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx + (c[2] + base[2]) as usize * sy) as u32)
+        .collect();
+    let mut grid = vec![0u32; volume];
+    for &i in &index {
+        grid[i as usize] += 1;
+    }
+    if volume <= SEPARABLE_CELLS_PER_EVENT * n {
+        // Box sums by three separable passes (9 reads per cell), then one read per event.
+        // Each row, plane and the volume begin and end in margin cells, so the neighbours a
+        // pass reads across a row's end hold zero.
+        let mut src = vec![0u32; volume];
+        for stride in [1, sx, sy] {
+            std::mem::swap(&mut src, &mut grid);
+            for i in stride..volume - stride {
+                grid[i] = src[i - stride] + src[i] + src[i + stride];
+            }
+        }
+        return index.iter().map(|&i| grid[i as usize]).collect();
+    }
+    index
+        .iter()
+        .map(|&centre| {
+            let centre = centre as usize;
+            let mut d = 0;
+            for dt in [centre - sy, centre, centre + sy] {
+                for row in [dt - sx, dt, dt + sx] {
+                    d += grid[row - 1] + grid[row] + grid[row + 1];
+                }
+            }
+            d
+        })
+        .collect()
+}
+
 /// Each event's grid cell `(x, y, t)` at cell sizes `radius_px` and `radius_us`.
 fn cells<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<[i64; 3]> {
+    cells_iter(x, y, t_us, radius_px, radius_us).collect()
+}
+
+fn cells_iter<'a, T: Copy + Into<f32>>(
+    x: &'a [T],
+    y: &'a [T],
+    t_us: &'a [i64],
+    radius_px: f32,
+    radius_us: i64,
+) -> impl Iterator<Item = [i64; 3]> + 'a {
     let (inv, ru) = (1.0 / radius_px, radius_us.max(1));
     // Batches arrive in time order: the time cell then advances by comparison, without an
     // integer division per event; out-of-order events take the division.
     let mut t_cell = t_us.first().map_or(0, |t| t.div_euclid(ru));
     let mut next = (t_cell + 1) * ru;
-    x.iter()
-        .zip(y)
-        .zip(t_us)
-        .map(|((&x, &y), &t)| {
-            if t >= next || t < next - ru {
-                t_cell = if t >= next && t < next + ru { t_cell + 1 } else { t.div_euclid(ru) };
-                next = (t_cell + 1) * ru;
-            }
-            [floor(x.into() * inv), floor(y.into() * inv), t_cell]
-        })
-        .collect()
+    x.iter().zip(y).zip(t_us).map(move |((&x, &y), &t)| {
+        if t >= next || t < next - ru {
+            t_cell = if t >= next && t < next + ru { t_cell + 1 } else { t.div_euclid(ru) };
+            next = (t_cell + 1) * ru;
+        }
+        [floor(x.into() * inv), floor(y.into() * inv), t_cell]
+    })
 }
 
-/// Each event's count of events in the 3x3x3 block of grid cells around its own.
-fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<u32> {
-    let n = x.len();
-    let cells = cells(x, y, t_us, radius_px, radius_us);
-    let lo = cells.iter().fold([i64::MAX; 3], |m, c| [m[0].min(c[0]), m[1].min(c[1]), m[2].min(c[2])]);
-    let hi = cells.iter().fold([i64::MIN; 3], |m, c| [m[0].max(c[0]), m[1].max(c[1]), m[2].max(c[2])]);
-    // A one-cell margin on every side lets the lookups skip bounds checks.
-    let dims = [hi[0] - lo[0] + 3, hi[1] - lo[1] + 3, hi[2] - lo[2] + 3];
-    let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
-    match volume {
-        Some(volume) if volume <= DENSE_GRID_MAX_CELLS.max(4 * n) => {
-            let (sx, sy) = (dims[0] as usize, dims[0] as usize * dims[1] as usize);
-            let index: Vec<usize> = cells
-                .iter()
-                .map(|c| (c[0] - lo[0] + 1) as usize + (c[1] - lo[1] + 1) as usize * sx + (c[2] - lo[2] + 1) as usize * sy)
-                .collect();
-            let mut grid = vec![0u32; volume];
-            for &i in &index {
-                grid[i] += 1;
-            }
-            if volume <= SEPARABLE_CELLS_PER_EVENT * n {
-                // Box sums by three separable passes (9 reads per cell), then one read per
-                // event. Each row, plane and the volume begin and end in margin cells, so the
-                // neighbours a pass reads across a row's end hold zero.
-                for stride in [1, sx, sy] {
-                    let src = grid.clone();
-                    for i in stride..volume - stride {
-                        grid[i] = src[i - stride] + src[i] + src[i + stride];
+/// [`densities`] for cells spread too far for a grid: counts in a hash map.
+fn densities_by_map(cells: &[[i64; 3]]) -> Vec<u32> {
+    let mut counts: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::with_capacity(cells.len());
+    for c in cells {
+        *counts.entry(*c).or_insert(0) += 1;
+    }
+    cells
+        .iter()
+        .map(|c| {
+            let mut d = 0;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dt in -1..=1 {
+                        d += counts.get(&[c[0] + dx, c[1] + dy, c[2] + dt]).copied().unwrap_or(0);
                     }
                 }
-                return index.iter().map(|&i| grid[i]).collect();
             }
-            index
-                .iter()
-                .map(|&centre| {
-                    let mut d = 0;
-                    for dt in [centre - sy, centre, centre + sy] {
-                        for row in [dt - sx, dt, dt + sx] {
-                            d += grid[row - 1] + grid[row] + grid[row + 1];
-                        }
-                    }
-                    d
-                })
-                .collect()
-        }
-        _ => {
-            let mut counts: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::with_capacity(n);
-            for c in &cells {
-                *counts.entry(*c).or_insert(0) += 1;
-            }
-            cells
-                .iter()
-                .map(|c| {
-                    let mut d = 0;
-                    for dx in -1..=1 {
-                        for dy in -1..=1 {
-                            for dt in -1..=1 {
-                                d += counts.get(&[c[0] + dx, c[1] + dy, c[2] + dt]).copied().unwrap_or(0);
-                            }
-                        }
-                    }
-                    d
-                })
-                .collect()
-        }
-    }
+            d
+        })
+        .collect()
 }
 
 /// Grids up to this many cells per event take separable box sums (cheaper than 27 lookups

@@ -19,6 +19,30 @@ impl Default for Disc {
     }
 }
 
+/// A stretch by `k` along a disc's minor axis about its centre (see [`Disc::rectify`]).
+#[derive(Clone, Copy, Debug)]
+pub struct MinorScale {
+    cx: f64,
+    cy: f64,
+    s: f64,
+    c: f64,
+    k: f64,
+    identity: bool,
+}
+
+impl MinorScale {
+    #[inline]
+    pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        if self.identity {
+            return (x, y);
+        }
+        let (s, c) = (self.s, self.c);
+        let (dx, dy) = (x - self.cx, y - self.cy);
+        let (u, v) = (dx * c + dy * s, (-dx * s + dy * c) * self.k);
+        (self.cx + u * c - v * s, self.cy + u * s + v * c)
+    }
+}
+
 impl Disc {
     pub fn circle(cx: f64, cy: f64, radius: f64) -> Disc {
         Disc { cx, cy, radius, axis_ratio: 1.0, major_angle_rad: 0.0 }
@@ -36,14 +60,18 @@ impl Disc {
         self.scale_minor(x, y, self.axis_ratio)
     }
 
-    fn scale_minor(&self, x: f64, y: f64, k: f64) -> (f64, f64) {
-        if self.axis_ratio == 1.0 {
-            return (x, y);
-        }
+    /// [`Disc::rectify`] with its sine and cosine computed once, for mapping many points.
+    pub fn rectifier(&self) -> MinorScale {
+        self.minor_scale(1.0 / self.axis_ratio)
+    }
+
+    fn minor_scale(&self, k: f64) -> MinorScale {
         let (s, c) = self.major_angle_rad.sin_cos();
-        let (dx, dy) = (x - self.cx, y - self.cy);
-        let (u, v) = (dx * c + dy * s, (-dx * s + dy * c) * k);
-        (self.cx + u * c - v * s, self.cy + u * s + v * c)
+        MinorScale { cx: self.cx, cy: self.cy, s, c, k, identity: self.axis_ratio == 1.0 }
+    }
+
+    fn scale_minor(&self, x: f64, y: f64, k: f64) -> (f64, f64) {
+        self.minor_scale(k).apply(x, y)
     }
 
     /// `n + 1` points around the outline on the image (closed).

@@ -205,16 +205,18 @@ fn ellipse_of(m: [f64; 3]) -> (f64, f64) {
 
 /// The `q` quantile of the events' distances to the centre in the disc's rectified frame.
 fn quantile_rectified(e: &EventPacket, disc: &Disc, q: f64) -> Option<f64> {
-    let mut dist: Vec<f64> =
+    let rectify = disc.rectifier();
+    // Squared distances: the quantile of the squares is the square of the quantile.
+    let mut dist2: Vec<f64> =
         e.x.iter()
             .zip(&e.y)
             .map(|(&x, &y)| {
-                let (u, v) = disc.rectify(x as f64, y as f64);
-                ((u - disc.cx).powi(2) + (v - disc.cy).powi(2)).sqrt()
+                let (u, v) = rectify.apply(x as f64, y as f64);
+                (u - disc.cx).powi(2) + (v - disc.cy).powi(2)
             })
             .collect();
-    let rank = ((dist.len().checked_sub(1)?) as f64 * q).round() as usize;
-    Some(*dist.select_nth_unstable_by(rank, f64::total_cmp).1)
+    let rank = ((dist2.len().checked_sub(1)?) as f64 * q).round() as usize;
+    Some(dist2.select_nth_unstable_by(rank, f64::total_cmp).1.sqrt())
 }
 
 /// The `q` quantile of the events' distances to `c` (`None` without events).
@@ -272,21 +274,22 @@ impl Kmeans {
             let mut dense_labels = Vec::new();
             self.centres = eventpro_cer::kmeans::lloyd(fit_on, &init, self.p.max_iter as usize, &mut dense_labels);
         }
-        let (labels, dist) = eventpro_cer::kmeans::assign_with_distance(&points, &self.centres);
-        let mut dense_dist = vec![Vec::new(); self.centres.len()];
-        for ((&l, &d), &m) in labels.iter().zip(&dist).zip(&mask) {
+        // Squared distances throughout: the median of the squares is the median's square.
+        let (labels, dist2) = eventpro_cer::kmeans::assign_nearest(&points, &self.centres);
+        let mut dense_dist2 = vec![Vec::new(); self.centres.len()];
+        for ((&l, &d), &m) in labels.iter().zip(&dist2).zip(&mask) {
             if m {
-                dense_dist[l as usize].push(d);
+                dense_dist2[l as usize].push(d);
             }
         }
-        let reach: Vec<f64> = dense_dist
+        let reach2: Vec<f64> = dense_dist2
             .iter_mut()
             .map(|d| {
                 if d.is_empty() {
                     return f64::INFINITY;
                 }
                 let mid = d.len() / 2;
-                OUTLIER_REACH * *d.select_nth_unstable_by(mid, f64::total_cmp).1 + INIT_CELL_PX as f64
+                (OUTLIER_REACH * d.select_nth_unstable_by(mid, f64::total_cmp).1.sqrt() + INIT_CELL_PX as f64).powi(2)
             })
             .collect();
         let mut sizes = vec![0usize; self.centres.len()];
@@ -294,8 +297,8 @@ impl Kmeans {
             sizes[l as usize] += 1;
         }
         let mut members: Vec<EventPacket> = sizes.iter().map(|&n| EventPacket::with_capacity(n)).collect();
-        for (i, (&l, &d)) in labels.iter().zip(&dist).enumerate() {
-            if d <= reach[l as usize] {
+        for (i, (&l, &d)) in labels.iter().zip(&dist2).enumerate() {
+            if d <= reach2[l as usize] {
                 members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
             }
         }
