@@ -111,11 +111,12 @@ enum Command {
     },
     /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
     #[command(
-        after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
+        after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
     )]
     Estimate {
         file: PathBuf,
-        #[arg(long, default_value_t = 1)]
+        /// Propellers in view, or `auto` to infer them (k-means silhouette, up to 8).
+        #[arg(long, default_value = "1", value_parser = parse_propellers)]
         propellers: u32,
         #[arg(long, default_value_t = 2)]
         blades: u32,
@@ -213,5 +214,16 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+    }
+}
+
+/// `--propellers`: a count from 1 to 16, or `auto` (0: the segmentation infers it).
+fn parse_propellers(s: &str) -> Result<u32, String> {
+    if s == "auto" {
+        return Ok(0);
+    }
+    match s.parse::<u32>() {
+        Ok(k @ 1..=16) => Ok(k),
+        _ => Err(format!("`{s}`: expected 1 to 16 or `auto`")),
     }
 }

@@ -205,3 +205,46 @@ mod tests {
         assert!((again[0][0] - c[1][0]).abs() < 1e-9);
     }
 }
+
+/// How [`infer_k`] chose: the k and the mean silhouette of each k tried (2 and up).
+#[derive(Clone, Debug, PartialEq)]
+pub struct KChoice {
+    pub k: usize,
+    pub silhouettes: Vec<(usize, f64)>,
+}
+
+/// Points the silhouette is computed on at most (it is quadratic in them).
+pub const INFER_MAX_POINTS: usize = 1500;
+
+/// The number of clusters for an unknown drone (the paper takes K as known; this option is
+/// ours): for each k in 2..=`max_k`, k-means by linfa-clustering (k-means++ starts, the
+/// best of 4 runs, seeded) and the mean silhouette of its labels (linfa's
+/// `SilhouetteScore`); the k with the highest silhouette wins when that reaches
+/// `min_silhouette`, else the points are one cluster. Separate rotor discs score 0.6 and
+/// more; one disc cut in parts scores about 0.4 (a filled disc has no gap to cut at).
+/// Points beyond [`INFER_MAX_POINTS`] are thinned evenly.
+pub fn infer_k(points: &[[f32; 2]], max_k: usize, min_silhouette: f64, seed: u64) -> KChoice {
+    use linfa::prelude::*;
+    use linfa_clustering::KMeans;
+    use rand::SeedableRng;
+
+    let stride = points.len().div_ceil(INFER_MAX_POINTS).max(1);
+    let thinned: Vec<[f64; 2]> = points.iter().step_by(stride).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let records = ndarray::Array2::from_shape_fn((thinned.len(), 2), |(i, j)| thinned[i][j]);
+    let mut silhouettes = Vec::new();
+    for k in 2..=max_k.min(thinned.len().saturating_sub(1)) {
+        let data = DatasetBase::from(records.clone());
+        let rng = rand_pcg::Pcg64::seed_from_u64(seed ^ k as u64);
+        let Ok(model) = KMeans::params_with_rng(k, rng).n_runs(4).max_n_iterations(100).tolerance(1e-4).fit(&data) else { continue };
+        let labelled = model.predict(data);
+        if let Ok(s) = labelled.silhouette_score() {
+            silhouettes.push((k, s));
+        }
+    }
+    let best = silhouettes.iter().copied().filter(|s| s.1.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1));
+    let k = match best {
+        Some((k, s)) if s >= min_silhouette => k,
+        _ => 1,
+    };
+    KChoice { k, silhouettes }
+}

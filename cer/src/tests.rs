@@ -214,3 +214,34 @@ fn global_scan_finds_a_distant_small_rotor_in_a_long_noisy_batch() {
         assert!(err < 1e-2, "rotor {k}: {:.1} RPM against {:.1} ({} events, r {:.1} px)", e.rpm, t.rpm, o.x.len(), wide.radius_px);
     }
 }
+
+/// `n` points filling a disc of `radius` about `c` (a deterministic sunflower spiral).
+fn filled_disc(c: [f32; 2], radius: f32, n: usize) -> Vec<[f32; 2]> {
+    (0..n)
+        .map(|i| {
+            let r = radius * ((i as f32 + 0.5) / n as f32).sqrt();
+            let a = i as f32 * 2.399_963;
+            [c[0] + r * a.cos(), c[1] + r * a.sin()]
+        })
+        .collect()
+}
+
+#[test]
+fn infer_k_counts_separate_discs_and_keeps_one_disc_whole() {
+    use crate::kmeans::infer_k;
+    let one = filled_disc([100.0, 100.0], 30.0, 2000);
+    let c = infer_k(&one, 8, 0.55, 1);
+    eprintln!("one disc: {:?}", c.silhouettes);
+    assert_eq!(c.k, 1, "{:?}", c.silhouettes);
+    // A hexacopter at 50 m: 6.5 px discs on a 19.75 px ring (gaps of 7 px).
+    let mut six = Vec::new();
+    for j in 0..6 {
+        let a = j as f32 * std::f32::consts::TAU / 6.0;
+        six.extend(filled_disc([640.0 + 19.75 * a.cos(), 360.0 + 19.75 * a.sin()], 6.5, 400));
+    }
+    let c = infer_k(&six, 8, 0.55, 1);
+    eprintln!("six discs: {:?}", c.silhouettes);
+    assert_eq!(c.k, 6, "{:?}", c.silhouettes);
+    let two: Vec<[f32; 2]> = filled_disc([50.0, 50.0], 20.0, 800).into_iter().chain(filled_disc([120.0, 60.0], 20.0, 800)).collect();
+    assert_eq!(infer_k(&two, 8, 0.55, 1).k, 2);
+}

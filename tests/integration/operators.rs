@@ -208,6 +208,40 @@ fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
 }
 
 #[test]
+fn kmeans_infers_three_discs_and_loses_no_event() {
+    // Three filled 6 px discs, one event each per 10 us over 40 ms (points drawn by a fixed
+    // LCG): `propellers: 0` holds 20 ms of them, infers K = 3, then clusters every event.
+    let centres = [(12.0, 12.0), (40.0, 14.0), (26.0, 36.0)];
+    let mut state = 12345u64;
+    let mut next = || {
+        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut ev = Vec::new();
+    for t in (0..40_000i64).step_by(10) {
+        for (j, &(cx, cy)) in centres.iter().enumerate() {
+            let (r, a) = (6.0 * next().sqrt(), std::f64::consts::TAU * next());
+            ev.push((t + j as i64, (cx + r * a.cos()).round() as u16, (cy + r * a.sin()).round() as u16, (t / 10 % 2) as u8));
+        }
+    }
+    let mut op = build("segment.kmeans", "{ propellers: 0, window_us: 2000 }");
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let msgs: Vec<_> = out.iter().filter_map(|(_, m)| if let Message::Propeller(p) = m { Some(p.clone()) } else { None }).collect();
+    let ids: std::collections::BTreeSet<u32> = msgs.iter().map(|m| m.propeller).collect();
+    assert_eq!(ids.into_iter().collect::<Vec<_>>(), vec![0, 1, 2]);
+    assert_eq!(msgs.iter().map(|m| m.events.len()).sum::<usize>(), ev.len(), "every event clustered");
+    for m in &msgs {
+        assert!(centres.iter().any(|&(cx, cy)| (m.disc.cx - cx).hypot(m.disc.cy - cy) < 1.0), "centre {:?}", (m.disc.cx, m.disc.cy));
+    }
+    // A bad K is named with its range.
+    let spec = eventpro_operators::registry().get("segment.kmeans").expect("op");
+    let yaml = Yaml::parse("{ propellers: 17 }", "test").expect("yaml");
+    let ctx = PrepareContext { base_dir: ".".into(), params: yaml.clone() };
+    let problems = (spec.prepare)(&yaml, &ctx).err().expect("rejected");
+    assert!(format!("{problems:?}").contains("propellers"), "{problems:?}");
+}
+
+#[test]
 fn kmeans_finds_two_centres_and_keeps_their_ids() {
     let mut op = build("segment.kmeans", "{ propellers: 2, window_us: 1000, centre_smoothing: 0 }");
     let mut ev = Vec::new();

@@ -10,8 +10,16 @@
 //! `centre_smoothing` (exponential, 0 = none); its radius is the `radius_quantile` of the
 //! members' distances to it; with `centre_refine_iters` the centre is first moved to the
 //! mean of the members inside that disc (see the param). Emits one `PropellerEvents` message per cluster and window.
-//! Deviation: the issue asks for linfa-clustering; this first version uses our own Lloyd
-//! iterations in `eventpro-cer` (same objective), and infers no K.
+//! With `propellers: 0` K is inferred once, from the dense events of the first
+//! `infer_window_us` (held back, then clustered like the rest): k-means by linfa-clustering
+//! for each K up to `max_propellers`, the best mean silhouette above `min_silhouette`
+//! (`eventpro_cer::kmeans::infer_k`; our option: the paper takes K as known). It assumes
+//! what propellers give: discs the blades fill within the window. A lone rotating dot (the
+//! spinner recording) traces an arc that k-means cuts into pieces, so K comes out 2 or more
+//! there: give K for such scenes.
+//! Deviation: the per-window clustering is our own Lloyd iterations in `eventpro-cer` (the
+//! same objective as linfa's k-means, warm-started from the last window, on at most 4096
+//! events): it runs 500 times a second and must not re-seed or allocate per window.
 
 use std::sync::Arc;
 
@@ -36,9 +44,19 @@ pub const SPEC: OpSpec = OpSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KmeansParams {
-    /// Number of propellers K (1 to 16).
+    /// Number of propellers K (1 to 16; 0: infer it from the first `infer_window_us`).
     #[serde(default = "d_k")]
     pub propellers: u32,
+    /// With `propellers: 0`: the largest K considered (2 to 16).
+    #[serde(default = "d_max_k")]
+    pub max_propellers: u32,
+    /// With `propellers: 0`: events held back to infer K from, µs of sensor time (then
+    /// clustered like the rest: none are lost).
+    #[serde(default = "d_infer_window")]
+    pub infer_window_us: i64,
+    /// With `propellers: 0`: the mean silhouette the best K > 1 must reach, else K = 1.
+    #[serde(default = "d_min_silhouette")]
+    pub min_silhouette: f64,
     /// Window length, µs.
     #[serde(default = "d_window")]
     pub window_us: i64,
@@ -84,6 +102,16 @@ fn d_min_tilt() -> f64 {
     10.0
 }
 
+fn d_max_k() -> u32 {
+    8
+}
+fn d_infer_window() -> i64 {
+    20_000
+}
+fn d_min_silhouette() -> f64 {
+    0.55
+}
+
 fn d_refine() -> u32 {
     3
 }
@@ -109,7 +137,10 @@ impl Params for KmeansParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        check_int_range(&mut problems, "propellers", self.propellers as i64, 1, 16);
+        check_int_range(&mut problems, "propellers", self.propellers as i64, 0, 16);
+        check_int_range(&mut problems, "max_propellers", self.max_propellers as i64, 2, 16);
+        check_int_range(&mut problems, "infer_window_us", self.infer_window_us, 1000, 10_000_000);
+        check_range(&mut problems, "min_silhouette", self.min_silhouette, -1.0, 1.0);
         check_int_range(&mut problems, "window_us", self.window_us, 100, 1_000_000);
         check_int_range(&mut problems, "max_iter", self.max_iter as i64, 1, 1000);
         check_int_range(&mut problems, "centre_refine_iters", self.centre_refine_iters as i64, 0, 100);
@@ -133,13 +164,21 @@ pub struct Kmeans {
     /// Per pixel (row-major): the time it last fired, µs.
     last_fired: Vec<i64>,
     first_window: Option<i64>,
+    /// K: `propellers`, or inferred (`None` until then).
+    k: Option<usize>,
+    /// With K to infer: the events held back until `infer_window_us` of them have arrived.
+    held: EventPacket,
+    seed: u64,
 }
 
 impl OperatorFactory for Kmeans {
     type Params = KmeansParams;
 
-    fn build(p: KmeansParams, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+    fn build(p: KmeansParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(Kmeans {
+            k: (p.propellers > 0).then_some(p.propellers as usize),
+            held: EventPacket::default(),
+            seed: ctx.seed,
             window: Windows::new(p.window_us),
             p,
             pending: EventPacket::default(),
@@ -160,6 +199,9 @@ const INIT_DENSE_FRACTION: f64 = 0.2;
 /// Events farther from their centre than this multiple of the dense members' median
 /// distance (plus one grid cell) are noise, not rotor (a filled disc's median is 0.71 R).
 const OUTLIER_REACH: f64 = 2.0;
+/// With K to infer: events held at least (a sparse start, e.g. before a wheel is spun, says
+/// nothing about the discs), unless the stream ends first.
+const INFER_MIN_EVENTS: usize = 5000;
 /// Most (dense) events a window's Lloyd iterations run on.
 const LLOYD_POINTS: usize = 4096;
 /// A cluster with less than this share of an even split of the window's events is lost.
@@ -252,7 +294,7 @@ impl Kmeans {
         let (Some(sensor), false) = (self.sensor, self.pending.is_empty()) else { return };
         let e = std::mem::take(&mut self.pending);
         let points: Vec<[f32; 2]> = e.x.iter().zip(&e.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
-        let k = self.p.propellers as usize;
+        let k = self.k.unwrap_or(1);
         // Lloyd runs on the events of dense cells (noise cannot capture a centre); every
         // event then joins its nearest centre, unless far beyond that cluster's dense core.
         let mask = eventpro_cer::kmeans::dense_mask(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
@@ -355,20 +397,51 @@ impl Kmeans {
     }
 }
 
+impl Kmeans {
+    /// Windows the events and clusters each window that closes.
+    fn ingest(&mut self, events: &EventPacket, out: &mut Outputs) {
+        for (closed, run) in self.window.segments(&events.t) {
+            if let Some(closed) = closed {
+                self.close(closed, false, out);
+            }
+            self.pending.extend_from_range(events, run);
+        }
+    }
+
+    /// Infers K from the held events (their dense cells, as Lloyd sees them), then clusters
+    /// them like any others.
+    fn infer_k(&mut self, out: &mut Outputs) {
+        let held = std::mem::take(&mut self.held);
+        let points: Vec<[f32; 2]> = held.x.iter().zip(&held.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
+        let mask = eventpro_cer::kmeans::dense_mask(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
+        let dense: Vec<[f32; 2]> = points.iter().zip(&mask).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
+        let choice = eventpro_cer::kmeans::infer_k(&dense, self.p.max_propellers as usize, self.p.min_silhouette, self.seed);
+        tracing::info!(k = choice.k, silhouettes = ?choice.silhouettes, "segment.kmeans inferred the number of propellers");
+        self.k = Some(choice.k);
+        self.ingest(&held, out);
+    }
+}
+
 impl Operator for Kmeans {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Some(m) = msg.events() else { return Ok(()) };
         self.sensor = Some(m.sensor);
-        for (closed, run) in self.window.segments(&m.events.t) {
-            if let Some(closed) = closed {
-                self.close(closed, false, out);
+        if self.k.is_none() {
+            self.held.extend_from_range(&m.events, 0..m.events.len());
+            let span = self.held.last_t().zip(self.held.t.first()).map_or(0, |(b, a)| b - a);
+            if span >= self.p.infer_window_us && self.held.len() >= INFER_MIN_EVENTS {
+                self.infer_k(out);
             }
-            self.pending.extend_from_range(&m.events, run);
+            return Ok(());
         }
+        self.ingest(&m.events, out);
         Ok(())
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        if self.k.is_none() && !self.held.is_empty() {
+            self.infer_k(out);
+        }
         if let Some(s) = self.window.finish() {
             self.close(s, true, out);
         }
