@@ -192,9 +192,25 @@ pub struct WarpImage {
     /// Per event: cos and sin of its warp angle at the speed being evaluated.
     cos: Vec<f64>,
     sin: Vec<f64>,
+    /// `cell_score(c / scale)` for integer counts `c` below its length (nearest voting puts
+    /// whole votes in cells), for the `(scale, epsilon, objective)` of `score_key`.
+    score_table: Vec<f64>,
+    score_key: Option<(u64, u64, Objective)>,
 }
 
+/// Integer cell counts whose score [`WarpImage::score_table`] holds (higher ones are computed).
+const SCORE_TABLE_COUNTS: usize = 256;
+
 impl WarpImage {
+    /// Fills the score table for this scale and objective unless it holds them already.
+    fn prepare_scores(&mut self, scale: f64, p: &CmaxParams) {
+        let key = (scale.to_bits(), p.epsilon.to_bits(), p.objective);
+        if self.score_key != Some(key) {
+            self.score_table = (0..SCORE_TABLE_COUNTS).map(|c| cell_score(c as f64 / scale, p)).collect();
+            self.score_key = Some(key);
+        }
+    }
+
     /// Clears the image for `side x side` cells and up to `votes` additions.
     fn reset(&mut self, side: usize, votes: usize) {
         if self.side != side {
@@ -300,10 +316,24 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     let empty = (cells - img.touched().len()) as f64;
     let mut sum = 0.0;
     let mut sum_sq = 0.0;
-    for &i in img.touched() {
-        let h = img.cells[i as usize] as f64;
-        sum_sq += h * h;
-        sum += cell_score(h / scale, p);
+    if p.voting == Voting::Nearest {
+        // Whole votes: each cell's score is a table lookup, not an exponential.
+        img.prepare_scores(scale, p);
+        let (table, cells) = (&img.score_table, &img.cells);
+        for &i in &img.touched[..img.touched_len] {
+            let h = cells[i as usize];
+            sum_sq += h as f64 * h as f64;
+            sum += match table.get(h as usize) {
+                Some(&v) => v,
+                None => cell_score(h as f64 / scale, p),
+            };
+        }
+    } else {
+        for &i in img.touched() {
+            let h = img.cells[i as usize] as f64;
+            sum_sq += h * h;
+            sum += cell_score(h / scale, p);
+        }
     }
     match p.objective {
         Objective::AccSpa => sum + empty * (1.0 + 1.0 / p.epsilon),
@@ -319,7 +349,7 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
 }
 
 #[inline]
-fn cell_score(h: f64, p: &CmaxParams) -> f64 {
+pub(crate) fn cell_score(h: f64, p: &CmaxParams) -> f64 {
     match p.objective {
         Objective::AccSpa => {
             // One exponential for both terms: exp(h) - 1 loses only absolute precision

@@ -245,3 +245,42 @@ fn infer_k_counts_separate_discs_and_keeps_one_disc_whole() {
     let two: Vec<[f32; 2]> = filled_disc([50.0, 50.0], 20.0, 800).into_iter().chain(filled_disc([120.0, 60.0], 20.0, 800)).collect();
     assert_eq!(infer_k(&two, 8, 0.55, 1).k, 2);
 }
+
+#[test]
+fn nearest_voting_score_table_equals_the_exponentials() {
+    // A reference image: events rotated, rounded to cells, counted in a map; the objective
+    // in closed form. The table path must agree for counts below and above its length.
+    let (ev, truth) = simulate(|_| {}, 4);
+    let t = &truth[0];
+    let o = batch_of(&ev, t, 10_000, 2_000);
+    let mut x = o.x.clone();
+    let (mut y, mut ts) = (o.y.clone(), o.t.clone());
+    // 300 copies of one event push a cell beyond the table.
+    for _ in 0..300 {
+        x.push(o.x[0]);
+        y.push(o.y[0]);
+        ts.push(o.t[0]);
+    }
+    let b = Batch { x: &x, y: &y, t_s: &ts, cx: t.cx, cy: t.cy, radius: t.radius_px };
+    let p = CmaxParams::default();
+    let omega = 3000.0 * std::f64::consts::TAU / 60.0;
+    let got = objective(&b, omega, &p, &mut WarpImage::default());
+    let half = b.radius + 2.0;
+    let side = (2.0 * half).ceil() as i64 + 1;
+    let mut counts = std::collections::HashMap::new();
+    for k in 0..b.len() {
+        let (s, c) = crate::cmax::sin_cos(-omega * b.t_s[k] as f64);
+        let (dx, dy) = (b.x[k] as f64 - b.cx, b.y[k] as f64 - b.cy);
+        let u = (b.cx + dx * c - dy * s - (b.cx - half) + 0.5) as i64;
+        let v = (b.cy + dx * s + dy * c - (b.cy - half) + 0.5) as i64;
+        if (0..side).contains(&u) && (0..side).contains(&v) {
+            *counts.entry((u, v)).or_insert(0u32) += 1;
+        }
+    }
+    let scale = (b.len() as f64 / 600.0).max(1.0);
+    let empty = (side * side) as f64 - counts.len() as f64;
+    let expect: f64 =
+        counts.values().map(|&n| crate::cmax::cell_score(n as f64 / scale, &p)).sum::<f64>() + empty * (1.0 + 1.0 / p.epsilon);
+    assert!(counts.values().any(|&n| n as usize >= 256), "a cell beyond the table");
+    assert!((got - expect).abs() <= 1e-9 * expect.abs(), "{got} vs {expect}");
+}
