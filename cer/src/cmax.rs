@@ -213,13 +213,14 @@ impl WarpImage {
 
     /// Clears the image for `side x side` cells and up to `votes` additions.
     fn reset(&mut self, side: usize, votes: usize) {
+        // Zeroing the touched cells leaves the whole buffer zero, so a new side (coarse and
+        // full-resolution scans alternate) only resizes it: no reallocation, no fresh pages.
+        for &i in &self.touched[..self.touched_len] {
+            self.cells[i as usize] = 0.0;
+        }
         if self.side != side {
             self.side = side;
-            self.cells = vec![0.0; side * side];
-        } else {
-            for &i in &self.touched[..self.touched_len] {
-                self.cells[i as usize] = 0.0;
-            }
+            self.cells.resize(side * side, 0.0);
         }
         self.touched_len = 0;
         if self.touched.len() < votes {
