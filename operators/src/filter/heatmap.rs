@@ -143,7 +143,7 @@ impl Heatmap {
     fn close(&mut self, start: i64, out: &mut Outputs) {
         let Some(sensor) = self.sensor else { return };
         let (bin, cols) = (self.p.bin_px as usize, self.cols(sensor));
-        let e = std::mem::take(&mut self.pending);
+        let mut e = std::mem::take(&mut self.pending);
         // Cell of every event, by table lookups (an integer division per event costs more).
         if self.col_of.len() != sensor.width as usize || self.row_of.len() != sensor.height as usize {
             self.col_of = (0..sensor.width as usize).map(|x| (x / bin) as u32).collect();
@@ -198,6 +198,9 @@ impl Heatmap {
         }
         let t_end_us = start + self.p.window_us - 1;
         out.emit(0, Message::Events(Arc::new(EventMsg { sensor, events: kept, t_end_us })));
+        // The next window fills the same buffers.
+        e.clear();
+        self.pending = e;
     }
 
     fn flush_stats(&mut self, out: &mut Outputs) {

@@ -292,7 +292,7 @@ impl Kmeans {
     /// it has: the few events of a cut window cover the discs unevenly and would pull them.
     fn close(&mut self, start: i64, partial: bool, out: &mut Outputs) {
         let (Some(sensor), false) = (self.sensor, self.pending.is_empty()) else { return };
-        let e = std::mem::take(&mut self.pending);
+        let mut e = std::mem::take(&mut self.pending);
         let points: Vec<[f32; 2]> = e.x.iter().zip(&e.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
         let k = self.k.unwrap_or(1);
         // Lloyd runs on the events of dense cells (noise cannot capture a centre); every
@@ -394,6 +394,9 @@ impl Kmeans {
             let t_end_us = start + self.p.window_us - 1;
             out.emit(0, Message::Propeller(Arc::new(PropellerEvents { propeller: j as u32, disc, sensor, events: members, t_end_us })));
         }
+        // The next window fills the same buffers (growing them afresh cost reallocations).
+        e.clear();
+        self.pending = e;
     }
 }
 
