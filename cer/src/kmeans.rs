@@ -19,13 +19,7 @@ pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &m
         let mut changed = false;
         for (i, p) in points.iter().enumerate() {
             let (x, y) = (p[0] as f64, p[1] as f64);
-            let mut best = (f64::INFINITY, 0u32);
-            for (j, cj) in c.iter().enumerate() {
-                let d = (x - cj[0]).powi(2) + (y - cj[1]).powi(2);
-                if d < best.0 {
-                    best = (d, j as u32);
-                }
-            }
+            let best = nearest(x, y, &c);
             if labels[i] != best.1 {
                 changed = true;
                 labels[i] = best.1;
@@ -113,19 +107,25 @@ pub fn dense_points(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<[f3
     points.iter().zip(dense_mask(points, cell_px, fraction)).filter(|(_, d)| *d).map(|(p, _)| *p).collect()
 }
 
+/// The squared distance to the nearest centre and its index (the first of equals).
+#[inline]
+fn nearest(x: f64, y: f64, centres: &[[f64; 2]]) -> (f64, u32) {
+    let mut best = (f64::INFINITY, 0u32);
+    for (j, c) in centres.iter().enumerate() {
+        let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
+        if d < best.0 {
+            best = (d, j as u32);
+        }
+    }
+    best
+}
+
 /// Index of the nearest centre to each point and the squared distance to it.
 pub fn assign_nearest(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u32>, Vec<f64>) {
     let mut labels = Vec::with_capacity(points.len());
     let mut dist = Vec::with_capacity(points.len());
     for p in points {
-        let (x, y) = (p[0] as f64, p[1] as f64);
-        let mut best = (f64::INFINITY, 0u32);
-        for (j, c) in centres.iter().enumerate() {
-            let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
-            if d < best.0 {
-                best = (d, j as u32);
-            }
-        }
+        let best = nearest(p[0] as f64, p[1] as f64, centres);
         labels.push(best.1);
         dist.push(best.0);
     }

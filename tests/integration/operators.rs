@@ -334,6 +334,11 @@ fn fixed_batches_cut_at_exact_boundaries() {
     let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 100, sample_events: 50 }");
     let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
     assert_eq!((b[0].events.len(), b[0].events_total), (50, 100));
+    // Presampling to 1 x 50: the 100 events are thinned to every second one first.
+    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 100, sample_events: 50, presample_factor: 1 }");
+    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    assert_eq!((b[0].events.len(), b[0].events_total), (50, 100));
+    assert!(b[0].events.t.iter().all(|t| t % 200 == 0), "only the even events: {:?}", b[0].events.t);
 }
 
 #[test]

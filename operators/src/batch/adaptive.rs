@@ -66,6 +66,12 @@ pub struct BatchParams {
     /// Events kept by density importance sampling (0: keep all).
     #[serde(default = "d_sample")]
     pub sample_events: u32,
+    /// Batches holding more than this many times `sample_events` are first thinned evenly to
+    /// that many, and densities counted on those (0: off). Our addition for speed: counting
+    /// every event of a long batch cost a sixth of the pipeline's CPU; a uniform subset
+    /// estimates the same relative densities.
+    #[serde(default = "d_presample")]
+    pub presample_factor: u32,
     #[serde(default = "d_nb_px")]
     pub neighbourhood_px: f64,
     #[serde(default = "d_nb_us")]
@@ -108,6 +114,9 @@ fn d_max_bundles() -> u32 {
 fn d_sample() -> u32 {
     1500
 }
+fn d_presample() -> u32 {
+    8
+}
 fn d_nb_px() -> f64 {
     2.0
 }
@@ -137,6 +146,7 @@ impl Params for BatchParams {
         }
         check_int_range(&mut pr, "batch_events", self.batch_events as i64, 10, 10_000_000);
         check_int_range(&mut pr, "max_bundles", self.max_bundles as i64, 1, 1000);
+        check_int_range(&mut pr, "presample_factor", self.presample_factor as i64, 0, 1000);
         if self.tracking_events != 0 && self.tracking_events < 50 {
             pr.push(ParamProblem::field("tracking_events", format!("{}: expected 0 (all) or at least 50", self.tracking_events)));
         }
@@ -230,19 +240,33 @@ impl AdaptiveBatcher {
         }
         let total = all.len();
         let kept = if self.p.sample_events > 0 {
+            let (sample, factor) = (self.p.sample_events as usize, self.p.presample_factor as usize);
+            let stride = if factor > 0 { total.div_ceil(factor * sample).max(1) } else { 1 };
+            let thinned;
+            let from = if stride > 1 {
+                thinned = EventPacket {
+                    t: all.t.iter().step_by(stride).copied().collect(),
+                    x: all.x.iter().step_by(stride).copied().collect(),
+                    y: all.y.iter().step_by(stride).copied().collect(),
+                    p: all.p.iter().step_by(stride).copied().collect(),
+                };
+                &thinned
+            } else {
+                &all
+            };
             // Densities in sensor pixels, where the events were counted (not the rectified frame).
             let idx = eventpro_cer::sample::density_sample(
-                &all.x,
-                &all.y,
-                &all.t,
+                &from.x,
+                &from.y,
+                &from.t,
                 self.p.neighbourhood_px as f32,
                 self.p.neighbourhood_us,
-                self.p.sample_events as usize,
+                sample,
                 self.seed ^ (start as u64).wrapping_mul(0x9e37_79b9) ^ id as u64,
             );
             let mut k = EventPacket::with_capacity(idx.len());
             for i in idx {
-                k.push(all.t[i], all.x[i], all.y[i], all.p[i]);
+                k.push(from.t[i], from.x[i], from.y[i], from.p[i]);
             }
             k
         } else {
