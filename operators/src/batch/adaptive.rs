@@ -8,9 +8,13 @@
 //! bundles; otherwise the batch closes and the candidate starts the next one. The current
 //! speed is the batcher's own tracked CMax estimate (crate `eventpro-cer`, default
 //! objective) on each closed batch; before the first estimate a batch takes `max_bundles`
-//! bundles. Then density importance sampling (3.3.2) keeps `sample_events` events (0: all),
-//! density counted within `neighbourhood_px` and `neighbourhood_us`. The batch carries the
-//! speed the batcher had before it, as a prior.
+//! bundles, and with `min_rim_travel_px` those only warm the tracked speed up: the first
+//! batch grows on until its rim has travelled that far. Then density importance sampling
+//! (3.3.2) keeps `sample_events` events (0: all), density counted within `neighbourhood_px`
+//! (sensor pixels, not an oblique disc's rectified frame) and `neighbourhood_us`, on an even
+//! subset of `presample_factor` times `sample_events` events of a long batch. The batch
+//! carries the speed the batcher had before it, as a prior (none for the first: a warm-up
+//! speed is too rough to narrow the search).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -5,7 +5,7 @@
 //! (first window: a deterministic farthest-point start; a cluster left nearly empty restarts
 //! the next window). Our addition against noise that the filter leaves (distant drones): Lloyd
 //! runs on the events of dense 8 px grid cells only, and events farther than twice the dense
-//! members' median distance from every centre are dropped.. Each cluster's centroid is its
+//! members' median distance from every centre are dropped. Each cluster's centroid is its
 //! rotation centre (blade patterns are n-fold symmetric about it), smoothed over windows by
 //! `centre_smoothing` (exponential, 0 = none); its radius is the `radius_quantile` of the
 //! members' distances to it; with `centre_refine_iters` the centre is first moved to the
