@@ -550,10 +550,11 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
             for &(bin, time_factor) in variants {
                 // A global coarse scan only nominates peaks for the full-resolution pass, so
                 // it runs on an even subset of at most `GLOBAL_COARSE_EVENTS` events.
-                let keep = half_span / time_factor;
-                let in_span: Vec<usize> = (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep).collect();
-                let stride = if global { in_span.len().div_ceil(GLOBAL_COARSE_EVENTS).max(1) } else { 1 };
-                let s = if stride > 1 || in_span.len() < batch.len() {
+                // Around a prior every event is scanned: no subset to build on this hot path.
+                let s = if global {
+                    let keep = half_span / time_factor;
+                    let in_span: Vec<usize> = (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep).collect();
+                    let stride = in_span.len().div_ceil(GLOBAL_COARSE_EVENTS).max(1);
                     let mut sub = Coords::default();
                     for &k in in_span.iter().step_by(stride) {
                         sub.x.push(batch.x[k]);

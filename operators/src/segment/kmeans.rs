@@ -416,8 +416,7 @@ impl Kmeans {
     fn infer_k(&mut self, out: &mut Outputs) {
         let held = std::mem::take(&mut self.held);
         let points: Vec<[f32; 2]> = held.x.iter().zip(&held.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
-        let mask = eventpro_cer::kmeans::dense_mask(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
-        let dense: Vec<[f32; 2]> = points.iter().zip(&mask).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
+        let dense = eventpro_cer::kmeans::dense_points(&points, INIT_CELL_PX, INIT_DENSE_FRACTION);
         let choice = eventpro_cer::kmeans::infer_k(&dense, self.p.max_propellers as usize, self.p.min_silhouette, self.seed);
         tracing::info!(k = choice.k, silhouettes = ?choice.silhouettes, "segment.kmeans inferred the number of propellers");
         self.k = Some(choice.k);
