@@ -109,6 +109,41 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Simulate a multirotor flight (or read a PX4 log) into rotor_speeds, flight_truth, gps and
+    /// motions tables plus a 3-D Rerun recording.
+    #[command(
+        after_help = "Examples:\n  eventpro flight --out /tmp/flight                      # six labelled motions, delivery hexacopter\n  eventpro flight --mission spiral --wind 2 --gps rtk --out /tmp/spiral\n  eventpro flight --airframe crazyflie2 --mission vertical --out /tmp/cf\n  eventpro flight script.yaml --measured-distance 30 --out /tmp/m   # script: sim.flight params\n  eventpro flight --from-ulog log.ulg --out /tmp/real"
+    )]
+    Flight {
+        /// A YAML file of `sim.flight` params; flags override it.
+        script: Option<PathBuf>,
+        /// delivery_hex (default), quad_10in or crazyflie2.
+        #[arg(long)]
+        airframe: Option<String>,
+        /// motions (default), vertical or spiral.
+        #[arg(long)]
+        mission: Option<String>,
+        /// Seconds of flight (default: the mission's length).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Mean wind speed at 20 ft, m/s (Dryden turbulence on top).
+        #[arg(long)]
+        wind: Option<f64>,
+        /// consumer (default) or rtk.
+        #[arg(long)]
+        gps: Option<String>,
+        /// Also write `measured_speeds`: the rotor speeds as Count Every Rotation measures them at this distance (m).
+        #[arg(long)]
+        measured_distance: Option<f64>,
+        /// Read a PX4 ULog flight log instead of simulating.
+        #[arg(long, conflicts_with_all = ["script", "airframe", "mission", "duration", "wind", "gps"])]
+        from_ulog: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Run directory root (default: runs/flight or runs/flight-<log stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
     #[command(
         after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
@@ -196,6 +231,21 @@ fn main() -> ExitCode {
                 rpm_range: &rpm_range,
                 out: out.as_deref(),
                 seed,
+            })
+        }
+        Command::Flight { script, airframe, mission, duration, wind, gps, measured_distance, from_ulog, seed, out } => {
+            let out = out.unwrap_or_else(|| commands::flight::default_out(from_ulog.as_deref()));
+            commands::flight::flight(&commands::flight::FlightArgs {
+                script: script.as_deref(),
+                airframe: airframe.as_deref(),
+                mission: mission.as_deref(),
+                duration,
+                wind,
+                gps: gps.as_deref(),
+                measured_distance,
+                from_ulog: from_ulog.as_deref(),
+                seed,
+                out: &out,
             })
         }
         Command::Sim { scene_file, scene, rpm, blades, duration, seed, out } => {

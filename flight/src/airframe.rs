@@ -28,6 +28,7 @@ pub enum AirframeKind {
     /// Bitcraze Crazyflie 2.x, quad X, ~29 g.
     Crazyflie2,
     /// Iris-class quad X with 10-inch propellers, ~1.5 kg.
+    #[serde(rename = "quad_10in")]
     Quad10in,
     /// Typhoon-H480-class delivery hexacopter, ~2.7 kg (the paper's outdoor drone is a
     /// delivery hexacopter).
@@ -260,6 +261,8 @@ mod tests {
             assert!((hover_rpm - rpm).abs() / rpm < 0.01, "{}: hover {hover_rpm:.0} RPM", kind.name());
             assert!(a.thrust_to_weight() > 1.5, "{}: T/W {}", kind.name(), a.thrust_to_weight());
             assert_eq!(AirframeKind::parse(kind.name()), Some(kind));
+            let serde_name = serde_json::to_value(kind).expect("serialisable");
+            assert_eq!(serde_name.as_str(), Some(kind.name()), "the YAML name is the preset's name");
         }
     }
 }

@@ -232,11 +232,19 @@ impl OpError {
 pub struct Outputs {
     pub(crate) pending: Vec<(usize, Message)>,
     pub(crate) aborted: Arc<AtomicBool>,
+    /// Problems that do not stop the run; they go into the trial's provenance.
+    pub(crate) warnings: Vec<String>,
 }
 
 impl Outputs {
     pub fn new(aborted: Arc<AtomicBool>) -> Self {
-        Outputs { pending: Vec::new(), aborted }
+        Outputs { pending: Vec::new(), aborted, warnings: Vec::new() }
+    }
+
+    /// Records a problem that does not stop the run (e.g. a simulated drone that cannot
+    /// follow its reference): the runtime writes it into `provenance.json` under `warnings`.
+    pub fn warn(&mut self, message: impl Into<String>) {
+        self.warnings.push(message.into());
     }
 
     /// Sends `msg` on output port `port` (index into the op's `outputs`).

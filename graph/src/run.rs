@@ -134,6 +134,12 @@ pub fn run_trial(
     provenance["finished_at"] = rfc3339(std::time::SystemTime::now()).into();
     provenance["wall_s"] = outcome.wall.as_secs_f64().into();
     provenance["status"] = if outcome.complete() { "complete" } else { "incomplete" }.into();
+    provenance["warnings"] = outcome
+        .metrics
+        .iter()
+        .flat_map(|m| m.warnings.iter().map(|w| serde_json::json!({"node": m.node, "op": m.op, "warning": w})))
+        .collect::<Vec<_>>()
+        .into();
     provenance["failures"] =
         outcome.failures.iter().map(|f| serde_json::json!({"node": f.node, "op": f.op, "error": f.message})).collect::<Vec<_>>().into();
     let pretty = serde_json::to_string_pretty(&provenance).unwrap_or_else(|_| provenance.to_string());

@@ -52,6 +52,8 @@ pub struct NodeMetrics {
     pub latencies_ns: Vec<u64>,
     /// CPU time of each call (empty without a per-thread clock).
     pub cpu_ns: Vec<u64>,
+    /// What the operator warned about ([`crate::Outputs::warn`]).
+    pub warnings: Vec<String>,
 }
 
 impl NodeMetrics {
@@ -333,7 +335,9 @@ fn run_source(
             break;
         }
     }
-    timed(m, || op.finish(&mut out))?;
+    let finished = timed(m, || op.finish(&mut out));
+    m.warnings.append(&mut out.warnings);
+    finished?;
     send_all(&mut io.outputs, out.take(), m);
     Ok(())
 }
@@ -370,7 +374,9 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
         timed(m, || op.process(port, &msg, &mut out))?;
         send_all(&mut io.outputs, out.take(), m);
     }
-    timed(m, || op.finish(&mut out))?;
+    let finished = timed(m, || op.finish(&mut out));
+    m.warnings.append(&mut out.warnings);
+    finished?;
     send_all(&mut io.outputs, out.take(), m);
     Ok(())
 }

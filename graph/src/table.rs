@@ -48,6 +48,20 @@ impl ColumnData {
         }
     }
 
+    /// Values `range` (panics outside the column, like slicing).
+    pub fn slice(&self, r: std::ops::Range<usize>) -> ColumnData {
+        match self {
+            ColumnData::I64(v) => ColumnData::I64(v[r].to_vec()),
+            ColumnData::U64(v) => ColumnData::U64(v[r].to_vec()),
+            ColumnData::U32(v) => ColumnData::U32(v[r].to_vec()),
+            ColumnData::I8(v) => ColumnData::I8(v[r].to_vec()),
+            ColumnData::F64(v) => ColumnData::F64(v[r].to_vec()),
+            ColumnData::OptF64(v) => ColumnData::OptF64(v[r].to_vec()),
+            ColumnData::Str(v) => ColumnData::Str(v[r].to_vec()),
+            ColumnData::Bool(v) => ColumnData::Bool(v[r].to_vec()),
+        }
+    }
+
     /// Appends `other`; `false` when the types differ.
     fn append(&mut self, other: &ColumnData) -> bool {
         match (self, other) {
@@ -118,6 +132,13 @@ impl Table {
 
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |c| c.data.len())
+    }
+
+    /// Rows `range` of every column.
+    pub fn slice(&self, range: std::ops::Range<usize>) -> Table {
+        let columns =
+            self.columns.iter().map(|c| TableColumn { name: c.name.clone(), unit: c.unit, data: c.data.slice(range.clone()) }).collect();
+        Table { columns }
     }
 
     pub fn column(&self, name: &str) -> Option<&ColumnData> {

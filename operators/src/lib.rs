@@ -24,6 +24,8 @@ pub fn registry() -> &'static Registry {
         ops: vec![
             sources::file::SPEC,
             sources::sim::SPEC,
+            sources::flight::SPEC,
+            sources::ulog::SPEC,
             transforms::roi::SPEC,
             transforms::merge::SPEC,
             filter::heatmap::SPEC,
@@ -33,10 +35,12 @@ pub fn registry() -> &'static Registry {
             speed::eeppr::SPEC,
             speed::evtach::SPEC,
             speed::merge::SPEC,
+            speed::measured::SPEC,
             metrics::speed_error::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
             sinks::rerun::SPEC,
+            sinks::rerun_flight::SPEC,
         ],
     })
 }

@@ -1,5 +1,6 @@
 pub mod estimate;
 pub mod files;
+pub mod flight;
 pub mod graph;
 pub mod ops;
 pub mod paper;

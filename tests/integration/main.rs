@@ -3,6 +3,7 @@
 
 mod cli;
 mod fixtures;
+mod flight;
 mod operators;
 mod runs;
 mod support;

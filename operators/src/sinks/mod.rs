@@ -1,3 +1,4 @@
 //! Sinks: the only operators that write files.
 pub mod rerun;
+pub mod rerun_flight;
 pub mod table;

@@ -1,3 +1,5 @@
 //! Sources: where events enter a graph.
 pub mod file;
+pub mod flight;
 pub mod sim;
+pub mod ulog;

@@ -2,4 +2,5 @@
 pub mod cmax;
 pub mod eeppr;
 pub mod evtach;
+pub mod measured;
 pub mod merge;

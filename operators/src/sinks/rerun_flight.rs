@@ -1,0 +1,204 @@
+//! `sink.rerun_flight`: a flight in 3-D, saved as `logs/<name>.rrd` on the `sensor_time`
+//! timeline (seconds). `world/drone` carries the pose (translation + attitude, with body axes
+//! and a box the size of the airframe), `world/gps` each delivered fix; at the end the whole
+//! true path (`world/trajectory`, green), the reference (`world/reference`, grey) and every
+//! fix (`world/gps_all`) are logged once. Rotor speeds go to `rotors/propeller_<k>/rpm`,
+//! estimates (e.g. `speed.measured` or Count Every Rotation) to `speed/propeller_<k>/rpm`,
+//! altitude to `flight/altitude_m`. Works for simulated flights and PX4 logs (`source.ulog`:
+//! the reference track is then PX4's own estimate).
+
+use eventpro_graph::{
+    BuildContext, ColumnData, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, Table, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "sink.rerun_flight",
+    role: Role::Sink,
+    doc: "Logs a flight in 3-D to logs/<name>.rrd: the drone's pose, its path and reference, GPS fixes, rotor speed series.",
+    inputs: &[
+        PortSpec::new("truth", PortType::Rows, "flight_truth rows (t_us, x, y, z, qw, qx, qy, qz; x_ref.. optional)"),
+        PortSpec::optional("gps", PortType::Rows, "gps rows (t_us, x, y, z)"),
+        PortSpec::optional("rotor_speeds", PortType::SpeedEstimate, "true or logged rotor speeds"),
+        PortSpec::optional("estimates", PortType::SpeedEstimate, "estimated rotor speeds"),
+    ],
+    outputs: &[],
+    params_schema: params_schema::<RerunFlightParams>,
+    prepare: prepare::<RerunFlight>,
+};
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RerunFlightParams {
+    /// File stem of the recording under logs/ (default: `flight`).
+    #[serde(default = "d_name")]
+    pub name: String,
+    /// Sensor time between logged poses, µs (1000 to 10,000,000).
+    #[serde(default = "d_every")]
+    pub every_us: f64,
+    /// Half size of the drone's box, m (0.01-5).
+    #[serde(default = "d_half")]
+    pub half_size_m: f64,
+}
+
+fn d_name() -> String {
+    "flight".into()
+}
+fn d_every() -> f64 {
+    50_000.0
+}
+fn d_half() -> f64 {
+    0.3
+}
+
+impl Params for RerunFlightParams {
+    type Checked = RerunFlightParams;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
+        let mut problems = Vec::new();
+        check_range(&mut problems, "every_us", self.every_us, 1000.0, 1e7);
+        check_range(&mut problems, "half_size_m", self.half_size_m, 0.01, 5.0);
+        if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            problems.push(ParamProblem::field("name", format!("`{}`: expected letters, digits, `_` or `-`", self.name)));
+        }
+        checked(problems, self)
+    }
+}
+
+pub struct RerunFlight {
+    rec: rerun::RecordingStream,
+    every_us: i64,
+    half: f32,
+    next_pose_us: i64,
+    path: Vec<[f32; 3]>,
+    reference: Vec<[f32; 3]>,
+    fixes: Vec<[f32; 3]>,
+}
+
+fn rerun_err(e: impl std::fmt::Display) -> OpError {
+    OpError::msg(format!("rerun: {e}"))
+}
+
+/// A required f64 column of a rows message.
+fn f64_column<'a>(t: &'a Table, name: &str) -> Result<&'a [f64], OpError> {
+    match t.column(name) {
+        Some(ColumnData::F64(v)) => Ok(v),
+        Some(other) => Err(OpError::msg(format!("column `{name}` is {}: expected f64", other.type_name()))),
+        None => Err(OpError::msg(format!("rows have no column `{name}`"))),
+    }
+}
+
+fn i64_column<'a>(t: &'a Table, name: &str) -> Result<&'a [i64], OpError> {
+    match t.column(name) {
+        Some(ColumnData::I64(v)) => Ok(v),
+        Some(other) => Err(OpError::msg(format!("column `{name}` is {}: expected i64", other.type_name()))),
+        None => Err(OpError::msg(format!("rows have no column `{name}`"))),
+    }
+}
+
+impl OperatorFactory for RerunFlight {
+    type Params = RerunFlightParams;
+
+    fn build(p: RerunFlightParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let dir = ctx.run_dir.join("logs");
+        std::fs::create_dir_all(&dir)?;
+        let rec = rerun::RecordingStreamBuilder::new("eventpro")
+            .recording_id(format!("{}-{}-flight", ctx.graph_name, ctx.trial))
+            .save(dir.join(format!("{}.rrd", p.name)))
+            .map_err(rerun_err)?;
+        let half = p.half_size_m as f32;
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(rerun_err)?;
+        rec.log_static("world/drone/body", &rerun::Boxes3D::from_half_sizes([[half, half, half * 0.2]])).map_err(rerun_err)?;
+        rec.log_static("world/drone/axes", &rerun::TransformAxes3D::new(half * 1.5)).map_err(rerun_err)?;
+        Ok(Box::new(RerunFlight {
+            rec,
+            every_us: p.every_us.round() as i64,
+            half,
+            next_pose_us: i64::MIN,
+            path: Vec::new(),
+            reference: Vec::new(),
+            fixes: Vec::new(),
+        }))
+    }
+}
+
+impl RerunFlight {
+    fn truth(&mut self, t: &Table) -> Result<(), OpError> {
+        let ts = i64_column(t, "t_us")?;
+        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
+        let q = [f64_column(t, "qw")?, f64_column(t, "qx")?, f64_column(t, "qy")?, f64_column(t, "qz")?];
+        let reference = match (f64_column(t, "x_ref"), f64_column(t, "y_ref"), f64_column(t, "z_ref")) {
+            (Ok(a), Ok(b), Ok(c)) => Some((a, b, c)),
+            _ => None,
+        };
+        for i in 0..ts.len() {
+            let p = [x[i] as f32, y[i] as f32, z[i] as f32];
+            if !p.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            self.path.push(p);
+            if let Some((a, b, c)) = reference {
+                self.reference.push([a[i] as f32, b[i] as f32, c[i] as f32]);
+            }
+            if ts[i] < self.next_pose_us {
+                continue;
+            }
+            self.next_pose_us = ts[i] + self.every_us;
+            self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+            let rotation = rerun::Quaternion::from_xyzw([q[1][i] as f32, q[2][i] as f32, q[3][i] as f32, q[0][i] as f32]);
+            self.rec.log("world/drone", &rerun::Transform3D::from_translation_rotation(p, rotation)).map_err(rerun_err)?;
+            self.rec.log("flight/altitude_m", &rerun::Scalars::single(z[i])).map_err(rerun_err)?;
+        }
+        Ok(())
+    }
+
+    fn gps(&mut self, t: &Table) -> Result<(), OpError> {
+        let ts = i64_column(t, "t_us")?;
+        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
+        for i in 0..ts.len() {
+            let p = [x[i] as f32, y[i] as f32, z[i] as f32];
+            self.fixes.push(p);
+            self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+            let point = rerun::Points3D::new([p]).with_radii([self.half * 0.5]).with_colors([rerun::Color::from_rgb(255, 160, 40)]);
+            self.rec.log("world/gps", &point).map_err(rerun_err)?;
+        }
+        Ok(())
+    }
+}
+
+impl Operator for RerunFlight {
+    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        match (port, msg) {
+            (0, Message::Rows(r)) => self.truth(&r.table),
+            (1, Message::Rows(r)) => self.gps(&r.table),
+            (2 | 3, Message::Speed(m)) => {
+                let base = if port == 2 { "rotors" } else { "speed" };
+                for e in &m.estimates {
+                    self.rec.set_duration_secs("sensor_time", e.t_us as f64 * 1e-6);
+                    self.rec.log(format!("{base}/propeller_{}/rpm", e.propeller), &rerun::Scalars::single(e.rpm)).map_err(rerun_err)?;
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
+        let green = rerun::Color::from_rgb(80, 255, 120);
+        self.rec.log_static("world/trajectory", &rerun::LineStrips3D::new([self.path.clone()]).with_colors([green])).map_err(rerun_err)?;
+        if !self.reference.is_empty() {
+            let grey = rerun::Color::from_rgb(160, 160, 160);
+            self.rec
+                .log_static("world/reference", &rerun::LineStrips3D::new([self.reference.clone()]).with_colors([grey]))
+                .map_err(rerun_err)?;
+        }
+        if !self.fixes.is_empty() {
+            let pts =
+                rerun::Points3D::new(self.fixes.clone()).with_radii([self.half * 0.3]).with_colors([rerun::Color::from_rgb(255, 160, 40)]);
+            self.rec.log_static("world/gps_all", &pts).map_err(rerun_err)?;
+        }
+        self.rec.flush_blocking().map_err(rerun_err)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,221 @@
+//! The flight simulator in the product: `eventpro flight`, `sim.flight`, `speed.measured`,
+//! `source.ulog` on real PX4 logs, `sink.rerun_flight`.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use eventpro_graph::yaml::Yaml;
+use eventpro_graph::{BuildContext, Message, Operator, Outputs, PrepareContext, SpeedEstimate, SpeedMsg};
+
+use crate::support::{eventpro, read_lines, shared_data, temp_dir, text, verify_rrd};
+
+fn header(path: &std::path::Path) -> String {
+    read_lines(path).into_iter().next().unwrap_or_default()
+}
+
+#[test]
+fn flight_writes_its_tables_and_a_3d_recording() {
+    let out = temp_dir("flight");
+    let o = eventpro(&[
+        "flight",
+        "--duration",
+        "12",
+        "--wind",
+        "2",
+        "--measured-distance",
+        "30",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let run = out.join("flight/default");
+    let tables = run.join("tables");
+    assert_eq!(
+        header(&tables.join("rotor_speeds.csv")).split(',').take(6).collect::<Vec<_>>(),
+        ["trial", "propeller", "cx", "cy", "t_us", "rpm"]
+    );
+    let truth = header(&tables.join("flight_truth.csv"));
+    for c in ["t_us", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "motion", "segment"] {
+        assert!(truth.split(',').any(|h| h == c), "flight_truth lacks {c}: {truth}");
+    }
+    assert_eq!(header(&tables.join("gps.csv")), "trial,t_us,t_measured_us,x,y,z");
+    assert_eq!(header(&tables.join("motions.csv")), "trial,segment,t_start_us,t_end_us,motion,speed_class,speed,unit");
+    // 12 s at 200 Hz, six rotors; GPS at 5 Hz delivered 120 ms late.
+    assert_eq!(read_lines(&tables.join("rotor_speeds.csv")).len() - 1, 2401 * 6);
+    let gps = read_lines(&tables.join("gps.csv")).len() - 1;
+    assert!((59..=61).contains(&gps), "{gps} fixes");
+    let measured = read_lines(&tables.join("measured_speeds.csv"));
+    assert!(measured.len() > 6 * 12 * 5, "measured speeds at the 30 m update rate: {}", measured.len());
+    assert!(measured[1].contains(",measured,"), "{}", measured[1]);
+    let provenance = std::fs::read_to_string(run.join("provenance.json")).expect("provenance");
+    for key in ["\"git_revision\"", "\"sim.flight\"", "\"delivery_hex\"", "\"warnings\""] {
+        assert!(provenance.contains(key), "provenance lacks {key}");
+    }
+    assert!(text(&o).contains("nominal hover 6816 RPM"), "{}", text(&o));
+    verify_rrd(&run.join("logs/flight.rrd"));
+}
+
+#[test]
+fn flight_same_seed_same_tables() {
+    let run = |seed: &str, name: &str| {
+        let out = temp_dir(name);
+        let o = eventpro(&[
+            "flight",
+            "--mission",
+            "vertical",
+            "--duration",
+            "8",
+            "--wind",
+            "3",
+            "--seed",
+            seed,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        ["rotor_speeds", "flight_truth", "gps"].map(|t| std::fs::read(out.join(format!("flight/default/tables/{t}.csv"))).expect("table"))
+    };
+    let (a, b, c) = (run("5", "det-a"), run("5", "det-b"), run("6", "det-c"));
+    assert!(a == b, "same seed, same tables");
+    assert!(a[1] != c[1] && a[2] != c[2], "another seed, another flight");
+}
+
+#[test]
+fn flight_rejects_bad_flags_and_unflyable_winds_warn() {
+    let out = temp_dir("flight-bad");
+    let o = eventpro(&["flight", "--mission", "loop", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o).contains("--mission `loop`: expected motions, vertical or spiral"), "{}", text(&o));
+    let o = eventpro(&["flight", "--wind=-1", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o).contains("`wind.speed_mps`: -1 is out of range"), "{}", text(&o));
+    let o = eventpro(&[
+        "flight",
+        "--airframe",
+        "crazyflie2",
+        "--mission",
+        "vertical",
+        "--wind",
+        "12",
+        "--duration",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let provenance = std::fs::read_to_string(out.join("flight/default/provenance.json")).expect("provenance");
+    assert!(provenance.contains("exceeds what crazyflie2 can hold"), "{provenance}");
+}
+
+fn measured(params: &str) -> Box<dyn Operator> {
+    let spec = eventpro_operators::registry().get("speed.measured").expect("op");
+    let yaml = Yaml::parse(params, "test").expect("yaml");
+    let ctx = PrepareContext { base_dir: ".".into(), params: yaml.clone() };
+    let prepared = (spec.prepare)(&yaml, &ctx).unwrap_or_else(|p| panic!("{p:?}"));
+    let bctx = BuildContext {
+        node: "m".into(),
+        graph_name: "g".into(),
+        trial: "t".into(),
+        seed: 4,
+        run_dir: std::env::temp_dir(),
+        duration_limit_us: None,
+    };
+    (prepared.build)(&bctx).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Truth of one propeller ramping 6000 -> 8000 RPM over 20 s, at 200 Hz, in 0.1 s messages.
+fn ramp() -> Vec<Message> {
+    (0..200)
+        .map(|m| {
+            let estimates: Vec<SpeedEstimate> = (0..20)
+                .map(|k| {
+                    let t_us = (m * 20 + k) * 5000;
+                    SpeedEstimate {
+                        propeller: 0,
+                        t_us,
+                        rpm: 6000.0 + 2000.0 * t_us as f64 / 20e6,
+                        direction: 0,
+                        cx: f64::NAN,
+                        cy: f64::NAN,
+                        method: "flight_truth".into(),
+                        batch_events: 0,
+                        objective: f64::NAN,
+                        latency_us: 0.0,
+                        compute_us: 0.0,
+                    }
+                })
+                .collect();
+            let t_us = estimates.last().map_or(0, |e| e.t_us);
+            Message::Speed(Arc::new(SpeedMsg { estimates, t_us }))
+        })
+        .collect()
+}
+
+fn drive(op: &mut dyn Operator, input: Vec<Message>) -> Vec<SpeedEstimate> {
+    let mut out = Outputs::new(Arc::new(AtomicBool::new(false)));
+    for m in input {
+        op.process(0, &m, &mut out).expect("process");
+    }
+    op.finish(&mut out).expect("finish");
+    out.take()
+        .into_iter()
+        .flat_map(|(_, m)| match m {
+            Message::Speed(s) => s.estimates.clone(),
+            _ => Vec::new(),
+        })
+        .collect()
+}
+
+#[test]
+fn measured_speeds_resample_exactly_without_error() {
+    let est = drive(measured("{ rel_error: 0, update_rate_hz: 40 }").as_mut(), ramp());
+    // 40 Hz from the first truth sample: one every 25 ms after t = 0 up to 19.995 s.
+    assert_eq!(est.len(), 799);
+    for e in &est {
+        assert_eq!(e.t_us % 25_000, 0);
+        let truth = 6000.0 + 2000.0 * e.t_us as f64 / 20e6;
+        assert!((e.rpm - truth).abs() < 1e-9, "{} vs {truth}", e.rpm);
+        assert_eq!(e.method, "measured");
+    }
+}
+
+#[test]
+fn measured_speeds_carry_the_configured_mean_relative_error() {
+    for (params, want) in [("{ rel_error: 0.01, update_rate_hz: 200 }", 0.01), ("{ distance_m: 10, update_rate_hz: 200 }", 0.00236)] {
+        let est = drive(measured(params).as_mut(), ramp());
+        let rmae = est.iter().map(|e| (e.rpm / (6000.0 + 2000.0 * e.t_us as f64 / 20e6) - 1.0).abs()).sum::<f64>() / est.len() as f64;
+        assert!((rmae / want - 1.0).abs() < 0.06, "{params}: RMAE {rmae} vs {want} over {}", est.len());
+    }
+    // Our measured update rate at 60 m (4 Hz).
+    let est = drive(measured("{ distance_m: 60 }").as_mut(), ramp());
+    assert_eq!(est.len(), 79);
+}
+
+#[test]
+fn real_px4_logs_become_flight_tables() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: no ../shared/data (set EVENTPRO_DATA): real PX4 logs not read");
+        return;
+    };
+    let quad = data.join("flightlogs/px4_fmuv3_quad_escrpm_gps_mission.ulg");
+    let out = temp_dir("ulog-quad");
+    let o = eventpro(&["flight", "--from-ulog", quad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tables = out.join("flight/default/tables");
+    let rotors = read_lines(&tables.join("rotor_speeds.csv"));
+    assert_eq!(rotors.len() - 1, 127 * 4, "4 ESCs at ~3 Hz");
+    assert!(rotors[1].contains(",esc_rpm,"), "{}", rotors[1]);
+    assert_eq!(read_lines(&tables.join("gps.csv")).len() - 1, 179);
+    assert_eq!(read_lines(&tables.join("flight_truth.csv")).len() - 1, 315);
+    verify_rrd(&out.join("flight/default/logs/flight.rrd"));
+
+    let x500 = data.join("flightlogs/px4_fmuv6xrt_x500_gps_motors.ulg");
+    let out = temp_dir("ulog-x500");
+    let o = eventpro(&["flight", "--from-ulog", x500.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let provenance = std::fs::read_to_string(out.join("flight/default/provenance.json")).expect("provenance");
+    assert!(provenance.contains("corrupt record skipped at byte 942588"), "{provenance}");
+    assert!(provenance.contains("motor_command"), "commands are flagged: {provenance}");
+    let rotors = read_lines(&out.join("flight/default/tables/rotor_speeds.csv"));
+    assert_eq!(rotors.len() - 1, 953 * 4);
+}
