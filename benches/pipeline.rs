@@ -99,7 +99,7 @@ fn recorded_variant(graph: &std::path::Path, seconds: Option<f64>, dir: &std::pa
     assert!(params.rpm_per_propeller.is_none() && params.rpm == 3000.0, "the replay row scores against 3000 RPM");
     let stem = graph.file_stem().and_then(|s| s.to_str()).unwrap_or("graph");
     let raw = dir.join(format!("{stem}_{}s.raw", params.duration_s));
-    let mut sim = eventpro_sim::Simulator::new(params.resolved(|p| p.to_path_buf()).expect("valid"), 7);
+    let mut sim = eventpro_sim::Simulator::new(params.resolved(|p| p.to_path_buf()).expect("valid"), 7).expect("simulator");
     let mut writer = eventpro_events::Evt3Writer::create(&raw, sim.sensor()).expect("create");
     let (mut ev, mut truth) = (eventpro_events::EventPacket::default(), Vec::new());
     while sim.step(&mut ev, &mut truth) {

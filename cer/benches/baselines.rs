@@ -18,7 +18,7 @@ fn simulate(rpm: f64, seconds: f64) -> (EventPacket, f64, f64, f64) {
     p.scene = SceneKind::IndoorTestbed;
     p.rpm = rpm;
     p.duration_s = seconds;
-    let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1);
+    let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1).expect("simulator");
     let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
     while sim.step(&mut ev, &mut truth) {}
     let t = truth.first().cloned().expect("truth");

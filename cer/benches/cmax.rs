@@ -23,7 +23,7 @@ fn main() {
         let mut p = SimParams::defaults().expect("defaults");
         p.scene = scene;
         p.duration_s = 0.45;
-        let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1);
+        let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), 1).expect("simulator");
         let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
         while sim.step(&mut ev, &mut truth) {}
         let t = truth.iter().find(|t| t.propeller == 0).cloned().expect("truth");

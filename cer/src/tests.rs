@@ -9,7 +9,7 @@ fn simulate(f: impl FnOnce(&mut SimParams), seed: u64) -> (EventPacket, Vec<Prop
     let mut p = SimParams::defaults().expect("defaults");
     p.duration_s = 0.05;
     f(&mut p);
-    let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), seed);
+    let mut sim = Simulator::new(p.resolved(|x| x.to_path_buf()).expect("valid"), seed).expect("simulator");
     let (mut ev, mut truth) = (EventPacket::default(), Vec::new());
     while sim.step(&mut ev, &mut truth) {}
     (ev, truth)

@@ -96,6 +96,8 @@ pub struct Airframe {
     /// Rotor order is fixed per airframe: it is the order of `propeller` ids in every table
     /// and of the classifier's features.
     pub rotors: Vec<Rotor>,
+    /// Propeller radius, m (what the event camera sees).
+    pub prop_radius_m: f64,
     /// Thrust per rotor `k_f ω²`, N/(rad/s)².
     pub k_f: f64,
     /// Yaw torque per unit thrust `κ` (k_m / k_f), m.
@@ -145,7 +147,7 @@ fn rotor_at(arm: f64, bearing_deg: f64, yaw_sign: f64, label: &'static str) -> R
 }
 
 /// Crazyflie 2.x. Mass 0.029 kg (`_cf2.h` L54), inertia from the firmware's
-/// `platform_defaults.h` (Förster's identification), arm 0.046 m, κ = THRUST2TORQUE
+/// `platform_defaults.h` (Förster's identification), arm 0.046 m, 47 mm propellers, κ = THRUST2TORQUE
 /// 0.005964552 m; k_f 2.3e-8, ω_max 2500 rad/s, rotor drag 1.025e-6 and body drag from RotorPy
 /// `crazyflie_params.py`. Motor time constant: RotorPy's 0.072 s is slower than the brushed
 /// motors' measured response; we take 0.025 s up and 0.035 s down (our choice).
@@ -164,6 +166,7 @@ fn crazyflie2() -> Airframe {
             rotor(-a, a, -1.0, "M3 back-left"),
             rotor(a, a, 1.0, "M4 front-left"),
         ],
+        prop_radius_m: 0.0235,
         k_f: 2.3e-8,
         kappa: 0.005964552,
         tau_up_s: 0.025,
@@ -180,7 +183,7 @@ fn crazyflie2() -> Airframe {
 
 /// Iris-class quad with 10-inch propellers, from PX4 SITL `models/iris/iris.sdf.jinja`:
 /// links summing to 1.535 kg, inertia (0.029125, 0.029125, 0.055225), rotors at (±0.13,
-/// ±0.22) m, k_f 5.84e-6, moment constant 0.06 m, time constants 0.0125 s up / 0.025 s down,
+/// ±0.22) m, 10-inch propellers, k_f 5.84e-6, moment constant 0.06 m, time constants 0.0125 s up / 0.025 s down,
 /// ω_max 1100 rad/s, rotor drag 8.06428e-5. Idle speed 15 % of ω_max and body drag
 /// (C_d·A ≈ 0.05 m² sideways, 0.08 m² vertically, ρ 1.225) are our estimates.
 /// Rotor order is PX4's quad X: 1 front-right CCW, 2 back-left CCW, 3 front-left CW,
@@ -196,6 +199,7 @@ fn quad_10in() -> Airframe {
             rotor(0.13, 0.22, 1.0, "3 front-left"),
             rotor(-0.13, -0.22, 1.0, "4 back-right"),
         ],
+        prop_radius_m: 0.127,
         k_f: 5.84e-6,
         kappa: 0.06,
         tau_up_s: 0.0125,
@@ -212,7 +216,8 @@ fn quad_10in() -> Airframe {
 
 /// Delivery hexacopter, Typhoon-H480-class, from PX4 SITL
 /// `models/typhoon_h480/typhoon_h480.sdf.jinja`: links summing to 2.665 kg, base inertia
-/// (0.011, 0.015, 0.021), rotors on a 0.243 m hex X, k_f 8.54858e-6, moment constant 0.06 m,
+/// (0.011, 0.015, 0.021), rotors on a 0.243 m hex X, 9-inch propellers (adjacent rotors are
+/// 0.243 m apart, so larger ones would overlap), k_f 8.54858e-6, moment constant 0.06 m,
 /// 0.0125 s up / 0.025 s down, ω_max 1500 rad/s, rotor drag 8.06428e-5. Idle speed 15 % of
 /// ω_max and body drag (C_d·A ≈ 0.08 m² sideways, 0.13 m² vertically) are our estimates.
 /// Rotor order is PX4's hexa X (bearings from forward, clockwise): 1 right (90°) CW, 2 left
@@ -232,6 +237,7 @@ fn delivery_hex() -> Airframe {
             rotor_at(arm, 30.0, -1.0, "5 front-right"),
             rotor_at(arm, 210.0, 1.0, "6 back-left"),
         ],
+        prop_radius_m: 0.115,
         k_f: 8.54858e-6,
         kappa: 0.06,
         tau_up_s: 0.0125,

@@ -113,6 +113,9 @@ pub struct FlightParams {
     /// Motions: the lowest altitude of any descent, m.
     #[serde(default = "d_min_altitude")]
     pub min_altitude_m: f64,
+    /// Motions: fly the episodes in random order (default) or as listed.
+    #[serde(default = "d_true")]
+    pub shuffle: bool,
     #[serde(default)]
     pub wind: WindParams,
     /// `consumer` (default) or `rtk`.
@@ -126,6 +129,10 @@ pub struct FlightParams {
     pub mass_variation: f64,
     #[serde(default = "d_thrust_var")]
     pub thrust_variation: f64,
+    /// A fixed seed for this flight (default: the node's), so that a `sim.flight` node and a
+    /// `sim.propeller` watching a flight can fly the same one.
+    #[serde(default)]
+    pub seed: Option<u64>,
 }
 
 fn d_true() -> bool {
@@ -351,6 +358,7 @@ impl FlightConfig {
             accel_mps2: p.accel_mps2,
             yaw_accel_dps2: p.yaw_accel_dps2,
             min_altitude_m: p.min_altitude_m,
+            shuffle: p.shuffle,
         }
     }
 

@@ -301,10 +301,12 @@ pub struct MotionScript {
     pub yaw_accel_dps2: f64,
     /// Lowest altitude any descent reaches, m.
     pub min_altitude_m: f64,
+    /// Random episode order; `false` flies them as listed (all of `motions[0]` first).
+    pub shuffle: bool,
 }
 
 impl MotionScript {
-    /// Episodes in random order, each with a speed drawn from its class bin, a random sign
+    /// Episodes in random order (or as listed), each with a speed drawn from its class bin, a random sign
     /// (yaw, roll, pitch) and, for the flight, a random initial heading. Hover episodes get a
     /// class too (drawn like the others) so per-class scores include hover windows.
     pub fn plan(&self, rng: &mut impl Rng) -> Plan {
@@ -315,7 +317,9 @@ impl MotionScript {
                 episodes.push((m, class));
             }
         }
-        episodes.shuffle(rng);
+        if self.shuffle {
+            episodes.shuffle(rng);
+        }
         let draws: Vec<(f64, f64)> = episodes
             .iter()
             .map(|(m, c)| {
@@ -472,6 +476,7 @@ mod tests {
             accel_mps2: 2.0,
             yaw_accel_dps2: 100.0,
             min_altitude_m: 20.0,
+            shuffle: true,
         };
         let plan = script.plan(&mut rand_pcg::Pcg64Mcg::seed_from_u64(5));
         assert_eq!(plan.segments.len(), 18);

@@ -38,7 +38,7 @@ fn main() {
         for _ in 0..3 {
             let r = p.resolved(|x| x.to_path_buf()).expect("valid");
             let start = Instant::now();
-            let mut sim = Simulator::new(r, 1);
+            let mut sim = Simulator::new(r, 1).expect("simulator");
             let mut ev = EventPacket::default();
             let mut truth = Vec::new();
             n = 0;

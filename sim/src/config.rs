@@ -203,6 +203,18 @@ pub struct SimParams {
     /// Ground-truth sample interval, us.
     #[serde(default = "d_truth_interval")]
     pub truth_interval_us: i64,
+    /// A simulated flight to watch (`sim.flight` params; `scene: drone` only): its rotors,
+    /// their speeds and the drone's pose replace `propellers`, `rpm`, `profile`, `direction`,
+    /// `arm_m`, `distance_m`, `view_angle_deg` and `drift_px_s`; `radius_m` defaults to the
+    /// airframe's propellers. The flight lasts `duration_s` (hovering at its plan's end).
+    #[serde(default)]
+    pub flight: Option<eventpro_flight::FlightParams>,
+    /// Flights: where the camera is (world ENU, m). It looks straight up; image x is east and
+    /// rows north, turned by `camera_yaw_deg`.
+    #[serde(default)]
+    pub camera_position_m: [f64; 3],
+    #[serde(default)]
+    pub camera_yaw_deg: f64,
 }
 
 fn d_scene() -> SceneKind {
@@ -310,6 +322,8 @@ pub struct Resolved {
     pub vibration_px: f64,
     /// Per propeller `(t_us, rpm)` samples when the profile is a file.
     pub series: Option<Vec<Vec<(i64, f64)>>>,
+    /// The checked flight, when the camera watches one.
+    pub flight: Option<eventpro_flight::FlightConfig>,
 }
 
 fn range(problems: &mut Vec<Problem>, field: &str, v: f64, lo: f64, hi: f64) {
@@ -325,14 +339,37 @@ impl SimParams {
         let p = self.clone();
         let indoor = p.scene == SceneKind::IndoorTestbed;
         let mut pr = Vec::new();
-        let propellers = p.propellers.unwrap_or(if indoor { 1 } else { 6 });
+        let mut flight = None;
+        if let Some(f) = &p.flight {
+            if indoor {
+                pr.push(Problem { field: "flight".into(), message: "a flight needs `scene: drone`".into() });
+            }
+            match f.clone().check() {
+                Ok(c) => flight = Some(c),
+                Err(problems) => {
+                    pr.extend(problems.into_iter().map(|x| Problem { field: format!("flight.{}", x.field), message: x.message }))
+                }
+            }
+        }
+        let flight_rotors = flight.as_ref().map(|f| f.airframe.rotor_count() as u32);
+        if let (Some(n), Some(given)) = (flight_rotors, p.propellers)
+            && n != given
+        {
+            pr.push(Problem { field: "propellers".into(), message: format!("{given}: the flight's airframe has {n} rotors") });
+        }
+        for (i, v) in p.camera_position_m.iter().enumerate() {
+            range(&mut pr, &format!("camera_position_m.{i}"), *v, -1e4, 1e4);
+        }
+        range(&mut pr, "camera_yaw_deg", p.camera_yaw_deg, -360.0, 360.0);
+        let propellers = flight_rotors.or(p.propellers).unwrap_or(if indoor { 1 } else { 6 });
         if indoor && propellers != 1 {
             pr.push(Problem { field: "propellers".into(), message: format!("{propellers}: the indoor testbed has exactly 1 propeller") });
         }
-        if !indoor && !matches!(propellers, 4 | 6) {
+        if !indoor && flight.is_none() && !matches!(propellers, 4 | 6) {
             pr.push(Problem { field: "propellers".into(), message: format!("{propellers}: a drone has 4 or 6 propellers") });
         }
-        let radius_m = p.radius_m.unwrap_or(if indoor { 0.0635 } else { 0.19 });
+        let airframe_radius = flight.as_ref().map(|f| f.airframe.prop_radius_m);
+        let radius_m = p.radius_m.or(airframe_radius).unwrap_or(if indoor { 0.0635 } else { 0.19 });
         let hub_radius_m = p.hub_radius_m.unwrap_or(radius_m * 0.12);
         let chord_m = p.chord_m.unwrap_or(radius_m * 0.3);
         let distance_m = p.distance_m.unwrap_or(if indoor { 1.0 } else { 20.0 });
@@ -373,7 +410,9 @@ impl SimParams {
         }
         range(&mut pr, "distance_m", distance_m, 0.05, 500.0);
         range(&mut pr, "view_angle_deg", p.view_angle_deg, 0.0, 80.0);
-        range(&mut pr, "arm_m", p.arm_m, radius_m, 10.0);
+        if flight.is_none() {
+            range(&mut pr, "arm_m", p.arm_m, radius_m, 10.0);
+        }
         range(&mut pr, "body_radius_m", p.body_radius_m, 0.0, 5.0);
         range(&mut pr, "body_contrast", p.body_contrast, -5.0, 5.0);
         range(&mut pr, "vibration_px", vibration_px, 0.0, 5.0);
@@ -435,7 +474,7 @@ impl SimParams {
             },
         }
         if pr.is_empty() {
-            Ok(Resolved { p, propellers, radius_m, hub_radius_m, chord_m, distance_m, vibration_px, series })
+            Ok(Resolved { p, propellers, radius_m, hub_radius_m, chord_m, distance_m, vibration_px, series, flight })
         } else {
             Err(pr)
         }

@@ -6,6 +6,7 @@
 //! [`simulator`]. Same seed and parameters give the same events, whatever the packet size.
 
 pub mod config;
+pub mod flight_view;
 pub mod noise;
 pub mod profile;
 pub mod render;

@@ -12,6 +12,7 @@
 //! Body: a pixel fires when the moving body ellipse's boundary crosses its centre (linear
 //! motion within a chunk).
 
+use crate::flight_view::RotorGeometry;
 use crate::profile::{ChunkMotion, ChunkPhase, ceil, floor};
 use crate::scene::Scene;
 
@@ -44,8 +45,9 @@ pub struct RotorRender {
     /// Pixel edges sorted by `base_mod`.
     edges: Vec<Edge>,
     max_dphi: f64,
-    /// Displacement the geometry was built for.
+    /// Motion reference the geometry was built for.
     built_at: [f64; 2],
+    geometry: Option<RotorGeometry>,
 }
 
 /// Sweep fractions of the events of one edge crossing for blade/background ratio `c`.
@@ -58,27 +60,36 @@ fn push_fractions(n: u8, c: f64, threshold: f64, entering: bool, out: &mut Vec<f
 }
 
 impl RotorRender {
-    pub fn new(scene: &Scene, rotor: usize, displacement: [f64; 2], thresholds: &[f32]) -> RotorRender {
+    /// The rotor's pixels for the disc `geometry` (`None`: out of view, no events);
+    /// `built_at` is the motion reference that [`RotorRender::events`] corrects against.
+    pub fn new(scene: &Scene, rotor: usize, geometry: Option<RotorGeometry>, built_at: [f64; 2], thresholds: &[f32]) -> RotorRender {
+        let empty = |geometry| RotorRender { fractions: Vec::new(), edges: Vec::new(), max_dphi: 0.0, built_at, geometry };
+        let Some(g) = geometry else { return empty(None) };
         let r = &scene.rotors[rotor];
-        let [ax, ay] = scene.disc_axes();
-        let cx = r.centre[0] + displacement[0];
-        let cy = r.centre[1] + displacement[1];
+        let [ax, ay] = g.half_extent(scene.radius_m);
+        let [cx, cy] = g.centre;
         let dir = r.direction as f64;
         let c = scene.blade_contrast.abs();
         let ratio = scene.blade_contrast.exp();
         let mut pixels = Vec::new();
         let mut fractions = Vec::new();
+        if cx + ax < 0.0 || cy + ay < 0.0 || cx - ax > scene.width as f64 || cy - ay > scene.height as f64 {
+            return empty(geometry);
+        }
         let (x0, x1) = (((cx - ax - 1.0).floor().max(0.0)) as u32, ((cx + ax + 1.0).ceil().min(scene.width as f64 - 1.0)) as u32);
         let (y0, y1) = (((cy - ay - 1.0).floor().max(0.0)) as u32, ((cy + ay + 1.0).ceil().min(scene.height as f64 - 1.0)) as u32);
-        if cx + ax < 0.0 || cy + ay < 0.0 || cx - ax > scene.width as f64 || cy - ay > scene.height as f64 {
-            return RotorRender { fractions, edges: Vec::new(), max_dphi: 0.0, built_at: displacement };
-        }
-        let sy = scene.scale * scene.cos_tilt;
+        let inv = g.inv;
+        // Fixed scenes keep their exact arithmetic (same events as before flights existed).
+        let diagonal = g.map[0][1] == 0.0 && g.map[1][0] == 0.0;
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let du = x as f64 - cx;
                 let dv = y as f64 - cy;
-                let (px, py) = (du / scene.scale, dv / sy);
+                let (px, py) = if diagonal {
+                    (du / g.map[0][0], dv / g.map[1][1])
+                } else {
+                    (inv[0][0] * du + inv[0][1] * dv, inv[1][0] * du + inv[1][1] * dv)
+                };
                 let rm = px.hypot(py);
                 if rm < scene.hub_radius_m.max(1e-9) || rm > scene.radius_m {
                     continue;
@@ -91,8 +102,15 @@ impl RotorRender {
                 if n == 0 {
                     continue;
                 }
-                // The pixel's extent across the radial edge, in plane metres, over the radius.
-                let dphi = (sin.abs() / scene.scale + cos.abs() / sy) / rm;
+                // How the pixel's angle changes across the image: its footprint spans
+                // |dθ/du| + |dθ/dv| of phase, and a centre shift d moves it by -∇θ·d.
+                let (dtheta_du, dtheta_dv) = if diagonal {
+                    (-sin / (rm * g.map[0][0]), cos / (rm * g.map[1][1]))
+                } else {
+                    ((cos * inv[1][0] - sin * inv[0][0]) / rm, (cos * inv[1][1] - sin * inv[0][1]) / rm)
+                };
+                let dphi =
+                    if diagonal { (sin.abs() / g.map[0][0] + cos.abs() / g.map[1][1]) / rm } else { dtheta_du.abs() + dtheta_dv.abs() };
                 let offset = fractions.len() as u32;
                 push_fractions(n, ratio, threshold as f64, true, &mut fractions);
                 push_fractions(n, ratio, threshold as f64, false, &mut fractions);
@@ -101,8 +119,8 @@ impl RotorRender {
                     theta: dir * theta,
                     half_width: scene.half_width(rm),
                     dphi,
-                    kx: sin / (rm * scene.scale),
-                    ky: -cos / (rm * sy),
+                    kx: -dtheta_du,
+                    ky: -dtheta_dv,
                     offset,
                     n,
                 });
@@ -134,11 +152,16 @@ impl RotorRender {
             }
         }
         edges.sort_by(|a, b| a.base_mod.total_cmp(&b.base_mod));
-        RotorRender { fractions, edges, max_dphi, built_at: displacement }
+        RotorRender { fractions, edges, max_dphi, built_at, geometry }
     }
 
     pub fn built_at(&self) -> [f64; 2] {
         self.built_at
+    }
+
+    /// The disc the pixels were built for.
+    pub fn geometry(&self) -> Option<&RotorGeometry> {
+        self.geometry.as_ref()
     }
 
     /// Appends the events whose (undisplaced) phase falls in the chunk.
@@ -181,7 +204,7 @@ impl RotorRender {
         let m0 = ceil((phi0 - e.base_mod - e.dphi) / period);
         let m1 = floor((phi1 - e.base_mod) / period);
         let n = e.n as usize;
-        let moving = scene.vibration_px > 0.0 || scene.drift_px_s != [0.0, 0.0];
+        let moving = scene.vibration_px > 0.0 || scene.drift_px_s != [0.0, 0.0] || scene.flight.is_some();
         let dir = scene.rotors[rotor].direction as f64;
         let mut m = m0;
         while m <= m1 {

@@ -7,6 +7,7 @@
 use rand::Rng;
 
 use crate::config::{Resolved, SceneKind};
+use crate::flight_view::{FlightTrack, RotorGeometry};
 use crate::profile::{Speed, rpm_to_rad_s};
 
 #[derive(Clone, Debug)]
@@ -49,14 +50,20 @@ pub struct Scene {
     /// Phases of the x and y vibration, rad.
     pub vibration_phase: [f64; 2],
     pub drift_px_s: [f64; 2],
+    /// The flight being watched, when there is one: it places and spins the rotors.
+    pub flight: Option<FlightTrack>,
 }
 
 impl Scene {
-    pub fn new(r: &Resolved, rng: &mut impl Rng) -> Scene {
+    /// `seed` flies the flight (when the params have one and give no seed of their own).
+    pub fn new(r: &Resolved, rng: &mut impl Rng, seed: u64) -> Result<Scene, String> {
         let p = &r.p;
+        let mid = [p.camera.width as f64 / 2.0, p.camera.height as f64 / 2.0];
+        if let Some(config) = &r.flight {
+            return Scene::watching(r, rng, config, seed, mid);
+        }
         let scale = p.camera.focal_px() / r.distance_m;
         let cos_tilt = p.view_angle_deg.to_radians().cos();
-        let mid = [p.camera.width as f64 / 2.0, p.camera.height as f64 / 2.0];
         let rpm_of = |k: usize| p.rpm_per_propeller.as_ref().and_then(|v| v.get(k).copied()).unwrap_or(p.rpm);
         let mut rotors = Vec::new();
         for k in 0..r.propellers as usize {
@@ -79,7 +86,7 @@ impl Scene {
             axes: [p.body_radius_m * scale, p.body_radius_m * scale * cos_tilt],
             contrast: p.body_contrast,
         });
-        Scene {
+        Ok(Scene {
             width: p.camera.width,
             height: p.camera.height,
             scale,
@@ -96,17 +103,103 @@ impl Scene {
             vibration_hz: p.vibration_hz,
             vibration_phase: [rng.r#gen::<f64>() * std::f64::consts::TAU, rng.r#gen::<f64>() * std::f64::consts::TAU],
             drift_px_s: p.drift_px_s,
+            flight: None,
+        })
+    }
+
+    /// A drone flying `config`, seen from the camera on the ground.
+    fn watching(
+        r: &Resolved,
+        rng: &mut impl Rng,
+        config: &eventpro_flight::FlightConfig,
+        seed: u64,
+        mid: [f64; 2],
+    ) -> Result<Scene, String> {
+        let p = &r.p;
+        let seed = config.params.seed.unwrap_or(seed);
+        let track = FlightTrack::new(config.clone(), seed, p.duration_s, p.camera_position_m, p.camera_yaw_deg, p.camera.focal_px(), mid)
+            .map_err(|e| format!("flight: {e}"))?;
+        let (body_centre, scale) = track.body(0.0).ok_or("flight: the drone starts below the camera (it looks up)")?;
+        let rotors = (0..track.rotor_count())
+            .map(|k| Rotor {
+                index: k as u32,
+                centre: track.rotor_geometry(k, 0.0).map_or(body_centre, |g| g.centre),
+                direction: track.directions[k],
+                speed: Speed::Series(track.rotor_speeds[k].clone()),
+                phase0: rng.r#gen::<f64>() * std::f64::consts::TAU,
+            })
+            .collect();
+        let body = (p.body_radius_m > 0.0).then_some(Body {
+            centre: body_centre,
+            axes: [p.body_radius_m * scale, p.body_radius_m * scale],
+            contrast: p.body_contrast,
+        });
+        Ok(Scene {
+            width: p.camera.width,
+            height: p.camera.height,
+            scale,
+            cos_tilt: 1.0,
+            blades: p.blades,
+            radius_m: r.radius_m,
+            hub_radius_m: r.hub_radius_m,
+            chord_m: r.chord_m,
+            taper: p.taper,
+            blade_contrast: p.blade_contrast,
+            rotors,
+            body,
+            vibration_px: r.vibration_px,
+            vibration_hz: p.vibration_hz,
+            vibration_phase: [rng.r#gen::<f64>() * std::f64::consts::TAU, rng.r#gen::<f64>() * std::f64::consts::TAU],
+            drift_px_s: [0.0, 0.0],
+            flight: Some(track),
+        })
+    }
+
+    /// Frame vibration at `t_us`, px.
+    pub fn vibration(&self, t_us: f64) -> [f64; 2] {
+        let w = std::f64::consts::TAU * self.vibration_hz * t_us * 1e-6;
+        [self.vibration_px * (w + self.vibration_phase[0]).sin(), self.vibration_px * (w + self.vibration_phase[1]).sin()]
+    }
+
+    /// Displacement of the whole drone (drift or flight, plus frame vibration) at `t_us`, px.
+    pub fn displacement(&self, t_us: f64) -> [f64; 2] {
+        let v = self.vibration(t_us);
+        let moved = match (&self.flight, &self.body) {
+            (Some(track), Some(body)) => track.body(t_us).map_or([0.0, 0.0], |(c, _)| [c[0] - body.centre[0], c[1] - body.centre[1]]),
+            (Some(_), None) => [0.0, 0.0],
+            (None, _) => [self.drift_px_s[0] * t_us * 1e-6, self.drift_px_s[1] * t_us * 1e-6],
+        };
+        [moved[0] + v[0], moved[1] + v[1]]
+    }
+
+    /// The slow part of the motion that rotor geometry is built for (drift; flights place
+    /// each rotor themselves): the renderer corrects for the rest to first order.
+    pub fn drift(&self, t_us: f64) -> [f64; 2] {
+        if self.flight.is_some() { [0.0, 0.0] } else { [self.drift_px_s[0] * t_us * 1e-6, self.drift_px_s[1] * t_us * 1e-6] }
+    }
+
+    /// Rotor `k`'s disc on the image at `t_us` without vibration (`None`: not in view).
+    pub fn rotor_geometry(&self, k: usize, t_us: f64) -> Option<RotorGeometry> {
+        match &self.flight {
+            Some(track) => track.rotor_geometry(k, t_us),
+            None => {
+                let d = self.drift(t_us);
+                let c = self.rotors[k].centre;
+                Some(RotorGeometry::axis_aligned([c[0] + d[0], c[1] + d[1]], self.scale, self.scale * self.cos_tilt))
+            }
         }
     }
 
-    /// Displacement of the whole drone (drift plus frame vibration) at `t_us`, px.
-    pub fn displacement(&self, t_us: f64) -> [f64; 2] {
-        let t = t_us * 1e-6;
-        let w = std::f64::consts::TAU * self.vibration_hz * t;
-        [
-            self.drift_px_s[0] * t + self.vibration_px * (w + self.vibration_phase[0]).sin(),
-            self.drift_px_s[1] * t + self.vibration_px * (w + self.vibration_phase[1]).sin(),
-        ]
+    /// Where rotor `k`'s centre is at `t_us` relative to what its geometry is built for:
+    /// the motion the renderer corrects to first order (vibration, and drift or flight).
+    pub fn rotor_centre(&self, k: usize, t_us: f64) -> [f64; 2] {
+        match &self.flight {
+            Some(track) => {
+                let v = self.vibration(t_us);
+                track.rotor_geometry(k, t_us).map_or(self.rotors[k].centre, |g| [g.centre[0] + v[0], g.centre[1] + v[1]])
+            }
+            None => self.displacement(t_us),
+        }
     }
 
     /// Rotor disc semi-axes on the image, px.

@@ -99,10 +99,12 @@ impl EventOut for Stamper<'_> {
 }
 
 impl Simulator {
-    pub fn new(r: Resolved, seed: u64) -> Simulator {
+    /// `Err` only when a watched flight cannot be flown (it diverged, or starts below the
+    /// camera).
+    pub fn new(r: Resolved, seed: u64) -> Result<Simulator, String> {
         let p = &r.p;
         let mut rng = Pcg64Mcg::seed_from_u64(mix(seed, SALT_SCENE));
-        let scene = Scene::new(&r, &mut rng);
+        let scene = Scene::new(&r, &mut rng, seed)?;
         let n_pix = (p.camera.width * p.camera.height) as usize;
         let mut prng = Pcg64Mcg::seed_from_u64(mix(seed, SALT_PIXELS));
         let c = p.contrast_threshold;
@@ -129,8 +131,8 @@ impl Simulator {
             Vec::new()
         };
         let light = (1000.0 / p.lux).sqrt();
-        let renders = (0..scene.rotors.len()).map(|k| RotorRender::new(&scene, k, scene_drift(&scene, 0.0), &thresholds)).collect();
-        Simulator {
+        let renders = (0..scene.rotors.len()).map(|k| build_render(&scene, k, 0.0, &thresholds)).collect();
+        Ok(Simulator {
             seed,
             end_us: (p.duration_s * 1e6).round() as i64,
             chunk: 0,
@@ -154,7 +156,12 @@ impl Simulator {
             body_reference: vec![f32::NAN; n_pix],
             thresholds,
             scene,
-        }
+        })
+    }
+
+    /// Warnings of the watched flight (saturation, a reference it could not follow).
+    pub fn flight_warnings(&self) -> &[String] {
+        self.scene.flight.as_ref().map_or(&[], |f| &f.warnings)
     }
 
     pub fn sensor(&self) -> SensorSize {
@@ -229,35 +236,49 @@ impl Simulator {
             hi: 6.0 * sigma,
             keys: &mut self.fresh,
         };
-        let drift = scene_drift(&self.scene, f0);
-        let motion = ChunkMotion::new(|t| self.scene.displacement(t), t0, t1 - t0);
+        let shared = self.scene.flight.is_none().then(|| ChunkMotion::new(|t| self.scene.displacement(t), t0, t1 - t0));
         for k in 0..self.scene.rotors.len() {
-            let b = self.renders[k].built_at();
-            if (drift[0] - b[0]).hypot(drift[1] - b[1]) > 0.25 {
-                self.renders[k] = RotorRender::new(&self.scene, k, drift, &self.thresholds);
+            let now = self.scene.rotor_geometry(k, f0);
+            let stale = match (self.renders[k].geometry(), &now) {
+                (Some(built), Some(g)) => built.moved(g, self.scene.radius_m) > REBUILD_PX,
+                (None, None) => false,
+                _ => true,
+            };
+            if stale {
+                self.renders[k] = build_render(&self.scene, k, f0, &self.thresholds);
             }
+            let own;
+            let motion = match &shared {
+                Some(m) => m,
+                None => {
+                    own = ChunkMotion::new(|t| self.scene.rotor_centre(k, t), t0, t1 - t0);
+                    &own
+                }
+            };
             let speed = &self.scene.rotors[k].speed;
             let cp = match &self.phases[k] {
                 Some(prev) => prev.next(speed, t1 - t0),
                 None => ChunkPhase::new(speed, t0, t1 - t0, self.scene.rotors[k].phase0),
             };
-            self.renders[k].events(&self.scene, k, &cp, &motion, &mut out);
+            self.renders[k].events(&self.scene, k, &cp, motion, &mut out);
             self.phases[k] = Some(cp);
         }
         // Truth at every interval boundary in the chunk, all propellers.
         while self.next_truth_us < t1 {
             let t = self.next_truth_us;
-            let d = self.scene.displacement(t as f64);
-            let [ax, ay] = self.scene.disc_axes();
+            let v = self.scene.vibration(t as f64);
             for (k, rotor) in self.scene.rotors.iter().enumerate() {
                 let phase = self.phases[k].as_ref().map_or(0.0, |cp| cp.at(t as f64));
+                let g = self.scene.rotor_geometry(k, t as f64);
+                let [ax, ay] = g.map_or([f64::NAN; 2], |g| g.semi_axes(self.scene.radius_m));
+                let [cx, cy] = g.map_or([f64::NAN; 2], |g| g.centre);
                 truth.push(TruthSample {
                     propeller: rotor.index,
                     t_us: t,
                     rpm: self.scene.rpm_at(k, t as f64),
                     phase_rad: (rotor.direction as f64 * phase).rem_euclid(std::f64::consts::TAU),
-                    cx: rotor.centre[0] + d[0],
-                    cy: rotor.centre[1] + d[1],
+                    cx: cx + v[0],
+                    cy: cy + v[1],
                     radius_px: ax,
                     radius_minor_px: ay,
                     blades: self.scene.blades,
@@ -323,7 +344,17 @@ fn merge(a: &[Key], b: &[Key], out: &mut Vec<Key>) {
     out.extend_from_slice(&b[j..]);
 }
 
-/// The slow part of the displacement (drift only): rotor geometry is rebuilt when it moved.
-fn scene_drift(scene: &Scene, t_us: f64) -> [f64; 2] {
-    [scene.drift_px_s[0] * t_us * 1e-6, scene.drift_px_s[1] * t_us * 1e-6]
+/// Rotor pixels are rebuilt when any point of the disc moved more than this since they were
+/// built, px; the renderer corrects smaller motions of the centre to first order.
+const REBUILD_PX: f64 = 0.25;
+
+/// Rotor `k`'s pixels for its disc at `t_us`, referenced to the motion the renderer corrects:
+/// the drift (fixed scenes) or the rotor's own centre (flights).
+fn build_render(scene: &Scene, k: usize, t_us: f64, thresholds: &[f32]) -> RotorRender {
+    let g = scene.rotor_geometry(k, t_us);
+    let built_at = match (&scene.flight, &g) {
+        (Some(_), Some(g)) => g.centre,
+        _ => scene.drift(t_us),
+    };
+    RotorRender::new(scene, k, g, built_at, thresholds)
 }

@@ -24,7 +24,7 @@ fn noiseless(p: &mut SimParams) {
 
 fn run(p: &SimParams, seed: u64) -> (EventPacket, Vec<TruthSample>, Simulator) {
     let r = p.resolved(|x| x.to_path_buf()).unwrap_or_else(|e| panic!("{e:?}"));
-    let mut sim = Simulator::new(r, seed);
+    let mut sim = Simulator::new(r, seed).expect("simulator");
     let mut ev = EventPacket::default();
     let mut truth = Vec::new();
     while sim.step(&mut ev, &mut truth) {}
@@ -206,7 +206,7 @@ fn packet_size_does_not_change_events() {
     let p = params(|p| p.scene = SceneKind::Drone);
     let (all, _, _) = run(&p, 5);
     let r = p.resolved(|x| x.to_path_buf()).expect("valid");
-    let mut sim = Simulator::new(r, 5);
+    let mut sim = Simulator::new(r, 5).expect("simulator");
     let mut joined = EventPacket::default();
     let mut truth = Vec::new();
     loop {
@@ -243,4 +243,62 @@ fn per_propeller_directions_reach_the_truth() {
     let (_, truth, _) = run(&p, 1);
     let dirs: Vec<i8> = truth.iter().take(4).map(|t| t.direction).collect();
     assert_eq!(dirs, vec![1, 1, -1, 1]);
+}
+
+fn hovering_flight(p: &mut SimParams, altitude_m: f64) {
+    let mut f = eventpro_flight::FlightParams {
+        motions: vec![eventpro_flight::Motion::Hover],
+        episodes_per_motion: 1,
+        min_altitude_m: altitude_m,
+        mass_variation: 0.0,
+        thrust_variation: 0.0,
+        ..eventpro_flight::FlightParams::default()
+    };
+    f.wind.speed_mps = 0.0;
+    p.scene = SceneKind::Drone;
+    p.vibration_px = Some(0.0);
+    p.flight = Some(f);
+}
+
+#[test]
+fn a_hovering_flight_puts_level_discs_where_the_pinhole_says() {
+    let p = params(|p| {
+        noiseless(p);
+        hovering_flight(p, 10.0);
+    });
+    let (ev, truth, sim) = run(&p, 2);
+    let focal = p.camera.focal_px();
+    let mid = [p.camera.width as f64 / 2.0, p.camera.height as f64 / 2.0];
+    let airframe = eventpro_flight::AirframeKind::DeliveryHex.airframe();
+    let (arm_px, radius_px) = (0.243 * focal / 10.0, airframe.prop_radius_m * focal / 10.0);
+    let first: Vec<&TruthSample> = truth.iter().filter(|t| t.t_us == 0).collect();
+    assert_eq!(first.len(), 6);
+    for t in &first {
+        let d = (t.cx - mid[0]).hypot(t.cy - mid[1]);
+        assert!((d - arm_px).abs() < 1e-6, "rotor {} at {d} px from the axis, expected {arm_px}", t.propeller);
+        assert!((t.radius_px - radius_px).abs() < 1e-6 && (t.radius_minor_px - radius_px).abs() < 1e-6, "{t:?}");
+        let spin = airframe.rotors[t.propeller as usize].yaw_sign;
+        assert_eq!(t.direction, if spin > 0.0 { -1 } else { 1 }, "counter-clockwise from above is +1 seen from below");
+        let hover_rpm = eventpro_flight::rpm(airframe.hover_omega(airframe.mass_kg, airframe.k_f));
+        assert!((t.rpm - hover_rpm).abs() < 1.0, "{} vs {hover_rpm}", t.rpm);
+    }
+    // Every event lies on a disc (nothing else moves: no body edges in a steady hover).
+    let on_disc = (0..ev.len()).all(|i| first.iter().any(|t| (ev.x[i] as f64 - t.cx).hypot(ev.y[i] as f64 - t.cy) <= t.radius_px + 1.5));
+    assert!(on_disc && ev.len() > 10_000, "{} events", ev.len());
+    assert!(sim.flight_warnings().is_empty());
+}
+
+#[test]
+fn a_flight_below_the_camera_is_a_clear_error() {
+    let mut p = params(|p| hovering_flight(p, 10.0));
+    p.camera_position_m = [0.0, 0.0, 50.0];
+    let r = p.resolved(|x| x.to_path_buf()).expect("valid");
+    let Err(e) = Simulator::new(r, 1) else { panic!("the drone is below the camera") };
+    assert!(e.contains("below the camera"), "{e}");
+    let mut p = params(|p| hovering_flight(p, 10.0));
+    p.scene = SceneKind::IndoorTestbed;
+    p.propellers = Some(4);
+    let problems = p.resolved(|x| x.to_path_buf()).expect_err("invalid");
+    let fields: Vec<&str> = problems.iter().map(|x| x.field.as_str()).collect();
+    assert!(fields.contains(&"flight") && fields.contains(&"propellers"), "{problems:?}");
 }

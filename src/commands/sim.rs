@@ -54,7 +54,7 @@ pub fn sim(scene_file: Option<&Path>, o: &SimOverrides, out: &Path) -> anyhow::R
             problems.iter().map(|p| format!("  `{}`: {}", p.field, p.message)).collect::<Vec<_>>().join("\n")
         )
     })?;
-    let mut sim = Simulator::new(resolved, o.seed);
+    let mut sim = Simulator::new(resolved, o.seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut writer = Evt3Writer::create(out, sim.sensor()).with_context(|| format!("cannot create {}", out.display()))?;
     let mut events = EventPacket::default();
     let mut truth = Vec::new();

@@ -219,3 +219,38 @@ fn real_px4_logs_become_flight_tables() {
     let rotors = read_lines(&out.join("flight/default/tables/rotor_speeds.csv"));
     assert_eq!(rotors.len() - 1, 953 * 4);
 }
+
+/// Mean `rel_error` of the `speed_estimates` rows whose time satisfies `keep`, and how many
+/// propellers have such rows.
+fn rmae(rows: &[String], keep: impl Fn(i64) -> bool) -> (f64, usize, usize) {
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let (t, e, p) = (col("t_us"), col("rel_error"), col("propeller"));
+    let mut errors = Vec::new();
+    let mut props = std::collections::BTreeSet::new();
+    for r in &rows[1..] {
+        let f: Vec<&str> = r.split(',').collect();
+        if keep(f[t].parse().expect("t_us")) {
+            errors.push(f[e].parse::<f64>().expect("rel_error"));
+            props.insert(f[p].to_string());
+        }
+    }
+    (errors.iter().sum::<f64>() / errors.len().max(1) as f64, errors.len(), props.len())
+}
+
+#[test]
+fn count_every_rotation_tracks_the_rotors_of_a_flight() {
+    let out = temp_dir("flight-events");
+    let o = eventpro(&["run", "experiments/erc/flight_events.yaml", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = read_lines(&out.join("flight_events/default/tables/speed_estimates.csv"));
+    let (hover, n_hover, props_hover) = rmae(&rows, |t| t < 1_000_000);
+    let (moving, n_moving, props_moving) = rmae(&rows, |t| t >= 1_000_000);
+    println!("flight_events: hover RMAE {:.3} % ({n_hover} estimates), moving {:.3} % ({n_moving})", hover * 100.0, moving * 100.0);
+    assert_eq!((props_hover, props_moving), (6, 6), "every rotor is tracked in both phases");
+    assert!(n_hover > 100 && n_moving > 200);
+    assert!(hover < 0.005, "hover RMAE {hover}");
+    assert!(moving < 0.02, "moving RMAE {moving}");
+    let truth = read_lines(&out.join("flight_events/default/tables/flight_truth.csv"));
+    assert!(truth.iter().any(|l| l.contains(",pitch,")), "the flight's own tables: same flight");
+}

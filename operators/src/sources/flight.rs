@@ -62,7 +62,7 @@ impl OperatorFactory for FlightSource {
     type Params = FlightSourceParams;
 
     fn build(config: FlightConfig, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(FlightSource { sim: FlightSim::new(config, ctx.seed), motions_sent: false }))
+        Ok(Box::new(FlightSource { sim: FlightSim::new(config.clone(), config.params.seed.unwrap_or(ctx.seed)), motions_sent: false }))
     }
 }
 

@@ -57,7 +57,8 @@ impl OperatorFactory for SimSource {
 
     fn build(r: Resolved, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         let packet_events = r.p.packet_events as usize;
-        Ok(Box::new(SimSource { sim: Simulator::new(r, ctx.seed), packet_events, buffer: EventPacket::default(), truth: Vec::new() }))
+        let sim = Simulator::new(r, ctx.seed).map_err(OpError::msg)?;
+        Ok(Box::new(SimSource { sim, packet_events, buffer: EventPacket::default(), truth: Vec::new() }))
     }
 }
 
@@ -84,5 +85,12 @@ impl Operator for SimSource {
         }
         self.emit_packets(sensor, !more, out);
         Ok(more)
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        for w in self.sim.flight_warnings() {
+            out.warn(format!("flight: {w}"));
+        }
+        Ok(())
     }
 }
