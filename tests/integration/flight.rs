@@ -254,3 +254,103 @@ fn count_every_rotation_tracks_the_rotors_of_a_flight() {
     let truth = read_lines(&out.join("flight_events/default/tables/flight_truth.csv"));
     assert!(truth.iter().any(|l| l.contains(",pitch,")), "the flight's own tables: same flight");
 }
+
+/// What the rotor speeds of one flight say: (descent / climb mean speed, climb and descent
+/// sample counts, slope of the CW-minus-CCW split (fraction of the mean) per deg/s of yaw
+/// rate, mean split). `samples`: (vertical speed up m/s, horizontal speed m/s, yaw rate
+/// deg/s counter-clockwise from above, speeds of the CCW rotors, speeds of the CW rotors).
+fn rotor_signatures(samples: &[(f64, f64, f64, Vec<f64>, Vec<f64>)]) -> (f64, usize, usize, f64, f64) {
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let all = |s: &(f64, f64, f64, Vec<f64>, Vec<f64>)| mean(&[s.3.clone(), s.4.clone()].concat());
+    let climb: Vec<f64> = samples.iter().filter(|s| s.0 > 0.4 && s.1 < 0.6).map(all).collect();
+    let descent: Vec<f64> = samples.iter().filter(|s| s.0 < -0.4 && s.1 < 0.6).map(all).collect();
+    let splits: Vec<(f64, f64)> = samples.iter().map(|s| (s.2, (mean(&s.4) - mean(&s.3)) / all(s))).collect();
+    let (mx, my) = (mean(&splits.iter().map(|s| s.0).collect::<Vec<_>>()), mean(&splits.iter().map(|s| s.1).collect::<Vec<_>>()));
+    let cov: f64 = splits.iter().map(|s| (s.0 - mx) * (s.1 - my)).sum();
+    let var: f64 = splits.iter().map(|s| (s.0 - mx).powi(2)).sum();
+    (mean(&descent) / mean(&climb), climb.len(), descent.len(), cov / var, my)
+}
+
+/// Yaw (rad, counter-clockwise from above about up) of an ENU/FLU attitude `w, x, y, z`.
+fn enu_yaw(q: [f64; 4]) -> f64 {
+    let [w, x, y, z] = q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+fn yaw_rate_dps(t: &[f64], yaw: &[f64], i: usize) -> f64 {
+    let (a, b) = (i.saturating_sub(1), (i + 1).min(t.len() - 1));
+    let d = (yaw[b] - yaw[a] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    if t[b] > t[a] { (d / (t[b] - t[a])).to_degrees() } else { 0.0 }
+}
+
+#[test]
+fn real_quadrotor_rotor_signatures_compared_with_the_simulator() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: no ../shared/data (set EVENTPRO_DATA): real quadrotor not compared");
+        return;
+    };
+    // Real: PX4 quad X, ESC RPM at ~3 Hz; motors 1, 2 turn CCW, 3, 4 CW (PX4's quad X).
+    let log = eventpro_flightlog::FlightLog::read(&data.join("flightlogs/px4_fmuv3_quad_escrpm_gps_mission.ulg")).expect("log");
+    let t_local: Vec<f64> = log.local.iter().map(|l| l.t_us as f64 * 1e-6).collect();
+    let t_att: Vec<f64> = log.attitude.iter().map(|a| a.t_us as f64 * 1e-6).collect();
+    // NED yaw turns clockwise from above: ENU yaw rate is its negative.
+    let yaw_ned: Vec<f64> = log.attitude.iter().map(|a| enu_yaw(a.q)).collect();
+    let mut real = Vec::new();
+    for e in log.esc.iter().filter(|e| e.rpm.iter().sum::<f64>() / 4.0 > 1500.0) {
+        let t = e.t_us as f64 * 1e-6;
+        let i = t_local.partition_point(|&x| x < t).min(t_local.len() - 1);
+        let j = t_att.partition_point(|&x| x < t).min(t_att.len() - 1);
+        let l = &log.local[i];
+        let yaw_rate = -yaw_rate_dps(&t_att, &yaw_ned, j);
+        real.push((-l.ned_velocity[2], l.ned_velocity[0].hypot(l.ned_velocity[1]), yaw_rate, e.rpm[..2].to_vec(), e.rpm[2..].to_vec()));
+    }
+    // Simulated: the Iris-class quad climbing and descending at the real flight's ~0.65 m/s,
+    // and yawing at Moderate rates, rows at the real log's ~3 Hz.
+    let sim_samples = |params: eventpro_flight::FlightParams| {
+        let (sim, out) = eventpro_flight::FlightSim::run(params.check().expect("valid"), 1).expect("flies");
+        let a = &sim.vehicle().airframe;
+        let (t, yaw): (Vec<f64>, Vec<f64>) = out.truth.iter().map(|r| (r.t_us as f64 * 1e-6, r.state.yaw())).unzip();
+        let mut v = Vec::new();
+        for (i, r) in out.truth.iter().enumerate().step_by(66).filter(|(_, r)| !r.state.on_ground) {
+            let (ccw, cw): (Vec<(usize, f64)>, Vec<(usize, f64)>) =
+                (0..4).map(|k| (k, eventpro_flight::rpm(r.state.rotor[k]))).partition(|(k, _)| a.rotors[*k].yaw_sign < 0.0);
+            v.push((
+                r.state.v.z,
+                r.state.v.xy().norm(),
+                yaw_rate_dps(&t, &yaw, i),
+                ccw.iter().map(|x| x.1).collect(),
+                cw.iter().map(|x| x.1).collect(),
+            ));
+        }
+        v
+    };
+    let base =
+        eventpro_flight::FlightParams { airframe: eventpro_flight::AirframeKind::Quad10in, ..eventpro_flight::FlightParams::default() };
+    let mut vertical = sim_samples(eventpro_flight::FlightParams {
+        mission: eventpro_flight::MissionKind::Vertical,
+        altitude_m: 15.0,
+        cruise_mps: 0.65,
+        wind: eventpro_flight::WindParams { speed_mps: 2.0, ..Default::default() },
+        ..base.clone()
+    });
+    vertical.extend(sim_samples(eventpro_flight::FlightParams {
+        motions: vec![eventpro_flight::Motion::Yaw],
+        episodes_per_motion: 6,
+        ..base
+    }));
+    let (r_ratio, r_climb, r_descent, r_slope, r_trim) = rotor_signatures(&real);
+    let (s_ratio, s_climb, s_descent, s_slope, s_trim) = rotor_signatures(&vertical);
+    println!("| | real PX4 quad (fmuv3 log) | simulated quad_10in |");
+    println!("|---|---|---|");
+    println!(
+        "| descent / climb mean rotor speed (~0.65 m/s) | {r_ratio:.4} ({r_climb} climb, {r_descent} descent samples) | {s_ratio:.4} ({s_climb}, {s_descent}) |"
+    );
+    println!("| CW - CCW split per deg/s of yaw rate | {:+.4} % | {:+.4} % |", r_slope * 100.0, s_slope * 100.0);
+    println!("| mean CW - CCW split (trim) | {:+.2} % | {:+.2} % |", r_trim * 100.0, s_trim * 100.0);
+    assert!(r_climb >= 5 && r_descent >= 20, "the real flight climbs and descends");
+    // Our rotor-spin convention must agree with PX4's: yawing counter-clockwise speeds up
+    // the clockwise rotors, in the log as in the simulator.
+    assert!(r_slope > 0.0 && s_slope > 0.0, "yaw split signs: real {r_slope}, simulated {s_slope}");
+    // At these speeds climbing and descending differ by under 2 % in both.
+    assert!((r_ratio - 1.0).abs() < 0.02 && (s_ratio - 1.0).abs() < 0.02, "{r_ratio} {s_ratio}");
+}
