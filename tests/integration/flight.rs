@@ -255,19 +255,40 @@ fn count_every_rotation_tracks_the_rotors_of_a_flight() {
     assert!(truth.iter().any(|l| l.contains(",pitch,")), "the flight's own tables: same flight");
 }
 
-/// What the rotor speeds of one flight say: (descent / climb mean speed, climb and descent
-/// sample counts, slope of the CW-minus-CCW split (fraction of the mean) per deg/s of yaw
-/// rate, mean split). `samples`: (vertical speed up m/s, horizontal speed m/s, yaw rate
-/// deg/s counter-clockwise from above, speeds of the CCW rotors, speeds of the CW rotors).
-fn rotor_signatures(samples: &[(f64, f64, f64, Vec<f64>, Vec<f64>)]) -> (f64, usize, usize, f64, f64) {
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let all = |s: &(f64, f64, f64, Vec<f64>, Vec<f64>)| mean(&[s.3.clone(), s.4.clone()].concat());
-    let climb: Vec<f64> = samples.iter().filter(|s| s.0 > 0.4 && s.1 < 0.6).map(all).collect();
-    let descent: Vec<f64> = samples.iter().filter(|s| s.0 < -0.4 && s.1 < 0.6).map(all).collect();
-    let splits: Vec<(f64, f64)> = samples.iter().map(|s| (s.2, (mean(&s.4) - mean(&s.3)) / all(s))).collect();
-    let (mx, my) = (mean(&splits.iter().map(|s| s.0).collect::<Vec<_>>()), mean(&splits.iter().map(|s| s.1).collect::<Vec<_>>()));
-    let cov: f64 = splits.iter().map(|s| (s.0 - mx) * (s.1 - my)).sum();
-    let var: f64 = splits.iter().map(|s| (s.0 - mx).powi(2)).sum();
+/// One moment of a flight: vertical speed up (m/s), horizontal speed (m/s), yaw rate (deg/s,
+/// counter-clockwise from above), speeds of the CCW and of the CW rotors.
+struct RotorSample {
+    up: f64,
+    horizontal: f64,
+    yaw_rate: f64,
+    ccw: Vec<f64>,
+    cw: Vec<f64>,
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+impl RotorSample {
+    fn speed(&self) -> f64 {
+        mean(&[self.ccw.as_slice(), self.cw.as_slice()].concat())
+    }
+
+    /// CW minus CCW mean speed, as a fraction of the mean.
+    fn split(&self) -> f64 {
+        (mean(&self.cw) - mean(&self.ccw)) / self.speed()
+    }
+}
+
+/// (descent / climb mean speed, climb and descent sample counts, slope of the split per
+/// deg/s of yaw rate, mean split).
+fn rotor_signatures(samples: &[RotorSample]) -> (f64, usize, usize, f64, f64) {
+    let climb: Vec<f64> = samples.iter().filter(|s| s.up > 0.4 && s.horizontal < 0.6).map(RotorSample::speed).collect();
+    let descent: Vec<f64> = samples.iter().filter(|s| s.up < -0.4 && s.horizontal < 0.6).map(RotorSample::speed).collect();
+    let (x, y): (Vec<f64>, Vec<f64>) = samples.iter().map(|s| (s.yaw_rate, s.split())).unzip();
+    let (mx, my) = (mean(&x), mean(&y));
+    let cov: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let var: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
     (mean(&descent) / mean(&climb), climb.len(), descent.len(), cov / var, my)
 }
 
@@ -302,7 +323,13 @@ fn real_quadrotor_rotor_signatures_compared_with_the_simulator() {
         let j = t_att.partition_point(|&x| x < t).min(t_att.len() - 1);
         let l = &log.local[i];
         let yaw_rate = -yaw_rate_dps(&t_att, &yaw_ned, j);
-        real.push((-l.ned_velocity[2], l.ned_velocity[0].hypot(l.ned_velocity[1]), yaw_rate, e.rpm[..2].to_vec(), e.rpm[2..].to_vec()));
+        real.push(RotorSample {
+            up: -l.ned_velocity[2],
+            horizontal: l.ned_velocity[0].hypot(l.ned_velocity[1]),
+            yaw_rate,
+            ccw: e.rpm[..2].to_vec(),
+            cw: e.rpm[2..].to_vec(),
+        });
     }
     // Simulated: the Iris-class quad climbing and descending at the real flight's ~0.65 m/s,
     // and yawing at Moderate rates, rows at the real log's ~3 Hz.
@@ -312,15 +339,14 @@ fn real_quadrotor_rotor_signatures_compared_with_the_simulator() {
         let (t, yaw): (Vec<f64>, Vec<f64>) = out.truth.iter().map(|r| (r.t_us as f64 * 1e-6, r.state.yaw())).unzip();
         let mut v = Vec::new();
         for (i, r) in out.truth.iter().enumerate().step_by(66).filter(|(_, r)| !r.state.on_ground) {
-            let (ccw, cw): (Vec<(usize, f64)>, Vec<(usize, f64)>) =
-                (0..4).map(|k| (k, eventpro_flight::rpm(r.state.rotor[k]))).partition(|(k, _)| a.rotors[*k].yaw_sign < 0.0);
-            v.push((
-                r.state.v.z,
-                r.state.v.xy().norm(),
-                yaw_rate_dps(&t, &yaw, i),
-                ccw.iter().map(|x| x.1).collect(),
-                cw.iter().map(|x| x.1).collect(),
-            ));
+            let of = |spin: f64| (0..4).filter(|&k| a.rotors[k].yaw_sign == spin).map(|k| eventpro_flight::rpm(r.state.rotor[k])).collect();
+            v.push(RotorSample {
+                up: r.state.v.z,
+                horizontal: r.state.v.xy().norm(),
+                yaw_rate: yaw_rate_dps(&t, &yaw, i),
+                ccw: of(-1.0),
+                cw: of(1.0),
+            });
         }
         v
     };
