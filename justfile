@@ -17,6 +17,7 @@ bench:
     cargo bench -p eventpro-sim --bench generate
     cargo bench -p eventpro-cer --bench cmax
     cargo bench -p eventpro-cer --bench baselines
+    cargo bench -p eventpro-flight --bench flight
     cargo bench --bench pipeline
 
 # The paper's evaluation, every experiments/paper/*.yaml then figures and REPORT.md
