@@ -148,6 +148,26 @@ pub struct SpeedEstimate {
     pub compute_us: f64,
 }
 
+impl SpeedEstimate {
+    /// A speed known without an image (a simulator's truth, an ESC): no centre, batch,
+    /// objective or compute time.
+    pub fn without_image(propeller: u32, t_us: i64, rpm: f64, method: &str) -> SpeedEstimate {
+        SpeedEstimate {
+            propeller,
+            t_us,
+            rpm,
+            direction: 0,
+            cx: f64::NAN,
+            cy: f64::NAN,
+            method: method.to_string(),
+            batch_events: 0,
+            objective: f64::NAN,
+            latency_us: 0.0,
+            compute_us: 0.0,
+        }
+    }
+}
+
 /// Speed estimates up to `t_us`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpeedMsg {

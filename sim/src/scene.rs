@@ -86,7 +86,20 @@ impl Scene {
             axes: [p.body_radius_m * scale, p.body_radius_m * scale * cos_tilt],
             contrast: p.body_contrast,
         });
-        Ok(Scene {
+        Ok(Scene::assemble(r, rng, rotors, body, [scale, cos_tilt], p.drift_px_s, None))
+    }
+
+    fn assemble(
+        r: &Resolved,
+        rng: &mut impl Rng,
+        rotors: Vec<Rotor>,
+        body: Option<Body>,
+        [scale, cos_tilt]: [f64; 2],
+        drift_px_s: [f64; 2],
+        flight: Option<FlightTrack>,
+    ) -> Scene {
+        let p = &r.p;
+        Scene {
             width: p.camera.width,
             height: p.camera.height,
             scale,
@@ -102,9 +115,9 @@ impl Scene {
             vibration_px: r.vibration_px,
             vibration_hz: p.vibration_hz,
             vibration_phase: [rng.r#gen::<f64>() * std::f64::consts::TAU, rng.r#gen::<f64>() * std::f64::consts::TAU],
-            drift_px_s: p.drift_px_s,
-            flight: None,
-        })
+            drift_px_s,
+            flight,
+        }
     }
 
     /// A drone flying `config`, seen from the camera on the ground.
@@ -134,25 +147,7 @@ impl Scene {
             axes: [p.body_radius_m * scale, p.body_radius_m * scale],
             contrast: p.body_contrast,
         });
-        Ok(Scene {
-            width: p.camera.width,
-            height: p.camera.height,
-            scale,
-            cos_tilt: 1.0,
-            blades: p.blades,
-            radius_m: r.radius_m,
-            hub_radius_m: r.hub_radius_m,
-            chord_m: r.chord_m,
-            taper: p.taper,
-            blade_contrast: p.blade_contrast,
-            rotors,
-            body,
-            vibration_px: r.vibration_px,
-            vibration_hz: p.vibration_hz,
-            vibration_phase: [rng.r#gen::<f64>() * std::f64::consts::TAU, rng.r#gen::<f64>() * std::f64::consts::TAU],
-            drift_px_s: [0.0, 0.0],
-            flight: Some(track),
-        })
+        Ok(Scene::assemble(r, rng, rotors, body, [scale, 1.0], [0.0, 0.0], Some(track)))
     }
 
     /// Frame vibration at `t_us`, px.

@@ -6,7 +6,6 @@ use anyhow::Context;
 use eventpro_flight::{AirframeKind, FlightParams, GpsPreset, MissionKind};
 use eventpro_graph::run::{load, plan, run_trial};
 use eventpro_graph::runtime::Progress;
-use eventpro_graph::yaml::{Yaml, from_yaml};
 use polars::prelude::DataFrame;
 
 pub struct FlightArgs<'a> {
@@ -29,15 +28,7 @@ fn quoted(p: &Path) -> String {
 /// The flight's params: the script (sim.flight params) with the flags on top.
 fn params(a: &FlightArgs) -> anyhow::Result<FlightParams> {
     let mut p: FlightParams = match a.script {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            let yaml = Yaml::parse(&text, &path.display().to_string())?;
-            from_yaml(&yaml).map_err(|e| {
-                let at = e.span.map(|s| format!("{s}: ")).unwrap_or_default();
-                let field = if e.path.is_empty() { String::new() } else { format!("`{}`: ", e.path.join(".")) };
-                anyhow::anyhow!("{at}{field}{}", e.message)
-            })?
-        }
+        Some(path) => super::read_params_file(path)?,
         None => FlightParams::default(),
     };
     if let Some(name) = a.airframe {

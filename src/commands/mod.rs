@@ -22,6 +22,19 @@ pub fn parse_sets(sets: &[String]) -> anyhow::Result<Vec<(String, Yaml)>> {
         .collect()
 }
 
+/// Reads a YAML file of an operator's params (a scene, a flight script) into `T`, the error
+/// located at the file's line and column and naming the field.
+pub fn read_params_file<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> anyhow::Result<T> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let yaml = Yaml::parse(&text, &path.display().to_string())?;
+    eventpro_graph::yaml::from_yaml(&yaml).map_err(|e| {
+        let at = e.span.map(|s| format!("{s}: ")).unwrap_or_default();
+        let field = if e.path.is_empty() { String::new() } else { format!("`{}`: ", e.path.join(".")) };
+        anyhow::anyhow!("{at}{field}{}", e.message)
+    })
+}
+
 pub fn build_info() -> eventpro_graph::run::BuildInfo {
     eventpro_graph::run::BuildInfo {
         version: env!("CARGO_PKG_VERSION").to_string(),

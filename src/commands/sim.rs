@@ -19,15 +19,7 @@ pub struct SimOverrides {
 /// Simulates a scene into an EVT 3.0 recording plus `<stem>.truth.parquet` and `.csv`.
 pub fn sim(scene_file: Option<&Path>, o: &SimOverrides, out: &Path) -> anyhow::Result<ExitCode> {
     let mut params: SimParams = match scene_file {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            let yaml = Yaml::parse(&text, &path.display().to_string())?;
-            from_yaml(&yaml).map_err(|e| {
-                let at = e.span.map(|s| format!("{s}: ")).unwrap_or_default();
-                let field = if e.path.is_empty() { String::new() } else { format!("`{}`: ", e.path.join(".")) };
-                anyhow::anyhow!("{at}{field}{}", e.message)
-            })?
-        }
+        Some(path) => super::read_params_file(path)?,
         None => from_yaml(&Yaml::new(YamlKind::Map(Vec::new()), eventpro_graph::yaml::Span::unknown()))
             .map_err(|e| anyhow::anyhow!("{}", e.message))?,
     };

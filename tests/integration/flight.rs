@@ -130,19 +130,7 @@ fn ramp() -> Vec<Message> {
             let estimates: Vec<SpeedEstimate> = (0..20)
                 .map(|k| {
                     let t_us = (m * 20 + k) * 5000;
-                    SpeedEstimate {
-                        propeller: 0,
-                        t_us,
-                        rpm: 6000.0 + 2000.0 * t_us as f64 / 20e6,
-                        direction: 0,
-                        cx: f64::NAN,
-                        cy: f64::NAN,
-                        method: "flight_truth".into(),
-                        batch_events: 0,
-                        objective: f64::NAN,
-                        latency_us: 0.0,
-                        compute_us: 0.0,
-                    }
+                    SpeedEstimate::without_image(0, t_us, 6000.0 + 2000.0 * t_us as f64 / 20e6, "flight_truth")
                 })
                 .collect();
             let t_us = estimates.last().map_or(0, |e| e.t_us);

@@ -100,19 +100,7 @@ pub fn rotor_estimates(rows: &[TruthRow], rotors: usize) -> Vec<SpeedEstimate> {
     let mut v = Vec::with_capacity(rows.len() * rotors);
     for r in rows {
         for (k, &w) in r.state.rotor[..rotors].iter().enumerate() {
-            v.push(SpeedEstimate {
-                propeller: k as u32,
-                t_us: r.t_us,
-                rpm: rpm(w),
-                direction: 0,
-                cx: f64::NAN,
-                cy: f64::NAN,
-                method: "flight_truth".into(),
-                batch_events: 0,
-                objective: f64::NAN,
-                latency_us: 0.0,
-                compute_us: 0.0,
-            });
+            v.push(SpeedEstimate::without_image(k as u32, r.t_us, rpm(w), "flight_truth"));
         }
     }
     v

@@ -100,19 +100,8 @@ impl OperatorFactory for UlogSource {
 }
 
 fn rotor_speeds(log: &FlightLog, warnings: &mut Vec<String>) -> Option<Vec<SpeedEstimate>> {
-    let estimate = |propeller: usize, t_us: u64, rpm: f64, method: &str| SpeedEstimate {
-        propeller: propeller as u32,
-        t_us: t_us as i64,
-        rpm,
-        direction: 0,
-        cx: f64::NAN,
-        cy: f64::NAN,
-        method: method.into(),
-        batch_events: 0,
-        objective: f64::NAN,
-        latency_us: 0.0,
-        compute_us: 0.0,
-    };
+    let estimate =
+        |propeller: usize, t_us: u64, rpm: f64, method: &str| SpeedEstimate::without_image(propeller as u32, t_us as i64, rpm, method);
     if !log.esc.is_empty() {
         return Some(log.esc.iter().flat_map(|s| s.rpm.iter().enumerate().map(|(k, &r)| estimate(k, s.t_us, r, "esc_rpm"))).collect());
     }
