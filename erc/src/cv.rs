@@ -1,0 +1,115 @@
+//! Shuffled, stratified k-fold cross-validation with per-fold and pooled confusion matrices.
+//! Each fold trains a fresh classifier (and scaler) on the other folds only.
+
+use ndarray::Array2;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_pcg::Pcg64Mcg;
+
+use crate::classify::{ClassifierParams, ClassifyError, fit};
+
+/// Rows: true class; columns: predicted.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Confusion {
+    pub counts: Vec<Vec<u64>>,
+}
+
+impl Confusion {
+    pub fn new(classes: usize) -> Confusion {
+        Confusion { counts: vec![vec![0; classes]; classes] }
+    }
+
+    pub fn add(&mut self, truth: usize, predicted: usize) {
+        self.counts[truth][predicted] += 1;
+    }
+
+    pub fn total(&self) -> u64 {
+        self.counts.iter().flatten().sum()
+    }
+
+    pub fn accuracy(&self) -> f64 {
+        let right: u64 = (0..self.counts.len()).map(|i| self.counts[i][i]).sum();
+        right as f64 / self.total().max(1) as f64
+    }
+
+    /// Of the windows predicted `c`, the fraction that were `c` (NaN when none were).
+    pub fn precision(&self, c: usize) -> f64 {
+        let predicted: u64 = self.counts.iter().map(|row| row[c]).sum();
+        self.counts[c][c] as f64 / predicted as f64
+    }
+
+    /// Of the windows that were `c`, the fraction predicted `c`.
+    pub fn recall(&self, c: usize) -> f64 {
+        let actual: u64 = self.counts[c].iter().sum();
+        self.counts[c][c] as f64 / actual as f64
+    }
+
+    pub fn merge(&mut self, other: &Confusion) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+}
+
+/// Fold of every record: each class's records shuffled (seeded) and dealt round-robin, so
+/// every fold holds each class in proportion (±1).
+pub fn stratified_folds(y: &[usize], k: usize, seed: u64) -> Vec<usize> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut fold = vec![0; y.len()];
+    let mut classes: Vec<usize> = y.to_vec();
+    classes.sort_unstable();
+    classes.dedup();
+    let mut next = 0;
+    for c in classes {
+        let mut members: Vec<usize> = (0..y.len()).filter(|&i| y[i] == c).collect();
+        members.shuffle(&mut rng);
+        for i in members {
+            fold[i] = next % k;
+            next += 1;
+        }
+    }
+    fold
+}
+
+/// What cross-validation found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CvResult {
+    pub per_fold: Vec<Confusion>,
+    pub pooled: Confusion,
+    /// Per record: its fold and the class predicted for it.
+    pub predictions: Vec<(usize, usize)>,
+}
+
+/// k-fold cross-validation of `p` on `x` (rows) and classes `y` in `0..classes`.
+pub fn cross_validate(
+    p: &ClassifierParams,
+    x: &Array2<f64>,
+    y: &[usize],
+    classes: usize,
+    k: usize,
+    seed: u64,
+) -> Result<CvResult, ClassifyError> {
+    if k < 2 || k > y.len() {
+        return Err(ClassifyError::Data(format!("{} records in {k} folds", y.len())));
+    }
+    let folds = stratified_folds(y, k, seed);
+    let mut predictions = vec![(0, 0); y.len()];
+    let mut per_fold = Vec::with_capacity(k);
+    let mut pooled = Confusion::new(classes);
+    for f in 0..k {
+        let train: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
+        let test: Vec<usize> = (0..y.len()).filter(|&i| folds[i] == f).collect();
+        let model = fit(p, &x.select(ndarray::Axis(0), &train), &train.iter().map(|&i| y[i]).collect::<Vec<_>>())?;
+        let predicted = model.predict(&x.select(ndarray::Axis(0), &test));
+        let mut c = Confusion::new(classes);
+        for (&i, &p) in test.iter().zip(&predicted) {
+            c.add(y[i], p);
+            predictions[i] = (f, p);
+        }
+        pooled.merge(&c);
+        per_fold.push(c);
+    }
+    Ok(CvResult { per_fold, pooled, predictions })
+}

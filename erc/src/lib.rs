@@ -1,0 +1,16 @@
+//! Every Rotation Counts (paper section 4): what propeller speeds say about a flight.
+//! Command inference (section 4.1): window [`features`], linfa [`classify`]ers and
+//! [`cv`] (stratified k-fold cross-validation). Pure computation: no graph or file deps.
+
+pub mod classify;
+pub mod cv;
+pub mod features;
+pub mod windows;
+
+pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
+pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
+pub use features::{FEATURE_NAMES, FeatureParams, window_features};
+pub use windows::{LabelledWindow, Segment, labelled_windows};
+
+#[cfg(test)]
+mod tests;
