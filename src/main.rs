@@ -144,6 +144,37 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Infer flight commands (the six basic motions) from rotor speeds: window features, a
+    /// linfa classifier, stratified k-fold cross-validation (paper section 4.1).
+    #[command(
+        after_help = "Examples:\n  eventpro flight --out /tmp/f && eventpro classify /tmp/f/flight/default/tables/rotor_speeds.parquet --labels /tmp/f/flight/default/tables/motions.parquet --out /tmp/c\n  eventpro classify speeds.csv --labels motions.csv --model tree --folds 10 --window-ms 500 --out /tmp/c\n\nSpeeds: columns propeller, t_us, rpm (rows sorted by t_us per propeller); labels: t_start_us, t_end_us, motion (hover, yaw, roll, pitch, climb, descent)."
+    )]
+    Classify {
+        /// Speed table (CSV or Parquet): propeller, t_us, rpm.
+        speeds: PathBuf,
+        /// Label table (CSV or Parquet): t_start_us, t_end_us, motion [, segment].
+        #[arg(long)]
+        labels: PathBuf,
+        /// svm, tree, knn or nb.
+        #[arg(long, default_value = "svm")]
+        model: String,
+        #[arg(long, default_value_t = 5)]
+        folds: usize,
+        /// Window length T_h, ms.
+        #[arg(long, default_value_t = 100.0)]
+        window_ms: f64,
+        /// Uniform resampling rate of each window, Hz.
+        #[arg(long, default_value_t = 300.0)]
+        resample_hz: f64,
+        /// Causal Butterworth low-pass cutoff, Hz.
+        #[arg(long, default_value_t = 50.0)]
+        cutoff_hz: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output folder (tables/command_predictions, tables/confusion, provenance.json).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
     #[command(
         after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
@@ -231,6 +262,19 @@ fn main() -> ExitCode {
                 rpm_range: &rpm_range,
                 out: out.as_deref(),
                 seed,
+            })
+        }
+        Command::Classify { speeds, labels, model, folds, window_ms, resample_hz, cutoff_hz, seed, out } => {
+            commands::classify::classify(&commands::classify::ClassifyArgs {
+                speeds: &speeds,
+                labels: &labels,
+                model: &model,
+                folds,
+                window_ms,
+                resample_hz,
+                cutoff_hz,
+                seed,
+                out: &out,
             })
         }
         Command::Flight { script, airframe, mission, duration, wind, gps, measured_distance, from_ulog, seed, out } => {

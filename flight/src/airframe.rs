@@ -18,6 +18,18 @@ use serde::{Deserialize, Serialize};
 /// Standard gravity, m/s².
 pub const GRAVITY: f64 = 9.80665;
 
+/// Real-flight signatures every airframe borrows, identified on the real PX4 quadrotor log of
+/// `../shared/data/flightlogs` (px4_fmuv3, ESC RPM, regression over its 122 airborne ESC
+/// samples; `real_quadrotor_rotor_signatures_compared_with_the_simulator` re-measures them):
+/// the clockwise-minus-counter-clockwise rotor speed split per deg/s of yaw rate (the torque
+/// that steady yawing takes against the air), and the trailing-minus-leading rotor speed split
+/// per m/s of airspeed (the moment that blade flapping puts on a translating rotor, which
+/// the controller holds with its trailing rotors). Without them steady yaw and steady
+/// translation look like hover to the rotors. Our choice: the same normalised signatures on
+/// every airframe, through [`Airframe::yaw_damping`] and [`Airframe::flap_coefficient`].
+pub const REAL_YAW_SPLIT_PER_DPS: f64 = 0.00065;
+pub const REAL_TRANSLATION_SPLIT_PER_MPS: f64 = 0.044;
+
 /// Most rotors an airframe may have (fixed-size arrays in the hot loop).
 pub const MAX_ROTORS: usize = 8;
 
@@ -127,6 +139,21 @@ impl Airframe {
     /// Rotor speed at which the rotors carry `mass_kg` (level, no wind), rad/s.
     pub fn hover_omega(&self, mass_kg: f64, k_f: f64) -> f64 {
         (mass_kg * GRAVITY / (self.rotors.len() as f64 * k_f)).sqrt()
+    }
+
+    /// Aerodynamic yaw damping, N·m per rad/s: steady yaw at rate r splits the rotor speeds
+    /// by [`REAL_YAW_SPLIT_PER_DPS`] per deg/s (torque `κ m g δ` for a speed split δ).
+    pub fn yaw_damping(&self) -> f64 {
+        self.kappa * self.mass_kg * GRAVITY * REAL_YAW_SPLIT_PER_DPS * 180.0 / std::f64::consts::PI
+    }
+
+    /// Blade-flapping moment coefficient `k`: the moment `k Σω (v_y, -v_x, 0)` (body airspeed
+    /// v) tilts a translating drone back; holding it splits trailing and leading rotors by
+    /// [`REAL_TRANSLATION_SPLIT_PER_MPS`] per m/s (moment `mean|x| m g δ`).
+    pub fn flap_coefficient(&self) -> f64 {
+        let n = self.rotors.len() as f64;
+        let lever = self.rotors.iter().map(|r| r.position.x.abs()).sum::<f64>() / n;
+        lever * self.mass_kg * GRAVITY * REAL_TRANSLATION_SPLIT_PER_MPS / (n * self.hover_omega(self.mass_kg, self.k_f))
     }
 
     /// Thrust-to-weight ratio at full speed.

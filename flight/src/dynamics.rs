@@ -59,6 +59,8 @@ pub struct Vehicle {
     torque_per_newton: [Vector3<f64>; MAX_ROTORS],
     alpha_up: f64,
     alpha_down: f64,
+    yaw_damping: f64,
+    flap: f64,
 }
 
 impl Vehicle {
@@ -72,7 +74,8 @@ impl Vehicle {
         }
         let alpha_up = (-dt / airframe.tau_up_s).exp();
         let alpha_down = (-dt / airframe.tau_down_s).exp();
-        Vehicle { airframe, mass_kg, k_f, n, inertia, inertia_inv, torque_per_newton, alpha_up, alpha_down }
+        let (yaw_damping, flap) = (airframe.yaw_damping(), airframe.flap_coefficient());
+        Vehicle { airframe, mass_kg, k_f, n, inertia, inertia_inv, torque_per_newton, alpha_up, alpha_down, yaw_damping, flap }
     }
 
     pub fn rotor_count(&self) -> usize {
@@ -152,7 +155,9 @@ impl Vehicle {
         let body_drag = -self.airframe.body_drag.component_mul(&air_body) * air_body.norm();
         let force_body = Vector3::new(0.0, 0.0, thrust) + rotor_drag + body_drag;
         let accel = r * force_body / self.mass_kg - Vector3::new(0.0, 0.0, GRAVITY);
-        let w_dot = self.inertia_inv * (torque - x.w.cross(&(self.inertia * x.w)));
+        // Blade flapping tilts translating rotors back; the air resists yawing.
+        let aero = Vector3::new(self.flap * speed_sum * air_body.y, -self.flap * speed_sum * air_body.x, -self.yaw_damping * x.w.z);
+        let w_dot = self.inertia_inv * (torque + aero - x.w.cross(&(self.inertia * x.w)));
         let q_dot = x.q * Quaternion::from_imag(x.w) * 0.5;
         Body { p: x.v, v: accel, q: q_dot, w: w_dot }
     }

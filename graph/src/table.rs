@@ -217,6 +217,20 @@ fn write_atomic(path: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<()
 }
 
 /// Reads a Parquet table back (tests, reports).
+/// Reads a `.parquet` or a `.csv` (with a header) table, by extension.
+pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
+    if path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+        let polars_err = |source| TableError::Polars { path: path.to_path_buf(), source };
+        return CsvReadOptions::default()
+            .with_has_header(true)
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .map_err(polars_err)?
+            .finish()
+            .map_err(polars_err);
+    }
+    read_parquet(path)
+}
+
 pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
     let file = std::fs::File::open(path).map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
     ParquetReader::new(file).finish().map_err(|source| TableError::Polars { path: path.to_path_buf(), source })

@@ -1,3 +1,4 @@
+pub mod classify;
 pub mod estimate;
 pub mod files;
 pub mod flight;

@@ -368,3 +368,70 @@ fn real_quadrotor_rotor_signatures_compared_with_the_simulator() {
     // At these speeds climbing and descending differ by under 2 % in both.
     assert!((r_ratio - 1.0).abs() < 0.02 && (s_ratio - 1.0).abs() < 0.02, "{r_ratio} {s_ratio}");
 }
+
+#[test]
+fn classify_infers_commands_from_a_simulated_flight() {
+    let out = temp_dir("classify");
+    let script = out.join("script.yaml");
+    std::fs::write(&script, "episodes_per_motion: 2\nwind: { speed_mps: 1 }\n").expect("script");
+    let o = eventpro(&["flight", script.to_str().unwrap(), "--seed", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tables = out.join("flight/default/tables");
+    let c = out.join("classified");
+    let o = eventpro(&[
+        "classify",
+        tables.join("rotor_speeds.parquet").to_str().unwrap(),
+        "--labels",
+        tables.join("motions.csv").to_str().unwrap(),
+        "--folds",
+        "3",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let said = text(&o);
+    assert!(o.status.success(), "{said}");
+    let accuracy: f64 = said
+        .split("svm accuracy ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no accuracy in:\n{said}"));
+    // Six classes: chance is 16.7 %.
+    assert!(accuracy > 40.0, "{said}");
+    assert_eq!(header(&c.join("tables/command_predictions.csv")), "segment,t_us,motion,predicted,fold,latency_us");
+    assert_eq!(read_lines(&c.join("tables/confusion.csv")).len() - 1, 36);
+    assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
+}
+
+#[test]
+fn classify_names_the_file_row_and_column_of_bad_input() {
+    let dir = temp_dir("classify-bad");
+    let speeds = dir.join("speeds.csv");
+    let labels = dir.join("labels.csv");
+    let run = |speeds_text: &str, labels_text: &str| {
+        std::fs::write(&speeds, speeds_text).expect("speeds");
+        std::fs::write(&labels, labels_text).expect("labels");
+        let o = eventpro(&[
+            "classify",
+            speeds.to_str().unwrap(),
+            "--labels",
+            labels.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        text(&o)
+    };
+    let good_speeds: String = std::iter::once("propeller,t_us,rpm".to_string())
+        .chain((0..100).map(|i| format!("0,{},6000", i * 5000)))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let said = run(&good_speeds, "t_start_us,t_end_us,motion\n0,400000,hover\n400000,500000,loop\n");
+    assert!(said.contains("labels.csv: row 3, column `motion`: `loop`: expected one of hover, yaw, roll, pitch, climb, descent"), "{said}");
+    let said = run("propeller,t_us,rpm\n0,5000,6000\n0,1000,6000\n", "t_start_us,t_end_us,motion\n0,400000,hover\n");
+    assert!(said.contains("speeds.csv: row 3, column `t_us`: 1000 goes back in time for propeller 0"), "{said}");
+    let said = run("propeller,time,rpm\n0,5000,6000\n", "t_start_us,t_end_us,motion\n0,400000,hover\n");
+    assert!(said.contains("speeds.csv: no column `t_us`"), "{said}");
+    let said = run(&good_speeds, "t_start_us,t_end_us,motion\n0,50000,hover\n");
+    assert!(said.contains("no segment is as long as one 0.100 s window"), "{said}");
+}

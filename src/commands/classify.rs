@@ -1,0 +1,242 @@
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use eventpro_erc::{ClassifierParams, FeatureParams, ModelKind, Segment, cross_validate, fit, labelled_windows, window_features};
+use eventpro_flight::Motion;
+use eventpro_graph::table::{ColumnData as C, Table, read_table};
+use ndarray::Array2;
+use polars::prelude::{DataFrame, DataType};
+use realfft::RealFftPlanner;
+
+pub struct ClassifyArgs<'a> {
+    pub speeds: &'a Path,
+    pub labels: &'a Path,
+    pub model: &'a str,
+    pub folds: usize,
+    pub window_ms: f64,
+    pub resample_hz: f64,
+    pub cutoff_hz: f64,
+    pub seed: u64,
+    pub out: &'a Path,
+}
+
+/// A column as i64 / f64 / strings, or an error naming the file and column.
+fn column_as(df: &DataFrame, file: &Path, name: &str, ty: DataType) -> anyhow::Result<polars::prelude::Series> {
+    let c = df.column(name).map_err(|_| {
+        let have: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+        anyhow::anyhow!("{}: no column `{name}` (columns: {})", file.display(), have.join(", "))
+    })?;
+    c.as_materialized_series().cast(&ty).with_context(|| format!("{}: column `{name}` cannot be read as {ty}", file.display()))
+}
+
+/// Per propeller `(t_us, rpm)`, time-ordered; rows of one propeller must not go back in time.
+fn read_speeds(path: &Path) -> anyhow::Result<Vec<Vec<(i64, f64)>>> {
+    let df = read_table(path)?;
+    let p = column_as(&df, path, "propeller", DataType::Int64)?;
+    let t = column_as(&df, path, "t_us", DataType::Int64)?;
+    let r = column_as(&df, path, "rpm", DataType::Float64)?;
+    let (p, t, r) = (p.i64()?, t.i64()?, r.f64()?);
+    let mut by: BTreeMap<i64, Vec<(i64, f64)>> = BTreeMap::new();
+    for i in 0..df.height() {
+        let row = i + 2; // 1-based, after the header (CSV line numbers)
+        let (Some(p), Some(t), Some(r)) = (p.get(i), t.get(i), r.get(i)) else {
+            anyhow::bail!("{}: row {row}: empty `propeller`, `t_us` or `rpm`", path.display());
+        };
+        if !(0..=16).contains(&p) || !r.is_finite() {
+            anyhow::bail!("{}: row {row}: propeller {p}, rpm {r}: expected a propeller 0-16 and a finite rpm", path.display());
+        }
+        let s = by.entry(p).or_default();
+        if s.last().is_some_and(|l| l.0 > t) {
+            anyhow::bail!(
+                "{}: row {row}, column `t_us`: {t} goes back in time for propeller {p} (expected rows sorted by t_us)",
+                path.display()
+            );
+        }
+        s.push((t, r));
+    }
+    let n = by.keys().max().map_or(0, |m| *m as usize + 1);
+    if by.len() != n {
+        anyhow::bail!("{}: propellers {:?}: expected ids 0..{n} without gaps", path.display(), by.keys().collect::<Vec<_>>());
+    }
+    Ok(by.into_values().collect())
+}
+
+/// Motion segments (`t_start_us`, `t_end_us`, `motion`; `segment` optional).
+fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
+    let df = read_table(path)?;
+    let t0 = column_as(&df, path, "t_start_us", DataType::Int64)?;
+    let t1 = column_as(&df, path, "t_end_us", DataType::Int64)?;
+    let m = column_as(&df, path, "motion", DataType::String)?;
+    let ids = df.column("segment").ok().and_then(|c| c.as_materialized_series().cast(&DataType::Int64).ok());
+    let (t0, t1, m) = (t0.i64()?, t1.i64()?, m.str()?);
+    let names: Vec<&str> = Motion::ALL.iter().map(|m| m.name()).collect();
+    let mut segments = Vec::new();
+    let mut short = Vec::new();
+    for i in 0..df.height() {
+        let row = i + 2;
+        let (Some(a), Some(b), Some(name)) = (t0.get(i), t1.get(i), m.get(i)) else {
+            anyhow::bail!("{}: row {row}: empty `t_start_us`, `t_end_us` or `motion`", path.display());
+        };
+        let class = names.iter().position(|n| *n == name).ok_or_else(|| {
+            anyhow::anyhow!("{}: row {row}, column `motion`: `{name}`: expected one of {}", path.display(), names.join(", "))
+        })?;
+        if b <= a {
+            anyhow::bail!("{}: row {row}: t_end_us {b} is not after t_start_us {a}", path.display());
+        }
+        if b - a < window_us {
+            short.push(format!("row {row} ({name}, {:.3} s)", (b - a) as f64 * 1e-6));
+            continue;
+        }
+        let id = ids.as_ref().and_then(|s| s.i64().ok()).and_then(|s| s.get(i)).unwrap_or(i as i64);
+        segments.push(Segment { id: id as u32, t_start_us: a, t_end_us: b, class });
+    }
+    if !short.is_empty() {
+        eprintln!(
+            "warning: {}: {} segments shorter than one {:.3} s window are left out: {}",
+            path.display(),
+            short.len(),
+            window_us as f64 * 1e-6,
+            short.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
+        );
+    }
+    if segments.is_empty() {
+        anyhow::bail!(
+            "{}: no segment is as long as one {:.3} s window (use a shorter --window-ms)",
+            path.display(),
+            window_us as f64 * 1e-6
+        );
+    }
+    Ok(segments)
+}
+
+/// Cross-validates a command classifier on a speed table and a label table.
+pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
+    let model = ModelKind::parse(a.model).ok_or_else(|| anyhow::anyhow!("--model `{}`: expected svm, tree, knn or nb", a.model))?;
+    if !(a.window_ms > 0.0 && a.window_ms <= 60_000.0) {
+        anyhow::bail!("--window-ms {}: expected more than 0 and at most 60000", a.window_ms);
+    }
+    if !(a.cutoff_hz > 0.0 && a.cutoff_hz < a.resample_hz / 2.0) {
+        anyhow::bail!("--cutoff-hz {}: expected more than 0 and below half of --resample-hz ({})", a.cutoff_hz, a.resample_hz);
+    }
+    let params = ClassifierParams { model, ..ClassifierParams::default() }.check()?;
+    let window_us = (a.window_ms * 1e3).round() as i64;
+    let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..FeatureParams::default() };
+    let speeds = read_speeds(a.speeds)?;
+    let segments = read_labels(a.labels, window_us)?;
+    let windows = labelled_windows(&segments, window_us, window_us);
+    let mut planner = RealFftPlanner::new();
+    let mut kept = Vec::new();
+    let mut rows: Vec<f64> = Vec::new();
+    for w in &windows {
+        if let Some(f) = window_features(&speeds, w.t_end_us, &fp, &mut planner) {
+            rows.extend(f);
+            kept.push(*w);
+        }
+    }
+    let n_features = 5 * speeds.len();
+    println!(
+        "{} propellers, {} windows of {:.0} ms in {} segments ({} without {} speed samples of every propeller left out)",
+        speeds.len(),
+        kept.len(),
+        a.window_ms,
+        segments.len(),
+        windows.len() - kept.len(),
+        fp.min_samples
+    );
+    let names: Vec<&str> = Motion::ALL.iter().map(|m| m.name()).collect();
+    let mut per_class = [0usize; 6];
+    for w in &kept {
+        per_class[w.class] += 1;
+    }
+    println!("windows per motion: {}", names.iter().zip(per_class).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", "));
+    let x = Array2::from_shape_vec((kept.len(), n_features), rows)?;
+    let y: Vec<usize> = kept.iter().map(|w| w.class).collect();
+    let cv = cross_validate(&params, &x, &y, 6, a.folds, a.seed)?;
+    // Latency: features + prediction of one window by a model trained on all windows.
+    let all = fit(&params, &x, &y)?;
+    let latency_us: Vec<f64> = kept
+        .iter()
+        .map(|w| {
+            let start = std::time::Instant::now();
+            let f = window_features(&speeds, w.t_end_us, &fp, &mut planner).unwrap_or_default();
+            let row = Array2::from_shape_vec((1, f.len()), f).ok();
+            std::hint::black_box(row.map(|r| all.predict(&r)));
+            start.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    print_confusion(&cv.pooled, &names, model, a.folds);
+    let mut sorted = latency_us.clone();
+    sorted.sort_by(f64::total_cmp);
+    println!(
+        "features + prediction per window: median {:.1} us, p99 {:.1} us (one core)",
+        sorted[sorted.len() / 2],
+        sorted[sorted.len() * 99 / 100]
+    );
+    write_tables(a, &kept, &cv, &latency_us, &names)?;
+    println!("{}", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_confusion(c: &eventpro_erc::Confusion, names: &[&str], model: ModelKind, folds: usize) {
+    println!(
+        "{} accuracy {:.2} % ({}-fold, {} windows); rows true, columns predicted:",
+        model.name(),
+        100.0 * c.accuracy(),
+        folds,
+        c.total()
+    );
+    println!("{:>9} {}", "", names.iter().map(|n| format!("{n:>8}")).collect::<String>());
+    for (i, row) in c.counts.iter().enumerate() {
+        let recall = c.recall(i);
+        println!(
+            "{:>9} {}   recall {:5.1} %, precision {:5.1} %",
+            names[i],
+            row.iter().map(|v| format!("{v:>8}")).collect::<String>(),
+            100.0 * recall,
+            100.0 * c.precision(i)
+        );
+    }
+}
+
+fn write_tables(
+    a: &ClassifyArgs,
+    kept: &[eventpro_erc::LabelledWindow],
+    cv: &eventpro_erc::CvResult,
+    latency: &[f64],
+    names: &[&str],
+) -> anyhow::Result<()> {
+    let dir = a.out.join("tables");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let name = |c: usize| names[c].to_string();
+    let predictions = Table::new()
+        .with("segment", "", C::U32(kept.iter().map(|w| w.segment).collect()))
+        .with("t_us", "us", C::I64(kept.iter().map(|w| w.t_end_us).collect()))
+        .with("motion", "", C::Str(kept.iter().map(|w| name(w.class)).collect()))
+        .with("predicted", "", C::Str(cv.predictions.iter().map(|p| name(p.1)).collect()))
+        .with("fold", "", C::U32(cv.predictions.iter().map(|p| p.0 as u32).collect()))
+        .with("latency_us", "us", C::F64(latency.to_vec()));
+    predictions.write(&dir, "command_predictions", true, true)?;
+    let (mut truth, mut predicted, mut count) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, row) in cv.pooled.counts.iter().enumerate() {
+        for (j, &n) in row.iter().enumerate() {
+            truth.push(name(i));
+            predicted.push(name(j));
+            count.push(n);
+        }
+    }
+    let confusion =
+        Table::new().with("motion", "", C::Str(truth)).with("predicted", "", C::Str(predicted)).with("count", "", C::U64(count));
+    confusion.write(&dir, "confusion", true, true)?;
+    let provenance = serde_json::json!({
+        "command": "eventpro classify",
+        "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
+        "labels": a.labels.canonicalize().unwrap_or_else(|_| a.labels.to_path_buf()).display().to_string(),
+        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "seed": a.seed,
+        "accuracy": cv.pooled.accuracy(),
+        "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
+    });
+    std::fs::write(a.out.join("provenance.json"), serde_json::to_string_pretty(&provenance)?)?;
+    Ok(())
+}
