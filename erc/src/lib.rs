@@ -5,11 +5,13 @@
 pub mod classify;
 pub mod cv;
 pub mod features;
+pub mod pipeline;
 pub mod windows;
 
 pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
 pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
 pub use features::{FEATURE_NAMES, FeatureParams, window_features};
+pub use pipeline::{CommandReport, CommandSetup, cross_validate_commands};
 pub use windows::{LabelledWindow, Segment, labelled_windows};
 
 #[cfg(test)]

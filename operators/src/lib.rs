@@ -4,6 +4,7 @@
 //! only modules that touch the outside world.
 
 pub mod batch;
+pub mod erc;
 pub mod filter;
 pub mod metrics;
 pub mod segment;
@@ -37,6 +38,7 @@ pub fn registry() -> &'static Registry {
             speed::merge::SPEC,
             speed::measured::SPEC,
             metrics::speed_error::SPEC,
+            erc::commands::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
             sinks::rerun::SPEC,

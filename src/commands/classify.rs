@@ -3,12 +3,10 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use eventpro_erc::{ClassifierParams, FeatureParams, ModelKind, Segment, cross_validate, fit, labelled_windows, window_features};
+use eventpro_erc::{ClassifierParams, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands};
 use eventpro_flight::Motion;
-use eventpro_graph::table::{ColumnData as C, Table, read_table};
-use ndarray::Array2;
+use eventpro_graph::table::read_table;
 use polars::prelude::{DataFrame, DataType};
-use realfft::RealFftPlanner;
 
 pub struct ClassifyArgs<'a> {
     pub speeds: &'a Path,
@@ -125,48 +123,25 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..FeatureParams::default() };
     let speeds = read_speeds(a.speeds)?;
     let segments = read_labels(a.labels, window_us)?;
-    let windows = labelled_windows(&segments, window_us, window_us);
-    let mut planner = RealFftPlanner::new();
-    let mut kept = Vec::new();
-    let mut rows: Vec<f64> = Vec::new();
-    for w in &windows {
-        if let Some(f) = window_features(&speeds, w.t_end_us, &fp, &mut planner) {
-            rows.extend(f);
-            kept.push(*w);
-        }
-    }
-    let n_features = 5 * speeds.len();
+    let setup = CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, seed: a.seed };
+    let report = cross_validate_commands(&speeds, &segments, &setup)?;
+    let names = eventpro_operators::erc::commands::motion_names();
     println!(
         "{} propellers, {} windows of {:.0} ms in {} segments ({} without {} speed samples of every propeller left out)",
         speeds.len(),
-        kept.len(),
+        report.windows.len(),
         a.window_ms,
         segments.len(),
-        windows.len() - kept.len(),
+        report.skipped,
         fp.min_samples
     );
-    let names: Vec<&str> = Motion::ALL.iter().map(|m| m.name()).collect();
     let mut per_class = [0usize; 6];
-    for w in &kept {
+    for w in &report.windows {
         per_class[w.class] += 1;
     }
     println!("windows per motion: {}", names.iter().zip(per_class).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", "));
-    let x = Array2::from_shape_vec((kept.len(), n_features), rows)?;
-    let y: Vec<usize> = kept.iter().map(|w| w.class).collect();
-    let cv = cross_validate(&params, &x, &y, 6, a.folds, a.seed)?;
-    // Latency: features + prediction of one window by a model trained on all windows.
-    let all = fit(&params, &x, &y)?;
-    let latency_us: Vec<f64> = kept
-        .iter()
-        .map(|w| {
-            let start = std::time::Instant::now();
-            let f = window_features(&speeds, w.t_end_us, &fp, &mut planner).unwrap_or_default();
-            let row = Array2::from_shape_vec((1, f.len()), f).ok();
-            std::hint::black_box(row.map(|r| all.predict(&r)));
-            start.elapsed().as_secs_f64() * 1e6
-        })
-        .collect();
-    print_confusion(&cv.pooled, &names, model, a.folds);
+    let (cv, latency_us) = (&report.cv, &report.latency_us);
+    print_confusion(&cv.pooled, &names, setup.classifier.model, a.folds);
     let mut sorted = latency_us.clone();
     sorted.sort_by(f64::total_cmp);
     println!(
@@ -174,7 +149,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
         sorted[sorted.len() / 2],
         sorted[sorted.len() * 99 / 100]
     );
-    write_tables(a, &kept, &cv, &latency_us, &names)?;
+    write_tables(a, &report)?;
     println!("{}", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -200,35 +175,13 @@ fn print_confusion(c: &eventpro_erc::Confusion, names: &[&str], model: ModelKind
     }
 }
 
-fn write_tables(
-    a: &ClassifyArgs,
-    kept: &[eventpro_erc::LabelledWindow],
-    cv: &eventpro_erc::CvResult,
-    latency: &[f64],
-    names: &[&str],
-) -> anyhow::Result<()> {
+fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyhow::Result<()> {
     let dir = a.out.join("tables");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let name = |c: usize| names[c].to_string();
-    let predictions = Table::new()
-        .with("segment", "", C::U32(kept.iter().map(|w| w.segment).collect()))
-        .with("t_us", "us", C::I64(kept.iter().map(|w| w.t_end_us).collect()))
-        .with("motion", "", C::Str(kept.iter().map(|w| name(w.class)).collect()))
-        .with("predicted", "", C::Str(cv.predictions.iter().map(|p| name(p.1)).collect()))
-        .with("fold", "", C::U32(cv.predictions.iter().map(|p| p.0 as u32).collect()))
-        .with("latency_us", "us", C::F64(latency.to_vec()));
+    let (predictions, confusion) = eventpro_operators::erc::commands::command_tables(report);
     predictions.write(&dir, "command_predictions", true, true)?;
-    let (mut truth, mut predicted, mut count) = (Vec::new(), Vec::new(), Vec::new());
-    for (i, row) in cv.pooled.counts.iter().enumerate() {
-        for (j, &n) in row.iter().enumerate() {
-            truth.push(name(i));
-            predicted.push(name(j));
-            count.push(n);
-        }
-    }
-    let confusion =
-        Table::new().with("motion", "", C::Str(truth)).with("predicted", "", C::Str(predicted)).with("count", "", C::U64(count));
     confusion.write(&dir, "confusion", true, true)?;
+    let cv = &report.cv;
     let provenance = serde_json::json!({
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),

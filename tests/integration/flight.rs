@@ -435,3 +435,29 @@ fn classify_names_the_file_row_and_column_of_bad_input() {
     let said = run(&good_speeds, "t_start_us,t_end_us,motion\n0,50000,hover\n");
     assert!(said.contains("no segment is as long as one 0.100 s window"), "{said}");
 }
+
+#[test]
+fn the_commands_graph_classifies_measured_and_true_speeds() {
+    let out = temp_dir("erc-commands");
+    let o = eventpro(&["run", "experiments/erc/quick/commands.yaml", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tables = out.join("erc_commands/default/tables");
+    let accuracy = |name: &str| {
+        let rows = read_lines(&tables.join(format!("{name}.csv")));
+        assert_eq!(rows.len() - 1, 36, "{name}: six by six");
+        let (mut right, mut all) = (0u64, 0u64);
+        for r in &rows[1..] {
+            let f: Vec<&str> = r.split(',').collect();
+            let n: u64 = f[3].parse().expect("count");
+            all += n;
+            if f[1] == f[2] {
+                right += n;
+            }
+        }
+        right as f64 / all as f64
+    };
+    let (measured, truth) = (accuracy("confusion"), accuracy("confusion_true_speeds"));
+    println!("erc_commands quick: accuracy {:.1} % on measured speeds, {:.1} % on true speeds", measured * 100.0, truth * 100.0);
+    assert!(truth > 0.4 && measured > 0.25, "above chance (16.7 %)");
+    assert_eq!(header(&tables.join("command_predictions.csv")), "trial,segment,t_us,motion,predicted,fold,latency_us");
+}

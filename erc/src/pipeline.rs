@@ -1,0 +1,68 @@
+//! Command inference end to end on speed series and labelled segments: windows, features,
+//! cross-validation and the per-window latency (features + prediction of one window by a
+//! model trained on every window, timed on the calling thread).
+
+use ndarray::Array2;
+use realfft::RealFftPlanner;
+
+use crate::{
+    ClassifierParams, ClassifyError, CvResult, FeatureParams, LabelledWindow, Segment, cross_validate, fit, labelled_windows,
+    window_features,
+};
+
+/// What a cross-validated run found.
+pub struct CommandReport {
+    /// Windows with enough speed samples, in segment order.
+    pub windows: Vec<LabelledWindow>,
+    /// Windows left out for want of samples.
+    pub skipped: usize,
+    pub cv: CvResult,
+    pub latency_us: Vec<f64>,
+}
+
+/// How to cut, describe and judge windows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandSetup {
+    pub features: FeatureParams,
+    /// Step between windows, µs.
+    pub hop_us: i64,
+    pub classifier: ClassifierParams,
+    /// Classes are `0..classes`.
+    pub classes: usize,
+    pub folds: usize,
+    pub seed: u64,
+}
+
+/// Cross-validates `s.classifier` on per-propeller `(t_us, rpm)` series and `segments`.
+pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment], s: &CommandSetup) -> Result<CommandReport, ClassifyError> {
+    let (features, params) = (&s.features, &s.classifier);
+    let all = labelled_windows(segments, features.window_us, s.hop_us);
+    let mut planner = RealFftPlanner::new();
+    let mut windows = Vec::new();
+    let mut rows = Vec::new();
+    for w in &all {
+        if let Some(f) = window_features(series, w.t_end_us, features, &mut planner) {
+            rows.extend(f);
+            windows.push(*w);
+        }
+    }
+    if windows.is_empty() {
+        return Err(ClassifyError::Data(format!("no window of the {} in the segments has enough speed samples", all.len())));
+    }
+    let x = Array2::from_shape_vec((windows.len(), rows.len() / windows.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
+    let y: Vec<usize> = windows.iter().map(|w| w.class).collect();
+    let cv = cross_validate(params, &x, &y, s.classes, s.folds, s.seed)?;
+    let model = fit(params, &x, &y)?;
+    let latency_us = windows
+        .iter()
+        .map(|w| {
+            let start = std::time::Instant::now();
+            let f = window_features(series, w.t_end_us, features, &mut planner).unwrap_or_default();
+            if let Ok(row) = Array2::from_shape_vec((1, f.len()), f) {
+                std::hint::black_box(model.predict(&row));
+            }
+            start.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us })
+}

@@ -1,0 +1,43 @@
+# yaml-language-server: $schema=../../schema/graph.schema.json
+# Flight-command inference (paper section 4.1, evaluated in 5.3): a delivery hexacopter flies
+# the six basic motions at Moderate speed (Table 1) in 2 m/s wind; its rotor speeds are
+# measured as Count Every Rotation measures them at 20 m (our measured error and update
+# rate, speed.measured); an SVM classifies 100 ms windows, 5-fold cross-validated; a second
+# node does the same on the true speeds (what the features can do with perfect speeds).
+name: erc_commands
+seed: 1
+pace: max
+nodes:
+  - id: flight
+    op: sim.flight
+    params:
+      airframe: delivery_hex
+      mission: motions
+      speed_classes: [moderate]
+      episodes_per_motion: 5
+      wind: { speed_mps: 2 }
+  - id: measured
+    op: speed.measured
+    params: { distance_m: 20 }
+    inputs: { speeds: flight.rotor_speeds }
+  - id: commands
+    op: classify.commands
+    params: { model: svm, folds: 5, window_ms: 100 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - id: predictions
+    op: sink.table
+    params: { name: command_predictions }
+    inputs: { rows: commands.predictions }
+  - id: confusion
+    op: sink.table
+    params: { name: confusion }
+    inputs: { rows: commands.confusion }
+  # The same classifier on the true rotor speeds.
+  - id: commands_true
+    op: classify.commands
+    params: { model: svm, folds: 5, window_ms: 100 }
+    inputs: { speeds: flight.rotor_speeds, motions: flight.motions }
+  - id: confusion_true
+    op: sink.table
+    params: { name: confusion_true_speeds }
+    inputs: { rows: commands_true.confusion }

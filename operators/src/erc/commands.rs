@@ -1,0 +1,284 @@
+//! `classify.commands`: flight-command inference (paper section 4.1) as a graph node, the
+//! kernels of crate `eventpro-erc`. Collects per-propeller speeds (from `sim.flight`,
+//! `speed.measured`, Count Every Rotation or `source.ulog`) and labelled motion segments, then
+//! at the end of the stream cuts each segment into windows of `window_ms`, computes the five
+//! features of every propeller's squared speed and cross-validates the classifier (stratified,
+//! shuffled, seeded by the node). Emits one row per window (`command_predictions`) and the
+//! pooled confusion matrix (`confusion`). Propeller ids must be stable over the run: their
+//! order is the feature order.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use eventpro_erc::{ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands};
+use eventpro_flight::Motion;
+use eventpro_graph::{
+    BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, Role, RowsMsg, Table, check_int_range, check_range, checked, params_schema, prepare,
+};
+use serde::{Deserialize, Serialize};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "classify.commands",
+    role: Role::Transform,
+    doc: "Paper section 4.1: infers the six basic motions from propeller speeds: windows of squared speeds, low-passed, five \
+          features each (mean, std, dominant frequency, energy, entropy), an SVM (or tree, KNN, naive Bayes) cross-validated \
+          over stratified folds; rows per window and the confusion matrix at the end of the stream.",
+    inputs: &[
+        PortSpec::new("speeds", PortType::SpeedEstimate, "per-propeller speeds"),
+        PortSpec::new("motions", PortType::Rows, "labelled segments: segment, t_start_us, t_end_us, motion"),
+    ],
+    outputs: &[
+        PortSpec::new("predictions", PortType::Rows, "command_predictions: segment, t_us, motion, predicted, fold, latency_us"),
+        PortSpec::new("confusion", PortType::Rows, "confusion: motion, predicted, count"),
+    ],
+    params_schema: params_schema::<CommandParams>,
+    prepare: prepare::<Commands>,
+};
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelName {
+    Svm,
+    Tree,
+    Knn,
+    Nb,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CommandParams {
+    /// svm (default), tree, knn or nb.
+    #[serde(default = "d_model")]
+    pub model: ModelName,
+    /// Cross-validation folds (2-50).
+    #[serde(default = "d_folds")]
+    pub folds: u32,
+    /// Window length T_h, ms (1-60000). The paper's samples last "about 100 microseconds",
+    /// which no speed estimator's update rate supports: we read 100 ms.
+    #[serde(default = "d_window")]
+    pub window_ms: f64,
+    /// Step between windows, ms (default: the window, no overlap).
+    #[serde(default)]
+    pub hop_ms: Option<f64>,
+    /// Uniform resampling of each window, Hz (1-10000).
+    #[serde(default = "d_resample")]
+    pub resample_hz: f64,
+    /// Causal Butterworth low-pass cutoff, Hz (below resample_hz / 2); null: no filter.
+    #[serde(default = "d_cutoff")]
+    pub cutoff_hz: Option<f64>,
+    /// Filter forward and backward (offline only; not what latency is measured on).
+    #[serde(default)]
+    pub zero_phase: bool,
+    /// Speed samples every propeller needs in a window (1-1000).
+    #[serde(default = "d_min_samples")]
+    pub min_samples: u32,
+    /// SVM penalty C (> 0) and kernel width eps = 1/gamma (> 0; null: the number of features).
+    #[serde(default = "d_svm_c")]
+    pub svm_c: f64,
+    #[serde(default)]
+    pub svm_eps: Option<f64>,
+    /// Decision tree depth (1-100), neighbours of KNN (1-100).
+    #[serde(default = "d_depth")]
+    pub tree_max_depth: u32,
+    #[serde(default = "d_k")]
+    pub knn_k: u32,
+}
+
+fn d_model() -> ModelName {
+    ModelName::Svm
+}
+fn d_folds() -> u32 {
+    5
+}
+fn d_window() -> f64 {
+    100.0
+}
+fn d_resample() -> f64 {
+    300.0
+}
+fn d_cutoff() -> Option<f64> {
+    Some(50.0)
+}
+fn d_min_samples() -> u32 {
+    2
+}
+fn d_svm_c() -> f64 {
+    ClassifierParams::default().svm_c
+}
+fn d_depth() -> u32 {
+    ClassifierParams::default().tree_max_depth as u32
+}
+fn d_k() -> u32 {
+    ClassifierParams::default().knn_k as u32
+}
+
+pub struct Checked {
+    setup: CommandSetup,
+}
+
+impl Params for CommandParams {
+    type Checked = Checked;
+
+    fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        check_int_range(&mut pr, "folds", self.folds.into(), 2, 50);
+        check_range(&mut pr, "window_ms", self.window_ms, 1.0, 60_000.0);
+        if let Some(h) = self.hop_ms {
+            check_range(&mut pr, "hop_ms", h, 1.0, 60_000.0);
+        }
+        check_range(&mut pr, "resample_hz", self.resample_hz, 1.0, 10_000.0);
+        if let Some(c) = self.cutoff_hz {
+            check_range(&mut pr, "cutoff_hz", c, 1e-3, self.resample_hz / 2.0 * 0.999);
+        }
+        check_int_range(&mut pr, "min_samples", self.min_samples.into(), 1, 1000);
+        let model = match self.model {
+            ModelName::Svm => ModelKind::Svm,
+            ModelName::Tree => ModelKind::Tree,
+            ModelName::Knn => ModelKind::Knn,
+            ModelName::Nb => ModelKind::NaiveBayes,
+        };
+        let classifier = ClassifierParams {
+            model,
+            svm_c: self.svm_c,
+            svm_eps: self.svm_eps,
+            tree_max_depth: self.tree_max_depth as usize,
+            knn_k: self.knn_k as usize,
+        }
+        .check();
+        let classifier = match classifier {
+            Ok(c) => c,
+            Err(e) => {
+                let field = match &e {
+                    eventpro_erc::ClassifyError::Param { field, .. } => field,
+                    _ => "model",
+                };
+                pr.push(ParamProblem::field(field, e.to_string()));
+                ClassifierParams::default()
+            }
+        };
+        let window_us = (self.window_ms * 1e3).round() as i64;
+        let features = FeatureParams {
+            window_us,
+            resample_hz: self.resample_hz,
+            cutoff_hz: self.cutoff_hz,
+            zero_phase: self.zero_phase,
+            min_samples: self.min_samples as usize,
+        };
+        let hop_us = self.hop_ms.map_or(window_us, |h| (h * 1e3).round() as i64);
+        checked(pr, Checked { setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 } })
+    }
+}
+
+pub struct Commands {
+    p: Checked,
+    speeds: BTreeMap<u32, Vec<(i64, f64)>>,
+    segments: Vec<Segment>,
+}
+
+impl OperatorFactory for Commands {
+    type Params = CommandParams;
+
+    fn build(mut p: Checked, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        p.setup.seed = ctx.seed;
+        Ok(Box::new(Commands { p, speeds: BTreeMap::new(), segments: Vec::new() }))
+    }
+}
+
+/// Motion names in class order.
+pub fn motion_names() -> Vec<&'static str> {
+    Motion::ALL.iter().map(|m| m.name()).collect()
+}
+
+fn column<'a>(t: &'a Table, name: &str) -> Result<&'a C, OpError> {
+    t.column(name).ok_or_else(|| OpError::msg(format!("motions rows have no column `{name}`")))
+}
+
+impl Commands {
+    fn take_segments(&mut self, t: &Table) -> Result<(), OpError> {
+        let (C::I64(t0), C::I64(t1), C::Str(m)) = (column(t, "t_start_us")?, column(t, "t_end_us")?, column(t, "motion")?) else {
+            return Err(OpError::msg("motions rows: expected i64 t_start_us, t_end_us and string motion"));
+        };
+        let ids = match t.column("segment") {
+            Some(C::U32(v)) => Some(v),
+            _ => None,
+        };
+        let names = motion_names();
+        for i in 0..t.rows() {
+            if m[i].is_empty() {
+                continue; // unlabelled stretches (e.g. a real log's track)
+            }
+            let class = names
+                .iter()
+                .position(|n| *n == m[i])
+                .ok_or_else(|| OpError::msg(format!("motions row {i}: `{}`: expected one of {}", m[i], names.join(", "))))?;
+            let id = ids.map_or((self.segments.len()) as u32, |v| v[i]);
+            self.segments.push(Segment { id, t_start_us: t0[i], t_end_us: t1[i], class });
+        }
+        Ok(())
+    }
+}
+
+impl Operator for Commands {
+    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        match msg {
+            Message::Speed(m) if port == 0 => {
+                for e in &m.estimates {
+                    if e.rpm.is_finite() {
+                        self.speeds.entry(e.propeller).or_default().push((e.t_us, e.rpm));
+                    }
+                }
+                Ok(())
+            }
+            Message::Rows(r) if port == 1 => self.take_segments(&r.table),
+            _ => Ok(()),
+        }
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        if self.speeds.is_empty() || self.segments.is_empty() {
+            out.warn(format!("no {} to classify", if self.speeds.is_empty() { "speeds" } else { "motion segments" }));
+            return Ok(());
+        }
+        let mut series: Vec<Vec<(i64, f64)>> = std::mem::take(&mut self.speeds).into_values().collect();
+        for s in &mut series {
+            s.sort_by_key(|x| x.0);
+        }
+        let report = cross_validate_commands(&series, &self.segments, &self.p.setup).map_err(|e| OpError::msg(e.to_string()))?;
+        if report.skipped > 0 {
+            out.warn(format!(
+                "{} windows left out: a propeller had fewer than {} speed samples",
+                report.skipped, self.p.setup.features.min_samples
+            ));
+        }
+        let (predictions, confusion) = command_tables(&report);
+        let t_us = report.windows.last().map_or(0, |w| w.t_end_us);
+        out.emit(0, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
+        out.emit(1, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
+        Ok(())
+    }
+}
+
+/// The `command_predictions` (per window) and `confusion` (pooled, long form) tables.
+pub fn command_tables(r: &CommandReport) -> (Table, Table) {
+    let names = motion_names();
+    let name = |c: usize| names[c].to_string();
+    let predictions = Table::new()
+        .with("segment", "", C::U32(r.windows.iter().map(|w| w.segment).collect()))
+        .with("t_us", "us", C::I64(r.windows.iter().map(|w| w.t_end_us).collect()))
+        .with("motion", "", C::Str(r.windows.iter().map(|w| name(w.class)).collect()))
+        .with("predicted", "", C::Str(r.cv.predictions.iter().map(|p| name(p.1)).collect()))
+        .with("fold", "", C::U32(r.cv.predictions.iter().map(|p| p.0 as u32).collect()))
+        .with("latency_us", "us", C::F64(r.latency_us.clone()));
+    let (mut truth, mut predicted, mut count) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, row) in r.cv.pooled.counts.iter().enumerate() {
+        for (j, &n) in row.iter().enumerate() {
+            truth.push(name(i));
+            predicted.push(name(j));
+            count.push(n);
+        }
+    }
+    let confusion =
+        Table::new().with("motion", "", C::Str(truth)).with("predicted", "", C::Str(predicted)).with("count", "", C::U64(count));
+    (predictions, confusion)
+}

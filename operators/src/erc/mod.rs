@@ -1,0 +1,2 @@
+//! Every Rotation Counts (paper section 4): what propeller speeds say about a flight.
+pub mod commands;
