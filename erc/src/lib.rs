@@ -5,12 +5,14 @@
 pub mod classify;
 pub mod cv;
 pub mod features;
+pub mod labels;
 pub mod pipeline;
 pub mod windows;
 
 pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
 pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
 pub use features::{FEATURE_NAMES, FeatureParams, window_features};
+pub use labels::{MotionThresholds, TrackSample};
 pub use pipeline::{CommandReport, CommandSetup, cross_validate_commands};
 pub use windows::{LabelledWindow, Segment, labelled_windows};
 

@@ -86,11 +86,7 @@ pub fn flight(a: &FlightArgs) -> anyhow::Result<ExitCode> {
         ),
         None => String::new(),
     };
-    let motions = if a.from_ulog.is_none() {
-        "  - { id: motions, op: sink.table, params: { name: motions }, inputs: { rows: flight.motions } }\n"
-    } else {
-        ""
-    };
+    let motions = "  - { id: motions, op: sink.table, params: { name: motions }, inputs: { rows: flight.motions } }\n";
     let text = format!(
         "# Written by `eventpro flight`.\nname: flight\nseed: {seed}\npace: max\nnodes:\n{source}{measured}{motions}\
          \x20 - {{ id: rotor_table, op: sink.table, params: {{ name: rotor_speeds }}, inputs: {{ rows: flight.rotor_speeds }} }}\n\
@@ -157,7 +153,7 @@ fn summarise(tables: &Path, labelled: bool) -> anyhow::Result<()> {
     let mut ranges: BTreeMap<(String, String), (f64, f64, f64, usize)> = BTreeMap::new();
     for i in 0..rotors.height() {
         let (Some(t), Some(r)) = (t.get(i), rpm.get(i)) else { continue };
-        let (motion, class) = match t_motion.get(&t) {
+        let (motion, class) = match t_motion.range(..=t).next_back().map(|(_, v)| v) {
             Some((m, s)) => (if m.is_empty() { "all".to_string() } else { m.clone() }, classes.get(s).cloned().unwrap_or_default()),
             None => ("all".to_string(), String::new()),
         };

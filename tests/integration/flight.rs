@@ -461,3 +461,44 @@ fn the_commands_graph_classifies_measured_and_true_speeds() {
     assert!(truth > 0.4 && measured > 0.25, "above chance (16.7 %)");
     assert_eq!(header(&tables.join("command_predictions.csv")), "trial,segment,t_us,motion,predicted,fold,latency_us");
 }
+
+#[test]
+fn commands_are_classified_on_the_real_quadrotor_log() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: no ../shared/data (set EVENTPRO_DATA): real-flight command inference not run");
+        return;
+    };
+    let out = temp_dir("ulog-classify");
+    let log = data.join("flightlogs/px4_fmuv3_quad_escrpm_gps_mission.ulg");
+    let o = eventpro(&["flight", "--from-ulog", log.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tables = out.join("flight/default/tables");
+    let motions = read_lines(&tables.join("motions.csv"));
+    assert!(
+        motions.len() > 5 && motions.iter().any(|l| l.ends_with(",yaw")) && motions.iter().any(|l| l.ends_with(",descent")),
+        "{motions:?}"
+    );
+    // ESC RPM at ~3 Hz: 1 s windows hold about three samples per rotor, resampled at 10 Hz.
+    let c = out.join("classified");
+    let o = eventpro(&[
+        "classify",
+        tables.join("rotor_speeds.parquet").to_str().unwrap(),
+        "--labels",
+        tables.join("motions.parquet").to_str().unwrap(),
+        "--window-ms",
+        "1000",
+        "--resample-hz",
+        "10",
+        "--cutoff-hz",
+        "2",
+        "--folds",
+        "3",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    let said = text(&o);
+    assert!(o.status.success(), "{said}");
+    println!("{said}");
+    assert!(said.contains("4 propellers, 34 windows of 1000 ms"), "{said}");
+    assert!(said.contains("windows per motion: hover 2, yaw 11, roll 0, pitch 4, climb 4, descent 13"), "{said}");
+}

@@ -12,11 +12,17 @@
 //!   position's reference; when that reference is more than 5 km from the first fix (logs
 //!   with scrubbed positions) about the first fix instead, with a warning.
 //!
+//! - `motions`: labels derived from that track and attitude by `eventpro_erc::labels` (yaw
+//!   above 15 deg/s, else climb/descent above 0.3 m/s, else pitch/roll above 1 m/s by the
+//!   larger body component, else hover; yaw rate over ±150 ms of attitude), also written
+//!   into `truth`'s `motion` and `segment` columns.
+//!
 //! Corrupt records are reported as warnings and skipped; times are the log's (µs since boot).
 
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use eventpro_erc::{MotionThresholds, TrackSample};
 use eventpro_flightlog::{AttitudeSample, FlightLog, GpsSample, LocalSample};
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -36,6 +42,7 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::new("rotor_speeds", PortType::SpeedEstimate, "rotor speeds (method esc_rpm) or motor commands (method motor_command)"),
         PortSpec::new("truth", PortType::Rows, "flight_truth rows from PX4's estimate: t_us, x, y, z, vx, vy, vz, qw, qx, qy, qz"),
         PortSpec::new("gps", PortType::Rows, "gps rows: t_us, x, y, z (ENU m), eph, epv, fix_type"),
+        PortSpec::new("motions", PortType::Rows, "motions derived from the track: segment, t_start_us, t_end_us, motion"),
     ],
     params_schema: params_schema::<UlogParams>,
     prepare: prepare::<UlogSource>,
@@ -75,6 +82,7 @@ pub struct UlogSource {
     truth_t: Vec<i64>,
     gps: Table,
     gps_t: Vec<i64>,
+    motions: Option<Table>,
     warnings: Vec<String>,
     next_us: i64,
     end_us: i64,
@@ -91,11 +99,22 @@ impl OperatorFactory for UlogSource {
         let speeds = rotor_speeds(&log, &mut warnings).ok_or_else(|| {
             OpError::msg(format!("{}: no esc_status RPM and no actuator_motors commands: nothing to give as rotor speeds", path.display()))
         })?;
-        let (truth, truth_t) = truth_rows(&log.local, &log.attitude, &mut warnings);
+        let (truth, truth_t, motions) = truth_rows(&log.local, &log.attitude, &mut warnings);
         let (gps, gps_t) = gps_rows(&log.gps, log.local.first(), &mut warnings);
         let all = speeds.iter().map(|s| s.t_us).chain(truth_t.iter().copied()).chain(gps_t.iter().copied());
         let (start, end) = all.fold((i64::MAX, i64::MIN), |(a, b), t| (a.min(t), b.max(t)));
-        Ok(Box::new(UlogSource { speeds, truth, truth_t, gps, gps_t, warnings, next_us: start, end_us: end, cursors: [0; 3] }))
+        Ok(Box::new(UlogSource {
+            speeds,
+            truth,
+            truth_t,
+            gps,
+            gps_t,
+            motions: Some(motions),
+            warnings,
+            next_us: start,
+            end_us: end,
+            cursors: [0; 3],
+        }))
     }
 }
 
@@ -122,7 +141,7 @@ fn enu_flu(q: &[f64; 4]) -> UnitQuaternion<f64> {
     enu_from_ned * ned_from_frd * frd_from_flu
 }
 
-fn truth_rows(local: &[LocalSample], attitude: &[AttitudeSample], warnings: &mut Vec<String>) -> (Table, Vec<i64>) {
+fn truth_rows(local: &[LocalSample], attitude: &[AttitudeSample], warnings: &mut Vec<String>) -> (Table, Vec<i64>, Table) {
     let mut kept: Vec<&LocalSample> = Vec::with_capacity(local.len());
     let mut dropped = 0;
     for s in local {
@@ -153,6 +172,41 @@ fn truth_rows(local: &[LocalSample], attitude: &[AttitudeSample], warnings: &mut
         })
         .collect();
     let t: Vec<i64> = kept.iter().map(|s| s.t_us as i64).collect();
+    let yaw = |q: &UnitQuaternion<f64>| q.euler_angles().2;
+    let att_t: Vec<i64> = attitude.iter().map(|a| a.t_us as i64).collect();
+    let att_yaw: Vec<f64> = attitude.iter().map(|a| yaw(&enu_flu(&a.q))).collect();
+    let track: Vec<TrackSample> = kept
+        .iter()
+        .zip(&q)
+        .map(|(s, q)| {
+            let (ve, vn) = (s.ned_velocity[1], s.ned_velocity[0]);
+            let psi = yaw(q);
+            TrackSample {
+                t_us: s.t_us as i64,
+                up: -s.ned_velocity[2],
+                forward: psi.cos() * ve + psi.sin() * vn,
+                left: -psi.sin() * ve + psi.cos() * vn,
+                yaw_rate_dps: yaw_rate_dps(&att_t, &att_yaw, s.t_us as i64),
+            }
+        })
+        .collect();
+    let segments = eventpro_erc::labels::segments(&track, &MotionThresholds::default());
+    let names = crate::erc::commands::motion_names();
+    let mut motion = vec![String::new(); kept.len()];
+    let mut segment = vec![0u32; kept.len()];
+    for seg in &segments {
+        for i in 0..kept.len() {
+            if t[i] >= seg.t_start_us && (t[i] < seg.t_end_us || (i + 1 == kept.len() && t[i] == seg.t_end_us)) {
+                motion[i] = names[seg.class].to_string();
+                segment[i] = seg.id;
+            }
+        }
+    }
+    let motions = Table::new()
+        .with("segment", "", C::U32(segments.iter().map(|s| s.id).collect()))
+        .with("t_start_us", "us", C::I64(segments.iter().map(|s| s.t_start_us).collect()))
+        .with("t_end_us", "us", C::I64(segments.iter().map(|s| s.t_end_us).collect()))
+        .with("motion", "", C::Str(segments.iter().map(|s| names[s.class].to_string()).collect()));
     let f = |g: &dyn Fn(usize) -> f64| C::F64((0..kept.len()).map(g).collect());
     let table = Table::new()
         .with("t_us", "us", C::I64(t.clone()))
@@ -166,9 +220,23 @@ fn truth_rows(local: &[LocalSample], attitude: &[AttitudeSample], warnings: &mut
         .with("qx", "", f(&|i| q[i].i))
         .with("qy", "", f(&|i| q[i].j))
         .with("qz", "", f(&|i| q[i].k))
-        .with("motion", "", C::Str(vec![String::new(); kept.len()]))
-        .with("segment", "", C::U32(vec![0; kept.len()]));
-    (table, t)
+        .with("motion", "", C::Str(motion))
+        .with("segment", "", C::U32(segment));
+    (table, t, motions)
+}
+
+/// Yaw rate (deg/s) at `t` from yaw samples over ±150 ms, unwrapped.
+fn yaw_rate_dps(t: &[i64], yaw: &[f64], at: i64) -> f64 {
+    if t.is_empty() {
+        return 0.0;
+    }
+    let i = t.partition_point(|&x| x < at - 150_000).min(t.len() - 1);
+    let j = t.partition_point(|&x| x <= at + 150_000).saturating_sub(1).max(i);
+    if t[j] <= t[i] {
+        return 0.0;
+    }
+    let d = (yaw[j] - yaw[i] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    (d / ((t[j] - t[i]) as f64 * 1e-6)).to_degrees()
 }
 
 fn gps_rows(gps: &[GpsSample], local: Option<&LocalSample>, warnings: &mut Vec<String>) -> (Table, Vec<i64>) {
@@ -210,6 +278,9 @@ fn gps_rows(gps: &[GpsSample], local: Option<&LocalSample>, warnings: &mut Vec<S
 
 impl Operator for UlogSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
+        if let Some(table) = self.motions.take() {
+            out.emit(3, Message::Rows(Arc::new(RowsMsg { table, t_us: self.next_us })));
+        }
         if self.next_us > self.end_us {
             return Ok(false);
         }
