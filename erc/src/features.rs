@@ -112,11 +112,13 @@ pub fn window_features(
     let n = ((p.window_us as f64 * 1e-6 * p.resample_hz).round() as usize).max(1);
     let mut out = Vec::with_capacity(series.len() * 5);
     for s in series {
-        let inside = s.iter().filter(|x| x.0 > t0 && x.0 <= t_end_us).count();
-        if inside < p.min_samples || s.is_empty() {
+        let (first, end) = (s.partition_point(|x| x.0 <= t0), s.partition_point(|x| x.0 <= t_end_us));
+        if end - first < p.min_samples || s.is_empty() {
             return None;
         }
-        let squared: Vec<(i64, f64)> = s.iter().map(|&(t, r)| (t, r * r)).collect();
+        // The window's samples and one on each side bound every interpolation in it.
+        let around = &s[first.saturating_sub(1)..(end + 1).min(s.len())];
+        let squared: Vec<(i64, f64)> = around.iter().map(|&(t, r)| (t, r * r)).collect();
         let mut x: Vec<f64> = (0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect();
         if let Some(fc) = p.cutoff_hz {
             low_pass(&mut x, p.resample_hz, fc, p.zero_phase);
