@@ -18,6 +18,8 @@ pub struct Estimate {
 #[derive(Clone, Debug)]
 pub struct TrialData {
     pub trial: String,
+    /// The trial's run directory.
+    pub dir: std::path::PathBuf,
     pub point: BTreeMap<String, String>,
     pub seed: i64,
     pub provenance: serde_json::Value,
@@ -46,14 +48,16 @@ pub fn load_experiment(dir: &Path) -> Result<Vec<TrialData>, ReportError> {
         if provenance["status"] != "complete" {
             continue;
         }
+        // Experiments without speed estimates (command inference) read their own tables.
         let table = path.join("tables/speed_estimates.parquet");
-        let estimates = read_estimates(&table)?;
+        let estimates = if table.exists() { read_estimates(&table)? } else { Vec::new() };
         let point = provenance["sweep_point"]
             .as_object()
             .map(|m| m.iter().map(|(k, v)| (k.clone(), v.as_str().unwrap_or_default().trim_matches('"').to_string())).collect())
             .unwrap_or_default();
         trials.push(TrialData {
             trial: provenance["trial"].as_str().unwrap_or_default().to_string(),
+            dir: path.clone(),
             point,
             seed: provenance["seed"].as_i64().unwrap_or(0),
             provenance,
@@ -102,7 +106,7 @@ pub fn provenance_summary(trials: &[TrialData]) -> String {
             .flatten()
             .map(|s| {
                 let p = &s["params"];
-                match p["scene"].as_str() {
+                match p["scene"].as_str().or(p["airframe"].as_str()) {
                     Some(scene) => format!("simulator `{}` ({scene})", s["op"].as_str().unwrap_or("?")),
                     None => format!("`{}` {}", s["op"].as_str().unwrap_or("?"), p["path"].as_str().unwrap_or("")),
                 }

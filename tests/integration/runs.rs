@@ -349,7 +349,7 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     let first = crate::support::eventpro(&args);
     assert!(first.status.success(), "{}", crate::support::text(&first));
     let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
-    for needle in ["Fig. 14", "Fig. 15", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"] {
+    for needle in ["Fig. 14", "Fig. 15", "Fig. 16", "**Table 1**", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"] {
         assert!(report.contains(needle), "REPORT.md lacks `{needle}`:\n{report}");
     }
     for fig in ["fig14_overall", "fig15_robustness"] {
@@ -362,10 +362,19 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
             assert!(rows.iter().any(|r| r.contains(m) && r.split(',').nth(4).is_some_and(|v| !v.is_empty())), "{fig}: no {m} RMAE");
         }
     }
+    let png = std::fs::metadata(out.join("figures/fig16_commands.png")).expect("fig16 png");
+    assert!(png.len() > 10_000);
+    let rows = crate::support::read_lines(&out.join("data/fig16_commands.csv"));
+    for m in ["svm", "tree", "knn", "nb"] {
+        assert!(
+            rows.iter().any(|r| r.contains(&format!(",{m},")) && r.split(',').nth(2).is_some_and(|v| !v.is_empty())),
+            "fig16: no {m} accuracy"
+        );
+    }
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);
-    assert!(second.status.success() && text.contains(" 0 run, 10 unchanged"), "{text}");
+    assert!(second.status.success() && text.contains(" 0 run, 13 unchanged"), "{text}");
     // The report alone, from the runs.
     let again = out.join("again");
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);

@@ -1,0 +1,58 @@
+# yaml-language-server: $schema=../../schema/graph.schema.json
+# Paper Fig. 16 and Table 1 (sections 4.1, 5.3): flight-command inference. A delivery
+# hexacopter flies the six basic motions (Table 1 speed classes) in 2 m/s wind with per-flight
+# mass and thrust variation; its rotor speeds are measured as Count Every Rotation measures
+# them at the case's distance (speed.measured: our measured RMAE and update rate); four
+# classifiers are cross-validated on the same windows. Windows are 500 ms: our measured update
+# rates (4-24 Hz from 60 to 10 m) leave 100 ms windows without two speed samples per rotor
+# beyond 10 m (the paper's samples last ~100 ms).
+# Cases: distance_<m> (Moderate speed; Fig. 16a uses distance_20, 16b/16d all distances) and
+# class_<slow|moderate|fast> at 20 m (Fig. 16c).
+name: fig16_commands
+seed: 1
+pace: max
+nodes:
+  - id: flight
+    op: sim.flight
+    params:
+      airframe: delivery_hex
+      mission: motions
+      speed_classes: [moderate]
+      episodes_per_motion: 10
+      wind: { speed_mps: 2 }
+  - id: measured
+    op: speed.measured
+    params: { distance_m: 20 }
+    inputs: { speeds: flight.rotor_speeds }
+  - id: svm
+    op: classify.commands
+    params: { model: svm, window_ms: 500 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - id: tree
+    op: classify.commands
+    params: { model: tree, window_ms: 500 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - id: knn
+    op: classify.commands
+    params: { model: knn, window_ms: 500 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - id: nb
+    op: classify.commands
+    params: { model: nb, window_ms: 500 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - { id: svm_predictions, op: sink.table, params: { name: command_predictions_svm }, inputs: { rows: svm.predictions } }
+  - { id: svm_confusion, op: sink.table, params: { name: confusion_svm }, inputs: { rows: svm.confusion } }
+  - { id: tree_confusion, op: sink.table, params: { name: confusion_tree }, inputs: { rows: tree.confusion } }
+  - { id: knn_confusion, op: sink.table, params: { name: confusion_knn }, inputs: { rows: knn.confusion } }
+  - { id: nb_confusion, op: sink.table, params: { name: confusion_nb }, inputs: { rows: nb.confusion } }
+  - { id: motions, op: sink.table, params: { name: motions }, inputs: { rows: flight.motions } }
+cases:
+  distance_10: { measured.distance_m: 10 }
+  distance_20: { measured.distance_m: 20 }
+  distance_30: { measured.distance_m: 30 }
+  distance_40: { measured.distance_m: 40 }
+  distance_50: { measured.distance_m: 50 }
+  distance_60: { measured.distance_m: 60 }
+  class_slow: { flight.speed_classes: [slow] }
+  class_moderate: { flight.speed_classes: [moderate] }
+  class_fast: { flight.speed_classes: [fast] }

@@ -1,0 +1,335 @@
+//! Fig. 16 and Table 1 (paper sections 4.1, 5.3, command inference) from `fig16_commands`
+//! runs (cases `distance_<m>` and `class_<name>`): (a) the SVM's confusion matrix at 20 m,
+//! (b) the per-window latency of features + SVM prediction against distance, (c) SVM
+//! accuracy against the Table 1 speed class, (d) mean per-class precision of the four
+//! classifiers at every distance. Table 1 is rendered from the speed bins the simulator drew
+//! from and the speeds its flights actually flew.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use eventpro_flight::SpeedClass;
+use plotters::prelude::*;
+
+use crate::data::{TrialData, fmt, median, provenance_summary, write_csv};
+use crate::fig14::rel;
+use crate::plot::{FONT, plot_err};
+use crate::{FigureOutput, ReportError};
+
+const MOTIONS: [&str; 6] = ["hover", "yaw", "roll", "pitch", "climb", "descent"];
+const MODELS: [(&str, &str, RGBColor); 4] = [
+    ("svm", "SVM", RGBColor(31, 119, 180)),
+    ("tree", "Decision tree", RGBColor(255, 127, 14)),
+    ("knn", "KNN", RGBColor(44, 160, 44)),
+    ("nb", "Naive Bayes", RGBColor(214, 39, 40)),
+];
+
+const PAPER: &str = "**paper**: (a) SVM above 89 % on every motion, 96.5 % overall; (b) latency below 5.5 ms, falling with distance; \
+                     (c) accuracy rising with speed; (d) precision SVM ~91 %, DT ~89 %, KNN ~88 %, NB ~83 % (real hexacopter flights).";
+
+/// A confusion matrix, rows true, columns predicted, in `MOTIONS` order.
+type Matrix = [[u64; 6]; 6];
+
+fn read_confusion(dir: &Path, model: &str) -> Result<Option<Matrix>, ReportError> {
+    let path = dir.join(format!("tables/confusion_{model}.parquet"));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let err = |message: String| ReportError::Table { path: path.clone(), message };
+    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+    let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
+    let (m, p, c) = (col("motion")?, col("predicted")?, col("count")?);
+    let (m, p, c) =
+        (m.str().map_err(|e| err(e.to_string()))?, p.str().map_err(|e| err(e.to_string()))?, c.u64().map_err(|e| err(e.to_string()))?);
+    let mut out = [[0u64; 6]; 6];
+    let idx = |s: Option<&str>| s.and_then(|s| MOTIONS.iter().position(|x| *x == s));
+    for i in 0..df.height() {
+        if let (Some(a), Some(b), Some(n)) = (idx(m.get(i)), idx(p.get(i)), c.get(i)) {
+            out[a][b] += n;
+        }
+    }
+    Ok(Some(out))
+}
+
+fn accuracy(m: &Matrix) -> Option<f64> {
+    let total: u64 = m.iter().flatten().sum();
+    (total > 0).then(|| 100.0 * (0..6).map(|i| m[i][i]).sum::<u64>() as f64 / total as f64)
+}
+
+/// Mean over the classes present of precision (%).
+fn mean_precision(m: &Matrix) -> Option<f64> {
+    let p: Vec<f64> = (0..6)
+        .filter_map(|c| {
+            let predicted: u64 = (0..6).map(|r| m[r][c]).sum();
+            (predicted > 0).then(|| 100.0 * m[c][c] as f64 / predicted as f64)
+        })
+        .collect();
+    (!p.is_empty()).then(|| p.iter().sum::<f64>() / p.len() as f64)
+}
+
+fn read_latencies(dir: &Path) -> Result<Vec<f64>, ReportError> {
+    let path = dir.join("tables/command_predictions_svm.parquet");
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let err = |message: String| ReportError::Table { path: path.clone(), message };
+    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+    let c = df.column("latency_us").map_err(|e| err(e.to_string()))?.as_materialized_series().clone();
+    Ok(c.f64().map_err(|e| err(e.to_string()))?.into_no_null_iter().collect())
+}
+
+/// Flown speeds per (class, unit): the `motions` table's |speed| range.
+fn flown_speeds(trials: &[TrialData]) -> BTreeMap<(String, String), (f64, f64)> {
+    let mut out: BTreeMap<(String, String), (f64, f64)> = BTreeMap::new();
+    for t in trials {
+        let Ok(df) = eventpro_graph::table::read_parquet(&t.dir.join("tables/motions.parquet")) else { continue };
+        let (Ok(c), Ok(s), Ok(u)) = (df.column("speed_class"), df.column("speed"), df.column("unit")) else { continue };
+        let (Ok(c), Ok(s), Ok(u)) = (c.as_materialized_series().str(), s.as_materialized_series().f64(), u.as_materialized_series().str())
+        else {
+            continue;
+        };
+        for i in 0..df.height() {
+            if let (Some(c), Some(s), Some(u)) = (c.get(i), s.get(i), u.get(i))
+                && !u.is_empty()
+            {
+                let e = out.entry((c.to_string(), u.to_string())).or_insert((f64::INFINITY, 0.0));
+                *e = (e.0.min(s.abs()), e.1.max(s.abs()));
+            }
+        }
+    }
+    out
+}
+
+pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+    let name = "fig16_commands";
+    let png = out.join("figures").join(format!("{name}.png"));
+    let csv = out.join("data").join(format!("{name}.csv"));
+    let case = |t: &TrialData| t.point.get("case").cloned().unwrap_or_default();
+    let by_case = |c: &str| trials.iter().filter(|t| case(t) == c).collect::<Vec<_>>();
+    // Pooled over the trials of a case (repeats).
+    let matrix = |c: &str, model: &str| -> Result<Option<Matrix>, ReportError> {
+        let mut sum: Option<Matrix> = None;
+        for t in by_case(c) {
+            if let Some(m) = read_confusion(&t.dir, model)? {
+                let s = sum.get_or_insert([[0; 6]; 6]);
+                for i in 0..6 {
+                    for j in 0..6 {
+                        s[i][j] += m[i][j];
+                    }
+                }
+            }
+        }
+        Ok(sum)
+    };
+    let mut distances: Vec<f64> = trials.iter().filter_map(|t| case(t).strip_prefix("distance_").and_then(|d| d.parse().ok())).collect();
+    distances.sort_by(f64::total_cmp);
+    distances.dedup();
+    let classes: Vec<&str> = ["slow", "moderate", "fast"].into_iter().filter(|c| !by_case(&format!("class_{c}")).is_empty()).collect();
+
+    let mut rows = Vec::new();
+    let mut precision: Vec<Vec<Option<f64>>> = vec![Vec::new(); MODELS.len()];
+    let mut latency_ms = Vec::new();
+    let mut accuracy_by_distance = Vec::new();
+    for &d in &distances {
+        let c = format!("distance_{d}");
+        for (k, (model, _, _)) in MODELS.iter().enumerate() {
+            let m = matrix(&c, model)?;
+            let (acc, prec) = (m.as_ref().and_then(accuracy), m.as_ref().and_then(mean_precision));
+            precision[k].push(prec);
+            if *model == "svm" {
+                accuracy_by_distance.push(acc);
+            }
+            rows.push(vec![c.clone(), model.to_string(), fmt(acc), fmt(prec), String::new()]);
+        }
+        let lat: Vec<f64> = by_case(&c).iter().map(|t| read_latencies(&t.dir)).collect::<Result<Vec<_>, _>>()?.concat();
+        let l = median(&lat).map(|v| v / 1000.0);
+        latency_ms.push(l);
+        rows.push(vec![c.clone(), "svm".into(), String::new(), String::new(), fmt(l)]);
+    }
+    let mut accuracy_by_class = Vec::new();
+    for c in &classes {
+        let m = matrix(&format!("class_{c}"), "svm")?;
+        let acc = m.as_ref().and_then(accuracy);
+        accuracy_by_class.push(acc);
+        rows.push(vec![format!("class_{c}"), "svm".into(), fmt(acc), fmt(m.as_ref().and_then(mean_precision)), String::new()]);
+    }
+    write_csv(&csv, &["case", "model", "accuracy_pct", "mean_precision_pct", "latency_p50_ms"], &rows)?;
+    let reference = if distances.contains(&20.0) {
+        "distance_20".to_string()
+    } else {
+        distances.first().map(|d| format!("distance_{d}")).unwrap_or_default()
+    };
+    let confusion = matrix(&reference, "svm")?.unwrap_or([[0; 6]; 6]);
+
+    {
+        let root = BitMapBackend::new(&png, (1400, 1100)).into_drawing_area();
+        let err = plot_err(name);
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let panels = root.split_evenly((2, 2));
+        confusion_panel(&panels[0], &format!("(a) SVM confusion ({reference}), % of true"), &confusion).map_err(&err)?;
+        let names: Vec<String> = distances.iter().map(|d| format!("{d}")).collect();
+        let lat: Vec<(usize, f64)> = latency_ms.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
+        linear_panel(
+            &panels[1],
+            "(b) Features + SVM per window, median",
+            "distance (m)",
+            "latency (ms)",
+            &names,
+            &[("SVM", MODELS[0].2, lat)],
+        )
+        .map_err(&err)?;
+        let cnames: Vec<String> = classes.iter().map(|c| c.to_string()).collect();
+        let acc: Vec<(usize, f64)> = accuracy_by_class.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
+        linear_panel(
+            &panels[2],
+            "(c) SVM accuracy by speed class (20 m)",
+            "Table 1 speed class",
+            "accuracy (%)",
+            &cnames,
+            &[("SVM", MODELS[0].2, acc)],
+        )
+        .map_err(&err)?;
+        let series: Vec<Line> = MODELS
+            .iter()
+            .zip(&precision)
+            .map(|((_, label, colour), p)| (*label, *colour, p.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect()))
+            .collect();
+        linear_panel(&panels[3], "(d) Mean per-class precision", "distance (m)", "precision (%)", &names, &series).map_err(&err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+
+    let mut md = format!("## Fig. 16 — command inference\n\n![Fig. 16]({})\n\n{}\n\n", rel("figures", &png), provenance_summary(trials));
+    md.push_str("| case | SVM accuracy (%) | DT precision (%) | KNN precision (%) | NB precision (%) | SVM precision (%) | latency p50 (ms) |\n|---|---:|---:|---:|---:|---:|---:|\n");
+    for (i, d) in distances.iter().enumerate() {
+        let p = |k: usize| precision[k][i].map_or("—".into(), |v| format!("{v:.1}"));
+        md.push_str(&format!(
+            "| {d} m | {} | {} | {} | {} | {} | {} |\n",
+            accuracy_by_distance[i].map_or("—".into(), |v| format!("{v:.1}")),
+            p(1),
+            p(2),
+            p(3),
+            p(0),
+            latency_ms[i].map_or("—".into(), |v| format!("{v:.3}"))
+        ));
+    }
+    for (c, a) in classes.iter().zip(&accuracy_by_class) {
+        md.push_str(&format!("| {c} (20 m) | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
+    }
+    md.push_str("\nPer-motion recall of the SVM (");
+    md.push_str(&reference);
+    md.push_str("): ");
+    let recalls: Vec<String> = (0..6)
+        .map(|i| {
+            let n: u64 = confusion[i].iter().sum();
+            format!("{} {}", MOTIONS[i], if n > 0 { format!("{:.1} %", 100.0 * confusion[i][i] as f64 / n as f64) } else { "—".into() })
+        })
+        .collect();
+    md.push_str(&recalls.join(", "));
+    md.push_str(".\n\nLatency is the features + SVM prediction of one window on one core; it excludes the speed estimator's own latency (Count Every Rotation: ~0.65 ms CPU per estimate, our measurement) and the wait for the window to fill.\n\n");
+    md.push_str("**Table 1** — the speed classes the simulator draws from, and the speeds flown:\n\n| class | translation (m/s) | yaw (deg/s) | flown translation | flown yaw |\n|---|---|---|---|---|\n");
+    let flown = flown_speeds(trials);
+    for c in SpeedClass::ALL {
+        let (t, y) = (c.translation_mps(), c.yaw_dps());
+        let f =
+            |unit: &str| flown.get(&(c.name().to_string(), unit.to_string())).map_or("—".into(), |r| format!("{:.2}-{:.2}", r.0, r.1));
+        md.push_str(&format!("| {} | {}-{} | {}-{} | {} | {} |\n", c.name(), t.0, t.1, y.0, y.1, f("m/s"), f("deg/s")));
+    }
+    md.push_str(&format!("\n(Table 1 of the paper: Slow 0-1 m/s and 0-20 deg/s, Moderate 3-5 and 30-60, Fast 8-10 and 70-100; we draw Slow from 0.25 m/s and 5 deg/s, since 0 is hover.)\n\n{PAPER}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
+    Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
+}
+
+fn confusion_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, title: &str, m: &Matrix) -> Result<(), String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d((0u32..5).into_segmented(), (0u32..5).into_segmented())
+        .map_err(|e| e.to_string())?;
+    let name = |v: &SegmentValue<u32>, flip: bool| match v {
+        SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+            let k = if flip { 5u32.saturating_sub(*i) } else { *i } as usize;
+            MOTIONS.get(k).map(|s| s.to_string()).unwrap_or_default()
+        }
+        SegmentValue::Last => String::new(),
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|v| name(v, false))
+        .y_label_formatter(&|v| name(v, true))
+        .x_desc("predicted")
+        .y_desc("true")
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, row) in m.iter().enumerate() {
+        let n: u64 = row.iter().sum();
+        for (j, &c) in row.iter().enumerate() {
+            let share = if n > 0 { c as f64 / n as f64 } else { 0.0 };
+            let (x, y) = (j as u32, 5 - i as u32);
+            let shade = (255.0 * (1.0 - 0.8 * share)) as u8;
+            let cell = [(SegmentValue::Exact(x), SegmentValue::Exact(y)), (SegmentValue::Exact(x + 1), SegmentValue::Exact(y + 1))];
+            chart.draw_series([Rectangle::new(cell, RGBColor(shade, shade, 255).filled())]).map_err(|e| e.to_string())?;
+            let at = (SegmentValue::CenterOf(x), SegmentValue::CenterOf(y));
+            chart.draw_series([Text::new(format!("{:.0}", 100.0 * share), at, (FONT, 16))]).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
+type Line<'a> = (&'a str, RGBColor, Vec<(usize, f64)>);
+
+fn linear_panel(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    names: &[String],
+    series: &[Line],
+) -> Result<(), String> {
+    let hi = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).fold(0.0f64, f64::max);
+    let top = if y_label.contains('%') { 100.0 } else { (hi * 1.2).max(1e-3) };
+    let n = names.len().max(1);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), 0f64..top)
+        .map_err(|e| e.to_string())?;
+    let label = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-6 && i >= 0.0 { names.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
+    };
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&label)
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (label, colour, pts) in series {
+        let p: Vec<(f64, f64)> = pts.iter().map(|&(i, v)| (i as f64, v)).collect();
+        let c = *colour;
+        chart
+            .draw_series(LineSeries::new(p.clone(), c.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+        chart.draw_series(p.iter().map(|&q| Circle::new(q, 5, c.filled()))).map_err(|e| e.to_string())?;
+    }
+    if series.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
