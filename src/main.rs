@@ -169,6 +169,9 @@ enum Command {
         /// Causal Butterworth low-pass cutoff, Hz.
         #[arg(long, default_value_t = 50.0)]
         cutoff_hz: f64,
+        /// Choose the SVM's C and kernel width per training fold by an inner cross-validation.
+        #[arg(long)]
+        tune_svm: bool,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Output folder (tables/command_predictions, tables/confusion, provenance.json).
@@ -264,7 +267,7 @@ fn main() -> ExitCode {
                 seed,
             })
         }
-        Command::Classify { speeds, labels, model, folds, window_ms, resample_hz, cutoff_hz, seed, out } => {
+        Command::Classify { speeds, labels, model, folds, window_ms, resample_hz, cutoff_hz, tune_svm, seed, out } => {
             commands::classify::classify(&commands::classify::ClassifyArgs {
                 speeds: &speeds,
                 labels: &labels,
@@ -273,6 +276,7 @@ fn main() -> ExitCode {
                 window_ms,
                 resample_hz,
                 cutoff_hz,
+                tune_svm,
                 seed,
                 out: &out,
             })

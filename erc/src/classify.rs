@@ -52,11 +52,14 @@ pub struct ClassifierParams {
     pub svm_eps: Option<f64>,
     pub tree_max_depth: usize,
     pub knn_k: usize,
+    /// Choose the SVM's C and eps per training fold by an inner cross-validation
+    /// ([`crate::cv::tune_svm`]) instead of `svm_c` / `svm_eps`.
+    pub tune_svm: bool,
 }
 
 impl Default for ClassifierParams {
     fn default() -> Self {
-        ClassifierParams { model: ModelKind::Svm, svm_c: 10.0, svm_eps: None, tree_max_depth: 12, knn_k: 5 }
+        ClassifierParams { model: ModelKind::Svm, svm_c: 10.0, svm_eps: None, tree_max_depth: 12, knn_k: 5, tune_svm: false }
     }
 }
 

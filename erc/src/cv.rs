@@ -80,6 +80,8 @@ pub struct CvResult {
     pub pooled: Confusion,
     /// Per record: its fold and the class predicted for it.
     pub predictions: Vec<(usize, usize)>,
+    /// Per fold: the SVM's (C, eps) used (chosen by [`tune_svm`] when tuning).
+    pub svm_params: Vec<(f64, f64)>,
 }
 
 /// k-fold cross-validation of `p` on `x` (rows) and classes `y` in `0..classes`.
@@ -98,10 +100,14 @@ pub fn cross_validate(
     let mut predictions = vec![(0, 0); y.len()];
     let mut per_fold = Vec::with_capacity(k);
     let mut pooled = Confusion::new(classes);
+    let mut tuned = Vec::with_capacity(k);
     for f in 0..k {
         let train: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
         let test: Vec<usize> = (0..y.len()).filter(|&i| folds[i] == f).collect();
-        let model = fit(p, &x.select(ndarray::Axis(0), &train), &train.iter().map(|&i| y[i]).collect::<Vec<_>>())?;
+        let (xt, yt) = (x.select(ndarray::Axis(0), &train), train.iter().map(|&i| y[i]).collect::<Vec<_>>());
+        let chosen = if p.tune_svm && p.model == crate::ModelKind::Svm { tune_svm(p, &xt, &yt, classes, seed)? } else { p.clone() };
+        let model = fit(&chosen, &xt, &yt)?;
+        tuned.push((chosen.svm_c, chosen.svm_eps.unwrap_or(x.ncols() as f64)));
         let predicted = model.predict(&x.select(ndarray::Axis(0), &test));
         let mut c = Confusion::new(classes);
         for (&i, &p) in test.iter().zip(&predicted) {
@@ -111,5 +117,25 @@ pub fn cross_validate(
         pooled.merge(&c);
         per_fold.push(c);
     }
-    Ok(CvResult { per_fold, pooled, predictions })
+    Ok(CvResult { per_fold, pooled, predictions, svm_params: tuned })
+}
+
+/// SVM penalties and kernel widths (times the feature count) tried by [`tune_svm`].
+pub const SVM_C_GRID: [f64; 3] = [10.0, 100.0, 1000.0];
+pub const SVM_EPS_GRID: [f64; 3] = [1.0 / 6.0, 0.5, 1.0];
+
+/// Nested selection: the (C, eps) of the grids with the best accuracy over an inner 3-fold
+/// cross-validation of the training records only (ties: the first, i.e. smaller C and eps).
+pub fn tune_svm(p: &ClassifierParams, x: &Array2<f64>, y: &[usize], classes: usize, seed: u64) -> Result<ClassifierParams, ClassifyError> {
+    let mut best: Option<(f64, ClassifierParams)> = None;
+    for c in SVM_C_GRID {
+        for e in SVM_EPS_GRID {
+            let candidate = ClassifierParams { svm_c: c, svm_eps: Some(e * x.ncols() as f64), tune_svm: false, ..p.clone() };
+            let acc = cross_validate(&candidate, x, y, classes, 3.min(y.len()), seed ^ 0x5eed)?.pooled.accuracy();
+            if best.as_ref().is_none_or(|b| acc > b.0) {
+                best = Some((acc, candidate));
+            }
+        }
+    }
+    best.map(|b| b.1).ok_or_else(|| ClassifyError::Data("empty SVM grid".into()))
 }

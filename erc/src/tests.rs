@@ -94,3 +94,16 @@ fn bad_hyper_parameters_and_data_are_refused() {
     let (x, y) = blobs(2, 3, 5.0, 1);
     assert!(cross_validate(&ClassifierParams::default(), &x, &y, 2, 10, 1).is_err(), "more folds than records");
 }
+
+#[test]
+fn nested_tuning_picks_grid_values_from_training_folds() {
+    let (x, y) = blobs(3, 30, 6.0, 2);
+    let p = ClassifierParams { tune_svm: true, ..ClassifierParams::default() };
+    let cv = cross_validate(&p, &x, &y, 3, 3, 1).expect("cv");
+    assert_eq!(cv.svm_params.len(), 3);
+    for (c, e) in &cv.svm_params {
+        assert!(crate::cv::SVM_C_GRID.contains(c), "{c}");
+        assert!(crate::cv::SVM_EPS_GRID.iter().any(|g| (g * 6.0 - e).abs() < 1e-9), "{e}");
+    }
+    assert!(cv.pooled.accuracy() > 0.95);
+}

@@ -3,9 +3,10 @@
 # hexacopter flies the six basic motions (Table 1 speed classes) in 2 m/s wind with per-flight
 # mass and thrust variation; its rotor speeds are measured as Count Every Rotation measures
 # them at the case's distance (speed.measured: our measured RMAE and update rate); four
-# classifiers are cross-validated on the same windows. Windows are 500 ms: our measured update
-# rates (4-24 Hz from 60 to 10 m) leave 100 ms windows without two speed samples per rotor
-# beyond 10 m (the paper's samples last ~100 ms).
+# classifiers are cross-validated on the same windows (the SVM's C and kernel width chosen per
+# training fold by an inner cross-validation, tune_svm; the quick profile skips it). Windows
+# are 500 ms: our measured update rates (4-24 Hz from 60 to 10 m) leave 100 ms windows
+# without two speed samples per rotor beyond 10 m (the paper's samples last ~100 ms).
 # Cases: distance_<m> (Moderate speed; Fig. 16a uses distance_20, 16b/16d all distances) and
 # class_<slow|moderate|fast> at 20 m (Fig. 16c).
 name: fig16_commands
@@ -26,7 +27,7 @@ nodes:
     inputs: { speeds: flight.rotor_speeds }
   - id: svm
     op: classify.commands
-    params: { model: svm, window_ms: 500 }
+    params: { model: svm, window_ms: 500, tune_svm: true }
     inputs: { speeds: measured.estimates, motions: flight.motions }
   - id: tree
     op: classify.commands

@@ -16,6 +16,7 @@ pub struct ClassifyArgs<'a> {
     pub window_ms: f64,
     pub resample_hz: f64,
     pub cutoff_hz: f64,
+    pub tune_svm: bool,
     pub seed: u64,
     pub out: &'a Path,
 }
@@ -118,7 +119,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     if !(a.cutoff_hz > 0.0 && a.cutoff_hz < a.resample_hz / 2.0) {
         anyhow::bail!("--cutoff-hz {}: expected more than 0 and below half of --resample-hz ({})", a.cutoff_hz, a.resample_hz);
     }
-    let params = ClassifierParams { model, ..ClassifierParams::default() }.check()?;
+    let params = ClassifierParams { model, tune_svm: a.tune_svm, ..ClassifierParams::default() }.check()?;
     let window_us = (a.window_ms * 1e3).round() as i64;
     let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..FeatureParams::default() };
     let speeds = read_speeds(a.speeds)?;
@@ -142,6 +143,10 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     println!("windows per motion: {}", names.iter().zip(per_class).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", "));
     let (cv, latency_us) = (&report.cv, &report.latency_us);
     print_confusion(&cv.pooled, &names, setup.classifier.model, a.folds);
+    if setup.classifier.model == ModelKind::Svm {
+        let used: Vec<String> = cv.svm_params.iter().map(|(c, e)| format!("C {c}, eps {e:.1}")).collect();
+        println!("SVM per fold: {}", used.join("; "));
+    }
     let mut sorted = latency_us.clone();
     sorted.sort_by(f64::total_cmp);
     println!(
@@ -186,7 +191,7 @@ fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyho
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
         "labels": a.labels.canonicalize().unwrap_or_else(|_| a.labels.to_path_buf()).display().to_string(),
-        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "seed": a.seed,
+        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
         "accuracy": cv.pooled.accuracy(),
         "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
     });

@@ -1,6 +1,6 @@
 # Quick profile of Fig. 16 (CI smoke test): three episodes per motion, 3 folds, three cases.
 extends: ../fig16_commands.yaml
-set: { flight.episodes_per_motion: 3, svm.folds: 3, tree.folds: 3, knn.folds: 3, nb.folds: 3 }
+set: { flight.episodes_per_motion: 3, svm.tune_svm: false, svm.folds: 3, tree.folds: 3, knn.folds: 3, nb.folds: 3 }
 cases:
   distance_10: { measured.distance_m: 10 }
   distance_60: { measured.distance_m: 60 }

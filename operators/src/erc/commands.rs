@@ -78,6 +78,11 @@ pub struct CommandParams {
     pub svm_c: f64,
     #[serde(default)]
     pub svm_eps: Option<f64>,
+    /// Choose C and eps per training fold by an inner 3-fold cross-validation over
+    /// C in {10, 100, 1000} and eps in {1/6, 1/2, 1} x features (nested: the test fold is
+    /// never seen); replaces svm_c and svm_eps.
+    #[serde(default)]
+    pub tune_svm: bool,
     /// Decision tree depth (1-100), neighbours of KNN (1-100).
     #[serde(default = "d_depth")]
     pub tree_max_depth: u32,
@@ -144,6 +149,7 @@ impl Params for CommandParams {
             svm_eps: self.svm_eps,
             tree_max_depth: self.tree_max_depth as usize,
             knn_k: self.knn_k as usize,
+            tune_svm: self.tune_svm,
         }
         .check();
         let classifier = match classifier {
