@@ -41,3 +41,7 @@ nodes:
     op: sink.table
     params: { name: confusion_true_speeds }
     inputs: { rows: commands_true.confusion }
+  - id: viz
+    op: sink.rerun_flight
+    params: { name: commands }
+    inputs: { truth: flight.truth, rotor_speeds: flight.rotor_speeds, estimates: measured.estimates, predictions: commands.predictions }

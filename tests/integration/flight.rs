@@ -460,6 +460,7 @@ fn the_commands_graph_classifies_measured_and_true_speeds() {
     println!("erc_commands quick: accuracy {:.1} % on measured speeds, {:.1} % on true speeds", measured * 100.0, truth * 100.0);
     assert!(truth > 0.4 && measured > 0.25, "above chance (16.7 %)");
     assert_eq!(header(&tables.join("command_predictions.csv")), "trial,segment,t_us,motion,predicted,fold,latency_us");
+    verify_rrd(&out.join("erc_commands/default/logs/commands.rrd"));
 }
 
 #[test]

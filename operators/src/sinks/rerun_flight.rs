@@ -4,7 +4,10 @@
 //! true path (`world/trajectory`, green), the reference (`world/reference`, grey) and every
 //! fix (`world/gps_all`) are logged once. Rotor speeds go to `rotors/propeller_<k>/rpm`,
 //! estimates (e.g. `speed.measured` or Count Every Rotation) to `speed/propeller_<k>/rpm`,
-//! altitude to `flight/altitude_m`. Works for simulated flights and PX4 logs (`source.ulog`:
+//! altitude to `flight/altitude_m`. The flight's motion label is logged at each change
+//! (`flight/motion`, text); with `predictions` connected, each window's true and predicted
+//! motion (`commands/true`, `commands/predicted`: class index 0 hover .. 5 descent, beside the
+//! rotor series) and the misclassified windows (`commands/errors`, text). Works for simulated flights and PX4 logs (`source.ulog`:
 //! the reference track is then PX4's own estimate).
 
 use eventpro_graph::{
@@ -22,6 +25,7 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::optional("gps", PortType::Rows, "gps rows (t_us, x, y, z)"),
         PortSpec::optional("rotor_speeds", PortType::SpeedEstimate, "true or logged rotor speeds"),
         PortSpec::optional("estimates", PortType::SpeedEstimate, "estimated rotor speeds"),
+        PortSpec::optional("predictions", PortType::Rows, "command_predictions rows (t_us, motion, predicted) of classify.commands"),
     ],
     outputs: &[],
     params_schema: params_schema::<RerunFlightParams>,
@@ -74,6 +78,7 @@ pub struct RerunFlight {
     path: Vec<[f32; 3]>,
     reference: Vec<[f32; 3]>,
     fixes: Vec<[f32; 3]>,
+    motion: String,
 }
 
 fn rerun_err(e: impl std::fmt::Display) -> OpError {
@@ -119,6 +124,7 @@ impl OperatorFactory for RerunFlight {
             path: Vec::new(),
             reference: Vec::new(),
             fixes: Vec::new(),
+            motion: String::new(),
         }))
     }
 }
@@ -132,7 +138,18 @@ impl RerunFlight {
             (Ok(a), Ok(b), Ok(c)) => Some((a, b, c)),
             _ => None,
         };
+        let motions = match t.column("motion") {
+            Some(ColumnData::Str(v)) => Some(v),
+            _ => None,
+        };
         for i in 0..ts.len() {
+            if let Some(m) = motions.and_then(|m| m.get(i))
+                && *m != self.motion
+            {
+                self.motion = m.clone();
+                self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+                self.rec.log("flight/motion", &rerun::TextLog::new(m.clone())).map_err(rerun_err)?;
+            }
             let p = [x[i] as f32, y[i] as f32, z[i] as f32];
             if !p.iter().all(|v| v.is_finite()) {
                 continue;
@@ -167,11 +184,34 @@ impl RerunFlight {
     }
 }
 
+const MOTIONS: [&str; 6] = ["hover", "yaw", "roll", "pitch", "climb", "descent"];
+
+impl RerunFlight {
+    fn predictions(&mut self, t: &Table) -> Result<(), OpError> {
+        let ts = i64_column(t, "t_us")?;
+        let (Some(ColumnData::Str(truth)), Some(ColumnData::Str(predicted))) = (t.column("motion"), t.column("predicted")) else {
+            return Err(OpError::msg("predictions rows: expected string columns `motion` and `predicted`"));
+        };
+        let index = |m: &str| MOTIONS.iter().position(|x| *x == m).map_or(f64::NAN, |i| i as f64);
+        for i in 0..ts.len() {
+            self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+            self.rec.log("commands/true", &rerun::Scalars::single(index(&truth[i]))).map_err(rerun_err)?;
+            self.rec.log("commands/predicted", &rerun::Scalars::single(index(&predicted[i]))).map_err(rerun_err)?;
+            if truth[i] != predicted[i] {
+                let text = format!("{} taken for {}", truth[i], predicted[i]);
+                self.rec.log("commands/errors", &rerun::TextLog::new(text)).map_err(rerun_err)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Operator for RerunFlight {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match (port, msg) {
             (0, Message::Rows(r)) => self.truth(&r.table),
             (1, Message::Rows(r)) => self.gps(&r.table),
+            (4, Message::Rows(r)) => self.predictions(&r.table),
             (2 | 3, Message::Speed(m)) => {
                 let base = if port == 2 { "rotors" } else { "speed" };
                 for e in &m.estimates {
