@@ -171,7 +171,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         let lat: Vec<(usize, f64)> = latency_ms.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
         linear_panel(
             &panels[1],
-            "(b) Features + SVM per window, median",
+            "(b) Latency per window (speed + features + SVM), median",
             "distance (m)",
             "latency (ms)",
             &names,
@@ -225,7 +225,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         })
         .collect();
     md.push_str(&recalls.join(", "));
-    md.push_str(".\n\nLatency is the features + SVM prediction of one window on one core; it excludes the speed estimator's own latency (Count Every Rotation: ~0.65 ms CPU per estimate, our measurement) and the wait for the window to fill.\n\n");
+    md.push_str(".\n\nLatency is end to end from the window's last speed estimate: that estimate's own latency (speed.measured reports our measured Count Every Rotation CPU time per estimate, 0.65 ms; Count Every Rotation on events reports its real wall-clock latency) plus features and SVM prediction on one core; it excludes the wait for the window to fill.\n\n");
     md.push_str("**Table 1** — the speed classes the simulator draws from, and the speeds flown:\n\n| class | translation (m/s) | yaw (deg/s) | flown translation | flown yaw |\n|---|---|---|---|---|\n");
     let flown = flown_speeds(trials);
     for c in SpeedClass::ALL {

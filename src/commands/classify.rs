@@ -183,7 +183,7 @@ fn print_confusion(c: &eventpro_erc::Confusion, names: &[&str], model: ModelKind
 fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyhow::Result<()> {
     let dir = a.out.join("tables");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (predictions, confusion) = eventpro_operators::erc::commands::command_tables(report);
+    let (predictions, confusion) = eventpro_operators::erc::commands::command_tables(report, None);
     predictions.write(&dir, "command_predictions", true, true)?;
     confusion.write(&dir, "confusion", true, true)?;
     let cv = &report.cv;

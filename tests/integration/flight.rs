@@ -398,7 +398,10 @@ fn classify_infers_commands_from_a_simulated_flight() {
         .unwrap_or_else(|| panic!("no accuracy in:\n{said}"));
     // Six classes: chance is 16.7 %.
     assert!(accuracy > 40.0, "{said}");
-    assert_eq!(header(&c.join("tables/command_predictions.csv")), "segment,t_us,motion,predicted,fold,latency_us");
+    assert_eq!(
+        header(&c.join("tables/command_predictions.csv")),
+        "segment,t_us,motion,predicted,fold,classify_us,speed_latency_us,latency_us"
+    );
     assert_eq!(read_lines(&c.join("tables/confusion.csv")).len() - 1, 36);
     assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
 }
@@ -459,7 +462,10 @@ fn the_commands_graph_classifies_measured_and_true_speeds() {
     let (measured, truth) = (accuracy("confusion"), accuracy("confusion_true_speeds"));
     println!("erc_commands quick: accuracy {:.1} % on measured speeds, {:.1} % on true speeds", measured * 100.0, truth * 100.0);
     assert!(truth > 0.4 && measured > 0.25, "above chance (16.7 %)");
-    assert_eq!(header(&tables.join("command_predictions.csv")), "trial,segment,t_us,motion,predicted,fold,latency_us");
+    assert_eq!(
+        header(&tables.join("command_predictions.csv")),
+        "trial,segment,t_us,motion,predicted,fold,classify_us,speed_latency_us,latency_us"
+    );
     verify_rrd(&out.join("erc_commands/default/logs/commands.rrd"));
 }
 

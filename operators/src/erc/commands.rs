@@ -29,7 +29,11 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::new("motions", PortType::Rows, "labelled segments: segment, t_start_us, t_end_us, motion"),
     ],
     outputs: &[
-        PortSpec::new("predictions", PortType::Rows, "command_predictions: segment, t_us, motion, predicted, fold, latency_us"),
+        PortSpec::new(
+            "predictions",
+            PortType::Rows,
+            "command_predictions: segment, t_us, motion, predicted, fold, classify_us, speed_latency_us, latency_us",
+        ),
         PortSpec::new("confusion", PortType::Rows, "confusion: motion, predicted, count"),
     ],
     params_schema: params_schema::<CommandParams>,
@@ -179,6 +183,8 @@ impl Params for CommandParams {
 pub struct Commands {
     p: Checked,
     speeds: BTreeMap<u32, Vec<(i64, f64)>>,
+    /// Per propeller, per speed sample: the estimator's own latency (µs).
+    speed_latency: BTreeMap<u32, Vec<(i64, f64)>>,
     segments: Vec<Segment>,
 }
 
@@ -187,7 +193,7 @@ impl OperatorFactory for Commands {
 
     fn build(mut p: Checked, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         p.setup.seed = ctx.seed;
-        Ok(Box::new(Commands { p, speeds: BTreeMap::new(), segments: Vec::new() }))
+        Ok(Box::new(Commands { p, speeds: BTreeMap::new(), speed_latency: BTreeMap::new(), segments: Vec::new() }))
     }
 }
 
@@ -232,6 +238,8 @@ impl Operator for Commands {
                 for e in &m.estimates {
                     if e.rpm.is_finite() {
                         self.speeds.entry(e.propeller).or_default().push((e.t_us, e.rpm));
+                        let latency = if e.latency_us.is_finite() { e.latency_us } else { 0.0 };
+                        self.speed_latency.entry(e.propeller).or_default().push((e.t_us, latency));
                     }
                 }
                 Ok(())
@@ -257,7 +265,18 @@ impl Operator for Commands {
                 report.skipped, self.p.setup.features.min_samples
             ));
         }
-        let (predictions, confusion) = command_tables(&report);
+        // End to end: a window's prediction waits for its last speed estimate, which itself
+        // came `latency_us` after its batch's last event.
+        let mut waits: Vec<Vec<(i64, f64)>> = std::mem::take(&mut self.speed_latency).into_values().collect();
+        for w in &mut waits {
+            w.sort_by_key(|x| x.0);
+        }
+        let speed_latency: Vec<f64> = report
+            .windows
+            .iter()
+            .map(|w| waits.iter().filter_map(|s| s[..s.partition_point(|x| x.0 <= w.t_end_us)].last().map(|x| x.1)).fold(0.0, f64::max))
+            .collect();
+        let (predictions, confusion) = command_tables(&report, Some(&speed_latency));
         let t_us = report.windows.last().map_or(0, |w| w.t_end_us);
         out.emit(0, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
         out.emit(1, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
@@ -266,7 +285,10 @@ impl Operator for Commands {
 }
 
 /// The `command_predictions` (per window) and `confusion` (pooled, long form) tables.
-pub fn command_tables(r: &CommandReport) -> (Table, Table) {
+/// `latency_us` is `speed_latency_us` (the speed estimator's latency of the window's last
+/// estimate, when known) plus `classify_us` (features + prediction of the window).
+pub fn command_tables(r: &CommandReport, speed_latency: Option<&[f64]>) -> (Table, Table) {
+    let waits: Vec<f64> = speed_latency.map_or_else(|| vec![0.0; r.windows.len()], <[f64]>::to_vec);
     let names = motion_names();
     let name = |c: usize| names[c].to_string();
     let predictions = Table::new()
@@ -275,7 +297,9 @@ pub fn command_tables(r: &CommandReport) -> (Table, Table) {
         .with("motion", "", C::Str(r.windows.iter().map(|w| name(w.class)).collect()))
         .with("predicted", "", C::Str(r.cv.predictions.iter().map(|p| name(p.1)).collect()))
         .with("fold", "", C::U32(r.cv.predictions.iter().map(|p| p.0 as u32).collect()))
-        .with("latency_us", "us", C::F64(r.latency_us.clone()));
+        .with("classify_us", "us", C::F64(r.latency_us.clone()))
+        .with("speed_latency_us", "us", C::F64(waits.clone()))
+        .with("latency_us", "us", C::F64(r.latency_us.iter().zip(&waits).map(|(a, b)| a + b).collect()));
     let (mut truth, mut predicted, mut count) = (Vec::new(), Vec::new(), Vec::new());
     for (i, row) in r.cv.pooled.counts.iter().enumerate() {
         for (j, &n) in row.iter().enumerate() {
