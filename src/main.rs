@@ -152,9 +152,16 @@ enum Command {
     Classify {
         /// Speed table (CSV or Parquet): propeller, t_us, rpm.
         speeds: PathBuf,
-        /// Label table (CSV or Parquet): t_start_us, t_end_us, motion [, segment].
+        /// Label table (CSV or Parquet): t_start_us, t_end_us, motion [, segment]; needed to
+        /// train, optional with --model-file (then the predictions are scored).
+        #[arg(long, required_unless_present = "model_file")]
+        labels: Option<PathBuf>,
+        /// Predict with a model saved by --save-model instead of training one.
         #[arg(long)]
-        labels: PathBuf,
+        model_file: Option<PathBuf>,
+        /// After cross-validation, train on every window and save the model (JSON) here.
+        #[arg(long, conflicts_with = "model_file")]
+        save_model: Option<PathBuf>,
         /// svm, tree, knn or nb.
         #[arg(long, default_value = "svm")]
         model: String,
@@ -267,20 +274,33 @@ fn main() -> ExitCode {
                 seed,
             })
         }
-        Command::Classify { speeds, labels, model, folds, window_ms, resample_hz, cutoff_hz, tune_svm, seed, out } => {
-            commands::classify::classify(&commands::classify::ClassifyArgs {
-                speeds: &speeds,
-                labels: &labels,
-                model: &model,
-                folds,
-                window_ms,
-                resample_hz,
-                cutoff_hz,
-                tune_svm,
-                seed,
-                out: &out,
-            })
-        }
+        Command::Classify {
+            speeds,
+            labels,
+            model_file,
+            save_model,
+            model,
+            folds,
+            window_ms,
+            resample_hz,
+            cutoff_hz,
+            tune_svm,
+            seed,
+            out,
+        } => commands::classify::classify(&commands::classify::ClassifyArgs {
+            speeds: &speeds,
+            labels: labels.as_deref(),
+            model_file: model_file.as_deref(),
+            save_model: save_model.as_deref(),
+            model: &model,
+            folds,
+            window_ms,
+            resample_hz,
+            cutoff_hz,
+            tune_svm,
+            seed,
+            out: &out,
+        }),
         Command::Flight { script, airframe, mission, duration, wind, gps, measured_distance, from_ulog, seed, out } => {
             let out = out.unwrap_or_else(|| commands::flight::default_out(from_ulog.as_deref()));
             commands::flight::flight(&commands::flight::FlightArgs {

@@ -6,6 +6,7 @@ pub mod classify;
 pub mod cv;
 pub mod features;
 pub mod labels;
+pub mod model;
 pub mod pipeline;
 pub mod windows;
 
@@ -13,6 +14,7 @@ pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
 pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
 pub use features::{FEATURE_NAMES, FeatureParams, window_features};
 pub use labels::{MotionThresholds, TrackSample};
+pub use model::{MODEL_FORMAT, SavedModel};
 pub use pipeline::{CommandReport, CommandSetup, cross_validate_commands};
 pub use windows::{LabelledWindow, Segment, labelled_windows};
 

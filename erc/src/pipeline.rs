@@ -18,6 +18,12 @@ pub struct CommandReport {
     pub skipped: usize,
     pub cv: CvResult,
     pub latency_us: Vec<f64>,
+    /// The windows' features (rows) and classes.
+    pub x: Array2<f64>,
+    pub y: Vec<usize>,
+    /// What the final model (trained on every window) used: the setup's, or with
+    /// `tune_svm` the SVM's C and eps chosen on every window.
+    pub final_params: ClassifierParams,
 }
 
 /// How to cut, describe and judge windows.
@@ -52,7 +58,12 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     let x = Array2::from_shape_vec((windows.len(), rows.len() / windows.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
     let y: Vec<usize> = windows.iter().map(|w| w.class).collect();
     let cv = cross_validate(params, &x, &y, s.classes, s.folds, s.seed)?;
-    let model = fit(params, &x, &y)?;
+    let final_params = if params.tune_svm && params.model == crate::ModelKind::Svm {
+        crate::cv::tune_svm(params, &x, &y, s.classes, s.seed)?
+    } else {
+        params.clone()
+    };
+    let model = fit(&final_params, &x, &y)?;
     let latency_us = windows
         .iter()
         .map(|w| {
@@ -64,5 +75,5 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
             start.elapsed().as_secs_f64() * 1e6
         })
         .collect();
-    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us })
+    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params })
 }

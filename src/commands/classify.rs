@@ -10,7 +10,12 @@ use polars::prelude::{DataFrame, DataType};
 
 pub struct ClassifyArgs<'a> {
     pub speeds: &'a Path,
-    pub labels: &'a Path,
+    /// Required unless `model_file` is given.
+    pub labels: Option<&'a Path>,
+    /// Predict with this saved model instead of cross-validating a new one.
+    pub model_file: Option<&'a Path>,
+    /// After cross-validation, train on every window and save the model here.
+    pub save_model: Option<&'a Path>,
     pub model: &'a str,
     pub folds: usize,
     pub window_ms: f64,
@@ -110,8 +115,13 @@ fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
     Ok(segments)
 }
 
-/// Cross-validates a command classifier on a speed table and a label table.
+/// Cross-validates a command classifier on a speed table and a label table (and saves it),
+/// or predicts with a saved one.
 pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
+    if let Some(file) = a.model_file {
+        return predict(a, file);
+    }
+    let labels = a.labels.ok_or_else(|| anyhow::anyhow!("--labels is needed to train (or give --model-file to predict)"))?;
     let model = ModelKind::parse(a.model).ok_or_else(|| anyhow::anyhow!("--model `{}`: expected svm, tree, knn or nb", a.model))?;
     if !(a.window_ms > 0.0 && a.window_ms <= 60_000.0) {
         anyhow::bail!("--window-ms {}: expected more than 0 and at most 60000", a.window_ms);
@@ -123,7 +133,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     let window_us = (a.window_ms * 1e3).round() as i64;
     let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..FeatureParams::default() };
     let speeds = read_speeds(a.speeds)?;
-    let segments = read_labels(a.labels, window_us)?;
+    let segments = read_labels(labels, window_us)?;
     let setup = CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, seed: a.seed };
     let report = cross_validate_commands(&speeds, &segments, &setup)?;
     let names = eventpro_operators::erc::commands::motion_names();
@@ -155,18 +165,91 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
         sorted[sorted.len() * 99 / 100]
     );
     write_tables(a, &report)?;
+    if let Some(path) = a.save_model {
+        let saved = eventpro_erc::SavedModel::new(&report.final_params, &fp, speeds.len(), &names, &report.x, &report.y);
+        std::fs::write(path, serde_json::to_string(&saved)?).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("model (trained on all {} windows) saved to {}", report.y.len(), path.display());
+    }
+    println!("{}", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Predicts with a saved model: over the labelled windows (and scores them) when labels are
+/// given, else over consecutive windows spanning the speed table.
+fn predict(a: &ClassifyArgs, file: &Path) -> anyhow::Result<ExitCode> {
+    let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let saved: eventpro_erc::SavedModel =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a saved command model", file.display()))?;
+    let trained = saved.train().map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let fp = saved.feature_params();
+    let speeds = read_speeds(a.speeds)?;
+    if speeds.len() != saved.propellers {
+        anyhow::bail!("{}: {} propellers, but {} was trained on {}", a.speeds.display(), speeds.len(), file.display(), saved.propellers);
+    }
+    let windows: Vec<(u32, i64, Option<usize>)> = match a.labels {
+        Some(l) => eventpro_erc::labelled_windows(&read_labels(l, fp.window_us)?, fp.window_us, fp.window_us)
+            .into_iter()
+            .map(|w| (w.segment, w.t_end_us, Some(w.class)))
+            .collect(),
+        None => {
+            let start = speeds.iter().filter_map(|s| s.first()).map(|x| x.0).max().unwrap_or(0);
+            let end = speeds.iter().filter_map(|s| s.last()).map(|x| x.0).min().unwrap_or(0);
+            (1..).map(|k| start + k * fp.window_us).take_while(|&t| t <= end).map(|t| (0, t, None)).collect()
+        }
+    };
+    let mut planner = realfft::RealFftPlanner::new();
+    let (mut kept, mut predicted, mut latency) = (Vec::new(), Vec::new(), Vec::new());
+    for w in &windows {
+        let started = std::time::Instant::now();
+        let Some(f) = eventpro_erc::window_features(&speeds, w.1, &fp, &mut planner) else { continue };
+        let row = ndarray::Array2::from_shape_vec((1, f.len()), f)?;
+        predicted.push(trained.predict(&row)[0]);
+        latency.push(started.elapsed().as_secs_f64() * 1e6);
+        kept.push(*w);
+    }
+    let name = |c: usize| saved.classes.get(c).cloned().unwrap_or_default();
+    println!("{} of {} windows of {:.0} ms had enough speed samples", kept.len(), windows.len(), fp.window_us as f64 / 1e3);
+    if a.labels.is_some() {
+        let mut c = eventpro_erc::Confusion::new(saved.classes.len());
+        for (w, &p) in kept.iter().zip(&predicted) {
+            c.add(w.2.unwrap_or(0), p);
+        }
+        let names: Vec<&str> = saved.classes.iter().map(String::as_str).collect();
+        let model = ModelKind::parse(&saved.model).unwrap_or(ModelKind::Svm);
+        println!("saved {} model on new windows:", model.name());
+        print_confusion(&c, &names, model, 0);
+    } else {
+        let mut counts = vec![0usize; saved.classes.len()];
+        for &p in &predicted {
+            counts[p] += 1;
+        }
+        println!("predicted: {}", counts.iter().enumerate().map(|(i, n)| format!("{} {n}", name(i))).collect::<Vec<_>>().join(", "));
+    }
+    use eventpro_graph::table::{ColumnData as C, Table};
+    let table = Table::new()
+        .with("segment", "", C::U32(kept.iter().map(|w| w.0).collect()))
+        .with("t_us", "us", C::I64(kept.iter().map(|w| w.1).collect()))
+        .with("motion", "", C::Str(kept.iter().map(|w| w.2.map_or(String::new(), name)).collect()))
+        .with("predicted", "", C::Str(predicted.iter().map(|&p| name(p)).collect()))
+        .with("latency_us", "us", C::F64(latency));
+    let dir = a.out.join("tables");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    table.write(&dir, "command_predictions", true, true)?;
+    let provenance = serde_json::json!({
+        "command": "eventpro classify --model-file",
+        "model_file": file.canonicalize().unwrap_or_else(|_| file.to_path_buf()).display().to_string(),
+        "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
+        "labels": a.labels.map(|l| l.display().to_string()),
+        "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
+    });
+    std::fs::write(a.out.join("provenance.json"), serde_json::to_string_pretty(&provenance)?)?;
     println!("{}", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
 
 fn print_confusion(c: &eventpro_erc::Confusion, names: &[&str], model: ModelKind, folds: usize) {
-    println!(
-        "{} accuracy {:.2} % ({}-fold, {} windows); rows true, columns predicted:",
-        model.name(),
-        100.0 * c.accuracy(),
-        folds,
-        c.total()
-    );
+    let how = if folds > 0 { format!("{folds}-fold") } else { "saved model".to_string() };
+    println!("{} accuracy {:.2} % ({how}, {} windows); rows true, columns predicted:", model.name(), 100.0 * c.accuracy(), c.total());
     println!("{:>9} {}", "", names.iter().map(|n| format!("{n:>8}")).collect::<String>());
     for (i, row) in c.counts.iter().enumerate() {
         let recall = c.recall(i);
@@ -190,7 +273,7 @@ fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyho
     let provenance = serde_json::json!({
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
-        "labels": a.labels.canonicalize().unwrap_or_else(|_| a.labels.to_path_buf()).display().to_string(),
+        "labels": a.labels.map(|l| l.canonicalize().unwrap_or_else(|_| l.to_path_buf()).display().to_string()),
         "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
         "accuracy": cv.pooled.accuracy(),
         "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),

@@ -385,11 +385,14 @@ fn classify_infers_commands_from_a_simulated_flight() {
         tables.join("motions.csv").to_str().unwrap(),
         "--folds",
         "3",
+        "--save-model",
+        out.join("model.json").to_str().unwrap(),
         "--out",
         c.to_str().unwrap(),
     ]);
     let said = text(&o);
     assert!(o.status.success(), "{said}");
+    assert!(said.contains("saved to"), "{said}");
     let accuracy: f64 = said
         .split("svm accuracy ")
         .nth(1)
@@ -404,6 +407,46 @@ fn classify_infers_commands_from_a_simulated_flight() {
     );
     assert_eq!(read_lines(&c.join("tables/confusion.csv")).len() - 1, 36);
     assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
+    // The saved model on another flight: scored with its labels, and without them.
+    let other = out.join("other");
+    let o = eventpro(&["flight", script.to_str().unwrap(), "--seed", "9", "--out", other.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t2 = other.join("flight/default/tables");
+    let model = out.join("model.json");
+    let speeds = t2.join("rotor_speeds.parquet");
+    let o = eventpro(&[
+        "classify",
+        speeds.to_str().unwrap(),
+        "--model-file",
+        model.to_str().unwrap(),
+        "--labels",
+        t2.join("motions.parquet").to_str().unwrap(),
+        "--out",
+        out.join("p1").to_str().unwrap(),
+    ]);
+    let said = text(&o);
+    assert!(o.status.success() && said.contains("svm accuracy") && said.contains("saved model"), "{said}");
+    let o = eventpro(&[
+        "classify",
+        speeds.to_str().unwrap(),
+        "--model-file",
+        model.to_str().unwrap(),
+        "--out",
+        out.join("p2").to_str().unwrap(),
+    ]);
+    let said = text(&o);
+    assert!(o.status.success() && said.contains("predicted: hover"), "{said}");
+    assert_eq!(header(&out.join("p2/tables/command_predictions.csv")), "segment,t_us,motion,predicted,latency_us");
+    std::fs::write(out.join("bad.json"), "{\"format\": \"something else\"}").expect("bad model");
+    let o = eventpro(&[
+        "classify",
+        speeds.to_str().unwrap(),
+        "--model-file",
+        out.join("bad.json").to_str().unwrap(),
+        "--out",
+        out.join("p3").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && text(&o).contains("bad.json: not a saved command model"), "{}", text(&o));
 }
 
 #[test]

@@ -1,0 +1,123 @@
+//! Trained command models saved to a file and loaded for prediction on new flights.
+//!
+//! A saved model holds its hyper-parameters, its feature settings and the features and
+//! classes of the windows it was trained on; loading refits the classifier on them. Fitting
+//! is deterministic, so a loaded model predicts exactly as the saved one did, and the file
+//! does not depend on linfa's internal layouts (our choice over serialising linfa's models).
+
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+
+use crate::{ClassifierParams, ClassifyError, FeatureParams, ModelKind, Trained, fit};
+
+pub const MODEL_FORMAT: &str = "eventpro-commands-model/1";
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedModel {
+    pub format: String,
+    pub model: String,
+    pub svm_c: f64,
+    pub svm_eps: Option<f64>,
+    pub tree_max_depth: usize,
+    pub knn_k: usize,
+    pub window_us: i64,
+    pub resample_hz: f64,
+    pub cutoff_hz: Option<f64>,
+    pub zero_phase: bool,
+    pub min_samples: usize,
+    /// Propellers the features describe, in order.
+    pub propellers: usize,
+    /// Class names, in class-index order.
+    pub classes: Vec<String>,
+    /// Training windows: one feature row each, and its class.
+    pub features: Vec<Vec<f64>>,
+    pub labels: Vec<usize>,
+}
+
+impl SavedModel {
+    pub fn new(p: &ClassifierParams, f: &FeatureParams, propellers: usize, classes: &[&str], x: &Array2<f64>, y: &[usize]) -> SavedModel {
+        SavedModel {
+            format: MODEL_FORMAT.into(),
+            model: p.model.name().into(),
+            svm_c: p.svm_c,
+            svm_eps: p.svm_eps,
+            tree_max_depth: p.tree_max_depth,
+            knn_k: p.knn_k,
+            window_us: f.window_us,
+            resample_hz: f.resample_hz,
+            cutoff_hz: f.cutoff_hz,
+            zero_phase: f.zero_phase,
+            min_samples: f.min_samples,
+            propellers,
+            classes: classes.iter().map(|c| c.to_string()).collect(),
+            features: x.rows().into_iter().map(|r| r.to_vec()).collect(),
+            labels: y.to_vec(),
+        }
+    }
+
+    /// The feature settings, checked.
+    pub fn feature_params(&self) -> FeatureParams {
+        FeatureParams {
+            window_us: self.window_us,
+            resample_hz: self.resample_hz,
+            cutoff_hz: self.cutoff_hz,
+            zero_phase: self.zero_phase,
+            min_samples: self.min_samples,
+        }
+    }
+
+    /// Refits the classifier; errors name what in the file is wrong.
+    pub fn train(&self) -> Result<Trained, ClassifyError> {
+        if self.format != MODEL_FORMAT {
+            return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
+        }
+        let model = ModelKind::parse(&self.model)
+            .ok_or_else(|| ClassifyError::Data(format!("model `{}`: expected svm, tree, knn or nb", self.model)))?;
+        let p = ClassifierParams {
+            model,
+            svm_c: self.svm_c,
+            svm_eps: self.svm_eps,
+            tree_max_depth: self.tree_max_depth,
+            knn_k: self.knn_k,
+            tune_svm: false,
+        }
+        .check()?;
+        let width = 5 * self.propellers;
+        if self.features.iter().any(|r| r.len() != width) || self.features.len() != self.labels.len() {
+            return Err(ClassifyError::Data(format!(
+                "training windows: expected {} labels and rows of {width} features",
+                self.features.len()
+            )));
+        }
+        if self.labels.iter().any(|&c| c >= self.classes.len()) {
+            return Err(ClassifyError::Data(format!("labels beyond the {} classes", self.classes.len())));
+        }
+        let x =
+            Array2::from_shape_vec((self.features.len(), width), self.features.concat()).map_err(|e| ClassifyError::Data(e.to_string()))?;
+        fit(&p, &x, &self.labels)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loaded_model_predicts_as_the_saved_one() {
+        let x =
+            Array2::from_shape_fn(
+                (60, 5),
+                |(i, j)| if j == i % 3 { 10.0 + (i as f64 * 0.37).sin() } else { (i as f64 * 0.11 + j as f64).cos() },
+            );
+        let y: Vec<usize> = (0..60).map(|i| i % 3).collect();
+        let p = ClassifierParams::default();
+        let saved = SavedModel::new(&p, &FeatureParams::default(), 1, &["a", "b", "c"], &x, &y);
+        let original = fit(&p, &x, &y).expect("fits").predict(&x);
+        let text = serde_json::to_string(&saved).expect("serialises");
+        let loaded: SavedModel = serde_json::from_str(&text).expect("parses");
+        assert_eq!(loaded.train().expect("refits").predict(&x), original);
+        let broken = SavedModel { propellers: 2, ..loaded };
+        assert!(broken.train().is_err(), "rows of the wrong width are refused");
+    }
+}
