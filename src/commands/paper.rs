@@ -151,7 +151,10 @@ fn report_context(profile: &str, run_wall_s: Option<f64>) -> eventpro_reports::C
 pub fn report(runs: &Path, out: &Path) -> anyhow::Result<ExitCode> {
     let figures = eventpro_reports::build_report(runs, out, &report_context("existing runs", None))?;
     if figures.is_empty() {
-        anyhow::bail!("{}: no runs of fig14_overall, fig15_robustness or fig16_commands (expected <runs>/<graph name>/<trial>/)", runs.display());
+        anyhow::bail!(
+            "{}: no runs of fig14_overall, fig15_robustness or fig16_commands (expected <runs>/<graph name>/<trial>/)",
+            runs.display()
+        );
     }
     for f in &figures {
         println!("figure {}: {}", f.name, f.png.display());

@@ -437,6 +437,19 @@ fn classify_infers_commands_from_a_simulated_flight() {
     let said = text(&o);
     assert!(o.status.success() && said.contains("predicted: hover"), "{said}");
     assert_eq!(header(&out.join("p2/tables/command_predictions.csv")), "segment,t_us,motion,predicted,latency_us");
+    // The same model in a graph: classify.commands with model_file predicts and scores.
+    let graph = out.join("predict.yaml");
+    std::fs::write(
+        &graph,
+        "name: predict\nseed: 9\nnodes:\n\
+         \x20 - { id: flight, op: sim.flight, params: { episodes_per_motion: 2, wind: { speed_mps: 1 } } }\n\
+         \x20 - { id: commands, op: classify.commands, params: { model_file: model.json }, inputs: { speeds: flight.rotor_speeds, motions: flight.motions } }\n\
+         \x20 - { id: confusion, op: sink.table, params: { name: confusion }, inputs: { rows: commands.confusion } }\n",
+    )
+    .expect("graph");
+    let o = eventpro(&["run", graph.to_str().unwrap(), "--out", out.join("runs").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(read_lines(&out.join("runs/predict/default/tables/confusion.csv")).len() - 1, 36);
     std::fs::write(out.join("bad.json"), "{\"format\": \"something else\"}").expect("bad model");
     let o = eventpro(&[
         "classify",

@@ -10,7 +10,9 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use eventpro_erc::{ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands};
+use eventpro_erc::{
+    ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands, predict_commands,
+};
 use eventpro_flight::Motion;
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -92,6 +94,11 @@ pub struct CommandParams {
     pub tree_max_depth: u32,
     #[serde(default = "d_k")]
     pub knn_k: u32,
+    /// Predict with a model saved by `eventpro classify --save-model` (relative to the graph
+    /// file) instead of cross-validating a new one: the windows of the `motions` segments
+    /// are predicted and scored; the model's own window and classifier settings apply.
+    #[serde(default)]
+    pub model_file: Option<std::path::PathBuf>,
 }
 
 fn d_model() -> ModelName {
@@ -124,13 +131,31 @@ fn d_k() -> u32 {
 
 pub struct Checked {
     setup: CommandSetup,
+    saved: Option<eventpro_erc::SavedModel>,
 }
 
 impl Params for CommandParams {
     type Checked = Checked;
 
-    fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+    fn recorded(&self, ctx: &PrepareContext) -> Self {
+        CommandParams { model_file: self.model_file.as_ref().map(|f| ctx.resolve("model_file", f)), ..self.clone() }
+    }
+
+    fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
+        let saved = self.model_file.as_ref().and_then(|f| {
+            let path = ctx.resolve("model_file", f);
+            let loaded = std::fs::read_to_string(&path)
+                .map_err(|e| e.to_string())
+                .and_then(|t| serde_json::from_str::<eventpro_erc::SavedModel>(&t).map_err(|e| e.to_string()));
+            match loaded {
+                Ok(m) => Some(m),
+                Err(e) => {
+                    pr.push(ParamProblem::field("model_file", format!("{}: {e}", path.display())));
+                    None
+                }
+            }
+        });
         check_int_range(&mut pr, "folds", self.folds.into(), 2, 50);
         check_range(&mut pr, "window_ms", self.window_ms, 1.0, 60_000.0);
         if let Some(h) = self.hop_ms {
@@ -176,7 +201,10 @@ impl Params for CommandParams {
             min_samples: self.min_samples as usize,
         };
         let hop_us = self.hop_ms.map_or(window_us, |h| (h * 1e3).round() as i64);
-        checked(pr, Checked { setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 } })
+        checked(
+            pr,
+            Checked { setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 }, saved },
+        )
     }
 }
 
@@ -258,7 +286,11 @@ impl Operator for Commands {
         for s in &mut series {
             s.sort_by_key(|x| x.0);
         }
-        let report = cross_validate_commands(&series, &self.segments, &self.p.setup).map_err(|e| OpError::msg(e.to_string()))?;
+        let report = match &self.p.saved {
+            Some(saved) => predict_commands(&series, &self.segments, saved),
+            None => cross_validate_commands(&series, &self.segments, &self.p.setup),
+        }
+        .map_err(|e| OpError::msg(e.to_string()))?;
         if report.skipped > 0 {
             out.warn(format!(
                 "{} windows left out: a propeller had fewer than {} speed samples",
