@@ -333,3 +333,33 @@ fn linear_panel(
     }
     Ok(())
 }
+
+/// Fig. 16b's events point (`fig16_events` runs): Count Every Rotation on the events of a
+/// flight, its speeds into the SVM; latency end to end from each window's last batch.
+pub fn events_markdown(trials: &[TrialData]) -> Result<String, ReportError> {
+    let mut md = String::from("**Events point** (`fig16_events`: the camera on the pad, Count Every Rotation speeds into the SVM): ");
+    let mut parts = Vec::new();
+    for t in trials {
+        let path = t.dir.join("tables/command_predictions.parquet");
+        let err = |message: String| ReportError::Table { path: path.clone(), message };
+        let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+        let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(e.to_string()));
+        let (lat, speed, m, p) = (col("latency_us")?, col("speed_latency_us")?, col("motion")?, col("predicted")?);
+        let lat: Vec<f64> = lat.f64().map_err(|e| err(e.to_string()))?.into_no_null_iter().collect();
+        let speed: Vec<f64> = speed.f64().map_err(|e| err(e.to_string()))?.into_no_null_iter().collect();
+        let (m, p) = (m.str().map_err(|e| err(e.to_string()))?, p.str().map_err(|e| err(e.to_string()))?);
+        let right = (0..df.height()).filter(|&i| m.get(i) == p.get(i)).count();
+        let rmae = t.rmae("cmax").map_or("—".into(), |r| format!("{r:.3} %"));
+        parts.push(format!(
+            "trial `{}`: {} windows, SVM accuracy {:.1} %, latency p50 {} ms (of which the speed estimate {} ms), CER RMAE {rmae}",
+            t.trial,
+            df.height(),
+            100.0 * right as f64 / df.height().max(1) as f64,
+            fmt(median(&lat).map(|v| v / 1000.0)),
+            fmt(median(&speed).map(|v| v / 1000.0)),
+        ));
+    }
+    md.push_str(&parts.join("; "));
+    md.push_str(&format!(". {}\n", provenance_summary(trials)));
+    Ok(md)
+}

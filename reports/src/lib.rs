@@ -64,7 +64,15 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
             missing.push(graph);
             continue;
         }
-        figures.push(build(&trials, out)?);
+        let mut figure = build(&trials, out)?;
+        if graph == "fig16_commands" {
+            let events = load_experiment(&runs.join("fig16_events"))?;
+            if !events.is_empty() {
+                figure.markdown.push('\n');
+                figure.markdown.push_str(&fig16::events_markdown(&events)?);
+            }
+        }
+        figures.push(figure);
     }
     let report = render_markdown(&figures, &missing, runs, ctx);
     let path = out.join("REPORT.md");

@@ -349,7 +349,9 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     let first = crate::support::eventpro(&args);
     assert!(first.status.success(), "{}", crate::support::text(&first));
     let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
-    for needle in ["Fig. 14", "Fig. 15", "Fig. 16", "**Table 1**", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"] {
+    for needle in
+        ["Fig. 14", "Fig. 15", "Fig. 16", "**Table 1**", "**Events point**", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"]
+    {
         assert!(report.contains(needle), "REPORT.md lacks `{needle}`:\n{report}");
     }
     for fig in ["fig14_overall", "fig15_robustness"] {
@@ -374,7 +376,7 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);
-    assert!(second.status.success() && text.contains(" 0 run, 13 unchanged"), "{text}");
+    assert!(second.status.success() && text.contains(" 0 run, 14 unchanged"), "{text}");
     // The report alone, from the runs.
     let again = out.join("again");
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);
