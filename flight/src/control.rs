@@ -7,7 +7,7 @@
 //! shifted (collective) and, if it still does not fit, its roll/pitch part scaled; then the
 //! largest fraction of the yaw part that fits is added.
 
-use nalgebra::{DMatrix, Matrix3, Vector3, Vector4};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::airframe::{GRAVITY, MAX_ROTORS};
 use crate::dynamics::{State, Vehicle};
@@ -168,16 +168,6 @@ impl Controller {
         self.saturated = saturated;
         f
     }
-
-    /// The wrench that rotor thrusts `f` produce (thrust, τx, τy, τz), for tests.
-    pub fn wrench_of(vehicle: &Vehicle, f: &[f64]) -> Vector4<f64> {
-        let a = &vehicle.airframe;
-        let mut w = Vector4::zeros();
-        for (r, &fi) in a.rotors.iter().zip(f) {
-            w += Vector4::new(fi, r.position.y * fi, -r.position.x * fi, a.kappa * r.yaw_sign * fi);
-        }
-        w
-    }
 }
 
 fn min_max(v: &[f64]) -> (f64, f64) {
@@ -188,6 +178,17 @@ fn min_max(v: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::airframe::AirframeKind;
+    use nalgebra::Vector4;
+
+    /// The wrench that rotor thrusts `f` produce (thrust, τx, τy, τz).
+    fn wrench_of(vehicle: &Vehicle, f: &[f64]) -> Vector4<f64> {
+        let a = &vehicle.airframe;
+        let mut w = Vector4::zeros();
+        for (r, &fi) in a.rotors.iter().zip(f) {
+            w += Vector4::new(fi, r.position.y * fi, -r.position.x * fi, a.kappa * r.yaw_sign * fi);
+        }
+        w
+    }
 
     fn vehicle(kind: AirframeKind) -> Vehicle {
         let a = kind.airframe();
@@ -203,7 +204,7 @@ mod tests {
             let arm = v.airframe.rotors[0].position.norm();
             let m = Vector3::new(0.02 * weight * arm, -0.03 * weight * arm, 0.01 * weight * v.airframe.kappa);
             let f = c.allocate(weight, &m);
-            let w = Controller::wrench_of(&v, &f[..v.rotor_count()]);
+            let w = wrench_of(&v, &f[..v.rotor_count()]);
             let want = Vector4::new(weight, m.x, m.y, m.z);
             assert!((w - want).norm() < 1e-9 * weight, "{}: {w:?} vs {want:?}", kind.name());
             assert!(!c.saturated);
@@ -218,7 +219,7 @@ mod tests {
         let huge_yaw = 100.0 * weight * v.airframe.kappa;
         let m = Vector3::new(0.5, -0.3, huge_yaw);
         let f = c.allocate(weight, &m);
-        let w = Controller::wrench_of(&v, &f[..6]);
+        let w = wrench_of(&v, &f[..6]);
         assert!(c.saturated);
         assert!((w[0] - weight).abs() < 1e-9 * weight, "thrust kept: {}", w[0]);
         assert!((w[1] - 0.5).abs() < 1e-9 && (w[2] + 0.3).abs() < 1e-9, "roll/pitch kept: {w:?}");

@@ -72,7 +72,6 @@ pub struct FlightSim {
     pending_fixes: std::collections::VecDeque<Fix>,
     saturated_since: Option<f64>,
     off_track_since: Option<f64>,
-    saturated_s: f64,
     warned_saturation: bool,
     warned_tracking: bool,
     pub warnings: Vec<String>,
@@ -125,7 +124,6 @@ impl FlightSim {
             pending_fixes: Default::default(),
             saturated_since: None,
             off_track_since: None,
-            saturated_s: 0.0,
             warned_saturation: false,
             warned_tracking: false,
             warnings,
@@ -154,11 +152,6 @@ impl FlightSim {
 
     pub fn done(&self) -> bool {
         self.step > self.end_step
-    }
-
-    /// Total time any rotor was saturated, s.
-    pub fn saturated_s(&self) -> f64 {
-        self.saturated_s
     }
 
     /// Segment in force now.
@@ -209,10 +202,8 @@ impl FlightSim {
         self.leg = self.plan.leg_at(t, self.leg);
         self.setpoint = self.plan.setpoint(self.leg, t);
         self.command = self.controller.command(&self.state, &self.setpoint);
-        let period = self.config.steps_per_control as f64 * self.config.dt_us as f64 * 1e-6;
         // Saturation that lasts means the airframe cannot do what it is asked.
         if self.controller.saturated && !self.state.on_ground {
-            self.saturated_s += period;
             let since = *self.saturated_since.get_or_insert(t);
             if t - since > WARN_AFTER_S && !self.warned_saturation {
                 self.warned_saturation = true;
@@ -250,9 +241,4 @@ impl FlightSim {
 /// Rotor speed in RPM from rad/s.
 pub fn rpm(omega: f64) -> f64 {
     omega * 60.0 / std::f64::consts::TAU
-}
-
-/// Draws a uniform number; exists so callers need not depend on `rand` directly.
-pub fn uniform(rng: &mut impl Rng, lo: f64, hi: f64) -> f64 {
-    rng.gen_range(lo..=hi)
 }

@@ -141,6 +141,13 @@ impl FlightTrack {
         (pc.z > MIN_DEPTH_M).then(|| [self.principal[0] + self.focal_px * pc.x / pc.z, self.principal[1] + self.focal_px * pc.y / pc.z])
     }
 
+    /// Rotor `k`'s centre on the image at `t_us` (no disc map: what the renderer's motion
+    /// tables sample 50 times a chunk); `None` behind or too close to the camera.
+    pub fn rotor_centre(&self, k: usize, t_us: f64) -> Option<[f64; 2]> {
+        let (p, q) = self.pose(t_us);
+        self.project(&(p + q * self.rotors[k]))
+    }
+
     /// Rotor `k` on the image at `t_us`; `None` when it is behind or too close to the camera
     /// or seen edge-on.
     pub fn rotor_geometry(&self, k: usize, t_us: f64) -> Option<RotorGeometry> {

@@ -155,10 +155,6 @@ impl RotorRender {
         RotorRender { fractions, edges, max_dphi, built_at, geometry }
     }
 
-    pub fn built_at(&self) -> [f64; 2] {
-        self.built_at
-    }
-
     /// The disc the pixels were built for.
     pub fn geometry(&self) -> Option<&RotorGeometry> {
         self.geometry.as_ref()

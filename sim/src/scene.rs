@@ -191,15 +191,10 @@ impl Scene {
         match &self.flight {
             Some(track) => {
                 let v = self.vibration(t_us);
-                track.rotor_geometry(k, t_us).map_or(self.rotors[k].centre, |g| [g.centre[0] + v[0], g.centre[1] + v[1]])
+                track.rotor_centre(k, t_us).map_or(self.rotors[k].centre, |c| [c[0] + v[0], c[1] + v[1]])
             }
             None => self.displacement(t_us),
         }
-    }
-
-    /// Rotor disc semi-axes on the image, px.
-    pub fn disc_axes(&self) -> [f64; 2] {
-        [self.radius_m * self.scale, self.radius_m * self.scale * self.cos_tilt]
     }
 
     /// Blade half-width (rad) at radius `r_m`: half the chord over the radius, the chord
