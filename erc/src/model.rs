@@ -67,14 +67,11 @@ impl SavedModel {
         }
     }
 
-    /// Refits the classifier; errors name what in the file is wrong.
-    pub fn train(&self) -> Result<Trained, ClassifyError> {
-        if self.format != MODEL_FORMAT {
-            return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
-        }
+    /// The classifier's hyper-parameters, checked.
+    pub fn classifier_params(&self) -> Result<ClassifierParams, ClassifyError> {
         let model = ModelKind::parse(&self.model)
             .ok_or_else(|| ClassifyError::Data(format!("model `{}`: expected svm, tree, knn or nb", self.model)))?;
-        let p = ClassifierParams {
+        ClassifierParams {
             model,
             svm_c: self.svm_c,
             svm_eps: self.svm_eps,
@@ -82,7 +79,15 @@ impl SavedModel {
             knn_k: self.knn_k,
             tune_svm: false,
         }
-        .check()?;
+        .check()
+    }
+
+    /// Refits the classifier; errors name what in the file is wrong.
+    pub fn train(&self) -> Result<Trained, ClassifyError> {
+        if self.format != MODEL_FORMAT {
+            return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
+        }
+        let p = self.classifier_params()?;
         let width = 5 * self.propellers;
         if self.features.iter().any(|r| r.len() != width) || self.features.len() != self.labels.len() {
             return Err(ClassifyError::Data(format!(

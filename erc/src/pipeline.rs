@@ -6,7 +6,7 @@ use ndarray::Array2;
 use realfft::RealFftPlanner;
 
 use crate::{
-    ClassifierParams, ClassifyError, CvResult, FeatureParams, LabelledWindow, Segment, cross_validate, fit, labelled_windows,
+    ClassifierParams, ClassifyError, CvResult, FeatureParams, LabelledWindow, Segment, Trained, cross_validate, fit, labelled_windows,
     window_features,
 };
 
@@ -39,24 +39,56 @@ pub struct CommandSetup {
     pub seed: u64,
 }
 
-/// Cross-validates `s.classifier` on per-propeller `(t_us, rpm)` series and `segments`.
-pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment], s: &CommandSetup) -> Result<CommandReport, ClassifyError> {
-    let (features, params) = (&s.features, &s.classifier);
-    let all = labelled_windows(segments, features.window_us, s.hop_us);
+/// The windows with enough speed samples, their features (one row each) and the time each
+/// window's features took (µs).
+struct Featurized {
+    windows: Vec<LabelledWindow>,
+    x: Array2<f64>,
+    feature_us: Vec<f64>,
+}
+
+fn featurize(series: &[Vec<(i64, f64)>], windows: &[LabelledWindow], features: &FeatureParams) -> Result<Featurized, ClassifyError> {
     let mut planner = RealFftPlanner::new();
-    let mut windows = Vec::new();
-    let mut rows = Vec::new();
-    for w in &all {
+    let (mut kept, mut rows, mut took_us) = (Vec::new(), Vec::new(), Vec::new());
+    for w in windows {
+        let start = std::time::Instant::now();
         if let Some(f) = window_features(series, w.t_end_us, features, &mut planner) {
+            took_us.push(start.elapsed().as_secs_f64() * 1e6);
             rows.extend(f);
-            windows.push(*w);
+            kept.push(*w);
         }
     }
+    let x = Array2::from_shape_vec((kept.len(), 5 * series.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
+    Ok(Featurized { windows: kept, x, feature_us: took_us })
+}
+
+fn none_usable(windows: usize) -> ClassifyError {
+    ClassifyError::Data(format!("no window of the {windows} in the segments has enough speed samples"))
+}
+
+/// Each row's class by `model`, and its latency: the row's feature time plus its prediction,
+/// one window at a time as in operation.
+fn timed_predictions(model: &Trained, x: &Array2<f64>, feature_us: &[f64]) -> (Vec<usize>, Vec<f64>) {
+    x.rows()
+        .into_iter()
+        .zip(feature_us)
+        .map(|(row, f_us)| {
+            let start = std::time::Instant::now();
+            let class = model.predict(&row.insert_axis(ndarray::Axis(0)).to_owned())[0];
+            (class, f_us + start.elapsed().as_secs_f64() * 1e6)
+        })
+        .unzip()
+}
+
+/// Cross-validates `s.classifier` on per-propeller `(t_us, rpm)` series and `segments`.
+pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment], s: &CommandSetup) -> Result<CommandReport, ClassifyError> {
+    let all = labelled_windows(segments, s.features.window_us, s.hop_us);
+    let Featurized { windows, x, feature_us } = featurize(series, &all, &s.features)?;
     if windows.is_empty() {
-        return Err(ClassifyError::Data(format!("no window of the {} in the segments has enough speed samples", all.len())));
+        return Err(none_usable(all.len()));
     }
-    let x = Array2::from_shape_vec((windows.len(), rows.len() / windows.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
     let y: Vec<usize> = windows.iter().map(|w| w.class).collect();
+    let params = &s.classifier;
     let cv = cross_validate(params, &x, &y, s.classes, s.folds, s.seed)?;
     let final_params = if params.tune_svm && params.model == crate::ModelKind::Svm {
         crate::cv::tune_svm(params, &x, &y, s.classes, s.seed)?
@@ -64,18 +96,34 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
         params.clone()
     };
     let model = fit(&final_params, &x, &y)?;
-    let latency_us = windows
-        .iter()
-        .map(|w| {
-            let start = std::time::Instant::now();
-            let f = window_features(series, w.t_end_us, features, &mut planner).unwrap_or_default();
-            if let Ok(row) = Array2::from_shape_vec((1, f.len()), f) {
-                std::hint::black_box(model.predict(&row));
-            }
-            start.elapsed().as_secs_f64() * 1e6
-        })
-        .collect();
+    let (_, latency_us) = timed_predictions(&model, &x, &feature_us);
     Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params })
+}
+
+/// Windows predicted by a saved model.
+pub struct Predicted {
+    /// The windows with enough speed samples.
+    pub windows: Vec<LabelledWindow>,
+    /// Their features (rows), classes and latencies (features + prediction, µs).
+    pub x: Array2<f64>,
+    pub classes: Vec<usize>,
+    pub latency_us: Vec<f64>,
+}
+
+/// Predicts with a saved model over `windows` (their classes are not used); none of them may
+/// have enough speed samples.
+pub fn predict_windows(
+    series: &[Vec<(i64, f64)>],
+    windows: &[LabelledWindow],
+    saved: &crate::SavedModel,
+) -> Result<Predicted, ClassifyError> {
+    if series.len() != saved.propellers {
+        return Err(ClassifyError::Data(format!("{} propellers, but the model was trained on {}", series.len(), saved.propellers)));
+    }
+    let model = saved.train()?;
+    let Featurized { windows: kept, x, feature_us } = featurize(series, windows, &saved.feature_params())?;
+    let (classes, latency_us) = timed_predictions(&model, &x, &feature_us);
+    Ok(Predicted { windows: kept, x, classes, latency_us })
 }
 
 /// Predicts with a saved model over the labelled windows of `segments` and scores them (the
@@ -85,32 +133,17 @@ pub fn predict_commands(
     segments: &[Segment],
     saved: &crate::SavedModel,
 ) -> Result<CommandReport, ClassifyError> {
-    let features = saved.feature_params();
-    if series.len() != saved.propellers {
-        return Err(ClassifyError::Data(format!("{} propellers, but the model was trained on {}", series.len(), saved.propellers)));
-    }
-    let model = saved.train()?;
-    let all = labelled_windows(segments, features.window_us, features.window_us);
-    let mut planner = RealFftPlanner::new();
-    let (mut windows, mut rows, mut predicted, mut latency_us) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for w in &all {
-        let start = std::time::Instant::now();
-        let Some(f) = window_features(series, w.t_end_us, &features, &mut planner) else { continue };
-        let row = Array2::from_shape_vec((1, f.len()), f.clone()).map_err(|e| ClassifyError::Data(e.to_string()))?;
-        predicted.push(model.predict(&row)[0]);
-        latency_us.push(start.elapsed().as_secs_f64() * 1e6);
-        rows.extend(f);
-        windows.push(*w);
-    }
+    let window_us = saved.window_us;
+    let all = labelled_windows(segments, window_us, window_us);
+    let Predicted { windows, x, classes: predicted, latency_us } = predict_windows(series, &all, saved)?;
     if windows.is_empty() {
-        return Err(ClassifyError::Data(format!("no window of the {} in the segments has enough speed samples", all.len())));
+        return Err(none_usable(all.len()));
     }
     let classes = saved.classes.len();
     let mut pooled = crate::Confusion::new(classes);
     for (w, &p) in windows.iter().zip(&predicted) {
         pooled.add(w.class.min(classes - 1), p);
     }
-    let x = Array2::from_shape_vec((windows.len(), rows.len() / windows.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
     let y: Vec<usize> = windows.iter().map(|w| w.class).collect();
     let cv = CvResult {
         per_fold: vec![pooled.clone()],
@@ -118,13 +151,5 @@ pub fn predict_commands(
         predictions: predicted.iter().map(|&p| (0, p)).collect(),
         svm_params: Vec::new(),
     };
-    let final_params = ClassifierParams {
-        model: crate::ModelKind::parse(&saved.model).unwrap_or(crate::ModelKind::Svm),
-        svm_c: saved.svm_c,
-        svm_eps: saved.svm_eps,
-        tree_max_depth: saved.tree_max_depth,
-        knn_k: saved.knn_k,
-        tune_svm: false,
-    };
-    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params })
+    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params: saved.classifier_params()? })
 }

@@ -28,15 +28,11 @@ pub enum Motion {
 impl Motion {
     pub const ALL: [Motion; 6] = [Motion::Hover, Motion::Yaw, Motion::Roll, Motion::Pitch, Motion::Climb, Motion::Descent];
 
+    /// The names, in class order (`Motion::ALL`'s): what tables and classifiers use.
+    pub const NAMES: [&'static str; 6] = ["hover", "yaw", "roll", "pitch", "climb", "descent"];
+
     pub fn name(self) -> &'static str {
-        match self {
-            Motion::Hover => "hover",
-            Motion::Yaw => "yaw",
-            Motion::Roll => "roll",
-            Motion::Pitch => "pitch",
-            Motion::Climb => "climb",
-            Motion::Descent => "descent",
-        }
+        Self::NAMES[self as usize]
     }
 
     pub fn parse(name: &str) -> Option<Motion> {

@@ -16,7 +16,7 @@ use crate::fig14::rel;
 use crate::plot::{FONT, plot_err};
 use crate::{FigureOutput, ReportError};
 
-const MOTIONS: [&str; 6] = ["hover", "yaw", "roll", "pitch", "climb", "descent"];
+const MOTIONS: [&str; 6] = eventpro_flight::Motion::NAMES;
 const MODELS: [(&str, &str, RGBColor); 4] = [
     ("svm", "SVM", RGBColor(31, 119, 180)),
     ("tree", "Decision tree", RGBColor(255, 127, 14)),

@@ -3,7 +3,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use eventpro_erc::{ClassifierParams, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands};
+use eventpro_erc::{ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, cross_validate_commands};
 use eventpro_flight::Motion;
 use eventpro_graph::table::read_table;
 use polars::prelude::{DataFrame, DataType};
@@ -75,7 +75,7 @@ fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
     let m = column_as(&df, path, "motion", DataType::String)?;
     let ids = df.column("segment").ok().and_then(|c| c.as_materialized_series().cast(&DataType::Int64).ok());
     let (t0, t1, m) = (t0.i64()?, t1.i64()?, m.str()?);
-    let names: Vec<&str> = Motion::ALL.iter().map(|m| m.name()).collect();
+    let names = Motion::NAMES;
     let mut segments = Vec::new();
     let mut short = Vec::new();
     for i in 0..df.height() {
@@ -180,39 +180,31 @@ fn predict(a: &ClassifyArgs, file: &Path) -> anyhow::Result<ExitCode> {
     let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
     let saved: eventpro_erc::SavedModel =
         serde_json::from_str(&text).with_context(|| format!("{}: not a saved command model", file.display()))?;
-    let trained = saved.train().map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     let fp = saved.feature_params();
     let speeds = read_speeds(a.speeds)?;
     if speeds.len() != saved.propellers {
         anyhow::bail!("{}: {} propellers, but {} was trained on {}", a.speeds.display(), speeds.len(), file.display(), saved.propellers);
     }
-    let windows: Vec<(u32, i64, Option<usize>)> = match a.labels {
-        Some(l) => eventpro_erc::labelled_windows(&read_labels(l, fp.window_us)?, fp.window_us, fp.window_us)
-            .into_iter()
-            .map(|w| (w.segment, w.t_end_us, Some(w.class)))
-            .collect(),
+    let windows: Vec<LabelledWindow> = match a.labels {
+        Some(l) => eventpro_erc::labelled_windows(&read_labels(l, fp.window_us)?, fp.window_us, fp.window_us),
         None => {
             let start = speeds.iter().filter_map(|s| s.first()).map(|x| x.0).max().unwrap_or(0);
             let end = speeds.iter().filter_map(|s| s.last()).map(|x| x.0).min().unwrap_or(0);
-            (1..).map(|k| start + k * fp.window_us).take_while(|&t| t <= end).map(|t| (0, t, None)).collect()
+            (1..)
+                .map(|k| start + k * fp.window_us)
+                .take_while(|&t| t <= end)
+                .map(|t_end_us| LabelledWindow { segment: 0, t_end_us, class: 0 })
+                .collect()
         }
     };
-    let mut planner = realfft::RealFftPlanner::new();
-    let (mut kept, mut predicted, mut latency) = (Vec::new(), Vec::new(), Vec::new());
-    for w in &windows {
-        let started = std::time::Instant::now();
-        let Some(f) = eventpro_erc::window_features(&speeds, w.1, &fp, &mut planner) else { continue };
-        let row = ndarray::Array2::from_shape_vec((1, f.len()), f)?;
-        predicted.push(trained.predict(&row)[0]);
-        latency.push(started.elapsed().as_secs_f64() * 1e6);
-        kept.push(*w);
-    }
+    let p = eventpro_erc::predict_windows(&speeds, &windows, &saved).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let (kept, predicted, latency) = (p.windows, p.classes, p.latency_us);
     let name = |c: usize| saved.classes.get(c).cloned().unwrap_or_default();
     println!("{} of {} windows of {:.0} ms had enough speed samples", kept.len(), windows.len(), fp.window_us as f64 / 1e3);
     if a.labels.is_some() {
         let mut c = eventpro_erc::Confusion::new(saved.classes.len());
         for (w, &p) in kept.iter().zip(&predicted) {
-            c.add(w.2.unwrap_or(0), p);
+            c.add(w.class, p);
         }
         let names: Vec<&str> = saved.classes.iter().map(String::as_str).collect();
         let model = ModelKind::parse(&saved.model).unwrap_or(ModelKind::Svm);
@@ -227,9 +219,9 @@ fn predict(a: &ClassifyArgs, file: &Path) -> anyhow::Result<ExitCode> {
     }
     use eventpro_graph::table::{ColumnData as C, Table};
     let table = Table::new()
-        .with("segment", "", C::U32(kept.iter().map(|w| w.0).collect()))
-        .with("t_us", "us", C::I64(kept.iter().map(|w| w.1).collect()))
-        .with("motion", "", C::Str(kept.iter().map(|w| w.2.map_or(String::new(), name)).collect()))
+        .with("segment", "", C::U32(kept.iter().map(|w| w.segment).collect()))
+        .with("t_us", "us", C::I64(kept.iter().map(|w| w.t_end_us).collect()))
+        .with("motion", "", C::Str(kept.iter().map(|w| if a.labels.is_some() { name(w.class) } else { String::new() }).collect()))
         .with("predicted", "", C::Str(predicted.iter().map(|&p| name(p)).collect()))
         .with("latency_us", "us", C::F64(latency));
     let dir = a.out.join("tables");

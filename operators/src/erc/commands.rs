@@ -210,9 +210,8 @@ impl Params for CommandParams {
 
 pub struct Commands {
     p: Checked,
-    speeds: BTreeMap<u32, Vec<(i64, f64)>>,
-    /// Per propeller, per speed sample: the estimator's own latency (µs).
-    speed_latency: BTreeMap<u32, Vec<(i64, f64)>>,
+    /// Per propeller: (t_us, rpm, the estimator's own latency µs) of every speed sample.
+    speeds: BTreeMap<u32, Vec<(i64, f64, f64)>>,
     segments: Vec<Segment>,
 }
 
@@ -221,13 +220,13 @@ impl OperatorFactory for Commands {
 
     fn build(mut p: Checked, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         p.setup.seed = ctx.seed;
-        Ok(Box::new(Commands { p, speeds: BTreeMap::new(), speed_latency: BTreeMap::new(), segments: Vec::new() }))
+        Ok(Box::new(Commands { p, speeds: BTreeMap::new(), segments: Vec::new() }))
     }
 }
 
 /// Motion names in class order.
 pub fn motion_names() -> Vec<&'static str> {
-    Motion::ALL.iter().map(|m| m.name()).collect()
+    Motion::NAMES.to_vec()
 }
 
 fn column<'a>(t: &'a Table, name: &str) -> Result<&'a C, OpError> {
@@ -265,9 +264,8 @@ impl Operator for Commands {
             Message::Speed(m) if port == 0 => {
                 for e in &m.estimates {
                     if e.rpm.is_finite() {
-                        self.speeds.entry(e.propeller).or_default().push((e.t_us, e.rpm));
                         let latency = if e.latency_us.is_finite() { e.latency_us } else { 0.0 };
-                        self.speed_latency.entry(e.propeller).or_default().push((e.t_us, latency));
+                        self.speeds.entry(e.propeller).or_default().push((e.t_us, e.rpm, latency));
                     }
                 }
                 Ok(())
@@ -282,10 +280,11 @@ impl Operator for Commands {
             out.warn(format!("no {} to classify", if self.speeds.is_empty() { "speeds" } else { "motion segments" }));
             return Ok(());
         }
-        let mut series: Vec<Vec<(i64, f64)>> = std::mem::take(&mut self.speeds).into_values().collect();
-        for s in &mut series {
+        let mut samples: Vec<Vec<(i64, f64, f64)>> = std::mem::take(&mut self.speeds).into_values().collect();
+        for s in &mut samples {
             s.sort_by_key(|x| x.0);
         }
+        let series: Vec<Vec<(i64, f64)>> = samples.iter().map(|s| s.iter().map(|x| (x.0, x.1)).collect()).collect();
         let report = match &self.p.saved {
             Some(saved) => predict_commands(&series, &self.segments, saved),
             None => cross_validate_commands(&series, &self.segments, &self.p.setup),
@@ -299,14 +298,10 @@ impl Operator for Commands {
         }
         // End to end: a window's prediction waits for its last speed estimate, which itself
         // came `latency_us` after its batch's last event.
-        let mut waits: Vec<Vec<(i64, f64)>> = std::mem::take(&mut self.speed_latency).into_values().collect();
-        for w in &mut waits {
-            w.sort_by_key(|x| x.0);
-        }
         let speed_latency: Vec<f64> = report
             .windows
             .iter()
-            .map(|w| waits.iter().filter_map(|s| s[..s.partition_point(|x| x.0 <= w.t_end_us)].last().map(|x| x.1)).fold(0.0, f64::max))
+            .map(|w| samples.iter().filter_map(|s| s[..s.partition_point(|x| x.0 <= w.t_end_us)].last().map(|x| x.2)).fold(0.0, f64::max))
             .collect();
         let (predictions, confusion) = command_tables(&report, Some(&speed_latency));
         let t_us = report.windows.last().map_or(0, |w| w.t_end_us);

@@ -184,15 +184,13 @@ impl RerunFlight {
     }
 }
 
-const MOTIONS: [&str; 6] = ["hover", "yaw", "roll", "pitch", "climb", "descent"];
-
 impl RerunFlight {
     fn predictions(&mut self, t: &Table) -> Result<(), OpError> {
         let ts = i64_column(t, "t_us")?;
         let (Some(ColumnData::Str(truth)), Some(ColumnData::Str(predicted))) = (t.column("motion"), t.column("predicted")) else {
             return Err(OpError::msg("predictions rows: expected string columns `motion` and `predicted`"));
         };
-        let index = |m: &str| MOTIONS.iter().position(|x| *x == m).map_or(f64::NAN, |i| i as f64);
+        let index = |m: &str| eventpro_flight::Motion::NAMES.iter().position(|x| *x == m).map_or(f64::NAN, |i| i as f64);
         for i in 0..ts.len() {
             self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
             self.rec.log("commands/true", &rerun::Scalars::single(index(&truth[i]))).map_err(rerun_err)?;

@@ -192,16 +192,14 @@ fn truth_rows(local: &[LocalSample], attitude: &[AttitudeSample], warnings: &mut
         .collect();
     let segments = eventpro_erc::labels::segments(&track, &MotionThresholds::default());
     let names = crate::erc::commands::motion_names();
-    let mut motion = vec![String::new(); kept.len()];
-    let mut segment = vec![0u32; kept.len()];
-    for seg in &segments {
-        for i in 0..kept.len() {
-            if t[i] >= seg.t_start_us && (t[i] < seg.t_end_us || (i + 1 == kept.len() && t[i] == seg.t_end_us)) {
-                motion[i] = names[seg.class].to_string();
-                segment[i] = seg.id;
-            }
-        }
-    }
+    // Segments tile the track in time order: each sample lies in the first one ending after
+    // it (the last sample at the last one's end).
+    let segment_of = |i: usize| {
+        let j = segments.partition_point(|s| s.t_end_us <= t[i]);
+        segments.get(j).filter(|s| s.t_start_us <= t[i]).or_else(|| segments.last().filter(|s| i + 1 == t.len() && s.t_end_us == t[i]))
+    };
+    let (motion, segment): (Vec<String>, Vec<u32>) =
+        (0..kept.len()).map(|i| segment_of(i).map_or((String::new(), 0), |s| (names[s.class].to_string(), s.id))).unzip();
     let motions = Table::new()
         .with("segment", "", C::U32(segments.iter().map(|s| s.id).collect()))
         .with("t_start_us", "us", C::I64(segments.iter().map(|s| s.t_start_us).collect()))
