@@ -1,0 +1,181 @@
+//! Multi-modal fusion (paper section 4.2, Fig. 7): the estimators compared in Fig. 17-18,
+//! run causally over one flight on the model's step grid.
+//!
+//! - [`Estimator::Fused`] (ours): the EKF of [`crate::kf`] predicts each step with the
+//!   learned model's next displacement, fed the filter's **own past estimates** as history
+//!   (never the truth), and is updated by every GPS fix delivered during the step.
+//! - [`Estimator::ConstantVelocity`]: the same filter with a constant-velocity process model,
+//!   the classical answer without propeller information.
+//! - [`Estimator::ModelOnly`]: the learned model integrated open-loop from the GPS-initialised
+//!   state, no updates after its warm-up.
+//! - [`Estimator::Gps`]: the latest delivered fix.
+//!
+//! Choices (ours; the paper does not specify them):
+//! - Every estimator starts at the first delivered fix; until the model has `history` steps of
+//!   the filter's own estimates, [`Estimator::Fused`] and [`Estimator::ModelOnly`] predict
+//!   with the constant-velocity model and take GPS updates.
+//! - GPS latency: a fix measured at `t_m` and delivered later is compared with the filter's
+//!   estimate at `t_m` (linear between its step estimates), and the innovation corrects the
+//!   current state with the current covariance. Over a latency of a few steps the position
+//!   transition is the identity, so this is the standard delayed-measurement approximation;
+//!   ignoring latency would bias every estimator along the track by speed × latency.
+//! - Measurement variance `R`: the receiver's total per-axis variance (bias and white) from
+//!   the GPS model, or set by the caller.
+
+use nalgebra::Vector3;
+
+use crate::LocalizeError;
+use crate::kf::PositionFilter;
+use crate::model::{StepInput, TrajectoryModel};
+use crate::series::{Grid, interpolate};
+
+/// One GPS fix as the receiver delivers it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpsFix {
+    pub t_measured_us: i64,
+    pub t_delivered_us: i64,
+    pub position: [f64; 3],
+}
+
+/// An estimator of Fig. 17-18.
+#[derive(Clone, Copy)]
+pub enum Estimator<'a> {
+    Gps,
+    ConstantVelocity,
+    Fused(&'a TrajectoryModel),
+    ModelOnly(&'a TrajectoryModel),
+}
+
+impl Estimator<'_> {
+    /// The `source` name in `positions` tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Estimator::Gps => "gps",
+            Estimator::ConstantVelocity => "kf_const_velocity",
+            Estimator::Fused(_) => "ekf_lstm",
+            Estimator::ModelOnly(_) => "lstm_only",
+        }
+    }
+}
+
+/// Filter settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FusionParams {
+    /// GPS measurement variance per axis, m².
+    pub gps_variance: [f64; 3],
+    /// White acceleration noise of the constant-velocity model, m/s².
+    pub sigma_accel: f64,
+    /// Multiplies the learned model's process variance (1: as validated).
+    pub process_scale: f64,
+}
+
+/// What the estimator sees of a flight on the step grid.
+#[derive(Clone, Debug)]
+pub struct FlightInputs<'a> {
+    pub grid: Grid,
+    /// Per step, per propeller, RPM (sampled and held).
+    pub rpm: &'a [Vec<f64>],
+    /// Per step, the commanded motion predicted so far.
+    pub command: &'a [Option<usize>],
+    /// Fixes in delivery order.
+    pub gps: &'a [GpsFix],
+}
+
+/// One estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    pub t_us: i64,
+    pub position: [f64; 3],
+    /// Position standard deviation per axis, m (NaN when the estimator has none).
+    pub sigma: [f64; 3],
+}
+
+fn arr(v: Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Runs `estimator` over the flight; one estimate per step from the first delivered fix on.
+pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -> Result<Vec<Estimate>, LocalizeError> {
+    if flight.rpm.len() != flight.grid.n || flight.command.len() != flight.grid.n {
+        return Err(LocalizeError::Data(format!(
+            "{} steps of speeds and {} of commands for a grid of {} steps",
+            flight.rpm.len(),
+            flight.command.len(),
+            flight.grid.n
+        )));
+    }
+    let r = Vector3::from(params.gps_variance);
+    let dt = flight.grid.dt_us as f64 * 1e-6;
+    let model = match estimator {
+        Estimator::Fused(m) | Estimator::ModelOnly(m) => Some(m),
+        _ => None,
+    };
+    if let Some(m) = model {
+        if (m.config.dt_s() - dt).abs() > 1e-9 {
+            return Err(LocalizeError::Data(format!("the model steps at {} Hz, the flight grid at {} Hz", m.config.rate_hz, 1.0 / dt)));
+        }
+    }
+    let mut out: Vec<Estimate> = Vec::with_capacity(flight.grid.n);
+    let mut filter: Option<PositionFilter> = None;
+    let mut next_fix = 0usize;
+    // History: per step since the start of the estimate, the model input.
+    let mut history: Vec<StepInput> = Vec::new();
+    for i in 0..flight.grid.n {
+        let end = flight.grid.end_us(i);
+        let first_fix = next_fix;
+        while next_fix < flight.gps.len() && flight.gps[next_fix].t_delivered_us <= end {
+            next_fix += 1;
+        }
+        let fixes = &flight.gps[first_fix..next_fix];
+        if let Estimator::Gps = estimator {
+            if next_fix > 0 {
+                out.push(Estimate { t_us: end, position: flight.gps[next_fix - 1].position, sigma: [f64::NAN; 3] });
+            }
+            continue;
+        }
+        let mut fixes = fixes.iter();
+        let f = match filter.as_mut() {
+            Some(f) => f,
+            None => match fixes.next() {
+                Some(fix) => {
+                    let s = r.map(f64::sqrt);
+                    filter.insert(PositionFilter::new(Vector3::from(fix.position), s, 1.0))
+                }
+                None => continue,
+            },
+        };
+        let warm = model.is_some_and(|m| history.len() >= m.config.history);
+        match model {
+            Some(m) if warm => {
+                let h = &history[history.len() - m.config.history..];
+                let d = m.predict(&[h])?[0][0];
+                let q = Vector3::from(m.process_variance) * params.process_scale;
+                f.predict_displacement(Vector3::from(d), dt, q);
+            }
+            _ => f.predict_constant_velocity(dt, params.sigma_accel),
+        }
+        let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
+        if !open_loop {
+            for fix in fixes {
+                let then = if fix.t_measured_us >= end || out.is_empty() {
+                    f.position()
+                } else {
+                    let track: Vec<(i64, [f64; 3])> =
+                        out.iter().rev().take(64).rev().map(|e| (e.t_us, e.position)).chain([(end, arr(f.position()))]).collect();
+                    Vector3::from(interpolate(&track, fix.t_measured_us).unwrap_or(arr(f.position())))
+                };
+                f.update_position(Vector3::from(fix.position), then, r);
+            }
+        }
+        let position = arr(f.position());
+        let previous = out.last().map_or(position, |e| e.position);
+        history.push(StepInput {
+            command: flight.command[i],
+            rpm: flight.rpm[i].clone(),
+            displacement: [position[0] - previous[0], position[1] - previous[1], position[2] - previous[2]],
+        });
+        out.push(Estimate { t_us: end, position, sigma: arr(f.position_sigma()) });
+    }
+    Ok(out)
+}
+

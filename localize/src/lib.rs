@@ -1,0 +1,35 @@
+//! Every Rotation Counts, localization (paper section 4.2, evaluated in 5.4): a drone's
+//! short-term trajectory predicted by an LSTM encoder-decoder from its inferred commands,
+//! propeller speeds and past trajectory ([`model`], trained by [`train`]), fused with GPS by
+//! an EKF ([`kf`], [`fusion`]); the baselines the paper's figures compare against and the
+//! position-error metric ([`metrics`]). Pure computation on plain types: no graph, file
+//! format or viewer dependencies beyond the model's own safetensors + JSON ([`saved`]).
+
+pub mod fusion;
+pub mod kf;
+pub mod metrics;
+pub mod model;
+pub mod saved;
+pub mod series;
+pub mod train;
+
+pub use fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, run};
+pub use kf::PositionFilter;
+pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
+pub use model::{COMMANDS, ModelConfig, Normalisation, StepInput, TrajectoryModel};
+pub use saved::SavedModel;
+pub use series::{Grid, Series, interpolate, step_means, step_of};
+pub use train::{EpochReport, TrainParams, TrainReport, train};
+
+#[derive(Debug, thiserror::Error)]
+pub enum LocalizeError {
+    #[error("trajectory model: {0}")]
+    Model(String),
+    #[error("{0}")]
+    Data(String),
+    #[error("{path}: {message}")]
+    File { path: std::path::PathBuf, message: String },
+}
+
+#[cfg(test)]
+mod tests;

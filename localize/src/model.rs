@@ -1,0 +1,230 @@
+//! The learning-based position prediction model (paper section 4.2): an LSTM encoder over
+//! the last `history` steps and an LSTM decoder that unrolls `horizon` future steps.
+//!
+//! Inputs per step (our reading of the paper's three parts): the command as a one-hot vector
+//! over the six basic motions (when `use_commands`), every propeller's speed, and the past
+//! trajectory as the step's **displacement** `p_k − p_{k−1}` rather than an absolute
+//! position: a network fed absolute coordinates learns where training flights went, one fed
+//! displacements learns how drones move, which is what has to carry over to a new site.
+//! Every input is standardised with statistics of the training set ([`Normalisation`]).
+//!
+//! The decoder starts from the encoder's final state; its input at each step is the
+//! displacement it predicted the step before (zero at the first), and a linear head maps its
+//! hidden state to the next standardised displacement. The L2 loss is taken on the
+//! **positions** relative to the present, `Σ_{i≤j} d_i` (the cumulative sum of the predicted
+//! displacements), so an error early in the horizon costs at every later step, as it would for
+//! positions. Engine: candle, CPU, `f32`.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::rnn::{LSTM, LSTMConfig, LSTMState, RNN};
+use candle_nn::{Linear, Module, VarBuilder, VarMap};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+use crate::LocalizeError;
+
+/// Number of basic motions in the command one-hot (paper section 4.1).
+pub const COMMANDS: usize = 6;
+
+/// The model's shape.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Steps of history the encoder reads.
+    pub history: usize,
+    /// Steps the decoder predicts.
+    pub horizon: usize,
+    /// LSTM hidden size, encoder and decoder.
+    pub hidden: usize,
+    /// Stacked LSTM layers, encoder and decoder.
+    pub layers: usize,
+    /// Step rate, Hz: every input and output is one step of `1 / rate_hz` seconds.
+    pub rate_hz: f64,
+    /// Propellers, in the order of the speed inputs.
+    pub rotors: usize,
+    /// Whether the command one-hot is an input.
+    pub use_commands: bool,
+}
+
+impl ModelConfig {
+    /// Features per encoder step.
+    pub fn input_width(&self) -> usize {
+        if self.use_commands { COMMANDS } else { 0 }.saturating_add(self.rotors).saturating_add(3)
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+}
+
+/// Standardisation of inputs and outputs, fitted on the training set only.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+pub struct Normalisation {
+    /// Per propeller: mean and standard deviation of the speed, RPM.
+    pub rpm_mean: Vec<f64>,
+    pub rpm_std: Vec<f64>,
+    /// Per axis: standard deviation of one step's displacement, m (displacements are not
+    /// centred: a model should not learn a mean drift).
+    pub displacement_std: [f64; 3],
+}
+
+/// One step of model input in physical units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepInput {
+    /// Index of the basic motion commanded (0-5), if known.
+    pub command: Option<usize>,
+    pub rpm: Vec<f64>,
+    /// Displacement since the previous step, m.
+    pub displacement: [f64; 3],
+}
+
+impl Normalisation {
+    /// The standardised feature row of one step.
+    pub fn features(&self, config: &ModelConfig, step: &StepInput, out: &mut Vec<f32>) {
+        if config.use_commands {
+            for c in 0..COMMANDS {
+                out.push(if step.command == Some(c) { 1.0 } else { 0.0 });
+            }
+        }
+        for (k, &r) in step.rpm.iter().take(config.rotors).enumerate() {
+            out.push(((r - self.rpm_mean[k]) / self.rpm_std[k]) as f32);
+        }
+        for a in 0..3 {
+            out.push((step.displacement[a] / self.displacement_std[a]) as f32);
+        }
+    }
+}
+
+/// The encoder-decoder network.
+pub struct TrajectoryModel {
+    pub config: ModelConfig,
+    pub normalisation: Normalisation,
+    /// Variance of the one-step displacement error per axis, m²: the EKF's process noise.
+    /// Training sets it from validation residuals; until then, one step's displacement
+    /// variance (a model no better than knowing nothing).
+    pub process_variance: [f64; 3],
+    pub(crate) varmap: VarMap,
+    encoder: Vec<LSTM>,
+    decoder: Vec<LSTM>,
+    head: Linear,
+}
+
+pub(crate) fn candle(e: candle_core::Error) -> LocalizeError {
+    LocalizeError::Model(e.to_string())
+}
+
+impl TrajectoryModel {
+    /// A new model with weights drawn from `U(−1/√hidden, 1/√hidden)` (PyTorch's LSTM
+    /// initialisation) by a generator seeded with `seed`: candle's CPU device cannot be
+    /// seeded, so its own initialisation is overwritten.
+    pub fn new(config: ModelConfig, normalisation: Normalisation, seed: u64) -> Result<TrajectoryModel, LocalizeError> {
+        let model = TrajectoryModel::build(config, normalisation)?;
+        let bound = 1.0 / (model.config.hidden as f64).sqrt();
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let data = model.varmap.data().lock().map_err(|_| LocalizeError::Model("weights lock poisoned".into()))?;
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        for name in names {
+            let var = &data[name];
+            let shape = var.shape().clone();
+            let values: Vec<f32> = (0..shape.elem_count()).map(|_| rng.gen_range(-bound..bound) as f32).collect();
+            var.set(&Tensor::from_vec(values, shape, &Device::Cpu).map_err(candle)?).map_err(candle)?;
+        }
+        drop(data);
+        Ok(model)
+    }
+
+    fn build(config: ModelConfig, normalisation: Normalisation) -> Result<TrajectoryModel, LocalizeError> {
+        if normalisation.rpm_mean.len() != config.rotors || normalisation.rpm_std.len() != config.rotors {
+            return Err(LocalizeError::Model(format!(
+                "normalisation has {} propellers, the model {}",
+                normalisation.rpm_mean.len(),
+                config.rotors
+            )));
+        }
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let stack = |prefix: &str, input: usize| -> Result<Vec<LSTM>, LocalizeError> {
+            (0..config.layers)
+                .map(|l| {
+                    let lc = LSTMConfig { layer_idx: l, ..LSTMConfig::default() };
+                    candle_nn::rnn::lstm(if l == 0 { input } else { config.hidden }, config.hidden, lc, vb.pp(prefix)).map_err(candle)
+                })
+                .collect()
+        };
+        let encoder = stack("encoder", config.input_width())?;
+        let decoder = stack("decoder", 3)?;
+        let head = candle_nn::linear(config.hidden, 3, vb.pp("head")).map_err(candle)?;
+        let process_variance = normalisation.displacement_std.map(|s| s * s);
+        Ok(TrajectoryModel { config, normalisation, process_variance, varmap, encoder, decoder, head })
+    }
+
+    /// Standardised displacements `[batch, horizon, 3]` from standardised inputs
+    /// `[batch, history, input_width]`.
+    pub(crate) fn forward(&self, inputs: &Tensor) -> candle_core::Result<Tensor> {
+        let (batch, steps, _) = inputs.dims3()?;
+        let mut states: Vec<LSTMState> = self.encoder.iter().map(|l| l.zero_state(batch)).collect::<candle_core::Result<_>>()?;
+        for s in 0..steps {
+            let mut x = inputs.narrow(1, s, 1)?.squeeze(1)?;
+            for (layer, state) in self.encoder.iter().zip(states.iter_mut()) {
+                *state = layer.step(&x, state)?;
+                x = state.h.clone();
+            }
+        }
+        let mut previous = Tensor::zeros((batch, 3), DType::F32, inputs.device())?;
+        let mut outputs = Vec::with_capacity(self.config.horizon);
+        for _ in 0..self.config.horizon {
+            let mut x = previous;
+            for (layer, state) in self.decoder.iter().zip(states.iter_mut()) {
+                *state = layer.step(&x, state)?;
+                x = state.h.clone();
+            }
+            previous = self.head.forward(&x)?;
+            outputs.push(previous.clone());
+        }
+        Tensor::stack(&outputs, 1)
+    }
+
+    /// Predicted displacements of the next `horizon` steps, m, for each history in
+    /// `histories` (each exactly `history` steps, oldest first).
+    pub fn predict(&self, histories: &[&[StepInput]]) -> Result<Vec<Vec<[f64; 3]>>, LocalizeError> {
+        let width = self.config.input_width();
+        let mut flat = Vec::with_capacity(histories.len() * self.config.history * width);
+        for h in histories {
+            if h.len() != self.config.history {
+                return Err(LocalizeError::Model(format!("history has {} steps, the model reads {}", h.len(), self.config.history)));
+            }
+            for step in h.iter() {
+                if step.rpm.len() != self.config.rotors {
+                    return Err(LocalizeError::Model(format!(
+                        "{} propeller speeds given, the model was trained on {}",
+                        step.rpm.len(),
+                        self.config.rotors
+                    )));
+                }
+                self.normalisation.features(&self.config, step, &mut flat);
+            }
+        }
+        let inputs =
+            Tensor::from_vec(flat, (histories.len(), self.config.history, width), &Device::Cpu).map_err(candle)?;
+        let out = self.forward(&inputs).and_then(|t| t.to_vec3::<f32>()).map_err(candle)?;
+        let std = self.normalisation.displacement_std;
+        Ok(out
+            .into_iter()
+            .map(|steps| steps.into_iter().map(|d| [d[0] as f64 * std[0], d[1] as f64 * std[1], d[2] as f64 * std[2]]).collect())
+            .collect())
+    }
+
+    /// Weights as safetensors at `path`.
+    pub fn save_weights(&self, path: &std::path::Path) -> Result<(), LocalizeError> {
+        self.varmap.save(path).map_err(candle)
+    }
+
+    /// A model of `config` with the weights saved at `path`.
+    pub fn load(config: ModelConfig, normalisation: Normalisation, path: &std::path::Path) -> Result<TrajectoryModel, LocalizeError> {
+        let mut model = TrajectoryModel::build(config, normalisation)?;
+        model.varmap.load(path).map_err(|e| LocalizeError::Model(format!("{}: {e}", path.display())))?;
+        Ok(model)
+    }
+}

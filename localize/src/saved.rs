@@ -1,0 +1,73 @@
+//! A trained model on disk: `<stem>.safetensors` (weights) beside `<stem>.json` (shape,
+//! normalisation, process variance, how it was trained). Loading checks that both agree.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::LocalizeError;
+use crate::model::{ModelConfig, Normalisation, TrajectoryModel};
+use crate::train::{TrainParams, TrainReport};
+
+/// The JSON half of a saved model.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedModel {
+    pub format: String,
+    pub config: ModelConfig,
+    pub normalisation: Normalisation,
+    pub process_variance: [f64; 3],
+    pub train: TrainParams,
+    pub report: TrainReport,
+    /// Where the training flights came from (free text, e.g. simulator settings and seeds).
+    pub data: serde_json::Value,
+    /// The weights file, relative to the JSON file.
+    pub weights: String,
+}
+
+pub const FORMAT: &str = "eventpro-lstm-1";
+
+fn file_err(path: &Path, message: impl ToString) -> LocalizeError {
+    LocalizeError::File { path: path.to_path_buf(), message: message.to_string() }
+}
+
+impl SavedModel {
+    /// Writes `json_path` and the weights beside it (same stem, `.safetensors`).
+    pub fn save(
+        model: &TrajectoryModel,
+        train: &TrainParams,
+        report: &TrainReport,
+        data: serde_json::Value,
+        json_path: &Path,
+    ) -> Result<PathBuf, LocalizeError> {
+        let weights = json_path.with_extension("safetensors");
+        let name = weights.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        model.save_weights(&weights)?;
+        let saved = SavedModel {
+            format: FORMAT.into(),
+            config: model.config.clone(),
+            normalisation: model.normalisation.clone(),
+            process_variance: model.process_variance,
+            train: train.clone(),
+            report: report.clone(),
+            data,
+            weights: name,
+        };
+        let text = serde_json::to_string_pretty(&saved).map_err(|e| file_err(json_path, e))?;
+        std::fs::write(json_path, text).map_err(|e| file_err(json_path, e))?;
+        Ok(weights)
+    }
+
+    /// Reads `json_path` and the weights it names.
+    pub fn load(json_path: &Path) -> Result<(SavedModel, TrajectoryModel), LocalizeError> {
+        let text = std::fs::read_to_string(json_path).map_err(|e| file_err(json_path, e))?;
+        let saved: SavedModel = serde_json::from_str(&text).map_err(|e| file_err(json_path, format!("not a saved trajectory model: {e}")))?;
+        if saved.format != FORMAT {
+            return Err(file_err(json_path, format!("format {:?}, expected {FORMAT:?}", saved.format)));
+        }
+        let weights = json_path.parent().unwrap_or(Path::new(".")).join(&saved.weights);
+        let mut model = TrajectoryModel::load(saved.config.clone(), saved.normalisation.clone(), &weights)?;
+        model.process_variance = saved.process_variance;
+        Ok((saved, model))
+    }
+}

@@ -1,0 +1,191 @@
+use nalgebra::{Matrix2, Vector2, Vector3};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+
+use crate::fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, run};
+use crate::kf::PositionFilter;
+use crate::metrics::{cdf, position_errors, summarise};
+use crate::model::{ModelConfig, StepInput};
+use crate::saved::SavedModel;
+use crate::series::{Grid, Series, step_means, step_of};
+use crate::train::{TrainParams, train};
+
+/// The constant-velocity filter equals a per-axis textbook Kalman filter written out with
+/// 2 × 2 matrices (Thrun et al., table 3.1), step for step.
+#[test]
+fn constant_velocity_filter_matches_the_closed_form_kalman_filter() {
+    let (dt, sa, r): (f64, f64, f64) = (0.1, 0.7, 0.25);
+    let mut f = PositionFilter::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(2.0, 2.0, 2.0), 1.5);
+    let mut x = Vector2::new(1.0, 0.0);
+    let mut p = Matrix2::new(4.0, 0.0, 0.0, 2.25);
+    let a = Matrix2::new(1.0, dt, 0.0, 1.0);
+    let q = Matrix2::new(dt.powi(3) / 3.0, dt * dt / 2.0, dt * dt / 2.0, dt) * sa * sa;
+    let mut rng = Pcg64Mcg::seed_from_u64(3);
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    for k in 0..50 {
+        f.predict_constant_velocity(dt, sa);
+        x = a * x;
+        p = a * p * a.transpose() + q;
+        if k % 2 == 0 {
+            let z = 1.0 + 0.3 * k as f64 * dt + noise.sample(&mut rng);
+            let predicted = f.position();
+            f.update_position(Vector3::new(z, 2.0, 3.0), predicted, Vector3::new(r, r, r));
+            let s = p[(0, 0)] + r;
+            let gain = Vector2::new(p[(0, 0)] / s, p[(1, 0)] / s);
+            x += gain * (z - x[0]);
+            p = (Matrix2::identity() - gain * Vector2::new(1.0, 0.0).transpose()) * p;
+        }
+        assert!((f.x[0] - x[0]).abs() < 1e-9, "step {k}: position {} vs {}", f.x[0], x[0]);
+        assert!((f.x[3] - x[1]).abs() < 1e-9, "step {k}: velocity {} vs {}", f.x[3], x[1]);
+        assert!((f.p[(0, 0)] - p[(0, 0)]).abs() < 1e-9 && (f.p[(0, 3)] - p[(0, 1)]).abs() < 1e-9);
+    }
+}
+
+/// With exact displacements as the process model and white GPS noise, the error falls as the
+/// assumed process noise falls: the filter averages the fixes.
+#[test]
+fn with_perfect_predictions_error_shrinks_with_process_noise() {
+    let mut rng = Pcg64Mcg::seed_from_u64(9);
+    let noise = Normal::new(0.0, 1.0).unwrap();
+    let truth: Vec<Vector3<f64>> = (0..600).map(|k| Vector3::new((k as f64 * 0.05).sin() * 20.0, k as f64 * 0.3, 10.0)).collect();
+    let fixes: Vec<Vector3<f64>> = truth.iter().map(|p| p + Vector3::new(noise.sample(&mut rng), noise.sample(&mut rng), noise.sample(&mut rng))).collect();
+    let error_with = |q: f64| {
+        let mut f = PositionFilter::new(fixes[0], Vector3::new(1.0, 1.0, 1.0), 1.0);
+        let mut total = 0.0;
+        for k in 1..truth.len() {
+            f.predict_displacement(truth[k] - truth[k - 1], 0.1, Vector3::new(q, q, q));
+            let predicted = f.position();
+            f.update_position(fixes[k], predicted, Vector3::new(1.0, 1.0, 1.0));
+            if k >= 100 {
+                total += (f.position() - truth[k]).norm();
+            }
+        }
+        total / 500.0
+    };
+    let errors: Vec<f64> = [1.0, 1e-2, 1e-4].iter().map(|&q| error_with(q)).collect();
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
+    assert!(errors[2] < 0.25 * errors[0], "{errors:?}");
+}
+
+#[test]
+fn step_means_average_and_hold() {
+    let grid = Grid::covering(0, 400, 10_000.0); // 100 µs steps
+    assert_eq!(grid.n, 4);
+    let v = step_means(&[(50, 1.0), (90, 3.0), (250, 5.0)], &grid);
+    assert_eq!(v, vec![2.0, 2.0, 5.0, 5.0]);
+    assert_eq!(step_of(&grid, 100), Some(0));
+    assert_eq!(step_of(&grid, 101), Some(1));
+    assert_eq!(step_of(&grid, 0), None);
+    assert_eq!(step_of(&grid, 401), None);
+}
+
+#[test]
+fn position_error_is_the_mean_over_axes() {
+    let estimates = [Estimate { t_us: 50, position: [3.0, -6.0, 1.0], sigma: [0.0; 3] }];
+    let reference = [(0, [0.0, 0.0, 0.0]), (100, [2.0, 2.0, 2.0])];
+    let e = position_errors(&estimates, &reference);
+    assert_eq!(e[0].error, [2.0, -7.0, 0.0]);
+    assert!((e[0].mean_axis_m - 3.0).abs() < 1e-12);
+    assert!((e[0].euclidean_m - 53f64.sqrt()).abs() < 1e-12);
+    let s = summarise(&e);
+    assert_eq!(s.count, 1);
+    assert_eq!(cdf(&[3.0, 1.0, 2.0, f64::NAN]), vec![(1.0, 1.0 / 3.0), (2.0, 2.0 / 3.0), (3.0, 1.0)]);
+}
+
+/// A toy sequence task: flights at a piecewise-constant velocity with a speed input that
+/// announces the velocity. The model must continue the motion.
+fn toy_flights(seed: u64, n: usize) -> Vec<Series> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let v = Normal::new(0.0, 2.0).unwrap();
+    (0..n)
+        .map(|_| {
+            let mut s = Series::default();
+            let mut p = [0.0; 3];
+            let mut vel = [0.0; 3];
+            for k in 0..120 {
+                if k % 40 == 0 {
+                    vel = [v.sample(&mut rng), v.sample(&mut rng), 0.5 * v.sample(&mut rng)];
+                }
+                for a in 0..3 {
+                    p[a] += vel[a] * 0.1;
+                }
+                s.t_us.push(k * 100_000);
+                s.rpm.push(vec![5000.0 + 300.0 * vel[0], 5000.0 + 300.0 * vel[1]]);
+                s.command.push(Some((k / 40) as usize % 6));
+                s.position.push(p);
+            }
+            s
+        })
+        .collect()
+}
+
+fn toy_config() -> ModelConfig {
+    ModelConfig { history: 6, horizon: 4, hidden: 16, layers: 1, rate_hz: 10.0, rotors: 2, use_commands: true }
+}
+
+#[test]
+fn lstm_learns_a_toy_sequence_and_survives_save_and_load() {
+    let params = TrainParams { epochs: 12, batch: 32, learning_rate: 1e-2, history_noise_m: 0.0, stride: 2, seed: 5, ..TrainParams::default() };
+    let mut losses = Vec::new();
+    let (model, report) = train(toy_config(), &toy_flights(1, 24), &toy_flights(2, 6), &params, |e| losses.push(e.validation_loss)).unwrap();
+    // The loss of predicting no motion, in the same standardised units.
+    let std = model.normalisation.displacement_std;
+    let (mut still, mut count) = (0.0, 0usize);
+    for f in &toy_flights(2, 6) {
+        for k in 6..f.len() - 4 {
+            let mut cum = [0.0; 3];
+            for s in k + 1..=k + 4 {
+                for a in 0..3 {
+                    cum[a] += (f.position[s][a] - f.position[s - 1][a]) / std[a];
+                    still += cum[a] * cum[a];
+                    count += 1;
+                }
+            }
+        }
+    }
+    let still = still / count as f64;
+    let best = report.epochs[report.best_epoch - 1].validation_loss;
+    assert!(best < 0.1 * still, "validation losses {losses:?}, no-motion loss {still}");
+    assert!(losses[0] > 1.5 * best, "{losses:?}");
+    assert!(report.process_variance.iter().all(|v| v.is_finite() && *v > 0.0));
+
+    let flight = &toy_flights(3, 1)[0];
+    let steps: Vec<StepInput> = (1..=6).map(|k| flight.step_input(k)).collect();
+    let before = model.predict(&[&steps]).unwrap();
+    let dir = std::env::temp_dir().join(format!("eventpro-localize-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("lstm.json");
+    SavedModel::save(&model, &params, &report, serde_json::json!({"toy": true}), &json).unwrap();
+    let (saved, loaded) = SavedModel::load(&json).unwrap();
+    assert_eq!(loaded.predict(&[&steps]).unwrap(), before);
+    assert_eq!(saved.process_variance, model.process_variance);
+    std::fs::remove_dir_all(&dir).ok();
+
+    // Same seed, same model.
+    let (again, _) = train(toy_config(), &toy_flights(1, 24), &toy_flights(2, 6), &params, |_| {}).unwrap();
+    assert_eq!(again.predict(&[&steps]).unwrap(), before);
+}
+
+#[test]
+fn estimators_never_see_the_truth_and_fuse_better_than_gps() {
+    // The estimators' inputs are speeds, commands and fixes: nothing of the truth. White GPS
+    // noise around a straight climb: the constant-velocity filter must beat the raw fixes.
+    let grid = Grid::covering(0, 30_000_000, 10.0);
+    let truth: Vec<(i64, [f64; 3])> = grid.times().iter().map(|&t| (t, [0.0, 0.0, 2.0 * t as f64 * 1e-6])).collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(4);
+    let n = Normal::new(0.0, 1.0).unwrap();
+    let gps: Vec<GpsFix> = (0..150)
+        .map(|k| {
+            let t = k * 200_000 + 100_000;
+            GpsFix { t_measured_us: t, t_delivered_us: t + 100_000, position: [n.sample(&mut rng), n.sample(&mut rng), 2.0 * t as f64 * 1e-6 + n.sample(&mut rng)] }
+        })
+        .collect();
+    let rpm = vec![vec![5000.0; 2]; grid.n];
+    let command = vec![None; grid.n];
+    let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
+    let params = FusionParams { gps_variance: [1.0; 3], sigma_accel: 0.5, process_scale: 1.0 };
+    let gps_error = summarise(&position_errors(&run(Estimator::Gps, &inputs, &params).unwrap(), &truth)).mean_axis_m;
+    let kf_error = summarise(&position_errors(&run(Estimator::ConstantVelocity, &inputs, &params).unwrap(), &truth)).mean_axis_m;
+    assert!(kf_error < 0.6 * gps_error, "kf {kf_error} gps {gps_error}");
+}
