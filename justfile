@@ -26,6 +26,10 @@ bench:
 paper-figures PROFILE="full":
     cargo run --release -- paper-figures {{ if PROFILE == "quick" { "--quick" } else { "" } }}
 
+# Train the trajectory model the localization graphs read (models/delivery_hex; release).
+models:
+    cargo run --release -- train-lstm --out models/delivery_hex
+
 # Figures and REPORT.md again from existing runs, e.g. `just report reports/out`.
 report OUT="reports/out":
     cargo run --release -- report {{OUT}}/runs --out {{OUT}}

@@ -185,6 +185,63 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Train the trajectory model of paper section 4.2 (LSTM encoder-decoder) on simulated
+    /// vertical and spiral missions; saves lstm.json + lstm.safetensors for fuse.ekf.
+    #[command(
+        name = "train-lstm",
+        after_help = "Examples:\n  eventpro train-lstm --out models/hex\n  eventpro train-lstm --flights 8 --validation 2 --epochs 5 --out /tmp/m\n  eventpro train-lstm quad.yaml --no-commands --out models/quad   # quad.yaml: sim.flight params, e.g. `airframe: quad_10in`"
+    )]
+    TrainLstm {
+        /// sim.flight params (YAML) every training flight starts from (mission, altitude,
+        /// acceleration, wind and seed are drawn per flight).
+        script: Option<PathBuf>,
+        #[arg(long, default_value_t = 24)]
+        flights: usize,
+        #[arg(long, default_value_t = 6)]
+        validation: usize,
+        /// Altitude range, m (MIN:MAX).
+        #[arg(long, default_value = "10:50", value_parser = parse_range)]
+        altitude: (f64, f64),
+        /// Acceleration range, m/s² (MIN:MAX).
+        #[arg(long, default_value = "1:4", value_parser = parse_range)]
+        accel: (f64, f64),
+        /// Mean wind range, m/s (MIN:MAX).
+        #[arg(long, default_value = "0:3", value_parser = parse_range)]
+        wind: (f64, f64),
+        /// Speeds carry Count Every Rotation's measured error at this distance, m.
+        #[arg(long, default_value_t = 30.0)]
+        measured_distance: f64,
+        #[arg(long, default_value_t = 20)]
+        history: usize,
+        #[arg(long, default_value_t = 10)]
+        horizon: usize,
+        #[arg(long, default_value_t = 64)]
+        hidden: usize,
+        #[arg(long, default_value_t = 1)]
+        layers: usize,
+        /// Step rate, Hz.
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+        /// Leave the command one-hot out of the inputs.
+        #[arg(long)]
+        no_commands: bool,
+        #[arg(long, default_value_t = 15)]
+        epochs: usize,
+        #[arg(long, default_value_t = 64)]
+        batch: usize,
+        #[arg(long, default_value_t = 2e-3)]
+        learning_rate: f64,
+        /// White noise on the history's positions during training, m.
+        #[arg(long, default_value_t = 0.02)]
+        history_noise: f64,
+        /// Use every N-th training window.
+        #[arg(long, default_value_t = 1)]
+        stride: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
     #[command(
         after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
@@ -316,6 +373,58 @@ fn main() -> ExitCode {
                 out: &out,
             })
         }
+        Command::TrainLstm {
+            script,
+            flights,
+            validation,
+            altitude,
+            accel,
+            wind,
+            measured_distance,
+            history,
+            horizon,
+            hidden,
+            layers,
+            rate,
+            no_commands,
+            epochs,
+            batch,
+            learning_rate,
+            history_noise,
+            stride,
+            seed,
+            out,
+        } => commands::train_lstm::train_lstm(&commands::train_lstm::TrainArgs {
+            script: script.as_deref(),
+            flights,
+            validation,
+            altitude,
+            accel,
+            wind,
+            measured_distance,
+            config: eventpro_localize::ModelConfig {
+                history,
+                horizon,
+                hidden,
+                layers,
+                rate_hz: rate,
+                rotors: 0,
+                use_commands: !no_commands,
+            },
+            train: eventpro_localize::TrainParams {
+                epochs,
+                batch,
+                learning_rate,
+                history_noise_m: history_noise,
+                stride,
+                seed,
+                ..eventpro_localize::TrainParams::default()
+            },
+            seed,
+            out: &out,
+            code_key: None,
+            quiet: false,
+        }),
         Command::Sim { scene_file, scene, rpm, blades, duration, seed, out } => {
             commands::sim::sim(scene_file.as_deref(), &commands::sim::SimOverrides { scene, rpm, blades, duration, seed }, &out)
         }
@@ -336,6 +445,16 @@ fn main() -> ExitCode {
 }
 
 /// `--propellers`: a count from 1 to 16, or `auto` (0: the segmentation infers it).
+/// `MIN:MAX` (or one value) as a range.
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(':').unwrap_or((s, s));
+    let (a, b) = (a.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}"))?, b.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}"))?);
+    if !(a.is_finite() && b.is_finite() && a <= b) {
+        return Err(format!("`{s}`: expected MIN:MAX with MIN <= MAX"));
+    }
+    Ok((a, b))
+}
+
 fn parse_propellers(s: &str) -> Result<u32, String> {
     if s == "auto" {
         return Ok(0);

@@ -128,6 +128,9 @@ pub fn node_seed(seed: u64, node: &str) -> u64 {
 
 struct NodeIo {
     inputs: Vec<Receiver<Message>>,
+    /// The operator's port index of each connected input: optional ports left unconnected
+    /// leave gaps, and an operator matches on its declared port numbers.
+    input_ports: Vec<usize>,
     outputs: Vec<Vec<Sender<Message>>>,
 }
 
@@ -176,7 +179,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
     }
 
     let n = ops.len();
-    let mut io: Vec<NodeIo> = (0..n).map(|_| NodeIo { inputs: Vec::new(), outputs: Vec::new() }).collect();
+    let mut io: Vec<NodeIo> = (0..n).map(|_| NodeIo { inputs: Vec::new(), input_ports: Vec::new(), outputs: Vec::new() }).collect();
     // Inputs ordered by port index (validation guarantees one edge per input port).
     let mut inputs: Vec<Vec<(usize, Receiver<Message>)>> = vec![Vec::new(); n];
     for (i, node_io) in io.iter_mut().enumerate() {
@@ -190,6 +193,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
     }
     for (i, mut ins) in inputs.into_iter().enumerate() {
         ins.sort_by_key(|(p, _)| *p);
+        io[i].input_ports = ins.iter().map(|(p, _)| *p).collect();
         io[i].inputs = ins.into_iter().map(|(_, rx)| rx).collect();
     }
 
@@ -371,7 +375,8 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
         let Some(msg) = queues[port].pop_front() else { break };
         m.messages_in += 1;
         m.items_in += msg.items();
-        timed(m, || op.process(port, &msg, &mut out))?;
+        let declared = io.input_ports[port];
+        timed(m, || op.process(declared, &msg, &mut out))?;
         send_all(&mut io.outputs, out.take(), m);
     }
     let finished = timed(m, || op.finish(&mut out));

@@ -86,6 +86,8 @@ pub struct FlightInputs<'a> {
 pub struct Estimate {
     pub t_us: i64,
     pub position: [f64; 3],
+    /// The prediction for this step before its GPS updates, m (the position for GPS alone).
+    pub predicted: [f64; 3],
     /// Position standard deviation per axis, m (NaN when the estimator has none).
     pub sigma: [f64; 3],
 }
@@ -110,10 +112,10 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         Estimator::Fused(m) | Estimator::ModelOnly(m) => Some(m),
         _ => None,
     };
-    if let Some(m) = model {
-        if (m.config.dt_s() - dt).abs() > 1e-9 {
-            return Err(LocalizeError::Data(format!("the model steps at {} Hz, the flight grid at {} Hz", m.config.rate_hz, 1.0 / dt)));
-        }
+    if let Some(m) = model
+        && (m.config.dt_s() - dt).abs() > 1e-9
+    {
+        return Err(LocalizeError::Data(format!("the model steps at {} Hz, the flight grid at {} Hz", m.config.rate_hz, 1.0 / dt)));
     }
     let mut out: Vec<Estimate> = Vec::with_capacity(flight.grid.n);
     let mut filter: Option<PositionFilter> = None;
@@ -129,7 +131,8 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         let fixes = &flight.gps[first_fix..next_fix];
         if let Estimator::Gps = estimator {
             if next_fix > 0 {
-                out.push(Estimate { t_us: end, position: flight.gps[next_fix - 1].position, sigma: [f64::NAN; 3] });
+                let position = flight.gps[next_fix - 1].position;
+                out.push(Estimate { t_us: end, position, predicted: position, sigma: [f64::NAN; 3] });
             }
             continue;
         }
@@ -154,6 +157,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             }
             _ => f.predict_constant_velocity(dt, params.sigma_accel),
         }
+        let predicted = arr(f.position());
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
             for fix in fixes {
@@ -174,8 +178,41 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             rpm: flight.rpm[i].clone(),
             displacement: [position[0] - previous[0], position[1] - previous[1], position[2] - previous[2]],
         });
-        out.push(Estimate { t_us: end, position, sigma: arr(f.position_sigma()) });
+        out.push(Estimate { t_us: end, position, predicted, sigma: arr(f.position_sigma()) });
     }
     Ok(out)
 }
 
+/// Closed-loop calibration of the learned model's process variance on validation flights
+/// (each with its truth on the grid and its GPS fixes): runs [`Estimator::Fused`], takes the
+/// one-step residual `d_k − d̂_k` of the model's displacement (d̂ fed the filter's own history,
+/// as at inference) against the true displacement, sets the variance to its mean square per
+/// axis, and repeats `rounds` times (the residuals depend on the variance through the filter's
+/// gain). Teacher-forced residuals (truth as history) understate the error the filter meets.
+pub fn calibrate_process_variance(
+    model: &mut TrajectoryModel,
+    flights: &[(FlightInputs, Vec<[f64; 3]>)],
+    params: &FusionParams,
+    rounds: usize,
+) -> Result<[f64; 3], LocalizeError> {
+    for _ in 0..rounds {
+        let (mut sq, mut n) = ([0.0; 3], 0usize);
+        for (flight, truth) in flights {
+            let estimates = run(Estimator::Fused(model), flight, params)?;
+            let first = flight.grid.n - estimates.len();
+            for k in 1..estimates.len() {
+                let (i, e, prev) = (first + k, &estimates[k], &estimates[k - 1]);
+                for a in 0..3 {
+                    let predicted = e.predicted[a] - prev.position[a];
+                    sq[a] += (truth[i][a] - truth[i - 1][a] - predicted).powi(2);
+                }
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Err(LocalizeError::Data("no validation step to calibrate the process noise on".into()));
+        }
+        model.process_variance = sq.map(|v| (v / n as f64).max(1e-8));
+    }
+    Ok(model.process_variance)
+}

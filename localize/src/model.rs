@@ -206,8 +206,7 @@ impl TrajectoryModel {
                 self.normalisation.features(&self.config, step, &mut flat);
             }
         }
-        let inputs =
-            Tensor::from_vec(flat, (histories.len(), self.config.history, width), &Device::Cpu).map_err(candle)?;
+        let inputs = Tensor::from_vec(flat, (histories.len(), self.config.history, width), &Device::Cpu).map_err(candle)?;
         let out = self.forward(&inputs).and_then(|t| t.to_vec3::<f32>()).map_err(candle)?;
         let std = self.normalisation.displacement_std;
         Ok(out

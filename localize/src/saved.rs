@@ -61,7 +61,8 @@ impl SavedModel {
     /// Reads `json_path` and the weights it names.
     pub fn load(json_path: &Path) -> Result<(SavedModel, TrajectoryModel), LocalizeError> {
         let text = std::fs::read_to_string(json_path).map_err(|e| file_err(json_path, e))?;
-        let saved: SavedModel = serde_json::from_str(&text).map_err(|e| file_err(json_path, format!("not a saved trajectory model: {e}")))?;
+        let saved: SavedModel =
+            serde_json::from_str(&text).map_err(|e| file_err(json_path, format!("not a saved trajectory model: {e}")))?;
         if saved.format != FORMAT {
             return Err(file_err(json_path, format!("format {:?}, expected {FORMAT:?}", saved.format)));
         }

@@ -12,9 +12,12 @@ pub struct Series {
     pub rpm: Vec<Vec<f64>>,
     /// Per step, the commanded basic motion (index into the six), if known.
     pub command: Vec<Option<usize>>,
-    /// Per step, the position the history is built from, m: the truth when training, the
-    /// filter's own estimates at inference.
+    /// Per step, the true position, m: the targets when training.
     pub position: Vec<[f64; 3]>,
+    /// Per step, the position the model's history is built from when it differs from
+    /// `position` (empty: `position`): at inference the filter's own estimates, so training
+    /// can show the model estimated histories (e.g. a GPS filter's) instead of the truth.
+    pub history: Vec<[f64; 3]>,
 }
 
 impl Series {
@@ -26,9 +29,15 @@ impl Series {
         self.t_us.is_empty()
     }
 
+    /// The positions the history is built from.
+    pub fn history_positions(&self) -> &[[f64; 3]] {
+        if self.history.is_empty() { &self.position } else { &self.history }
+    }
+
     /// Step `k` as a model input (`k ≥ 1`: the displacement needs the step before).
     pub fn step_input(&self, k: usize) -> StepInput {
-        let (p, q) = (self.position[k], self.position[k - 1]);
+        let h = self.history_positions();
+        let (p, q) = (h[k], h[k - 1]);
         StepInput { command: self.command[k], rpm: self.rpm[k].clone(), displacement: [p[0] - q[0], p[1] - q[1], p[2] - q[2]] }
     }
 }

@@ -49,7 +49,8 @@ fn with_perfect_predictions_error_shrinks_with_process_noise() {
     let mut rng = Pcg64Mcg::seed_from_u64(9);
     let noise = Normal::new(0.0, 1.0).unwrap();
     let truth: Vec<Vector3<f64>> = (0..600).map(|k| Vector3::new((k as f64 * 0.05).sin() * 20.0, k as f64 * 0.3, 10.0)).collect();
-    let fixes: Vec<Vector3<f64>> = truth.iter().map(|p| p + Vector3::new(noise.sample(&mut rng), noise.sample(&mut rng), noise.sample(&mut rng))).collect();
+    let fixes: Vec<Vector3<f64>> =
+        truth.iter().map(|p| p + Vector3::new(noise.sample(&mut rng), noise.sample(&mut rng), noise.sample(&mut rng))).collect();
     let error_with = |q: f64| {
         let mut f = PositionFilter::new(fixes[0], Vector3::new(1.0, 1.0, 1.0), 1.0);
         let mut total = 0.0;
@@ -82,7 +83,7 @@ fn step_means_average_and_hold() {
 
 #[test]
 fn position_error_is_the_mean_over_axes() {
-    let estimates = [Estimate { t_us: 50, position: [3.0, -6.0, 1.0], sigma: [0.0; 3] }];
+    let estimates = [Estimate { t_us: 50, position: [3.0, -6.0, 1.0], predicted: [3.0, -6.0, 1.0], sigma: [0.0; 3] }];
     let reference = [(0, [0.0, 0.0, 0.0]), (100, [2.0, 2.0, 2.0])];
     let e = position_errors(&estimates, &reference);
     assert_eq!(e[0].error, [2.0, -7.0, 0.0]);
@@ -126,9 +127,11 @@ fn toy_config() -> ModelConfig {
 
 #[test]
 fn lstm_learns_a_toy_sequence_and_survives_save_and_load() {
-    let params = TrainParams { epochs: 12, batch: 32, learning_rate: 1e-2, history_noise_m: 0.0, stride: 2, seed: 5, ..TrainParams::default() };
+    let params =
+        TrainParams { epochs: 12, batch: 32, learning_rate: 1e-2, history_noise_m: 0.0, stride: 2, seed: 5, ..TrainParams::default() };
     let mut losses = Vec::new();
-    let (model, report) = train(toy_config(), &toy_flights(1, 24), &toy_flights(2, 6), &params, |e| losses.push(e.validation_loss)).unwrap();
+    let (model, report) =
+        train(toy_config(), &toy_flights(1, 24), &toy_flights(2, 6), &params, |e| losses.push(e.validation_loss)).unwrap();
     // The loss of predicting no motion, in the same standardised units.
     let std = model.normalisation.displacement_std;
     let (mut still, mut count) = (0.0, 0usize);
@@ -178,7 +181,11 @@ fn estimators_never_see_the_truth_and_fuse_better_than_gps() {
     let gps: Vec<GpsFix> = (0..150)
         .map(|k| {
             let t = k * 200_000 + 100_000;
-            GpsFix { t_measured_us: t, t_delivered_us: t + 100_000, position: [n.sample(&mut rng), n.sample(&mut rng), 2.0 * t as f64 * 1e-6 + n.sample(&mut rng)] }
+            GpsFix {
+                t_measured_us: t,
+                t_delivered_us: t + 100_000,
+                position: [n.sample(&mut rng), n.sample(&mut rng), 2.0 * t as f64 * 1e-6 + n.sample(&mut rng)],
+            }
         })
         .collect();
     let rpm = vec![vec![5000.0; 2]; grid.n];

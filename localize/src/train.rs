@@ -70,13 +70,7 @@ struct Windows {
     count: usize,
 }
 
-fn windows(
-    flights: &[Series],
-    config: &ModelConfig,
-    norm: &Normalisation,
-    stride: usize,
-    noise: Option<(&mut Pcg64Mcg, f64)>,
-) -> Windows {
+fn windows(flights: &[Series], config: &ModelConfig, norm: &Normalisation, stride: usize, noise: Option<(&mut Pcg64Mcg, f64)>) -> Windows {
     let (h, t) = (config.history, config.horizon);
     let mut w = Windows { inputs: Vec::new(), targets: Vec::new(), count: 0 };
     let mut noise = noise.filter(|n| n.1 > 0.0);
@@ -85,8 +79,8 @@ fn windows(
             continue;
         }
         for k in (h..f.len() - t).step_by(stride.max(1)) {
-            // Noisy history positions k−h..=k: displacements of noisy positions.
-            let mut positions: Vec<[f64; 3]> = f.position[k - h..=k].to_vec();
+            // History positions k−h..=k (noised): their displacements are the inputs.
+            let mut positions: Vec<[f64; 3]> = f.history_positions()[k - h..=k].to_vec();
             if let Some((rng, sigma)) = noise.as_mut() {
                 let normal = Normal::new(0.0, *sigma).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero-width normal"));
                 for p in positions.iter_mut() {
@@ -97,7 +91,8 @@ fn windows(
             }
             for (i, s) in (k + 1 - h..=k).enumerate() {
                 let (p, q) = (positions[i + 1], positions[i]);
-                let step = StepInput { command: f.command[s], rpm: f.rpm[s].clone(), displacement: [p[0] - q[0], p[1] - q[1], p[2] - q[2]] };
+                let step =
+                    StepInput { command: f.command[s], rpm: f.rpm[s].clone(), displacement: [p[0] - q[0], p[1] - q[1], p[2] - q[2]] };
                 norm.features(config, &step, &mut w.inputs);
             }
             for s in k + 1..=k + t {
@@ -135,6 +130,9 @@ pub fn fit_normalisation(flights: &[Series], rotors: usize) -> Result<Normalisat
                 nd += 1;
             }
         }
+    }
+    if flights.iter().any(|f| !f.history.is_empty() && f.history.len() != f.len()) {
+        return Err(LocalizeError::Data("a flight's history has a different number of steps than its positions".into()));
     }
     if n < 2 || nd < 2 {
         return Err(LocalizeError::Data("no training steps".into()));
@@ -192,15 +190,12 @@ pub fn train(
     let mut rng = Pcg64Mcg::seed_from_u64(params.seed ^ 0x5eed);
     let val = windows(validation, &config, &norm, 1, None);
     if val.count == 0 {
-        return Err(LocalizeError::Data(format!(
-            "the validation flights have no window of {} + {} steps",
-            config.history, config.horizon
-        )));
+        return Err(LocalizeError::Data(format!("the validation flights have no window of {} + {} steps", config.history, config.horizon)));
     }
     let adam = ParamsAdamW { lr: params.learning_rate, weight_decay: params.weight_decay, ..ParamsAdamW::default() };
     let mut opt = AdamW::new(model.varmap.all_vars(), adam).map_err(candle)?;
     let mut epochs = Vec::new();
-    let mut best: Option<(f64, usize, Vec<(String, Tensor)>)> = None;
+    let mut best: Option<(f64, usize, Weights)> = None;
     let mut train_windows = 0;
     for epoch in 1..=params.epochs {
         let started = std::time::Instant::now();
@@ -236,11 +231,15 @@ pub fn train(
     restore(&mut model, &weights)?;
     let (process_variance, validation_horizon_error_m) = residuals(&model, validation)?;
     model.process_variance = process_variance;
-    let report = TrainReport { epochs, best_epoch, train_windows, validation_windows: val.count, process_variance, validation_horizon_error_m };
+    let report =
+        TrainReport { epochs, best_epoch, train_windows, validation_windows: val.count, process_variance, validation_horizon_error_m };
     Ok((model, report))
 }
 
-fn snapshot(model: &TrajectoryModel) -> Result<Vec<(String, Tensor)>, LocalizeError> {
+/// A copy of every weight, by name.
+type Weights = Vec<(String, Tensor)>;
+
+fn snapshot(model: &TrajectoryModel) -> Result<Weights, LocalizeError> {
     let data = model.varmap.data().lock().map_err(|_| LocalizeError::Model("weights lock poisoned".into()))?;
     data.iter().map(|(k, v)| Ok((k.clone(), v.as_tensor().copy().map_err(candle)?))).collect()
 }

@@ -6,6 +6,7 @@
 pub mod batch;
 pub mod erc;
 pub mod filter;
+pub mod localize;
 pub mod metrics;
 pub mod segment;
 pub mod sinks;
@@ -39,6 +40,10 @@ pub fn registry() -> &'static Registry {
             speed::measured::SPEC,
             metrics::speed_error::SPEC,
             erc::commands::SPEC,
+            localize::ekf::SPEC,
+            localize::kf_cv::SPEC,
+            localize::lstm::SPEC,
+            metrics::position_error::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
             sinks::rerun::SPEC,

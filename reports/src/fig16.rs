@@ -278,9 +278,9 @@ fn confusion_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, ti
     Ok(())
 }
 
-type Line<'a> = (&'a str, RGBColor, Vec<(usize, f64)>);
+pub(crate) type Line<'a> = (&'a str, RGBColor, Vec<(usize, f64)>);
 
-fn linear_panel(
+pub(crate) fn linear_panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     title: &str,
     x_label: &str,

@@ -8,6 +8,7 @@ mod data;
 mod fig14;
 mod fig15;
 mod fig16;
+mod fig17;
 mod plot;
 
 use std::path::{Path, PathBuf};
@@ -56,9 +57,13 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
     plot::register_font()?;
     let mut figures = Vec::new();
     let mut missing = Vec::new();
-    for (graph, build) in
-        [("fig14_overall", fig14::build as FigureFn), ("fig15_robustness", fig15::build), ("fig16_commands", fig16::build)]
-    {
+    for (graph, build) in [
+        ("fig14_overall", fig14::build as FigureFn),
+        ("fig15_robustness", fig15::build),
+        ("fig16_commands", fig16::build),
+        ("fig17_localization", fig17::build),
+        ("fig18_conditions", fig17::build_conditions),
+    ] {
         let trials = load_experiment(&runs.join(graph))?;
         if trials.is_empty() {
             missing.push(graph);

@@ -52,12 +52,63 @@ enum Outcome {
     Failed(String),
 }
 
+/// The trajectory models the localization experiments read (`model_file:
+/// ../../models/<name>/lstm.json` beside `experiments/`): name, quick profile, training.
+fn models(quick: bool) -> Vec<(&'static str, super::train_lstm::TrainArgs<'static>)> {
+    use eventpro_localize::{ModelConfig, TrainParams};
+    let config = |hidden| ModelConfig { history: 20, horizon: 10, hidden, layers: 1, rate_hz: 10.0, rotors: 0, use_commands: true };
+    let args = |flights, validation, hidden, epochs| super::train_lstm::TrainArgs {
+        script: None,
+        flights,
+        validation,
+        altitude: (10.0, 50.0),
+        accel: (1.0, 4.0),
+        wind: (0.0, 3.0),
+        measured_distance: 30.0,
+        config: config(hidden),
+        train: TrainParams { epochs, ..TrainParams::default() },
+        seed: 1,
+        out: Path::new(""),
+        code_key: None,
+        quiet: true,
+    };
+    if quick { vec![("delivery_hex_quick", args(4, 2, 32, 4))] } else { vec![("delivery_hex", args(24, 6, 64, 15))] }
+}
+
+/// Trains each model the profile needs unless `<models>/<name>/lstm.json` was trained by
+/// this very executable; returns a key of the models' contents for the trials' keys.
+fn ensure_models(root: &Path, quick: bool, code: u64, quiet: bool) -> anyhow::Result<u64> {
+    let mut key = code;
+    for (name, mut args) in models(quick) {
+        let dir = root.join(name);
+        let json = dir.join("lstm.json");
+        let current = std::fs::read_to_string(&json)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| v["data"]["code_key"].as_str() == Some(&format!("{code:016x}")));
+        if !current {
+            if !quiet {
+                println!("training trajectory model {name} into {}", dir.display());
+            }
+            args.out = &dir;
+            args.code_key = Some(code);
+            super::train_lstm::train_lstm(&args)?;
+        }
+        key = fnv(key, &std::fs::read(&json).with_context(|| format!("{}", json.display()))?);
+    }
+    Ok(key)
+}
+
 pub fn paper_figures(a: &PaperArgs) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let registry = eventpro_operators::registry();
     let build = super::build_info();
     let out = a.out.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from(if a.quick { "reports/out-quick" } else { "reports/out" }));
     let runs = out.join("runs");
+    // The code half of each trial's key: this very executable (and the models it trained).
+    let exe = std::env::current_exe().context("locating the eventpro executable")?;
+    let code = fnv(FNV_START, &std::fs::read(&exe).with_context(|| format!("{}", exe.display()))?);
+    let code = ensure_models(&a.experiments.join("../../models"), a.quick, code, a.quiet)?;
     let mut work: Vec<(std::sync::Arc<Composed>, Trial)> = Vec::new();
     for file in graph_files(a.experiments, a.quick)? {
         let e = load(&file, &[], registry).map_err(super::InvalidGraph)?;
@@ -68,9 +119,6 @@ pub fn paper_figures(a: &PaperArgs) -> anyhow::Result<ExitCode> {
             work.push((composed.clone(), t));
         }
     }
-    // The code half of each trial's key: this very executable.
-    let exe = std::env::current_exe().context("locating the eventpro executable")?;
-    let code = fnv(FNV_START, &std::fs::read(&exe).with_context(|| format!("{}", exe.display()))?);
     let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(work.len() as u64) };
     bar.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} trials, {elapsed} {msg}")?.progress_chars("=> "));
     bar.set_prefix("paper");
@@ -152,7 +200,7 @@ pub fn report(runs: &Path, out: &Path) -> anyhow::Result<ExitCode> {
     let figures = eventpro_reports::build_report(runs, out, &report_context("existing runs", None))?;
     if figures.is_empty() {
         anyhow::bail!(
-            "{}: no runs of fig14_overall, fig15_robustness or fig16_commands (expected <runs>/<graph name>/<trial>/)",
+            "{}: no runs of fig14_overall, fig15_robustness, fig16_commands, fig17_localization or fig18_conditions (expected <runs>/<graph name>/<trial>/)",
             runs.display()
         );
     }

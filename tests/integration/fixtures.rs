@@ -96,6 +96,33 @@ fn every_experiment_validates() {
     if !with_data {
         println!("SKIP: experiments/examples read ../shared/data, which is absent; validating the rest");
     }
+    // Localization graphs read a trained model (models/, made by `just models` or
+    // paper-figures): validate them against a tiny one trained here.
+    let models = crate::support::temp_dir("validate-model");
+    let o = crate::support::eventpro(&[
+        "train-lstm",
+        "--flights",
+        "1",
+        "--validation",
+        "1",
+        "--epochs",
+        "1",
+        "--hidden",
+        "4",
+        "--altitude",
+        "5:5",
+        "--out",
+        models.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", crate::support::text(&o));
+    let model = models.join("lstm.json");
+    let model_sets: Vec<(String, eventpro_graph::yaml::Yaml)> = ["ekf", "lstm"]
+        .iter()
+        .map(|node| {
+            let value = eventpro_graph::yaml::Yaml::parse_value(&format!("\"{}\"", model.display()), "test").expect("yaml");
+            (format!("{node}.model_file"), value)
+        })
+        .collect();
     let root = crate::support::repo().join("experiments");
     let mut stack = vec![root];
     let mut n = 0;
@@ -108,7 +135,10 @@ fn every_experiment_validates() {
                 }
             } else if p.extension().is_some_and(|x| x == "yaml") {
                 n += 1;
-                if let Err(d) = load(&p, &[], eventpro_operators::registry()) {
+                let loaded = load(&p, &[], eventpro_operators::registry()).or_else(|d| {
+                    if d.to_string().contains("model_file") { load(&p, &model_sets, eventpro_operators::registry()) } else { Err(d) }
+                });
+                if let Err(d) = loaded {
                     panic!("{}:\n{d}", p.display());
                 }
             }

@@ -4,6 +4,7 @@
 mod cli;
 mod fixtures;
 mod flight;
+mod localize;
 mod operators;
 mod runs;
 mod support;

@@ -349,9 +349,20 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     let first = crate::support::eventpro(&args);
     assert!(first.status.success(), "{}", crate::support::text(&first));
     let report = std::fs::read_to_string(out.join("REPORT.md")).expect("REPORT.md");
-    for needle in
-        ["Fig. 14", "Fig. 15", "Fig. 16", "**Table 1**", "**Events point**", "**paper**", "EventPro (CMax)", "Ev-Tach", "EEPPR", "seeds"]
-    {
+    for needle in [
+        "Fig. 14",
+        "Fig. 15",
+        "Fig. 16",
+        "Fig. 17",
+        "Fig. 18",
+        "**Table 1**",
+        "**Events point**",
+        "**paper**",
+        "EventPro (CMax)",
+        "Ev-Tach",
+        "EEPPR",
+        "seeds",
+    ] {
         assert!(report.contains(needle), "REPORT.md lacks `{needle}`:\n{report}");
     }
     for fig in ["fig14_overall", "fig15_robustness"] {
@@ -364,6 +375,12 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
             assert!(rows.iter().any(|r| r.contains(m) && r.split(',').nth(4).is_some_and(|v| !v.is_empty())), "{fig}: no {m} RMAE");
         }
     }
+    // Fig. 17: every estimator has an error in every quick case.
+    let rows = crate::support::read_lines(&out.join("data/fig17_localization.csv"));
+    assert!(
+        rows.len() >= 3 && rows[1..].iter().all(|r| r.split(',').skip(1).all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))),
+        "{rows:?}"
+    );
     let png = std::fs::metadata(out.join("figures/fig16_commands.png")).expect("fig16 png");
     assert!(png.len() > 10_000);
     let rows = crate::support::read_lines(&out.join("data/fig16_commands.csv"));
@@ -376,7 +393,7 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);
-    assert!(second.status.success() && text.contains(" 0 run, 14 unchanged"), "{text}");
+    assert!(second.status.success() && text.contains(" 0 run, 18 unchanged"), "{text}");
     // The report alone, from the runs.
     let again = out.join("again");
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);

@@ -7,7 +7,11 @@
 //! altitude to `flight/altitude_m`. The flight's motion label is logged at each change
 //! (`flight/motion`, text); with `predictions` connected, each window's true and predicted
 //! motion (`commands/true`, `commands/predicted`: class index 0 hover .. 5 descent, beside the
-//! rotor series) and the misclassified windows (`commands/errors`, text). Works for simulated flights and PX4 logs (`source.ulog`:
+//! rotor series) and the misclassified windows (`commands/errors`, text). Position estimates
+//! (`positions`, `positions_b`, `positions_c`: rows of `fuse.ekf`, `fuse.kf_const_velocity`,
+//! `predict.lstm`) go to `world/estimates/<source>` (the current point on the timeline, the
+//! whole track at the end), their errors (`errors`: `metrics.position_error` rows) to
+//! `error/<source>/mean_axis_m`. Works for simulated flights and PX4 logs (`source.ulog`:
 //! the reference track is then PX4's own estimate).
 
 use eventpro_graph::{
@@ -26,6 +30,10 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::optional("rotor_speeds", PortType::SpeedEstimate, "true or logged rotor speeds"),
         PortSpec::optional("estimates", PortType::SpeedEstimate, "estimated rotor speeds"),
         PortSpec::optional("predictions", PortType::Rows, "command_predictions rows (t_us, motion, predicted) of classify.commands"),
+        PortSpec::optional("positions", PortType::Rows, "positions rows (t_us, source, x, y, z) of an estimator"),
+        PortSpec::optional("positions_b", PortType::Rows, "positions rows of another estimator"),
+        PortSpec::optional("positions_c", PortType::Rows, "positions rows of another estimator"),
+        PortSpec::optional("errors", PortType::Rows, "position_errors rows (t_us, source, mean_axis_m) of metrics.position_error"),
     ],
     outputs: &[],
     params_schema: params_schema::<RerunFlightParams>,
@@ -79,6 +87,8 @@ pub struct RerunFlight {
     reference: Vec<[f32; 3]>,
     fixes: Vec<[f32; 3]>,
     motion: String,
+    /// Estimated tracks by source, in arrival order of sources.
+    estimates: Vec<(String, Vec<[f32; 3]>)>,
 }
 
 fn rerun_err(e: impl std::fmt::Display) -> OpError {
@@ -125,6 +135,7 @@ impl OperatorFactory for RerunFlight {
             reference: Vec::new(),
             fixes: Vec::new(),
             motion: String::new(),
+            estimates: Vec::new(),
         }))
     }
 }
@@ -204,12 +215,56 @@ impl RerunFlight {
     }
 }
 
+/// Colours of estimated tracks, by order of arrival.
+const TRACK_COLOURS: [(u8, u8, u8); 3] = [(80, 160, 255), (255, 80, 200), (240, 240, 80)];
+
+fn sources(t: &Table) -> Result<&[String], OpError> {
+    match t.column("source") {
+        Some(ColumnData::Str(v)) => Ok(v),
+        _ => Err(OpError::msg("rows have no string column `source`")),
+    }
+}
+
+impl RerunFlight {
+    fn positions(&mut self, t: &Table) -> Result<(), OpError> {
+        let (ts, src) = (i64_column(t, "t_us")?, sources(t)?);
+        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
+        for i in 0..ts.len() {
+            let k = match self.estimates.iter().position(|e| e.0 == src[i]) {
+                Some(k) => k,
+                None => {
+                    self.estimates.push((src[i].clone(), Vec::new()));
+                    self.estimates.len() - 1
+                }
+            };
+            let p = [x[i] as f32, y[i] as f32, z[i] as f32];
+            self.estimates[k].1.push(p);
+            let (r, g, b) = TRACK_COLOURS[k % TRACK_COLOURS.len()];
+            self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+            let point = rerun::Points3D::new([p]).with_radii([self.half * 0.4]).with_colors([rerun::Color::from_rgb(r, g, b)]);
+            self.rec.log(format!("world/estimates/{}", src[i]), &point).map_err(rerun_err)?;
+        }
+        Ok(())
+    }
+
+    fn errors(&mut self, t: &Table) -> Result<(), OpError> {
+        let (ts, src, e) = (i64_column(t, "t_us")?, sources(t)?, f64_column(t, "mean_axis_m")?);
+        for i in 0..ts.len() {
+            self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
+            self.rec.log(format!("error/{}/mean_axis_m", src[i]), &rerun::Scalars::single(e[i])).map_err(rerun_err)?;
+        }
+        Ok(())
+    }
+}
+
 impl Operator for RerunFlight {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match (port, msg) {
             (0, Message::Rows(r)) => self.truth(&r.table),
             (1, Message::Rows(r)) => self.gps(&r.table),
             (4, Message::Rows(r)) => self.predictions(&r.table),
+            (5..=7, Message::Rows(r)) => self.positions(&r.table),
+            (8, Message::Rows(r)) => self.errors(&r.table),
             (2 | 3, Message::Speed(m)) => {
                 let base = if port == 2 { "rotors" } else { "speed" };
                 for e in &m.estimates {
@@ -235,6 +290,11 @@ impl Operator for RerunFlight {
             let pts =
                 rerun::Points3D::new(self.fixes.clone()).with_radii([self.half * 0.3]).with_colors([rerun::Color::from_rgb(255, 160, 40)]);
             self.rec.log_static("world/gps_all", &pts).map_err(rerun_err)?;
+        }
+        for (k, (source, track)) in self.estimates.iter().enumerate() {
+            let (r, g, b) = TRACK_COLOURS[k % TRACK_COLOURS.len()];
+            let line = rerun::LineStrips3D::new([track.clone()]).with_colors([rerun::Color::from_rgb(r, g, b)]);
+            self.rec.log_static(format!("world/estimates/{source}/track"), &line).map_err(rerun_err)?;
         }
         self.rec.flush_blocking().map_err(rerun_err)?;
         Ok(())

@@ -1,0 +1,51 @@
+# yaml-language-server: $schema=../../schema/graph.schema.json
+# Localization on one simulated vertical flight (paper section 4.2): the delivery hexacopter
+# climbs to 30 m at 4 m/s, hovers, lands, in 1 m/s wind with consumer GPS. Rotor speeds as
+# Count Every Rotation measures them from the pad (30 m), commands inferred from them, then
+# GPS alone, a constant-velocity KF, the LSTM alone and ours (EKF) scored against the truth.
+# Needs a trained model: `eventpro train-lstm --out models/delivery_hex` (or `just models`).
+# Tables: positions_ekf, position_errors, position_summary; logs/flight.rrd shows every
+# track in 3-D with its error over time.
+name: localize_vertical
+seed: 1
+pace: max
+nodes:
+  - id: flight
+    op: sim.flight
+    params: { airframe: delivery_hex, mission: vertical, altitude_m: 30, cruise_mps: 4, accel_mps2: 2, wind: { speed_mps: 1 }, gps: consumer }
+  - id: measured
+    op: speed.measured
+    params: { distance_m: 30 }
+    inputs: { speeds: flight.rotor_speeds }
+  - id: commands
+    op: classify.commands
+    params: { model: svm, window_ms: 500 }
+    inputs: { speeds: measured.estimates, motions: flight.motions }
+  - id: ekf
+    op: fuse.ekf
+    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer }
+    inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
+  - id: lstm
+    op: predict.lstm
+    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer }
+    inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
+  - id: kf
+    op: fuse.kf_const_velocity
+    params: { gps: consumer }
+    inputs: { gps: flight.gps }
+  - id: error
+    op: metrics.position_error
+    inputs: { reference: flight.truth, a: flight.gps, b: kf.positions, c: ekf.positions, d: lstm.positions }
+  - { id: errors, op: sink.table, params: { name: position_errors }, inputs: { rows: error.errors } }
+  - { id: summary, op: sink.table, params: { name: position_summary }, inputs: { rows: error.summary } }
+  - { id: fused, op: sink.table, params: { name: positions_ekf }, inputs: { rows: ekf.positions } }
+  - id: viz
+    op: sink.rerun_flight
+    inputs:
+      truth: flight.truth
+      gps: flight.gps
+      rotor_speeds: flight.rotor_speeds
+      positions: ekf.positions
+      positions_b: kf.positions
+      positions_c: lstm.positions
+      errors: error.errors

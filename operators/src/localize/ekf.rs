@@ -1,0 +1,107 @@
+//! `fuse.ekf`: the paper's multi-modal fusion (section 4.2, Fig. 7). An EKF over position and
+//! velocity whose prediction step is a trained trajectory model (`eventpro train-lstm`) fed
+//! the inferred commands, the propeller speeds and the filter's own past estimates, and whose
+//! update step takes every GPS fix (latency compensated). Choices are documented in
+//! `eventpro_localize::fusion`; without a `commands` input a model trained with commands sees
+//! an all-zero one-hot (train it with `--no-commands` for that case).
+
+use std::sync::Arc;
+
+use eventpro_graph::{
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    Role, check_range, checked, params_schema, prepare,
+};
+use eventpro_localize::{Estimator, FusionParams, TrajectoryModel};
+use serde::{Deserialize, Serialize};
+
+use super::{Collected, GpsNoise, emit_positions, load_model, take};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "fuse.ekf",
+    role: Role::Transform,
+    doc: "Paper section 4.2: EKF fusing a trained LSTM encoder-decoder's next-step prediction (inferred command one-hot, \
+          propeller speeds, the filter's own past track) with GPS fixes; emits the fused track (positions, source ekf_lstm).",
+    inputs: &[
+        PortSpec::new("speeds", PortType::SpeedEstimate, "per-propeller speeds, in the model's propeller order"),
+        PortSpec::new("gps", PortType::Rows, "gps rows: t_us (delivered), t_measured_us, x, y, z"),
+        PortSpec::optional("commands", PortType::Rows, "command_predictions rows: t_us, predicted (classify.commands)"),
+    ],
+    outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
+    params_schema: params_schema::<EkfParams>,
+    prepare: prepare::<Ekf>,
+};
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EkfParams {
+    /// A model saved by `eventpro train-lstm` (its `.json`; relative to the graph file).
+    pub model_file: std::path::PathBuf,
+    #[serde(flatten)]
+    pub noise: GpsNoise,
+    /// Multiplies the model's validated process variance (1e-3-1e3).
+    #[serde(default = "d_scale")]
+    pub process_scale: f64,
+}
+
+fn d_scale() -> f64 {
+    1.0
+}
+
+pub struct Checked {
+    pub model: Option<Arc<TrajectoryModel>>,
+    pub params: FusionParams,
+}
+
+impl Params for EkfParams {
+    type Checked = Checked;
+
+    fn recorded(&self, ctx: &PrepareContext) -> Self {
+        EkfParams { model_file: ctx.resolve("model_file", &self.model_file), ..self.clone() }
+    }
+
+    fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        check_range(&mut pr, "process_scale", self.process_scale, 1e-3, 1e3);
+        let gps_variance = self.noise.variance(&mut pr);
+        let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
+        checked(pr, Checked { model, params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: self.process_scale } })
+    }
+}
+
+pub struct Ekf {
+    p: Checked,
+    collected: Collected,
+}
+
+impl OperatorFactory for Ekf {
+    type Params = EkfParams;
+
+    fn build(p: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(Ekf { p, collected: Collected::default() }))
+    }
+}
+
+/// Runs a model-based estimator at the end of the stream (shared with `predict.lstm`).
+pub fn finish_with_model(
+    collected: &mut Collected,
+    model: Option<&Arc<TrajectoryModel>>,
+    open_loop: bool,
+    params: &FusionParams,
+    out: &mut Outputs,
+) -> Result<(), OpError> {
+    let model = model.ok_or_else(|| OpError::msg("no trajectory model loaded"))?;
+    let estimator = if open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
+    let estimates = collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), params)?;
+    emit_positions(out, 0, estimator.name(), &estimates);
+    Ok(())
+}
+
+impl Operator for Ekf {
+    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        take(&mut self.collected, port, msg)
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        finish_with_model(&mut self.collected, self.p.model.as_ref(), false, &self.p.params, out)
+    }
+}

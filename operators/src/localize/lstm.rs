@@ -1,0 +1,83 @@
+//! `predict.lstm`: the paper's trajectory predictor (section 4.2) alone, the LSTM-only
+//! baseline of Fig. 17: initialised from GPS like the filters, it takes fixes only until the
+//! model has a full history of its own estimates, then integrates the model's next-step
+//! predictions open-loop (no GPS). Training is `eventpro train-lstm`.
+
+use std::sync::Arc;
+
+use eventpro_graph::{
+    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
+    Role, checked, params_schema, prepare,
+};
+use eventpro_localize::FusionParams;
+use serde::{Deserialize, Serialize};
+
+use super::ekf::finish_with_model;
+use super::{Collected, GpsNoise, load_model, take};
+
+pub const SPEC: OpSpec = OpSpec {
+    name: "predict.lstm",
+    role: Role::Transform,
+    doc: "Paper section 4.2: a trained LSTM encoder-decoder's next-step predictions integrated open-loop after a GPS \
+          warm-up of one history (the LSTM-only baseline); emits positions, source lstm_only.",
+    inputs: &[
+        PortSpec::new("speeds", PortType::SpeedEstimate, "per-propeller speeds, in the model's propeller order"),
+        PortSpec::new("gps", PortType::Rows, "gps rows (used only until the history is full)"),
+        PortSpec::optional("commands", PortType::Rows, "command_predictions rows: t_us, predicted"),
+    ],
+    outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
+    params_schema: params_schema::<LstmParams>,
+    prepare: prepare::<Lstm>,
+};
+
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LstmParams {
+    /// A model saved by `eventpro train-lstm` (its `.json`; relative to the graph file).
+    pub model_file: std::path::PathBuf,
+    #[serde(flatten)]
+    pub noise: GpsNoise,
+}
+
+pub struct Checked {
+    model: Option<Arc<eventpro_localize::TrajectoryModel>>,
+    params: FusionParams,
+}
+
+impl Params for LstmParams {
+    type Checked = Checked;
+
+    fn recorded(&self, ctx: &PrepareContext) -> Self {
+        LstmParams { model_file: ctx.resolve("model_file", &self.model_file), ..self.clone() }
+    }
+
+    fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        let gps_variance = self.noise.variance(&mut pr);
+        let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
+        checked(pr, Checked { model, params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: 1.0 } })
+    }
+}
+
+pub struct Lstm {
+    p: Checked,
+    collected: Collected,
+}
+
+impl OperatorFactory for Lstm {
+    type Params = LstmParams;
+
+    fn build(p: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(Lstm { p, collected: Collected::default() }))
+    }
+}
+
+impl Operator for Lstm {
+    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
+        take(&mut self.collected, port, msg)
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        finish_with_model(&mut self.collected, self.p.model.as_ref(), true, &self.p.params, out)
+    }
+}

@@ -1,0 +1,214 @@
+//! Every Rotation Counts, localization (paper section 4.2): estimators of a drone's position
+//! from its propeller speeds, inferred commands and GPS fixes (kernels in crate
+//! `eventpro-localize`), and their error against a reference track.
+//!
+//! The estimators collect their inputs over the stream and run at its end, causally (each
+//! step sees only what had arrived by then): the EKF feeds the trajectory model its own past
+//! estimates, a loop the graph's acyclic edges cannot express, so it lives inside one node.
+
+pub mod ekf;
+pub mod kf_cv;
+pub mod lstm;
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use eventpro_flight::{GpsModel, GpsPreset, Motion};
+use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, RowsMsg, Table, check_range};
+use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, TrajectoryModel, step_means};
+use serde::{Deserialize, Serialize};
+
+/// GPS measurement noise the filters assume.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GpsNoise {
+    /// Receiver preset whose total error (bias and white, per axis) is the measurement
+    /// variance: `consumer` (default) or `rtk`; match the `sim.flight` node's `gps`.
+    #[serde(default)]
+    pub gps: Option<GpsPreset>,
+    /// Replaces the preset: horizontal and vertical standard deviation per axis, m (1e-4-100).
+    #[serde(default)]
+    pub gps_sigma_h_m: Option<f64>,
+    #[serde(default)]
+    pub gps_sigma_v_m: Option<f64>,
+}
+
+impl GpsNoise {
+    pub fn variance(&self, pr: &mut Vec<ParamProblem>) -> [f64; 3] {
+        let model = match self.gps.unwrap_or(GpsPreset::Consumer) {
+            GpsPreset::Consumer => GpsModel::consumer(),
+            GpsPreset::Rtk => GpsModel::rtk(),
+        };
+        gps_variance(&model, self.gps_sigma_h_m, self.gps_sigma_v_m, pr)
+    }
+}
+
+/// Per-axis total variance of `model`, overridden by the given standard deviations.
+pub fn gps_variance(model: &GpsModel, sigma_h: Option<f64>, sigma_v: Option<f64>, pr: &mut Vec<ParamProblem>) -> [f64; 3] {
+    let h = sigma_h.unwrap_or((model.bias_sigma_h_m.powi(2) + model.white_sigma_h_m.powi(2)).sqrt());
+    let v = sigma_v.unwrap_or((model.bias_sigma_v_m.powi(2) + model.white_sigma_v_m.powi(2)).sqrt());
+    check_range(pr, "gps_sigma_h_m", h, 1e-4, 100.0);
+    check_range(pr, "gps_sigma_v_m", v, 1e-4, 100.0);
+    [h * h, h * h, v * v]
+}
+
+/// What an estimator node has received: speeds per propeller, GPS fixes, predicted commands.
+#[derive(Default)]
+pub struct Collected {
+    speeds: BTreeMap<u32, Vec<(i64, f64)>>,
+    gps: Vec<GpsFix>,
+    /// (t_us when the prediction is available, motion index).
+    commands: Vec<(i64, usize)>,
+}
+
+fn col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a C, OpError> {
+    t.column(name).ok_or_else(|| OpError::msg(format!("{what} rows have no column `{name}`")))
+}
+
+fn f64_col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a [f64], OpError> {
+    match col(t, what, name)? {
+        C::F64(v) => Ok(v),
+        other => Err(OpError::msg(format!("{what} rows: column `{name}` is {}, expected f64", other.type_name()))),
+    }
+}
+
+fn i64_col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a [i64], OpError> {
+    match col(t, what, name)? {
+        C::I64(v) => Ok(v),
+        other => Err(OpError::msg(format!("{what} rows: column `{name}` is {}, expected i64", other.type_name()))),
+    }
+}
+
+/// `(t_us, [x, y, z])` of rows with columns `t_us, x, y, z` (positions, truth, GPS).
+pub fn track(t: &Table, what: &str) -> Result<Vec<(i64, [f64; 3])>, OpError> {
+    let (ts, x, y, z) = (i64_col(t, what, "t_us")?, f64_col(t, what, "x")?, f64_col(t, what, "y")?, f64_col(t, what, "z")?);
+    Ok((0..t.rows()).map(|i| (ts[i], [x[i], y[i], z[i]])).collect())
+}
+
+impl Collected {
+    pub fn speeds(&mut self, m: &eventpro_graph::SpeedMsg) {
+        for e in &m.estimates {
+            if e.rpm.is_finite() {
+                // A prediction can use a speed only once it has been estimated.
+                let ready = e.t_us + if e.latency_us.is_finite() { e.latency_us.round() as i64 } else { 0 };
+                self.speeds.entry(e.propeller).or_default().push((ready, e.rpm));
+            }
+        }
+    }
+
+    /// `gps` rows: `t_us` (delivered), `t_measured_us` (optional: no latency), `x, y, z`.
+    pub fn gps(&mut self, t: &Table) -> Result<(), OpError> {
+        let fixes = track(t, "gps")?;
+        let measured = match t.column("t_measured_us") {
+            Some(C::I64(v)) => Some(v),
+            _ => None,
+        };
+        for (i, (t_us, p)) in fixes.into_iter().enumerate() {
+            if p.iter().all(|v| v.is_finite()) {
+                self.gps.push(GpsFix { t_measured_us: measured.map_or(t_us, |m| m[i]), t_delivered_us: t_us, position: p });
+            }
+        }
+        Ok(())
+    }
+
+    /// `command_predictions` rows: `t_us` (window end), `predicted`, and `latency_us` when
+    /// present (the prediction is usable that much later).
+    pub fn commands(&mut self, t: &Table) -> Result<(), OpError> {
+        let ts = i64_col(t, "command_predictions", "t_us")?;
+        let C::Str(predicted) = col(t, "command_predictions", "predicted")? else {
+            return Err(OpError::msg("command_predictions rows: column `predicted` must be strings"));
+        };
+        let latency = match t.column("latency_us") {
+            Some(C::F64(v)) => Some(v),
+            _ => None,
+        };
+        for i in 0..t.rows() {
+            let c = Motion::NAMES.iter().position(|n| *n == predicted[i]).ok_or_else(|| {
+                OpError::msg(format!("command_predictions row {i}: `{}`: expected one of {}", predicted[i], Motion::NAMES.join(", ")))
+            })?;
+            self.commands.push((ts[i] + latency.map_or(0, |l| l[i].round() as i64), c));
+        }
+        Ok(())
+    }
+
+    /// Runs `estimator` on a grid of `rate_hz` over the span of the speeds and fixes.
+    /// `rotors`: the number of propellers the estimator expects (None: any).
+    pub fn run(
+        &mut self,
+        estimator: Estimator,
+        rate_hz: f64,
+        rotors: Option<usize>,
+        params: &FusionParams,
+    ) -> Result<Vec<Estimate>, OpError> {
+        if self.gps.is_empty() {
+            return Err(OpError::msg("no GPS fixes arrived: every estimator starts from the first fix"));
+        }
+        self.gps.sort_by_key(|f| f.t_delivered_us);
+        self.commands.sort_by_key(|c| c.0);
+        let mut speeds: Vec<Vec<(i64, f64)>> = std::mem::take(&mut self.speeds).into_values().collect();
+        for s in &mut speeds {
+            s.sort_by_key(|x| x.0);
+        }
+        if let Some(n) = rotors
+            && speeds.len() != n
+        {
+            return Err(OpError::msg(format!("speeds of {} propellers arrived; the trajectory model was trained on {n}", speeds.len())));
+        }
+        let t_start = self.gps[0].t_delivered_us.min(speeds.iter().filter_map(|s| s.first()).map(|x| x.0).min().unwrap_or(i64::MAX));
+        let t_end = self
+            .gps
+            .last()
+            .map_or(t_start, |f| f.t_delivered_us)
+            .max(speeds.iter().filter_map(|s| s.last()).map(|x| x.0).max().unwrap_or(0));
+        let grid = Grid::covering(t_start, t_end, rate_hz);
+        let per_rotor: Vec<Vec<f64>> = speeds.iter().map(|s| step_means(s, &grid)).collect();
+        let rpm: Vec<Vec<f64>> = (0..grid.n).map(|i| per_rotor.iter().map(|r| r[i]).collect()).collect();
+        let command: Vec<Option<usize>> =
+            grid.times().iter().map(|&t| self.commands[..self.commands.partition_point(|c| c.0 <= t)].last().map(|c| c.1)).collect();
+        let flight = FlightInputs { grid, rpm: &rpm, command: &command, gps: &self.gps };
+        eventpro_localize::run(estimator, &flight, params).map_err(|e| OpError::msg(e.to_string()))
+    }
+}
+
+/// The `positions` table: t_us, source, x, y, z and the estimator's own sigma per axis.
+pub fn positions_table(source: &str, estimates: &[Estimate]) -> Table {
+    let f = |g: &dyn Fn(&Estimate) -> f64| C::F64(estimates.iter().map(g).collect());
+    Table::new()
+        .with("t_us", "us", C::I64(estimates.iter().map(|e| e.t_us).collect()))
+        .with("source", "", C::Str(vec![source.to_string(); estimates.len()]))
+        .with("x", "m", f(&|e| e.position[0]))
+        .with("y", "m", f(&|e| e.position[1]))
+        .with("z", "m", f(&|e| e.position[2]))
+        .with("sigma_x", "m", f(&|e| e.sigma[0]))
+        .with("sigma_y", "m", f(&|e| e.sigma[1]))
+        .with("sigma_z", "m", f(&|e| e.sigma[2]))
+}
+
+pub fn emit_positions(out: &mut Outputs, port: usize, source: &str, estimates: &[Estimate]) {
+    let t_us = estimates.last().map_or(0, |e| e.t_us);
+    out.emit(port, Message::Rows(Arc::new(RowsMsg { table: positions_table(source, estimates), t_us })));
+}
+
+/// Loads a saved trajectory model for a `model_file` param.
+pub fn load_model(path: &std::path::Path, pr: &mut Vec<ParamProblem>) -> Option<Arc<TrajectoryModel>> {
+    match eventpro_localize::SavedModel::load(path) {
+        Ok((_, m)) => Some(Arc::new(m)),
+        Err(e) => {
+            pr.push(ParamProblem::field("model_file", e.to_string()));
+            None
+        }
+    }
+}
+
+/// Shared input handling of the estimator nodes: port 0 speeds, 1 GPS rows, 2 commands rows.
+pub fn take(collected: &mut Collected, port: usize, msg: &Message) -> Result<(), OpError> {
+    match msg {
+        Message::Speed(m) if port == 0 => {
+            collected.speeds(m);
+            Ok(())
+        }
+        Message::Rows(r) if port == 1 => collected.gps(&r.table),
+        Message::Rows(r) if port == 2 => collected.commands(&r.table),
+        _ => Ok(()),
+    }
+}

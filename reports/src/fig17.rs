@@ -1,0 +1,247 @@
+//! Fig. 17 and 18a (paper sections 4.2, 5.4, localization) from `fig17_localization` runs
+//! (cases `<mission>_<altitude>`, `<mission>_accel_<a>`, `<mission>_50_rtk`) and
+//! `fig18_conditions` runs (cases `<mission>_wind_<w>`): (a) mean error of every estimator on
+//! the vertical and spiral flights at 50 m, (b) the CDF of our error over altitudes 10-50 m,
+//! (c) error against acceleration; Fig. 18a error against wind. The error is the paper's,
+//! the mean over axes of the absolute error (`metrics.position_error`).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::data::{TrialData, provenance_summary, write_csv};
+use crate::fig14::rel;
+use crate::fig16::{Line, linear_panel};
+use crate::plot::{FONT, plot_err};
+use crate::{FigureOutput, ReportError};
+
+/// Estimators: source name, label, colour.
+const SOURCES: [(&str, &str, RGBColor); 4] = [
+    ("ekf_lstm", "Ours (EKF: LSTM + GPS)", RGBColor(31, 119, 180)),
+    ("gps", "GPS", RGBColor(214, 39, 40)),
+    ("kf_const_velocity", "Const.-velocity KF", RGBColor(255, 127, 14)),
+    ("lstm_only", "LSTM only", RGBColor(44, 160, 44)),
+];
+
+const PAPER17: &str = "**paper**: (a) 0.15 m vertical, 0.87 m spiral at 50 m, GPS worse; MicNest and mmE-Loc (published, not run here) \
+                       also worse; (b) 0.93 m average over altitudes, error growing with altitude; (c) error rising slightly with \
+                       acceleration, 0.63 m vertical at 4 m/s²; headline: 22 % better than the baselines (real hexacopter, RTK truth).";
+const PAPER18: &str = "**paper**: (a) error steady up to 2 m/s wind; (b) below 1.3 m in severe rain.";
+
+/// Per source: mean-axis error of the trial, from `tables/position_summary.parquet`.
+fn read_summary(dir: &Path) -> Result<BTreeMap<String, f64>, ReportError> {
+    let path = dir.join("tables/position_summary.parquet");
+    let err = |message: String| ReportError::Table { path: path.clone(), message };
+    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+    let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
+    let (s, m) = (col("source")?, col("mean_axis_m")?);
+    let (s, m) = (s.str().map_err(|e| err(e.to_string()))?, m.f64().map_err(|e| err(e.to_string()))?);
+    Ok((0..df.height()).filter_map(|i| Some((s.get(i)?.to_string(), m.get(i)?))).collect())
+}
+
+/// Per-row mean-axis errors of one source, from `tables/position_errors.parquet`.
+fn read_errors(dir: &Path, source: &str) -> Result<Vec<f64>, ReportError> {
+    let path = dir.join("tables/position_errors.parquet");
+    let err = |message: String| ReportError::Table { path: path.clone(), message };
+    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+    let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
+    let (s, m) = (col("source")?, col("mean_axis_m")?);
+    let (s, m) = (s.str().map_err(|e| err(e.to_string()))?, m.f64().map_err(|e| err(e.to_string()))?);
+    Ok((0..df.height()).filter(|&i| s.get(i) == Some(source)).filter_map(|i| m.get(i)).collect())
+}
+
+fn case(t: &TrialData) -> String {
+    t.point.get("case").cloned().unwrap_or_default()
+}
+
+/// Mean over the trials (repeats) of a case of each source's error.
+fn case_means(trials: &[TrialData], c: &str) -> Result<BTreeMap<String, f64>, ReportError> {
+    let mut sums: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    for t in trials.iter().filter(|t| case(t) == c) {
+        for (s, v) in read_summary(&t.dir)? {
+            let e = sums.entry(s).or_insert((0.0, 0));
+            e.0 += v;
+            e.1 += 1;
+        }
+    }
+    Ok(sums.into_iter().map(|(s, (v, n))| (s, v / n as f64)).collect())
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or("—".into(), |v| format!("{v:.2}"))
+}
+
+/// `(100 · (1 − ours / other))` %.
+fn gain(ours: Option<f64>, other: Option<f64>) -> String {
+    match (ours, other) {
+        (Some(a), Some(b)) if b > 0.0 => format!("{:+.0} %", 100.0 * (1.0 - a / b)),
+        _ => "—".into(),
+    }
+}
+
+/// Table rows (case, per-source errors) and markdown lines for a list of cases.
+fn table(
+    trials: &[TrialData],
+    cases: &[String],
+    rows: &mut Vec<Vec<String>>,
+    md: &mut String,
+) -> Result<Vec<BTreeMap<String, f64>>, ReportError> {
+    let mut all = Vec::new();
+    for c in cases {
+        let m = case_means(trials, c)?;
+        let g = |s: &str| m.get(s).copied();
+        md.push_str(&format!(
+            "| {c} | {} | {} | {} | {} | {} | {} |\n",
+            cell(g("ekf_lstm")),
+            cell(g("gps")),
+            cell(g("kf_const_velocity")),
+            cell(g("lstm_only")),
+            gain(g("ekf_lstm"), g("gps")),
+            gain(g("ekf_lstm"), g("kf_const_velocity"))
+        ));
+        let mut row = vec![c.clone()];
+        row.extend(SOURCES.iter().map(|s| g(s.0).map_or(String::new(), |v| format!("{v:.4}"))));
+        rows.push(row);
+        all.push(m);
+    }
+    Ok(all)
+}
+
+const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | LSTM only (m) | ours vs GPS | ours vs KF |\n|---|---:|---:|---:|---:|---:|---:|\n";
+
+fn sorted_cases(trials: &[TrialData], keep: impl Fn(&str) -> bool) -> Vec<String> {
+    let mut c: Vec<String> = trials.iter().map(case).filter(|c| keep(c)).collect();
+    c.sort_by(|a, b| {
+        let num = |s: &str| s.rsplit('_').next().and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        (a.split('_').next(), num(a)).partial_cmp(&(b.split('_').next(), num(b))).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    c.dedup();
+    c
+}
+
+fn series(maps: &[BTreeMap<String, f64>], source: &str) -> Vec<(usize, f64)> {
+    maps.iter().enumerate().filter_map(|(i, m)| m.get(source).map(|v| (i, *v))).collect()
+}
+
+pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+    let name = "fig17_localization";
+    let png = out.join("figures").join(format!("{name}.png"));
+    let csv = out.join("data").join(format!("{name}.csv"));
+    let mut rows = Vec::new();
+    let mut md = format!("## Fig. 17 — localization\n\n![Fig. 17]({})\n\n{}\n\n", rel("figures", &png), provenance_summary(trials));
+    md.push_str(
+        "Mean error over axes, `(|e_x| + |e_y| + |e_z|) / 3`, against the simulator's truth, consumer GPS unless the case says `rtk`.\n\n",
+    );
+    md.push_str(HEADER);
+    let at50 = sorted_cases(trials, |c| c == "vertical_50" || c == "spiral_50");
+    let a = table(trials, &at50, &mut rows, &mut md)?;
+    let rtk = sorted_cases(trials, |c| c.ends_with("_rtk"));
+    table(trials, &rtk, &mut rows, &mut md)?;
+    let altitudes = sorted_cases(trials, |c| !c.contains("accel") && !c.ends_with("_rtk") && c != "vertical_50" && c != "spiral_50");
+    let b = table(trials, &altitudes, &mut rows, &mut md)?;
+    let accels = sorted_cases(trials, |c| c.contains("_accel_"));
+    let by_accel = table(trials, &accels, &mut rows, &mut md)?;
+    // The mean improvement over every case of this figure, consumer GPS.
+    let consumer: Vec<&BTreeMap<String, f64>> = a.iter().chain(&b).chain(&by_accel).collect();
+    let improvement = |other: &str| {
+        let g: Vec<f64> = consumer.iter().filter_map(|m| Some(1.0 - m.get("ekf_lstm")? / m.get(other)?)).collect();
+        (!g.is_empty()).then(|| 100.0 * g.iter().sum::<f64>() / g.len() as f64)
+    };
+    md.push_str(&format!(
+        "\nOurs against GPS alone, mean over the consumer-GPS cases: {}; against the constant-velocity KF: {}.\n",
+        improvement("gps").map_or("—".into(), |v| format!("{v:+.1} %")),
+        improvement("kf_const_velocity").map_or("—".into(), |v| format!("{v:+.1} %"))
+    ));
+
+    // (b) CDF over the altitude cases, pooled, of ours, GPS and the KF.
+    let mut cdfs: Vec<Cdf> = Vec::new();
+    for (source, label, colour) in SOURCES.iter().take(3) {
+        let mut v = Vec::new();
+        for t in trials.iter().filter(|t| {
+            let c = case(t);
+            !c.contains("accel") && !c.ends_with("_rtk")
+        }) {
+            v.extend(read_errors(&t.dir, source)?);
+        }
+        cdfs.push((label, *colour, eventpro_localize::cdf(&v)));
+        if *source == "ekf_lstm" && !v.is_empty() {
+            md.push_str(&format!(
+                "Ours over every altitude (10-50 m, both missions): mean {:.2} m.\n",
+                v.iter().sum::<f64>() / v.len() as f64
+            ));
+        }
+    }
+    write_csv(&csv, &["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"], &rows)?;
+    {
+        let root = BitMapBackend::new(&png, (1800, 560)).into_drawing_area();
+        let err = plot_err(name);
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let panels = root.split_evenly((1, 3));
+        let names: Vec<String> = at50.clone();
+        let lines: Vec<Line> = SOURCES.iter().map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
+        linear_panel(&panels[0], "(a) Mean error at 50 m", "flight", "mean error (m)", &names, &lines).map_err(&err)?;
+        cdf_panel(&panels[1], "(b) CDF of the error, altitudes 10-50 m", &cdfs).map_err(&err)?;
+        let names: Vec<String> = accels.clone();
+        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&by_accel, s))).collect();
+        linear_panel(&panels[2], "(c) Mean error against acceleration", "case", "mean error (m)", &names, &lines).map_err(&err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    md.push_str(&format!("\n{PAPER17}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
+    Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
+}
+
+/// Fig. 18a from `fig18_conditions` runs.
+pub fn build_conditions(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+    let name = "fig18_conditions";
+    let png = out.join("figures").join(format!("{name}.png"));
+    let csv = out.join("data").join(format!("{name}.csv"));
+    let mut rows = Vec::new();
+    let mut md =
+        format!("## Fig. 18 — robustness of localization\n\n![Fig. 18]({})\n\n{}\n\n", rel("figures", &png), provenance_summary(trials));
+    md.push_str(HEADER);
+    let winds = sorted_cases(trials, |c| c.contains("_wind_"));
+    let w = table(trials, &winds, &mut rows, &mut md)?;
+    write_csv(&csv, &["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"], &rows)?;
+    {
+        let root = BitMapBackend::new(&png, (900, 560)).into_drawing_area();
+        let err = plot_err(name);
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
+        linear_panel(&root, "(a) Mean error against wind", "case", "mean error (m)", &winds, &lines).map_err(&err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    md.push_str("\nFig. 18b (rain) is not reproduced yet: it needs the speeds from Count Every Rotation on events with the event simulator's rain.\n");
+    md.push_str(&format!("\n{PAPER18}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
+    Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
+}
+
+type Cdf<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
+
+fn cdf_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, title: &str, cdfs: &[Cdf]) -> Result<(), String> {
+    let hi = cdfs.iter().flat_map(|c| c.2.iter().map(|p| p.0)).fold(0.0f64, f64::max).max(1e-3);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..hi * 1.05, 0f64..1.0)
+        .map_err(|e| e.to_string())?;
+    chart.configure_mesh().x_desc("mean error (m)").y_desc("CDF").label_style((FONT, 15)).draw().map_err(|e| e.to_string())?;
+    for (label, colour, pts) in cdfs {
+        let c = *colour;
+        chart
+            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}

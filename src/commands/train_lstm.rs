@@ -1,0 +1,222 @@
+//! `eventpro train-lstm`: trains the trajectory model of paper section 4.2 on simulated
+//! missions (vertical and square-spiral flights at many altitudes, accelerations, winds and
+//! seeds), validates on other seeds, and saves it (safetensors + JSON) for `fuse.ekf` and
+//! `predict.lstm`.
+//!
+//! Inputs per step, as the estimators will see them: the commanded basic motion of the
+//! flight plan's segment (the classifier's predictions replace it at inference), the rotor
+//! speeds as Count Every Rotation would report them at `--measured-distance` (the truth
+//! averaged over the step times `1 + N(0, (RMAE·√(π/2))²)`, our measured RMAE there), and the
+//! true positions (noised by `history_noise_m`).
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use eventpro_flight::{FlightChunk, FlightParams, FlightSim, MissionKind, Motion, rpm};
+use eventpro_localize::{
+    FlightInputs, FusionParams, GpsFix, Grid, ModelConfig, SavedModel, Series, TrainParams, calibrate_process_variance, interpolate,
+    step_means, train,
+};
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64Mcg;
+
+pub struct TrainArgs<'a> {
+    pub script: Option<&'a Path>,
+    pub flights: usize,
+    pub validation: usize,
+    pub altitude: (f64, f64),
+    pub accel: (f64, f64),
+    pub wind: (f64, f64),
+    pub measured_distance: f64,
+    pub config: ModelConfig,
+    pub train: TrainParams,
+    pub seed: u64,
+    pub out: &'a Path,
+    /// Recorded in the model's JSON (`data.code_key`): `paper-figures` retrains a model made
+    /// by another executable.
+    pub code_key: Option<u64>,
+    /// No progress bars or per-epoch lines.
+    pub quiet: bool,
+}
+
+/// The flight settings of training flight `i`: missions alternate vertical and spiral,
+/// altitude, acceleration and wind drawn uniformly from their ranges.
+pub fn flight_params(base: &FlightParams, a: &TrainArgs, i: usize) -> FlightParams {
+    let mut rng = Pcg64Mcg::seed_from_u64(a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64));
+    let mut p = base.clone();
+    p.mission = if i.is_multiple_of(2) { MissionKind::Vertical } else { MissionKind::Spiral };
+    let draw = |rng: &mut Pcg64Mcg, (lo, hi): (f64, f64)| if hi > lo { rng.gen_range(lo..hi) } else { lo };
+    p.altitude_m = draw(&mut rng, a.altitude);
+    p.accel_mps2 = draw(&mut rng, a.accel);
+    p.wind.speed_mps = draw(&mut rng, a.wind);
+    p.seed = Some(a.seed.wrapping_add(i as u64));
+    p
+}
+
+/// A simulated flight on the model's step grid, with its GPS fixes.
+pub struct Simulated {
+    pub series: Series,
+    pub grid: Grid,
+    pub gps: Vec<GpsFix>,
+}
+
+/// Simulates `params` and samples it on the model's step grid.
+pub fn simulate_series(params: &FlightParams, rate_hz: f64, rel_error: f64, noise_seed: u64) -> anyhow::Result<Simulated> {
+    let config = params.clone().check().map_err(|p| anyhow::anyhow!("invalid flight: {p:?}"))?;
+    let seed = params.seed.unwrap_or(0);
+    let (sim, chunk): (FlightSim, FlightChunk) = FlightSim::run(config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let rotors = sim.vehicle().rotor_count();
+    let (Some(first), Some(last)) = (chunk.truth.first(), chunk.truth.last()) else { anyhow::bail!("empty flight") };
+    let grid = Grid::covering(first.t_us, last.t_us, rate_hz);
+    let mut rng = Pcg64Mcg::seed_from_u64(noise_seed);
+    let sigma = rel_error * std::f64::consts::FRAC_PI_2.sqrt();
+    let per_rotor: Vec<Vec<f64>> = (0..rotors)
+        .map(|k| {
+            let samples: Vec<(i64, f64)> = chunk.truth.iter().map(|r| (r.t_us, rpm(r.state.rotor[k]))).collect();
+            step_means(&samples, &grid)
+        })
+        .collect();
+    let track: Vec<(i64, [f64; 3])> = chunk.truth.iter().map(|r| (r.t_us, [r.state.p.x, r.state.p.y, r.state.p.z])).collect();
+    let mut s = Series::default();
+    let gps: Vec<GpsFix> = chunk
+        .gps
+        .iter()
+        .map(|f| GpsFix {
+            t_measured_us: (f.t_measured_s * 1e6).round() as i64,
+            t_delivered_us: (f.t_delivered_s * 1e6).round() as i64,
+            position: [f.position.x, f.position.y, f.position.z],
+        })
+        .collect();
+    for (i, t) in grid.times().into_iter().enumerate() {
+        s.t_us.push(t);
+        s.rpm.push(per_rotor.iter().map(|r| r[i] * (1.0 + sigma * Distribution::<f64>::sample(&StandardNormal, &mut rng))).collect());
+        let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
+        let motion = sim.plan.segments[row].motion;
+        s.command.push(Motion::ALL.iter().position(|m| *m == motion));
+        s.position.push(interpolate(&track, t).unwrap_or([0.0; 3]));
+    }
+    // The history the model learns from: what a constant-velocity filter makes of the GPS
+    // fixes (held before the first fix), the kind of estimated track the EKF feeds it.
+    let variance = gps_variance(&params.gps_model.unwrap_or(match params.gps {
+        eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
+        eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
+    }));
+    let fusion = FusionParams { gps_variance: variance, sigma_accel: 2.0, process_scale: 1.0 };
+    let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
+    let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
+    let missing = grid.n - estimates.len();
+    let first = estimates.first().map_or([0.0; 3], |e| e.position);
+    s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
+    Ok(Simulated { series: s, grid, gps })
+}
+
+/// Per-axis total variance (bias and white) of a receiver model.
+pub fn gps_variance(m: &eventpro_flight::GpsModel) -> [f64; 3] {
+    let (h, v) = (m.bias_sigma_h_m.powi(2) + m.white_sigma_h_m.powi(2), m.bias_sigma_v_m.powi(2) + m.white_sigma_v_m.powi(2));
+    [h, h, v]
+}
+
+pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
+    let base: FlightParams = match a.script {
+        Some(path) => super::read_params_file(path)?,
+        None => FlightParams::default(),
+    };
+    anyhow::ensure!(a.flights >= 1 && a.validation >= 1, "--flights and --validation must be at least 1");
+    let (rel_error, _) = eventpro_operators::speed::measured::measured_at(a.measured_distance);
+    std::fs::create_dir_all(a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let hidden = |b: indicatif::ProgressBar| if a.quiet { indicatif::ProgressBar::hidden() } else { b };
+    let bar = hidden(indicatif::ProgressBar::new((a.flights + a.validation) as u64))
+        .with_style(indicatif::ProgressStyle::with_template("simulating flights {bar:30} {pos}/{len} {msg}")?);
+    let mut all = Vec::new();
+    let mut described = Vec::new();
+    for i in 0..a.flights + a.validation {
+        let p = flight_params(&base, a, i);
+        bar.set_message(format!("{:?} {:.0} m", p.mission, p.altitude_m));
+        let sim = simulate_series(&p, a.config.rate_hz, rel_error, a.seed ^ (i as u64) << 20)?;
+        described.push(serde_json::json!({
+            "mission": p.mission, "altitude_m": p.altitude_m, "accel_mps2": p.accel_mps2,
+            "wind_mps": p.wind.speed_mps, "seed": p.seed, "steps": sim.series.len(),
+            "set": if i < a.flights { "train" } else { "validation" },
+        }));
+        all.push(sim);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let (simulated, all): (Vec<(Grid, Vec<GpsFix>)>, Vec<Series>) = all.into_iter().map(|s| ((s.grid, s.gps), s.series)).unzip();
+    let rotors = all[0].rpm.first().map_or(0, Vec::len);
+    let config = ModelConfig { rotors, ..a.config.clone() };
+    let (train_set, validation_set) = all.split_at(a.flights);
+    let steps: usize = train_set.iter().map(Series::len).sum();
+    let say = |line: String| {
+        if !a.quiet {
+            println!("{line}");
+        }
+    };
+    say(format!(
+        "training on {} flights ({steps} steps at {} Hz), validating on {}: history {}, horizon {}, hidden {}, layers {}, {} rotors, commands {}",
+        a.flights, config.rate_hz, a.validation, config.history, config.horizon, config.hidden, config.layers, rotors, config.use_commands
+    ));
+    let bar = hidden(indicatif::ProgressBar::new(a.train.epochs as u64))
+        .with_style(indicatif::ProgressStyle::with_template("epoch {pos}/{len} {bar:30} {msg} [{elapsed_precise}]")?);
+    let started = std::time::Instant::now();
+    let (mut model, mut report) = train(config, train_set, validation_set, &a.train, |e| {
+        let line = format!("  epoch {:>3}: loss {:.4}  validation {:.4}  {:.1} s", e.epoch, e.train_loss, e.validation_loss, e.seconds);
+        // A hidden bar (not a terminal) prints nothing: say each epoch instead.
+        if bar.is_hidden() {
+            say(line);
+        } else {
+            bar.println(line);
+        }
+        bar.inc(1);
+    })?;
+    bar.finish_and_clear();
+    // The EKF's process noise from closed-loop residuals on the validation flights.
+    let teacher_forced = report.process_variance;
+    let gps_model = match base.gps {
+        eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
+        eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
+    };
+    let gps_model = base.gps_model.unwrap_or(gps_model);
+    let (h, v) = (
+        gps_model.bias_sigma_h_m.powi(2) + gps_model.white_sigma_h_m.powi(2),
+        gps_model.bias_sigma_v_m.powi(2) + gps_model.white_sigma_v_m.powi(2),
+    );
+    let fusion = FusionParams { gps_variance: [h, h, v], sigma_accel: 2.0, process_scale: 1.0 };
+    let validation_inputs: Vec<(FlightInputs, Vec<[f64; 3]>)> = simulated[a.flights..]
+        .iter()
+        .zip(validation_set)
+        .map(|((grid, gps), s)| (FlightInputs { grid: *grid, rpm: &s.rpm, command: &s.command, gps }, s.position.clone()))
+        .collect();
+    report.process_variance = calibrate_process_variance(&mut model, &validation_inputs, &fusion, 3)?;
+    say(format!(
+        "process noise (one-step σ, m): teacher-forced {:.3} / {:.3} / {:.3}, closed-loop {:.3} / {:.3} / {:.3}",
+        teacher_forced[0].sqrt(),
+        teacher_forced[1].sqrt(),
+        teacher_forced[2].sqrt(),
+        report.process_variance[0].sqrt(),
+        report.process_variance[1].sqrt(),
+        report.process_variance[2].sqrt()
+    ));
+    let seconds = started.elapsed().as_secs_f64();
+    let build = super::build_info();
+    let data = serde_json::json!({
+        "simulator": "eventpro-flight", "base_params": base, "flights": described,
+        "speeds": { "measured_distance_m": a.measured_distance, "rel_error": rel_error },
+        "process_variance_teacher_forced": teacher_forced, "calibration_gps_variance": fusion.gps_variance,
+        "training_seconds": seconds, "git_revision": build.git_revision, "version": build.version,
+        "code_key": a.code_key.map(|k| format!("{k:016x}")),
+    });
+    let json = a.out.join("lstm.json");
+    let weights = SavedModel::save(&model, &a.train, &report, data, &json)?;
+    say(format!(
+        "best epoch {} of {}; validation error at the horizon ({} steps) {:.2} m; {seconds:.0} s",
+        report.best_epoch,
+        report.epochs.len(),
+        model.config.horizon,
+        report.validation_horizon_error_m,
+    ));
+    say(format!("{}\n{}", json.display(), weights.display()));
+    Ok(ExitCode::SUCCESS)
+}
