@@ -19,6 +19,7 @@ bench:
     cargo bench -p eventpro-cer --bench baselines
     cargo bench -p eventpro-flight --bench flight
     cargo bench -p eventpro-erc --bench commands
+    cargo bench -p eventpro-localize --bench step
     cargo bench --bench pipeline
 
 # The paper's evaluation, every experiments/paper/*.yaml then figures and REPORT.md

@@ -208,9 +208,10 @@ enum Command {
         /// Mean wind range, m/s (MIN:MAX).
         #[arg(long, default_value = "0:3", value_parser = parse_range)]
         wind: (f64, f64),
-        /// Speeds carry Count Every Rotation's measured error at this distance, m.
-        #[arg(long, default_value_t = 30.0)]
-        measured_distance: f64,
+        /// Speeds carry Count Every Rotation's measured error and rate at this camera distance,
+        /// m (default: each flight's cruise altitude, the camera on the pad).
+        #[arg(long)]
+        measured_distance: Option<f64>,
         #[arg(long, default_value_t = 20)]
         history: usize,
         #[arg(long, default_value_t = 10)]
@@ -234,6 +235,10 @@ enum Command {
         /// White noise on the history's positions during training, m.
         #[arg(long, default_value_t = 0.02)]
         history_noise: f64,
+        /// Build the training histories from a constant-velocity filter on the flights' GPS
+        /// fixes instead of the true track.
+        #[arg(long)]
+        filtered_history: bool,
         /// Use every N-th training window.
         #[arg(long, default_value_t = 1)]
         stride: usize,
@@ -391,6 +396,7 @@ fn main() -> ExitCode {
             batch,
             learning_rate,
             history_noise,
+            filtered_history,
             stride,
             seed,
             out,
@@ -421,6 +427,7 @@ fn main() -> ExitCode {
                 ..eventpro_localize::TrainParams::default()
             },
             seed,
+            filtered_history,
             out: &out,
             code_key: None,
             quiet: false,

@@ -67,6 +67,22 @@ pub struct FusionParams {
     pub sigma_accel: f64,
     /// Multiplies the learned model's process variance (1: as validated).
     pub process_scale: f64,
+    /// How the EKF uses the learned model.
+    pub model_use: ModelUse,
+}
+
+/// Where the learned model's next-step displacement `d̂` enters the EKF.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelUse {
+    /// The paper's reading: `d̂` is the prediction step, `p ← p + d̂`, `v ← d̂ / Δt`, with the
+    /// model's process variance.
+    #[default]
+    Prediction,
+    /// The constant-velocity prediction, then `d̂ / Δt` as a measurement of the velocity with
+    /// variance `process variance / Δt²`: the filter keeps its own velocity memory and weighs
+    /// the model against it (our variant, for when the model's closed-loop error is large).
+    VelocityMeasurement,
 }
 
 /// What the estimator sees of a flight on the step grid.
@@ -86,8 +102,8 @@ pub struct FlightInputs<'a> {
 pub struct Estimate {
     pub t_us: i64,
     pub position: [f64; 3],
-    /// The prediction for this step before its GPS updates, m (the position for GPS alone).
-    pub predicted: [f64; 3],
+    /// The learned model's displacement for this step, m (NaN without a model's prediction).
+    pub model_displacement: [f64; 3],
     /// Position standard deviation per axis, m (NaN when the estimator has none).
     pub sigma: [f64; 3],
 }
@@ -132,7 +148,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         if let Estimator::Gps = estimator {
             if next_fix > 0 {
                 let position = flight.gps[next_fix - 1].position;
-                out.push(Estimate { t_us: end, position, predicted: position, sigma: [f64::NAN; 3] });
+                out.push(Estimate { t_us: end, position, model_displacement: [f64::NAN; 3], sigma: [f64::NAN; 3] });
             }
             continue;
         }
@@ -148,16 +164,23 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             },
         };
         let warm = model.is_some_and(|m| history.len() >= m.config.history);
+        let mut model_displacement = [f64::NAN; 3];
         match model {
             Some(m) if warm => {
                 let h = &history[history.len() - m.config.history..];
                 let d = m.predict(&[h])?[0][0];
+                model_displacement = d;
                 let q = Vector3::from(m.process_variance) * params.process_scale;
-                f.predict_displacement(Vector3::from(d), dt, q);
+                match params.model_use {
+                    ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q),
+                    ModelUse::VelocityMeasurement => {
+                        f.predict_constant_velocity(dt, params.sigma_accel);
+                        f.update_velocity(Vector3::from(d) / dt, q / (dt * dt));
+                    }
+                }
             }
             _ => f.predict_constant_velocity(dt, params.sigma_accel),
         }
-        let predicted = arr(f.position());
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
             for fix in fixes {
@@ -178,7 +201,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             rpm: flight.rpm[i].clone(),
             displacement: [position[0] - previous[0], position[1] - previous[1], position[2] - previous[2]],
         });
-        out.push(Estimate { t_us: end, position, predicted, sigma: arr(f.position_sigma()) });
+        out.push(Estimate { t_us: end, position, model_displacement, sigma: arr(f.position_sigma()) });
     }
     Ok(out)
 }
@@ -200,11 +223,13 @@ pub fn calibrate_process_variance(
         for (flight, truth) in flights {
             let estimates = run(Estimator::Fused(model), flight, params)?;
             let first = flight.grid.n - estimates.len();
-            for k in 1..estimates.len() {
-                let (i, e, prev) = (first + k, &estimates[k], &estimates[k - 1]);
+            for (k, e) in estimates.iter().enumerate().skip(1) {
+                let i = first + k;
+                if e.model_displacement[0].is_nan() {
+                    continue;
+                }
                 for a in 0..3 {
-                    let predicted = e.predicted[a] - prev.position[a];
-                    sq[a] += (truth[i][a] - truth[i - 1][a] - predicted).powi(2);
+                    sq[a] += (truth[i][a] - truth[i - 1][a] - e.model_displacement[a]).powi(2);
                 }
                 n += 1;
             }

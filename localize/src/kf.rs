@@ -85,20 +85,32 @@ impl PositionFilter {
         self.p = f * self.p * f.transpose() + q;
     }
 
-    /// GPS update with innovation `z − predicted`, where `predicted` is the filter's position
-    /// at the fix's measurement time (the current position when there is no latency), and
-    /// measurement variance `variance` per axis. Returns the innovation.
-    pub fn update_position(&mut self, z: Vector3<f64>, predicted: Vector3<f64>, variance: Vector3<f64>) -> Vector3<f64> {
-        let innovation = z - predicted;
-        let h = SMatrix::<f64, 3, 6>::from_fn(|r, c| if r == c { 1.0 } else { 0.0 });
-        let s = h * self.p * h.transpose() + Matrix3::from_diagonal(&variance);
+    /// Velocity pseudo-measurement `z` (m/s) with variance `variance` per axis, `H = [0 I]`.
+    pub fn update_velocity(&mut self, z: Vector3<f64>, variance: Vector3<f64>) {
+        let h = SMatrix::<f64, 3, 6>::from_fn(|r, c| if c == r + 3 { 1.0 } else { 0.0 });
+        let innovation = z - self.velocity();
+        self.correct(&h, innovation, variance);
+    }
+
+    fn correct(&mut self, h: &SMatrix<f64, 3, 6>, innovation: Vector3<f64>, variance: Vector3<f64>) {
+        let r = Matrix3::from_diagonal(&variance);
+        let s = h * self.p * h.transpose() + r;
         // S is symmetric positive definite (P is, R > 0): its inverse exists.
         let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
         let k = self.p * h.transpose() * s_inv;
         self.x += k * innovation;
         // Joseph form keeps P symmetric positive semi-definite.
         let i_kh = Matrix6::identity() - k * h;
-        self.p = i_kh * self.p * i_kh.transpose() + k * Matrix3::from_diagonal(&variance) * k.transpose();
+        self.p = i_kh * self.p * i_kh.transpose() + k * r * k.transpose();
+    }
+
+    /// GPS update with innovation `z − predicted`, where `predicted` is the filter's position
+    /// at the fix's measurement time (the current position when there is no latency), and
+    /// measurement variance `variance` per axis. Returns the innovation.
+    pub fn update_position(&mut self, z: Vector3<f64>, predicted: Vector3<f64>, variance: Vector3<f64>) -> Vector3<f64> {
+        let innovation = z - predicted;
+        let h = SMatrix::<f64, 3, 6>::from_fn(|r, c| if r == c { 1.0 } else { 0.0 });
+        self.correct(&h, innovation, variance);
         innovation
     }
 }

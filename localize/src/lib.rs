@@ -13,7 +13,7 @@ pub mod saved;
 pub mod series;
 pub mod train;
 
-pub use fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, calibrate_process_variance, run};
+pub use fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, calibrate_process_variance, run};
 pub use kf::PositionFilter;
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
 pub use model::{COMMANDS, ModelConfig, Normalisation, StepInput, TrajectoryModel};

@@ -83,7 +83,7 @@ fn step_means_average_and_hold() {
 
 #[test]
 fn position_error_is_the_mean_over_axes() {
-    let estimates = [Estimate { t_us: 50, position: [3.0, -6.0, 1.0], predicted: [3.0, -6.0, 1.0], sigma: [0.0; 3] }];
+    let estimates = [Estimate { t_us: 50, position: [3.0, -6.0, 1.0], model_displacement: [f64::NAN; 3], sigma: [0.0; 3] }];
     let reference = [(0, [0.0, 0.0, 0.0]), (100, [2.0, 2.0, 2.0])];
     let e = position_errors(&estimates, &reference);
     assert_eq!(e[0].error, [2.0, -7.0, 0.0]);
@@ -191,7 +191,8 @@ fn estimators_never_see_the_truth_and_fuse_better_than_gps() {
     let rpm = vec![vec![5000.0; 2]; grid.n];
     let command = vec![None; grid.n];
     let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
-    let params = FusionParams { gps_variance: [1.0; 3], sigma_accel: 0.5, process_scale: 1.0 };
+    let params =
+        FusionParams { gps_variance: [1.0; 3], sigma_accel: 0.5, process_scale: 1.0, model_use: crate::fusion::ModelUse::Prediction };
     let gps_error = summarise(&position_errors(&run(Estimator::Gps, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     let kf_error = summarise(&position_errors(&run(Estimator::ConstantVelocity, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     assert!(kf_error < 0.6 * gps_error, "kf {kf_error} gps {gps_error}");

@@ -5,9 +5,9 @@
 //!
 //! Inputs per step, as the estimators will see them: the commanded basic motion of the
 //! flight plan's segment (the classifier's predictions replace it at inference), the rotor
-//! speeds as Count Every Rotation would report them at `--measured-distance` (the truth
-//! averaged over the step times `1 + N(0, (RMAE·√(π/2))²)`, our measured RMAE there), and the
-//! true positions (noised by `history_noise_m`).
+//! speeds as `speed.measured` reports them from a camera on the pad (our measured RMAE and
+//! update rate at the flight's altitude, or `--measured-distance`), sampled and held on the
+//! step grid, and the true positions (noised by `history_noise_m`).
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -29,10 +29,13 @@ pub struct TrainArgs<'a> {
     pub altitude: (f64, f64),
     pub accel: (f64, f64),
     pub wind: (f64, f64),
-    pub measured_distance: f64,
+    /// Fixed camera distance, m; default: each flight's cruise altitude (camera on the pad).
+    pub measured_distance: Option<f64>,
     pub config: ModelConfig,
     pub train: TrainParams,
     pub seed: u64,
+    /// Train on a constant-velocity GPS filter's track as the history instead of the truth.
+    pub filtered_history: bool,
     pub out: &'a Path,
     /// Recorded in the model's JSON (`data.code_key`): `paper-figures` retrains a model made
     /// by another executable.
@@ -63,7 +66,15 @@ pub struct Simulated {
 }
 
 /// Simulates `params` and samples it on the model's step grid.
-pub fn simulate_series(params: &FlightParams, rate_hz: f64, rel_error: f64, noise_seed: u64) -> anyhow::Result<Simulated> {
+/// `rel_error` and `update_hz`: Count Every Rotation's measured error and rate (see
+/// `speed.measured`).
+pub fn simulate_series(
+    params: &FlightParams,
+    rate_hz: f64,
+    (rel_error, update_hz): (f64, f64),
+    noise_seed: u64,
+    filtered_history: bool,
+) -> anyhow::Result<Simulated> {
     let config = params.clone().check().map_err(|p| anyhow::anyhow!("invalid flight: {p:?}"))?;
     let seed = params.seed.unwrap_or(0);
     let (sim, chunk): (FlightSim, FlightChunk) = FlightSim::run(config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -72,9 +83,19 @@ pub fn simulate_series(params: &FlightParams, rate_hz: f64, rel_error: f64, nois
     let grid = Grid::covering(first.t_us, last.t_us, rate_hz);
     let mut rng = Pcg64Mcg::seed_from_u64(noise_seed);
     let sigma = rel_error * std::f64::consts::FRAC_PI_2.sqrt();
+    // As speed.measured reports them: the truth every 1/update_hz, times 1 + σ n; then
+    // sampled and held on the step grid as the estimators do.
+    let period_us = (1e6 / update_hz).round().max(1.0) as i64;
     let per_rotor: Vec<Vec<f64>> = (0..rotors)
         .map(|k| {
-            let samples: Vec<(i64, f64)> = chunk.truth.iter().map(|r| (r.t_us, rpm(r.state.rotor[k]))).collect();
+            let mut samples = Vec::new();
+            let mut t = first.t_us + period_us;
+            while t <= last.t_us {
+                let row = &chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)];
+                let n: f64 = Distribution::<f64>::sample(&StandardNormal, &mut rng);
+                samples.push((t, rpm(row.state.rotor[k]) * (1.0 + sigma * n)));
+                t += period_us;
+            }
             step_means(&samples, &grid)
         })
         .collect();
@@ -91,24 +112,28 @@ pub fn simulate_series(params: &FlightParams, rate_hz: f64, rel_error: f64, nois
         .collect();
     for (i, t) in grid.times().into_iter().enumerate() {
         s.t_us.push(t);
-        s.rpm.push(per_rotor.iter().map(|r| r[i] * (1.0 + sigma * Distribution::<f64>::sample(&StandardNormal, &mut rng))).collect());
+        s.rpm.push(per_rotor.iter().map(|r| r[i]).collect());
         let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
         let motion = sim.plan.segments[row].motion;
         s.command.push(Motion::ALL.iter().position(|m| *m == motion));
         s.position.push(interpolate(&track, t).unwrap_or([0.0; 3]));
     }
-    // The history the model learns from: what a constant-velocity filter makes of the GPS
-    // fixes (held before the first fix), the kind of estimated track the EKF feeds it.
+    // With `filtered_history`, the history the model learns from is what a constant-velocity
+    // filter makes of the GPS fixes (held before the first fix), the kind of estimated track
+    // the EKF feeds it; otherwise the truth (plus `history_noise_m`).
     let variance = gps_variance(&params.gps_model.unwrap_or(match params.gps {
         eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
         eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
     }));
-    let fusion = FusionParams { gps_variance: variance, sigma_accel: 2.0, process_scale: 1.0 };
-    let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
-    let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
-    let missing = grid.n - estimates.len();
-    let first = estimates.first().map_or([0.0; 3], |e| e.position);
-    s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
+    let fusion =
+        FusionParams { gps_variance: variance, sigma_accel: 2.0, process_scale: 1.0, model_use: eventpro_localize::ModelUse::Prediction };
+    if filtered_history {
+        let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
+        let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
+        let missing = grid.n - estimates.len();
+        let first = estimates.first().map_or([0.0; 3], |e| e.position);
+        s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
+    }
     Ok(Simulated { series: s, grid, gps })
 }
 
@@ -124,7 +149,6 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         None => FlightParams::default(),
     };
     anyhow::ensure!(a.flights >= 1 && a.validation >= 1, "--flights and --validation must be at least 1");
-    let (rel_error, _) = eventpro_operators::speed::measured::measured_at(a.measured_distance);
     std::fs::create_dir_all(a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     let hidden = |b: indicatif::ProgressBar| if a.quiet { indicatif::ProgressBar::hidden() } else { b };
     let bar = hidden(indicatif::ProgressBar::new((a.flights + a.validation) as u64))
@@ -134,10 +158,14 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     for i in 0..a.flights + a.validation {
         let p = flight_params(&base, a, i);
         bar.set_message(format!("{:?} {:.0} m", p.mission, p.altitude_m));
-        let sim = simulate_series(&p, a.config.rate_hz, rel_error, a.seed ^ (i as u64) << 20)?;
+        // The camera is on the pad: the distance is the cruise altitude unless fixed.
+        let distance = a.measured_distance.unwrap_or(p.altitude_m).clamp(10.0, 60.0);
+        let measured = eventpro_operators::speed::measured::measured_at(distance);
+        let sim = simulate_series(&p, a.config.rate_hz, measured, a.seed ^ (i as u64) << 20, a.filtered_history)?;
         described.push(serde_json::json!({
             "mission": p.mission, "altitude_m": p.altitude_m, "accel_mps2": p.accel_mps2,
             "wind_mps": p.wind.speed_mps, "seed": p.seed, "steps": sim.series.len(),
+            "measured_distance_m": distance, "speed_rel_error": measured.0, "speed_update_hz": measured.1,
             "set": if i < a.flights { "train" } else { "validation" },
         }));
         all.push(sim);
@@ -183,7 +211,8 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         gps_model.bias_sigma_h_m.powi(2) + gps_model.white_sigma_h_m.powi(2),
         gps_model.bias_sigma_v_m.powi(2) + gps_model.white_sigma_v_m.powi(2),
     );
-    let fusion = FusionParams { gps_variance: [h, h, v], sigma_accel: 2.0, process_scale: 1.0 };
+    let fusion =
+        FusionParams { gps_variance: [h, h, v], sigma_accel: 2.0, process_scale: 1.0, model_use: eventpro_localize::ModelUse::Prediction };
     let validation_inputs: Vec<(FlightInputs, Vec<[f64; 3]>)> = simulated[a.flights..]
         .iter()
         .zip(validation_set)
@@ -203,7 +232,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let build = super::build_info();
     let data = serde_json::json!({
         "simulator": "eventpro-flight", "base_params": base, "flights": described,
-        "speeds": { "measured_distance_m": a.measured_distance, "rel_error": rel_error },
+        "speeds": "speed.measured's model at measured_distance_m (per flight)",
         "process_variance_teacher_forced": teacher_forced, "calibration_gps_variance": fusion.gps_variance,
         "training_seconds": seconds, "git_revision": build.git_revision, "version": build.version,
         "code_key": a.code_key.map(|k| format!("{k:016x}")),

@@ -41,6 +41,11 @@ pub struct EkfParams {
     /// Multiplies the model's validated process variance (1e-3-1e3).
     #[serde(default = "d_scale")]
     pub process_scale: f64,
+    /// `prediction` (the paper: the model's displacement is the EKF's prediction step) or
+    /// `velocity_measurement` (constant-velocity prediction, the model's displacement a
+    /// velocity measurement).
+    #[serde(default)]
+    pub model_use: eventpro_localize::ModelUse,
 }
 
 fn d_scale() -> f64 {
@@ -64,7 +69,13 @@ impl Params for EkfParams {
         check_range(&mut pr, "process_scale", self.process_scale, 1e-3, 1e3);
         let gps_variance = self.noise.variance(&mut pr);
         let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
-        checked(pr, Checked { model, params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: self.process_scale } })
+        checked(
+            pr,
+            Checked {
+                model,
+                params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: self.process_scale, model_use: self.model_use },
+            },
+        )
     }
 }
 

@@ -55,7 +55,18 @@ impl Params for LstmParams {
         let mut pr = Vec::new();
         let gps_variance = self.noise.variance(&mut pr);
         let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
-        checked(pr, Checked { model, params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: 1.0 } })
+        checked(
+            pr,
+            Checked {
+                model,
+                params: FusionParams {
+                    gps_variance,
+                    sigma_accel: 2.0,
+                    process_scale: 1.0,
+                    model_use: eventpro_localize::ModelUse::Prediction,
+                },
+            },
+        )
     }
 }
 

@@ -96,7 +96,7 @@ impl Operator for PositionError {
         estimates.extend(track(&r.table, "estimates")?.into_iter().map(|(t_us, position)| Estimate {
             t_us,
             position,
-            predicted: position,
+            model_displacement: [f64::NAN; 3],
             sigma: [f64::NAN; 3],
         }));
         Ok(())
