@@ -179,12 +179,29 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let panels = root.split_evenly((1, 3));
         let names: Vec<String> = at50.clone();
-        let lines: Vec<Line> = SOURCES.iter().map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
+        // LSTM-only drifts by tens of metres: its numbers are in the table, not on this axis.
+        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
         linear_panel(&panels[0], "(a) Mean error at 50 m", "flight", "mean error (m)", &names, &lines).map_err(&err)?;
         cdf_panel(&panels[1], "(b) CDF of the error, altitudes 10-50 m", &cdfs).map_err(&err)?;
-        let names: Vec<String> = accels.clone();
-        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&by_accel, s))).collect();
-        linear_panel(&panels[2], "(c) Mean error against acceleration", "case", "mean error (m)", &names, &lines).map_err(&err)?;
+        // Acceleration 1-4 m/s² per mission; 2 m/s² is the mission's `_50` case.
+        let names: Vec<String> = ["1", "2", "3", "4"].iter().map(|s| s.to_string()).collect();
+        let mut lines: Vec<(String, RGBColor, Vec<(usize, f64)>)> = Vec::new();
+        for (mission, shade) in [("vertical", 0u8), ("spiral", 1)] {
+            for (source, label, colour) in SOURCES.iter().take(3) {
+                let mut pts = Vec::new();
+                for (i, a) in names.iter().enumerate() {
+                    let c = if a == "2" { format!("{mission}_50") } else { format!("{mission}_accel_{a}") };
+                    if let Some(v) = case_means(trials, &c)?.get(*source) {
+                        pts.push((i, *v));
+                    }
+                }
+                let c = if shade == 1 { RGBColor(colour.0 / 2, colour.1 / 2, colour.2 / 2) } else { *colour };
+                lines.push((format!("{label}, {mission}"), c, pts));
+            }
+        }
+        let lines: Vec<Line> = lines.iter().map(|(l, c, p)| (l.as_str(), *c, p.clone())).collect();
+        linear_panel(&panels[2], "(c) Mean error against acceleration (50 m)", "acceleration (m/s²)", "mean error (m)", &names, &lines)
+            .map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
     md.push_str(&format!("\n{PAPER17}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
