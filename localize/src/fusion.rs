@@ -21,6 +21,12 @@
 //!   ignoring latency would bias every estimator along the track by speed × latency.
 //! - Measurement variance `R`: the receiver's total per-axis variance (bias and white) from
 //!   the GPS model, or set by the caller.
+//! - The learned model's process noise is its closed-loop validation residual, inflated per
+//!   axis by the running mean of the normalised innovation squared `ν²/S` over
+//!   `adaptive_window` fixes when that exceeds 1 (innovation-based adaptive estimation,
+//!   Mehra 1970): the model's error is not stationary (a descent starting is mispredicted far
+//!   more than level flight), and a fixed variance either ignores the model or trusts it too
+//!   long.
 
 use nalgebra::Vector3;
 
@@ -69,7 +75,13 @@ pub struct FusionParams {
     pub process_scale: f64,
     /// How the EKF uses the learned model.
     pub model_use: ModelUse,
+    /// Fixes over which the normalised innovation is averaged to inflate the learned model's
+    /// process noise where it errs more than validated (0: fixed noise).
+    pub adaptive_window: f64,
 }
+
+/// Largest inflation of the learned model's process noise.
+pub const MAX_INFLATION: f64 = 400.0;
 
 /// Where the learned model's next-step displacement `d̂` enters the EKF.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
@@ -138,6 +150,8 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
     let mut next_fix = 0usize;
     // History: per step since the start of the estimate, the model input.
     let mut history: Vec<StepInput> = Vec::new();
+    // Per axis: running normalised innovation squared and the process-noise inflation.
+    let (mut nis, mut adapt) = ([1.0; 3], Vector3::new(1.0, 1.0, 1.0));
     for i in 0..flight.grid.n {
         let end = flight.grid.end_us(i);
         let first_fix = next_fix;
@@ -170,7 +184,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                 let h = &history[history.len() - m.config.history..];
                 let d = m.predict(&[h])?[0][0];
                 model_displacement = d;
-                let q = Vector3::from(m.process_variance) * params.process_scale;
+                let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {
                     ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q),
                     ModelUse::VelocityMeasurement => {
@@ -191,7 +205,17 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                         out.iter().rev().take(64).rev().map(|e| (e.t_us, e.position)).chain([(end, arr(f.position()))]).collect();
                     Vector3::from(interpolate(&track, fix.t_measured_us).unwrap_or(arr(f.position())))
                 };
-                f.update_position(Vector3::from(fix.position), then, r);
+                let s = Vector3::new(f.p[(0, 0)], f.p[(1, 1)], f.p[(2, 2)]) + r;
+                let innovation = f.update_position(Vector3::from(fix.position), then, r);
+                if params.adaptive_window > 0.0 {
+                    // Innovation-based adaptation: where the normalised innovation runs above
+                    // its expected 1, the model errs more than validated; inflate its noise.
+                    let alpha = 1.0 / params.adaptive_window;
+                    for a in 0..3 {
+                        nis[a] = (1.0 - alpha) * nis[a] + alpha * innovation[a] * innovation[a] / s[a];
+                        adapt[a] = nis[a].clamp(1.0, MAX_INFLATION);
+                    }
+                }
             }
         }
         let position = arr(f.position());

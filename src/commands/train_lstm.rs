@@ -125,8 +125,13 @@ pub fn simulate_series(
         eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
         eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
     }));
-    let fusion =
-        FusionParams { gps_variance: variance, sigma_accel: 2.0, process_scale: 1.0, model_use: eventpro_localize::ModelUse::Prediction };
+    let fusion = FusionParams {
+        gps_variance: variance,
+        sigma_accel: 2.0,
+        process_scale: 1.0,
+        model_use: eventpro_localize::ModelUse::Prediction,
+        adaptive_window: 0.0,
+    };
     if filtered_history {
         let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
         let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
@@ -211,8 +216,13 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         gps_model.bias_sigma_h_m.powi(2) + gps_model.white_sigma_h_m.powi(2),
         gps_model.bias_sigma_v_m.powi(2) + gps_model.white_sigma_v_m.powi(2),
     );
-    let fusion =
-        FusionParams { gps_variance: [h, h, v], sigma_accel: 2.0, process_scale: 1.0, model_use: eventpro_localize::ModelUse::Prediction };
+    let fusion = FusionParams {
+        gps_variance: [h, h, v],
+        sigma_accel: 2.0,
+        process_scale: 1.0,
+        model_use: eventpro_localize::ModelUse::Prediction,
+        adaptive_window: 0.0,
+    };
     let validation_inputs: Vec<(FlightInputs, Vec<[f64; 3]>)> = simulated[a.flights..]
         .iter()
         .zip(validation_set)

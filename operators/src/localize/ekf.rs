@@ -46,6 +46,11 @@ pub struct EkfParams {
     /// velocity measurement).
     #[serde(default)]
     pub model_use: eventpro_localize::ModelUse,
+    /// GPS fixes over which the normalised innovation is averaged to inflate the model's
+    /// process noise where it errs more than validated (0-1000; 0, the default: the validated
+    /// noise alone).
+    #[serde(default)]
+    pub adaptive_window: f64,
 }
 
 fn d_scale() -> f64 {
@@ -67,13 +72,20 @@ impl Params for EkfParams {
     fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
         check_range(&mut pr, "process_scale", self.process_scale, 1e-3, 1e3);
+        check_range(&mut pr, "adaptive_window", self.adaptive_window, 0.0, 1000.0);
         let gps_variance = self.noise.variance(&mut pr);
         let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
         checked(
             pr,
             Checked {
                 model,
-                params: FusionParams { gps_variance, sigma_accel: 2.0, process_scale: self.process_scale, model_use: self.model_use },
+                params: FusionParams {
+                    gps_variance,
+                    sigma_accel: 2.0,
+                    process_scale: self.process_scale,
+                    model_use: self.model_use,
+                    adaptive_window: self.adaptive_window,
+                },
             },
         )
     }

@@ -65,6 +65,7 @@ impl Params for CvParams {
                     sigma_accel: self.sigma_accel_mps2,
                     process_scale: 1.0,
                     model_use: eventpro_localize::ModelUse::Prediction,
+                    adaptive_window: 0.0,
                 },
             },
         )

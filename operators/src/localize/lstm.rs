@@ -64,6 +64,7 @@ impl Params for LstmParams {
                     sigma_accel: 2.0,
                     process_scale: 1.0,
                     model_use: eventpro_localize::ModelUse::Prediction,
+                    adaptive_window: 0.0,
                 },
             },
         )
