@@ -145,6 +145,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
     {
         return Err(LocalizeError::Data(format!("the model steps at {} Hz, the flight grid at {} Hz", m.config.rate_hz, 1.0 / dt)));
     }
+    let inference = model.map(TrajectoryModel::inference).transpose()?;
     let mut out: Vec<Estimate> = Vec::with_capacity(flight.grid.n);
     let mut filter: Option<PositionFilter> = None;
     let mut next_fix = 0usize;
@@ -182,7 +183,10 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         match model {
             Some(m) if warm => {
                 let h = &history[history.len() - m.config.history..];
-                let d = m.predict(&[h])?[0][0];
+                let d = match &inference {
+                    Some(fast) => fast.predict(h)?[0],
+                    None => m.predict(&[h])?[0][0],
+                };
                 model_displacement = d;
                 let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {

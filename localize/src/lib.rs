@@ -16,7 +16,7 @@ pub mod train;
 pub use fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, calibrate_process_variance, run};
 pub use kf::PositionFilter;
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
-pub use model::{COMMANDS, ModelConfig, Normalisation, StepInput, TrajectoryModel};
+pub use model::{COMMANDS, Inference, ModelConfig, Normalisation, StepInput, TrajectoryModel};
 pub use saved::SavedModel;
 pub use series::{Grid, Series, interpolate, step_means, step_of};
 pub use train::{EpochReport, TrainParams, TrainReport, train};

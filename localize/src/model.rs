@@ -227,3 +227,138 @@ impl TrajectoryModel {
         Ok(model)
     }
 }
+
+/// One LSTM layer's weights, row-major as candle stores them: `w_ih` `[4H, in]`, `w_hh`
+/// `[4H, H]`, gates in the order input, forget, cell, output.
+struct LayerWeights {
+    w_ih: Vec<f32>,
+    w_hh: Vec<f32>,
+    bias: Vec<f32>,
+    inputs: usize,
+}
+
+/// The trained network as plain arrays for prediction one history at a time: the same
+/// arithmetic as [`TrajectoryModel::forward`] without candle's per-operation dispatch, which
+/// dominates at these sizes (1.6 ms against tens of µs per step; `cargo bench -p
+/// eventpro-localize --bench step`).
+pub struct Inference {
+    config: ModelConfig,
+    normalisation: Normalisation,
+    encoder: Vec<LayerWeights>,
+    decoder: Vec<LayerWeights>,
+    head_w: Vec<f32>,
+    head_b: Vec<f32>,
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+impl LayerWeights {
+    /// One step: `h`, `c` updated in place from input `x`; `gates` is scratch of 4H.
+    fn step(&self, x: &[f32], h: &mut [f32], c: &mut [f32], gates: &mut [f32]) {
+        let n = h.len();
+        for (g, gate) in gates.iter_mut().enumerate() {
+            let wi = &self.w_ih[g * self.inputs..(g + 1) * self.inputs];
+            let wh = &self.w_hh[g * n..(g + 1) * n];
+            let mut acc = self.bias[g];
+            for (w, v) in wi.iter().zip(x) {
+                acc += w * v;
+            }
+            for (w, v) in wh.iter().zip(h.iter()) {
+                acc += w * v;
+            }
+            *gate = acc;
+        }
+        for k in 0..n {
+            let (i, f, g, o) = (sigmoid(gates[k]), sigmoid(gates[n + k]), gates[2 * n + k].tanh(), sigmoid(gates[3 * n + k]));
+            c[k] = f * c[k] + i * g;
+            h[k] = o * c[k].tanh();
+        }
+    }
+}
+
+impl TrajectoryModel {
+    /// The weights as plain arrays for [`Inference::predict`].
+    pub fn inference(&self) -> Result<Inference, LocalizeError> {
+        let data = self.varmap.data().lock().map_err(|_| LocalizeError::Model("weights lock poisoned".into()))?;
+        let flat = |name: &str| -> Result<Vec<f32>, LocalizeError> {
+            let t = data.get(name).ok_or_else(|| LocalizeError::Model(format!("no weight `{name}`")))?;
+            t.as_tensor().flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(candle)
+        };
+        let layers = |prefix: &str, input: usize| -> Result<Vec<LayerWeights>, LocalizeError> {
+            (0..self.config.layers)
+                .map(|l| {
+                    let (bi, bh) = (flat(&format!("{prefix}.bias_ih_l{l}"))?, flat(&format!("{prefix}.bias_hh_l{l}"))?);
+                    Ok(LayerWeights {
+                        w_ih: flat(&format!("{prefix}.weight_ih_l{l}"))?,
+                        w_hh: flat(&format!("{prefix}.weight_hh_l{l}"))?,
+                        bias: bi.iter().zip(&bh).map(|(a, b)| a + b).collect(),
+                        inputs: if l == 0 { input } else { self.config.hidden },
+                    })
+                })
+                .collect()
+        };
+        Ok(Inference {
+            config: self.config.clone(),
+            normalisation: self.normalisation.clone(),
+            encoder: layers("encoder", self.config.input_width())?,
+            decoder: layers("decoder", 3)?,
+            head_w: flat("head.weight")?,
+            head_b: flat("head.bias")?,
+        })
+    }
+}
+
+impl Inference {
+    /// Predicted displacements of the next `horizon` steps, m, after `history` (exactly
+    /// `history` steps, oldest first).
+    pub fn predict(&self, history: &[StepInput]) -> Result<Vec<[f64; 3]>, LocalizeError> {
+        let cfg = &self.config;
+        if history.len() != cfg.history {
+            return Err(LocalizeError::Model(format!("history has {} steps, the model reads {}", history.len(), cfg.history)));
+        }
+        let n = cfg.hidden;
+        let mut h = vec![vec![0f32; n]; cfg.layers];
+        let mut c = vec![vec![0f32; n]; cfg.layers];
+        let mut gates = vec![0f32; 4 * n];
+        let mut x = Vec::with_capacity(cfg.input_width());
+        let mut below = vec![0f32; n];
+        for step in history {
+            if step.rpm.len() != cfg.rotors {
+                return Err(LocalizeError::Model(format!(
+                    "{} propeller speeds given, the model was trained on {}",
+                    step.rpm.len(),
+                    cfg.rotors
+                )));
+            }
+            x.clear();
+            self.normalisation.features(cfg, step, &mut x);
+            for l in 0..cfg.layers {
+                let input: &[f32] = if l == 0 { &x } else { &below };
+                let (hl, cl) = (&mut h[l], &mut c[l]);
+                self.encoder[l].step(input, hl, cl, &mut gates);
+                below.copy_from_slice(hl);
+            }
+        }
+        let std = self.normalisation.displacement_std;
+        let mut previous = [0f32; 3];
+        let mut out = Vec::with_capacity(cfg.horizon);
+        for _ in 0..cfg.horizon {
+            for l in 0..cfg.layers {
+                let (hl, cl) = (&mut h[l], &mut c[l]);
+                if l == 0 {
+                    self.decoder[l].step(&previous, hl, cl, &mut gates);
+                } else {
+                    self.decoder[l].step(&below, hl, cl, &mut gates);
+                }
+                below.copy_from_slice(hl);
+            }
+            for (a, p) in previous.iter_mut().enumerate() {
+                *p = self.head_b[a] + self.head_w[a * n..(a + 1) * n].iter().zip(&below).map(|(w, v)| w * v).sum::<f32>();
+            }
+            out.push([previous[0] as f64 * std[0], previous[1] as f64 * std[1], previous[2] as f64 * std[2]]);
+        }
+        Ok(out)
+    }
+}

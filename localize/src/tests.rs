@@ -156,6 +156,13 @@ fn lstm_learns_a_toy_sequence_and_survives_save_and_load() {
     let flight = &toy_flights(3, 1)[0];
     let steps: Vec<StepInput> = (1..=6).map(|k| flight.step_input(k)).collect();
     let before = model.predict(&[&steps]).unwrap();
+    // The plain-array inference path computes the same network.
+    let fast = model.inference().unwrap().predict(&steps).unwrap();
+    for (a, b) in fast.iter().zip(&before[0]) {
+        for k in 0..3 {
+            assert!((a[k] - b[k]).abs() < 1e-5 * (1.0 + b[k].abs()), "inference {a:?} vs candle {b:?}");
+        }
+    }
     let dir = std::env::temp_dir().join(format!("eventpro-localize-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let json = dir.join("lstm.json");
