@@ -185,7 +185,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         cdf_panel(&panels[1], "(b) CDF of the error, altitudes 10-50 m", &cdfs).map_err(&err)?;
         // Acceleration 1-4 m/s² per mission; 2 m/s² is the mission's `_50` case.
         let names: Vec<String> = ["1", "2", "3", "4"].iter().map(|s| s.to_string()).collect();
-        let mut lines: Vec<(String, RGBColor, Vec<(usize, f64)>)> = Vec::new();
+        let mut lines: Vec<OwnedLine> = Vec::new();
         for (mission, shade) in [("vertical", 0u8), ("spiral", 1)] {
             for (source, label, colour) in SOURCES.iter().take(3) {
                 let mut pts = Vec::new();
@@ -232,6 +232,9 @@ pub fn build_conditions(trials: &[TrialData], out: &Path) -> Result<FigureOutput
     md.push_str(&format!("\n{PAPER18}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
     Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
 }
+
+/// A line with an owned label.
+type OwnedLine = (String, RGBColor, Vec<(usize, f64)>);
 
 type Cdf<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
 
