@@ -14,18 +14,14 @@ use eventpro_graph::{
 use eventpro_localize::{Estimator, FusionParams, TrajectoryModel};
 use serde::{Deserialize, Serialize};
 
-use super::{Collected, GpsNoise, emit_positions, load_model, take};
+use super::{Collected, GpsNoise, MODEL_INPUTS, emit_positions, load_model, take};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "fuse.ekf",
     role: Role::Transform,
     doc: "Paper section 4.2: EKF fusing a trained LSTM encoder-decoder's next-step prediction (inferred command one-hot, \
           propeller speeds, the filter's own past track) with GPS fixes; emits the fused track (positions, source ekf_lstm).",
-    inputs: &[
-        PortSpec::new("speeds", PortType::SpeedEstimate, "per-propeller speeds, in the model's propeller order"),
-        PortSpec::new("gps", PortType::Rows, "gps rows: t_us (delivered), t_measured_us, x, y, z"),
-        PortSpec::optional("commands", PortType::Rows, "command_predictions rows: t_us, predicted (classify.commands)"),
-    ],
+    inputs: MODEL_INPUTS,
     outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
     params_schema: params_schema::<EkfParams>,
     prepare: prepare::<Ekf>,
@@ -91,40 +87,39 @@ impl Params for EkfParams {
     }
 }
 
-pub struct Ekf {
-    p: Checked,
-    collected: Collected,
-}
+pub struct Ekf;
 
 impl OperatorFactory for Ekf {
     type Params = EkfParams;
 
     fn build(p: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(Ekf { p, collected: Collected::default() }))
+        Ok(Box::new(ModelEstimator::new(p, false)))
     }
 }
 
-/// Runs a model-based estimator at the end of the stream (shared with `predict.lstm`).
-pub fn finish_with_model(
-    collected: &mut Collected,
-    model: Option<&Arc<TrajectoryModel>>,
+/// `fuse.ekf` and, open loop, `predict.lstm`: collect the stream, run at its end.
+pub struct ModelEstimator {
+    p: Checked,
     open_loop: bool,
-    params: &FusionParams,
-    out: &mut Outputs,
-) -> Result<(), OpError> {
-    let model = model.ok_or_else(|| OpError::msg("no trajectory model loaded"))?;
-    let estimator = if open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
-    let estimates = collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), params)?;
-    emit_positions(out, 0, estimator.name(), &estimates);
-    Ok(())
+    collected: Collected,
 }
 
-impl Operator for Ekf {
+impl ModelEstimator {
+    pub fn new(p: Checked, open_loop: bool) -> ModelEstimator {
+        ModelEstimator { p, open_loop, collected: Collected::default() }
+    }
+}
+
+impl Operator for ModelEstimator {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         take(&mut self.collected, port, msg)
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        finish_with_model(&mut self.collected, self.p.model.as_ref(), false, &self.p.params, out)
+        let model = self.p.model.as_ref().ok_or_else(|| OpError::msg("no trajectory model loaded"))?;
+        let estimator = if self.open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
+        let estimates = self.collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), &self.p.params)?;
+        emit_positions(out, 0, estimator.name(), &estimates);
+        Ok(())
     }
 }

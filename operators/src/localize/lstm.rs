@@ -6,25 +6,21 @@
 use std::sync::Arc;
 
 use eventpro_graph::{
-    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, checked, params_schema, prepare,
+    BuildContext, OpError, OpSpec, Operator, OperatorFactory, ParamProblem, Params, PortSpec, PortType, PrepareContext, Role, checked,
+    params_schema, prepare,
 };
 use eventpro_localize::FusionParams;
 use serde::{Deserialize, Serialize};
 
-use super::ekf::finish_with_model;
-use super::{Collected, GpsNoise, load_model, take};
+use super::ekf::{self, ModelEstimator};
+use super::{GpsNoise, MODEL_INPUTS, load_model};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "predict.lstm",
     role: Role::Transform,
     doc: "Paper section 4.2: a trained LSTM encoder-decoder's next-step predictions integrated open-loop after a GPS \
           warm-up of one history (the LSTM-only baseline); emits positions, source lstm_only.",
-    inputs: &[
-        PortSpec::new("speeds", PortType::SpeedEstimate, "per-propeller speeds, in the model's propeller order"),
-        PortSpec::new("gps", PortType::Rows, "gps rows (used only until the history is full)"),
-        PortSpec::optional("commands", PortType::Rows, "command_predictions rows: t_us, predicted"),
-    ],
+    inputs: MODEL_INPUTS,
     outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
     params_schema: params_schema::<LstmParams>,
     prepare: prepare::<Lstm>,
@@ -71,25 +67,12 @@ impl Params for LstmParams {
     }
 }
 
-pub struct Lstm {
-    p: Checked,
-    collected: Collected,
-}
+pub struct Lstm;
 
 impl OperatorFactory for Lstm {
     type Params = LstmParams;
 
     fn build(p: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(Lstm { p, collected: Collected::default() }))
-    }
-}
-
-impl Operator for Lstm {
-    fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
-        take(&mut self.collected, port, msg)
-    }
-
-    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        finish_with_model(&mut self.collected, self.p.model.as_ref(), true, &self.p.params, out)
+        Ok(Box::new(ModelEstimator::new(ekf::Checked { model: p.model, params: p.params }, true)))
     }
 }

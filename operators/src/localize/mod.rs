@@ -18,6 +18,22 @@ use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, R
 use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, TrajectoryModel, step_means};
 use serde::{Deserialize, Serialize};
 
+/// Inputs of the model-based estimators (`fuse.ekf`, `predict.lstm`): port 0 speeds, 1 GPS
+/// rows, 2 commands rows (see [`take`]).
+pub const MODEL_INPUTS: &[eventpro_graph::PortSpec] = &[
+    eventpro_graph::PortSpec::new(
+        "speeds",
+        eventpro_graph::PortType::SpeedEstimate,
+        "per-propeller speeds, in the model's propeller order",
+    ),
+    eventpro_graph::PortSpec::new("gps", eventpro_graph::PortType::Rows, "gps rows: t_us (delivered), t_measured_us (optional), x, y, z"),
+    eventpro_graph::PortSpec::optional(
+        "commands",
+        eventpro_graph::PortType::Rows,
+        "command_predictions rows: t_us, predicted (classify.commands)",
+    ),
+];
+
 /// GPS measurement noise the filters assume.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
