@@ -9,11 +9,12 @@
 # experiments/erc/localize_vertical.yaml at 50 m.
 # The model is trained by `eventpro train-lstm --out models/delivery_hex` (`just models`;
 # `just paper-figures` trains it when missing or built by another executable).
-# Cases: <mission>_<altitude> (Fig. 17a at 50 m, 17b over 10-50 m), <mission>_accel_<a>
+# Three seeds per case (repeats). Cases: <mission>_<altitude> (Fig. 17a at 50 m, 17b over 10-50 m), <mission>_accel_<a>
 # (Fig. 17c, 50 m), <mission>_50_rtk (both GPS presets).
 name: fig17_localization
 extends: ../erc/localize_vertical.yaml
 set: { flight.altitude_m: 50, measured.distance_m: 50 }
+repeats: 3
 cases:
   vertical_10: { flight.altitude_m: 10, measured.distance_m: 10 }
   vertical_20: { flight.altitude_m: 20, measured.distance_m: 20 }

@@ -4,6 +4,7 @@
 # GPS; same estimators and model. Fig. 18b (rain) needs the events path and is not here yet.
 name: fig18_conditions
 extends: fig17_localization.yaml
+repeats: 3
 cases:
   vertical_wind_0: { flight.wind: { speed_mps: 0 } }
   vertical_wind_1: { flight.wind: { speed_mps: 1 } }

@@ -1,6 +1,7 @@
 # Quick profile of Fig. 17 (CI smoke test): one-loop spiral and the vertical flight at 20 m,
 # the quick model (`models/delivery_hex_quick`, few flights and epochs).
 extends: ../fig17_localization.yaml
+repeats: 1
 set: { flight.loops: 1, ekf.model_file: ../../../models/delivery_hex_quick/lstm.json, lstm.model_file: ../../../models/delivery_hex_quick/lstm.json }
 cases:
   vertical_20: { flight.altitude_m: 20, measured.distance_m: 20 }
