@@ -124,12 +124,46 @@ fn series(maps: &[BTreeMap<String, f64>], source: &str) -> Vec<(usize, f64)> {
     maps.iter().enumerate().filter_map(|(i, m)| m.get(source).map(|v| (i, *v))).collect()
 }
 
+/// What trained the model of a trial's `fuse.ekf` (the first `model_file` of its resolved
+/// graph, a path relative to where it was run, as the report is).
+fn model_text(trials: &[TrialData]) -> String {
+    let Some(t) = trials.first() else { return String::new() };
+    let graph = std::fs::read_to_string(t.dir.join("graph.resolved.yaml")).unwrap_or_default();
+    let Some(path) = graph.lines().filter_map(|l| l.trim().strip_prefix("model_file: ")).find(|p| p.ends_with(".json")) else {
+        return String::new();
+    };
+    let path = path.trim_matches('"');
+    let Some(m) = std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) else {
+        return format!("Trajectory model: `{path}` (not readable from here).\n\n");
+    };
+    let flights = m["data"]["flights"].as_array().map_or(0, Vec::len);
+    format!(
+        "Trajectory model: `{path}`: trained by eventpro at git revision `{}` on {flights} simulated flights ({} for validation), \
+         {} epochs (best {}), hidden {}, history {} and horizon {} steps at {} Hz, commands {}; closed-loop process noise σ {} m per step.\n\n",
+        m["data"]["git_revision"].as_str().unwrap_or("?"),
+        m["data"]["flights"].as_array().map_or(0, |f| f.iter().filter(|x| x["set"] == "validation").count()),
+        m["report"]["epochs"].as_array().map_or(0, Vec::len),
+        m["report"]["best_epoch"],
+        m["config"]["hidden"],
+        m["config"]["history"],
+        m["config"]["horizon"],
+        m["config"]["rate_hz"],
+        m["config"]["use_commands"],
+        m["process_variance"].as_array().map_or("?".into(), |v| v
+            .iter()
+            .map(|x| format!("{:.3}", x.as_f64().unwrap_or(f64::NAN).sqrt()))
+            .collect::<Vec<_>>()
+            .join(" / ")),
+    )
+}
+
 pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
     let name = "fig17_localization";
     let png = out.join("figures").join(format!("{name}.png"));
     let csv = out.join("data").join(format!("{name}.csv"));
     let mut rows = Vec::new();
     let mut md = format!("## Fig. 17 — localization\n\n![Fig. 17]({})\n\n{}\n\n", rel("figures", &png), provenance_summary(trials));
+    md.push_str(&model_text(trials));
     md.push_str(
         "Mean error over axes, `(|e_x| + |e_y| + |e_z|) / 3`, against the simulator's truth, consumer GPS unless the case says `rtk`.\n\n",
     );
