@@ -29,6 +29,15 @@ pub enum GpsPreset {
     Rtk,
 }
 
+impl GpsPreset {
+    pub fn model(self) -> GpsModel {
+        match self {
+            GpsPreset::Consumer => GpsModel::consumer(),
+            GpsPreset::Rtk => GpsModel::rtk(),
+        }
+    }
+}
+
 /// Wind.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -311,10 +320,7 @@ impl FlightParams {
         }
         range(&mut pr, "mass_variation", p.mass_variation, 0.0, 0.2);
         range(&mut pr, "thrust_variation", p.thrust_variation, 0.0, 0.2);
-        let gps = p.gps_model.unwrap_or(match p.gps {
-            GpsPreset::Consumer => GpsModel::consumer(),
-            GpsPreset::Rtk => GpsModel::rtk(),
-        });
+        let gps = p.gps_model.unwrap_or(p.gps.model());
         range(&mut pr, "gps_model.rate_hz", gps.rate_hz, 0.1, 100.0);
         range(&mut pr, "gps_model.latency_s", gps.latency_s, 0.0, 5.0);
         range(&mut pr, "gps_model.bias_tau_s", gps.bias_tau_s, 0.1, 1e5);

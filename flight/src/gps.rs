@@ -44,6 +44,13 @@ impl GpsModel {
         }
     }
 
+    /// Per-axis total error variance (bias and white), m²: what a filter should assume for one
+    /// fix when it does not model the bias.
+    pub fn variance(&self) -> [f64; 3] {
+        let h = self.bias_sigma_h_m.powi(2) + self.white_sigma_h_m.powi(2);
+        [h, h, self.bias_sigma_v_m.powi(2) + self.white_sigma_v_m.powi(2)]
+    }
+
     /// An RTK receiver: 10 Hz, 50 ms, bias 1 cm / 2 cm (τ 30 s), white 1 cm / 2 cm.
     pub fn rtk() -> GpsModel {
         GpsModel {

@@ -23,4 +23,4 @@ pub use registry::{
     BuildContext, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext, Registry,
     Role, Windows, check_int_range, check_range, checked, prepare, schema as params_schema,
 };
-pub use table::{ColumnData, Table, TableError};
+pub use table::{ColumnData, ColumnError, Table, TableError};

@@ -216,6 +216,8 @@ pub enum OpError {
     Read(#[from] eventpro_events::ReadError),
     #[error(transparent)]
     Table(#[from] crate::table::TableError),
+    #[error("rows: {0}")]
+    Column(#[from] crate::table::ColumnError),
     #[error("{0}")]
     Io(#[from] std::io::Error),
     #[error("{0}")]

@@ -119,6 +119,15 @@ pub enum TableError {
     Polars { path: PathBuf, source: PolarsError },
 }
 
+/// A column a reader needs is absent or of another type.
+#[derive(Debug, thiserror::Error)]
+pub enum ColumnError {
+    #[error("no column `{name}`")]
+    Missing { name: String },
+    #[error("column `{name}` is {found}: expected {expected}")]
+    Type { name: String, found: &'static str, expected: &'static str },
+}
+
 impl Table {
     pub fn new() -> Self {
         Table::default()
@@ -143,6 +152,34 @@ impl Table {
 
     pub fn column(&self, name: &str) -> Option<&ColumnData> {
         self.columns.iter().find(|c| c.name == name).map(|c| &c.data)
+    }
+
+    /// A required `f64` column.
+    pub fn f64s(&self, name: &str) -> Result<&[f64], ColumnError> {
+        match self.required(name)? {
+            ColumnData::F64(v) => Ok(v),
+            other => Err(ColumnError::Type { name: name.into(), found: other.type_name(), expected: "f64" }),
+        }
+    }
+
+    /// A required `i64` column.
+    pub fn i64s(&self, name: &str) -> Result<&[i64], ColumnError> {
+        match self.required(name)? {
+            ColumnData::I64(v) => Ok(v),
+            other => Err(ColumnError::Type { name: name.into(), found: other.type_name(), expected: "i64" }),
+        }
+    }
+
+    /// A required string column.
+    pub fn strs(&self, name: &str) -> Result<&[String], ColumnError> {
+        match self.required(name)? {
+            ColumnData::Str(v) => Ok(v),
+            other => Err(ColumnError::Type { name: name.into(), found: other.type_name(), expected: "str" }),
+        }
+    }
+
+    fn required(&self, name: &str) -> Result<&ColumnData, ColumnError> {
+        self.column(name).ok_or_else(|| ColumnError::Missing { name: name.into() })
     }
 
     fn signature(&self) -> String {

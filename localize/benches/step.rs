@@ -33,7 +33,7 @@ fn main() {
         let (mut lstm, mut total) = (Vec::new(), Vec::new());
         for i in 0..300 {
             let start = Instant::now();
-            let d = fast.predict(&steps).expect("predicts")[0];
+            let d = fast.next(&steps).expect("predicts");
             lstm.push(start.elapsed().as_secs_f64() * 1e6);
             filter.predict_displacement(Vector3::from(d), 0.1, Vector3::new(0.01, 0.01, 0.003));
             let predicted = filter.position();

@@ -33,7 +33,7 @@ use nalgebra::Vector3;
 use crate::LocalizeError;
 use crate::kf::PositionFilter;
 use crate::model::{StepInput, TrajectoryModel};
-use crate::series::{Grid, interpolate};
+use crate::series::Grid;
 
 /// One GPS fix as the receiver delivers it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,6 +78,14 @@ pub struct FusionParams {
     /// Fixes over which the normalised innovation is averaged to inflate the learned model's
     /// process noise where it errs more than validated (0: fixed noise).
     pub adaptive_window: f64,
+}
+
+impl FusionParams {
+    /// For GPS of `gps_variance`: white acceleration 2 m/s² for the constant-velocity model,
+    /// the model's validated process noise as the paper's prediction step, no adaptation.
+    pub fn new(gps_variance: [f64; 3]) -> FusionParams {
+        FusionParams { gps_variance, sigma_accel: 2.0, process_scale: 1.0, model_use: ModelUse::Prediction, adaptive_window: 0.0 }
+    }
 }
 
 /// Largest inflation of the learned model's process noise.
@@ -180,13 +188,9 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         };
         let warm = model.is_some_and(|m| history.len() >= m.config.history);
         let mut model_displacement = [f64::NAN; 3];
-        match model {
-            Some(m) if warm => {
-                let h = &history[history.len() - m.config.history..];
-                let d = match &inference {
-                    Some(fast) => fast.predict(h)?[0],
-                    None => m.predict(&[h])?[0][0],
-                };
+        match (model, &inference) {
+            (Some(m), Some(fast)) if warm => {
+                let d = fast.next(&history[history.len() - m.config.history..])?;
                 model_displacement = d;
                 let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {
@@ -202,13 +206,13 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
             for fix in fixes {
+                let now = arr(f.position());
                 let then = if fix.t_measured_us >= end || out.is_empty() {
-                    f.position()
+                    now
                 } else {
-                    let track: Vec<(i64, [f64; 3])> =
-                        out.iter().rev().take(64).rev().map(|e| (e.t_us, e.position)).chain([(end, arr(f.position()))]).collect();
-                    Vector3::from(interpolate(&track, fix.t_measured_us).unwrap_or(arr(f.position())))
+                    position_at(&out[out.len().saturating_sub(DELAY_STEPS)..], (end, now), fix.t_measured_us)
                 };
+                let then = Vector3::from(then);
                 let s = Vector3::new(f.p[(0, 0)], f.p[(1, 1)], f.p[(2, 2)]) + r;
                 let innovation = f.update_position(Vector3::from(fix.position), then, r);
                 if params.adaptive_window > 0.0 {
@@ -232,6 +236,23 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         out.push(Estimate { t_us: end, position, model_displacement, sigma: arr(f.position_sigma()) });
     }
     Ok(out)
+}
+
+/// How many past estimates a delayed fix is compared against (beyond: the oldest of them).
+const DELAY_STEPS: usize = 64;
+
+/// The estimate at `t_us` (< `now.0`), linear between the `recent` estimates and the current
+/// one `now`, held at the oldest before them.
+fn position_at(recent: &[Estimate], now: (i64, [f64; 3]), t_us: i64) -> [f64; 3] {
+    let j = recent.partition_point(|e| e.t_us <= t_us);
+    let Some(first) = recent.first() else { return now.1 };
+    if j == 0 {
+        return first.position;
+    }
+    let a = (recent[j - 1].t_us, recent[j - 1].position);
+    let b = recent.get(j).map_or(now, |e| (e.t_us, e.position));
+    let w = (t_us - a.0) as f64 / (b.0 - a.0).max(1) as f64;
+    std::array::from_fn(|k| a.1[k] + w * (b.1[k] - a.1[k]))
 }
 
 /// Closed-loop calibration of the learned model's process variance on validation flights

@@ -56,6 +56,19 @@ impl ModelConfig {
     pub fn dt_s(&self) -> f64 {
         1.0 / self.rate_hz
     }
+
+    /// A history the model can read: `history` steps of `rotors` speeds each.
+    fn check_history(&self, history: &[StepInput]) -> Result<(), LocalizeError> {
+        if history.len() != self.history {
+            return Err(LocalizeError::Model(format!("history has {} steps, the model reads {}", history.len(), self.history)));
+        }
+        match history.iter().find(|s| s.rpm.len() != self.rotors) {
+            Some(s) => {
+                Err(LocalizeError::Model(format!("{} propeller speeds given, the model was trained on {}", s.rpm.len(), self.rotors)))
+            }
+            None => Ok(()),
+        }
+    }
 }
 
 /// Standardisation of inputs and outputs, fitted on the training set only.
@@ -80,6 +93,11 @@ pub struct StepInput {
 }
 
 impl Normalisation {
+    /// A standardised displacement back in metres.
+    fn displacement(&self, d: &[f32]) -> [f64; 3] {
+        std::array::from_fn(|a| d[a] as f64 * self.displacement_std[a])
+    }
+
     /// The standardised feature row of one step.
     pub fn features(&self, config: &ModelConfig, step: &StepInput, out: &mut Vec<f32>) {
         if config.use_commands {
@@ -192,27 +210,14 @@ impl TrajectoryModel {
         let width = self.config.input_width();
         let mut flat = Vec::with_capacity(histories.len() * self.config.history * width);
         for h in histories {
-            if h.len() != self.config.history {
-                return Err(LocalizeError::Model(format!("history has {} steps, the model reads {}", h.len(), self.config.history)));
-            }
+            self.config.check_history(h)?;
             for step in h.iter() {
-                if step.rpm.len() != self.config.rotors {
-                    return Err(LocalizeError::Model(format!(
-                        "{} propeller speeds given, the model was trained on {}",
-                        step.rpm.len(),
-                        self.config.rotors
-                    )));
-                }
                 self.normalisation.features(&self.config, step, &mut flat);
             }
         }
         let inputs = Tensor::from_vec(flat, (histories.len(), self.config.history, width), &Device::Cpu).map_err(candle)?;
         let out = self.forward(&inputs).and_then(|t| t.to_vec3::<f32>()).map_err(candle)?;
-        let std = self.normalisation.displacement_std;
-        Ok(out
-            .into_iter()
-            .map(|steps| steps.into_iter().map(|d| [d[0] as f64 * std[0], d[1] as f64 * std[1], d[2] as f64 * std[2]]).collect())
-            .collect())
+        Ok(out.into_iter().map(|steps| steps.iter().map(|d| self.normalisation.displacement(d)).collect()).collect())
     }
 
     /// Weights as safetensors at `path`.
@@ -314,10 +319,18 @@ impl Inference {
     /// Predicted displacements of the next `horizon` steps, m, after `history` (exactly
     /// `history` steps, oldest first).
     pub fn predict(&self, history: &[StepInput]) -> Result<Vec<[f64; 3]>, LocalizeError> {
+        self.unroll(history, self.config.horizon)
+    }
+
+    /// The next step's displacement only (what a filter step needs): the first of
+    /// [`Inference::predict`], without unrolling the rest of the horizon.
+    pub fn next(&self, history: &[StepInput]) -> Result<[f64; 3], LocalizeError> {
+        Ok(self.unroll(history, 1)?[0])
+    }
+
+    fn unroll(&self, history: &[StepInput], steps: usize) -> Result<Vec<[f64; 3]>, LocalizeError> {
         let cfg = &self.config;
-        if history.len() != cfg.history {
-            return Err(LocalizeError::Model(format!("history has {} steps, the model reads {}", history.len(), cfg.history)));
-        }
+        cfg.check_history(history)?;
         let n = cfg.hidden;
         let mut h = vec![vec![0f32; n]; cfg.layers];
         let mut c = vec![vec![0f32; n]; cfg.layers];
@@ -325,13 +338,6 @@ impl Inference {
         let mut x = Vec::with_capacity(cfg.input_width());
         let mut below = vec![0f32; n];
         for step in history {
-            if step.rpm.len() != cfg.rotors {
-                return Err(LocalizeError::Model(format!(
-                    "{} propeller speeds given, the model was trained on {}",
-                    step.rpm.len(),
-                    cfg.rotors
-                )));
-            }
             x.clear();
             self.normalisation.features(cfg, step, &mut x);
             for l in 0..cfg.layers {
@@ -341,23 +347,19 @@ impl Inference {
                 below.copy_from_slice(hl);
             }
         }
-        let std = self.normalisation.displacement_std;
         let mut previous = [0f32; 3];
-        let mut out = Vec::with_capacity(cfg.horizon);
-        for _ in 0..cfg.horizon {
+        let mut out = Vec::with_capacity(steps);
+        for _ in 0..steps {
             for l in 0..cfg.layers {
+                let input: &[f32] = if l == 0 { &previous } else { &below };
                 let (hl, cl) = (&mut h[l], &mut c[l]);
-                if l == 0 {
-                    self.decoder[l].step(&previous, hl, cl, &mut gates);
-                } else {
-                    self.decoder[l].step(&below, hl, cl, &mut gates);
-                }
+                self.decoder[l].step(input, hl, cl, &mut gates);
                 below.copy_from_slice(hl);
             }
             for (a, p) in previous.iter_mut().enumerate() {
                 *p = self.head_b[a] + self.head_w[a * n..(a + 1) * n].iter().zip(&below).map(|(w, v)| w * v).sum::<f32>();
             }
-            out.push([previous[0] as f64 * std[0], previous[1] as f64 * std[1], previous[2] as f64 * std[2]]);
+            out.push(self.normalisation.displacement(&previous));
         }
         Ok(out)
     }

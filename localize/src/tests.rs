@@ -198,13 +198,7 @@ fn estimators_never_see_the_truth_and_fuse_better_than_gps() {
     let rpm = vec![vec![5000.0; 2]; grid.n];
     let command = vec![None; grid.n];
     let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
-    let params = FusionParams {
-        gps_variance: [1.0; 3],
-        sigma_accel: 0.5,
-        process_scale: 1.0,
-        model_use: crate::fusion::ModelUse::Prediction,
-        adaptive_window: 0.0,
-    };
+    let params = FusionParams { sigma_accel: 0.5, ..FusionParams::new([1.0; 3]) };
     let gps_error = summarise(&position_errors(&run(Estimator::Gps, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     let kf_error = summarise(&position_errors(&run(Estimator::ConstantVelocity, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     assert!(kf_error < 0.6 * gps_error, "kf {kf_error} gps {gps_error}");

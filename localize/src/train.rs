@@ -73,7 +73,7 @@ struct Windows {
 fn windows(flights: &[Series], config: &ModelConfig, norm: &Normalisation, stride: usize, noise: Option<(&mut Pcg64Mcg, f64)>) -> Windows {
     let (h, t) = (config.history, config.horizon);
     let mut w = Windows { inputs: Vec::new(), targets: Vec::new(), count: 0 };
-    let mut noise = noise.filter(|n| n.1 > 0.0);
+    let mut noise = noise.filter(|n| n.1 > 0.0).and_then(|(rng, sigma)| Normal::new(0.0, sigma).ok().map(|normal| (rng, normal)));
     for f in flights {
         if f.len() < h + t + 1 {
             continue;
@@ -81,12 +81,9 @@ fn windows(flights: &[Series], config: &ModelConfig, norm: &Normalisation, strid
         for k in (h..f.len() - t).step_by(stride.max(1)) {
             // History positions k−h..=k (noised): their displacements are the inputs.
             let mut positions: Vec<[f64; 3]> = f.history_positions()[k - h..=k].to_vec();
-            if let Some((rng, sigma)) = noise.as_mut() {
-                let normal = Normal::new(0.0, *sigma).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero-width normal"));
-                for p in positions.iter_mut() {
-                    for a in p.iter_mut() {
-                        *a += normal.sample(*rng);
-                    }
+            if let Some((rng, normal)) = noise.as_mut() {
+                for a in positions.iter_mut().flatten() {
+                    *a += normal.sample(*rng);
                 }
             }
             for (i, s) in (k + 1 - h..=k).enumerate() {

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 
 use crate::data::{TrialData, fmt, median, provenance_summary, write_csv};
 use crate::fig14::rel;
-use crate::plot::{FONT, plot_err};
+use crate::plot::{FONT, labelled_line, plot_err, series_legend};
 use crate::{FigureOutput, ReportError};
 
 const MOTIONS: [&str; 6] = eventpro_flight::Motion::NAMES;
@@ -314,22 +314,11 @@ pub(crate) fn linear_panel(
         .map_err(|e| e.to_string())?;
     for (label, colour, pts) in series {
         let p: Vec<(f64, f64)> = pts.iter().map(|&(i, v)| (i as f64, v)).collect();
-        let c = *colour;
-        chart
-            .draw_series(LineSeries::new(p.clone(), c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
-        chart.draw_series(p.iter().map(|&q| Circle::new(q, 5, c.filled()))).map_err(|e| e.to_string())?;
+        labelled_line(&mut chart, p.clone(), label, *colour)?;
+        chart.draw_series(p.iter().map(|&q| Circle::new(q, 5, colour.filled()))).map_err(|e| e.to_string())?;
     }
     if series.len() > 1 {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        series_legend(&mut chart)?;
     }
     Ok(())
 }

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use crate::data::{TrialData, provenance_summary, write_csv};
 use crate::fig14::rel;
 use crate::fig16::{Line, linear_panel};
-use crate::plot::{FONT, plot_err};
+use crate::plot::{FONT, labelled_line, plot_err, series_legend};
 use crate::{FigureOutput, ReportError};
 
 /// Estimators: source name, label, colour.
@@ -29,26 +29,16 @@ const PAPER17: &str = "**paper**: (a) 0.15 m vertical, 0.87 m spiral at 50 m, GP
                        acceleration, 0.63 m vertical at 4 m/s²; headline: 22 % better than the baselines (real hexacopter, RTK truth).";
 const PAPER18: &str = "**paper**: (a) error steady up to 2 m/s wind; (b) below 1.3 m in severe rain.";
 
-/// Per source: mean-axis error of the trial, from `tables/position_summary.parquet`.
-fn read_summary(dir: &Path) -> Result<BTreeMap<String, f64>, ReportError> {
-    let path = dir.join("tables/position_summary.parquet");
+/// `(source, mean_axis_m)` of every row of a trial's table `name` (`position_summary`: one
+/// per source; `position_errors`: one per estimate).
+fn read_mean_axis(dir: &Path, name: &str) -> Result<Vec<(String, f64)>, ReportError> {
+    let path = dir.join(format!("tables/{name}.parquet"));
     let err = |message: String| ReportError::Table { path: path.clone(), message };
     let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
     let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
     let (s, m) = (col("source")?, col("mean_axis_m")?);
     let (s, m) = (s.str().map_err(|e| err(e.to_string()))?, m.f64().map_err(|e| err(e.to_string()))?);
     Ok((0..df.height()).filter_map(|i| Some((s.get(i)?.to_string(), m.get(i)?))).collect())
-}
-
-/// Per-row mean-axis errors of one source, from `tables/position_errors.parquet`.
-fn read_errors(dir: &Path, source: &str) -> Result<Vec<f64>, ReportError> {
-    let path = dir.join("tables/position_errors.parquet");
-    let err = |message: String| ReportError::Table { path: path.clone(), message };
-    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-    let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
-    let (s, m) = (col("source")?, col("mean_axis_m")?);
-    let (s, m) = (s.str().map_err(|e| err(e.to_string()))?, m.f64().map_err(|e| err(e.to_string()))?);
-    Ok((0..df.height()).filter(|&i| s.get(i) == Some(source)).filter_map(|i| m.get(i)).collect())
 }
 
 fn case(t: &TrialData) -> String {
@@ -59,7 +49,7 @@ fn case(t: &TrialData) -> String {
 fn case_means(trials: &[TrialData], c: &str) -> Result<BTreeMap<String, f64>, ReportError> {
     let mut sums: BTreeMap<String, (f64, usize)> = BTreeMap::new();
     for t in trials.iter().filter(|t| case(t) == c) {
-        for (s, v) in read_summary(&t.dir)? {
+        for (s, v) in read_mean_axis(&t.dir, "position_summary")? {
             let e = sums.entry(s).or_insert((0.0, 0));
             e.0 += v;
             e.1 += 1;
@@ -189,16 +179,19 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     ));
 
     // (b) CDF over the altitude cases, pooled, of ours, GPS and the KF.
+    let mut pooled: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for t in trials.iter().filter(|t| {
+        let c = case(t);
+        !c.contains("accel") && !c.ends_with("_rtk")
+    }) {
+        for (source, e) in read_mean_axis(&t.dir, "position_errors")? {
+            pooled.entry(source).or_default().push(e);
+        }
+    }
     let mut cdfs: Vec<Cdf> = Vec::new();
     for (source, label, colour) in SOURCES.iter().take(3) {
-        let mut v = Vec::new();
-        for t in trials.iter().filter(|t| {
-            let c = case(t);
-            !c.contains("accel") && !c.ends_with("_rtk")
-        }) {
-            v.extend(read_errors(&t.dir, source)?);
-        }
-        cdfs.push((label, *colour, eventpro_localize::cdf(&v)));
+        let v = pooled.get(*source).map_or(&[][..], Vec::as_slice);
+        cdfs.push((label, *colour, eventpro_localize::cdf(v)));
         if *source == "ekf_lstm" && !v.is_empty() {
             md.push_str(&format!(
                 "Ours over every altitude (10-50 m, both missions): mean {:.2} m.\n",
@@ -283,19 +276,7 @@ fn cdf_panel(area: &DrawingArea<BitMapBackend, plotters::coord::Shift>, title: &
         .map_err(|e| e.to_string())?;
     chart.configure_mesh().x_desc("mean error (m)").y_desc("CDF").label_style((FONT, 15)).draw().map_err(|e| e.to_string())?;
     for (label, colour, pts) in cdfs {
-        let c = *colour;
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+        labelled_line(&mut chart, pts.clone(), label, *colour)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(())
+    series_legend(&mut chart)
 }

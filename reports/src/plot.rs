@@ -213,3 +213,28 @@ fn format_tick(v: f64) -> String {
     let digits = (1 - v.log10().floor() as i32).max(0) as usize;
     format!("{v:.digits$}")
 }
+
+/// A chart on linear f64 axes.
+pub type LinearChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// A line of `points` with its legend entry.
+pub fn labelled_line(chart: &mut LinearChart, points: Vec<(f64, f64)>, label: &str, colour: RGBColor) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+        .map_err(|e| e.to_string())?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+    Ok(())
+}
+
+/// The legend box of the labelled series.
+pub fn series_legend<'a, 'b: 'a>(chart: &mut LinearChart<'a, 'b>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())
+}

@@ -63,6 +63,8 @@ pub struct Simulated {
     pub series: Series,
     pub grid: Grid,
     pub gps: Vec<GpsFix>,
+    /// The receiver's per-axis total error variance, m².
+    pub gps_variance: [f64; 3],
 }
 
 /// Simulates `params` and samples it on the model's step grid.
@@ -77,6 +79,7 @@ pub fn simulate_series(
 ) -> anyhow::Result<Simulated> {
     let config = params.clone().check().map_err(|p| anyhow::anyhow!("invalid flight: {p:?}"))?;
     let seed = params.seed.unwrap_or(0);
+    let gps_variance = config.gps.variance();
     let (sim, chunk): (FlightSim, FlightChunk) = FlightSim::run(config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let rotors = sim.vehicle().rotor_count();
     let (Some(first), Some(last)) = (chunk.truth.first(), chunk.truth.last()) else { anyhow::bail!("empty flight") };
@@ -121,17 +124,7 @@ pub fn simulate_series(
     // With `filtered_history`, the history the model learns from is what a constant-velocity
     // filter makes of the GPS fixes (held before the first fix), the kind of estimated track
     // the EKF feeds it; otherwise the truth (plus `history_noise_m`).
-    let variance = gps_variance(&params.gps_model.unwrap_or(match params.gps {
-        eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
-        eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
-    }));
-    let fusion = FusionParams {
-        gps_variance: variance,
-        sigma_accel: 2.0,
-        process_scale: 1.0,
-        model_use: eventpro_localize::ModelUse::Prediction,
-        adaptive_window: 0.0,
-    };
+    let fusion = FusionParams::new(gps_variance);
     if filtered_history {
         let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
         let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
@@ -139,13 +132,7 @@ pub fn simulate_series(
         let first = estimates.first().map_or([0.0; 3], |e| e.position);
         s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
     }
-    Ok(Simulated { series: s, grid, gps })
-}
-
-/// Per-axis total variance (bias and white) of a receiver model.
-pub fn gps_variance(m: &eventpro_flight::GpsModel) -> [f64; 3] {
-    let (h, v) = (m.bias_sigma_h_m.powi(2) + m.white_sigma_h_m.powi(2), m.bias_sigma_v_m.powi(2) + m.white_sigma_v_m.powi(2));
-    [h, h, v]
+    Ok(Simulated { series: s, grid, gps, gps_variance })
 }
 
 pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
@@ -177,6 +164,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    let gps_variance = all[a.flights].gps_variance;
     let (simulated, all): (Vec<(Grid, Vec<GpsFix>)>, Vec<Series>) = all.into_iter().map(|s| ((s.grid, s.gps), s.series)).unzip();
     let rotors = all[0].rpm.first().map_or(0, Vec::len);
     let config = ModelConfig { rotors, ..a.config.clone() };
@@ -207,22 +195,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     // The EKF's process noise from closed-loop residuals on the validation flights.
     let teacher_forced = report.process_variance;
-    let gps_model = match base.gps {
-        eventpro_flight::GpsPreset::Consumer => eventpro_flight::GpsModel::consumer(),
-        eventpro_flight::GpsPreset::Rtk => eventpro_flight::GpsModel::rtk(),
-    };
-    let gps_model = base.gps_model.unwrap_or(gps_model);
-    let (h, v) = (
-        gps_model.bias_sigma_h_m.powi(2) + gps_model.white_sigma_h_m.powi(2),
-        gps_model.bias_sigma_v_m.powi(2) + gps_model.white_sigma_v_m.powi(2),
-    );
-    let fusion = FusionParams {
-        gps_variance: [h, h, v],
-        sigma_accel: 2.0,
-        process_scale: 1.0,
-        model_use: eventpro_localize::ModelUse::Prediction,
-        adaptive_window: 0.0,
-    };
+    let fusion = FusionParams::new(gps_variance);
     let validation_inputs: Vec<(FlightInputs, Vec<[f64; 3]>)> = simulated[a.flights..]
         .iter()
         .zip(validation_set)

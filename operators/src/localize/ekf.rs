@@ -69,21 +69,14 @@ impl Params for EkfParams {
         let mut pr = Vec::new();
         check_range(&mut pr, "process_scale", self.process_scale, 1e-3, 1e3);
         check_range(&mut pr, "adaptive_window", self.adaptive_window, 0.0, 1000.0);
-        let gps_variance = self.noise.variance(&mut pr);
-        let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
-        checked(
-            pr,
-            Checked {
-                model,
-                params: FusionParams {
-                    gps_variance,
-                    sigma_accel: 2.0,
-                    process_scale: self.process_scale,
-                    model_use: self.model_use,
-                    adaptive_window: self.adaptive_window,
-                },
-            },
-        )
+        let mut c = load_model(&self.model_file, &self.noise, ctx, &mut pr);
+        c.params = FusionParams {
+            process_scale: self.process_scale,
+            model_use: self.model_use,
+            adaptive_window: self.adaptive_window,
+            ..c.params
+        };
+        checked(pr, c)
     }
 }
 

@@ -60,13 +60,7 @@ impl Params for CvParams {
             pr,
             Checked {
                 rate_hz: self.rate_hz,
-                params: FusionParams {
-                    gps_variance,
-                    sigma_accel: self.sigma_accel_mps2,
-                    process_scale: 1.0,
-                    model_use: eventpro_localize::ModelUse::Prediction,
-                    adaptive_window: 0.0,
-                },
+                params: FusionParams { sigma_accel: self.sigma_accel_mps2, ..FusionParams::new(gps_variance) },
             },
         )
     }

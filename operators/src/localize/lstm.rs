@@ -3,13 +3,10 @@
 //! model has a full history of its own estimates, then integrates the model's next-step
 //! predictions open-loop (no GPS). Training is `eventpro train-lstm`.
 
-use std::sync::Arc;
-
 use eventpro_graph::{
     BuildContext, OpError, OpSpec, Operator, OperatorFactory, ParamProblem, Params, PortSpec, PortType, PrepareContext, Role, checked,
     params_schema, prepare,
 };
-use eventpro_localize::FusionParams;
 use serde::{Deserialize, Serialize};
 
 use super::ekf::{self, ModelEstimator};
@@ -35,35 +32,17 @@ pub struct LstmParams {
     pub noise: GpsNoise,
 }
 
-pub struct Checked {
-    model: Option<Arc<eventpro_localize::TrajectoryModel>>,
-    params: FusionParams,
-}
-
 impl Params for LstmParams {
-    type Checked = Checked;
+    type Checked = ekf::Checked;
 
     fn recorded(&self, ctx: &PrepareContext) -> Self {
         LstmParams { model_file: ctx.resolve("model_file", &self.model_file), ..self.clone() }
     }
 
-    fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
+    fn check(self, ctx: &PrepareContext) -> Result<ekf::Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        let gps_variance = self.noise.variance(&mut pr);
-        let model = load_model(&ctx.resolve("model_file", &self.model_file), &mut pr);
-        checked(
-            pr,
-            Checked {
-                model,
-                params: FusionParams {
-                    gps_variance,
-                    sigma_accel: 2.0,
-                    process_scale: 1.0,
-                    model_use: eventpro_localize::ModelUse::Prediction,
-                    adaptive_window: 0.0,
-                },
-            },
-        )
+        let c = load_model(&self.model_file, &self.noise, ctx, &mut pr);
+        checked(pr, c)
     }
 }
 
@@ -72,7 +51,7 @@ pub struct Lstm;
 impl OperatorFactory for Lstm {
     type Params = LstmParams;
 
-    fn build(p: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(ModelEstimator::new(ekf::Checked { model: p.model, params: p.params }, true)))
+    fn build(p: ekf::Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(ModelEstimator::new(p, true)))
     }
 }

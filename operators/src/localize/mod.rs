@@ -13,9 +13,9 @@ pub mod lstm;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use eventpro_flight::{GpsModel, GpsPreset, Motion};
-use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, RowsMsg, Table, check_range};
-use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, TrajectoryModel, step_means};
+use eventpro_flight::{GpsPreset, Motion};
+use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, PrepareContext, RowsMsg, Table, check_range};
+use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, step_means};
 use serde::{Deserialize, Serialize};
 
 /// Inputs of the model-based estimators (`fuse.ekf`, `predict.lstm`): port 0 speeds, 1 GPS
@@ -50,22 +50,15 @@ pub struct GpsNoise {
 }
 
 impl GpsNoise {
+    /// The per-axis measurement variance: the preset's total error, or the given sigmas.
     pub fn variance(&self, pr: &mut Vec<ParamProblem>) -> [f64; 3] {
-        let model = match self.gps.unwrap_or(GpsPreset::Consumer) {
-            GpsPreset::Consumer => GpsModel::consumer(),
-            GpsPreset::Rtk => GpsModel::rtk(),
-        };
-        gps_variance(&model, self.gps_sigma_h_m, self.gps_sigma_v_m, pr)
+        let preset = self.gps.unwrap_or(GpsPreset::Consumer).model().variance();
+        let h = self.gps_sigma_h_m.unwrap_or(preset[0].sqrt());
+        let v = self.gps_sigma_v_m.unwrap_or(preset[2].sqrt());
+        check_range(pr, "gps_sigma_h_m", h, 1e-4, 100.0);
+        check_range(pr, "gps_sigma_v_m", v, 1e-4, 100.0);
+        [h * h, h * h, v * v]
     }
-}
-
-/// Per-axis total variance of `model`, overridden by the given standard deviations.
-pub fn gps_variance(model: &GpsModel, sigma_h: Option<f64>, sigma_v: Option<f64>, pr: &mut Vec<ParamProblem>) -> [f64; 3] {
-    let h = sigma_h.unwrap_or((model.bias_sigma_h_m.powi(2) + model.white_sigma_h_m.powi(2)).sqrt());
-    let v = sigma_v.unwrap_or((model.bias_sigma_v_m.powi(2) + model.white_sigma_v_m.powi(2)).sqrt());
-    check_range(pr, "gps_sigma_h_m", h, 1e-4, 100.0);
-    check_range(pr, "gps_sigma_v_m", v, 1e-4, 100.0);
-    [h * h, h * h, v * v]
 }
 
 /// What an estimator node has received: speeds per propeller, GPS fixes, predicted commands.
@@ -77,27 +70,15 @@ pub struct Collected {
     commands: Vec<(i64, usize)>,
 }
 
-fn col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a C, OpError> {
-    t.column(name).ok_or_else(|| OpError::msg(format!("{what} rows have no column `{name}`")))
-}
-
-fn f64_col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a [f64], OpError> {
-    match col(t, what, name)? {
-        C::F64(v) => Ok(v),
-        other => Err(OpError::msg(format!("{what} rows: column `{name}` is {}, expected f64", other.type_name()))),
-    }
-}
-
-fn i64_col<'a>(t: &'a Table, what: &str, name: &str) -> Result<&'a [i64], OpError> {
-    match col(t, what, name)? {
-        C::I64(v) => Ok(v),
-        other => Err(OpError::msg(format!("{what} rows: column `{name}` is {}, expected i64", other.type_name()))),
-    }
+/// A `what rows: …` error for a missing or mistyped column.
+fn rows_err(what: &str) -> impl Fn(eventpro_graph::ColumnError) -> OpError + '_ {
+    move |e| OpError::msg(format!("{what} rows: {e}"))
 }
 
 /// `(t_us, [x, y, z])` of rows with columns `t_us, x, y, z` (positions, truth, GPS).
 pub fn track(t: &Table, what: &str) -> Result<Vec<(i64, [f64; 3])>, OpError> {
-    let (ts, x, y, z) = (i64_col(t, what, "t_us")?, f64_col(t, what, "x")?, f64_col(t, what, "y")?, f64_col(t, what, "z")?);
+    let err = rows_err(what);
+    let (ts, x, y, z) = (t.i64s("t_us").map_err(&err)?, t.f64s("x").map_err(&err)?, t.f64s("y").map_err(&err)?, t.f64s("z").map_err(&err)?);
     Ok((0..t.rows()).map(|i| (ts[i], [x[i], y[i], z[i]])).collect())
 }
 
@@ -130,10 +111,8 @@ impl Collected {
     /// `command_predictions` rows: `t_us` (window end), `predicted`, and `latency_us` when
     /// present (the prediction is usable that much later).
     pub fn commands(&mut self, t: &Table) -> Result<(), OpError> {
-        let ts = i64_col(t, "command_predictions", "t_us")?;
-        let C::Str(predicted) = col(t, "command_predictions", "predicted")? else {
-            return Err(OpError::msg("command_predictions rows: column `predicted` must be strings"));
-        };
+        let err = rows_err("command_predictions");
+        let (ts, predicted) = (t.i64s("t_us").map_err(&err)?, t.strs("predicted").map_err(&err)?);
         let latency = match t.column("latency_us") {
             Some(C::F64(v)) => Some(v),
             _ => None,
@@ -205,15 +184,18 @@ pub fn emit_positions(out: &mut Outputs, port: usize, source: &str, estimates: &
     out.emit(port, Message::Rows(Arc::new(RowsMsg { table: positions_table(source, estimates), t_us })));
 }
 
-/// Loads a saved trajectory model for a `model_file` param.
-pub fn load_model(path: &std::path::Path, pr: &mut Vec<ParamProblem>) -> Option<Arc<TrajectoryModel>> {
-    match eventpro_localize::SavedModel::load(path) {
+/// A model-based estimator's `model_file` (resolved against the graph file) loaded, and the
+/// default fusion settings for its GPS noise.
+pub fn load_model(model_file: &std::path::Path, noise: &GpsNoise, ctx: &PrepareContext, pr: &mut Vec<ParamProblem>) -> ekf::Checked {
+    let params = FusionParams::new(noise.variance(pr));
+    let model = match eventpro_localize::SavedModel::load(&ctx.resolve("model_file", model_file)) {
         Ok((_, m)) => Some(Arc::new(m)),
         Err(e) => {
             pr.push(ParamProblem::field("model_file", e.to_string()));
             None
         }
-    }
+    };
+    ekf::Checked { model, params }
 }
 
 /// Shared input handling of the estimator nodes: port 0 speeds, 1 GPS rows, 2 commands rows.

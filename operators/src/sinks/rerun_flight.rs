@@ -95,23 +95,6 @@ fn rerun_err(e: impl std::fmt::Display) -> OpError {
     OpError::msg(format!("rerun: {e}"))
 }
 
-/// A required f64 column of a rows message.
-fn f64_column<'a>(t: &'a Table, name: &str) -> Result<&'a [f64], OpError> {
-    match t.column(name) {
-        Some(ColumnData::F64(v)) => Ok(v),
-        Some(other) => Err(OpError::msg(format!("column `{name}` is {}: expected f64", other.type_name()))),
-        None => Err(OpError::msg(format!("rows have no column `{name}`"))),
-    }
-}
-
-fn i64_column<'a>(t: &'a Table, name: &str) -> Result<&'a [i64], OpError> {
-    match t.column(name) {
-        Some(ColumnData::I64(v)) => Ok(v),
-        Some(other) => Err(OpError::msg(format!("column `{name}` is {}: expected i64", other.type_name()))),
-        None => Err(OpError::msg(format!("rows have no column `{name}`"))),
-    }
-}
-
 impl OperatorFactory for RerunFlight {
     type Params = RerunFlightParams;
 
@@ -142,10 +125,10 @@ impl OperatorFactory for RerunFlight {
 
 impl RerunFlight {
     fn truth(&mut self, t: &Table) -> Result<(), OpError> {
-        let ts = i64_column(t, "t_us")?;
-        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
-        let q = [f64_column(t, "qw")?, f64_column(t, "qx")?, f64_column(t, "qy")?, f64_column(t, "qz")?];
-        let reference = match (f64_column(t, "x_ref"), f64_column(t, "y_ref"), f64_column(t, "z_ref")) {
+        let ts = t.i64s("t_us")?;
+        let (x, y, z) = (t.f64s("x")?, t.f64s("y")?, t.f64s("z")?);
+        let q = [t.f64s("qw")?, t.f64s("qx")?, t.f64s("qy")?, t.f64s("qz")?];
+        let reference = match (t.f64s("x_ref"), t.f64s("y_ref"), t.f64s("z_ref")) {
             (Ok(a), Ok(b), Ok(c)) => Some((a, b, c)),
             _ => None,
         };
@@ -182,8 +165,8 @@ impl RerunFlight {
     }
 
     fn gps(&mut self, t: &Table) -> Result<(), OpError> {
-        let ts = i64_column(t, "t_us")?;
-        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
+        let ts = t.i64s("t_us")?;
+        let (x, y, z) = (t.f64s("x")?, t.f64s("y")?, t.f64s("z")?);
         for i in 0..ts.len() {
             let p = [x[i] as f32, y[i] as f32, z[i] as f32];
             self.fixes.push(p);
@@ -197,10 +180,8 @@ impl RerunFlight {
 
 impl RerunFlight {
     fn predictions(&mut self, t: &Table) -> Result<(), OpError> {
-        let ts = i64_column(t, "t_us")?;
-        let (Some(ColumnData::Str(truth)), Some(ColumnData::Str(predicted))) = (t.column("motion"), t.column("predicted")) else {
-            return Err(OpError::msg("predictions rows: expected string columns `motion` and `predicted`"));
-        };
+        let ts = t.i64s("t_us")?;
+        let (truth, predicted) = (t.strs("motion")?, t.strs("predicted")?);
         let index = |m: &str| eventpro_flight::Motion::NAMES.iter().position(|x| *x == m).map_or(f64::NAN, |i| i as f64);
         for i in 0..ts.len() {
             self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
@@ -218,17 +199,10 @@ impl RerunFlight {
 /// Colours of estimated tracks, by order of arrival.
 const TRACK_COLOURS: [(u8, u8, u8); 3] = [(80, 160, 255), (255, 80, 200), (240, 240, 80)];
 
-fn sources(t: &Table) -> Result<&[String], OpError> {
-    match t.column("source") {
-        Some(ColumnData::Str(v)) => Ok(v),
-        _ => Err(OpError::msg("rows have no string column `source`")),
-    }
-}
-
 impl RerunFlight {
     fn positions(&mut self, t: &Table) -> Result<(), OpError> {
-        let (ts, src) = (i64_column(t, "t_us")?, sources(t)?);
-        let (x, y, z) = (f64_column(t, "x")?, f64_column(t, "y")?, f64_column(t, "z")?);
+        let (ts, src) = (t.i64s("t_us")?, t.strs("source")?);
+        let (x, y, z) = (t.f64s("x")?, t.f64s("y")?, t.f64s("z")?);
         for i in 0..ts.len() {
             let k = match self.estimates.iter().position(|e| e.0 == src[i]) {
                 Some(k) => k,
@@ -248,7 +222,7 @@ impl RerunFlight {
     }
 
     fn errors(&mut self, t: &Table) -> Result<(), OpError> {
-        let (ts, src, e) = (i64_column(t, "t_us")?, sources(t)?, f64_column(t, "mean_axis_m")?);
+        let (ts, src, e) = (t.i64s("t_us")?, t.strs("source")?, t.f64s("mean_axis_m")?);
         for i in 0..ts.len() {
             self.rec.set_duration_secs("sensor_time", ts[i] as f64 * 1e-6);
             self.rec.log(format!("error/{}/mean_axis_m", src[i]), &rerun::Scalars::single(e[i])).map_err(rerun_err)?;
