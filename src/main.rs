@@ -179,6 +179,14 @@ enum Command {
         /// Choose the SVM's C and kernel width per training fold by an inner cross-validation.
         #[arg(long)]
         tune_svm: bool,
+        /// Describe the collective squared speed and each propeller's relative deviation from
+        /// it instead of each propeller's squared speed (see `classify.commands`' `signals`).
+        #[arg(long)]
+        differential: bool,
+        /// episode (whole labelled segments) or steady (only their cruise: columns
+        /// steady_start_us, steady_end_us, as `eventpro flight` writes them).
+        #[arg(long, default_value = "episode")]
+        span: String,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Output folder (tables/command_predictions, tables/confusion, provenance.json).
@@ -347,6 +355,8 @@ fn main() -> ExitCode {
             resample_hz,
             cutoff_hz,
             tune_svm,
+            differential,
+            span,
             seed,
             out,
         } => commands::classify::classify(&commands::classify::ClassifyArgs {
@@ -360,6 +370,8 @@ fn main() -> ExitCode {
             resample_hz,
             cutoff_hz,
             tune_svm,
+            differential,
+            span: &span,
             seed,
             out: &out,
         }),

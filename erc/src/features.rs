@@ -12,14 +12,58 @@
 //!   excluded). Energy is `Σ |X_k|² / N²`; entropy is that spectrum's Shannon entropy over
 //!   `ln(N/2)` (0 for a pure tone in one bin, 1 for flat).
 //!
-//! Feature order: propeller by propeller (the airframe's fixed order), each `mean`, `std`,
-//! `dominant_hz`, `energy`, `entropy`.
+//! - `signals`: which signals the five features describe. [`Signals::Rotors`] is the paper's
+//!   reading, each propeller's `ω²`. [`Signals::Differential`] (our extension) mixes them
+//!   first into the collective `c = mean_i ω_i²` and each propeller's relative deviation
+//!   `ω_i² / c − 1`. A motion's signature is mostly in the rotors' differences (torques) and
+//!   those are a few per cent of `ω²`: standardised per rotor they drown in the collective's
+//!   swings, while as their own signals they get their own scale; the deviations are also
+//!   dimensionless, so a heavier flight or another airframe shifts only the collective.
+//!
+//! Feature order: signal by signal (propellers in the airframe's fixed order; for
+//! `Differential` the collective first), each `mean`, `std`, `dominant_hz`, `energy`, `entropy`.
 
 use biquad::{Biquad, Coefficients, DirectForm2Transposed, Hertz, Q_BUTTERWORTH_F64, Type};
 use realfft::RealFftPlanner;
 
 /// Names of the five features of one signal, in order.
 pub const FEATURE_NAMES: [&str; 5] = ["mean", "std", "dominant_hz", "energy", "entropy"];
+
+/// The signals the features describe: see the module doc.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Signals {
+    /// Each propeller's squared speed (the paper's).
+    #[default]
+    Rotors,
+    /// The collective squared speed and each propeller's relative deviation from it.
+    Differential,
+}
+
+impl Signals {
+    /// How many signals `propellers` rotors give.
+    pub fn count(self, propellers: usize) -> usize {
+        match self {
+            Signals::Rotors => propellers,
+            Signals::Differential => propellers + 1,
+        }
+    }
+
+    /// Mixes per-propeller `ω²` series (equal lengths) into the signals.
+    fn mix(self, squared: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        match self {
+            Signals::Rotors => squared,
+            Signals::Differential => {
+                let n = squared.first().map_or(0, Vec::len);
+                let k = squared.len() as f64;
+                let collective: Vec<f64> = (0..n).map(|i| squared.iter().map(|s| s[i]).sum::<f64>() / k).collect();
+                let deviations =
+                    squared.iter().map(|s| s.iter().zip(&collective).map(|(v, c)| if *c > 0.0 { v / c - 1.0 } else { 0.0 }).collect());
+                std::iter::once(collective.clone()).chain(deviations).collect()
+            }
+        }
+    }
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeatureParams {
@@ -30,11 +74,26 @@ pub struct FeatureParams {
     pub cutoff_hz: Option<f64>,
     pub zero_phase: bool,
     pub min_samples: usize,
+    pub signals: Signals,
 }
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        FeatureParams { window_us: 100_000, resample_hz: 300.0, cutoff_hz: Some(50.0), zero_phase: false, min_samples: 2 }
+        FeatureParams {
+            window_us: 100_000,
+            resample_hz: 300.0,
+            cutoff_hz: Some(50.0),
+            zero_phase: false,
+            min_samples: 2,
+            signals: Signals::Rotors,
+        }
+    }
+}
+
+impl FeatureParams {
+    /// Features per window for `propellers` rotors.
+    pub fn feature_count(&self, propellers: usize) -> usize {
+        5 * self.signals.count(propellers)
     }
 }
 
@@ -110,7 +169,7 @@ pub fn window_features(
 ) -> Option<Vec<f64>> {
     let t0 = t_end_us - p.window_us;
     let n = ((p.window_us as f64 * 1e-6 * p.resample_hz).round() as usize).max(1);
-    let mut out = Vec::with_capacity(series.len() * 5);
+    let mut squared_series = Vec::with_capacity(series.len());
     for s in series {
         let (first, end) = (s.partition_point(|x| x.0 <= t0), s.partition_point(|x| x.0 <= t_end_us));
         if end - first < p.min_samples || s.is_empty() {
@@ -119,7 +178,10 @@ pub fn window_features(
         // The window's samples and one on each side bound every interpolation in it.
         let around = &s[first.saturating_sub(1)..(end + 1).min(s.len())];
         let squared: Vec<(i64, f64)> = around.iter().map(|&(t, r)| (t, r * r)).collect();
-        let mut x: Vec<f64> = (0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect();
+        squared_series.push((0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect());
+    }
+    let mut out = Vec::with_capacity(p.feature_count(series.len()));
+    for mut x in p.signals.mix(squared_series) {
         if let Some(fc) = p.cutoff_hz {
             low_pass(&mut x, p.resample_hz, fc, p.zero_phase);
         }
@@ -174,5 +236,18 @@ mod tests {
         assert_eq!(f.len(), 10);
         assert!((f[0] - 6000.0f64.powi(2)).abs() < 1e-3 && f[1].abs() < 1e-3);
         assert!(window_features(&[a, sparse], 300_000, &p, &mut planner).is_none());
+    }
+
+    #[test]
+    fn differential_signals_are_the_collective_and_relative_deviations() {
+        // Two rotors held at 3000 and 4000 RPM: c = (9e6 + 16e6) / 2, deviations ∓0.28.
+        let p = FeatureParams { signals: Signals::Differential, cutoff_hz: None, ..FeatureParams::default() };
+        let held = |rpm: f64| (0..100).map(|i| (i * 5000, rpm)).collect::<Vec<(i64, f64)>>();
+        let f = window_features(&[held(3000.0), held(4000.0)], 300_000, &p, &mut RealFftPlanner::new()).expect("dense");
+        assert_eq!(f.len(), p.feature_count(2));
+        assert_eq!(f.len(), 15);
+        assert!((f[0] - 12.5e6).abs() < 1e-6, "collective {}", f[0]);
+        assert!((f[5] + 0.28).abs() < 1e-12 && (f[10] - 0.28).abs() < 1e-12, "{} {}", f[5], f[10]);
+        assert!(f[1].abs() < 1e-9 && f[6].abs() < 1e-12, "held signals have no spread");
     }
 }

@@ -26,6 +26,9 @@ pub struct SavedModel {
     pub cutoff_hz: Option<f64>,
     pub zero_phase: bool,
     pub min_samples: usize,
+    /// Absent in models saved before the option existed: those used `rotors`.
+    #[serde(default)]
+    pub signals: crate::Signals,
     /// Propellers the features describe, in order.
     pub propellers: usize,
     /// Class names, in class-index order.
@@ -49,6 +52,7 @@ impl SavedModel {
             cutoff_hz: f.cutoff_hz,
             zero_phase: f.zero_phase,
             min_samples: f.min_samples,
+            signals: f.signals,
             propellers,
             classes: classes.iter().map(|c| c.to_string()).collect(),
             features: x.rows().into_iter().map(|r| r.to_vec()).collect(),
@@ -64,6 +68,7 @@ impl SavedModel {
             cutoff_hz: self.cutoff_hz,
             zero_phase: self.zero_phase,
             min_samples: self.min_samples,
+            signals: self.signals,
         }
     }
 
@@ -88,7 +93,7 @@ impl SavedModel {
             return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
         }
         let p = self.classifier_params()?;
-        let width = 5 * self.propellers;
+        let width = self.feature_params().feature_count(self.propellers);
         if self.features.iter().any(|r| r.len() != width) || self.features.len() != self.labels.len() {
             return Err(ClassifyError::Data(format!(
                 "training windows: expected {} labels and rows of {width} features",

@@ -58,7 +58,8 @@ fn featurize(series: &[Vec<(i64, f64)>], windows: &[LabelledWindow], features: &
             kept.push(*w);
         }
     }
-    let x = Array2::from_shape_vec((kept.len(), 5 * series.len()), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
+    let x =
+        Array2::from_shape_vec((kept.len(), features.feature_count(series.len())), rows).map_err(|e| ClassifyError::Data(e.to_string()))?;
     Ok(Featurized { windows: kept, x, feature_us: took_us })
 }
 

@@ -7,8 +7,11 @@
 # training fold by an inner cross-validation, tune_svm; the quick profile skips it). Windows
 # are 500 ms: our measured update rates (4-24 Hz from 60 to 10 m) leave 100 ms windows
 # without two speed samples per rotor beyond 10 m (the paper's samples last ~100 ms).
-# Cases: distance_<m> (Moderate speed; Fig. 16a uses distance_20, 16b/16d all distances) and
-# class_<slow|moderate|fast> at 20 m (Fig. 16c).
+# Cases: distance_<m> (Moderate speed; Fig. 16a uses distance_20, 16b/16d all distances),
+# class_<slow|moderate|fast> at 20 m (Fig. 16c), and steady_<m>: the same windows over each
+# episode's cruise only (span: steady; the paper does not say whether its samples include the
+# acceleration and deceleration), 50 episodes per motion for 200 windows per motion as in the
+# paper.
 name: fig16_commands
 seed: 1
 pace: max
@@ -57,3 +60,7 @@ cases:
   class_slow: { flight.speed_classes: [slow] }
   class_moderate: { flight.speed_classes: [moderate] }
   class_fast: { flight.speed_classes: [fast] }
+  steady_10: { measured.distance_m: 10, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
+  steady_20: { measured.distance_m: 20, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
+  steady_40: { measured.distance_m: 40, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
+  steady_60: { measured.distance_m: 60, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }

@@ -55,3 +55,5 @@ nodes:
   - { id: predictions, op: sink.table, params: { name: command_predictions }, inputs: { rows: commands.predictions } }
   - { id: confusion, op: sink.table, params: { name: confusion }, inputs: { rows: commands.confusion } }
   - { id: motions, op: sink.table, params: { name: motions }, inputs: { rows: flight.motions } }
+  # The drone's altitude above the camera is the distance Fig. 16b places this point at.
+  - { id: truth, op: sink.table, params: { name: flight_truth }, inputs: { rows: flight.truth } }

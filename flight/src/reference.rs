@@ -184,6 +184,12 @@ pub struct Segment {
     pub speed_class: Option<SpeedClass>,
     /// Cruise speed (m/s) or yaw rate (deg/s), signed by direction; 0 for hover.
     pub speed: f64,
+    /// Where the reference holds its cruise speed: the segment's first leg's cruise (after
+    /// the acceleration, before the deceleration and the settling hover), the whole segment
+    /// for hovers. Windows inside it see the motion without its transients, in which
+    /// "stop climbing" and "start descending" ask the rotors for the same thrust change.
+    pub steady_start_s: f64,
+    pub steady_end_s: f64,
 }
 
 /// The whole reference of a flight.
@@ -235,12 +241,30 @@ impl Builder {
 
     fn segment(&mut self, motion: Motion, speed_class: Option<SpeedClass>, speed: f64) -> usize {
         let id = self.segments.len();
-        self.segments.push(Segment { id: id as u32, t_start_s: self.t, t_end_s: self.t, motion, speed_class, speed });
+        self.segments.push(Segment {
+            id: id as u32,
+            t_start_s: self.t,
+            t_end_s: self.t,
+            motion,
+            speed_class,
+            speed,
+            steady_start_s: f64::NAN,
+            steady_end_s: f64::NAN,
+        });
         id
     }
 
     fn leg(&mut self, kind: LegKind, duration: f64, segment: usize) {
         let leg = Leg { t0_s: self.t, t1_s: self.t + duration, p0: self.p, yaw0: self.yaw, kind, segment };
+        let s = &mut self.segments[segment];
+        if s.steady_start_s.is_nan() {
+            (s.steady_start_s, s.steady_end_s) = match kind {
+                LegKind::Hold => (leg.t0_s, leg.t1_s),
+                LegKind::Translate { profile, .. } | LegKind::Turn { profile, .. } => {
+                    (leg.t0_s + profile.ramp_s(), leg.t0_s + profile.ramp_s() + profile.cruise_s)
+                }
+            };
+        }
         self.t = leg.t1_s;
         (self.p, self.yaw) = leg.end();
         self.segments[segment].t_end_s = self.t;
@@ -279,7 +303,12 @@ impl Builder {
         self.hold(settle_s, seg);
     }
 
-    fn finish(self, start: Vector3<f64>, start_yaw: f64, starts_on_ground: bool) -> Plan {
+    fn finish(mut self, start: Vector3<f64>, start_yaw: f64, starts_on_ground: bool) -> Plan {
+        for s in &mut self.segments {
+            if s.steady_start_s.is_nan() {
+                (s.steady_start_s, s.steady_end_s) = (s.t_start_s, s.t_end_s);
+            }
+        }
         Plan { legs: self.legs, segments: self.segments, start, start_yaw, starts_on_ground }
     }
 }
@@ -488,6 +517,20 @@ mod tests {
         }
         for w in plan.segments.windows(2) {
             assert!((w[0].t_end_s - w[1].t_start_s).abs() < 1e-12, "segments tile the flight");
+        }
+        for s in &plan.segments {
+            let (a, b) = (s.steady_start_s, s.steady_end_s);
+            if s.motion == Motion::Hover {
+                assert_eq!((a, b), (s.t_start_s, s.t_end_s), "a hover is steady throughout");
+            } else {
+                assert!((b - a - 2.0).abs() < 1e-9, "{:?}: the steady span is the cruise", s.motion);
+                assert!(a > s.t_start_s + 1e-3 && b < s.t_end_s - 1.0 + 1e-9, "after the ramp up, before the ramp down and settle");
+                // At the steady span the reference holds the cruise speed.
+                let leg = plan.leg_at(0.5 * (a + b), 0);
+                let sp = plan.setpoint(leg, 0.5 * (a + b));
+                let cruising = if s.motion == Motion::Yaw { sp.yaw_rate.to_degrees().abs() } else { sp.v.norm() };
+                assert!((cruising - s.speed.abs()).abs() < 1e-9, "{:?}: {cruising} vs {}", s.motion, s.speed);
+            }
         }
     }
 

@@ -67,15 +67,31 @@ fn mean_precision(m: &Matrix) -> Option<f64> {
     (!p.is_empty()).then(|| p.iter().sum::<f64>() / p.len() as f64)
 }
 
-fn read_latencies(dir: &Path) -> Result<Vec<f64>, ReportError> {
-    let path = dir.join("tables/command_predictions_svm.parquet");
+/// A float column of a trial's table; empty when the table does not exist.
+fn read_f64s(dir: &Path, table: &str, column: &str) -> Result<Vec<f64>, ReportError> {
+    let path = dir.join(format!("tables/{table}.parquet"));
     if !path.exists() {
         return Ok(Vec::new());
     }
     let err = |message: String| ReportError::Table { path: path.clone(), message };
     let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-    let c = df.column("latency_us").map_err(|e| err(e.to_string()))?.as_materialized_series().clone();
+    let c = df.column(column).map_err(|e| err(e.to_string()))?.as_materialized_series().clone();
     Ok(c.f64().map_err(|e| err(e.to_string()))?.into_no_null_iter().collect())
+}
+
+fn read_latencies(dir: &Path) -> Result<Vec<f64>, ReportError> {
+    read_f64s(dir, "command_predictions_svm", "latency_us")
+}
+
+/// Fig. 16b's events point: the median end-to-end latency (ms) of `fig16_events`' windows and
+/// the median camera-to-drone distance over its flights (m; the camera sits on the pad).
+fn events_point(events: &[TrialData]) -> Result<Option<(f64, f64)>, ReportError> {
+    let (mut latency, mut altitude) = (Vec::new(), Vec::new());
+    for t in events {
+        latency.extend(read_f64s(&t.dir, "command_predictions", "latency_us")?);
+        altitude.extend(read_f64s(&t.dir, "flight_truth", "z")?);
+    }
+    Ok(median(&latency).zip(median(&altitude)).map(|(l, d)| (l / 1000.0, d)))
 }
 
 /// Flown speeds per (class, unit): the `motions` table's |speed| range.
@@ -101,6 +117,12 @@ fn flown_speeds(trials: &[TrialData]) -> BTreeMap<(String, String), (f64, f64)> 
 }
 
 pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+    build_with_events(trials, &[], out)
+}
+
+/// Fig. 16 from `fig16_commands` trials, with `fig16_events` trials (if any) as the events
+/// point of panel (b) and a paragraph of their own.
+pub fn build_with_events(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
     let name = "fig16_commands";
     let png = out.join("figures").join(format!("{name}.png"));
     let csv = out.join("data").join(format!("{name}.csv"));
@@ -125,6 +147,9 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     distances.sort_by(f64::total_cmp);
     distances.dedup();
     let classes: Vec<&str> = ["slow", "moderate", "fast"].into_iter().filter(|c| !by_case(&format!("class_{c}")).is_empty()).collect();
+    // `steady_<m>`: the same classifiers on the cruise of each episode only.
+    let steady: Vec<(usize, f64)> =
+        distances.iter().enumerate().filter(|(_, d)| !by_case(&format!("steady_{d}")).is_empty()).map(|(i, d)| (i, *d)).collect();
 
     let mut rows = Vec::new();
     let mut precision: Vec<Vec<Option<f64>>> = vec![Vec::new(); MODELS.len()];
@@ -145,6 +170,24 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         let l = median(&lat).map(|v| v / 1000.0);
         latency_ms.push(l);
         rows.push(vec![c.clone(), "svm".into(), String::new(), String::new(), fmt(l)]);
+    }
+    let mut steady_accuracy = Vec::new();
+    let mut steady_precision = Vec::new();
+    for &(i, d) in &steady {
+        let c = format!("steady_{d}");
+        for (model, _, _) in MODELS {
+            let m = matrix(&c, model)?;
+            let (acc, prec) = (m.as_ref().and_then(accuracy), m.as_ref().and_then(mean_precision));
+            if model == "svm" {
+                steady_accuracy.push((i, d, acc));
+                steady_precision.push(prec.map(|p| (i, p)));
+            }
+            rows.push(vec![c.clone(), model.to_string(), fmt(acc), fmt(prec), String::new()]);
+        }
+    }
+    let events_point = events_point(events)?;
+    if let Some((l, d)) = events_point {
+        rows.push(vec![format!("events_{d:.1}"), "svm".into(), String::new(), String::new(), format!("{l:.3}")]);
     }
     let mut accuracy_by_class = Vec::new();
     for c in &classes {
@@ -169,15 +212,17 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         confusion_panel(&panels[0], &format!("(a) SVM confusion ({reference}), % of true"), &confusion).map_err(&err)?;
         let names: Vec<String> = distances.iter().map(|d| format!("{d}")).collect();
         let lat: Vec<(usize, f64)> = latency_ms.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
-        linear_panel(
-            &panels[1],
-            "(b) Latency per window (speed + features + SVM), median",
-            "distance (m)",
-            "latency (ms)",
-            &names,
-            &[("SVM", MODELS[0].2, lat)],
-        )
-        .map_err(&err)?;
+        let mut lines: Vec<Line> = vec![("SVM, measured speeds", MODELS[0].2, lat)];
+        // The events point sits at the distance category nearest its median distance.
+        let events_label = events_point.map(|(_, d)| format!("SVM on Count Every Rotation from events (median {d:.1} m)"));
+        if let (Some((l, d)), Some(label)) = (events_point, events_label.as_deref()) {
+            let nearest = distances.iter().enumerate().min_by(|a, b| (a.1 - d).abs().total_cmp(&(b.1 - d).abs())).map(|(i, _)| i);
+            if let Some(i) = nearest {
+                lines.push((label, RED, vec![(i, l)]));
+            }
+        }
+        linear_panel(&panels[1], "(b) Latency per window (speed + features + SVM), median", "distance (m)", "latency (ms)", &names, &lines)
+            .map_err(&err)?;
         let cnames: Vec<String> = classes.iter().map(|c| c.to_string()).collect();
         let acc: Vec<(usize, f64)> = accuracy_by_class.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
         linear_panel(
@@ -189,11 +234,14 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
             &[("SVM", MODELS[0].2, acc)],
         )
         .map_err(&err)?;
-        let series: Vec<Line> = MODELS
+        let mut series: Vec<Line> = MODELS
             .iter()
             .zip(&precision)
             .map(|((_, label, colour), p)| (*label, *colour, p.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect()))
             .collect();
+        if !steady.is_empty() {
+            series.push(("SVM, steady span", BLACK, steady_precision.iter().flatten().copied().collect()));
+        }
         linear_panel(&panels[3], "(d) Mean per-class precision", "distance (m)", "precision (%)", &names, &series).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
@@ -212,6 +260,9 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
             latency_ms[i].map_or("—".into(), |v| format!("{v:.3}"))
         ));
     }
+    for &(_, d, a) in &steady_accuracy {
+        md.push_str(&format!("| {d} m, steady span | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
+    }
     for (c, a) in classes.iter().zip(&accuracy_by_class) {
         md.push_str(&format!("| {c} (20 m) | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
     }
@@ -225,7 +276,11 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         })
         .collect();
     md.push_str(&recalls.join(", "));
-    md.push_str(".\n\nLatency is end to end from the window's last speed estimate: that estimate's own latency (speed.measured reports our measured Count Every Rotation CPU time per estimate, 0.65 ms; Count Every Rotation on events reports its real wall-clock latency) plus features and SVM prediction on one core; it excludes the wait for the window to fill.\n\n");
+    md.push_str(".\n\n");
+    if !steady.is_empty() {
+        md.push_str("*Steady span*: the windows of each episode's cruise only (the classifiers' `span: steady`), without the acceleration, deceleration and settling hover. The paper does not say whether its samples include those transients; in them, stopping a climb asks the rotors for the same thrust change as starting a descent (and stopping a forward pitch as starting a backward one), so a window alone cannot tell them apart. The rows without it use whole episodes.\n\n");
+    }
+    md.push_str("Latency is end to end from the window's last speed estimate: that estimate's own latency (speed.measured reports our measured Count Every Rotation CPU time per estimate, 0.65 ms; Count Every Rotation on events reports its real wall-clock latency) plus features and SVM prediction on one core; it excludes the wait for the window to fill.\n\n");
     md.push_str("**Table 1** — the speed classes the simulator draws from, and the speeds flown:\n\n| class | translation (m/s) | yaw (deg/s) | flown translation | flown yaw |\n|---|---|---|---|---|\n");
     let flown = flown_speeds(trials);
     for c in SpeedClass::ALL {

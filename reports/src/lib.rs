@@ -69,13 +69,11 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
             missing.push(graph);
             continue;
         }
-        let mut figure = build(&trials, out)?;
-        if graph == "fig16_commands" {
-            let events = load_experiment(&runs.join("fig16_events"))?;
-            if !events.is_empty() {
-                figure.markdown.push('\n');
-                figure.markdown.push_str(&fig16::events_markdown(&events)?);
-            }
+        let events = if graph == "fig16_commands" { load_experiment(&runs.join("fig16_events"))? } else { Vec::new() };
+        let mut figure = if graph == "fig16_commands" { fig16::build_with_events(&trials, &events, out)? } else { build(&trials, out)? };
+        if !events.is_empty() {
+            figure.markdown.push('\n');
+            figure.markdown.push_str(&fig16::events_markdown(&events)?);
         }
         figures.push(figure);
     }

@@ -3,7 +3,9 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use eventpro_erc::{ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, cross_validate_commands};
+use eventpro_erc::{
+    ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, Signals, Span, cross_validate_commands,
+};
 use eventpro_flight::Motion;
 use eventpro_graph::table::read_table;
 use polars::prelude::{DataFrame, DataType};
@@ -22,6 +24,8 @@ pub struct ClassifyArgs<'a> {
     pub resample_hz: f64,
     pub cutoff_hz: f64,
     pub tune_svm: bool,
+    pub differential: bool,
+    pub span: &'a str,
     pub seed: u64,
     pub out: &'a Path,
 }
@@ -68,10 +72,11 @@ fn read_speeds(path: &Path) -> anyhow::Result<Vec<Vec<(i64, f64)>>> {
 }
 
 /// Motion segments (`t_start_us`, `t_end_us`, `motion`; `segment` optional).
-fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
+fn read_labels(path: &Path, window_us: i64, span: Span) -> anyhow::Result<Vec<Segment>> {
     let df = read_table(path)?;
-    let t0 = column_as(&df, path, "t_start_us", DataType::Int64)?;
-    let t1 = column_as(&df, path, "t_end_us", DataType::Int64)?;
+    let [start, end] = span.columns();
+    let t0 = column_as(&df, path, start, DataType::Int64)?;
+    let t1 = column_as(&df, path, end, DataType::Int64)?;
     let m = column_as(&df, path, "motion", DataType::String)?;
     let ids = df.column("segment").ok().and_then(|c| c.as_materialized_series().cast(&DataType::Int64).ok());
     let (t0, t1, m) = (t0.i64()?, t1.i64()?, m.str()?);
@@ -81,13 +86,13 @@ fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
     for i in 0..df.height() {
         let row = i + 2;
         let (Some(a), Some(b), Some(name)) = (t0.get(i), t1.get(i), m.get(i)) else {
-            anyhow::bail!("{}: row {row}: empty `t_start_us`, `t_end_us` or `motion`", path.display());
+            anyhow::bail!("{}: row {row}: empty `{start}`, `{end}` or `motion`", path.display());
         };
         let class = names.iter().position(|n| *n == name).ok_or_else(|| {
             anyhow::anyhow!("{}: row {row}, column `motion`: `{name}`: expected one of {}", path.display(), names.join(", "))
         })?;
         if b <= a {
-            anyhow::bail!("{}: row {row}: t_end_us {b} is not after t_start_us {a}", path.display());
+            anyhow::bail!("{}: row {row}: {end} {b} is not after {start} {a}", path.display());
         }
         if b - a < window_us {
             short.push(format!("row {row} ({name}, {:.3} s)", (b - a) as f64 * 1e-6));
@@ -118,8 +123,9 @@ fn read_labels(path: &Path, window_us: i64) -> anyhow::Result<Vec<Segment>> {
 /// Cross-validates a command classifier on a speed table and a label table (and saves it),
 /// or predicts with a saved one.
 pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
+    let span = Span::parse(a.span).ok_or_else(|| anyhow::anyhow!("--span `{}`: expected episode or steady", a.span))?;
     if let Some(file) = a.model_file {
-        return predict(a, file);
+        return predict(a, file, span);
     }
     let labels = a.labels.ok_or_else(|| anyhow::anyhow!("--labels is needed to train (or give --model-file to predict)"))?;
     let model = ModelKind::parse(a.model).ok_or_else(|| anyhow::anyhow!("--model `{}`: expected svm, tree, knn or nb", a.model))?;
@@ -131,9 +137,10 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     }
     let params = ClassifierParams { model, tune_svm: a.tune_svm, ..ClassifierParams::default() }.check()?;
     let window_us = (a.window_ms * 1e3).round() as i64;
-    let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..FeatureParams::default() };
+    let signals = if a.differential { Signals::Differential } else { Signals::Rotors };
+    let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), signals, ..FeatureParams::default() };
     let speeds = read_speeds(a.speeds)?;
-    let segments = read_labels(labels, window_us)?;
+    let segments = read_labels(labels, window_us, span)?;
     let setup = CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, seed: a.seed };
     let report = cross_validate_commands(&speeds, &segments, &setup)?;
     let names = eventpro_operators::erc::commands::motion_names();
@@ -176,7 +183,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
 
 /// Predicts with a saved model: over the labelled windows (and scores them) when labels are
 /// given, else over consecutive windows spanning the speed table.
-fn predict(a: &ClassifyArgs, file: &Path) -> anyhow::Result<ExitCode> {
+fn predict(a: &ClassifyArgs, file: &Path, span: Span) -> anyhow::Result<ExitCode> {
     let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
     let saved: eventpro_erc::SavedModel =
         serde_json::from_str(&text).with_context(|| format!("{}: not a saved command model", file.display()))?;
@@ -186,7 +193,7 @@ fn predict(a: &ClassifyArgs, file: &Path) -> anyhow::Result<ExitCode> {
         anyhow::bail!("{}: {} propellers, but {} was trained on {}", a.speeds.display(), speeds.len(), file.display(), saved.propellers);
     }
     let windows: Vec<LabelledWindow> = match a.labels {
-        Some(l) => eventpro_erc::labelled_windows(&read_labels(l, fp.window_us)?, fp.window_us, fp.window_us),
+        Some(l) => eventpro_erc::labelled_windows(&read_labels(l, fp.window_us, span)?, fp.window_us, fp.window_us),
         None => {
             let start = speeds.iter().filter_map(|s| s.first()).map(|x| x.0).max().unwrap_or(0);
             let end = speeds.iter().filter_map(|s| s.last()).map(|x| x.0).min().unwrap_or(0);
@@ -266,7 +273,7 @@ fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyho
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
         "labels": a.labels.map(|l| l.canonicalize().unwrap_or_else(|_| l.to_path_buf()).display().to_string()),
-        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
+        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "differential": a.differential, "span": a.span, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
         "accuracy": cv.pooled.accuracy(),
         "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
     });

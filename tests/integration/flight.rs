@@ -41,7 +41,10 @@ fn flight_writes_its_tables_and_a_3d_recording() {
         assert!(truth.split(',').any(|h| h == c), "flight_truth lacks {c}: {truth}");
     }
     assert_eq!(header(&tables.join("gps.csv")), "trial,t_us,t_measured_us,x,y,z");
-    assert_eq!(header(&tables.join("motions.csv")), "trial,segment,t_start_us,t_end_us,motion,speed_class,speed,unit");
+    assert_eq!(
+        header(&tables.join("motions.csv")),
+        "trial,segment,t_start_us,t_end_us,motion,speed_class,speed,unit,steady_start_us,steady_end_us"
+    );
     // 12 s at 200 Hz, six rotors; GPS at 5 Hz delivered 120 ms late.
     assert_eq!(read_lines(&tables.join("rotor_speeds.csv")).len() - 1, 2401 * 6);
     let gps = read_lines(&tables.join("gps.csv")).len() - 1;
@@ -407,6 +410,38 @@ fn classify_infers_commands_from_a_simulated_flight() {
     );
     assert_eq!(read_lines(&c.join("tables/confusion.csv")).len() - 1, 36);
     assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
+    // Steady span (and differential signals): every window lies in its segment's cruise.
+    let steady = out.join("steady");
+    let o = eventpro(&[
+        "classify",
+        tables.join("rotor_speeds.parquet").to_str().unwrap(),
+        "--labels",
+        tables.join("motions.csv").to_str().unwrap(),
+        "--folds",
+        "3",
+        "--span",
+        "steady",
+        "--differential",
+        "--out",
+        steady.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let motions = read_lines(&tables.join("motions.csv"));
+    let col = |name: &str| motions[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("motions has no {name}"));
+    let (seg_col, a_col, b_col) = (col("segment"), col("steady_start_us"), col("steady_end_us"));
+    let span_of = |segment: &str| {
+        let row = motions[1..].iter().map(|l| l.split(',').collect::<Vec<_>>()).find(|f| f[seg_col] == segment).expect("segment");
+        (row[a_col].parse::<i64>().expect("start"), row[b_col].parse::<i64>().expect("end"))
+    };
+    let windows = read_lines(&steady.join("tables/command_predictions.csv"));
+    let all_windows = read_lines(&c.join("tables/command_predictions.csv"));
+    assert!(windows.len() > 10 && windows.len() < all_windows.len(), "{} steady vs {} windows", windows.len(), all_windows.len());
+    for w in &windows[1..] {
+        let f: Vec<&str> = w.split(',').collect();
+        let (a, b) = span_of(f[0]);
+        let t_end: i64 = f[1].parse().expect("t_us");
+        assert!(t_end - 100_000 >= a && t_end <= b, "window ending {t_end} outside the steady span {a}..{b}");
+    }
     // The saved model on another flight: scored with its labels, and without them.
     let other = out.join("other");
     let o = eventpro(&["flight", script.to_str().unwrap(), "--seed", "9", "--out", other.to_str().unwrap()]);
@@ -493,6 +528,28 @@ fn classify_names_the_file_row_and_column_of_bad_input() {
     assert!(said.contains("speeds.csv: no column `t_us`"), "{said}");
     let said = run(&good_speeds, "t_start_us,t_end_us,motion\n0,50000,hover\n");
     assert!(said.contains("no segment is as long as one 0.100 s window"), "{said}");
+    let o = eventpro(&[
+        "classify",
+        speeds.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+        "--span",
+        "steady",
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && text(&o).contains("labels.csv: no column `steady_start_us`"), "{}", text(&o));
+    let o = eventpro(&[
+        "classify",
+        speeds.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+        "--span",
+        "cruise",
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && text(&o).contains("--span `cruise`: expected episode or steady"), "{}", text(&o));
 }
 
 #[test]

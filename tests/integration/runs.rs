@@ -393,7 +393,7 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);
-    assert!(second.status.success() && text.contains(" 0 run, 18 unchanged"), "{text}");
+    assert!(second.status.success() && text.contains(" 0 run, 19 unchanged"), "{text}");
     // The report alone, from the runs.
     let again = out.join("again");
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);

@@ -1,7 +1,8 @@
-# Quick profile of Fig. 16 (CI smoke test): three episodes per motion, 3 folds, three cases.
+# Quick profile of Fig. 16 (CI smoke test): three episodes per motion, 3 folds, four cases.
 extends: ../fig16_commands.yaml
 set: { flight.episodes_per_motion: 3, svm.tune_svm: false, svm.folds: 3, tree.folds: 3, knn.folds: 3, nb.folds: 3 }
 cases:
   distance_10: { measured.distance_m: 10 }
   distance_60: { measured.distance_m: 60 }
   class_fast: { flight.speed_classes: [fast] }
+  steady_10: { measured.distance_m: 10, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }

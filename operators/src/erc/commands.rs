@@ -11,7 +11,8 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_erc::{
-    ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, cross_validate_commands, predict_commands,
+    ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, Signals, Span, cross_validate_commands,
+    predict_commands,
 };
 use eventpro_flight::Motion;
 use eventpro_graph::{
@@ -76,6 +77,15 @@ pub struct CommandParams {
     /// Filter forward and backward (offline only; not what latency is measured on).
     #[serde(default)]
     pub zero_phase: bool,
+    /// What the features describe: `rotors` (the paper's: each propeller's squared speed) or
+    /// `differential` (our extension: the collective squared speed and each propeller's
+    /// relative deviation from it, so that the torque signatures get their own scale).
+    #[serde(default)]
+    pub signals: Signals,
+    /// `episode` (default): windows over each whole labelled segment; `steady`: only over its
+    /// cruise (columns steady_start_us / steady_end_us of the motions rows).
+    #[serde(default)]
+    pub span: Span,
     /// Speed samples every propeller needs in a window (1-1000).
     #[serde(default = "d_min_samples")]
     pub min_samples: u32,
@@ -131,6 +141,7 @@ fn d_k() -> u32 {
 
 pub struct Checked {
     setup: CommandSetup,
+    span: Span,
     saved: Option<eventpro_erc::SavedModel>,
 }
 
@@ -199,11 +210,16 @@ impl Params for CommandParams {
             cutoff_hz: self.cutoff_hz,
             zero_phase: self.zero_phase,
             min_samples: self.min_samples as usize,
+            signals: self.signals,
         };
         let hop_us = self.hop_ms.map_or(window_us, |h| (h * 1e3).round() as i64);
         checked(
             pr,
-            Checked { setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 }, saved },
+            Checked {
+                setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 },
+                span: self.span,
+                saved,
+            },
         )
     }
 }
@@ -235,8 +251,9 @@ fn column<'a>(t: &'a Table, name: &str) -> Result<&'a C, OpError> {
 
 impl Commands {
     fn take_segments(&mut self, t: &Table) -> Result<(), OpError> {
-        let (C::I64(t0), C::I64(t1), C::Str(m)) = (column(t, "t_start_us")?, column(t, "t_end_us")?, column(t, "motion")?) else {
-            return Err(OpError::msg("motions rows: expected i64 t_start_us, t_end_us and string motion"));
+        let [start, end] = self.p.span.columns();
+        let (C::I64(t0), C::I64(t1), C::Str(m)) = (column(t, start)?, column(t, end)?, column(t, "motion")?) else {
+            return Err(OpError::msg(format!("motions rows: expected i64 {start}, {end} and string motion")));
         };
         let ids = match t.column("segment") {
             Some(C::U32(v)) => Some(v),

@@ -31,7 +31,11 @@ pub const SPEC: OpSpec = OpSpec {
             "flight_truth rows: t_us, position, velocity, attitude, rates, reference, wind, motion, segment",
         ),
         PortSpec::new("gps", PortType::Rows, "gps rows: t_us (delivered), t_measured_us, x, y, z"),
-        PortSpec::new("motions", PortType::Rows, "motions rows: segment, t_start_us, t_end_us, motion, speed_class, speed, unit"),
+        PortSpec::new(
+            "motions",
+            PortType::Rows,
+            "motions rows: segment, t_start_us, t_end_us, motion, speed_class, speed, unit, steady_start_us, steady_end_us",
+        ),
     ],
     params_schema: params_schema::<FlightSourceParams>,
     prepare: prepare::<FlightSource>,
@@ -161,4 +165,6 @@ pub fn motions_table(plan: &Plan) -> Table {
         .with("speed_class", "", C::Str(s.iter().map(|x| x.speed_class.map_or("", |c| c.name()).to_string()).collect()))
         .with("speed", "", C::F64(s.iter().map(|x| x.speed).collect()))
         .with("unit", "", C::Str(s.iter().map(|x| x.motion.unit().to_string()).collect()))
+        .with("steady_start_us", "us", C::I64(s.iter().map(|x| us(x.steady_start_s)).collect()))
+        .with("steady_end_us", "us", C::I64(s.iter().map(|x| us(x.steady_end_s)).collect()))
 }
