@@ -5,6 +5,7 @@
 //! operators wrap it; it knows nothing of graphs, files or Rerun.
 
 pub mod brent;
+pub mod centre;
 pub mod cmax;
 pub mod eeppr;
 pub mod evtach;

@@ -53,7 +53,8 @@ const GRAPH_KEYS: &[&str] = &["name", "description", "seed", "pace", "duration_s
 const NODE_KEYS: &[&str] = &["id", "op", "params", "inputs", "doc"];
 
 fn unknown_key(span: &Span, what: &str, key: &str, expected: &[&str]) -> Diagnostic {
-    Diagnostic::new(span, format!("unknown {what} `{key}` — expected one of: {}", expected.join(", ")))
+    let hint = crate::validate::hint(key, expected);
+    Diagnostic::new(span, format!("unknown {what} `{key}`{hint} — expected one of: {}", expected.join(", ")))
 }
 
 fn expect_str<'a>(v: &'a Yaml, what: &str, diags: &mut Diagnostics) -> Option<&'a str> {
@@ -170,7 +171,13 @@ fn parse_node(item: &Yaml, d: &mut Diagnostics) -> Option<NodeSpec> {
     let id = item.get("id").and_then(|v| expect_str(v, "node `id`", d)).map(String::from);
     let Some(id) = id else {
         if item.get("id").is_none() {
-            d.push(Diagnostic::new(&item.span, "node without `id`"));
+            // A misspelt key (`idd:`) is the likelier mistake: name it with a suggestion.
+            let unknown: Vec<_> = entries.iter().filter(|(k, _)| !NODE_KEYS.contains(&k.name.as_str())).collect();
+            for (key, _) in &unknown {
+                d.push(unknown_key(&key.span, "node key", &key.name, NODE_KEYS));
+            }
+            let op = item.get("op").and_then(|v| v.as_str()).map_or(String::new(), |op| format!(" (op `{op}`)"));
+            d.push(Diagnostic::new(&item.span, format!("node without `id`{op}")));
         }
         return None;
     };

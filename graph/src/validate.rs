@@ -71,7 +71,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
-fn hint(name: &str, options: &[&str]) -> String {
+pub(crate) fn hint(name: &str, options: &[&str]) -> String {
     did_you_mean(name, options.iter().copied()).map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default()
 }
 

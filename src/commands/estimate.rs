@@ -53,7 +53,12 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         n = a.blades,
         // The baselines register whole swept bands, which the polarity test cuts.
         filter_params = if a.method == "cmax" { "" } else { "polarity_balance: 0.5" },
-        range = if a.method == "cmax" { format!(", rpm_range: [{lo}, {hi}]") } else { String::new() },
+        // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
+        range = match (a.method, a.blades) {
+            ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit"),
+            ("cmax", _) => format!(", rpm_range: [{lo}, {hi}]"),
+            _ => String::new(),
+        },
     );
     std::fs::write(&graph, text)?;
     let registry = eventpro_operators::registry();

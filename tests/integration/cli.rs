@@ -180,6 +180,16 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let t = text(&o);
     let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
     assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
+    // EEPPR on a recording shorter than its 0.5 s read window: one read over what there is.
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "eeppr", "--out", &dir.join("eeppr").display().to_string()]);
+    let t = text(&o);
+    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    assert!((median - 4200.0).abs() / 4200.0 < 0.03 && t.contains("direction unknown"), "{t}");
+    // One blade is accepted (the axis is then fitted, `centre: fit`).
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--blades", "1", "--out", &dir.join("one").display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let graph = std::fs::read_to_string(dir.join("one/estimate.yaml")).expect("graph");
+    assert!(graph.contains("blades: 1") && graph.contains("centre: fit"), "{graph}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
     assert!(!o.status.success() && text(&o).contains("expected cmax, evtach or eeppr"), "{}", text(&o));
 }

@@ -528,28 +528,16 @@ fn classify_names_the_file_row_and_column_of_bad_input() {
     assert!(said.contains("speeds.csv: no column `t_us`"), "{said}");
     let said = run(&good_speeds, "t_start_us,t_end_us,motion\n0,50000,hover\n");
     assert!(said.contains("no segment is as long as one 0.100 s window"), "{said}");
-    let o = eventpro(&[
-        "classify",
-        speeds.to_str().unwrap(),
-        "--labels",
-        labels.to_str().unwrap(),
-        "--span",
-        "steady",
-        "--out",
-        dir.join("o").to_str().unwrap(),
-    ]);
-    assert!(!o.status.success() && text(&o).contains("labels.csv: no column `steady_start_us`"), "{}", text(&o));
-    let o = eventpro(&[
-        "classify",
-        speeds.to_str().unwrap(),
-        "--labels",
-        labels.to_str().unwrap(),
-        "--span",
-        "cruise",
-        "--out",
-        dir.join("o").to_str().unwrap(),
-    ]);
-    assert!(!o.status.success() && text(&o).contains("--span `cruise`: expected episode or steady"), "{}", text(&o));
+    let with_span = |span: &str| {
+        let (s, l, o) = (speeds.to_str().unwrap(), labels.to_str().unwrap(), dir.join("o"));
+        let o = eventpro(&["classify", s, "--labels", l, "--span", span, "--out", o.to_str().unwrap()]);
+        assert!(!o.status.success());
+        text(&o)
+    };
+    let said = with_span("steady");
+    assert!(said.contains("labels.csv: no column `steady_start_us`"), "{said}");
+    let said = with_span("cruise");
+    assert!(said.contains("--span `cruise`: expected episode or steady"), "{said}");
 }
 
 #[test]

@@ -47,6 +47,24 @@ pub enum VotingName {
     Bilinear,
 }
 
+/// The axis the events are warped about.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreName {
+    /// The segmentation's disc centre: right for the symmetric propellers of the paper.
+    #[default]
+    Disc,
+    /// Fitted from the orbit of the events' centroid over time slices of this and earlier
+    /// batches (`eventpro_cer::centre`): for off-centre objects (a marker on a disc, one
+    /// blade), whose events' centroid is not the axis; on a symmetric rotor it returns the hub.
+    /// Until the centroids cover 60° of their orbit the axis is unknown and the propeller's
+    /// batches are held back (no estimate; the run's warnings say how many and how long).
+    /// Not yet accurate on real recordings: on the Prophesee spinner (a dot at 19.6 rev/s)
+    /// it gives 3,300-4,500 RPM with adaptive batches and 920-1,170 RPM with 10 ms batches,
+    /// against 1,176.
+    Fit,
+}
+
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CmaxOpParams {
@@ -66,9 +84,12 @@ pub struct CmaxOpParams {
     /// Spin direction: 0 (find it), 1 or -1.
     #[serde(default)]
     pub direction: i8,
-    /// Blades per propeller, for the alias check.
+    /// Blades per propeller (1-12), for the alias check; 1 for a single marker or blade.
     #[serde(default = "d_blades")]
     pub blades: u32,
+    /// `disc` (default) or `fit`: see [`CentreName`].
+    #[serde(default)]
+    pub centre: CentreName,
     /// Relative half-width of the search around the tracked speed.
     #[serde(default = "d_track")]
     pub track_window: f64,
@@ -116,6 +137,7 @@ fn d_tol() -> f64 {
 pub struct Checked {
     p: CmaxParams,
     blades: u32,
+    centre: CentreName,
     image_every: u32,
 }
 
@@ -134,7 +156,7 @@ impl Params for CmaxOpParams {
         if !matches!(self.direction, -1..=1) {
             pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
         }
-        check_int_range(&mut pr, "blades", self.blades as i64, 2, 12);
+        check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
         let p = CmaxParams {
             objective: match self.objective {
                 ObjectiveName::AccSpa => Objective::AccSpa,
@@ -161,12 +183,18 @@ impl Params for CmaxOpParams {
             tol_rpm: self.tol_rpm,
             ..CmaxParams::default()
         };
-        checked(pr, Checked { p, blades: self.blades, image_every: self.image_every })
+        checked(pr, Checked { p, blades: self.blades, centre: self.centre, image_every: self.image_every })
     }
 }
 
 pub struct CmaxRotation {
     c: Checked,
+    /// `centre: fit`: per propeller, the slice centroids of its recent batches, and the
+    /// batches held back while they did not determine the axis (count, first and last end).
+    centroids: BTreeMap<u32, std::collections::VecDeque<(f64, f64)>>,
+    held: BTreeMap<u32, (u32, i64, i64)>,
+    /// The axis of each propeller's last batch under `centre: fit`.
+    axes: BTreeMap<u32, Axis>,
     tracked: BTreeMap<u32, f64>,
     img: WarpImage,
     batches_seen: BTreeMap<u32, u32>,
@@ -176,17 +204,61 @@ impl OperatorFactory for CmaxRotation {
     type Params = CmaxOpParams;
 
     fn build(c: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(CmaxRotation { c, tracked: BTreeMap::new(), img: WarpImage::default(), batches_seen: BTreeMap::new() }))
+        Ok(Box::new(CmaxRotation {
+            c,
+            centroids: BTreeMap::new(),
+            held: BTreeMap::new(),
+            axes: BTreeMap::new(),
+            tracked: BTreeMap::new(),
+            img: WarpImage::default(),
+            batches_seen: BTreeMap::new(),
+        }))
     }
 }
 
 impl CmaxRotation {
-    /// The batch's estimate (with the n-blade aliases of its span checked) and its events.
-    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords)> {
+    /// The batch's events (in the disc's rectified frame) and the axis to warp them about;
+    /// `None` while `centre: fit` has not determined the axis.
+    fn coords(&mut self, b: &EventBatch) -> Option<(Coords, Axis)> {
+        use eventpro_cer::centre::{fit_axis, reach, slice_centroids};
+        let t_ref = (b.t_start_us + b.t_end_us) / 2;
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
-        // radius (a neighbour's or the body's edges) would vote as noise.
-        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
-        let batch = coords.batch(&b.disc);
+        // radius (a neighbour's or the body's edges) would vote as noise. An off-centre
+        // object's disc follows the object, so its events are the object's, not the axis's.
+        let clipped = Coords::from_packet(&b.events, 0..b.events.len(), t_ref, &b.disc, true);
+        if self.c.centre == CentreName::Fit {
+            let all = &clipped;
+            let track = self.centroids.entry(b.propeller).or_default();
+            track.extend(slice_centroids(&all.x, &all.y, &all.t_s, FIT_SLICES));
+            while track.len() > FIT_TRACK {
+                track.pop_front();
+            }
+            let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
+            if let Some(f) = fit_axis(track.make_contiguous(), min_orbit) {
+                if f.orbit_px > 0.0 && f.arc_rad < FIT_MIN_ARC_RAD {
+                    let held = self.held.entry(b.propeller).or_insert((0, b.t_end_us, b.t_end_us));
+                    (held.0, held.2) = (held.0 + 1, b.t_end_us);
+                    return None;
+                }
+                // A speed tracked about another axis is no prior for this one.
+                let moved = self.axes.get(&b.propeller).is_some_and(|a| (a.cx - f.cx).hypot(a.cy - f.cy) > FIT_AXIS_MOVE_PX);
+                if moved {
+                    self.tracked.remove(&b.propeller);
+                }
+                let radius = reach(&all.x, &all.y, f.cx, f.cy);
+                let axis = Axis { cx: f.cx, cy: f.cy, radius };
+                self.axes.insert(b.propeller, axis);
+                return Some((clipped, axis));
+            }
+        }
+        let disc_axis = Axis { cx: b.disc.cx, cy: b.disc.cy, radius: b.disc.radius };
+        Some((clipped, disc_axis))
+    }
+
+    /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
+    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Axis)> {
+        let (coords, axis) = self.coords(b)?;
+        let batch = axis.batch(&coords);
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
         // One evaluation per alias, refined only when one scores above the estimate.
@@ -205,7 +277,31 @@ impl CmaxRotation {
                 }
             }
         }
-        Some((e, coords))
+        Some((e, coords, axis))
+    }
+}
+
+/// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
+/// fraction of the disc radius), the centroids kept per propeller, and the arc they must
+/// cover before the axis counts as known.
+const FIT_SLICES: usize = 24;
+const FIT_MIN_ORBIT: f64 = 0.05;
+const FIT_TRACK: usize = 2400;
+const FIT_MIN_ARC_RAD: f64 = std::f64::consts::FRAC_PI_3;
+/// How far the fitted axis may move between batches before the tracked speed is dropped, px.
+const FIT_AXIS_MOVE_PX: f64 = 1.0;
+
+/// The axis a batch is warped about, in the disc's rectified frame.
+#[derive(Clone, Copy, Debug)]
+struct Axis {
+    cx: f64,
+    cy: f64,
+    radius: f64,
+}
+
+impl Axis {
+    fn batch<'a>(&self, c: &'a Coords) -> eventpro_cer::Batch<'a> {
+        eventpro_cer::Batch { x: &c.x, y: &c.y, t_s: &c.t_s, cx: self.cx, cy: self.cy, radius: self.radius }
     }
 }
 
@@ -213,16 +309,16 @@ impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
         let (found, compute_us) = cpu_timed(|| self.estimate(b));
-        let Some((e, coords)) = found else { return Ok(()) };
-        let batch = coords.batch(&b.disc);
+        let Some((e, coords, axis)) = found else { return Ok(()) };
+        let batch = axis.batch(&coords);
         self.tracked.insert(b.propeller, e.omega);
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
             rpm: e.rpm,
             direction: e.direction,
-            cx: b.disc.cx,
-            cy: b.disc.cy,
+            cx: axis.cx,
+            cy: axis.cy,
             method: "cmax".into(),
             batch_events: coords.x.len() as u32,
             objective: e.objective,
@@ -239,8 +335,19 @@ impl Operator for CmaxRotation {
             eventpro_cer::objective(&batch, 0.0, &self.c.p, &mut self.img);
             let unwarped = self.img.values().0.to_vec();
             let image =
-                WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: b.disc.cx, cy: b.disc.cy, side, warped, unwarped };
+                WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: axis.cx, cy: axis.cy, side, warped, unwarped };
             out.emit(1, Message::Image(Arc::new(image)));
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        for (propeller, (count, first, last)) in &self.held {
+            out.warn(format!(
+                "propeller {propeller}: {count} batches ending {:.1}-{:.1} ms held back until the centroids covered 60° of their orbit (centre: fit)",
+                *first as f64 / 1e3,
+                *last as f64 / 1e3
+            ));
         }
         Ok(())
     }

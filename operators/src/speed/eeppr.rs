@@ -33,7 +33,8 @@ pub const SPEC: OpSpec = OpSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EepprOpParams {
-    /// Events read per estimate, µs (the reference: 0.5 s with a ROI).
+    /// Events read per estimate, µs (the reference: 0.5 s with a ROI). What is left at the end
+    /// of the stream (all of a shorter recording) is one more, shorter read.
     #[serde(default = "d_read")]
     pub read_us: i64,
     /// Voxel bin, µs.
@@ -85,6 +86,11 @@ struct Reading {
     events: EventPacket,
     start: Option<i64>,
     disc: Disc,
+    /// The last batch's end and arrival, for a partial window flushed at the end.
+    t_end_us: i64,
+    ready_at: Option<std::time::Instant>,
+    /// Full read windows estimated so far.
+    reads: u32,
 }
 
 pub struct Eeppr {
@@ -113,24 +119,17 @@ fn roi_of(d: &Disc) -> Roi {
     Roi { x0: clip(d.cx - d.radius), y0: clip(d.cy - d.radius), x1: clip(d.cx + d.radius), y1: clip(d.cy + d.radius) }
 }
 
-impl Operator for Eeppr {
-    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
-        let Message::Batch(b) = msg else { return Ok(()) };
-        let r = self.reading.entry(b.propeller).or_default();
-        let start = *r.start.get_or_insert(b.t_start_us);
-        r.events.extend_from(&b.events);
-        r.disc = b.disc;
-        if b.t_end_us - start < self.p.read_us {
-            return Ok(());
-        }
+impl Eeppr {
+    /// Estimates one read window of `r` spanning `read_us` and emits it.
+    fn read(&self, propeller: u32, r: &mut Reading, read_us: i64, out: &mut Outputs) {
         let events = std::mem::take(&mut r.events);
         r.start = None;
         let disc = r.disc;
-        let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), self.p.read_us, &self.method));
-        let Some(f) = result.frequency_hz else { return Ok(()) };
+        let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), read_us, &self.method));
+        let Some(f) = result.frequency_hz else { return };
         let estimate = SpeedEstimate {
-            propeller: b.propeller,
-            t_us: b.t_end_us,
+            propeller,
+            t_us: r.t_end_us,
             rpm: 60.0 * f / self.p.blades as f64,
             direction: 0,
             cx: disc.cx,
@@ -138,10 +137,44 @@ impl Operator for Eeppr {
             method: "eeppr".into(),
             batch_events: events.len() as u32,
             objective: f,
-            latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
+            latency_us: r.ready_at.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e6),
             compute_us,
         };
-        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: r.t_end_us })));
+    }
+}
+
+impl Operator for Eeppr {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Batch(b) = msg else { return Ok(()) };
+        let mut r = self.reading.remove(&b.propeller).unwrap_or_default();
+        let start = *r.start.get_or_insert(b.t_start_us);
+        r.events.extend_from(&b.events);
+        r.disc = b.disc;
+        (r.t_end_us, r.ready_at) = (b.t_end_us, Some(b.ready_at));
+        if b.t_end_us - start >= self.p.read_us {
+            self.read(b.propeller, &mut r, self.p.read_us, out);
+            r.reads += 1;
+        }
+        self.reading.insert(b.propeller, r);
+        Ok(())
+    }
+
+    /// What is left of each propeller's last read window is estimated over the time it
+    /// spans, as the reference implementation processes whatever remains of its file: all of
+    /// a recording shorter than `read_us`, and after full reads a remainder of at least half
+    /// a read (our choice: a few milliseconds left over after full reads would add a
+    /// needlessly poor estimate). Spans under two aggregation bins hold no period.
+    fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        for (propeller, mut r) in std::mem::take(&mut self.reading) {
+            let Some(start) = r.start else { continue };
+            let span = r.t_end_us - start;
+            let worth = if r.reads == 0 { 2 * self.p.aggreg_t_us } else { self.p.read_us / 2 };
+            if r.events.is_empty() || span < worth {
+                continue;
+            }
+            self.read(propeller, &mut r, span, out);
+        }
         Ok(())
     }
 }

@@ -1,0 +1,187 @@
+//! The rotation centre of an object that is not a filled symmetric disc (a marker on a disc,
+//! a one-bladed rotor, an off-centre spot), where CMax (section 3.2) cannot take the events'
+//! centroid as the axis: the paper's propellers are symmetric, so it never has to say.
+//!
+//! Our method: cut each batch into time slices; each slice's event centroid is where the
+//! object was. An off-centre object's centroids move on a circle about the axis, and a
+//! least-squares circle through them (Kåsa's algebraic fit) gives the centre. A symmetric
+//! rotor's centroids all sit on its hub, so their spread is small and their mean is the
+//! centre: the same function serves both, without being told which it sees. A batch may hold
+//! only a short arc (a few degrees of a slow marker), through which a circle is poorly
+//! determined, so a caller keeps the centroids of successive batches (the axis stays put) and
+//! reports how much of a turn they cover.
+
+/// A fitted rotation centre (in the coordinates the events were given in).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CentreFit {
+    pub cx: f64,
+    pub cy: f64,
+    /// Radius of the circle the slice centroids move on (0 when they did not move).
+    pub orbit_px: f64,
+    /// The angle the centroids cover about the centre, rad (0 when they did not move): a
+    /// circle through a short arc is poorly determined.
+    pub arc_rad: f64,
+    /// The farthest event from the centre: a disc of this radius holds every event.
+    pub reach_px: f64,
+}
+
+/// The event centroids of `slices` equal time slices of time-sorted events (`x`, `y`, `t_s`);
+/// slices with fewer than 3 events have none.
+pub fn slice_centroids(x: &[f32], y: &[f32], t_s: &[f32], slices: usize) -> Vec<(f64, f64)> {
+    let n = x.len().min(y.len()).min(t_s.len());
+    if n == 0 || slices == 0 {
+        return Vec::new();
+    }
+    let (t0, t1) = (t_s[0] as f64, t_s[n - 1] as f64);
+    let span = (t1 - t0).max(f64::MIN_POSITIVE);
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); slices];
+    for k in 0..n {
+        let s = (((t_s[k] as f64 - t0) / span * slices as f64) as usize).min(slices - 1);
+        sums[s].0 += x[k] as f64;
+        sums[s].1 += y[k] as f64;
+        sums[s].2 += 1;
+    }
+    sums.iter().filter(|s| s.2 >= 3).map(|s| (s.0 / s.2 as f64, s.1 / s.2 as f64)).collect()
+}
+
+/// The axis the centroid `points` turn about: their mean when they spread less than
+/// `min_orbit_px` (RMS distance from the mean), else their least-squares circle; points that
+/// moved along a line give an infinite orbit and no arc (the axis is not determined yet).
+/// `reach_px` is left 0 (it depends on the events). `None` for fewer than 3 points.
+pub fn fit_axis(points: &[(f64, f64)], min_orbit_px: f64) -> Option<CentreFit> {
+    if points.len() < 3 {
+        return None;
+    }
+    let m = points.len() as f64;
+    let (mx, my) = (points.iter().map(|p| p.0).sum::<f64>() / m, points.iter().map(|p| p.1).sum::<f64>() / m);
+    let spread = (points.iter().map(|p| (p.0 - mx).powi(2) + (p.1 - my).powi(2)).sum::<f64>() / m).sqrt();
+    let still = CentreFit { cx: mx, cy: my, orbit_px: 0.0, arc_rad: 0.0, reach_px: 0.0 };
+    if spread < min_orbit_px {
+        return Some(still);
+    }
+    let Some((cx, cy, orbit)) = kasa(points, mx, my) else { return Some(CentreFit { orbit_px: f64::INFINITY, ..still }) };
+    Some(CentreFit { cx, cy, orbit_px: orbit, arc_rad: arc_covered(points, cx, cy), reach_px: 0.0 })
+}
+
+/// The angle `points` cover about (cx, cy): a full turn less the largest empty gap.
+fn arc_covered(points: &[(f64, f64)], cx: f64, cy: f64) -> f64 {
+    let mut angles: Vec<f64> = points.iter().map(|p| (p.1 - cy).atan2(p.0 - cx)).collect();
+    angles.sort_by(f64::total_cmp);
+    let wrap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
+    let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+    std::f64::consts::TAU - gap
+}
+
+/// The rotation centre of one batch of time-sorted events from `slices` equal time slices
+/// ([`slice_centroids`] then [`fit_axis`]), with the reach of its events.
+pub fn rotation_centre(x: &[f32], y: &[f32], t_s: &[f32], slices: usize, min_orbit_px: f64) -> Option<CentreFit> {
+    let mut fit = fit_axis(&slice_centroids(x, y, t_s, slices), min_orbit_px)?;
+    fit.reach_px = reach(x, y, fit.cx, fit.cy);
+    Some(fit)
+}
+
+/// The farthest of the events from (cx, cy), px.
+pub fn reach(x: &[f32], y: &[f32], cx: f64, cy: f64) -> f64 {
+    x.iter().zip(y).map(|(&a, &b)| (a as f64 - cx).powi(2) + (b as f64 - cy).powi(2)).fold(0.0, f64::max).sqrt()
+}
+
+/// Kåsa's circle fit: minimises Σ (u² + v² + D u + E v + F)² over centred coordinates
+/// `u = x - mx`, `v = y - my`; `None` when the normal equations are singular (collinear
+/// points).
+fn kasa(points: &[(f64, f64)], mx: f64, my: f64) -> Option<(f64, f64, f64)> {
+    let (mut suu, mut suv, mut svv, mut su, mut sv, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut suz, mut svz, mut sz) = (0.0, 0.0, 0.0);
+    for &(x, y) in points {
+        let (u, v) = (x - mx, y - my);
+        let z = u * u + v * v;
+        suu += u * u;
+        suv += u * v;
+        svv += v * v;
+        su += u;
+        sv += v;
+        n += 1.0;
+        suz += u * z;
+        svz += v * z;
+        sz += z;
+    }
+    // [suu suv su; suv svv sv; su sv n] [D E F]ᵀ = -[suz svz sz]ᵀ, by Cramer's rule.
+    let a = [[suu, suv, su], [suv, svv, sv], [su, sv, n]];
+    let b = [-suz, -svz, -sz];
+    let det3 = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let det = det3(a);
+    let scale = suu.max(svv).max(1e-12);
+    if det.abs() < 1e-9 * scale * scale * n {
+        return None;
+    }
+    let solve = |col: usize| {
+        let mut m = a;
+        for (row, value) in m.iter_mut().zip(b) {
+            row[col] = value;
+        }
+        det3(m) / det
+    };
+    let (d, e, f) = (solve(0), solve(1), solve(2));
+    let (uc, vc) = (-d / 2.0, -e / 2.0);
+    let r2 = uc * uc + vc * vc - f;
+    (r2 > 0.0).then(|| (mx + uc, my + vc, r2.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A spot of `spot` px radius at `orbit` px from (cx, cy), turning at `hz` for `turns`
+    /// turns, sampled as 4000 events on the spot's rim.
+    fn spot(cx: f64, cy: f64, orbit: f64, hz: f64, turns: f64) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let n = 4000;
+        let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..n {
+            let ts = turns / hz * k as f64 / n as f64;
+            let a = std::f64::consts::TAU * hz * ts;
+            let b = k as f64 * 2.399; // golden-angle points around the spot
+            x.push((cx + orbit * a.cos() + 3.0 * b.cos()) as f32);
+            y.push((cy + orbit * a.sin() + 3.0 * b.sin()) as f32);
+            t.push(ts as f32);
+        }
+        (x, y, t)
+    }
+
+    #[test]
+    fn an_orbiting_spot_gives_its_axis_not_its_centroid() {
+        // Less than one turn: the events' centroid is far from the axis.
+        let (x, y, t) = spot(100.0, 80.0, 40.0, 19.6, 0.8);
+        let (mx, my) = (x.iter().map(|&v| v as f64).sum::<f64>() / 4000.0, y.iter().map(|&v| v as f64).sum::<f64>() / 4000.0);
+        assert!(((mx - 100.0).powi(2) + (my - 80.0).powi(2)).sqrt() > 5.0, "the centroid is off the axis");
+        let c = rotation_centre(&x, &y, &t, 24, 2.0).expect("fit");
+        assert!((c.cx - 100.0).abs() < 0.2 && (c.cy - 80.0).abs() < 0.2, "{c:?}");
+        assert!((c.orbit_px - 40.0).abs() < 0.2, "{c:?}");
+        assert!((c.reach_px - 43.0).abs() < 0.1, "{c:?}");
+        // The 24 slice centroids sit at the slices' middles: 23 / 24 of the 0.8 turn.
+        assert!((c.arc_rad - 0.8 * std::f64::consts::TAU * 23.0 / 24.0).abs() < 0.02, "{c:?}");
+    }
+
+    #[test]
+    fn a_symmetric_rotor_keeps_its_hub() {
+        // Two opposite spots (a two-bladed rotor's tips): every slice's centroid is the hub.
+        let (mut x, mut y, t) = spot(50.0, 60.0, 30.0, 50.0, 2.0);
+        let (x2, y2, _) = spot(50.0, 60.0, -30.0, 50.0, 2.0);
+        for k in 0..x.len() {
+            if k % 2 == 1 {
+                (x[k], y[k]) = (x2[k], y2[k]);
+            }
+        }
+        let c = rotation_centre(&x, &y, &t, 24, 2.0).expect("fit");
+        assert_eq!(c.orbit_px, 0.0, "{c:?}");
+        assert!((c.cx - 50.0).abs() < 0.5 && (c.cy - 60.0).abs() < 0.5, "{c:?}");
+    }
+
+    #[test]
+    fn too_few_events_or_slices_give_none() {
+        assert!(rotation_centre(&[1.0, 2.0], &[1.0, 2.0], &[0.0, 1.0], 24, 2.0).is_none());
+        let (x, y, t) = spot(0.0, 0.0, 10.0, 10.0, 1.0);
+        assert!(rotation_centre(&x, &y, &t, 2, 2.0).is_none());
+    }
+}
