@@ -104,6 +104,10 @@ pub struct PropellerEvents {
     pub propeller: u32,
     /// Where the rotor disc is: its centre is the rotation centre.
     pub disc: eventpro_events::Disc,
+    /// Whether the segmentation has watched the disc long enough to know its shape (an
+    /// oblique view's ellipse); before that `disc` is a circle, and a speed measured in its
+    /// frame is biased on oblique views.
+    pub shape_settled: bool,
     pub sensor: SensorSize,
     pub events: EventPacket,
     pub t_end_us: i64,
@@ -114,6 +118,8 @@ pub struct PropellerEvents {
 pub struct EventBatch {
     pub propeller: u32,
     pub disc: eventpro_events::Disc,
+    /// The segmentation's `shape_settled` for the batch's last window.
+    pub shape_settled: bool,
     pub events: EventPacket,
     pub t_start_us: i64,
     pub t_end_us: i64,

@@ -201,6 +201,7 @@ fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
     Message::Propeller(Arc::new(eventpro_graph::PropellerEvents {
         propeller: id,
         disc: eventpro_graph::events::Disc::circle(32.0, 24.0, 20.0),
+        shape_settled: true,
         sensor: SENSOR,
         events: e.events.clone(),
         t_end_us: e.t_end_us,

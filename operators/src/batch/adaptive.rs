@@ -170,6 +170,7 @@ impl Params for BatchParams {
 #[derive(Default)]
 struct Track {
     disc: Disc,
+    shape_settled: bool,
     events: EventPacket,
     /// Start of the open batch.
     start: Option<i64>,
@@ -290,6 +291,7 @@ impl AdaptiveBatcher {
         let batch = EventBatch {
             propeller: id,
             disc: tr.disc,
+            shape_settled: tr.shape_settled,
             events: kept,
             t_start_us: start,
             t_end_us: t_end,
@@ -369,7 +371,7 @@ impl Operator for AdaptiveBatcher {
         let id = m.propeller;
         {
             let tr = self.tracks.entry(id).or_default();
-            tr.disc = m.disc;
+            (tr.disc, tr.shape_settled) = (m.disc, m.shape_settled);
         }
         let mut i = 0;
         while i < m.events.len() {

@@ -267,6 +267,13 @@ fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64) -> Option<f64> {
 }
 
 impl Kmeans {
+    /// Whether the window starting at `start` knows the discs' shapes: without `fit_ellipse`
+    /// a circle is all there is to know; with it, a quarter memory must have passed, before
+    /// which the blades may not have covered the disc.
+    fn shape_settled(&self, start: i64) -> bool {
+        !self.p.fit_ellipse || start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us / 4
+    }
+
     /// The disc about centre `c` of a cluster's events: radius the `radius_quantile` of
     /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels.
     fn fit_disc(&self, c: [f64; 2], members: &EventPacket, sensor: SensorSize, start: i64) -> Option<Disc> {
@@ -279,9 +286,7 @@ impl Kmeans {
         let since = start + self.p.window_us - self.p.shape_memory_us;
         let Some(avg) = area_moments(&self.last_fired, sensor, c, REFINE_MARGIN * radius, since) else { return Some(disc) };
         let (ratio, angle) = ellipse_of(avg);
-        // Until a quarter memory has passed the blades may not have covered the disc.
-        let settled = start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us / 4;
-        if !settled || ratio >= self.p.min_tilt_deg.to_radians().cos() {
+        if !self.shape_settled(start) || ratio >= self.p.min_tilt_deg.to_radians().cos() {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: ratio, major_angle_rad: angle, ..disc };
@@ -392,7 +397,18 @@ impl Kmeans {
             }
             let disc = self.discs[j];
             let t_end_us = start + self.p.window_us - 1;
-            out.emit(0, Message::Propeller(Arc::new(PropellerEvents { propeller: j as u32, disc, sensor, events: members, t_end_us })));
+            let shape_settled = self.shape_settled(start);
+            out.emit(
+                0,
+                Message::Propeller(Arc::new(PropellerEvents {
+                    propeller: j as u32,
+                    disc,
+                    shape_settled,
+                    sensor,
+                    events: members,
+                    t_end_us,
+                })),
+            );
         }
         // The next window fills the same buffers (growing them afresh cost reallocations).
         e.clear();

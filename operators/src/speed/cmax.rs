@@ -90,6 +90,14 @@ pub struct CmaxOpParams {
     /// `disc` (default) or `fit`: see [`CentreName`].
     #[serde(default)]
     pub centre: CentreName,
+    /// Report nothing for batches whose disc shape the segmentation does not know yet
+    /// (`shape_settled`: for `segment.kmeans`, its first `shape_memory_us / 4`): on an oblique
+    /// view their speed is measured in a circle's frame instead of the ellipse's and comes
+    /// out several per cent off (a 3-blade rotor at 30°: 11 %), and the tracker then drags
+    /// that error on. The cost is that delay before a rotor's first estimate; the run's
+    /// warnings state it per propeller.
+    #[serde(default = "d_true")]
+    pub hold_until_shape_known: bool,
     /// Relative half-width of the search around the tracked speed.
     #[serde(default = "d_track")]
     pub track_window: f64,
@@ -103,6 +111,10 @@ pub struct CmaxOpParams {
     /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
     #[serde(default = "d_image_every")]
     pub image_every: u32,
+}
+
+fn d_true() -> bool {
+    true
 }
 
 fn d_image_every() -> u32 {
@@ -138,6 +150,7 @@ pub struct Checked {
     p: CmaxParams,
     blades: u32,
     centre: CentreName,
+    hold_until_shape_known: bool,
     image_every: u32,
 }
 
@@ -183,7 +196,16 @@ impl Params for CmaxOpParams {
             tol_rpm: self.tol_rpm,
             ..CmaxParams::default()
         };
-        checked(pr, Checked { p, blades: self.blades, centre: self.centre, image_every: self.image_every })
+        checked(
+            pr,
+            Checked {
+                p,
+                blades: self.blades,
+                centre: self.centre,
+                hold_until_shape_known: self.hold_until_shape_known,
+                image_every: self.image_every,
+            },
+        )
     }
 }
 
@@ -193,6 +215,9 @@ pub struct CmaxRotation {
     /// batches held back while they did not determine the axis (count, first and last end).
     centroids: BTreeMap<u32, std::collections::VecDeque<(f64, f64)>>,
     held: BTreeMap<u32, (u32, i64, i64)>,
+    /// Per propeller, the batches held back while the disc's shape was unknown (count,
+    /// first and last end).
+    unshaped: BTreeMap<u32, (u32, i64, i64)>,
     /// The axis of each propeller's last batch under `centre: fit`.
     axes: BTreeMap<u32, Axis>,
     tracked: BTreeMap<u32, f64>,
@@ -208,6 +233,7 @@ impl OperatorFactory for CmaxRotation {
             c,
             centroids: BTreeMap::new(),
             held: BTreeMap::new(),
+            unshaped: BTreeMap::new(),
             axes: BTreeMap::new(),
             tracked: BTreeMap::new(),
             img: WarpImage::default(),
@@ -236,8 +262,7 @@ impl CmaxRotation {
             let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
             if let Some(f) = fit_axis(track.make_contiguous(), min_orbit) {
                 if f.orbit_px > 0.0 && f.arc_rad < FIT_MIN_ARC_RAD {
-                    let held = self.held.entry(b.propeller).or_insert((0, b.t_end_us, b.t_end_us));
-                    (held.0, held.2) = (held.0 + 1, b.t_end_us);
+                    note_held(&mut self.held, b);
                     return None;
                 }
                 // A speed tracked about another axis is no prior for this one.
@@ -281,6 +306,12 @@ impl CmaxRotation {
     }
 }
 
+/// Counts `b` as held back for its propeller (count, first and last batch end).
+fn note_held(held: &mut BTreeMap<u32, (u32, i64, i64)>, b: &EventBatch) {
+    let h = held.entry(b.propeller).or_insert((0, b.t_end_us, b.t_end_us));
+    (h.0, h.2) = (h.0 + 1, b.t_end_us);
+}
+
 /// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
 /// fraction of the disc radius), the centroids kept per propeller, and the arc they must
 /// cover before the axis counts as known.
@@ -308,6 +339,10 @@ impl Axis {
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
+        if self.c.hold_until_shape_known && !b.shape_settled {
+            note_held(&mut self.unshaped, b);
+            return Ok(());
+        }
         let (found, compute_us) = cpu_timed(|| self.estimate(b));
         let Some((e, coords, axis)) = found else { return Ok(()) };
         let batch = axis.batch(&coords);
@@ -342,12 +377,17 @@ impl Operator for CmaxRotation {
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        for (propeller, (count, first, last)) in &self.held {
-            out.warn(format!(
-                "propeller {propeller}: {count} batches ending {:.1}-{:.1} ms held back until the centroids covered 60° of their orbit (centre: fit)",
-                *first as f64 / 1e3,
-                *last as f64 / 1e3
-            ));
+        for (held, why) in [
+            (&self.unshaped, "the segmentation knew the disc's shape (hold_until_shape_known)"),
+            (&self.held, "the centroids covered 60° of their orbit (centre: fit)"),
+        ] {
+            for (propeller, (count, first, last)) in held {
+                out.warn(format!(
+                    "propeller {propeller}: {count} batches ending {:.1}-{:.1} ms held back until {why}",
+                    *first as f64 / 1e3,
+                    *last as f64 / 1e3
+                ));
+            }
         }
         Ok(())
     }
