@@ -22,6 +22,12 @@ bench:
     cargo bench -p eventpro-localize --bench step
     cargo bench --bench pipeline
 
+# Count Every Rotation on randomized simulated scenes, as a user runs it (RMAE with and
+# without first estimates), e.g. `just scene-matrix 24 3`.
+scene-matrix ROWS="16" SEED="1":
+    cargo build --release --bin eventpro
+    benches/scene_matrix.sh {{ROWS}} {{SEED}}
+
 # The paper's evaluation, every experiments/paper/*.yaml then figures and REPORT.md
 # (`just paper-figures` full into reports/out; `just paper-figures quick` into reports/out-quick).
 paper-figures PROFILE="full":

@@ -117,6 +117,8 @@ pub enum TableError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{}: {source}", path.display())]
     Polars { path: PathBuf, source: PolarsError },
+    #[error("{}: column `{name}`: {message}", path.display())]
+    Column { path: PathBuf, name: String, message: String },
 }
 
 /// A column a reader needs is absent or of another type.
@@ -266,6 +268,23 @@ pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
             .map_err(polars_err);
     }
     read_parquet(path)
+}
+
+/// The named columns of a table file (as [`read_table`]) cast to `f64`, in order; an
+/// error names the file and the absent, null-holding or non-numeric column.
+pub fn read_f64_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, TableError> {
+    let df = read_table(path)?;
+    let column_err = |name: &str, message: String| TableError::Column { path: path.to_path_buf(), name: name.into(), message };
+    names
+        .iter()
+        .map(|&name| {
+            let have = || df.get_column_names().iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
+            let c = df.column(name).map_err(|_| column_err(name, format!("absent (columns: {})", have())))?;
+            let s = c.as_materialized_series().cast(&DataType::Float64).map_err(|e| column_err(name, e.to_string()))?;
+            let values = s.f64().map_err(|e| column_err(name, e.to_string()))?;
+            (0..values.len()).map(|i| values.get(i).ok_or_else(|| column_err(name, format!("row {}: empty", i + 1)))).collect()
+        })
+        .collect()
 }
 
 pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {

@@ -28,6 +28,7 @@ pub fn registry() -> &'static Registry {
             sources::sim::SPEC,
             sources::flight::SPEC,
             sources::ulog::SPEC,
+            sources::truth::SPEC,
             transforms::roi::SPEC,
             transforms::merge::SPEC,
             filter::heatmap::SPEC,

@@ -36,17 +36,29 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     let root = a.out.map_or_else(|| Path::new("runs").join(format!("estimate-{stem}")), Path::to_path_buf);
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
     let graph = root.join("estimate.yaml");
+    // A truth table beside the recording (as `eventpro sim` writes it) scores the estimates
+    // and goes into the recording's view.
+    let truth = ["parquet", "csv"].iter().map(|ext| file.with_file_name(format!("{stem}.truth.{ext}"))).find(|p| p.is_file());
+    let (truth_node, truth_input) = match &truth {
+        Some(p) => (
+            format!("\x20 - {{ id: truth, op: source.truth, params: {{ path: \"{}\" }} }}\n", p.display().to_string().replace('"', "\\\"")),
+            ", truth: truth.truth",
+        ),
+        None => (String::new(), ""),
+    };
+    let images = if a.method == "cmax" { ", images: speed.images" } else { "" };
     let text = format!(
         "# Written by `eventpro estimate`: Count Every Rotation on {file}.\n\
          name: estimate\nseed: {seed}\npace: max\nnodes:\n\
          \x20 - {{ id: cam, op: source.file, params: {{ path: \"{file}\" }} }}\n\
+         {truth_node}\
          \x20 - {{ id: filter, op: filter.heatmap, params: {{ {filter_params} }}, inputs: {{ events: cam.events }} }}\n\
          \x20 - {{ id: seg, op: segment.kmeans, params: {{ propellers: {k} }}, inputs: {{ events: filter.events }} }}\n\
          \x20 - {{ id: batch, op: batch.adaptive, params: {{ {batch_params}rpm_range: [{lo}, {hi}] }}, inputs: {{ events: seg.propeller_events }} }}\n\
          \x20 - {{ id: speed, op: {speed_op}, params: {{ blades: {n}{range} }}, inputs: {{ batches: batch.batches }} }}\n\
-         \x20 - {{ id: score, op: metrics.speed_error, inputs: {{ estimates: speed.estimates }} }}\n\
+         \x20 - {{ id: score, op: metrics.speed_error, inputs: {{ estimates: speed.estimates{truth_input} }} }}\n\
          \x20 - {{ id: table, op: sink.table, params: {{ name: speed_estimates }}, inputs: {{ rows: score.rows }} }}\n\
-         \x20 - {{ id: viz, op: sink.rerun, inputs: {{ events: cam.events }} }}\n",
+         \x20 - {{ id: viz, op: sink.rerun, inputs: {{ events: cam.events, segments: seg.propeller_events, estimates: speed.estimates{images}{truth_input} }} }}\n",
         file = file.display().to_string().replace('"', "\\\""),
         seed = a.seed,
         k = a.propellers,
@@ -69,7 +81,11 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     for f in &run.outcome.failures {
         eprintln!("error: {f}");
     }
-    let df = eventpro_graph::table::read_parquet(&run.dir.join("tables/speed_estimates.parquet"))?;
+    let table = run.dir.join("tables/speed_estimates.parquet");
+    if !table.is_file() && !run.outcome.complete() {
+        return Ok(ExitCode::FAILURE); // the failures above say why
+    }
+    let df = eventpro_graph::table::read_parquet(&table)?;
     summarise(&df)?;
     println!("{}", run.dir.display());
     Ok(if run.outcome.complete() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
@@ -82,10 +98,17 @@ fn summarise(df: &polars::prelude::DataFrame) -> anyhow::Result<()> {
     let t = df.column("t_us")?.as_materialized_series().i64()?.clone();
     let rpm = df.column("rpm")?.as_materialized_series().f64()?.clone();
     let dir = df.column("direction")?.as_materialized_series().i8()?.clone();
+    let truth = df.column("rpm_truth")?.as_materialized_series().f64()?.clone();
+    let error = df.column("rel_error")?.as_materialized_series().f64()?.clone();
     let mut by: std::collections::BTreeMap<u32, Vec<(i64, f64, i8)>> = Default::default();
+    // Per propeller, with a truth table: (truth, relative error) of each estimate.
+    let mut scored: std::collections::BTreeMap<u32, Vec<(f64, f64)>> = Default::default();
     for i in 0..df.height() {
         if let (Some(p), Some(t), Some(r), Some(d)) = (prop.get(i), t.get(i), rpm.get(i), dir.get(i)) {
             by.entry(p).or_default().push((t, r, d));
+            if let (Some(truth), Some(e)) = (truth.get(i), error.get(i)) {
+                scored.entry(p).or_default().push((truth, e));
+            }
         }
     }
     if by.is_empty() {
@@ -103,6 +126,17 @@ fn summarise(df: &polars::prelude::DataFrame) -> anyhow::Result<()> {
             _ => "unknown",
         };
         println!("propeller {p}: {} estimates, median {median:.1} RPM, direction {direction}", rows.len());
+        if let Some(s) = scored.get(p).filter(|s| !s.is_empty()) {
+            let rmae = 100.0 * s.iter().map(|x| x.1).sum::<f64>() / s.len() as f64;
+            let mut truths: Vec<f64> = s.iter().map(|x| x.0).collect();
+            truths.sort_by(f64::total_cmp);
+            println!(
+                "  truth median {:.1} RPM: RMAE {rmae:.3} % over {} estimates, first estimate off by {:.3} %",
+                truths[truths.len() / 2],
+                s.len(),
+                100.0 * s[0].1
+            );
+        }
         let step = rows.len().div_ceil(10).max(1);
         for r in rows.iter().step_by(step) {
             println!("  t = {:>9.4} s  {:>9.1} RPM", (r.0 - t0) as f64 * 1e-6, r.1);

@@ -173,6 +173,13 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let median: f64 =
         t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("no median in:\n{t}"));
     assert!((median - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
+    // `eventpro sim` wrote the truth beside the recording: the estimates are scored.
+    let rmae: f64 = t
+        .lines()
+        .find_map(|l| l.split("truth median 4200.0 RPM: RMAE ").nth(1)?.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no RMAE in:\n{t}"));
+    assert!(rmae < 0.5, "{t}");
+    assert!(std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph").contains("op: source.truth"));
     assert!(dir.join("run/estimate/default/tables/speed_estimates.csv").is_file());
     assert!(dir.join("run/estimate/default/logs/estimate.rrd").is_file());
     // The baselines through the same command; EEPPR cannot tell the direction.
@@ -190,6 +197,14 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(o.status.success(), "{}", text(&o));
     let graph = std::fs::read_to_string(dir.join("one/estimate.yaml")).expect("graph");
     assert!(graph.contains("blades: 1") && graph.contains("centre: fit"), "{graph}");
+    // A truth table without a column it needs: the file and the column are named.
+    let bad = dir.join("bad");
+    std::fs::create_dir_all(&bad).expect("dir");
+    std::fs::copy(&rec, bad.join("x.raw")).expect("copy");
+    std::fs::write(bad.join("x.truth.csv"), "propeller,t_us\n0,0\n").expect("truth");
+    let o = eventpro(&["estimate", &bad.join("x.raw").display().to_string(), "--out", &bad.join("run").display().to_string()]);
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("x.truth.csv: column `rpm`: absent (columns: propeller, t_us)"), "{t}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
     assert!(!o.status.success() && text(&o).contains("expected cmax, evtach or eeppr"), "{}", text(&o));
 }

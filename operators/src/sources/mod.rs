@@ -2,4 +2,5 @@
 pub mod file;
 pub mod flight;
 pub mod sim;
+pub mod truth;
 pub mod ulog;
