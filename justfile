@@ -7,7 +7,8 @@ test:
     python3 -m pip install --quiet --disable-pip-version-check rerun-sdk==0.36.3 || echo "rerun-sdk not installed: .rrd verification will be skipped"
     cargo test --workspace
 
-# Run the quickstart graph and print its run directory (dev profile, shared with the tests).
+# The main job: Count Every Rotation on a simulated propeller; prints speeds against truth,
+# what the run wrote and its directory (dev profile, shared with the tests).
 quickstart:
     cargo run -- run experiments/quickstart.yaml
 

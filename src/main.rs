@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
     name = "eventpro",
     version,
     about = "Reproducible event-camera propeller sensing: experiments are YAML graphs of operators.",
-    after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set rate.window_us=500 --out /tmp/runs\n  eventpro validate experiments/*.yaml\n  eventpro ops\n  eventpro inspect recording.raw\n  eventpro sim --scene drone --out drone.raw\n  eventpro view runs/quickstart/default"
+    after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set cam.rpm=4500 --out /tmp/runs\n  eventpro validate experiments/*.yaml\n  eventpro ops\n  eventpro inspect recording.raw\n  eventpro sim --scene drone --out drone.raw\n  eventpro view runs/quickstart/default"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -23,7 +23,7 @@ struct Cli {
 enum Command {
     /// Run every trial of a graph file and write its run directories.
     #[command(
-        after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/quickstart.yaml --set cam.path=rec.raw --set seed=3\n  eventpro run experiments/ablations/x.yaml --out /tmp/runs"
+        after_help = "Examples:\n  eventpro run experiments/quickstart.yaml\n  eventpro run experiments/examples/spinner.yaml --set cam.path=rec.raw --set seed=3\n  eventpro run experiments/ablations/x.yaml --out /tmp/runs"
     )]
     Run {
         graph: PathBuf,

@@ -91,52 +91,34 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     Ok(if run.outcome.complete() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-/// Prints each propeller's speed over time (about 10 rows, seconds from its first estimate)
-/// and its median.
+/// Prints each propeller's summary (estimates, speed, truth and RMAE when known, CPU), then
+/// its speed over time (about 10 rows, seconds from the first estimate) and direction.
 fn summarise(df: &polars::prelude::DataFrame) -> anyhow::Result<()> {
     let prop = df.column("propeller")?.as_materialized_series().u32()?.clone();
     let t = df.column("t_us")?.as_materialized_series().i64()?.clone();
     let rpm = df.column("rpm")?.as_materialized_series().f64()?.clone();
     let dir = df.column("direction")?.as_materialized_series().i8()?.clone();
-    let truth = df.column("rpm_truth")?.as_materialized_series().f64()?.clone();
-    let error = df.column("rel_error")?.as_materialized_series().f64()?.clone();
     let mut by: std::collections::BTreeMap<u32, Vec<(i64, f64, i8)>> = Default::default();
-    // Per propeller, with a truth table: (truth, relative error) of each estimate.
-    let mut scored: std::collections::BTreeMap<u32, Vec<(f64, f64)>> = Default::default();
     for i in 0..df.height() {
         if let (Some(p), Some(t), Some(r), Some(d)) = (prop.get(i), t.get(i), rpm.get(i), dir.get(i)) {
             by.entry(p).or_default().push((t, r, d));
-            if let (Some(truth), Some(e)) = (truth.get(i), error.get(i)) {
-                scored.entry(p).or_default().push((truth, e));
-            }
         }
     }
     if by.is_empty() {
         println!("no speed estimates (too few events in the rotor region?)");
     }
+    for line in super::summary::speed_lines(df)? {
+        println!("{line}");
+    }
     let t0 = by.values().flat_map(|r| r.first()).map(|r| r.0).min().unwrap_or(0);
     for (p, rows) in &by {
-        let mut sorted: Vec<f64> = rows.iter().map(|r| r.1).collect();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted[sorted.len() / 2];
         let dirs: i32 = rows.iter().map(|r| r.2 as i32).sum();
         let direction = match dirs.signum() {
             1 => "+1",
             -1 => "-1",
             _ => "unknown",
         };
-        println!("propeller {p}: {} estimates, median {median:.1} RPM, direction {direction}", rows.len());
-        if let Some(s) = scored.get(p).filter(|s| !s.is_empty()) {
-            let rmae = 100.0 * s.iter().map(|x| x.1).sum::<f64>() / s.len() as f64;
-            let mut truths: Vec<f64> = s.iter().map(|x| x.0).collect();
-            truths.sort_by(f64::total_cmp);
-            println!(
-                "  truth median {:.1} RPM: RMAE {rmae:.3} % over {} estimates, first estimate off by {:.3} %",
-                truths[truths.len() / 2],
-                s.len(),
-                100.0 * s[0].1
-            );
-        }
+        println!("propeller {p}, direction {direction}, over time:");
         let step = rows.len().div_ceil(10).max(1);
         for r in rows.iter().step_by(step) {
             println!("  t = {:>9.4} s  {:>9.1} RPM", (r.0 - t0) as f64 * 1e-6, r.1);

@@ -7,6 +7,7 @@ pub mod ops;
 pub mod paper;
 pub mod run;
 pub mod sim;
+pub mod summary;
 pub mod train_lstm;
 pub mod validate;
 pub mod view;

@@ -69,7 +69,13 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> an
     }
     trials_bar.finish_and_clear();
     events_bar.finish_and_clear();
+    // What each run wrote (unless quiet), then its directory: the last line stays the directory.
     for d in &dirs {
+        if !quiet {
+            for line in super::summary::run_summary(d)? {
+                println!("  {line}");
+            }
+        }
         println!("{}", d.display());
     }
     if failed > 0 {

@@ -176,7 +176,7 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     // `eventpro sim` wrote the truth beside the recording: the estimates are scored.
     let rmae: f64 = t
         .lines()
-        .find_map(|l| l.split("truth median 4200.0 RPM: RMAE ").nth(1)?.split(' ').next()?.parse().ok())
+        .find_map(|l| l.split("(truth 4200.0 RPM): RMAE ").nth(1)?.split(' ').next()?.parse().ok())
         .unwrap_or_else(|| panic!("no RMAE in:\n{t}"));
     assert!(rmae < 0.5, "{t}");
     assert!(std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph").contains("op: source.truth"));

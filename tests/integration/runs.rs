@@ -50,13 +50,13 @@ fn metric(run: &Path, node: &str, name: &str) -> u64 {
 }
 
 #[test]
-fn quickstart_runs_on_the_simulator_without_data() {
-    let out = temp_dir("quickstart");
-    let runs = run_graph(&repo().join("experiments/quickstart.yaml"), &[], &out);
+fn the_event_rate_example_runs_on_the_simulator_without_data() {
+    let out = temp_dir("event-rate");
+    let runs = run_graph(&repo().join("experiments/examples/event_rate.yaml"), &[], &out);
     let (dir, complete) = &runs[0];
     assert!(complete);
-    assert_eq!(dir, &out.join("quickstart/default"));
-    for f in ["tables/event_rate.parquet", "tables/truth.parquet", "tables/truth.csv", "tables/metrics.parquet", "logs/quickstart.rrd"] {
+    assert_eq!(dir, &out.join("event_rate/default"));
+    for f in ["tables/event_rate.parquet", "tables/truth.parquet", "tables/truth.csv", "tables/metrics.parquet", "logs/event_rate.rrd"] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     // 0.2 s of truth at 1 ms, one propeller at 3000 RPM.
@@ -68,15 +68,33 @@ fn quickstart_runs_on_the_simulator_without_data() {
     let prov: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("provenance.json")).expect("prov")).expect("json");
     assert_eq!(prov["data_sources"][0]["op"], "sim.propeller");
     assert_eq!(prov["data_sources"][0]["params"]["rpm"], 3000.0);
-    verify_rrd(&dir.join("logs/quickstart.rrd"));
+    verify_rrd(&dir.join("logs/event_rate.rrd"));
     if let Err(d) = load(&dir.join("graph.resolved.yaml"), &[], eventpro_operators::registry()) {
         panic!("resolved graph does not validate:\n{d}");
     }
 }
 
 #[test]
+fn the_quickstart_prints_speeds_against_truth_and_what_it_wrote() {
+    let out = temp_dir("quickstart");
+    let o = crate::support::eventpro(&["run", "experiments/quickstart.yaml", "--out", out.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{said}");
+    let rmae: f64 = said
+        .lines()
+        .find_map(|l| l.split("(truth 3000.0 RPM): RMAE ").nth(1)?.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no per-propeller RMAE in:\n{said}"));
+    assert!(rmae < 0.2, "{said}");
+    assert!(said.contains("CPU per estimate") && said.contains("tables: ") && said.contains("speed_estimates ("), "{said}");
+    let rrd = out.join("quickstart/default/logs/quickstart.rrd");
+    assert!(said.contains(&format!("(open: rerun {})", rrd.display())), "{said}");
+    assert!(said.trim_end().ends_with("quickstart/default"), "the last line is the run directory:\n{said}");
+    verify_rrd(&rrd);
+}
+
+#[test]
 fn simulated_runs_are_deterministic_and_seeded() {
-    let graph = repo().join("experiments/quickstart.yaml");
+    let graph = repo().join("experiments/examples/event_rate.yaml");
     let short = [set("cam.duration_s", "0.03"), set("viz.max_frames", "1")];
     let a = run_graph(&graph, &short, &temp_dir("sim-a"));
     let mut other = short.to_vec();
