@@ -238,7 +238,7 @@ impl WarpImage {
     }
 }
 
-/// The objective at `omega` (rad/s, signed), voting into cells of `bin` pixels.
+/// The objective at `omega` (rad/s, signed), voting into one-pixel cells.
 pub fn objective(batch: &Batch, omega: f64, p: &CmaxParams, img: &mut WarpImage) -> f64 {
     objective_binned(batch, omega, p, 1.0, img)
 }

@@ -64,10 +64,13 @@ fn spin_direction_is_found() {
     let e = run(&batch_of(&ev, &truth[0], 12_000, 2_000), &truth[0], &CmaxParams::default(), None);
     assert_eq!(e.direction, -1);
     assert!((e.rpm - 3000.0).abs() < 3.0, "{}", e.rpm);
-    // Told the wrong direction, it cannot find the speed there: the scan is one-sided.
+    // Told the wrong direction, it cannot find the speed there: the scan is one-sided, and
+    // the best it finds on that side scores below the true rotation.
     let p = CmaxParams { direction: Direction::Positive, ..CmaxParams::default() };
     let wrong = run(&batch_of(&ev, &truth[0], 12_000, 2_000), &truth[0], &p, None);
     assert_eq!(wrong.direction, 1);
+    assert!((wrong.rpm - 3000.0).abs() > 30.0, "found {} RPM the wrong way round", wrong.rpm);
+    assert!(wrong.objective < e.objective, "{} vs {}", wrong.objective, e.objective);
 }
 
 /// Propeller `k`'s truth nearest to `t_us` (the drone's centres vibrate).

@@ -135,3 +135,87 @@ fn truncated_and_corrupt_real_files_are_located_errors() {
     };
     assert!(err.to_string().contains("corrupt data") && err.to_string().contains(&format!("byte {start}")), "{err}");
 }
+
+/// Every manifest file damaged as a flaky disk or a bad download would: cut at 24 offsets,
+/// 24 single bytes flipped, 8 runs of 16 random bytes written over it, and its first 64 bytes
+/// (the header, which claims sizes and counts) scrambled. Property: the reader never panics,
+/// each damaged file is read to its end or to an error naming the file, and packets stay
+/// within their bound (a header cannot make a reader hold what it claims). Seeded; skips when
+/// the data folder is absent.
+#[test]
+fn damaged_files_never_panic_and_errors_name_the_file() {
+    let Some(dir) = data_dir() else {
+        println!("SKIP: no ../shared/data/manifest.json (set EVENTPRO_DATA); damaged-file cases not run");
+        return;
+    };
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let out = std::env::temp_dir().join(format!("eventpro-hostile-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let (mut cases, mut errors) = (0usize, 0usize);
+    for entry in manifest.as_array().unwrap() {
+        let file = entry["file"].as_str().unwrap();
+        let original = std::fs::read(dir.join(file)).unwrap();
+        let name = std::path::Path::new(file).file_name().unwrap().to_string_lossy().to_string();
+        let n = original.len().max(1);
+        let mut damaged: Vec<(String, Vec<u8>)> = Vec::new();
+        for k in 0..24 {
+            let at = n * k / 24 + (next() as usize % (n / 24 + 1)).min(n - 1);
+            damaged.push((format!("cut at {at}"), original[..at.min(original.len())].to_vec()));
+        }
+        for _ in 0..24 {
+            let mut d = original.clone();
+            let at = next() as usize % n;
+            if let Some(b) = d.get_mut(at) {
+                *b ^= 1 << (next() % 8);
+            }
+            damaged.push((format!("bit flip at {at}"), d));
+        }
+        for _ in 0..8 {
+            let mut d = original.clone();
+            let at = next() as usize % n;
+            for b in d.iter_mut().skip(at).take(16) {
+                *b = next() as u8;
+            }
+            damaged.push((format!("random words at {at}"), d));
+        }
+        let mut header = original.clone();
+        for b in header.iter_mut().take(64) {
+            *b = next() as u8;
+        }
+        damaged.push(("scrambled header".into(), header));
+        for (what, bytes) in damaged {
+            let path = out.join(&name);
+            std::fs::write(&path, &bytes).unwrap();
+            cases += 1;
+            let result = std::panic::catch_unwind(|| -> Result<(), String> {
+                let mut reader = open(&path).map_err(|e| e.to_string())?;
+                let mut packet = EventPacket::default();
+                loop {
+                    packet.clear();
+                    let got = reader.read_into(&mut packet, 4096).map_err(|e| e.to_string())?;
+                    assert!(got <= 4096 + 11 && packet.len() <= 4096 + 11, "packet of {got} events");
+                    if got == 0 {
+                        return Ok(());
+                    }
+                }
+            });
+            match result {
+                Err(_) => panic!("{file}, {what}: the reader panicked"),
+                Ok(Err(message)) => {
+                    errors += 1;
+                    assert!(message.contains(&name), "{file}, {what}: the error does not name the file: {message}");
+                }
+                Ok(Ok(())) => {}
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    println!("{cases} damaged files read, {errors} ended in an error naming the file, none panicked");
+}

@@ -77,8 +77,6 @@ fn quantile_us(ns: &[u64], q: f64) -> Option<f64> {
     Some(v[i] as f64 / 1e3)
 }
 
-impl NodeMetrics {}
-
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NodeFailure {
     pub node: String,

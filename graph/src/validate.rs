@@ -55,20 +55,7 @@ fn span_of_field(params: &Yaml, field: &str) -> Option<Span> {
 }
 
 fn did_you_mean<'a>(name: &str, options: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    options.into_iter().map(|o| (edit_distance(name, o), o)).filter(|(d, _)| *d <= 2).min().map(|(_, o)| o)
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur.push((prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1));
-        }
-        prev = cur;
-    }
-    prev[b.len()]
+    options.into_iter().map(|o| (strsim::levenshtein(name, o), o)).filter(|(d, _)| *d <= 2).min().map(|(_, o)| o)
 }
 
 pub(crate) fn hint(name: &str, options: &[&str]) -> String {
