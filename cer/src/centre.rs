@@ -72,12 +72,46 @@ fn arc_covered(points: &[(f64, f64)], cx: f64, cy: f64) -> f64 {
     std::f64::consts::TAU - gap
 }
 
-/// The rotation centre of one batch of time-sorted events from `slices` equal time slices
-/// ([`slice_centroids`] then [`fit_axis`]), with the reach of its events.
-pub fn rotation_centre(x: &[f32], y: &[f32], t_s: &[f32], slices: usize, min_orbit_px: f64) -> Option<CentreFit> {
-    let mut fit = fit_axis(&slice_centroids(x, y, t_s, slices), min_orbit_px)?;
-    fit.reach_px = reach(x, y, fit.cx, fit.cy);
-    Some(fit)
+/// What an [`OrbitTracker`] knows of the axis after a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxisState {
+    /// The centroids sit still (a hub) or cover enough of their orbit; `reach_px` is the
+    /// batch's.
+    Known(CentreFit),
+    /// They move but cover too short an arc for their circle to be trusted.
+    Undetermined(CentreFit),
+    /// Too few centroids yet.
+    NoData,
+}
+
+/// One object's axis over successive batches: the slice centroids of its recent batches
+/// (the axis stays put while the object turns), fitted after each batch.
+#[derive(Clone, Debug)]
+pub struct OrbitTracker {
+    slices: usize,
+    capacity: usize,
+    min_arc_rad: f64,
+    points: std::collections::VecDeque<(f64, f64)>,
+}
+
+impl OrbitTracker {
+    /// `slices` per batch, at most `capacity` centroids kept, and the arc
+    /// (rad) they must cover before a moving axis counts as known.
+    pub fn new(slices: usize, capacity: usize, min_arc_rad: f64) -> OrbitTracker {
+        OrbitTracker { slices, capacity, min_arc_rad, points: Default::default() }
+    }
+
+    /// Adds a batch of time-sorted events and fits the axis ([`fit_axis`], `min_orbit_px`)
+    /// to its centroids and the earlier ones.
+    pub fn update(&mut self, x: &[f32], y: &[f32], t_s: &[f32], min_orbit_px: f64) -> AxisState {
+        self.points.extend(slice_centroids(x, y, t_s, self.slices));
+        while self.points.len() > self.capacity {
+            self.points.pop_front();
+        }
+        let Some(mut fit) = fit_axis(self.points.make_contiguous(), min_orbit_px) else { return AxisState::NoData };
+        fit.reach_px = reach(x, y, fit.cx, fit.cy);
+        if fit.orbit_px > 0.0 && fit.arc_rad < self.min_arc_rad { AxisState::Undetermined(fit) } else { AxisState::Known(fit) }
+    }
 }
 
 /// The farthest of the events from (cx, cy), px.
@@ -155,7 +189,7 @@ mod tests {
         let (x, y, t) = spot(100.0, 80.0, 40.0, 19.6, 0.8);
         let (mx, my) = (x.iter().map(|&v| v as f64).sum::<f64>() / 4000.0, y.iter().map(|&v| v as f64).sum::<f64>() / 4000.0);
         assert!(((mx - 100.0).powi(2) + (my - 80.0).powi(2)).sqrt() > 5.0, "the centroid is off the axis");
-        let c = rotation_centre(&x, &y, &t, 24, 2.0).expect("fit");
+        let AxisState::Known(c) = OrbitTracker::new(24, 2400, 0.0).update(&x, &y, &t, 2.0) else { panic!("no fit") };
         assert!((c.cx - 100.0).abs() < 0.2 && (c.cy - 80.0).abs() < 0.2, "{c:?}");
         assert!((c.orbit_px - 40.0).abs() < 0.2, "{c:?}");
         assert!((c.reach_px - 43.0).abs() < 0.1, "{c:?}");
@@ -173,15 +207,15 @@ mod tests {
                 (x[k], y[k]) = (x2[k], y2[k]);
             }
         }
-        let c = rotation_centre(&x, &y, &t, 24, 2.0).expect("fit");
+        let AxisState::Known(c) = OrbitTracker::new(24, 2400, 0.0).update(&x, &y, &t, 2.0) else { panic!("no fit") };
         assert_eq!(c.orbit_px, 0.0, "{c:?}");
         assert!((c.cx - 50.0).abs() < 0.5 && (c.cy - 60.0).abs() < 0.5, "{c:?}");
     }
 
     #[test]
     fn too_few_events_or_slices_give_none() {
-        assert!(rotation_centre(&[1.0, 2.0], &[1.0, 2.0], &[0.0, 1.0], 24, 2.0).is_none());
+        assert_eq!(OrbitTracker::new(24, 2400, 0.0).update(&[1.0, 2.0], &[1.0, 2.0], &[0.0, 1.0], 2.0), AxisState::NoData);
         let (x, y, t) = spot(0.0, 0.0, 10.0, 10.0, 1.0);
-        assert!(rotation_centre(&x, &y, &t, 2, 2.0).is_none());
+        assert_eq!(OrbitTracker::new(2, 2400, 0.0).update(&x, &y, &t, 2.0), AxisState::NoData);
     }
 }

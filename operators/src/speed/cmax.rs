@@ -8,8 +8,10 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use eventpro_cer::centre::{AxisState, OrbitTracker};
 use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
+use eventpro_graph::events::Disc;
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
     PrepareContext, Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
@@ -211,15 +213,15 @@ impl Params for CmaxOpParams {
 
 pub struct CmaxRotation {
     c: Checked,
-    /// `centre: fit`: per propeller, the slice centroids of its recent batches, and the
-    /// batches held back while they did not determine the axis (count, first and last end).
-    centroids: BTreeMap<u32, std::collections::VecDeque<(f64, f64)>>,
+    /// `centre: fit`: per propeller, the orbit of its recent batches' centroids, and the
+    /// batches held back while it did not determine the axis (count, first and last end).
+    orbits: BTreeMap<u32, OrbitTracker>,
     held: BTreeMap<u32, (u32, i64, i64)>,
     /// Per propeller, the batches held back while the disc's shape was unknown (count,
     /// first and last end).
     unshaped: BTreeMap<u32, (u32, i64, i64)>,
-    /// The axis of each propeller's last batch under `centre: fit`.
-    axes: BTreeMap<u32, Axis>,
+    /// The axis (cx, cy) of each propeller's last batch under `centre: fit`.
+    axes: BTreeMap<u32, (f64, f64)>,
     tracked: BTreeMap<u32, f64>,
     img: WarpImage,
     batches_seen: BTreeMap<u32, u32>,
@@ -231,7 +233,7 @@ impl OperatorFactory for CmaxRotation {
     fn build(c: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(CmaxRotation {
             c,
-            centroids: BTreeMap::new(),
+            orbits: BTreeMap::new(),
             held: BTreeMap::new(),
             unshaped: BTreeMap::new(),
             axes: BTreeMap::new(),
@@ -243,47 +245,37 @@ impl OperatorFactory for CmaxRotation {
 }
 
 impl CmaxRotation {
-    /// The batch's events (in the disc's rectified frame) and the axis to warp them about;
-    /// `None` while `centre: fit` has not determined the axis.
-    fn coords(&mut self, b: &EventBatch) -> Option<(Coords, Axis)> {
-        use eventpro_cer::centre::{fit_axis, reach, slice_centroids};
-        let t_ref = (b.t_start_us + b.t_end_us) / 2;
+    /// The batch's events (in the disc's rectified frame) and the disc about whose centre
+    /// they turn; `None` while `centre: fit` has not determined the axis.
+    fn coords(&mut self, b: &EventBatch) -> Option<(Coords, Disc)> {
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise. An off-centre
         // object's disc follows the object, so its events are the object's, not the axis's.
-        let clipped = Coords::from_packet(&b.events, 0..b.events.len(), t_ref, &b.disc, true);
-        if self.c.centre == CentreName::Fit {
-            let all = &clipped;
-            let track = self.centroids.entry(b.propeller).or_default();
-            track.extend(slice_centroids(&all.x, &all.y, &all.t_s, FIT_SLICES));
-            while track.len() > FIT_TRACK {
-                track.pop_front();
-            }
-            let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
-            if let Some(f) = fit_axis(track.make_contiguous(), min_orbit) {
-                if f.orbit_px > 0.0 && f.arc_rad < FIT_MIN_ARC_RAD {
-                    note_held(&mut self.held, b);
-                    return None;
-                }
-                // A speed tracked about another axis is no prior for this one.
-                let moved = self.axes.get(&b.propeller).is_some_and(|a| (a.cx - f.cx).hypot(a.cy - f.cy) > FIT_AXIS_MOVE_PX);
-                if moved {
-                    self.tracked.remove(&b.propeller);
-                }
-                let radius = reach(&all.x, &all.y, f.cx, f.cy);
-                let axis = Axis { cx: f.cx, cy: f.cy, radius };
-                self.axes.insert(b.propeller, axis);
-                return Some((clipped, axis));
-            }
+        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
+        if self.c.centre == CentreName::Disc {
+            return Some((coords, b.disc));
         }
-        let disc_axis = Axis { cx: b.disc.cx, cy: b.disc.cy, radius: b.disc.radius };
-        Some((clipped, disc_axis))
+        let orbit = self.orbits.entry(b.propeller).or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
+        let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
+        let f = match orbit.update(&coords.x, &coords.y, &coords.t_s, min_orbit) {
+            AxisState::NoData => return Some((coords, b.disc)),
+            AxisState::Undetermined(_) => {
+                note_held(&mut self.held, b);
+                return None;
+            }
+            AxisState::Known(f) => f,
+        };
+        // A speed tracked about another axis is no prior for this one.
+        if self.axes.insert(b.propeller, (f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
+            self.tracked.remove(&b.propeller);
+        }
+        Some((coords, Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, ..b.disc }))
     }
 
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
-    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Axis)> {
-        let (coords, axis) = self.coords(b)?;
-        let batch = axis.batch(&coords);
+    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
+        let (coords, disc) = self.coords(b)?;
+        let batch = coords.batch(&disc);
         let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
         let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
         // One evaluation per alias, refined only when one scores above the estimate.
@@ -302,7 +294,7 @@ impl CmaxRotation {
                 }
             }
         }
-        Some((e, coords, axis))
+        Some((e, coords, disc))
     }
 }
 
@@ -322,20 +314,6 @@ const FIT_MIN_ARC_RAD: f64 = std::f64::consts::FRAC_PI_3;
 /// How far the fitted axis may move between batches before the tracked speed is dropped, px.
 const FIT_AXIS_MOVE_PX: f64 = 1.0;
 
-/// The axis a batch is warped about, in the disc's rectified frame.
-#[derive(Clone, Copy, Debug)]
-struct Axis {
-    cx: f64,
-    cy: f64,
-    radius: f64,
-}
-
-impl Axis {
-    fn batch<'a>(&self, c: &'a Coords) -> eventpro_cer::Batch<'a> {
-        eventpro_cer::Batch { x: &c.x, y: &c.y, t_s: &c.t_s, cx: self.cx, cy: self.cy, radius: self.radius }
-    }
-}
-
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
@@ -344,16 +322,16 @@ impl Operator for CmaxRotation {
             return Ok(());
         }
         let (found, compute_us) = cpu_timed(|| self.estimate(b));
-        let Some((e, coords, axis)) = found else { return Ok(()) };
-        let batch = axis.batch(&coords);
+        let Some((e, coords, disc)) = found else { return Ok(()) };
+        let batch = coords.batch(&disc);
         self.tracked.insert(b.propeller, e.omega);
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
             rpm: e.rpm,
             direction: e.direction,
-            cx: axis.cx,
-            cy: axis.cy,
+            cx: disc.cx,
+            cy: disc.cy,
             method: "cmax".into(),
             batch_events: coords.x.len() as u32,
             objective: e.objective,
@@ -370,7 +348,7 @@ impl Operator for CmaxRotation {
             eventpro_cer::objective(&batch, 0.0, &self.c.p, &mut self.img);
             let unwarped = self.img.values().0.to_vec();
             let image =
-                WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: axis.cx, cy: axis.cy, side, warped, unwarped };
+                WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: disc.cx, cy: disc.cy, side, warped, unwarped };
             out.emit(1, Message::Image(Arc::new(image)));
         }
         Ok(())
