@@ -57,9 +57,11 @@ impl Signals {
                 let n = squared.first().map_or(0, Vec::len);
                 let k = squared.len() as f64;
                 let collective: Vec<f64> = (0..n).map(|i| squared.iter().map(|s| s[i]).sum::<f64>() / k).collect();
-                let deviations =
-                    squared.iter().map(|s| s.iter().zip(&collective).map(|(v, c)| if *c > 0.0 { v / c - 1.0 } else { 0.0 }).collect());
-                std::iter::once(collective.clone()).chain(deviations).collect()
+                let deviations: Vec<Vec<f64>> = squared
+                    .iter()
+                    .map(|s| s.iter().zip(&collective).map(|(v, c)| if *c > 0.0 { v / c - 1.0 } else { 0.0 }).collect())
+                    .collect();
+                std::iter::once(collective).chain(deviations).collect()
             }
         }
     }

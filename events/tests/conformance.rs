@@ -14,13 +14,19 @@ fn data_dir() -> Option<PathBuf> {
     candidates.into_iter().flatten().find(|d| d.join("manifest.json").exists())
 }
 
+/// The data folder and its manifest, or `None` (after printing why `what` is skipped).
+fn manifest(what: &str) -> Option<(PathBuf, Value)> {
+    let Some(dir) = data_dir() else {
+        println!("SKIP: no ../shared/data/manifest.json (set EVENTPRO_DATA); {what} not checked");
+        return None;
+    };
+    let manifest = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    Some((dir, manifest))
+}
+
 #[test]
 fn every_manifest_file_decodes_exactly() {
-    let Some(dir) = data_dir() else {
-        println!("SKIP: no ../shared/data/manifest.json (set EVENTPRO_DATA); real-recording conformance not checked");
-        return;
-    };
-    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let Some((dir, manifest)) = manifest("real-recording conformance") else { return };
     let mut failures = Vec::new();
     for entry in manifest.as_array().unwrap() {
         let file = entry["file"].as_str().unwrap();
@@ -144,11 +150,7 @@ fn truncated_and_corrupt_real_files_are_located_errors() {
 /// the data folder is absent.
 #[test]
 fn damaged_files_never_panic_and_errors_name_the_file() {
-    let Some(dir) = data_dir() else {
-        println!("SKIP: no ../shared/data/manifest.json (set EVENTPRO_DATA); damaged-file cases not run");
-        return;
-    };
-    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let Some((dir, manifest)) = manifest("damaged-file cases") else { return };
     let out = std::env::temp_dir().join(format!("eventpro-hostile-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     let mut state = 0x2545_f491_4f6c_dd1du64;

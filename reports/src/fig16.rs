@@ -73,10 +73,9 @@ fn read_f64s(dir: &Path, table: &str, column: &str) -> Result<Vec<f64>, ReportEr
     if !path.exists() {
         return Ok(Vec::new());
     }
-    let err = |message: String| ReportError::Table { path: path.clone(), message };
-    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-    let c = df.column(column).map_err(|e| err(e.to_string()))?.as_materialized_series().clone();
-    Ok(c.f64().map_err(|e| err(e.to_string()))?.into_no_null_iter().collect())
+    let mut columns = eventpro_graph::table::read_f64_columns(&path, &[column])
+        .map_err(|e| ReportError::Table { path: path.clone(), message: e.to_string() })?;
+    Ok(columns.pop().unwrap_or_default())
 }
 
 fn read_latencies(dir: &Path) -> Result<Vec<f64>, ReportError> {
@@ -116,13 +115,9 @@ fn flown_speeds(trials: &[TrialData]) -> BTreeMap<(String, String), (f64, f64)> 
     out
 }
 
-pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
-    build_with_events(trials, &[], out)
-}
-
 /// Fig. 16 from `fig16_commands` trials, with `fig16_events` trials (if any) as the events
 /// point of panel (b) and a paragraph of their own.
-pub fn build_with_events(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
     let name = "fig16_commands";
     let png = out.join("figures").join(format!("{name}.png"));
     let csv = out.join("data").join(format!("{name}.csv"));
@@ -290,6 +285,10 @@ pub fn build_with_events(trials: &[TrialData], events: &[TrialData], out: &Path)
         md.push_str(&format!("| {} | {}-{} | {}-{} | {} | {} |\n", c.name(), t.0, t.1, y.0, y.1, f("m/s"), f("deg/s")));
     }
     md.push_str(&format!("\n(Table 1 of the paper: Slow 0-1 m/s and 0-20 deg/s, Moderate 3-5 and 30-60, Fast 8-10 and 70-100; we draw Slow from 0.25 m/s and 5 deg/s, since 0 is hover.)\n\n{PAPER}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
+    if !events.is_empty() {
+        md.push('\n');
+        md.push_str(&events_markdown(events)?);
+    }
     Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
 }
 
@@ -380,7 +379,7 @@ pub(crate) fn linear_panel(
 
 /// Fig. 16b's events point (`fig16_events` runs): Count Every Rotation on the events of a
 /// flight, its speeds into the SVM; latency end to end from each window's last batch.
-pub fn events_markdown(trials: &[TrialData]) -> Result<String, ReportError> {
+fn events_markdown(trials: &[TrialData]) -> Result<String, ReportError> {
     let mut md = String::from("**Events point** (`fig16_events`: the camera on the pad, Count Every Rotation speeds into the SVM): ");
     let mut parts = Vec::new();
     for t in trials {

@@ -57,25 +57,24 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
     plot::register_font()?;
     let mut figures = Vec::new();
     let mut missing = Vec::new();
-    for (graph, build) in [
-        ("fig14_overall", fig14::build as FigureFn),
-        ("fig15_robustness", fig15::build),
-        ("fig16_commands", fig16::build),
-        ("fig17_localization", fig17::build),
-        ("fig18_conditions", fig17::build_conditions),
+    // Each figure's experiment, the companion experiment it also draws from (if any), and its builder.
+    for (graph, companion, build) in [
+        ("fig14_overall", None, (|t, _, o| fig14::build(t, o)) as FigureFn),
+        ("fig15_robustness", None, |t, _, o| fig15::build(t, o)),
+        ("fig16_commands", Some("fig16_events"), fig16::build),
+        ("fig17_localization", None, |t, _, o| fig17::build(t, o)),
+        ("fig18_conditions", None, |t, _, o| fig17::build_conditions(t, o)),
     ] {
         let trials = load_experiment(&runs.join(graph))?;
         if trials.is_empty() {
             missing.push(graph);
             continue;
         }
-        let events = if graph == "fig16_commands" { load_experiment(&runs.join("fig16_events"))? } else { Vec::new() };
-        let mut figure = if graph == "fig16_commands" { fig16::build_with_events(&trials, &events, out)? } else { build(&trials, out)? };
-        if !events.is_empty() {
-            figure.markdown.push('\n');
-            figure.markdown.push_str(&fig16::events_markdown(&events)?);
-        }
-        figures.push(figure);
+        let companion = match companion {
+            Some(c) => load_experiment(&runs.join(c))?,
+            None => Vec::new(),
+        };
+        figures.push(build(&trials, &companion, out)?);
     }
     let report = render_markdown(&figures, &missing, runs, ctx);
     let path = out.join("REPORT.md");
@@ -83,7 +82,8 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
     Ok(figures)
 }
 
-type FigureFn = fn(&[TrialData], &Path) -> Result<FigureOutput, ReportError>;
+/// A figure from its experiment's trials and its companion experiment's.
+type FigureFn = fn(&[TrialData], &[TrialData], &Path) -> Result<FigureOutput, ReportError>;
 
 fn render_markdown(figures: &[FigureOutput], missing: &[&str], runs: &Path, ctx: &Context) -> String {
     let mut s = String::new();

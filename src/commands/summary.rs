@@ -12,13 +12,18 @@ use polars::prelude::DataFrame;
 pub fn run_summary(dir: &Path) -> anyhow::Result<Vec<String>> {
     let mut lines = Vec::new();
     let mut tables = Vec::new();
+    let mut speeds = None;
     for entry in sorted_entries(&dir.join("tables"), "parquet") {
-        let rows = eventpro_graph::table::read_parquet(&entry).map(|df| df.height());
         let name = entry.file_stem().and_then(|s| s.to_str()).unwrap_or("?").to_string();
-        tables.push(match rows {
-            Ok(n) => format!("{name} ({n} rows)"),
-            Err(_) => format!("{name} (unreadable)"),
-        });
+        match eventpro_graph::table::read_parquet(&entry) {
+            Ok(df) => {
+                tables.push(format!("{name} ({} rows)", df.height()));
+                if name == "speed_estimates" {
+                    speeds = Some(df);
+                }
+            }
+            Err(_) => tables.push(format!("{name} (unreadable)")),
+        }
     }
     if !tables.is_empty() {
         lines.push(format!("tables: {} (tables/*.parquet, *.csv)", tables.join(", ")));
@@ -26,9 +31,8 @@ pub fn run_summary(dir: &Path) -> anyhow::Result<Vec<String>> {
     for log in sorted_entries(&dir.join("logs"), "rrd") {
         lines.push(format!("log: {}  (open: rerun {})", log.display(), log.display()));
     }
-    let speeds = dir.join("tables/speed_estimates.parquet");
-    if speeds.is_file() {
-        lines.extend(speed_lines(&eventpro_graph::table::read_parquet(&speeds)?)?);
+    if let Some(df) = speeds {
+        lines.extend(speed_lines(&df)?);
     }
     Ok(lines)
 }

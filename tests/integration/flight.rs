@@ -1,6 +1,7 @@
 //! The flight simulator in the product: `eventpro flight`, `sim.flight`, `speed.measured`,
 //! `source.ulog` on real PX4 logs, `sink.rerun_flight`.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -381,18 +382,16 @@ fn classify_infers_commands_from_a_simulated_flight() {
     assert!(o.status.success(), "{}", text(&o));
     let tables = out.join("flight/default/tables");
     let c = out.join("classified");
-    let o = eventpro(&[
-        "classify",
-        tables.join("rotor_speeds.parquet").to_str().unwrap(),
-        "--labels",
-        tables.join("motions.csv").to_str().unwrap(),
-        "--folds",
-        "3",
-        "--save-model",
-        out.join("model.json").to_str().unwrap(),
-        "--out",
-        c.to_str().unwrap(),
-    ]);
+    // Cross-validates on this flight's true speeds and labels, 3 folds, with `extra` options.
+    let classify = |extra: &[&str], into: &Path| {
+        let (speeds, labels) = (tables.join("rotor_speeds.parquet"), tables.join("motions.csv"));
+        let mut args = vec!["classify", speeds.to_str().unwrap(), "--labels", labels.to_str().unwrap(), "--folds", "3"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", into.to_str().unwrap()]);
+        eventpro(&args)
+    };
+    let model_file = out.join("model.json");
+    let o = classify(&["--save-model", model_file.to_str().unwrap()], &c);
     let said = text(&o);
     assert!(o.status.success(), "{said}");
     assert!(said.contains("saved to"), "{said}");
@@ -412,19 +411,7 @@ fn classify_infers_commands_from_a_simulated_flight() {
     assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
     // Steady span (and differential signals): every window lies in its segment's cruise.
     let steady = out.join("steady");
-    let o = eventpro(&[
-        "classify",
-        tables.join("rotor_speeds.parquet").to_str().unwrap(),
-        "--labels",
-        tables.join("motions.csv").to_str().unwrap(),
-        "--folds",
-        "3",
-        "--span",
-        "steady",
-        "--differential",
-        "--out",
-        steady.to_str().unwrap(),
-    ]);
+    let o = classify(&["--span", "steady", "--differential"], &steady);
     assert!(o.status.success(), "{}", text(&o));
     let motions = read_lines(&tables.join("motions.csv"));
     let col = |name: &str| motions[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("motions has no {name}"));

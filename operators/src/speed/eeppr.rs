@@ -119,44 +119,41 @@ fn roi_of(d: &Disc) -> Roi {
     Roi { x0: clip(d.cx - d.radius), y0: clip(d.cy - d.radius), x1: clip(d.cx + d.radius), y1: clip(d.cy + d.radius) }
 }
 
-impl Eeppr {
-    /// Estimates one read window of `r` spanning `read_us` and emits it.
-    fn read(&self, propeller: u32, r: &mut Reading, read_us: i64, out: &mut Outputs) {
-        let events = std::mem::take(&mut r.events);
-        r.start = None;
-        let disc = r.disc;
-        let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), read_us, &self.method));
-        let Some(f) = result.frequency_hz else { return };
-        let estimate = SpeedEstimate {
-            propeller,
-            t_us: r.t_end_us,
-            rpm: 60.0 * f / self.p.blades as f64,
-            direction: 0,
-            cx: disc.cx,
-            cy: disc.cy,
-            method: "eeppr".into(),
-            batch_events: events.len() as u32,
-            objective: f,
-            latency_us: r.ready_at.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e6),
-            compute_us,
-        };
-        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: r.t_end_us })));
-    }
+/// Estimates one read window of `r` spanning `read_us` (with `method`, for `blades`) and emits it.
+fn read(method: &EepprParams, blades: u32, propeller: u32, r: &mut Reading, read_us: i64, out: &mut Outputs) {
+    let events = std::mem::take(&mut r.events);
+    r.start = None;
+    let disc = r.disc;
+    let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), read_us, method));
+    let Some(f) = result.frequency_hz else { return };
+    let estimate = SpeedEstimate {
+        propeller,
+        t_us: r.t_end_us,
+        rpm: 60.0 * f / blades as f64,
+        direction: 0,
+        cx: disc.cx,
+        cy: disc.cy,
+        method: "eeppr".into(),
+        batch_events: events.len() as u32,
+        objective: f,
+        latency_us: r.ready_at.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e6),
+        compute_us,
+    };
+    out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: r.t_end_us })));
 }
 
 impl Operator for Eeppr {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
-        let mut r = self.reading.remove(&b.propeller).unwrap_or_default();
+        let r = self.reading.entry(b.propeller).or_default();
         let start = *r.start.get_or_insert(b.t_start_us);
         r.events.extend_from(&b.events);
         r.disc = b.disc;
         (r.t_end_us, r.ready_at) = (b.t_end_us, Some(b.ready_at));
         if b.t_end_us - start >= self.p.read_us {
-            self.read(b.propeller, &mut r, self.p.read_us, out);
+            read(&self.method, self.p.blades, b.propeller, r, self.p.read_us, out);
             r.reads += 1;
         }
-        self.reading.insert(b.propeller, r);
         Ok(())
     }
 
@@ -173,7 +170,7 @@ impl Operator for Eeppr {
             if r.events.is_empty() || span < worth {
                 continue;
             }
-            self.read(propeller, &mut r, span, out);
+            read(&self.method, self.p.blades, propeller, &mut r, span, out);
         }
         Ok(())
     }
