@@ -281,28 +281,46 @@ enum Command {
     /// skipped) and write its figures, their data and REPORT.md.
     #[command(
         name = "paper-figures",
-        after_help = "Examples:\n  eventpro paper-figures            # full profile, into reports/out\n  eventpro paper-figures --quick    # few trials, into reports/out-quick\n  eventpro paper-figures --jobs 2 --out /tmp/paper"
+        after_help = "Examples:\n  eventpro paper-figures                      # full profile, into reports/out\n  eventpro paper-figures --quick              # few trials, into reports/out-quick\n  eventpro paper-figures --jobs 2 --out /tmp/paper\n  eventpro paper-figures --profile paper --dry-run          # trial counts at the paper's N\n  eventpro paper-figures --profile paper --shard 3/10       # one of ten cluster jobs\n  eventpro report reports/out-paper/shard-*-of-10 --out reports/out-paper"
     )]
     PaperFigures {
-        /// Few trials (the graphs under <experiments>/quick/ where present).
-        #[arg(long)]
+        /// Which trials: quick (a smoke test), full (2-3 seeds per point) or paper (the paper's N = 100 per condition).
+        #[arg(long, value_enum, default_value = "full")]
+        profile: commands::paper::Profile,
+        /// Same as `--profile quick`.
+        #[arg(long, conflicts_with = "profile")]
         quick: bool,
         /// Where the graph files are.
         #[arg(long, default_value = "experiments/paper")]
         experiments: PathBuf,
-        /// Output root: runs/, figures/, data/, REPORT.md (default reports/out or reports/out-quick).
+        /// Output root: runs/, manifest.json, figures/, data/, REPORT.md (default reports/out, reports/out-quick or reports/out-paper; a shard without --out goes to <that>/shard-I-of-N).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run only shard I of N (0-based): the trials at positions I, I+N, ... of the whole list. No report: merge the shards with `eventpro report`.
+        #[arg(long, value_name = "I/N", default_value = "0/1")]
+        shard: eventpro_graph::shard::Shard,
         /// Trials run at once (default: one per core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Train the trajectory models the profile needs, then stop (a cluster's first job, so shards do not train them each).
+        #[arg(long)]
+        models_only: bool,
+        /// List the trials per graph (and in the shard), run nothing.
+        #[arg(long)]
+        dry_run: bool,
         #[arg(short, long)]
         quiet: bool,
     },
-    /// Regenerate the paper's figures and REPORT.md from existing runs (no re-running).
-    #[command(after_help = "Example:\n  eventpro report reports/out/runs --out /tmp/report")]
+    /// Regenerate the paper's figures and REPORT.md from existing runs (no re-running),
+    /// merging several run trees (the shards of a cluster run): a trial found twice under
+    /// the same key counts once, expected trials no tree holds are listed as missing.
+    #[command(
+        after_help = "Examples:\n  eventpro report reports/out --out /tmp/report\n  eventpro report reports/out-paper/shard-*-of-10 --out reports/out-paper\n  eventpro report 'reports/out-paper/shard-*' --out reports/out-paper   # the pattern expanded by eventpro"
+    )]
     Report {
-        runs: PathBuf,
+        /// Run trees: paper-figures output directories (runs/ and manifest.json inside), or runs/ directories; patterns allowed.
+        #[arg(required = true, num_args = 1..)]
+        runs: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
     },
@@ -325,13 +343,18 @@ fn main() -> ExitCode {
             commands::files::convert(&input, &output, format.as_deref(), sensor.as_deref())
         }
         Command::View { run } => commands::view::view(&run),
-        Command::PaperFigures { quick, experiments, out, jobs, quiet } => commands::paper::paper_figures(&commands::paper::PaperArgs {
-            experiments: &experiments,
-            quick,
-            out: out.as_deref(),
-            jobs,
-            quiet,
-        }),
+        Command::PaperFigures { profile, quick, experiments, out, shard, jobs, models_only, dry_run, quiet } => {
+            commands::paper::paper_figures(&commands::paper::PaperArgs {
+                experiments: &experiments,
+                profile: if quick { commands::paper::Profile::Quick } else { profile },
+                shard,
+                out: out.as_deref(),
+                jobs,
+                quiet,
+                models_only,
+                dry_run,
+            })
+        }
         Command::Report { runs, out } => commands::paper::report(&runs, &out),
         Command::Estimate { file, propellers, blades, method, rpm_range, out, seed } => {
             commands::estimate::estimate(&commands::estimate::EstimateArgs {

@@ -1,6 +1,7 @@
-//! The command classifiers of paper section 4.1 / Fig. 16d, all from linfa: an RBF-kernel SVM
-//! (linfa-svm, one-vs-all over the classes; its kernel is `exp(-‖x − y‖² / eps)`, so
-//! `eps = 1/γ`), a Gini decision tree (linfa-trees), k nearest neighbours (a linfa-nn k-d tree
+//! The command classifiers of paper section 4.1 / Fig. 16d: an RBF-kernel SVM (linfa-svm,
+//! one-vs-all over the classes; its kernel is `exp(-‖x − y‖² / eps)`, so `eps = 1/γ`), a
+//! Gini decision tree (ours, [`crate::tree`]: linfa-trees' fits change from process to
+//! process), k nearest neighbours (a linfa-nn k-d tree
 //! with a majority vote, ties to the nearest neighbour's class) and Gaussian naive Bayes
 //! (linfa-bayes). Features are standardised (linfa-preprocessing) by a scaler fitted on the
 //! training records only.
@@ -12,8 +13,9 @@ use linfa_nn::NearestNeighbour;
 use linfa_nn::distance::L2Dist;
 use linfa_preprocessing::linear_scaling::LinearScaler;
 use linfa_svm::Svm;
-use linfa_trees::{DecisionTree, SplitQuality};
 use ndarray::{Array1, Array2};
+
+use crate::tree::DecisionTree;
 
 /// Which classifier.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,7 +98,7 @@ impl ClassifierParams {
 
 enum Inner {
     Svm(MultiClassModel<Array2<f64>, usize>),
-    Tree(DecisionTree<f64, usize>),
+    Tree(DecisionTree),
     Knn { x: Array2<f64>, y: Vec<usize>, k: usize },
     NaiveBayes(GaussianNb<f64, usize>),
 }
@@ -140,9 +142,7 @@ pub fn fit(p: &ClassifierParams, x: &Array2<f64>, y: &[usize]) -> Result<Trained
             }
             Inner::Svm(models.into_iter().collect())
         }
-        ModelKind::Tree => Inner::Tree(
-            DecisionTree::params().split_quality(SplitQuality::Gini).max_depth(Some(p.tree_max_depth)).fit(&data).map_err(linfa_err)?,
-        ),
+        ModelKind::Tree => Inner::Tree(DecisionTree::fit(&scaled, y, p.tree_max_depth)),
         ModelKind::Knn => Inner::Knn { x: scaled, y: y.to_vec(), k: p.knn_k },
         ModelKind::NaiveBayes => Inner::NaiveBayes(GaussianNb::params().fit(&data).map_err(linfa_err)?),
     };
@@ -158,7 +158,7 @@ impl Trained {
         let scaled = self.scaler.transform(x.clone());
         match &self.inner {
             Inner::Svm(m) => m.predict(&scaled).to_vec(),
-            Inner::Tree(m) => m.predict(&scaled).to_vec(),
+            Inner::Tree(m) => m.predict(&scaled),
             Inner::NaiveBayes(m) => m.predict(&scaled).to_vec(),
             Inner::Knn { x: train, y, k } => {
                 let Ok(index) = linfa_nn::CommonNearestNeighbour::KdTree.from_batch(train, L2Dist) else {

@@ -8,6 +8,7 @@ pub mod features;
 pub mod labels;
 pub mod model;
 pub mod pipeline;
+pub mod tree;
 pub mod windows;
 
 pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};

@@ -9,6 +9,7 @@ pub mod registry;
 pub mod run;
 pub mod runtime;
 pub mod schema;
+pub mod shard;
 pub mod spec;
 pub mod table;
 pub mod validate;

@@ -22,6 +22,8 @@ pub struct TrialData {
     pub dir: std::path::PathBuf,
     pub point: BTreeMap<String, String>,
     pub seed: i64,
+    /// The key it ran under (`trial.key`: code and resolved graph), when it has one.
+    pub key: Option<String>,
     pub provenance: serde_json::Value,
     pub estimates: Vec<Estimate>,
 }
@@ -60,6 +62,7 @@ pub fn load_experiment(dir: &Path) -> Result<Vec<TrialData>, ReportError> {
             dir: path.clone(),
             point,
             seed: provenance["seed"].as_i64().unwrap_or(0),
+            key: std::fs::read_to_string(path.join("trial.key")).ok().map(|k| k.trim().to_string()),
             provenance,
             estimates,
         });
@@ -145,13 +148,14 @@ pub fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
-/// Writes rows as CSV (header first); values are written as given.
+/// Writes rows as CSV (header first), quoting the fields that need it (trial names hold
+/// commas).
 pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), ReportError> {
-    let mut s = header.join(",");
-    s.push('\n');
+    let field = |v: &str| if v.contains([',', '"', '\n']) { format!("\"{}\"", v.replace('"', "\"\"")) } else { v.to_string() };
+    let line = |fields: &mut dyn Iterator<Item = &str>| fields.map(field).collect::<Vec<_>>().join(",") + "\n";
+    let mut s = line(&mut header.iter().copied());
     for r in rows {
-        s.push_str(&r.join(","));
-        s.push('\n');
+        s.push_str(&line(&mut r.iter().map(String::as_str)));
     }
     std::fs::write(path, s).map_err(|e| ReportError::Io { path: path.to_path_buf(), message: e.to_string() })
 }

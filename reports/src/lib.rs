@@ -9,11 +9,16 @@ mod fig14;
 mod fig15;
 mod fig16;
 mod fig17;
+pub mod manifest;
+pub mod merge;
 mod plot;
+mod trials;
 
 use std::path::{Path, PathBuf};
 
 pub use data::{Estimate, TrialData, host_text, load_experiment};
+pub use manifest::{ExpectedTrial, Manifest};
+pub use merge::RunSet;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -48,9 +53,10 @@ pub struct FigureOutput {
     pub markdown: String,
 }
 
-/// Builds every figure whose experiment has runs under `runs`, into `out` (`figures/`,
-/// `data/`, `REPORT.md`). Experiments without runs are listed as missing.
-pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<FigureOutput>, ReportError> {
+/// Builds every figure whose experiment has trials in `runs`, into `out` (`figures/`,
+/// `data/`, `REPORT.md`). Experiments without runs are listed as not run, and trials the
+/// manifests expect but `runs` lacks as missing (also in `data/missing_trials.csv`).
+pub fn build_report(runs: &RunSet, out: &Path, ctx: &Context) -> Result<Vec<FigureOutput>, ReportError> {
     for d in [out.join("figures"), out.join("data")] {
         std::fs::create_dir_all(&d).map_err(|e| ReportError::Io { path: d.clone(), message: e.to_string() })?;
     }
@@ -65,18 +71,16 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
         ("fig17_localization", None, |t, _, o| fig17::build(t, o)),
         ("fig18_conditions", None, |t, _, o| fig17::build_conditions(t, o)),
     ] {
-        let trials = load_experiment(&runs.join(graph))?;
+        let trials = runs.trials(graph);
         if trials.is_empty() {
             missing.push(graph);
             continue;
         }
-        let companion = match companion {
-            Some(c) => load_experiment(&runs.join(c))?,
-            None => Vec::new(),
-        };
-        figures.push(build(&trials, &companion, out)?);
+        let companion = companion.map_or(&[][..], |c| runs.trials(c));
+        figures.push(build(trials, companion, out)?);
     }
-    let report = render_markdown(&figures, &missing, runs, ctx);
+    let trials_section = trials::write(runs, &out.join("data"))?;
+    let report = render_markdown(&figures, &missing, &trials_section, runs, ctx);
     let path = out.join("REPORT.md");
     std::fs::write(&path, report).map_err(|e| ReportError::Io { path, message: e.to_string() })?;
     Ok(figures)
@@ -85,7 +89,7 @@ pub fn build_report(runs: &Path, out: &Path, ctx: &Context) -> Result<Vec<Figure
 /// A figure from its experiment's trials and its companion experiment's.
 type FigureFn = fn(&[TrialData], &[TrialData], &Path) -> Result<FigureOutput, ReportError>;
 
-fn render_markdown(figures: &[FigureOutput], missing: &[&str], runs: &Path, ctx: &Context) -> String {
+fn render_markdown(figures: &[FigureOutput], missing: &[&str], trials_section: &str, runs: &RunSet, ctx: &Context) -> String {
     let mut s = String::new();
     s.push_str("# EventPro: the paper's evaluation, regenerated\n\n");
     s.push_str(&format!(
@@ -95,18 +99,20 @@ fn render_markdown(figures: &[FigureOutput], missing: &[&str], runs: &Path, ctx:
     if let Some(w) = ctx.run_wall_s {
         s.push_str(&format!("Running the experiments took {w:.0} s of wall time on this machine.\n"));
     }
+    let roots: Vec<String> = runs.roots.iter().map(|r| format!("`{}`", r.display())).collect();
     s.push_str(&format!(
-        "Runs: `{}` (each trial directory holds its resolved graph, provenance and tables).\n\n\
+        "Runs: {} (each trial directory holds its resolved graph, provenance and tables).\n\n\
          Every number below comes from running the code on the simulator; values labelled **paper** are the \
          paper's own reported results (real recordings), printed for comparison only.\n\n",
-        runs.display()
+        roots.join(", ")
     ));
+    s.push_str(trials_section);
     for f in figures {
         s.push_str(&f.markdown);
         s.push('\n');
     }
     for m in missing {
-        s.push_str(&format!("## {m}\n\nNot run: no trials under `{}`.\n\n", runs.join(m).display()));
+        s.push_str(&format!("## {m}\n\nNot run: no trials of `{m}` in the run trees.\n\n"));
     }
     s
 }

@@ -208,3 +208,21 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
     assert!(!o.status.success() && text(&o).contains("expected cmax, evtach or eeppr"), "{}", text(&o));
 }
+
+#[test]
+fn paper_profile_counts_the_papers_n_and_a_bad_shard_is_refused() {
+    let o = eventpro(&["paper-figures", "--profile", "paper", "--dry-run", "--shard", "3/10"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    // N = 100 per condition: Fig. 14 has 8 conditions, Fig. 15 20.
+    for needle in ["fig14_overall: 800 trials, 80 in shard 3/10", "fig15_robustness: 2000 trials, 200 in shard 3/10"] {
+        assert!(t.contains(needle), "`{needle}` missing from:\n{t}");
+    }
+    for (shard, why) in [("3/3", "must be below the number of shards 3"), ("1", "expected I/N"), ("0/0", "at least 1")] {
+        let o = eventpro(&["paper-figures", "--dry-run", "--shard", shard]);
+        assert_eq!(o.status.code(), Some(2), "{shard}: {}", text(&o));
+        assert!(text(&o).contains(why), "{shard}: {}", text(&o));
+    }
+    let o = eventpro(&["report", "/nonexistent/shard-*", "--out", &temp_dir("report-none").display().to_string()]);
+    assert!(!o.status.success() && text(&o).contains("matches no run tree"), "{}", text(&o));
+}

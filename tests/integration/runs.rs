@@ -417,4 +417,107 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);
     assert!(rep.status.success(), "{}", crate::support::text(&rep));
     assert!(again.join("figures/fig14_overall.png").exists() && again.join("REPORT.md").exists());
+    shards_merge_into_the_unsharded_report(&out, &experiments);
+}
+
+/// Three shards run as separate processes, merged by `eventpro report`, give the figure
+/// tables of the unsharded run in `unsharded`; a shard lost is listed trial by trial.
+fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experiments: &std::path::Path) {
+    let root = crate::support::temp_dir("paper-shards");
+    let shard_dir = |i: usize| root.join(format!("shard-{i}"));
+    let started = std::time::Instant::now();
+    let children: Vec<std::process::Child> = (0..3)
+        .map(|i| {
+            std::process::Command::new(env!("CARGO_BIN_EXE_eventpro"))
+                .args(["paper-figures", "--quick", "--quiet", "--jobs", "1", "--shard", &format!("{i}/3")])
+                .arg("--experiments")
+                .arg(experiments)
+                .arg("--out")
+                .arg(shard_dir(i))
+                .current_dir(crate::support::repo())
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("spawn a shard")
+        })
+        .collect();
+    let mut owned = Vec::new();
+    for (i, child) in children.into_iter().enumerate() {
+        let o = child.wait_with_output().expect("shard output");
+        let text = crate::support::text(&o);
+        assert!(o.status.success() && text.contains(&format!("shard {i}/3 of 19 trials: ")), "shard {i}: {text}");
+        // A shard runs its trials only and leaves the report to the merge.
+        assert!(!shard_dir(i).join("REPORT.md").exists() && shard_dir(i).join("manifest.json").exists());
+        owned.push(
+            std::fs::read_dir(shard_dir(i).join("runs"))
+                .expect("runs")
+                .flatten()
+                .map(|g| std::fs::read_dir(g.path()).expect("graph").count())
+                .sum::<usize>(),
+        );
+    }
+    assert_eq!(owned.iter().sum::<usize>(), 19, "the shards together ran every trial once: {owned:?}");
+    println!("3 shards of the quick profile: {:.1} s", started.elapsed().as_secs_f64());
+    let report = |trees: &[std::path::PathBuf], out: &std::path::Path| {
+        let mut args: Vec<String> = vec!["report".into()];
+        args.extend(trees.iter().map(|t| t.display().to_string()));
+        args.extend(["--out".into(), out.display().to_string()]);
+        let o = crate::support::eventpro(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", crate::support::text(&o));
+        crate::support::text(&o)
+    };
+    // The pattern is expanded by eventpro (no shell here); shard 0 given twice counts once.
+    let merged = root.join("merged");
+    let text = report(&[root.join("shard-*"), shard_dir(0)], &merged);
+    assert!(text.contains("trials: 19 from 4 run tree(s) of 19 expected, 0 missing"), "{text}");
+    // Timings differ from run to run; every other figure value must be the same.
+    let untimed = |path: &std::path::Path| -> Vec<String> {
+        let rows = crate::support::read_lines(path);
+        let header: Vec<&str> = rows[0].split(',').collect();
+        let keep: Vec<bool> = header.iter().map(|h| !h.contains("latency") && !h.contains("compute")).collect();
+        rows.iter()
+            .map(|r| split_csv(r).into_iter().zip(&keep).filter(|(_, k)| **k).map(|(v, _)| v).collect::<Vec<_>>().join(","))
+            .collect()
+    };
+    for table in ["fig14_overall", "fig15_robustness", "fig16_commands", "fig17_localization", "fig18_conditions", "trials_per_point"] {
+        let (a, b) = (unsharded.join(format!("data/{table}.csv")), merged.join(format!("data/{table}.csv")));
+        assert_eq!(untimed(&a), untimed(&b), "{table}.csv: unsharded vs 3 shards merged");
+    }
+    let md = std::fs::read_to_string(merged.join("REPORT.md")).expect("REPORT.md");
+    let twice = format!("19 trial(s) expected; 19 trial(s) in this report; {} found twice under the same key (counted once)", owned[0]);
+    assert!(md.contains(&twice), "{md}");
+    // A shard lost: the report still builds, and names each trial it lacks.
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(shard_dir(1).join("manifest.json")).expect("manifest")).expect("json");
+    let lost: Vec<String> = manifest["trials"]
+        .as_array()
+        .expect("trials")
+        .iter()
+        .filter(|t| t["shard"] == 1)
+        .map(|t| format!("`{}/{}` (shard 1): not run", t["graph"].as_str().expect("graph"), t["trial"].as_str().expect("trial")))
+        .collect();
+    std::fs::remove_dir_all(shard_dir(1)).expect("delete shard 1");
+    let partial = root.join("partial");
+    let text = report(&[root.join("shard-*")], &partial);
+    assert!(text.contains(&format!("{} missing", lost.len())), "{text}");
+    let md = std::fs::read_to_string(partial.join("REPORT.md")).expect("REPORT.md");
+    assert!(md.contains(&format!("**Missing: {} trial(s)**", lost.len())), "{md}");
+    for line in &lost {
+        assert!(md.contains(line), "REPORT.md does not list {line}:\n{md}");
+    }
+    assert_eq!(crate::support::read_lines(&partial.join("data/missing_trials.csv")).len(), lost.len() + 1);
+}
+
+/// A CSV line's fields (double-quoted fields may hold commas).
+fn split_csv(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
 }
