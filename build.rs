@@ -1,5 +1,11 @@
 //! Records the git revision the binary was built from, for run provenance.
 fn main() {
+    // A build without .git (a container image) is told its revision.
+    println!("cargo:rerun-if-env-changed=EVENTPRO_GIT_REVISION");
+    if let Some(rev) = std::env::var("EVENTPRO_GIT_REVISION").ok().filter(|r| !r.trim().is_empty()) {
+        println!("cargo:rustc-env=EVENTPRO_GIT_REVISION={}", rev.trim());
+        return;
+    }
     let rev = std::process::Command::new("git")
         .args(["describe", "--always", "--dirty", "--abbrev=12"])
         .output()

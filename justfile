@@ -6,6 +6,7 @@ export CARGO_TARGET_DIR := env_var_or_default("CARGO_TARGET_DIR", env_var("HOME"
 test:
     python3 -m pip install --quiet --disable-pip-version-check rerun-sdk==0.36.3 || echo "rerun-sdk not installed: .rrd verification will be skipped"
     cargo test --workspace
+    deploy/check.sh
 
 # The main job: Count Every Rotation on a simulated propeller; prints speeds against truth,
 # what the run wrote and its directory (dev profile, shared with the tests).
@@ -41,6 +42,15 @@ models:
 # Figures and REPORT.md again from existing runs, e.g. `just report reports/out`.
 report OUT="reports/out":
     cargo run --release -- report {{OUT}}/runs --out {{OUT}}
+
+# Submit the paper's evaluation to Slurm in SHARDS array tasks, then the merged report.
+slurm-paper-figures SHARDS="20":
+    cargo build --release --bin eventpro
+    deploy/slurm/submit.sh {{SHARDS}}
+
+# Lint the Slurm scripts and Kubernetes manifests (also part of `just test`).
+check-deploy:
+    deploy/check.sh
 
 # fmt + clippy, warnings are errors.
 lint:

@@ -33,6 +33,9 @@ enum Command {
         /// Root of run directories (default: the graph's `out`, else ./runs).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run only shard I of N (0-based) of the trials (after cases, sweep and repeats), into <root>/shard-I-of-N/.
+        #[arg(long, value_name = "I/N", default_value = "0/1")]
+        shard: eventpro_graph::shard::Shard,
         /// No progress bars.
         #[arg(long, short)]
         quiet: bool,
@@ -333,7 +336,7 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { graph, sets, out, quiet } => commands::run::run(&graph, &sets, out.as_deref(), quiet),
+        Command::Run { graph, sets, out, shard, quiet } => commands::run::run(&graph, &sets, out.as_deref(), shard, quiet),
         Command::Validate { graphs, sets } => commands::validate::validate(&graphs, &sets),
         Command::Graph { graph, format } => commands::graph::graph(&graph, &format),
         Command::Ops { op, json } => commands::ops::ops(op.as_deref(), json),

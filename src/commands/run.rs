@@ -7,12 +7,20 @@ use std::time::Duration;
 use anyhow::Context;
 use eventpro_graph::run::{load, plan, run_trial, runs_root};
 use eventpro_graph::runtime::Progress;
+use eventpro_graph::shard::Shard;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> anyhow::Result<ExitCode> {
+/// Runs the trials of `graph` (those of `shard` only: positions `I, I+N, ...` of the expanded
+/// list, into `<root>/shard-I-of-N/`).
+pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, shard: Shard, quiet: bool) -> anyhow::Result<ExitCode> {
     let sets = super::parse_sets(sets)?;
     let registry = eventpro_operators::registry();
-    let experiment = load(graph, &sets, registry).map_err(super::InvalidGraph)?;
+    let mut experiment = load(graph, &sets, registry).map_err(super::InvalidGraph)?;
+    let total = experiment.trials.len();
+    experiment.trials = experiment.trials.into_iter().enumerate().filter(|(i, _)| shard.owns(*i)).map(|(_, t)| t).collect();
+    if !shard.is_whole() && !quiet {
+        println!("shard {shard}: {} of {total} trials", experiment.trials.len());
+    }
     let build = super::build_info();
     let bars = MultiProgress::with_draw_target(if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() });
     let trials_bar = bars.add(ProgressBar::new(experiment.trials.len() as u64));
@@ -28,6 +36,7 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, quiet: bool) -> an
         trials_bar.set_message(trial.name.clone());
         let plan = plan(&experiment.composed, trial, registry).map_err(super::InvalidGraph)?;
         let root = runs_root(&plan, out);
+        let root = if shard.is_whole() { root } else { root.join(format!("shard-{}-of-{}", shard.index, shard.count)) };
         let progress = Arc::new(Progress::default());
         let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let ticker = {

@@ -226,3 +226,20 @@ fn paper_profile_counts_the_papers_n_and_a_bad_shard_is_refused() {
     let o = eventpro(&["report", "/nonexistent/shard-*", "--out", &temp_dir("report-none").display().to_string()]);
     assert!(!o.status.success() && text(&o).contains("matches no run tree"), "{}", text(&o));
 }
+
+#[test]
+fn run_shards_together_run_every_trial_once() {
+    let out = temp_dir("run-shards");
+    let mut seen = Vec::new();
+    for i in 0..4 {
+        let o =
+            eventpro(&["run", "tests/fixtures/valid-sweep.yaml", "--shard", &format!("{i}/4"), "--out", &out.display().to_string(), "-q"]);
+        assert!(o.status.success(), "{}", text(&o));
+        let dir = out.join(format!("shard-{i}-of-4/sweep"));
+        seen.extend(std::fs::read_dir(&dir).expect("shard tree").flatten().map(|e| e.file_name().to_string_lossy().into_owned()));
+    }
+    let count = seen.len();
+    seen.sort();
+    seen.dedup();
+    assert_eq!((count, seen.len()), (6, 6), "{seen:?}");
+}

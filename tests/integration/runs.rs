@@ -420,25 +420,39 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
     shards_merge_into_the_unsharded_report(&out, &experiments);
 }
 
-/// Three shards run as separate processes, merged by `eventpro report`, give the figure
-/// tables of the unsharded run in `unsharded`; a shard lost is listed trial by trial.
+/// Three shards run as separate processes, through the scheduler wrapper the Slurm and
+/// Kubernetes jobs call (deploy/run-shard.sh, both index conventions), merged by `eventpro
+/// report`, give the figure tables of the unsharded run in `unsharded`; a shard lost is
+/// listed trial by trial.
 fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experiments: &std::path::Path) {
     let root = crate::support::temp_dir("paper-shards");
-    let shard_dir = |i: usize| root.join(format!("shard-{i}"));
+    let shard_dir = |i: usize| root.join(format!("shard-{i}-of-3"));
     let started = std::time::Instant::now();
     let children: Vec<std::process::Child> = (0..3)
         .map(|i| {
-            std::process::Command::new(env!("CARGO_BIN_EXE_eventpro"))
-                .args(["paper-figures", "--quick", "--quiet", "--jobs", "1", "--shard", &format!("{i}/3")])
-                .arg("--experiments")
-                .arg(experiments)
-                .arg("--out")
-                .arg(shard_dir(i))
+            let mut c = std::process::Command::new("bash");
+            c.arg("deploy/run-shard.sh")
+                .env("EVENTPRO", env!("CARGO_BIN_EXE_eventpro"))
+                .env("PROFILE", "quick")
+                .env("EXPERIMENTS", experiments)
+                .env("OUT", &root)
+                .env("JOBS", "1")
+                .env_remove("SHARDS")
                 .current_dir(crate::support::repo())
                 .stdout(std::process::Stdio::piped())
-                .stderr(std::process::Stdio::piped())
-                .spawn()
-                .expect("spawn a shard")
+                .stderr(std::process::Stdio::piped());
+            if i < 2 {
+                // A Slurm job array --array=0-2.
+                c.env("SLURM_ARRAY_TASK_ID", i.to_string())
+                    .env("SLURM_ARRAY_TASK_COUNT", "3")
+                    .env("SLURM_ARRAY_TASK_MIN", "0")
+                    .env("SLURM_ARRAY_TASK_MAX", "2")
+                    .env_remove("JOB_COMPLETION_INDEX");
+            } else {
+                // A Kubernetes Indexed Job with completions: 3.
+                c.env("JOB_COMPLETION_INDEX", i.to_string()).env("SHARDS", "3").env_remove("SLURM_ARRAY_TASK_ID");
+            }
+            c.spawn().expect("spawn a shard")
         })
         .collect();
     let mut owned = Vec::new();
