@@ -332,8 +332,23 @@ enum Command {
     View { run: PathBuf },
 }
 
+/// SIGINT/SIGTERM: the first asks running graphs to stop (sources end their streams, sinks
+/// write what they have, provenance says `interrupted`); a second one exits at once (130).
+fn stop_on_signals() {
+    let stop = eventpro_graph::runtime::stop_flag();
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // The shutdown goes first: it fires only once the flag is already set.
+        let registered =
+            signal_hook::flag::register_conditional_shutdown(signal, 130, stop).and_then(|_| signal_hook::flag::register(signal, stop));
+        if let Err(e) = registered {
+            tracing::warn!("cannot handle signal {signal}: {e}; an interrupted run will not flush its sinks");
+        }
+    }
+}
+
 fn main() -> ExitCode {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    stop_on_signals();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { graph, sets, out, shard, quiet } => commands::run::run(&graph, &sets, out.as_deref(), shard, quiet),

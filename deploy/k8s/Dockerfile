@@ -4,6 +4,11 @@
 # Stage 1 builds in the Rust image (the toolchain the project pins); stage 2 is a small
 # Debian with only what a run needs: the binary, a TrueType font for the figures, the graphs.
 FROM rust:1.95-slim-bookworm AS build
+# C builds of dependencies (zstd, lz4, aws-lc through Rerun's gRPC client) need a compiler,
+# which the slim image has, and may look for cmake and pkg-config.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends cmake pkg-config \
+    && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
 # No .git in the build context: the revision comes in as an argument, for run provenance.

@@ -133,7 +133,12 @@ pub fn run_trial(
 
     provenance["finished_at"] = rfc3339(std::time::SystemTime::now()).into();
     provenance["wall_s"] = outcome.wall.as_secs_f64().into();
-    provenance["status"] = if outcome.complete() { "complete" } else { "incomplete" }.into();
+    provenance["status"] = match (outcome.interrupted, outcome.complete()) {
+        (true, _) => "interrupted",
+        (false, true) => "complete",
+        (false, false) => "incomplete",
+    }
+    .into();
     provenance["warnings"] = outcome
         .metrics
         .iter()

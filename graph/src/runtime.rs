@@ -9,6 +9,9 @@
 //! - End of stream propagates as channel disconnection; every node's `finish` runs.
 //! - An operator error or panic sets the run's abort flag: sources stop, the rest drain and
 //!   finish, sinks flush what they have, and the failure is reported with the node's name.
+//! - A stop request ([`stop_flag`], set by the CLI on SIGINT/SIGTERM) ends every source's
+//!   stream where it is, as if the recording ended there: every node finishes, every sink
+//!   writes what it has, and the outcome says the run was interrupted.
 
 use std::collections::VecDeque;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -22,6 +25,17 @@ use crate::message::Message;
 use crate::registry::{BuildContext, OpError, Operator, Outputs, Role};
 use crate::spec::Pace;
 use crate::validate::Plan;
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The process-wide stop request: a signal handler may set it (it is a plain atomic).
+pub fn stop_flag() -> &'static AtomicBool {
+    &STOP
+}
+
+fn stop_requested() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
 
 /// Counters the CLI polls for progress bars.
 #[derive(Debug, Default)]
@@ -95,11 +109,13 @@ pub struct RunOutcome {
     pub metrics: Vec<NodeMetrics>,
     pub failures: Vec<NodeFailure>,
     pub wall: Duration,
+    /// A stop was requested while the run went on: its sources ended early.
+    pub interrupted: bool,
 }
 
 impl RunOutcome {
     pub fn complete(&self) -> bool {
-        self.failures.is_empty()
+        self.failures.is_empty() && !self.interrupted
     }
 }
 
@@ -239,6 +255,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
     outcome.failures = failures.into_inner().unwrap_or_default();
     outcome.metrics = metrics;
     outcome.wall = start.elapsed();
+    outcome.interrupted = stop_requested();
     outcome
 }
 
@@ -288,7 +305,7 @@ fn run_source(
     let wall0 = Instant::now();
     let mut t0: Option<i64> = None;
     loop {
-        if aborted.load(Ordering::Relaxed) {
+        if aborted.load(Ordering::Relaxed) || stop_requested() {
             break;
         }
         let more = timed(m, || op.produce(&mut out))?;

@@ -228,6 +228,10 @@ pub fn paper_figures(a: &PaperArgs) -> anyhow::Result<ExitCode> {
             .collect()
     });
     bar.finish_and_clear();
+    if eventpro_graph::runtime::stop_flag().load(Ordering::Relaxed) {
+        eprintln!("interrupted: trials cut short say `interrupted` in their provenance and run again next time; no report");
+        return Ok(ExitCode::from(130));
+    }
     let run_wall = started.elapsed().as_secs_f64();
     let skipped = outcomes.iter().filter(|o| matches!(o.1, Outcome::Skipped)).count();
     let failed: Vec<&(String, Outcome)> = outcomes.iter().filter(|o| matches!(o.1, Outcome::Failed(_))).collect();

@@ -58,6 +58,14 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, shard: Shard, quie
         trials_bar.inc(1);
         let events = progress.source_items.load(Ordering::Relaxed);
         let rate = events as f64 / run.outcome.wall.as_secs_f64().max(1e-9);
+        if run.outcome.interrupted {
+            // Later trials are not started; the last line stays the run directory.
+            trials_bar.finish_and_clear();
+            events_bar.finish_and_clear();
+            eprintln!("interrupted {}: sinks wrote what they had; provenance says `interrupted`", run.dir.display());
+            println!("{}", run.dir.display());
+            return Ok(ExitCode::from(130));
+        }
         if run.outcome.complete() {
             bars.println(format!(
                 "done {}: {events} events in {:.2} s ({:.1} M events/s)",

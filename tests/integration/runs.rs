@@ -535,3 +535,62 @@ fn split_csv(line: &str) -> Vec<String> {
     fields.push(field);
     fields
 }
+
+/// A real SIGINT or SIGTERM mid-run: the sources end their streams, every sink writes a
+/// whole table and a whole `.rrd`, provenance says `interrupted`, the exit code is 130.
+#[cfg(unix)]
+#[test]
+fn a_signal_mid_run_flushes_the_sinks_and_marks_the_run_interrupted() {
+    for signal in ["INT", "TERM"] {
+        let out = temp_dir(&format!("signal-{signal}"));
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_eventpro"))
+            .args(["run", "experiments/quickstart.yaml", "--set", "cam.duration_s=120", "--set", "pace=realtime", "-q", "--out"])
+            .arg(&out)
+            .current_dir(repo())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("start a long run");
+        let dir = out.join("quickstart/default");
+        // Under way: the run directory exists and some sensor time has streamed.
+        let started = std::time::Instant::now();
+        while !dir.join("provenance.json").exists() && started.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let kill = std::process::Command::new("kill").arg(format!("-{signal}")).arg(child.id().to_string()).status().expect("kill");
+        assert!(kill.success());
+        let sent = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().expect("wait") {
+                break s;
+            }
+            if sent.elapsed().as_secs() > 30 {
+                let _ = child.kill();
+                panic!("SIG{signal}: the run did not stop within 30 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let output = child.wait_with_output().expect("output");
+        let text = crate::support::text(&output);
+        assert_eq!(status.code(), Some(130), "SIG{signal}: {text}");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(text.contains("interrupted") && stdout.trim_end().ends_with(&dir.display().to_string()), "SIG{signal}: {text}");
+        let provenance: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("provenance.json")).expect("provenance")).expect("json");
+        assert_eq!(provenance["status"], "interrupted", "SIG{signal}");
+        let wall = provenance["wall_s"].as_f64().expect("wall_s");
+        assert!(wall < 60.0, "SIG{signal}: the run went on for {wall} s of a 120 s recording");
+        // Whole tables (readable, with rows), no temporary files left, a valid .rrd.
+        let estimates = read_parquet(&dir.join("tables/speed_estimates.parquet")).expect("speed_estimates");
+        assert!(estimates.height() > 0, "SIG{signal}: no estimates flushed");
+        assert_eq!(read_lines(&dir.join("tables/speed_estimates.csv")).len(), estimates.height() + 1);
+        let leftovers: Vec<_> = std::fs::read_dir(dir.join("tables"))
+            .expect("tables")
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+        verify_rrd(&dir.join("logs/quickstart.rrd"));
+    }
+}
