@@ -63,8 +63,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         seed = a.seed,
         k = a.propellers,
         n = a.blades,
-        // The baselines register whole swept bands, which the polarity test cuts.
-        filter_params = if a.method == "cmax" { "" } else { "polarity_balance: 0.5" },
+        // The baselines register whole swept bands, which the polarity test cuts; a lone
+        // marker's leading and trailing edges are each of one polarity, so the test cuts
+        // them too (the spinner: median 1,070 against 1,126 RPM on 5 ms batches).
+        filter_params = if a.method == "cmax" && a.blades > 1 { "" } else { "polarity_balance: 0.5" },
         // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
         range = match (a.method, a.blades) {
             ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit"),

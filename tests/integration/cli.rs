@@ -243,3 +243,32 @@ fn run_shards_together_run_every_trial_once() {
     seen.dedup();
     assert_eq!((count, seen.len()), (6, 6), "{seen:?}");
 }
+
+#[test]
+fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: ../shared/data absent; this test reads the Prophesee spinner recording");
+        return;
+    };
+    // A dark dot on a disc (19.6 rev/s per the EEPPR dataset, 19.4 from a fit of the dot's
+    // angle): its axis is not its events' centroid. Before the axis was fitted in the
+    // sensor's frame and the batcher's prior (about the dot, not the axis) was dropped,
+    // this gave 2,400-5,000 RPM.
+    let rec = data.join("prophesee/spinner_gen3_evt2.raw");
+    let out = temp_dir("spinner-one-blade");
+    let o = eventpro(&[
+        "estimate",
+        &rec.display().to_string(),
+        "--blades",
+        "1",
+        "--rpm-range",
+        "300:3000",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    assert!((median - 1176.0).abs() / 1176.0 < 0.05, "median {median} RPM against 1176:\n{t}");
+    assert!(t.contains("direction +1"), "{t}");
+}

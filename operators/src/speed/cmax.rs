@@ -61,9 +61,9 @@ pub enum CentreName {
     /// blade), whose events' centroid is not the axis; on a symmetric rotor it returns the hub.
     /// Until the centroids cover 60° of their orbit the axis is unknown and the propeller's
     /// batches are held back (no estimate; the run's warnings say how many and how long).
-    /// Not yet accurate on real recordings: on the Prophesee spinner (a dot at 19.6 rev/s)
-    /// it gives 3,300-4,500 RPM with adaptive batches and 920-1,170 RPM with 10 ms batches,
-    /// against 1,176.
+    /// An orbiting object is warped in the sensor's frame (the segmentation's ellipse is the
+    /// object's smear, not a view of the axis) and without the batcher's prior (a speed
+    /// about the object's own centre).
     Fit,
 }
 
@@ -251,14 +251,18 @@ impl CmaxRotation {
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise. An off-centre
         // object's disc follows the object, so its events are the object's, not the axis's.
-        let coords = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
+        let rectified = |b: &EventBatch| Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
         if self.c.centre == CentreName::Disc {
-            return Some((coords, b.disc));
+            return Some((rectified(b), b.disc));
         }
+        // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
+        // smear along the orbit, whose ellipse says nothing about the view of the axis.
+        let circle = Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius);
+        let raw = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &circle, true);
         let orbit = self.orbits.entry(b.propeller).or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
-        let f = match orbit.update(&coords.x, &coords.y, &coords.t_s, min_orbit) {
-            AxisState::NoData => return Some((coords, b.disc)),
+        let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
+            AxisState::NoData => return Some((rectified(b), b.disc)),
             AxisState::Undetermined(_) => {
                 note_held(&mut self.held, b);
                 return None;
@@ -269,14 +273,24 @@ impl CmaxRotation {
         if self.axes.insert(b.propeller, (f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
             self.tracked.remove(&b.propeller);
         }
-        Some((coords, Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, ..b.disc }))
+        if f.orbit_px > 0.0 {
+            return Some((raw, Disc::circle(f.cx, f.cy, f.reach_px)));
+        }
+        // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
+        let coords = rectified(b);
+        let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
+        let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, cx, cy);
+        Some((coords, Disc { cx, cy, radius: reach, ..b.disc }))
     }
 
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
     fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
         let (coords, disc) = self.coords(b)?;
         let batch = coords.batch(&disc);
-        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega);
+        // The batcher's prior is a speed about the segmentation's disc centre: about another
+        // axis (an orbiting object's) it is no prior.
+        let same_axis = (disc.cx - b.disc.cx).hypot(disc.cy - b.disc.cy) <= FIT_AXIS_MOVE_PX;
+        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega.filter(|_| same_axis));
         let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
         // One evaluation per alias, refined only when one scores above the estimate.
         let span = 2.0 * batch.half_span();
