@@ -63,10 +63,16 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         seed = a.seed,
         k = a.propellers,
         n = a.blades,
-        // The baselines register whole swept bands, which the polarity test cuts; a lone
-        // marker's leading and trailing edges are each of one polarity, so the test cuts
-        // them too (the spinner: median 1,070 against 1,126 RPM on 5 ms batches).
-        filter_params = if a.method == "cmax" && a.blades > 1 { "" } else { "polarity_balance: 0.5" },
+        // Both polarities kept, whatever the method. The polarity test assumes a blade's two
+        // edges both cross a cell within the filter's window, which holds for the paper's
+        // propellers but not for what users bring: the baselines register whole swept
+        // bands, a lone marker's leading and trailing edges are each of one polarity (the
+        // spinner: median 1,070 against 1,126 RPM on 5 ms batches), and a slow wheel's bar
+        // takes longer than the window to cross a cell (the test kept 1,350 of 137,177
+        // events, none during the spin). On 16 randomized simulated scenes it changed no row
+        // for the worse by more than 0.004 points and cut three misses (0.65 -> 0.26 %,
+        // 10.6 -> 8.5 %, 16.9 -> 12.5 %).
+        filter_params = "polarity_balance: 0.5",
         // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
         range = match (a.method, a.blades) {
             ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit"),

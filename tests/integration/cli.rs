@@ -272,3 +272,33 @@ fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
     assert!((median - 1176.0).abs() / 1176.0 < 0.05, "median {median} RPM against 1176:\n{t}");
     assert!(t.contains("direction +1"), "{t}");
 }
+
+#[test]
+fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
+    let Some(data) = shared_data() else {
+        println!("SKIP: ../shared/data absent; this test reads a wheel recording");
+        return;
+    };
+    // A hand-spun wheel (a bar through its hub, 5-8.5 rev/s at its peak): its bar takes
+    // longer than the filter's window to cross a cell, so the polarity test dropped every
+    // event of the spin (1,350 of 137,177 kept, no estimate from 0.85 to 1.18 s).
+    let rec = data.join("aedat4/wheel/wheel_11_34_19_100x100.aedat4");
+    let out = temp_dir("wheel");
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "30:3000", "--out", &out.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let dir = out.join("estimate/default/tables");
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics");
+    let kept: u64 = metrics
+        .lines()
+        .find(|l| l.split(',').nth(1) == Some("filter"))
+        .and_then(|l| l.split(',').nth(7)?.parse().ok())
+        .unwrap_or_else(|| panic!("{metrics}"));
+    assert!(kept > 100_000, "the filter kept {kept} of 137,177 events");
+    // Estimates all through the spin (0.85-1.15 s after the first event).
+    let rows = crate::support::read_lines(&dir.join("speed_estimates.csv"));
+    let t_col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
+    let t: Vec<i64> = rows[1..].iter().filter_map(|r| r.split(',').nth(t_col)?.parse().ok()).collect();
+    let first_event = 1_732_617_259_261_877;
+    let during = t.iter().filter(|&&t| (850_000..1_150_000).contains(&(t - first_event))).count();
+    assert!(during >= 30, "{during} estimates during the spin");
+}
