@@ -62,33 +62,53 @@ pub struct NodeMetrics {
     pub cpu: Option<Duration>,
     /// Most messages seen waiting on one input edge (channel plus local merge queue).
     pub queue_high_water: u64,
-    /// Duration of each `process`/`produce` call.
-    pub latencies_ns: Vec<u64>,
-    /// CPU time of each call (empty without a per-thread clock).
-    pub cpu_ns: Vec<u64>,
+    /// Durations of the `process`/`produce` calls, ns.
+    pub latencies_ns: Histogram,
+    /// CPU times of the calls, ns (empty without a per-thread clock).
+    pub cpu_ns: Histogram,
     /// What the operator warned about ([`crate::Outputs::warn`]).
     pub warnings: Vec<String>,
 }
 
 impl NodeMetrics {
     pub fn latency_quantile_us(&self, q: f64) -> Option<f64> {
-        quantile_us(&self.latencies_ns, q)
+        self.latencies_ns.quantile(q).map(|ns| ns as f64 / 1e3)
     }
 
     /// Quantile of the CPU time per call, µs.
     pub fn cpu_quantile_us(&self, q: f64) -> Option<f64> {
-        quantile_us(&self.cpu_ns, q)
+        self.cpu_ns.quantile(q).map(|ns| ns as f64 / 1e3)
     }
 }
 
-fn quantile_us(ns: &[u64], q: f64) -> Option<f64> {
-    if ns.is_empty() {
-        return None;
+/// Per-call times in bounded memory (an HDR histogram, 3 significant digits): a node called
+/// a billion times costs what one called a thousand times does.
+#[derive(Clone, Debug, Default)]
+pub struct Histogram(Option<hdrhistogram::Histogram<u64>>);
+
+impl Histogram {
+    pub fn record(&mut self, value: u64) {
+        if self.0.is_none() {
+            self.0 = hdrhistogram::Histogram::new(3).ok();
+        }
+        if let Some(h) = &mut self.0 {
+            // Auto-resizing: a value out of the tracked range widens it rather than failing.
+            let _ = h.record(value.max(1));
+        }
     }
-    let mut v = ns.to_vec();
-    v.sort_unstable();
-    let i = ((v.len() - 1) as f64 * q).round() as usize;
-    Some(v[i] as f64 / 1e3)
+
+    pub fn len(&self) -> u64 {
+        self.0.as_ref().map_or(0, |h| h.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The value at quantile `q` (0 to 1); `None` when nothing was recorded.
+    pub fn quantile(&self, q: f64) -> Option<u64> {
+        self.0.as_ref().filter(|h| !h.is_empty()).map(|h| h.value_at_quantile(q))
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -285,9 +305,9 @@ fn timed<T>(m: &mut NodeMetrics, f: impl FnOnce() -> T) -> T {
     let r = f();
     let dt = t.elapsed();
     m.busy += dt;
-    m.latencies_ns.push(dt.as_nanos() as u64);
+    m.latencies_ns.record(dt.as_nanos() as u64);
     if let (Some(a), Some(b)) = (cpu0, crate::cpu_time::thread_cpu_time()) {
-        m.cpu_ns.push(b.saturating_sub(a).as_nanos() as u64);
+        m.cpu_ns.record(b.saturating_sub(a).as_nanos() as u64);
     }
     r
 }
@@ -399,4 +419,27 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
     finished?;
     send_all(&mut io.outputs, out.take(), m);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Histogram;
+
+    #[test]
+    fn histogram_quantiles_hold_three_digits_in_bounded_memory() {
+        let mut h = Histogram::default();
+        assert_eq!(h.quantile(0.5), None);
+        // 1..=100_000 µs in ns, a million records: the quantiles of a uniform ramp.
+        for i in 0..1_000_000u64 {
+            h.record((i % 100_000 + 1) * 1000);
+        }
+        assert_eq!(h.len(), 1_000_000);
+        for (q, expected) in [(0.5, 50_000_000.0), (0.99, 99_000_000.0), (0.01, 1_000_000.0)] {
+            let v = h.quantile(q).expect("recorded") as f64;
+            assert!((v - expected).abs() / expected < 2e-3, "q {q}: {v} against {expected}");
+        }
+        // A value far beyond the range seen so far widens it instead of being lost.
+        h.record(3_600_000_000_000);
+        assert!(h.quantile(1.0).expect("max") as f64 >= 3.59e12);
+    }
 }
