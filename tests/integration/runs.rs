@@ -594,3 +594,57 @@ fn a_signal_mid_run_flushes_the_sinks_and_marks_the_run_interrupted() {
         verify_rrd(&dir.join("logs/quickstart.rrd"));
     }
 }
+
+/// Our EEPPR port against numbers the reference implementation itself produced on the same
+/// events (tests/fixtures/eeppr_reference.json, made by tools/eeppr_reference.py): within
+/// 0.5 % wherever the reference gives a frequency, and none where it gives none.
+#[test]
+fn eeppr_port_agrees_with_the_reference_implementation() {
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixtures().join("eeppr_reference.json")).expect("fixture")).expect("json");
+    let dir = temp_dir("eeppr-reference");
+    for case in fixture["cases"].as_array().expect("cases") {
+        let name = case["name"].as_str().expect("name");
+        let path = if let Some(sim) = case.get("sim") {
+            let duration = sim["duration"].as_f64().unwrap_or(0.3).to_string();
+            let path = dir.join(format!("{}-{duration}.raw", sim["seed"]));
+            let n = |k: &str| sim[k].as_i64().expect("number").to_string();
+            let o = crate::support::eventpro(&[
+                "sim",
+                "--rpm",
+                &n("rpm"),
+                "--blades",
+                &n("blades"),
+                "--duration",
+                &duration,
+                "--seed",
+                &n("seed"),
+                "--out",
+                &path.display().to_string(),
+            ]);
+            assert!(o.status.success(), "{name}: {}", crate::support::text(&o));
+            path
+        } else {
+            let Some(data) = shared_data() else {
+                println!("SKIP {name}: ../shared/data absent");
+                continue;
+            };
+            data.join(case["file"].as_str().expect("file"))
+        };
+        let mut reader = eventpro_events::open(&path).expect("open");
+        let mut events = EventPacket::default();
+        while reader.read_into(&mut events, 1 << 16).expect("read") > 0 {}
+        let r: Vec<u16> = case["roi"].as_array().expect("roi").iter().map(|v| v.as_u64().expect("px") as u16).collect();
+        let roi = eventpro_cer::eeppr::Roi { x0: r[0], y0: r[1], x1: r[2], y1: r[3] };
+        let read_t = case["read_t_us"].as_i64().expect("read_t_us");
+        let ours = eventpro_cer::eeppr::estimate(&events, roi, read_t, &eventpro_cer::eeppr::EepprParams::default()).frequency_hz;
+        match case["reference_hz"].as_f64() {
+            Some(reference) => {
+                let ours = ours.unwrap_or_else(|| panic!("{name}: the reference gives {reference} Hz, the port nothing"));
+                println!("{name}: reference {reference:.4} Hz, port {ours:.4} Hz");
+                assert!((ours - reference).abs() / reference < 5e-3, "{name}: reference {reference} Hz, port {ours} Hz");
+            }
+            None => assert_eq!(ours, None, "{name}: the reference gives no frequency"),
+        }
+    }
+}
