@@ -30,6 +30,12 @@ scene-matrix ROWS="16" SEED="1":
     cargo build --release --bin eventpro
     benches/scene_matrix.sh {{ROWS}} {{SEED}}
 
+# Real time: eventpro estimate as a whole process on four simulated scenes (median of RUNS
+# runs): events/s, wall, real-time factor, CPU per node, CMax p50/p99 per estimate, RMAE.
+realtime RUNS="5":
+    cargo build --release --bin eventpro
+    benches/realtime.py {{RUNS}}
+
 # The paper's evaluation, every experiments/paper/*.yaml then figures and REPORT.md
 # (`just paper-figures` full into reports/out; `just paper-figures quick` into reports/out-quick).
 paper-figures PROFILE="full":

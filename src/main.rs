@@ -274,6 +274,9 @@ enum Command {
         method: String,
         #[arg(long, default_value = "500:12000")]
         rpm_range: String,
+        /// cmax: the least sensor time between two estimates of a propeller, ms (0: every batch). Each estimate costs ~0.5 ms of CPU; 2 ms caps a rotor at 500 estimates/s.
+        #[arg(long, default_value_t = 2.0)]
+        min_interval_ms: f64,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -374,13 +377,14 @@ fn main() -> ExitCode {
             })
         }
         Command::Report { runs, out } => commands::paper::report(&runs, &out),
-        Command::Estimate { file, propellers, blades, method, rpm_range, out, seed } => {
+        Command::Estimate { file, propellers, blades, method, rpm_range, min_interval_ms, out, seed } => {
             commands::estimate::estimate(&commands::estimate::EstimateArgs {
                 file: &file,
                 propellers,
                 blades,
                 method: &method,
                 rpm_range: &rpm_range,
+                min_interval_ms,
                 out: out.as_deref(),
                 seed,
             })

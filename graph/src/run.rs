@@ -173,8 +173,9 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
 
 /// The `metrics` table: one row per node. Columns: `trial`, `node`, `op`, `role`,
 /// `messages_in`, `items_in`, `messages_out`, `items_out` (counts; items are events or rows),
-/// `busy_ms` (wall ms inside the operator), `cpu_ms` (CPU ms of its thread), `queue_high_water` (messages), `latency_p50_us`, `cpu_p50_us` (CPU per call),
-/// `latency_p99_us` (µs per call).
+/// `busy_ms` (wall ms inside the operator), `cpu_ms` (CPU ms of its thread), `queue_high_water`
+/// (messages), `latency_p50_us`, `latency_p99_us` (wall µs per call), `cpu_p50_us`,
+/// `cpu_p99_us` (CPU µs per call).
 pub fn metrics_table(outcome: &RunOutcome, trial: &str) -> Table {
     let m = &outcome.metrics;
     let col_u64 = |f: fn(&crate::runtime::NodeMetrics) -> u64| ColumnData::U64(m.iter().map(f).collect());
@@ -193,6 +194,7 @@ pub fn metrics_table(outcome: &RunOutcome, trial: &str) -> Table {
         .with("latency_p50_us", "us", ColumnData::OptF64(m.iter().map(|x| x.latency_quantile_us(0.5)).collect()))
         .with("latency_p99_us", "us", ColumnData::OptF64(m.iter().map(|x| x.latency_quantile_us(0.99)).collect()))
         .with("cpu_p50_us", "us", ColumnData::OptF64(m.iter().map(|x| x.cpu_quantile_us(0.5)).collect()))
+        .with("cpu_p99_us", "us", ColumnData::OptF64(m.iter().map(|x| x.cpu_quantile_us(0.99)).collect()))
 }
 
 /// The trial's document with every node's params replaced by its resolved params.

@@ -11,6 +11,7 @@ pub struct EstimateArgs<'a> {
     pub blades: u32,
     pub method: &'a str,
     pub rpm_range: &'a str,
+    pub min_interval_ms: f64,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -31,6 +32,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         .and_then(|(l, h)| Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?)))
         .filter(|(l, h)| l > &0.0 && h > l)
         .ok_or_else(|| anyhow::anyhow!("--rpm-range `{}`: expected A:B with 0 < A < B, e.g. 500:12000", a.rpm_range))?;
+    if !(0.0..=1000.0).contains(&a.min_interval_ms) {
+        anyhow::bail!("--min-interval-ms {}: expected 0 to 1000", a.min_interval_ms);
+    }
+    let interval = (a.min_interval_ms * 1e3).round() as i64;
     let file = a.file.canonicalize().with_context(|| format!("cannot read {}", a.file.display()))?;
     let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("recording").to_string();
     let root = a.out.map_or_else(|| Path::new("runs").join(format!("estimate-{stem}")), Path::to_path_buf);
@@ -75,8 +80,8 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         filter_params = "polarity_balance: 0.5",
         // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
         range = match (a.method, a.blades) {
-            ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit"),
-            ("cmax", _) => format!(", rpm_range: [{lo}, {hi}]"),
+            ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit, min_interval_us: {interval}"),
+            ("cmax", _) => format!(", rpm_range: [{lo}, {hi}], min_interval_us: {interval}"),
             _ => String::new(),
         },
     );

@@ -302,3 +302,24 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
     let during = t.iter().filter(|&&t| (850_000..1_150_000).contains(&(t - first_event))).count();
     assert!(during >= 30, "{during} estimates during the spin");
 }
+
+#[test]
+fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
+    let dir = temp_dir("min-interval");
+    let rec = dir.join("rec.raw");
+    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.1", "--seed", "9", "--out", &rec.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let times = |interval: &str| -> Vec<i64> {
+        let out = dir.join(format!("run-{interval}"));
+        let o = eventpro(&["estimate", &rec.display().to_string(), "--min-interval-ms", interval, "--out", &out.display().to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
+        let col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
+        rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse().ok()).expect("t_us")).collect()
+    };
+    let (every, spaced) = (times("0"), times("10"));
+    assert!(spaced.windows(2).all(|w| w[1] - w[0] >= 10_000), "{spaced:?}");
+    assert!(every.windows(2).any(|w| w[1] - w[0] < 10_000) && spaced.len() < every.len(), "{} vs {}", every.len(), spaced.len());
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--min-interval-ms=5000"]);
+    assert!(!o.status.success() && text(&o).contains("--min-interval-ms 5000: expected 0 to 1000"), "{}", text(&o));
+}

@@ -113,6 +113,13 @@ pub struct CmaxOpParams {
     /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
     #[serde(default = "d_image_every")]
     pub image_every: u32,
+    /// The least sensor time between two estimates of one propeller, µs (0 to 1 s; 0: every
+    /// batch, as the paper). A batch ending sooner after the propeller's last estimate is
+    /// skipped unmeasured: each estimate costs about 0.4-0.6 ms of CPU (release, one core),
+    /// so a rotor whose adaptive batches last 1.5 ms asks for a third of a core by itself,
+    /// and this trades estimates per second for CPU.
+    #[serde(default)]
+    pub min_interval_us: i64,
 }
 
 fn d_true() -> bool {
@@ -151,6 +158,7 @@ fn d_tol() -> f64 {
 pub struct Checked {
     p: CmaxParams,
     blades: u32,
+    min_interval_us: i64,
     centre: CentreName,
     hold_until_shape_known: bool,
     image_every: u32,
@@ -172,6 +180,7 @@ impl Params for CmaxOpParams {
             pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
         }
         check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
+        check_int_range(&mut pr, "min_interval_us", self.min_interval_us, 0, 1_000_000);
         let p = CmaxParams {
             objective: match self.objective {
                 ObjectiveName::AccSpa => Objective::AccSpa,
@@ -203,6 +212,7 @@ impl Params for CmaxOpParams {
             Checked {
                 p,
                 blades: self.blades,
+                min_interval_us: self.min_interval_us,
                 centre: self.centre,
                 hold_until_shape_known: self.hold_until_shape_known,
                 image_every: self.image_every,
@@ -225,6 +235,8 @@ pub struct CmaxRotation {
     tracked: BTreeMap<u32, f64>,
     img: WarpImage,
     batches_seen: BTreeMap<u32, u32>,
+    /// Per propeller, the end of the batch its last estimate measured (`min_interval_us`).
+    last_estimate_us: BTreeMap<u32, i64>,
 }
 
 impl OperatorFactory for CmaxRotation {
@@ -240,6 +252,7 @@ impl OperatorFactory for CmaxRotation {
             tracked: BTreeMap::new(),
             img: WarpImage::default(),
             batches_seen: BTreeMap::new(),
+            last_estimate_us: BTreeMap::new(),
         }))
     }
 }
@@ -335,10 +348,14 @@ impl Operator for CmaxRotation {
             note_held(&mut self.unshaped, b);
             return Ok(());
         }
+        if self.last_estimate_us.get(&b.propeller).is_some_and(|&t| b.t_end_us - t < self.c.min_interval_us) {
+            return Ok(());
+        }
         let (found, compute_us) = cpu_timed(|| self.estimate(b));
         let Some((e, coords, disc)) = found else { return Ok(()) };
         let batch = coords.batch(&disc);
         self.tracked.insert(b.propeller, e.omega);
+        self.last_estimate_us.insert(b.propeller, b.t_end_us);
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""Real time on this machine (issue 17): `eventpro estimate` as a whole process (start-up,
+decoding, tables and .rrd included) on four simulated scenes, median wall time of RUNS runs.
+Prints one table: scene, events/s of the scene, wall, real-time factor (sensor time / wall),
+CPU per node, CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
+  benches/realtime.py [RUNS]        EVENTPRO names the binary (default: the release build)
+"""
+import csv
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+RUNS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+BIN = os.environ.get("EVENTPRO") or os.path.join(
+    os.environ.get("CARGO_TARGET_DIR", os.path.expanduser("~/.cache/eventpro-target")), "release", "eventpro")
+DURATION_S = 0.2
+# name, sim.propeller params, propellers to estimate
+SCENES = [
+    ("indoor rotor, 1 m", "scene: indoor_testbed\nrpm: 6000\n", 1),
+    ("quadrotor, 5 m", "scene: drone\npropellers: 4\ndistance_m: 5\nrpm: 4000\n", 4),
+    ("hexacopter, 10 m", "scene: drone\ndistance_m: 10\nrpm: 4000\n", 6),
+    ("close-up, 0.2 m, 6000 RPM", "scene: indoor_testbed\ndistance_m: 0.2\nrpm: 6000\n", 1),
+]
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def quantile(values, q):
+    v = sorted(values)
+    return v[round((len(v) - 1) * q)] if v else float("nan")
+
+
+def main():
+    work = tempfile.mkdtemp(prefix="eventpro-realtime-")
+    rows = []
+    for i, (name, scene, propellers) in enumerate(SCENES):
+        scene_file = os.path.join(work, f"s{i}.yaml")
+        with open(scene_file, "w") as f:
+            f.write(scene + f"duration_s: {DURATION_S}\n")
+        rec = os.path.join(work, f"r{i}.raw")
+        subprocess.run([BIN, "sim", scene_file, "--seed", "1", "--out", rec], check=True, capture_output=True)
+        walls = []
+        for _ in range(RUNS):
+            out = os.path.join(work, f"o{i}")
+            started = time.perf_counter()
+            done = subprocess.run([BIN, "estimate", rec, "--propellers", str(propellers), "--out", out], capture_output=True, text=True)
+            walls.append(time.perf_counter() - started)
+            if done.returncode != 0:
+                sys.exit(f"{name}: eventpro estimate failed:\n{done.stdout}{done.stderr}")
+        tables = os.path.join(out, "estimate", "default", "tables")
+        metrics = {m["node"]: m for m in read_csv(os.path.join(tables, "metrics.csv"))}
+        estimates = read_csv(os.path.join(tables, "speed_estimates.csv"))
+        events = int(metrics["cam"]["items_out"])
+        errors = [float(e["rel_error"]) for e in estimates if e["rel_error"]]
+        compute = [float(e["compute_us"]) / 1e3 for e in estimates if e["compute_us"]]
+        wall = statistics.median(walls)
+        cpu = ", ".join(f"{n} {float(m['cpu_ms']):.0f}" for n, m in metrics.items() if m["cpu_ms"] and float(m["cpu_ms"]) >= 1)
+        rows.append((name, events / DURATION_S / 1e6, wall, DURATION_S / wall, cpu, quantile(compute, 0.5), quantile(compute, 0.99),
+                     len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
+    print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene ({BIN})")
+    print("| scene | M events/s | wall s | real-time factor | CPU ms per node | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
+    print("|---|---:|---:|---:|---|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]} | {r[5]:.2f} / {r[6]:.2f} | {r[7]} | {r[8]:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
