@@ -430,7 +430,10 @@ const RPM: f64 = std::f64::consts::TAU / 60.0;
 #[inline]
 pub fn sin_cos(a: f64) -> (f64, f64) {
     use std::f64::consts::FRAC_PI_2;
-    let q = (a * (1.0 / FRAC_PI_2)).round();
+    // Round half away from zero through an integer conversion: `f64::round` is a libm
+    // call on x86-64 without SSE4.1 (3 % of a run's CPU in a profile of the hexacopter).
+    let x = a * (1.0 / FRAC_PI_2);
+    let q = (x + 0.5f64.copysign(x)) as i64 as f64;
     // Two-part pi/2 keeps the reduction exact enough for |a| up to ~1e6.
     let r = (a - q * FRAC_PI_2) - q * 6.123_233_995_736_766e-17;
     let r2 = r * r;
