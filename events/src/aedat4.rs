@@ -58,7 +58,7 @@ impl Aedat4Reader {
         }
         let mut header = vec![0u8; header_len as usize];
         read_exact_at(&mut input, &mut header, path, 18, "AEDAT4 IOHeader")?;
-        let fb = FlatBuffer { buf: &header, path, base: 18 };
+        let fb = FlatBuffer { buf: &header, path, base: 18, compressed: false };
         let table = fb.root()?;
         let compression = match fb.scalar_i32(table, 0)?.unwrap_or(0) {
             0 => Compression::None,
@@ -166,7 +166,8 @@ impl Aedat4Reader {
             let path = self.path();
             self.pending.clear();
             self.pending_pos = 0;
-            decode_event_packet(&data, &path, packet_offset + 8, &mut self.pending)?;
+            let compressed = self.compression != Compression::None;
+            decode_event_packet(&data, &path, packet_offset + 8, compressed, &mut self.pending)?;
             if !self.pending.is_empty() {
                 return Ok(true);
             }
@@ -208,10 +209,12 @@ fn read_exact_at(input: &mut impl Read, buf: &mut [u8], path: &Path, offset: u64
 }
 
 /// Decodes a (possibly size-prefixed) FlatBuffer `EventPacket` into `out`.
-fn decode_event_packet(data: &[u8], path: &Path, base: u64, out: &mut EventPacket) -> Result<(), ReadError> {
+/// `compressed`: `data` was decompressed from the payload at file offset `base`.
+fn decode_event_packet(data: &[u8], path: &Path, base: u64, compressed: bool, out: &mut EventPacket) -> Result<(), ReadError> {
     let prefixed = data.len() >= 12 && u32::from_le_bytes([data[0], data[1], data[2], data[3]]) as usize == data.len() - 4;
     let buf = if prefixed { &data[4..] } else { data };
-    let fb = FlatBuffer { buf, path, base: base + if prefixed { 4 } else { 0 } };
+    let base = if compressed { base } else { base + if prefixed { 4 } else { 0 } };
+    let fb = FlatBuffer { buf, path, base, compressed };
     let table = fb.root()?;
     let Some((start, count)) = fb.vector(table, 0)? else { return Ok(()) };
     let bytes = fb.slice(start, count.checked_mul(16).ok_or_else(|| fb.corrupt(start, "event vector too long"))?)?;
@@ -235,13 +238,17 @@ fn decode_event_packet(data: &[u8], path: &Path, base: u64, out: &mut EventPacke
 struct FlatBuffer<'a> {
     buf: &'a [u8],
     path: &'a Path,
-    /// File offset of `buf[0]` (or of the compressed payload it came from).
+    /// File offset of `buf[0]`, or of the compressed payload `buf` was decompressed from.
     base: u64,
+    /// A position in a decompressed buffer is no file offset: errors then give the
+    /// payload's offset, and the position within the decompressed packet in the message.
+    compressed: bool,
 }
 
 impl FlatBuffer<'_> {
     fn corrupt(&self, at: usize, msg: impl Into<String>) -> ReadError {
-        corrupt(self.path, self.base + at as u64, format!("FlatBuffer: {}", msg.into()))
+        let (offset, within) = if self.compressed { (self.base, " (in the decompressed packet)") } else { (self.base + at as u64, "") };
+        corrupt(self.path, offset, format!("FlatBuffer{within}: {}", msg.into()))
     }
 
     fn slice(&self, at: usize, len: usize) -> Result<&[u8], ReadError> {

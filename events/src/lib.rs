@@ -16,6 +16,7 @@ mod evt2;
 mod evt3;
 mod evt3_writer;
 mod format;
+pub mod hostile;
 mod packet;
 mod raw_header;
 mod reader;

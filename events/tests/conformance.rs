@@ -153,46 +153,13 @@ fn damaged_files_never_panic_and_errors_name_the_file() {
     let Some((dir, manifest)) = manifest("damaged-file cases") else { return };
     let out = std::env::temp_dir().join(format!("eventpro-hostile-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
     let (mut cases, mut errors) = (0usize, 0usize);
     for entry in manifest.as_array().unwrap() {
         let file = entry["file"].as_str().unwrap();
         let original = std::fs::read(dir.join(file)).unwrap();
         let name = std::path::Path::new(file).file_name().unwrap().to_string_lossy().to_string();
-        let n = original.len().max(1);
-        let mut damaged: Vec<(String, Vec<u8>)> = Vec::new();
-        for k in 0..24 {
-            let at = n * k / 24 + (next() as usize % (n / 24 + 1)).min(n - 1);
-            damaged.push((format!("cut at {at}"), original[..at.min(original.len())].to_vec()));
-        }
-        for _ in 0..24 {
-            let mut d = original.clone();
-            let at = next() as usize % n;
-            if let Some(b) = d.get_mut(at) {
-                *b ^= 1 << (next() % 8);
-            }
-            damaged.push((format!("bit flip at {at}"), d));
-        }
-        for _ in 0..8 {
-            let mut d = original.clone();
-            let at = next() as usize % n;
-            for b in d.iter_mut().skip(at).take(16) {
-                *b = next() as u8;
-            }
-            damaged.push((format!("random words at {at}"), d));
-        }
-        let mut header = original.clone();
-        for b in header.iter_mut().take(64) {
-            *b = next() as u8;
-        }
-        damaged.push(("scrambled header".into(), header));
-        for (what, bytes) in damaged {
+        let damaged = eventpro_events::hostile::damaged_copies(&original, 0x2545_f491_4f6c_dd1d ^ cases as u64);
+        for eventpro_events::hostile::Damaged { what, bytes } in damaged {
             let path = out.join(&name);
             std::fs::write(&path, &bytes).unwrap();
             cases += 1;
@@ -213,6 +180,11 @@ fn damaged_files_never_panic_and_errors_name_the_file() {
                 Ok(Err(message)) => {
                     errors += 1;
                     assert!(message.contains(&name), "{file}, {what}: the error does not name the file: {message}");
+                    let offset = message.split(": byte ").nth(1).and_then(|r| r.split(':').next()?.parse::<u64>().ok());
+                    assert!(
+                        offset.is_some_and(|o| o <= bytes.len() as u64),
+                        "{file}, {what}: the error gives no byte offset within the file: {message}"
+                    );
                 }
                 Ok(Ok(())) => {}
             }

@@ -146,3 +146,68 @@ fn every_experiment_validates() {
     }
     assert!(n >= 3);
 }
+
+/// Graph files and simulator configs damaged 57 ways each (cuts, bit flips, random bytes, a
+/// scrambled head; seeded): loading never panics nor hangs, and every graph problem is
+/// located (`file:line:col`).
+#[test]
+fn damaged_graphs_and_configs_never_panic_and_errors_are_located() {
+    let dir = crate::support::temp_dir("hostile-yaml");
+    let mut sources = fixture_files("");
+    for g in ["experiments/quickstart.yaml", "experiments/cer/indoor.yaml", "experiments/paper/fig14_overall.yaml"] {
+        sources.push(crate::support::repo().join(g));
+    }
+    let located = |line: &str| {
+        let mut parts = line.trim_start_matches("error: ").split(':');
+        parts.next().is_some() && parts.next().is_some_and(|l| l.trim().parse::<u64>().is_ok())
+    };
+    let (mut cases, mut errors) = (0usize, 0usize);
+    for (n, source) in sources.iter().enumerate() {
+        let original = std::fs::read(source).expect("graph file");
+        let name = source.file_name().expect("name").to_owned();
+        for damaged in eventpro_events::hostile::damaged_copies(&original, 0x9e37_79b9 ^ n as u64) {
+            let path = dir.join(&name);
+            std::fs::write(&path, &damaged.bytes).expect("write");
+            cases += 1;
+            let started = std::time::Instant::now();
+            let result =
+                std::panic::catch_unwind(|| load(&path, &[], eventpro_operators::registry()).map(|_| ()).map_err(|d| d.to_string()));
+            let what = format!("{}, {}", source.display(), damaged.what);
+            assert!(started.elapsed().as_secs() < 10, "{what}: loading took {:?}", started.elapsed());
+            match result {
+                Err(_) => panic!("{what}: loading panicked"),
+                Ok(Err(message)) => {
+                    errors += 1;
+                    for line in message.lines().filter(|l| l.starts_with("error: ")) {
+                        assert!(located(line), "{what}: an unlocated problem: {line}");
+                    }
+                }
+                Ok(Ok(())) => {}
+            }
+        }
+    }
+    // The simulator's and the flight simulator's configs, parsed and checked as `eventpro sim`
+    // and `eventpro flight` do.
+    let configs = [
+        "scene: drone\npropellers: 4\ndistance_m: 12\nrpm: 4200\nview_angle_deg: 20\nlux: 100\nbackground_rate_hz: 5\nduration_s: 0.3\n",
+        "mission: spiral\naltitude_m: 30\nloops: 2\nwind: { speed_mps: 2, turbulence: true }\ngps: consumer\nmass_variation: 0.05\n",
+    ];
+    for (n, config) in configs.iter().enumerate() {
+        for damaged in eventpro_events::hostile::damaged_copies(config.as_bytes(), 0x51ed ^ n as u64) {
+            cases += 1;
+            let text = String::from_utf8_lossy(&damaged.bytes).into_owned();
+            let result = std::panic::catch_unwind(|| {
+                let Ok(yaml) = eventpro_graph::yaml::Yaml::parse(&text, "config.yaml") else { return };
+                if n == 0 {
+                    if let Ok(p) = eventpro_graph::yaml::from_yaml::<eventpro_sim::SimParams>(&yaml) {
+                        let _ = p.resolved(|p| p.to_path_buf());
+                    }
+                } else if let Ok(p) = eventpro_graph::yaml::from_yaml::<eventpro_flight::FlightParams>(&yaml) {
+                    let _ = p.check();
+                }
+            });
+            assert!(result.is_ok(), "config {n}, {}: parsing panicked on {text:?}", damaged.what);
+        }
+    }
+    println!("{cases} damaged graph files and configs loaded, {errors} graph errors, all located; none panicked");
+}
