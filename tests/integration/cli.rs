@@ -170,8 +170,7 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let o = eventpro(&["estimate", &rec.display().to_string(), "--out", &dir.join("run").display().to_string()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    let median: f64 =
-        t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("no median in:\n{t}"));
+    let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
     // `eventpro sim` wrote the truth beside the recording: the estimates are scored.
     let rmae: f64 = t
@@ -185,12 +184,12 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     // The baselines through the same command; EEPPR cannot tell the direction.
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "evtach", "--out", &dir.join("evtach").display().to_string()]);
     let t = text(&o);
-    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
     // EEPPR on a recording shorter than its 0.5 s read window: one read over what there is.
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "eeppr", "--out", &dir.join("eeppr").display().to_string()]);
     let t = text(&o);
-    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03 && t.contains("direction unknown"), "{t}");
     // One blade is accepted (the axis is then fitted, `centre: fit`).
     let o = eventpro(&["estimate", &rec.display().to_string(), "--blades", "1", "--out", &dir.join("one").display().to_string()]);
@@ -268,7 +267,7 @@ fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
     ]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    let median: f64 = t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("{t}"));
+    let median = median_rpm(&t);
     assert!((median - 1176.0).abs() / 1176.0 < 0.05, "median {median} RPM against 1176:\n{t}");
     assert!(t.contains("direction +1"), "{t}");
 }
@@ -322,4 +321,9 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     assert!(every.windows(2).any(|w| w[1] - w[0] < 10_000) && spaced.len() < every.len(), "{} vs {}", every.len(), spaced.len());
     let o = eventpro(&["estimate", &rec.display().to_string(), "--min-interval-ms=5000"]);
     assert!(!o.status.success() && text(&o).contains("--min-interval-ms 5000: expected 0 to 1000"), "{}", text(&o));
+}
+
+/// The median speed `eventpro estimate` prints (`propeller 0: N estimates, median X RPM`).
+fn median_rpm(t: &str) -> f64 {
+    t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("no median in:\n{t}"))
 }
