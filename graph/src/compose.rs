@@ -4,7 +4,8 @@
 //! Rules. `extends: base.yaml` (relative to the file) loads the base first; the file's
 //! top-level keys replace the base's, except `nodes`, which merge by `id` (a node map is
 //! deep-merged into the base node of the same id; new ids are appended). `set` paths are
-//! `node.param` (or `node.params.param.sub`), `node.op` to swap a component, or a run setting
+//! `node.param` (or `node.params.param.sub`), `node.op` to swap a component, `node.params` /
+//! `node.inputs` to replace a node's whole params or inputs map, or a run setting
 //! (`seed`, `duration_s`, `pace`, `queue`, `name`, `out`). `sweep` maps paths to value lists;
 //! its grid (in file order) times `repeats` gives the trials; repeat `r` runs with seed
 //! `seed + r`. `cases` maps case names to `set`-style maps, for settings that must change
@@ -208,7 +209,11 @@ pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnosti
         }
         return Err(Diagnostic::new(
             &key.span,
-            format!("`{}`: expected `node.param`, `node.op`, `node.params` or a run setting ({})", key.name, RUN_SETTINGS.join(", ")),
+            format!(
+                "`{}`: expected `node.param`, `node.op`, `node.params`, `node.inputs` or a run setting ({})",
+                key.name,
+                RUN_SETTINGS.join(", ")
+            ),
         ));
     }
     let node_ids: Vec<String> =
@@ -222,6 +227,15 @@ pub fn apply_set(doc: &mut Yaml, key: &Key, value: Yaml) -> Result<(), Diagnosti
     let mut rest = &parts[1..];
     if rest == ["op"] {
         node.insert(Key { name: "op".into(), span: key.span.clone() }, value);
+        return Ok(());
+    }
+    if rest == ["inputs"] {
+        // A whole inputs map: rewiring a node, e.g. after swapping its source for one with
+        // other ports.
+        if value.as_map().is_none() {
+            return Err(Diagnostic::new(&key.span, format!("`{}`: expected a map of inputs, found {}", key.name, value.display_short())));
+        }
+        node.insert(Key { name: "inputs".into(), span: key.span.clone() }, value);
         return Ok(());
     }
     if rest == ["params"] {
@@ -335,5 +349,18 @@ mod tests {
         assert_eq!(node.get("params").and_then(|p| p.get("blades")).and_then(Yaml::as_i64), Some(3));
         let err = apply_set(&mut doc, &key("speed.params"), Yaml::parse_value("3", "set").expect("v")).expect_err("scalar");
         assert!(err.to_string().contains("expected a map of params"), "{err}");
+    }
+
+    #[test]
+    fn set_inputs_rewires_a_node_and_rejects_a_scalar() {
+        let mut doc =
+            Yaml::parse("nodes:\n  - { id: viz, op: sink.rerun, inputs: { events: cam.events, images: speed.images } }\n", "g.yaml")
+                .expect("yaml");
+        let key = Key { name: "viz.inputs".into(), span: Span::unknown() };
+        apply_set(&mut doc, &key, Yaml::parse_value("{ events: cam.events }", "set").expect("v")).expect("inputs");
+        let inputs = doc.get("nodes").and_then(Yaml::as_seq).expect("nodes")[0].get("inputs").and_then(Yaml::as_map).expect("inputs");
+        assert_eq!(inputs.len(), 1, "images is gone");
+        let err = apply_set(&mut doc, &key, Yaml::parse_value("cam.events", "set").expect("v")).expect_err("scalar");
+        assert!(err.to_string().contains("expected a map of inputs"), "{err}");
     }
 }

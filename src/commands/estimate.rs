@@ -4,6 +4,10 @@ use std::process::ExitCode;
 use anyhow::Context;
 use eventpro_graph::run::{load, plan, run_trial};
 use eventpro_graph::runtime::Progress;
+use eventpro_graph::yaml::Yaml;
+
+/// The graph `eventpro estimate` runs, committed where users can copy and edit it.
+const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
 
 pub struct EstimateArgs<'a> {
     pub file: &'a Path,
@@ -18,14 +22,6 @@ pub struct EstimateArgs<'a> {
 
 /// Runs the built-in Count Every Rotation graph on a recording and summarises the speeds.
 pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
-    // The estimator node and the batches it takes: ours adaptive and sampled, the baselines'
-    // every event in fixed slices (0.5 ms for Ev-Tach's registration).
-    let (speed_op, batch_params) = match a.method {
-        "cmax" => ("cmax.rotation", String::new()),
-        "evtach" => ("baseline.evtach", "mode: fixed_time, batch_us: 500, sample_events: 0, ".to_string()),
-        "eeppr" => ("baseline.eeppr", "mode: fixed_time, batch_us: 1000, sample_events: 0, ".to_string()),
-        other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
-    };
     let (lo, hi) = a
         .rpm_range
         .split_once(':')
@@ -35,59 +31,66 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     if !(0.0..=1000.0).contains(&a.min_interval_ms) {
         anyhow::bail!("--min-interval-ms {}: expected 0 to 1000", a.min_interval_ms);
     }
-    let interval = (a.min_interval_ms * 1e3).round() as i64;
     let file = a.file.canonicalize().with_context(|| format!("cannot read {}", a.file.display()))?;
     let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("recording").to_string();
     let root = a.out.map_or_else(|| Path::new("runs").join(format!("estimate-{stem}")), Path::to_path_buf);
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
-    let graph = root.join("estimate.yaml");
     // A truth table beside the recording (as `eventpro sim` writes it) scores the estimates
     // and goes into the recording's view.
     let truth = ["parquet", "csv"].iter().map(|ext| file.with_file_name(format!("{stem}.truth.{ext}"))).find(|p| p.is_file());
-    let (truth_node, truth_input) = match &truth {
-        Some(p) => (
-            format!("\x20 - {{ id: truth, op: source.truth, params: {{ path: \"{}\" }} }}\n", p.display().to_string().replace('"', "\\\"")),
-            ", truth: truth.truth",
-        ),
-        None => (String::new(), ""),
+    let quoted = |p: &Path| format!("\"{}\"", p.display().to_string().replace('"', "\\\""));
+    let range = format!("[{lo}, {hi}]");
+    let mut sets: Vec<(String, String)> = vec![
+        ("cam.path".into(), quoted(&file)),
+        ("seed".into(), a.seed.to_string()),
+        ("seg.propellers".into(), a.propellers.to_string()),
+        ("batch.rpm_range".into(), range.clone()),
+    ];
+    if let Some(t) = &truth {
+        sets.push(("truth.path".into(), quoted(t)));
+    }
+    // The estimator: ours on adaptive, sampled batches; the baselines on every event in
+    // fixed slices (0.5 ms for Ev-Tach's registration), without the warped-image port.
+    let baseline = |op: &str, slice_us: u32| {
+        vec![
+            ("speed.op".to_string(), op.to_string()),
+            ("speed.params".into(), format!("{{ blades: {} }}", a.blades)),
+            ("batch.mode".into(), "fixed_time".into()),
+            ("batch.batch_us".into(), slice_us.to_string()),
+            ("batch.sample_events".into(), "0".into()),
+            (
+                "viz.inputs".into(),
+                "{ events: cam.events, segments: seg.propeller_events, estimates: speed.estimates, truth: truth.truth }".into(),
+            ),
+        ]
     };
-    let images = if a.method == "cmax" { ", images: speed.images" } else { "" };
-    let text = format!(
-        "# Written by `eventpro estimate`: Count Every Rotation on {file}.\n\
-         name: estimate\nseed: {seed}\npace: max\nnodes:\n\
-         \x20 - {{ id: cam, op: source.file, params: {{ path: \"{file}\" }} }}\n\
-         {truth_node}\
-         \x20 - {{ id: filter, op: filter.heatmap, params: {{ {filter_params} }}, inputs: {{ events: cam.events }} }}\n\
-         \x20 - {{ id: seg, op: segment.kmeans, params: {{ propellers: {k} }}, inputs: {{ events: filter.events }} }}\n\
-         \x20 - {{ id: batch, op: batch.adaptive, params: {{ {batch_params}rpm_range: [{lo}, {hi}] }}, inputs: {{ events: seg.propeller_events }} }}\n\
-         \x20 - {{ id: speed, op: {speed_op}, params: {{ blades: {n}{range} }}, inputs: {{ batches: batch.batches }} }}\n\
-         \x20 - {{ id: score, op: metrics.speed_error, inputs: {{ estimates: speed.estimates{truth_input} }} }}\n\
-         \x20 - {{ id: table, op: sink.table, params: {{ name: speed_estimates }}, inputs: {{ rows: score.rows }} }}\n\
-         \x20 - {{ id: viz, op: sink.rerun, inputs: {{ events: cam.events, segments: seg.propeller_events, estimates: speed.estimates{images}{truth_input} }} }}\n",
-        file = file.display().to_string().replace('"', "\\\""),
-        seed = a.seed,
-        k = a.propellers,
-        n = a.blades,
-        // Both polarities kept, whatever the method. The polarity test assumes a blade's two
-        // edges both cross a cell within the filter's window, which holds for the paper's
-        // propellers but not for what users bring: the baselines register whole swept
-        // bands, a lone marker's leading and trailing edges are each of one polarity (the
-        // spinner: median 1,070 against 1,126 RPM on 5 ms batches), and a slow wheel's bar
-        // takes longer than the window to cross a cell (the test kept 1,350 of 137,177
-        // events, none during the spin). On 16 randomized simulated scenes it changed no row
-        // for the worse by more than 0.004 points and cut three misses (0.65 -> 0.26 %,
-        // 10.6 -> 8.5 %, 16.9 -> 12.5 %).
-        filter_params = "polarity_balance: 0.5",
-        // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
-        range = match (a.method, a.blades) {
-            ("cmax", 1) => format!(", rpm_range: [{lo}, {hi}], centre: fit, min_interval_us: {interval}"),
-            ("cmax", _) => format!(", rpm_range: [{lo}, {hi}], min_interval_us: {interval}"),
-            _ => String::new(),
-        },
-    );
+    match a.method {
+        "cmax" => sets.extend([
+            ("speed.blades".to_string(), a.blades.to_string()),
+            // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
+            ("speed.centre".into(), if a.blades == 1 { "fit" } else { "disc" }.into()),
+            ("speed.rpm_range".into(), range),
+            ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
+        ]),
+        "evtach" => sets.extend(baseline("baseline.evtach", 500)),
+        "eeppr" => sets.extend(baseline("baseline.eeppr", 1000)),
+        other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
+    }
+    // The committed template (experiments/examples/estimate.yaml), its sets applied on load;
+    // both are written beside the run so that `eventpro run` repeats it.
+    let graph = root.join("estimate.yaml");
+    let mut text = TEMPLATE.replace("../../../shared/data/prophesee/spinner_gen3_evt2.raw", &file.display().to_string());
+    text.push_str(&format!(
+        "# eventpro estimate applied, as `--set`: {}\n",
+        sets.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
+    ));
     std::fs::write(&graph, text)?;
+    let sets: Vec<(String, Yaml)> = sets
+        .into_iter()
+        .map(|(k, v)| Ok((k.clone(), Yaml::parse_value(&v, &format!("eventpro estimate ({k})"))?)))
+        .collect::<anyhow::Result<_>>()?;
     let registry = eventpro_operators::registry();
-    let e = load(&graph, &[], registry).map_err(super::InvalidGraph)?;
+    let e = load(&graph, &sets, registry).map_err(super::InvalidGraph)?;
     let trial = &e.trials[0];
     let p = plan(&e.composed, trial, registry).map_err(super::InvalidGraph)?;
     let run = run_trial(&e.composed, trial, p, &root, &super::build_info(), &Progress::default())?;

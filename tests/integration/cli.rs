@@ -178,7 +178,9 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
         .find_map(|l| l.split("(truth 4200.0 RPM): RMAE ").nth(1)?.split(' ').next()?.parse().ok())
         .unwrap_or_else(|| panic!("no RMAE in:\n{t}"));
     assert!(rmae < 0.5, "{t}");
-    assert!(std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph").contains("op: source.truth"));
+    // The committed template, with the truth table beside the recording set into it.
+    let graph = std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph");
+    assert!(graph.contains("op: source.truth") && graph.contains("truth.path=") && graph.contains("rec.truth.parquet"), "{graph}");
     assert!(dir.join("run/estimate/default/tables/speed_estimates.csv").is_file());
     assert!(dir.join("run/estimate/default/logs/estimate.rrd").is_file());
     // The baselines through the same command; EEPPR cannot tell the direction.

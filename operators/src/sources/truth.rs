@@ -33,27 +33,31 @@ const CHUNK: usize = 4096;
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruthSourceParams {
-    /// Truth table (`.parquet` or `.csv`); relative paths are resolved against the graph file's folder.
-    pub path: PathBuf,
+    /// Truth table (`.parquet` or `.csv`); relative paths are resolved against the graph file's
+    /// folder. Absent: no truth (the stream ends at once), for graphs such as
+    /// `experiments/examples/estimate.yaml` that score a recording only when a table exists.
+    #[serde(default)]
+    pub path: Option<PathBuf>,
 }
 
 impl Params for TruthSourceParams {
-    type Checked = PathBuf;
+    type Checked = Option<PathBuf>;
 
     fn recorded(&self, ctx: &PrepareContext) -> Self {
-        TruthSourceParams { path: ctx.resolve("path", &self.path) }
+        TruthSourceParams { path: self.path.as_ref().map(|p| ctx.resolve("path", p)) }
     }
 
-    fn check(self, ctx: &PrepareContext) -> Result<PathBuf, Vec<ParamProblem>> {
-        let path = ctx.resolve("path", &self.path);
+    fn check(self, ctx: &PrepareContext) -> Result<Option<PathBuf>, Vec<ParamProblem>> {
+        let Some(given) = self.path else { return Ok(None) };
+        let path = ctx.resolve("path", &given);
         let mut problems = Vec::new();
         if !path.is_file() {
             problems.push(ParamProblem::field(
                 "path",
-                format!("`{}` is not a readable file (resolved to {})", self.path.display(), path.display()),
+                format!("`{}` is not a readable file (resolved to {})", given.display(), path.display()),
             ));
         }
-        checked(problems, path)
+        checked(problems, Some(path))
     }
 }
 
@@ -64,7 +68,8 @@ pub struct TruthSource {
 impl OperatorFactory for TruthSource {
     type Params = TruthSourceParams;
 
-    fn build(path: PathBuf, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+    fn build(path: Option<PathBuf>, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
+        let Some(path) = path else { return Ok(Box::new(TruthSource { samples: Vec::new().into_iter() })) };
         let c = eventpro_graph::table::read_f64_columns(&path, &COLUMNS).map_err(|e| OpError::msg(e.to_string()))?;
         let mut samples: Vec<PropellerTruth> = (0..c[0].len())
             .map(|i| PropellerTruth {

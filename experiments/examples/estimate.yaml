@@ -1,0 +1,49 @@
+# yaml-language-server: $schema=../../schema/graph.schema.json
+# The graph `eventpro estimate` runs (it is built into the binary from this file, then set
+# with --set-style overrides from its flags): Count Every Rotation on any readable recording,
+# scored against a truth table when one is given. Copy it and edit it to change the pipeline.
+# As it stands it measures the Prophesee spinner (a dot on a disc: one "blade", its axis
+# fitted). What `eventpro estimate rec.raw --blades 2 --rpm-range 500:12000` runs is:
+#   eventpro run experiments/examples/estimate.yaml --set cam.path=rec.raw \
+#     --set speed.blades=2 --set speed.centre=disc --set 'speed.rpm_range=[500, 12000]' \
+#     --set 'batch.rpm_range=[500, 12000]'
+name: estimate
+seed: 0
+pace: max
+nodes:
+  - id: cam
+    op: source.file
+    params: { path: ../../../shared/data/prophesee/spinner_gen3_evt2.raw }
+  # No table: no truth (set truth.path to a `<stem>.truth.parquet` as `eventpro sim` writes).
+  - id: truth
+    op: source.truth
+  # Both polarities kept: the polarity test assumes a blade's two edges both cross a cell
+  # within the window, which holds for the paper's propellers but not for what users bring
+  # (a lone marker's edges are each of one polarity; a slow wheel's bar crosses a cell in
+  # longer than the window: on a real wheel the test kept 1,350 of 137,177 events).
+  - id: filter
+    op: filter.heatmap
+    params: { polarity_balance: 0.5 }
+    inputs: { events: cam.events }
+  - id: seg
+    op: segment.kmeans
+    params: { propellers: 1 }
+    inputs: { events: filter.events }
+  - id: batch
+    op: batch.adaptive
+    params: { rpm_range: [300, 3000] }
+    inputs: { events: seg.propeller_events }
+  - id: speed
+    op: cmax.rotation
+    params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000 }
+    inputs: { batches: batch.batches }
+  - id: score
+    op: metrics.speed_error
+    inputs: { estimates: speed.estimates, truth: truth.truth }
+  - id: table
+    op: sink.table
+    params: { name: speed_estimates }
+    inputs: { rows: score.rows }
+  - id: viz
+    op: sink.rerun
+    inputs: { events: cam.events, segments: seg.propeller_events, estimates: speed.estimates, images: speed.images, truth: truth.truth }
