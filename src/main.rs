@@ -264,9 +264,9 @@ enum Command {
     )]
     Estimate {
         file: PathBuf,
-        /// Propellers in view, or `auto` to infer them (k-means silhouette, up to 8).
-        #[arg(long, default_value = "1", value_parser = parse_propellers)]
-        propellers: u32,
+        /// Propellers in view (1 to 16), or `auto` to infer them (k-means silhouette, up to 8).
+        #[arg(long, default_value = "1")]
+        propellers: eventpro_operators::segment::count::PropellerCount,
         #[arg(long, default_value_t = 2)]
         blades: u32,
         /// cmax (ours), evtach or eeppr (the paper's baselines).
@@ -508,7 +508,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// `--propellers`: a count from 1 to 16, or `auto` (0: the segmentation infers it).
 /// `MIN:MAX` (or one value) as a range.
 fn parse_range(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s.split_once(':').unwrap_or((s, s));
@@ -517,14 +516,4 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
         return Err(format!("`{s}`: expected MIN:MAX with MIN <= MAX"));
     }
     Ok((a, b))
-}
-
-fn parse_propellers(s: &str) -> Result<u32, String> {
-    if s == "auto" {
-        return Ok(0);
-    }
-    match s.parse::<u32>() {
-        Ok(k @ 1..=16) => Ok(k),
-        _ => Err(format!("`{s}`: expected 1 to 16 or `auto`")),
-    }
 }

@@ -53,11 +53,17 @@ pub enum Voting {
     Bilinear,
 }
 
-/// The sign of the rotation: +1 when atan2(y - cy, x - cx) grows with time (rows down).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The sign of the rotation: positive when atan2(y - cy, x - cx) grows with time in pixel
+/// coordinates (rows down), i.e. clockwise as the image is shown.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema), serde(rename_all = "snake_case"))]
 pub enum Direction {
+    /// Search both signs.
+    #[default]
     Auto,
+    /// Clockwise on screen (atan2 in pixel coordinates grows).
     Positive,
+    /// Counter-clockwise on screen.
     Negative,
 }
 

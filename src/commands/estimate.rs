@@ -11,7 +11,7 @@ const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
 
 pub struct EstimateArgs<'a> {
     pub file: &'a Path,
-    pub propellers: u32,
+    pub propellers: eventpro_operators::segment::count::PropellerCount,
     pub blades: u32,
     pub method: &'a str,
     pub rpm_range: &'a str,

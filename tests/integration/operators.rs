@@ -211,7 +211,7 @@ fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {
 #[test]
 fn kmeans_infers_three_discs_and_loses_no_event() {
     // Three filled 6 px discs, one event each per 10 us over 40 ms (points drawn by a fixed
-    // LCG): `propellers: 0` holds 20 ms of them, infers K = 3, then clusters every event.
+    // LCG): `propellers: auto` holds 20 ms of them, infers K = 3, then clusters every event.
     let centres = [(12.0, 12.0), (40.0, 14.0), (26.0, 36.0)];
     let mut state = 12345u64;
     let mut next = || {
@@ -225,7 +225,7 @@ fn kmeans_infers_three_discs_and_loses_no_event() {
             ev.push((t + j as i64, (cx + r * a.cos()).round() as u16, (cy + r * a.sin()).round() as u16, (t / 10 % 2) as u8));
         }
     }
-    let mut op = build("segment.kmeans", "{ propellers: 0, window_us: 2000 }");
+    let mut op = build("segment.kmeans", "{ propellers: auto, window_us: 2000 }");
     let out = drive(op.as_mut(), vec![(0, events(&ev))]);
     let msgs: Vec<_> = out.iter().filter_map(|(_, m)| if let Message::Propeller(p) = m { Some(p.clone()) } else { None }).collect();
     let ids: std::collections::BTreeSet<u32> = msgs.iter().map(|m| m.propeller).collect();

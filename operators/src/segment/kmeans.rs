@@ -10,7 +10,7 @@
 //! `centre_smoothing` (exponential, 0 = none); its radius is the `radius_quantile` of the
 //! members' distances to it; with `centre_refine_iters` the centre is first moved to the
 //! mean of the members inside that disc (see the param). Emits one `PropellerEvents` message per cluster and window.
-//! With `propellers: 0` K is inferred once, from the dense events of the first
+//! With `propellers: auto` K is inferred once, from the dense events of the first
 //! `infer_window_us` (held back, then clustered like the rest): k-means by linfa-clustering
 //! for each K up to `max_propellers`, the best mean silhouette above `min_silhouette`
 //! (`eventpro_cer::kmeans::infer_k`; our option: the paper takes K as known). It assumes
@@ -23,6 +23,7 @@
 
 use std::sync::Arc;
 
+use super::count::PropellerCount;
 use eventpro_graph::events::{Disc, EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
@@ -44,17 +45,17 @@ pub const SPEC: OpSpec = OpSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KmeansParams {
-    /// Number of propellers K (1 to 16; 0: infer it from the first `infer_window_us`).
+    /// Number of propellers K (1 to 16), or `auto` to infer it from the first `infer_window_us`.
     #[serde(default = "d_k")]
-    pub propellers: u32,
-    /// With `propellers: 0`: the largest K considered (2 to 16).
+    pub propellers: PropellerCount,
+    /// With `propellers: auto`: the largest K considered (2 to 16).
     #[serde(default = "d_max_k")]
     pub max_propellers: u32,
-    /// With `propellers: 0`: events held back to infer K from, µs of sensor time (then
+    /// With `propellers: auto`: events held back to infer K from, µs of sensor time (then
     /// clustered like the rest: none are lost).
     #[serde(default = "d_infer_window")]
     pub infer_window_us: i64,
-    /// With `propellers: 0`: the mean silhouette the best K > 1 must reach, else K = 1.
+    /// With `propellers: auto`: the mean silhouette the best K > 1 must reach, else K = 1.
     #[serde(default = "d_min_silhouette")]
     pub min_silhouette: f64,
     /// Window length, µs.
@@ -116,8 +117,8 @@ fn d_refine() -> u32 {
     3
 }
 
-fn d_k() -> u32 {
-    1
+fn d_k() -> PropellerCount {
+    PropellerCount::Fixed(1)
 }
 fn d_window() -> i64 {
     2000
@@ -137,7 +138,6 @@ impl Params for KmeansParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        check_int_range(&mut problems, "propellers", self.propellers as i64, 0, 16);
         check_int_range(&mut problems, "max_propellers", self.max_propellers as i64, 2, 16);
         check_int_range(&mut problems, "infer_window_us", self.infer_window_us, 1000, 10_000_000);
         check_range(&mut problems, "min_silhouette", self.min_silhouette, -1.0, 1.0);
@@ -176,7 +176,7 @@ impl OperatorFactory for Kmeans {
 
     fn build(p: KmeansParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(Kmeans {
-            k: (p.propellers > 0).then_some(p.propellers as usize),
+            k: p.propellers.fixed().map(|k| k as usize),
             held: EventPacket::default(),
             seed: ctx.seed,
             window: Windows::new(p.window_us),

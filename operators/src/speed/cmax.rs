@@ -83,9 +83,9 @@ pub struct CmaxOpParams {
     /// Search range, RPM.
     #[serde(default = "d_range")]
     pub rpm_range: [f64; 2],
-    /// Spin direction: 0 (find it), 1 or -1.
+    /// Spin direction: `auto` (search both), `positive` (clockwise on screen) or `negative`.
     #[serde(default)]
-    pub direction: i8,
+    pub direction: Direction,
     /// Blades per propeller (1-12), for the alias check; 1 for a single marker or blade.
     #[serde(default = "d_blades")]
     pub blades: u32,
@@ -176,9 +176,6 @@ impl Params for CmaxOpParams {
         check_range(&mut pr, "track_window", self.track_window, 0.001, 1.0);
         check_range(&mut pr, "track_window_min", self.track_window_min, 0.001, self.track_window);
         check_range(&mut pr, "tol_rpm", self.tol_rpm, 1e-6, 100.0);
-        if !matches!(self.direction, -1..=1) {
-            pr.push(ParamProblem::field("direction", format!("{}: expected 0 (auto), 1 or -1", self.direction)));
-        }
         check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
         check_int_range(&mut pr, "min_interval_us", self.min_interval_us, 0, 1_000_000);
         let p = CmaxParams {
@@ -197,11 +194,7 @@ impl Params for CmaxOpParams {
             epsilon: self.epsilon,
             rpm_min: self.rpm_range[0],
             rpm_max: self.rpm_range[1],
-            direction: match self.direction {
-                1 => Direction::Positive,
-                -1 => Direction::Negative,
-                _ => Direction::Auto,
-            },
+            direction: self.direction,
             track_window: self.track_window,
             track_window_min: self.track_window_min,
             tol_rpm: self.tol_rpm,
