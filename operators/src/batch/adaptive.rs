@@ -28,6 +28,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_BATCHES: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "batch.adaptive",
     role: Role::Transform,
@@ -300,7 +303,7 @@ impl AdaptiveBatcher {
             prior_omega: prior,
             ready_at: Instant::now(),
         };
-        out.emit(0, Message::Batch(Arc::new(batch)));
+        out.emit(OUT_BATCHES, Message::Batch(Arc::new(batch)));
     }
 
     /// Adaptive mode: the bundle filling in track `id` completed before `t`; accept it or close.

@@ -21,6 +21,12 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_PREDICTIONS: usize = 0;
+const OUT_CONFUSION: usize = 1;
+const IN_SPEEDS: usize = 0;
+const IN_MOTIONS: usize = 1;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "classify.commands",
     role: Role::Transform,
@@ -278,7 +284,7 @@ impl Commands {
 impl Operator for Commands {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match msg {
-            Message::Speed(m) if port == 0 => {
+            Message::Speed(m) if port == IN_SPEEDS => {
                 for e in &m.estimates {
                     if e.rpm.is_finite() {
                         let latency = if e.latency_us.is_finite() { e.latency_us } else { 0.0 };
@@ -287,7 +293,7 @@ impl Operator for Commands {
                 }
                 Ok(())
             }
-            Message::Rows(r) if port == 1 => self.take_segments(&r.table),
+            Message::Rows(r) if port == IN_MOTIONS => self.take_segments(&r.table),
             _ => Ok(()),
         }
     }
@@ -322,8 +328,8 @@ impl Operator for Commands {
             .collect();
         let (predictions, confusion) = command_tables(&report, Some(&speed_latency));
         let t_us = report.windows.last().map_or(0, |w| w.t_end_us);
-        out.emit(0, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
-        out.emit(1, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
+        out.emit(OUT_PREDICTIONS, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
+        out.emit(OUT_CONFUSION, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
         Ok(())
     }
 }

@@ -27,6 +27,10 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_EVENTS: usize = 0;
+const OUT_STATS: usize = 1;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "filter.heatmap",
     role: Role::Transform,
@@ -197,7 +201,7 @@ impl Heatmap {
             col.push(v);
         }
         let t_end_us = start + self.p.window_us - 1;
-        out.emit(0, Message::Events(Arc::new(EventMsg { sensor, events: kept, t_end_us })));
+        out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor, events: kept, t_end_us })));
         // The next window fills the same buffers.
         e.clear();
         self.pending = e;
@@ -216,7 +220,7 @@ impl Heatmap {
             .with("kept", "events", ColumnData::U64(b))
             .with("dropped_count", "events", ColumnData::U64(c))
             .with("dropped_polarity", "events", ColumnData::U64(d));
-        out.emit(1, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+        out.emit(OUT_STATS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
     }
 }
 

@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 
 use super::{Collected, GpsNoise, emit_positions};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const IN_GPS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "fuse.kf_const_velocity",
     role: Role::Transform,
@@ -82,7 +85,7 @@ impl OperatorFactory for Cv {
 impl Operator for Cv {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match msg {
-            Message::Rows(r) if port == 0 => self.collected.gps(&r.table),
+            Message::Rows(r) if port == IN_GPS => self.collected.gps(&r.table),
             _ => Ok(()),
         }
     }

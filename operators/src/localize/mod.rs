@@ -20,6 +20,11 @@ use serde::{Deserialize, Serialize};
 
 /// Inputs of the model-based estimators (`fuse.ekf`, `predict.lstm`): port 0 speeds, 1 GPS
 /// rows, 2 commands rows (see [`take`]).
+/// Indices of [`MODEL_INPUTS`].
+const IN_SPEEDS: usize = 0;
+const IN_GPS: usize = 1;
+const IN_COMMANDS: usize = 2;
+
 pub const MODEL_INPUTS: &[eventpro_graph::PortSpec] = &[
     eventpro_graph::PortSpec::new(
         "speeds",
@@ -198,15 +203,15 @@ pub fn load_model(model_file: &std::path::Path, noise: &GpsNoise, ctx: &PrepareC
     ekf::Checked { model, params }
 }
 
-/// Shared input handling of the estimator nodes: port 0 speeds, 1 GPS rows, 2 commands rows.
+/// Shared input handling of the estimator nodes ([`MODEL_INPUTS`]).
 pub fn take(collected: &mut Collected, port: usize, msg: &Message) -> Result<(), OpError> {
     match msg {
-        Message::Speed(m) if port == 0 => {
+        Message::Speed(m) if port == IN_SPEEDS => {
             collected.speeds(m);
             Ok(())
         }
-        Message::Rows(r) if port == 1 => collected.gps(&r.table),
-        Message::Rows(r) if port == 2 => collected.commands(&r.table),
+        Message::Rows(r) if port == IN_GPS => collected.gps(&r.table),
+        Message::Rows(r) if port == IN_COMMANDS => collected.commands(&r.table),
         _ => Ok(()),
     }
 }

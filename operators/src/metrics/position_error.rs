@@ -21,6 +21,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::localize::track;
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ERRORS: usize = 0;
+const OUT_SUMMARY: usize = 1;
+const IN_REFERENCE: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "metrics.position_error",
     role: Role::Transform,
@@ -81,7 +86,7 @@ impl OperatorFactory for PositionError {
 impl Operator for PositionError {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         let Message::Rows(r) = msg else { return Ok(()) };
-        if port == 0 {
+        if port == IN_REFERENCE {
             self.reference.extend(track(&r.table, "reference")?);
             return Ok(());
         }
@@ -139,8 +144,8 @@ impl Operator for PositionError {
             append(&mut summary, row)?;
         }
         let t_us = self.reference.last().map_or(0, |r| r.0);
-        out.emit(0, Message::Rows(Arc::new(RowsMsg { table, t_us })));
-        out.emit(1, Message::Rows(Arc::new(RowsMsg { table: summary, t_us })));
+        out.emit(OUT_ERRORS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+        out.emit(OUT_SUMMARY, Message::Rows(Arc::new(RowsMsg { table: summary, t_us })));
         Ok(())
     }
 }

@@ -17,6 +17,9 @@ use eventpro_graph::{
     params_schema, prepare,
 };
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ROWS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "metrics.speed_error",
     role: Role::Transform,
@@ -88,7 +91,7 @@ impl Operator for SpeedError {
         let rel: Vec<Option<f64>> = e.iter().zip(&truth).map(|(x, t)| t.filter(|t| *t > 0.0).map(|t| (x.rpm - t).abs() / t)).collect();
         let t_us = e.iter().map(|x| x.t_us).max().unwrap_or(0);
         let table = eventpro_graph::message::estimates_table(&e, Some((truth, rel)));
-        out.emit(0, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+        out.emit(OUT_ROWS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
         Ok(())
     }
 }

@@ -20,6 +20,16 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const IN_TRUTH: usize = 0;
+const IN_GPS: usize = 1;
+const IN_ROTOR_SPEEDS: usize = 2;
+const IN_ESTIMATES: usize = 3;
+const IN_PREDICTIONS: usize = 4;
+const IN_POSITIONS: usize = 5;
+const IN_POSITIONS_C: usize = 7;
+const IN_ERRORS: usize = 8;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "sink.rerun_flight",
     role: Role::Sink,
@@ -234,13 +244,13 @@ impl RerunFlight {
 impl Operator for RerunFlight {
     fn process(&mut self, port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match (port, msg) {
-            (0, Message::Rows(r)) => self.truth(&r.table),
-            (1, Message::Rows(r)) => self.gps(&r.table),
-            (4, Message::Rows(r)) => self.predictions(&r.table),
-            (5..=7, Message::Rows(r)) => self.positions(&r.table),
-            (8, Message::Rows(r)) => self.errors(&r.table),
-            (2 | 3, Message::Speed(m)) => {
-                let base = if port == 2 { "rotors" } else { "speed" };
+            (IN_TRUTH, Message::Rows(r)) => self.truth(&r.table),
+            (IN_GPS, Message::Rows(r)) => self.gps(&r.table),
+            (IN_PREDICTIONS, Message::Rows(r)) => self.predictions(&r.table),
+            (IN_POSITIONS..=IN_POSITIONS_C, Message::Rows(r)) => self.positions(&r.table),
+            (IN_ERRORS, Message::Rows(r)) => self.errors(&r.table),
+            (IN_ROTOR_SPEEDS | IN_ESTIMATES, Message::Speed(m)) => {
+                let base = if port == IN_ROTOR_SPEEDS { "rotors" } else { "speed" };
                 for e in &m.estimates {
                     self.rec.set_duration_secs("sensor_time", e.t_us as f64 * 1e-6);
                     self.rec.log(format!("{base}/propeller_{}/rpm", e.propeller), &rerun::Scalars::single(e.rpm)).map_err(rerun_err)?;

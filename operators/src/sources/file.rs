@@ -12,6 +12,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_EVENTS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "source.file",
     role: Role::Source,
@@ -160,7 +163,7 @@ impl Operator for FileSource {
         }
         // Events with the last timestamp may continue in the next packet.
         let t_end_us = events.last_t().unwrap_or_default();
-        out.emit(0, Message::Events(Arc::new(EventMsg { sensor: self.sensor, events, t_end_us })));
+        out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor: self.sensor, events, t_end_us })));
         Ok(true)
     }
 }

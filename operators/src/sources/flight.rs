@@ -15,6 +15,12 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ROTOR_SPEEDS: usize = 0;
+const OUT_TRUTH: usize = 1;
+const OUT_GPS: usize = 2;
+const OUT_MOTIONS: usize = 3;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "sim.flight",
     role: Role::Source,
@@ -74,7 +80,7 @@ impl Operator for FlightSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
         if !self.motions_sent {
             self.motions_sent = true;
-            out.emit(3, Message::Rows(Arc::new(RowsMsg { table: motions_table(&self.sim.plan), t_us: 0 })));
+            out.emit(OUT_MOTIONS, Message::Rows(Arc::new(RowsMsg { table: motions_table(&self.sim.plan), t_us: 0 })));
         }
         let mut chunk = FlightChunk::default();
         let until = self.sim.t_us() + CHUNK_US - 1;
@@ -82,11 +88,11 @@ impl Operator for FlightSource {
         let t_us = chunk.truth.last().map_or(until, |r| r.t_us);
         if !chunk.truth.is_empty() {
             let estimates = rotor_estimates(&chunk.truth, self.sim.vehicle().rotor_count());
-            out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates, t_us })));
-            out.emit(1, Message::Rows(Arc::new(RowsMsg { table: truth_table(&chunk.truth, &self.sim.plan), t_us })));
+            out.emit(OUT_ROTOR_SPEEDS, Message::Speed(Arc::new(SpeedMsg { estimates, t_us })));
+            out.emit(OUT_TRUTH, Message::Rows(Arc::new(RowsMsg { table: truth_table(&chunk.truth, &self.sim.plan), t_us })));
         }
         if !chunk.gps.is_empty() {
-            out.emit(2, Message::Rows(Arc::new(RowsMsg { table: gps_table(&chunk.gps), t_us })));
+            out.emit(OUT_GPS, Message::Rows(Arc::new(RowsMsg { table: gps_table(&chunk.gps), t_us })));
         }
         Ok(!self.sim.done())
     }

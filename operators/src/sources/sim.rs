@@ -14,6 +14,10 @@ use eventpro_graph::{
 use eventpro_sim::{Resolved, SimParams, Simulator};
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_EVENTS: usize = 0;
+const OUT_TRUTH: usize = 1;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "sim.propeller",
     role: Role::Source,
@@ -69,7 +73,7 @@ impl SimSource {
             let events = std::mem::replace(&mut self.buffer, rest);
             // Events with the last timestamp may continue in the next packet.
             let t_end_us = events.last_t().unwrap_or(0);
-            out.emit(0, Message::Events(Arc::new(EventMsg { sensor, events, t_end_us })));
+            out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor, events, t_end_us })));
         }
     }
 }
@@ -81,7 +85,7 @@ impl Operator for SimSource {
         if !self.truth.is_empty() {
             let samples: Vec<PropellerTruth> = std::mem::take(&mut self.truth);
             let t_us = samples.last().map_or(0, |s| s.t_us);
-            out.emit(1, Message::Truth(Arc::new(TruthMsg { samples, t_us })));
+            out.emit(OUT_TRUTH, Message::Truth(Arc::new(TruthMsg { samples, t_us })));
         }
         self.emit_packets(sensor, !more, out);
         Ok(more)

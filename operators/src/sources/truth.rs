@@ -13,6 +13,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_TRUTH: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "source.truth",
     role: Role::Source,
@@ -95,7 +98,7 @@ impl Operator for TruthSource {
         let samples: Vec<PropellerTruth> = self.samples.by_ref().take(CHUNK).collect();
         let Some(last) = samples.last() else { return Ok(false) };
         let t_us = last.t_us;
-        out.emit(0, Message::Truth(Arc::new(TruthMsg { samples, t_us })));
+        out.emit(OUT_TRUTH, Message::Truth(Arc::new(TruthMsg { samples, t_us })));
         Ok(true)
     }
 }

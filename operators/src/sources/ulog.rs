@@ -31,6 +31,10 @@ use eventpro_graph::{
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ROTOR_SPEEDS: usize = 0;
+const OUT_MOTIONS: usize = 3;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "source.ulog",
     role: Role::Source,
@@ -277,7 +281,7 @@ fn gps_rows(gps: &[GpsSample], local: Option<&LocalSample>, warnings: &mut Vec<S
 impl Operator for UlogSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
         if let Some(table) = self.motions.take() {
-            out.emit(3, Message::Rows(Arc::new(RowsMsg { table, t_us: self.next_us })));
+            out.emit(OUT_MOTIONS, Message::Rows(Arc::new(RowsMsg { table, t_us: self.next_us })));
         }
         if self.next_us > self.end_us {
             return Ok(false);
@@ -286,7 +290,10 @@ impl Operator for UlogSource {
         let s0 = self.cursors[0];
         let s1 = s0 + self.speeds[s0..].partition_point(|s| s.t_us < until);
         if s1 > s0 {
-            out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: self.speeds[s0..s1].to_vec(), t_us: self.speeds[s1 - 1].t_us })));
+            out.emit(
+                OUT_ROTOR_SPEEDS,
+                Message::Speed(Arc::new(SpeedMsg { estimates: self.speeds[s0..s1].to_vec(), t_us: self.speeds[s1 - 1].t_us })),
+            );
         }
         for (port, (table, times)) in [(1usize, (&self.truth, &self.truth_t)), (2, (&self.gps, &self.gps_t))] {
             let a = self.cursors[port];

@@ -18,6 +18,10 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ESTIMATES: usize = 0;
+const OUT_IMAGES: usize = 1;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "cmax.rotation",
     role: Role::Transform,
@@ -362,7 +366,7 @@ impl Operator for CmaxRotation {
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
             compute_us,
         };
-        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        out.emit(OUT_ESTIMATES, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
         let seen = self.batches_seen.entry(b.propeller).or_insert(0);
         *seen += 1;
         if self.c.image_every > 0 && (*seen - 1).is_multiple_of(self.c.image_every) {
@@ -373,7 +377,7 @@ impl Operator for CmaxRotation {
             let unwarped = self.img.values().0.to_vec();
             let image =
                 WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: disc.cx, cy: disc.cy, side, warped, unwarped };
-            out.emit(1, Message::Image(Arc::new(image)));
+            out.emit(OUT_IMAGES, Message::Image(Arc::new(image)));
         }
         Ok(())
     }

@@ -19,6 +19,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ESTIMATES: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "baseline.eeppr",
     role: Role::Transform,
@@ -139,7 +142,7 @@ fn read(method: &EepprParams, blades: u32, propeller: u32, r: &mut Reading, read
         latency_us: r.ready_at.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e6),
         compute_us,
     };
-    out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: r.t_end_us })));
+    out.emit(OUT_ESTIMATES, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: r.t_end_us })));
 }
 
 impl Operator for Eeppr {

@@ -19,6 +19,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ESTIMATES: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "baseline.evtach",
     role: Role::Transform,
@@ -169,7 +172,7 @@ impl Operator for Evtach {
             latency_us: b.ready_at.elapsed().as_secs_f64() * 1e6,
             compute_us,
         };
-        out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
+        out.emit(OUT_ESTIMATES, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
         Ok(())
     }
 }

@@ -25,6 +25,9 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ESTIMATES: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "speed.measured",
     role: Role::Transform,
@@ -155,7 +158,7 @@ impl Operator for Measured {
         if !estimates.is_empty() {
             estimates.sort_by_key(|e| (e.t_us, e.propeller));
             let t_us = estimates.last().map_or(m.t_us, |e| e.t_us);
-            out.emit(0, Message::Speed(Arc::new(SpeedMsg { estimates, t_us })));
+            out.emit(OUT_ESTIMATES, Message::Speed(Arc::new(SpeedMsg { estimates, t_us })));
         }
         Ok(())
     }

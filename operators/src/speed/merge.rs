@@ -6,6 +6,9 @@ use eventpro_graph::{
     BuildContext, Message, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, PortSpec, PortType, Role, params_schema, prepare,
 };
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ESTIMATES: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "speed.merge",
     role: Role::Transform,
@@ -34,7 +37,7 @@ impl OperatorFactory for SpeedMerge {
 impl Operator for SpeedMerge {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         if let Message::Speed(_) = msg {
-            out.emit(0, msg.clone());
+            out.emit(OUT_ESTIMATES, msg.clone());
         }
         Ok(())
     }

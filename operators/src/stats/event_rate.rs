@@ -10,6 +10,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_ROWS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "stats.event_rate",
     role: Role::Transform,
@@ -88,7 +91,7 @@ impl EventRate {
             .with("on_events", "events", ColumnData::U64(rows.on))
             .with("off_events", "events", ColumnData::U64(rows.off))
             .with("rate_ev_per_s", "events/s", ColumnData::F64(rate));
-        out.emit(0, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+        out.emit(OUT_ROWS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
     }
 }
 

@@ -11,6 +11,9 @@ use eventpro_graph::{
     params_schema, prepare,
 };
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_EVENTS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "events.merge",
     role: Role::Transform,
@@ -57,7 +60,7 @@ impl Merge {
             }
         }
         let t_end_us = if until == i64::MAX { merged.last_t().unwrap_or(0) } else { until };
-        out.emit(0, Message::Events(Arc::new(EventMsg { sensor, events: merged, t_end_us })));
+        out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor, events: merged, t_end_us })));
     }
 }
 

@@ -11,6 +11,9 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+/// Port indices, in the order of `SPEC`'s lists.
+const OUT_EVENTS: usize = 0;
+
 pub const SPEC: OpSpec = OpSpec {
     name: "filter.roi",
     role: Role::Transform,
@@ -76,7 +79,7 @@ impl Operator for Roi {
                 kept.push(t, e.x[i], e.y[i], e.p[i]);
             }
         }
-        out.emit(0, Message::Events(Arc::new(EventMsg { sensor: m.sensor, events: kept, t_end_us: m.t_end_us })));
+        out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor: m.sensor, events: kept, t_end_us: m.t_end_us })));
         Ok(())
     }
 }
