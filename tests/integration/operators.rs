@@ -392,7 +392,9 @@ fn adaptive_with_an_infinite_budget_is_one_fixed_batch() {
     // Oracle: when neither consistency nor the bundle cap can close a batch, the adaptive
     // batcher yields exactly the single batch a long fixed-time batcher yields.
     let ev: Vec<_> = (0..400i64).map(|i| (i * 97, 20 + (i % 23) as u16, 10 + (i % 17) as u16, (i % 2) as u8)).collect();
-    let mut adaptive = build("batch.adaptive", "{ mode: adaptive, bundle_us: 1000, lambda: 1e12, max_bundles: 1000, sample_events: 0 }");
+    let mut adaptive = build("batch.adaptive", "{ mode: adaptive, bundle_us: 1000, delta: 1e12, max_bundles: 1000, sample_events: 0 }");
+    // The threshold's old name (the paper's λ is the rate, δ the threshold) still reads.
+    let _ = build("batch.adaptive", "{ lambda: 0.5 }");
     // 60 ms: longer than the 38.7 ms stream, and the stream is over half of it.
     let mut fixed = build("batch.adaptive", "{ mode: fixed_time, batch_us: 60000, sample_events: 0 }");
     let a = batches(&drive(adaptive.as_mut(), vec![(0, propeller_events(0, &ev))]));

@@ -3,8 +3,8 @@
 //! Modes (for ablations): `fixed_time` closes a batch every `batch_us`; `fixed_count` every
 //! `batch_events` events; `adaptive` (the paper's 3.3.1) grows a batch bundle by bundle
 //! (`bundle_us`): a candidate bundle joins while its consistency rate
-//! `lambda = |R(bundle) - R(last bundle)| / R(last bundle)` — both warped to the batch start
-//! with the current speed — stays below `lambda` and the batch has fewer than `max_bundles`
+//! `λ = |R(bundle) - R(last bundle)| / R(last bundle)` — both warped to the batch start
+//! with the current speed — stays below `delta` (δ) and the batch has fewer than `max_bundles`
 //! bundles; otherwise the batch closes and the candidate starts the next one. The current
 //! speed is the batcher's own tracked CMax estimate (crate `eventpro-cer`, default
 //! objective) on each closed batch; before the first estimate a batch takes `max_bundles`
@@ -64,9 +64,10 @@ pub struct BatchParams {
     /// adaptive: bundle length (Δt), µs.
     #[serde(default = "d_bundle_us")]
     pub bundle_us: i64,
-    /// adaptive: consistency-rate threshold δ (a huge value never closes for consistency).
-    #[serde(default = "d_lambda")]
-    pub lambda: f64,
+    /// adaptive: the paper's threshold δ on the consistency rate λ (a huge value never closes
+    /// for consistency). `lambda`, its name before, is still read.
+    #[serde(default = "d_delta", alias = "lambda")]
+    pub delta: f64,
     /// adaptive: most bundles per batch (β).
     #[serde(default = "d_max_bundles")]
     pub max_bundles: u32,
@@ -112,7 +113,7 @@ fn d_batch_events() -> u32 {
 fn d_bundle_us() -> i64 {
     500
 }
-fn d_lambda() -> f64 {
+fn d_delta() -> f64 {
     0.3
 }
 fn d_max_bundles() -> u32 {
@@ -160,7 +161,7 @@ impl Params for BatchParams {
         if self.sample_events != 0 && self.sample_events < 50 {
             pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
         }
-        check_range(&mut pr, "lambda", self.lambda, 0.0, 1e12);
+        check_range(&mut pr, "delta", self.delta, 0.0, 1e12);
         check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
         check_range(&mut pr, "min_rim_travel_px", self.min_rim_travel_px, 0.0, 1e5);
         check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
@@ -308,7 +309,7 @@ impl AdaptiveBatcher {
 
     /// Adaptive mode: the bundle filling in track `id` completed before `t`; accept it or close.
     fn bundle_complete(&mut self, id: u32, out: &mut Outputs) {
-        let (d, beta, delta) = (self.p.bundle_us, self.p.max_bundles, self.p.lambda);
+        let (d, beta, delta) = (self.p.bundle_us, self.p.max_bundles, self.p.delta);
         let Some(tr) = self.tracks.get(&id) else { return };
         let Some(start) = tr.start else { return };
         let cand_start = start + tr.complete as i64 * d;
