@@ -469,8 +469,8 @@ struct Scan {
 
 /// Local maxima of a coarse scan refined at full resolution: a coarse image can rank the
 /// true peak second (its cells smear the sharp full-resolution optimum), so the best few are
-/// refined and the best of those wins (measured: one first estimate in 15 was 1 % off with
-/// only the best refined, drone at 10 m).
+/// refined and the best of those wins (with only the best refined, some first estimates
+/// were off: docs/decisions.md).
 const REFINED_PEAKS: usize = 3;
 
 /// Events a global coarse scan runs on at most (an even subset).

@@ -4,8 +4,8 @@
 //! Ours rather than linfa-trees 0.8.1: that crate keeps class frequencies in a `HashMap` with
 //! the standard random hasher, so the order in which it sums Gini terms (in `f32`) and breaks
 //! ties between classes changes from one process to the next, and the same seed gave a
-//! different tree, hence a different Fig. 16 accuracy, in different runs (52.8 % against
-//! 53.3 % on the quick profile). Here class counts are integers in a vector, impurity is
+//! different tree, hence a different Fig. 16 accuracy, in different runs
+//! (docs/decisions.md). Here class counts are integers in a vector, impurity is
 //! computed in `f64` in class order, and every tie has a stated winner: the lower feature,
 //! then the lower threshold; in a leaf, the lower class.
 

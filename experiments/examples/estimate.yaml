@@ -20,7 +20,7 @@ nodes:
   # Both polarities kept: the polarity test assumes a blade's two edges both cross a cell
   # within the window, which holds for the paper's propellers but not for what users bring
   # (a lone marker's edges are each of one polarity; a slow wheel's bar crosses a cell in
-  # longer than the window: on a real wheel the test kept 1,350 of 137,177 events).
+  # longer than the window). Measured in docs/decisions.md.
   - id: filter
     op: filter.heatmap
     params: { polarity_balance: 0.5 }

@@ -6,13 +6,13 @@
 //! (rotation is bipolar, noise tends to be unipolar; the paper gives no threshold — ours
 //! keeps shares in [0.1, 0.9] by default). The window must outlast a blade's passage over a
 //! cell — both of its edges must fall in it for the cell to look bipolar — so the default is
-//! 5 ms (1 ms dropped 80 % of the simulated testbed's events and biased the centre by 1 px).
+//! 5 ms (shorter windows drop most events and bias the centre: docs/decisions.md).
 //! Kept events leave in time order, one window late.
 //!
 //! Which mean the paper means is not said; `count_reference` chooses:
 //! - `cells`: the mean count of the window's non-empty cells (empty ones hold nothing to
 //!   drop). Under dense background activity most non-empty cells hold one noise event, the
-//!   mean falls to about one and nothing is dropped (50 m, 100 lux: 100 % kept).
+//!   mean falls to about one and nothing is dropped (docs/decisions.md).
 //! - `events` (default): the event-weighted mean, sum(c^2) / sum(c) — the count of the cell
 //!   an average event lies in. Rotor cells hold most events, so the reference stays at a
 //!   rotor cell's count however many cells the noise touches; partial rim cells below a

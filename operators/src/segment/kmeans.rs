@@ -72,8 +72,8 @@ pub struct KmeansParams {
     pub radius_quantile: f64,
     /// Our addition: iterations refining each centre to the mean of its cluster's events
     /// within 1.25 radii (radius as above) of the centre; events of the body or a
-    /// neighbour beyond the disc otherwise pull the centroid off the rotation axis (a
-    /// 0.8 px offset cost one simulated drone rotor 2 % error). 0: the paper's centroid.
+    /// neighbour beyond the disc otherwise pull the centroid off the rotation axis, and a
+    /// sub-pixel offset costs per cents of speed (docs/decisions.md). 0: the paper's centroid.
     #[serde(default = "d_refine")]
     pub centre_refine_iters: u32,
     /// Our addition for oblique views: fit each disc's ellipse (axis ratio and direction)

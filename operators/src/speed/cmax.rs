@@ -2,8 +2,7 @@
 //! estimator of crate `eventpro-cer` on each batch. Tracks each propeller's speed and uses
 //! it (else the batcher's prior) to search near it; the n-blade aliases
 //! `omega +- 2 pi / (n T)` of a batch of span T are checked explicitly and the best kept.
-//! Voting defaults to bilinear: its sub-pixel sensitivity cut the simulated testbed's RMAE
-//! from 0.20 % (nearest) to 0.07 % on 1500-event batches.
+//! Voting defaults to bilinear, for its sub-pixel sensitivity (docs/decisions.md).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -99,9 +98,9 @@ pub struct CmaxOpParams {
     /// Report nothing for batches whose disc shape the segmentation does not know yet
     /// (`shape_settled`: for `segment.kmeans`, its first `shape_memory_us / 4`): on an oblique
     /// view their speed is measured in a circle's frame instead of the ellipse's and comes
-    /// out several per cent off (a 3-blade rotor at 30°: 11 %), and the tracker then drags
-    /// that error on. The cost is that delay before a rotor's first estimate; the run's
-    /// warnings state it per propeller.
+    /// out several per cent off, and the tracker then drags that error on
+    /// (docs/decisions.md). The cost is that delay before a rotor's first estimate; the
+    /// run's warnings state it per propeller.
     #[serde(default = "d_true")]
     pub hold_until_shape_known: bool,
     /// Relative half-width of the search around the tracked speed.
