@@ -33,6 +33,7 @@ use eventpro_events::Disc;
 
 /// What `H` is scored by (section 3.2.3; the last two for ablations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema), serde(rename_all = "snake_case"))]
 pub enum Objective {
     /// `r_acc + r_spa`, the paper's objective.
     AccSpa,
@@ -48,8 +49,11 @@ pub enum Objective {
 
 /// How a warped event votes into `H`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema), serde(rename_all = "snake_case"))]
 pub enum Voting {
+    /// The nearest pixel takes the whole vote.
     Nearest,
+    /// The four nearest pixels share it by distance (sub-pixel sensitivity).
     Bilinear,
 }
 

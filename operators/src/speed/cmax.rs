@@ -35,23 +35,6 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<CmaxRotation>,
 };
 
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ObjectiveName {
-    AccSpa,
-    Acc,
-    Spa,
-    Variance,
-    SumOfSquares,
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum VotingName {
-    Nearest,
-    Bilinear,
-}
-
 /// The axis the events are warped about.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -74,9 +57,9 @@ pub enum CentreName {
 #[serde(deny_unknown_fields)]
 pub struct CmaxOpParams {
     #[serde(default = "d_objective")]
-    pub objective: ObjectiveName,
+    pub objective: Objective,
     #[serde(default = "d_voting")]
-    pub voting: VotingName,
+    pub voting: Voting,
     /// Gaussian blur of the warped image, px (0: none).
     #[serde(default)]
     pub blur_px: f64,
@@ -133,11 +116,11 @@ fn d_image_every() -> u32 {
     25
 }
 
-fn d_objective() -> ObjectiveName {
-    ObjectiveName::AccSpa
+fn d_objective() -> Objective {
+    Objective::AccSpa
 }
-fn d_voting() -> VotingName {
-    VotingName::Bilinear
+fn d_voting() -> Voting {
+    Voting::Bilinear
 }
 fn d_eps() -> f64 {
     1.0
@@ -182,17 +165,8 @@ impl Params for CmaxOpParams {
         check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
         check_int_range(&mut pr, "min_interval_us", self.min_interval_us, 0, 1_000_000);
         let p = CmaxParams {
-            objective: match self.objective {
-                ObjectiveName::AccSpa => Objective::AccSpa,
-                ObjectiveName::Acc => Objective::Acc,
-                ObjectiveName::Spa => Objective::Spa,
-                ObjectiveName::Variance => Objective::Variance,
-                ObjectiveName::SumOfSquares => Objective::SumOfSquares,
-            },
-            voting: match self.voting {
-                VotingName::Nearest => Voting::Nearest,
-                VotingName::Bilinear => Voting::Bilinear,
-            },
+            objective: self.objective,
+            voting: self.voting,
             blur_px: self.blur_px,
             epsilon: self.epsilon,
             rpm_min: self.rpm_range[0],
