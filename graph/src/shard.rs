@@ -46,6 +46,11 @@ impl Shard {
     pub fn is_whole(&self) -> bool {
         self.count == 1
     }
+
+    /// The directory a shard's runs go to: `shard-I-of-N` (as `deploy/run-shard.sh` names it).
+    pub fn dir_name(&self) -> String {
+        format!("shard-{}-of-{}", self.index, self.count)
+    }
 }
 
 impl FromStr for Shard {

@@ -34,8 +34,6 @@ pub struct ExpectedTrial {
     pub graph: String,
     /// The trial's directory name under `runs/<graph>/`.
     pub trial: String,
-    /// The trial's sweep point: its name without the repeat.
-    pub point: String,
     /// The trial's key (code and resolved graph); a run under another key is another trial.
     pub key: String,
     /// The shard index that runs it.

@@ -39,6 +39,8 @@ pub struct RunSet {
     /// The `runs/` directories read, in command-line order.
     pub roots: Vec<PathBuf>,
     pub manifests: Vec<(PathBuf, Manifest)>,
+    /// Every trial the manifests list, once, by (graph, trial).
+    expected: BTreeMap<(String, String), ExpectedTrial>,
     trials: BTreeMap<String, Vec<TrialData>>,
     /// Trials found more than once under the same key (each counted once).
     pub duplicates: usize,
@@ -69,10 +71,12 @@ impl RunSet {
             set.roots.push(runs);
         }
         // (graph, trial) -> acceptable keys, from every manifest.
-        let mut expected: BTreeMap<(String, String), (ExpectedTrial, BTreeSet<String>)> = BTreeMap::new();
+        let mut keys: BTreeMap<(String, String), BTreeSet<String>> = BTreeMap::new();
         for (_, m) in &set.manifests {
             for t in &m.trials {
-                expected.entry((t.graph.clone(), t.trial.clone())).or_insert_with(|| (t.clone(), BTreeSet::new())).1.insert(t.key.clone());
+                let id = (t.graph.clone(), t.trial.clone());
+                keys.entry(id.clone()).or_default().insert(t.key.clone());
+                set.expected.entry(id).or_insert_with(|| t.clone());
             }
         }
         let listed = !set.manifests.is_empty();
@@ -83,12 +87,12 @@ impl RunSet {
                 for t in load_experiment(&root.join(&graph))? {
                     let id = (graph.clone(), t.trial.clone());
                     if listed {
-                        match expected.get(&id) {
+                        match keys.get(&id) {
                             None => {
                                 set.unlisted.push(t.dir.clone());
                                 continue;
                             }
-                            Some((_, keys)) if !t.key.as_ref().is_some_and(|k| keys.contains(k)) => {
+                            Some(keys) if !t.key.as_ref().is_some_and(|k| keys.contains(k)) => {
                                 other_key.entry(id).or_insert(t.dir.clone());
                                 continue;
                             }
@@ -111,7 +115,8 @@ impl RunSet {
                 }
             }
         }
-        for ((graph, trial), (e, _)) in &expected {
+        let mut missing = Vec::new();
+        for ((graph, trial), e) in &set.expected {
             if merged.get(graph).is_some_and(|m| m.contains_key(trial)) {
                 continue;
             }
@@ -119,8 +124,9 @@ impl RunSet {
                 Some(dir) => Absence::OtherKey { dir: dir.clone() },
                 None => Absence::NotRun,
             };
-            set.missing.push(MissingTrial { expected: e.clone(), why });
+            missing.push(MissingTrial { expected: e.clone(), why });
         }
+        set.missing = missing;
         set.trials = merged.into_iter().map(|(g, m)| (g, m.into_values().collect())).collect();
         Ok(set)
     }
@@ -133,11 +139,7 @@ impl RunSet {
 
     /// How many trials the manifests expect (none without manifests).
     pub fn expected_count(&self) -> Option<usize> {
-        let mut ids = BTreeSet::new();
-        for (_, m) in &self.manifests {
-            ids.extend(m.trials.iter().map(|t| (&t.graph, &t.trial)));
-        }
-        (!self.manifests.is_empty()).then_some(ids.len())
+        (!self.manifests.is_empty()).then_some(self.expected.len())
     }
 
     pub fn present_count(&self) -> usize {
@@ -160,13 +162,8 @@ impl RunSet {
                 entry(&mut counts, graph, point_of(&t.trial)).present += 1;
             }
         }
-        let mut seen = BTreeSet::new();
-        for (_, m) in &self.manifests {
-            for t in &m.trials {
-                if seen.insert((&t.graph, &t.trial)) {
-                    *entry(&mut counts, &t.graph, t.point.clone()).expected.get_or_insert(0) += 1;
-                }
-            }
+        for (graph, trial) in self.expected.keys() {
+            *entry(&mut counts, graph, point_of(trial)).expected.get_or_insert(0) += 1;
         }
         counts.into_values().collect()
     }

@@ -76,10 +76,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         "eeppr" => sets.extend(baseline("baseline.eeppr", 1000)),
         other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
     }
-    // The committed template (experiments/examples/estimate.yaml), its sets applied on load;
-    // both are written beside the run so that `eventpro run` repeats it.
+    // The committed template (experiments/examples/estimate.yaml), its sets applied on load
+    // and listed after it (the run's graph.resolved.yaml holds the result).
     let graph = root.join("estimate.yaml");
-    let mut text = TEMPLATE.replace("../../../shared/data/prophesee/spinner_gen3_evt2.raw", &file.display().to_string());
+    let mut text = TEMPLATE.to_string();
     text.push_str(&format!(
         "# eventpro estimate applied, as `--set`: {}\n",
         sets.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")

@@ -13,7 +13,7 @@ use eventpro_graph::compose::{Composed, Trial, compose, trials};
 use eventpro_graph::run::{host_description, load, plan, resolved_text, rfc3339, run_trial};
 use eventpro_graph::runtime::Progress;
 use eventpro_graph::shard::Shard;
-use eventpro_reports::manifest::{MANIFEST_FILE, point_of};
+use eventpro_reports::manifest::MANIFEST_FILE;
 use eventpro_reports::{ExpectedTrial, Manifest, RunSet};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -146,11 +146,7 @@ pub fn paper_figures(a: &PaperArgs) -> anyhow::Result<ExitCode> {
     let build = super::build_info();
     let profile_out = a.out.map(Path::to_path_buf).unwrap_or_else(|| a.profile.default_out());
     // Each shard its own tree; an explicit --out is taken as the shard's own.
-    let out = if a.shard.is_whole() || a.out.is_some() {
-        profile_out.clone()
-    } else {
-        profile_out.join(format!("shard-{}-of-{}", a.shard.index, a.shard.count))
-    };
+    let out = if a.shard.is_whole() || a.out.is_some() { profile_out.clone() } else { profile_out.join(a.shard.dir_name()) };
     let runs = out.join("runs");
     if a.dry_run {
         // Expanded only: validating would need the trajectory models trained.
@@ -172,30 +168,23 @@ pub fn paper_figures(a: &PaperArgs) -> anyhow::Result<ExitCode> {
         println!("models for profile {} are trained", a.profile.name());
         return Ok(ExitCode::SUCCESS);
     }
-    // Every trial, validated before any runs, with its graph's name.
+    // Every trial, validated before any runs (all problems at once), with what it owes.
     let mut work: Vec<Work> = Vec::new();
+    let mut expected: Vec<ExpectedTrial> = Vec::new();
     for file in graph_files(a.experiments, a.profile)? {
         let e = load(&file, &[], registry).map_err(super::InvalidGraph)?;
         let composed = std::sync::Arc::new(e.composed);
-        for t in e.trials {
-            let graph = plan(&composed, &t, registry).map_err(super::InvalidGraph)?.spec.name;
-            work.push((composed.clone(), t, graph));
+        for trial in e.trials {
+            let plan = plan(&composed, &trial, registry).map_err(super::InvalidGraph)?;
+            expected.push(ExpectedTrial {
+                graph: plan.spec.name.clone(),
+                trial: trial.name.clone(),
+                key: format!("{:016x}", fnv(code, resolved_text(&composed, &trial, &plan, &build).as_bytes())),
+                shard: Shard::of(work.len(), a.shard.count),
+            });
+            work.push((composed.clone(), trial, plan.spec.name));
         }
     }
-    let expected: Vec<ExpectedTrial> = work
-        .iter()
-        .enumerate()
-        .map(|(position, (composed, trial, graph))| {
-            let plan = plan(composed, trial, registry).map_err(super::InvalidGraph)?;
-            Ok(ExpectedTrial {
-                graph: graph.clone(),
-                trial: trial.name.clone(),
-                point: point_of(&trial.name),
-                key: format!("{:016x}", fnv(code, resolved_text(composed, trial, &plan, &build).as_bytes())),
-                shard: Shard::of(position, a.shard.count),
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
     // Written before any trial runs: a shard that dies still says what it owed.
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     Manifest {

@@ -36,7 +36,7 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, shard: Shard, quie
         trials_bar.set_message(trial.name.clone());
         let plan = plan(&experiment.composed, trial, registry).map_err(super::InvalidGraph)?;
         let root = runs_root(&plan, out);
-        let root = if shard.is_whole() { root } else { root.join(format!("shard-{}-of-{}", shard.index, shard.count)) };
+        let root = if shard.is_whole() { root } else { root.join(shard.dir_name()) };
         let progress = Arc::new(Progress::default());
         let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let ticker = {

@@ -230,13 +230,13 @@ impl OperatorFactory for CmaxRotation {
 impl CmaxRotation {
     /// The batch's events (in the disc's rectified frame) and the disc about whose centre
     /// they turn; `None` while `centre: fit` has not determined the axis.
-    fn coords(&mut self, b: &EventBatch) -> Option<(Coords, Disc)> {
+    fn coords(&mut self, b: &EventBatch) -> Option<Frame> {
         // Only the rotor disc: events the segmentation assigned but that lie beyond its
         // radius (a neighbour's or the body's edges) would vote as noise. An off-centre
         // object's disc follows the object, so its events are the object's, not the axis's.
         let rectified = |b: &EventBatch| Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
         if self.c.centre == CentreName::Disc {
-            return Some((rectified(b), b.disc));
+            return Some(Frame { coords: rectified(b), disc: b.disc, orbiting: false });
         }
         // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
@@ -245,7 +245,7 @@ impl CmaxRotation {
         let orbit = self.orbits.entry(b.propeller).or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
         let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
-            AxisState::NoData => return Some((rectified(b), b.disc)),
+            AxisState::NoData => return Some(Frame { coords: rectified(b), disc: b.disc, orbiting: false }),
             AxisState::Undetermined(_) => {
                 note_held(&mut self.held, b);
                 return None;
@@ -257,23 +257,22 @@ impl CmaxRotation {
             self.tracked.remove(&b.propeller);
         }
         if f.orbit_px > 0.0 {
-            return Some((raw, Disc::circle(f.cx, f.cy, f.reach_px)));
+            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), orbiting: true });
         }
         // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
         let coords = rectified(b);
         let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
         let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, cx, cy);
-        Some((coords, Disc { cx, cy, radius: reach, ..b.disc }))
+        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, orbiting: false })
     }
 
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
     fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
-        let (coords, disc) = self.coords(b)?;
+        let Frame { coords, disc, orbiting } = self.coords(b)?;
         let batch = coords.batch(&disc);
-        // The batcher's prior is a speed about the segmentation's disc centre: about another
-        // axis (an orbiting object's) it is no prior.
-        let same_axis = (disc.cx - b.disc.cx).hypot(disc.cy - b.disc.cy) <= FIT_AXIS_MOVE_PX;
-        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega.filter(|_| same_axis));
+        // The batcher's prior is a speed about the segmentation's disc centre: about an
+        // orbiting object's axis it is no prior.
+        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega.filter(|_| !orbiting));
         let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
         // One evaluation per alias, refined only when one scores above the estimate.
         let span = 2.0 * batch.half_span();
@@ -293,6 +292,14 @@ impl CmaxRotation {
         }
         Some((e, coords, disc))
     }
+}
+
+/// What a batch is warped in: its events, the disc about whose centre they turn, and
+/// whether that centre is an orbiting object's fitted axis rather than the segmentation's.
+struct Frame {
+    coords: Coords,
+    disc: Disc,
+    orbiting: bool,
 }
 
 /// Counts `b` as held back for its propeller (count, first and last batch end).
