@@ -182,10 +182,20 @@ enum Command {
         /// Choose the SVM's C and kernel width per training fold by an inner cross-validation.
         #[arg(long)]
         tune_svm: bool,
-        /// Describe the collective squared speed and each propeller's relative deviation from
-        /// it instead of each propeller's squared speed (see `classify.commands`' `signals`).
+        /// What the features describe: rotors (each propeller's squared speed, the paper's),
+        /// differential (the collective and each propeller's relative deviation) or body (the
+        /// collective and the roll, pitch and yaw torque shares; needs --airframe). See
+        /// `classify.commands`' `signals`.
+        #[arg(long, default_value = "rotors")]
+        signals: String,
+        /// The airframe preset whose rotor layout (in its propeller order) body signals mix
+        /// by: delivery_hex, quad_10in (PX4 quad X order) or crazyflie2.
         #[arg(long)]
-        differential: bool,
+        airframe: Option<String>,
+        /// Comma-separated statistics per signal, of mean,std,dominant_hz,energy,entropy
+        /// (default all five, the paper's).
+        #[arg(long, default_value = "mean,std,dominant_hz,energy,entropy")]
+        statistics: String,
         /// episode (whole labelled segments) or steady (only their cruise: columns
         /// steady_start_us, steady_end_us, as `eventpro flight` writes them).
         #[arg(long, default_value = "episode")]
@@ -400,7 +410,9 @@ fn main() -> ExitCode {
             resample_hz,
             cutoff_hz,
             tune_svm,
-            differential,
+            signals,
+            airframe,
+            statistics,
             span,
             seed,
             out,
@@ -415,7 +427,9 @@ fn main() -> ExitCode {
             resample_hz,
             cutoff_hz,
             tune_svm,
-            differential,
+            signals: &signals,
+            airframe: airframe.as_deref(),
+            statistics: &statistics,
             span: &span,
             seed,
             out: &out,

@@ -71,6 +71,9 @@ pub enum ClassifyError {
     Param { field: &'static str, value: String, expected: &'static str },
     #[error("cannot train on {0}")]
     Data(String),
+    /// Feature settings that cannot describe the data.
+    #[error("{0}")]
+    Features(String),
     #[error("{0}")]
     Linfa(String),
 }

@@ -19,9 +19,19 @@
 //!   those are a few per cent of `ω²`: standardised per rotor they drown in the collective's
 //!   swings, while as their own signals they get their own scale; the deviations are also
 //!   dimensionless, so a heavier flight or another airframe shifts only the collective.
+//!   [`Signals::Body`] (our extension) mixes them by the airframe's geometry instead, into
+//!   what the flight controller commanded: the collective and the roll, pitch and yaw torque
+//!   shares (each `Σ a_i ω_i² / Σ ω_i²` with `a_i` the rotor's lateral and longitudinal unit
+//!   arm and its spin). The rotors' differences that are not torques (on a hexacopter, the
+//!   front-back gradient that wind puts on the rotors cancels in the alternating yaw sum)
+//!   then no longer hide the yaw signature. Needs the [`RotorArm`] layout of the airframe.
+//! - `statistics`: which of the five numbers describe each signal (default all five, the
+//!   paper's). On noisy, sparse speed estimates the spectral three of a torque share are
+//!   mostly noise, which an RBF kernel weighs like the rest.
 //!
 //! Feature order: signal by signal (propellers in the airframe's fixed order; for
-//! `Differential` the collective first), each `mean`, `std`, `dominant_hz`, `energy`, `entropy`.
+//! `Differential` the collective first; for `Body` collective, roll, pitch, yaw), each with
+//! the chosen statistics in the order `mean`, `std`, `dominant_hz`, `energy`, `entropy`.
 
 use biquad::{Biquad, Coefficients, DirectForm2Transposed, Hertz, Q_BUTTERWORTH_F64, Type};
 use realfft::RealFftPlanner;
@@ -38,6 +48,45 @@ pub enum Signals {
     Rotors,
     /// The collective squared speed and each propeller's relative deviation from it.
     Differential,
+    /// The collective squared speed and the roll, pitch and yaw torque shares (needs the
+    /// rotor layout).
+    Body,
+}
+
+/// Where a rotor sits in the body frame (x forward, y as the airframe defines it) and which
+/// way it spins (+1 or -1): what [`Signals::Body`] mixes by. Only directions and signs
+/// matter, so any consistent frame serves.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RotorArm {
+    pub x_m: f64,
+    pub y_m: f64,
+    /// +1 or -1: rotors that spin the same way share a sign.
+    pub spin: f64,
+}
+
+/// One of the five numbers that describe a signal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Statistic {
+    Mean,
+    Std,
+    DominantHz,
+    Energy,
+    Entropy,
+}
+
+impl Statistic {
+    /// All five, in feature order (the paper's set).
+    pub const ALL: [Statistic; 5] = [Statistic::Mean, Statistic::Std, Statistic::DominantHz, Statistic::Energy, Statistic::Entropy];
+
+    pub fn name(self) -> &'static str {
+        FEATURE_NAMES[self as usize]
+    }
+
+    pub fn parse(name: &str) -> Option<Statistic> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
 }
 
 impl Signals {
@@ -46,13 +95,49 @@ impl Signals {
         match self {
             Signals::Rotors => propellers,
             Signals::Differential => propellers + 1,
+            Signals::Body => 4,
         }
     }
 
-    /// Mixes per-propeller `ω²` series (equal lengths) into the signals.
-    fn mix(self, squared: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    pub fn name(self) -> &'static str {
+        match self {
+            Signals::Rotors => "rotors",
+            Signals::Differential => "differential",
+            Signals::Body => "body",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Signals> {
+        [Signals::Rotors, Signals::Differential, Signals::Body].into_iter().find(|s| s.name() == name)
+    }
+
+    /// Mixes per-propeller `ω²` series (equal lengths) into the signals; `layout` has one arm
+    /// per series (checked by [`FeatureParams::check_for`]).
+    fn mix(self, squared: Vec<Vec<f64>>, layout: &[RotorArm]) -> Vec<Vec<f64>> {
         match self {
             Signals::Rotors => squared,
+            Signals::Body => {
+                let n = squared.first().map_or(0, Vec::len);
+                let k = squared.len() as f64;
+                let unit: Vec<[f64; 3]> = layout
+                    .iter()
+                    .map(|a| {
+                        let r = a.x_m.hypot(a.y_m);
+                        [a.y_m / r, a.x_m / r, a.spin.signum()]
+                    })
+                    .collect();
+                let mut signals = vec![vec![0.0; n]; 4];
+                for i in 0..n {
+                    let total: f64 = squared.iter().map(|s| s[i]).sum();
+                    signals[0][i] = total / k;
+                    if total > 0.0 {
+                        for (axis, signal) in signals[1..].iter_mut().enumerate() {
+                            signal[i] = squared.iter().zip(&unit).map(|(s, u)| s[i] * u[axis]).sum::<f64>() / total;
+                        }
+                    }
+                }
+                signals
+            }
             Signals::Differential => {
                 let n = squared.first().map_or(0, Vec::len);
                 let k = squared.len() as f64;
@@ -77,6 +162,10 @@ pub struct FeatureParams {
     pub zero_phase: bool,
     pub min_samples: usize,
     pub signals: Signals,
+    /// One arm per propeller, in propeller order; used by [`Signals::Body`] only.
+    pub layout: Vec<RotorArm>,
+    /// Which statistics describe each signal: distinct, in [`Statistic::ALL`]'s order.
+    pub statistics: Vec<Statistic>,
 }
 
 impl Default for FeatureParams {
@@ -88,6 +177,8 @@ impl Default for FeatureParams {
             zero_phase: false,
             min_samples: 2,
             signals: Signals::Rotors,
+            layout: Vec::new(),
+            statistics: Statistic::ALL.to_vec(),
         }
     }
 }
@@ -95,7 +186,53 @@ impl Default for FeatureParams {
 impl FeatureParams {
     /// Features per window for `propellers` rotors.
     pub fn feature_count(&self, propellers: usize) -> usize {
-        5 * self.signals.count(propellers)
+        self.statistics.len() * self.signals.count(propellers)
+    }
+
+    /// The features' names, in order (`rotor0_mean`, ..., or `yaw_std` for body signals).
+    pub fn feature_names(&self, propellers: usize) -> Vec<String> {
+        let signals: Vec<String> = match self.signals {
+            Signals::Rotors => (0..propellers).map(|i| format!("rotor{i}")).collect(),
+            Signals::Differential => {
+                std::iter::once("collective".to_string()).chain((0..propellers).map(|i| format!("deviation{i}"))).collect()
+            }
+            Signals::Body => ["collective", "roll", "pitch", "yaw"].map(String::from).to_vec(),
+        };
+        signals.iter().flat_map(|s| self.statistics.iter().map(move |st| format!("{s}_{}", st.name()))).collect()
+    }
+
+    /// What these settings need of `propellers` speed series: [`Self::check_statistics`]
+    /// and, for body signals, [`Self::check_layout`].
+    pub fn check_for(&self, propellers: usize) -> Result<(), crate::ClassifyError> {
+        self.check_statistics()?;
+        if self.signals == Signals::Body { self.check_layout(Some(propellers)) } else { Ok(()) }
+    }
+
+    /// Statistics to compute: distinct, in [`Statistic::ALL`]'s order.
+    pub fn check_statistics(&self) -> Result<(), crate::ClassifyError> {
+        if self.statistics.is_empty() || self.statistics.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(crate::ClassifyError::Features(format!(
+                "statistics {:?}: expected distinct ones of mean, std, dominant_hz, energy, entropy in that order",
+                self.statistics.iter().map(|s| s.name()).collect::<Vec<_>>()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Every arm points somewhere and spins ±1, and there is one per propeller when their
+    /// count is known.
+    pub fn check_layout(&self, propellers: Option<usize>) -> Result<(), crate::ClassifyError> {
+        let bad = |m: String| Err(crate::ClassifyError::Features(m));
+        if let Some(n) = propellers
+            && self.layout.len() != n
+        {
+            return bad(format!("body signals: the rotor layout has {} arms for {n} propellers", self.layout.len()));
+        }
+        let usable = |a: &RotorArm| a.x_m.is_finite() && a.y_m.is_finite() && a.x_m.hypot(a.y_m) > 0.0 && a.spin.abs() == 1.0;
+        if let Some((i, a)) = self.layout.iter().enumerate().find(|(_, a)| !usable(a)) {
+            return bad(format!("rotor layout arm {i}: {a:?}: expected a finite position off the centre and spin +1 or -1"));
+        }
+        Ok(())
     }
 }
 
@@ -183,11 +320,12 @@ pub fn window_features(
         squared_series.push((0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect());
     }
     let mut out = Vec::with_capacity(p.feature_count(series.len()));
-    for mut x in p.signals.mix(squared_series) {
+    for mut x in p.signals.mix(squared_series, &p.layout) {
         if let Some(fc) = p.cutoff_hz {
             low_pass(&mut x, p.resample_hz, fc, p.zero_phase);
         }
-        out.extend(signal_features(&x, p.resample_hz, planner));
+        let all = signal_features(&x, p.resample_hz, planner);
+        out.extend(p.statistics.iter().map(|&s| all[s as usize]));
     }
     Some(out)
 }
@@ -251,5 +389,65 @@ mod tests {
         assert!((f[0] - 12.5e6).abs() < 1e-6, "collective {}", f[0]);
         assert!((f[5] + 0.28).abs() < 1e-12 && (f[10] - 0.28).abs() < 1e-12, "{} {}", f[5], f[10]);
         assert!(f[1].abs() < 1e-9 && f[6].abs() < 1e-12, "held signals have no spread");
+    }
+
+    fn hex_layout() -> Vec<RotorArm> {
+        // Bearings 30..330 deg every 60 deg, spins alternating (a hexacopter X).
+        (0..6)
+            .map(|i: usize| {
+                let b = (30.0 + 60.0 * i as f64).to_radians();
+                RotorArm { x_m: 0.25 * b.cos(), y_m: 0.25 * b.sin(), spin: if i.is_multiple_of(2) { 1.0 } else { -1.0 } }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn body_signals_are_the_collective_and_the_torque_shares() {
+        let layout = hex_layout();
+        let p = FeatureParams {
+            signals: Signals::Body,
+            layout: layout.clone(),
+            statistics: vec![Statistic::Mean],
+            cutoff_hz: None,
+            ..FeatureParams::default()
+        };
+        let held = |rpm: f64| (0..100).map(|i| (i * 5000, rpm)).collect::<Vec<(i64, f64)>>();
+        let mut planner = RealFftPlanner::new();
+        let level = window_features(&vec![held(3000.0); 6], 300_000, &p, &mut planner).expect("dense");
+        assert_eq!(level.len(), 4);
+        assert!((level[0] - 9e6).abs() < 1e-6 && level[1..].iter().all(|v| v.abs() < 1e-12), "{level:?}");
+        // The +1 rotors at 2 x the squared speed of the others: yaw share (2 - 1) 3 / (3 (2 + 1)) = 1/3.
+        let rpm = |i: usize| if i.is_multiple_of(2) { 3000.0 * 2f64.sqrt() } else { 3000.0 };
+        let yawing: Vec<_> = (0..6).map(|i| held(rpm(i))).collect();
+        let f = window_features(&yawing, 300_000, &p, &mut planner).expect("dense");
+        assert!((f[0] - 13.5e6).abs() < 1e-3, "collective {}", f[0]);
+        assert!((f[3] - 1.0 / 3.0).abs() < 1e-9, "yaw share {}", f[3]);
+        assert!(f[1].abs() < 1e-9 && f[2].abs() < 1e-9, "alternating spins put no roll or pitch: {f:?}");
+        // The front pair (bearings 30 and 330: x > 0) faster tilts pitch, not yaw (one of each spin).
+        let pitching: Vec<_> = (0..6).map(|i| held(if i == 0 || i == 5 { 3000.0 * 2f64.sqrt() } else { 3000.0 })).collect();
+        let f = window_features(&pitching, 300_000, &p, &mut planner).expect("dense");
+        assert!(f[2] > 0.1 && f[1].abs() < 1e-9 && f[3].abs() < 1e-9, "{f:?}");
+        assert_eq!(p.feature_names(6), ["collective_mean", "roll_mean", "pitch_mean", "yaw_mean"]);
+    }
+
+    #[test]
+    fn statistics_pick_features_and_bad_settings_are_named() {
+        let held = |rpm: f64| (0..100).map(|i| (i * 5000, rpm + (i as f64).sin())).collect::<Vec<(i64, f64)>>();
+        let mut planner = RealFftPlanner::new();
+        let all = window_features(&[held(3000.0)], 300_000, &FeatureParams::default(), &mut planner).expect("dense");
+        let some = FeatureParams { statistics: vec![Statistic::Std, Statistic::Entropy], ..FeatureParams::default() };
+        let picked = window_features(&[held(3000.0)], 300_000, &some, &mut planner).expect("dense");
+        assert_eq!(picked, vec![all[1], all[4]]);
+        let unordered = FeatureParams { statistics: vec![Statistic::Std, Statistic::Mean], ..FeatureParams::default() };
+        assert!(unordered.check_for(1).is_err());
+        let body = FeatureParams { signals: Signals::Body, layout: hex_layout(), ..FeatureParams::default() };
+        assert!(body.check_for(6).is_ok());
+        let e = body.check_for(4).expect_err("4 propellers, 6 arms").to_string();
+        assert!(e.contains("6 arms for 4 propellers"), "{e}");
+        let mut spun = hex_layout();
+        spun[2].spin = 0.5;
+        let e =
+            FeatureParams { signals: Signals::Body, layout: spun, ..FeatureParams::default() }.check_for(6).expect_err("spin").to_string();
+        assert!(e.contains("arm 2"), "{e}");
     }
 }

@@ -13,7 +13,7 @@ pub mod windows;
 
 pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
 pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
-pub use features::{FEATURE_NAMES, FeatureParams, Signals, window_features};
+pub use features::{FEATURE_NAMES, FeatureParams, RotorArm, Signals, Statistic, window_features};
 pub use labels::{MotionThresholds, TrackSample};
 pub use model::{MODEL_FORMAT, SavedModel};
 pub use pipeline::{CommandReport, CommandSetup, Predicted, cross_validate_commands, predict_commands, predict_windows};

@@ -29,6 +29,12 @@ pub struct SavedModel {
     /// Absent in models saved before the option existed: those used `rotors`.
     #[serde(default)]
     pub signals: crate::Signals,
+    /// The rotor layout body signals mix by (empty otherwise, and in older files).
+    #[serde(default)]
+    pub layout: Vec<crate::RotorArm>,
+    /// Absent in models saved before the option existed: those used all five.
+    #[serde(default = "all_statistics")]
+    pub statistics: Vec<crate::Statistic>,
     /// Propellers the features describe, in order.
     pub propellers: usize,
     /// Class names, in class-index order.
@@ -36,6 +42,10 @@ pub struct SavedModel {
     /// Training windows: one feature row each, and its class.
     pub features: Vec<Vec<f64>>,
     pub labels: Vec<usize>,
+}
+
+fn all_statistics() -> Vec<crate::Statistic> {
+    crate::Statistic::ALL.to_vec()
 }
 
 impl SavedModel {
@@ -53,6 +63,8 @@ impl SavedModel {
             zero_phase: f.zero_phase,
             min_samples: f.min_samples,
             signals: f.signals,
+            layout: f.layout.clone(),
+            statistics: f.statistics.clone(),
             propellers,
             classes: classes.iter().map(|c| c.to_string()).collect(),
             features: x.rows().into_iter().map(|r| r.to_vec()).collect(),
@@ -69,6 +81,8 @@ impl SavedModel {
             zero_phase: self.zero_phase,
             min_samples: self.min_samples,
             signals: self.signals,
+            layout: self.layout.clone(),
+            statistics: self.statistics.clone(),
         }
     }
 
@@ -93,6 +107,7 @@ impl SavedModel {
             return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
         }
         let p = self.classifier_params()?;
+        self.feature_params().check_for(self.propellers)?;
         let width = self.feature_params().feature_count(self.propellers);
         if self.features.iter().any(|r| r.len() != width) || self.features.len() != self.labels.len() {
             return Err(ClassifyError::Data(format!(

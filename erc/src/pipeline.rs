@@ -48,6 +48,7 @@ struct Featurized {
 }
 
 fn featurize(series: &[Vec<(i64, f64)>], windows: &[LabelledWindow], features: &FeatureParams) -> Result<Featurized, ClassifyError> {
+    features.check_for(series.len())?;
     let mut planner = RealFftPlanner::new();
     let (mut kept, mut rows, mut took_us) = (Vec::new(), Vec::new(), Vec::new());
     for w in windows {

@@ -11,7 +11,9 @@
 # class_<slow|moderate|fast> at 20 m (Fig. 16c), and steady_<m>: the same windows over each
 # episode's cruise only (span: steady; the paper does not say whether its samples include the
 # acceleration and deceleration), 50 episodes per motion for 200 windows per motion as in the
-# paper.
+# paper. body_<m>: the steady windows described by the airframe's collective and roll, pitch
+# and yaw torque shares (signals: body) with their mean and std only (our extension; see
+# classify.commands' signals and statistics, and docs/decisions.md).
 name: fig16_commands
 seed: 1
 pace: max
@@ -64,3 +66,7 @@ cases:
   steady_20: { measured.distance_m: 20, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
   steady_40: { measured.distance_m: 40, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
   steady_60: { measured.distance_m: 60, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
+  body_10: { measured.distance_m: 10, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
+  body_20: { measured.distance_m: 20, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
+  body_40: { measured.distance_m: 40, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
+  body_60: { measured.distance_m: 60, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }

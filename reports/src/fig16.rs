@@ -24,6 +24,34 @@ const MODELS: [(&str, &str, RGBColor); 4] = [
     ("nb", "Naive Bayes", RGBColor(214, 39, 40)),
 ];
 
+/// A variant of the distance cases: cases `<prefix>_<m>`.
+struct Variant {
+    prefix: &'static str,
+    /// Its line in panel (d) and its rows in the table.
+    line: &'static str,
+    row: &'static str,
+    colour: RGBColor,
+    /// Its paragraph under the table.
+    doc: &'static str,
+}
+
+const VARIANTS: [Variant; 2] = [
+    Variant {
+        prefix: "steady",
+        line: "SVM, steady span",
+        row: "steady span",
+        colour: BLACK,
+        doc: "*Steady span*: the windows of each episode's cruise only (the classifiers' `span: steady`), without the acceleration, deceleration and settling hover. The paper does not say whether its samples include those transients; in them, stopping a climb asks the rotors for the same thrust change as starting a descent (and stopping a forward pitch as starting a backward one), so a window alone cannot tell them apart. The rows without it use whole episodes.",
+    },
+    Variant {
+        prefix: "body",
+        line: "SVM, steady span, body signals",
+        row: "steady span, body signals",
+        colour: RGBColor(148, 103, 189),
+        doc: "*Body signals* (our extension): the steady windows described not by each rotor's squared speed but by what the controller commands through them, mixed by the airframe's rotor layout: the collective and the roll, pitch and yaw torque shares (`signals: body`), each by its mean and standard deviation only (`statistics: [mean, std]`). Per rotor, the yaw signature (a few per cent between the clockwise and counter-clockwise rotors) hides under the front-back gradient that the wind puts on the rotors; in the alternating yaw sum that gradient cancels. The paper's five features per rotor are the rows above.",
+    },
+];
+
 const PAPER: &str = "**paper**: (a) SVM above 89 % on every motion, 96.5 % overall; (b) latency below 5.5 ms, falling with distance; \
                      (c) accuracy rising with speed; (d) precision SVM ~91 %, DT ~89 %, KNN ~88 %, NB ~83 % (real hexacopter flights).";
 
@@ -142,10 +170,21 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
     distances.sort_by(f64::total_cmp);
     distances.dedup();
     let classes: Vec<&str> = ["slow", "moderate", "fast"].into_iter().filter(|c| !by_case(&format!("class_{c}")).is_empty()).collect();
-    // `steady_<m>`: the same classifiers on the cruise of each episode only.
-    let steady: Vec<(usize, f64)> =
-        distances.iter().enumerate().filter(|(_, d)| !by_case(&format!("steady_{d}")).is_empty()).map(|(i, d)| (i, *d)).collect();
-
+    // Variants of the distance cases, `<prefix>_<m>`: the same classifiers on other windows or
+    // features (see VARIANTS).
+    let variants: Vec<(&Variant, Vec<(usize, f64)>)> = VARIANTS
+        .iter()
+        .map(|v| {
+            let at: Vec<(usize, f64)> = distances
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| !by_case(&format!("{}_{d}", v.prefix)).is_empty())
+                .map(|(i, d)| (i, *d))
+                .collect();
+            (v, at)
+        })
+        .filter(|(_, at)| !at.is_empty())
+        .collect();
     let mut rows = Vec::new();
     let mut precision: Vec<Vec<Option<f64>>> = vec![Vec::new(); MODELS.len()];
     let mut latency_ms = Vec::new();
@@ -166,19 +205,25 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         latency_ms.push(l);
         rows.push(vec![c.clone(), "svm".into(), String::new(), String::new(), fmt(l)]);
     }
-    let mut steady_accuracy = Vec::new();
-    let mut steady_precision = Vec::new();
-    for &(i, d) in &steady {
-        let c = format!("steady_{d}");
-        for (model, _, _) in MODELS {
-            let m = matrix(&c, model)?;
-            let (acc, prec) = (m.as_ref().and_then(accuracy), m.as_ref().and_then(mean_precision));
-            if model == "svm" {
-                steady_accuracy.push((i, d, acc));
-                steady_precision.push(prec.map(|p| (i, p)));
+    // Per variant: (distance index, distance, SVM accuracy) and the SVM's precision points.
+    let mut variant_accuracy: Vec<Vec<(usize, f64, Option<f64>)>> = Vec::new();
+    let mut variant_precision: Vec<Vec<(usize, f64)>> = Vec::new();
+    for (v, at) in &variants {
+        let (mut accs, mut precs) = (Vec::new(), Vec::new());
+        for &(i, d) in at {
+            let c = format!("{}_{d}", v.prefix);
+            for (model, _, _) in MODELS {
+                let m = matrix(&c, model)?;
+                let (acc, prec) = (m.as_ref().and_then(accuracy), m.as_ref().and_then(mean_precision));
+                if model == "svm" {
+                    accs.push((i, d, acc));
+                    precs.extend(prec.map(|p| (i, p)));
+                }
+                rows.push(vec![c.clone(), model.to_string(), fmt(acc), fmt(prec), String::new()]);
             }
-            rows.push(vec![c.clone(), model.to_string(), fmt(acc), fmt(prec), String::new()]);
         }
+        variant_accuracy.push(accs);
+        variant_precision.push(precs);
     }
     let events_point = events_point(events)?;
     if let Some((l, d)) = events_point {
@@ -192,11 +237,14 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         rows.push(vec![format!("class_{c}"), "svm".into(), fmt(acc), fmt(m.as_ref().and_then(mean_precision)), String::new()]);
     }
     write_csv(&csv, &["case", "model", "accuracy_pct", "mean_precision_pct", "latency_p50_ms"], &rows)?;
-    let reference = if distances.contains(&20.0) {
-        "distance_20".to_string()
-    } else {
-        distances.first().map(|d| format!("distance_{d}")).unwrap_or_default()
-    };
+    // Panel (a): at 20 m (else the nearest distance), the last variant run there, else the
+    // plain distance case; its title names it.
+    let reference_distance = distances.iter().copied().min_by(|a, b| (a - 20.0).abs().total_cmp(&(b - 20.0).abs())).unwrap_or(20.0);
+    let reference = variants
+        .iter()
+        .rev()
+        .find(|(_, at)| at.iter().any(|&(_, d)| d == reference_distance))
+        .map_or(format!("distance_{reference_distance}"), |(v, _)| format!("{}_{reference_distance}", v.prefix));
     let confusion = matrix(&reference, "svm")?.unwrap_or([[0; 6]; 6]);
 
     {
@@ -234,8 +282,8 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
             .zip(&precision)
             .map(|((_, label, colour), p)| (*label, *colour, p.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect()))
             .collect();
-        if !steady.is_empty() {
-            series.push(("SVM, steady span", BLACK, steady_precision.iter().flatten().copied().collect()));
+        for ((v, _), p) in variants.iter().zip(&variant_precision) {
+            series.push((v.line, v.colour, p.clone()));
         }
         linear_panel(&panels[3], "(d) Mean per-class precision", "distance (m)", "precision (%)", &names, &series).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
@@ -255,8 +303,10 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
             latency_ms[i].map_or("—".into(), |v| format!("{v:.3}"))
         ));
     }
-    for &(_, d, a) in &steady_accuracy {
-        md.push_str(&format!("| {d} m, steady span | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
+    for ((v, _), accs) in variants.iter().zip(&variant_accuracy) {
+        for &(_, d, a) in accs {
+            md.push_str(&format!("| {d} m, {} | {} | | | | | |\n", v.row, a.map_or("—".into(), |v| format!("{v:.1}"))));
+        }
     }
     for (c, a) in classes.iter().zip(&accuracy_by_class) {
         md.push_str(&format!("| {c} (20 m) | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
@@ -272,8 +322,9 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         .collect();
     md.push_str(&recalls.join(", "));
     md.push_str(".\n\n");
-    if !steady.is_empty() {
-        md.push_str("*Steady span*: the windows of each episode's cruise only (the classifiers' `span: steady`), without the acceleration, deceleration and settling hover. The paper does not say whether its samples include those transients; in them, stopping a climb asks the rotors for the same thrust change as starting a descent (and stopping a forward pitch as starting a backward one), so a window alone cannot tell them apart. The rows without it use whole episodes.\n\n");
+    for (v, _) in &variants {
+        md.push_str(v.doc);
+        md.push_str("\n\n");
     }
     md.push_str("Latency is end to end from the window's last speed estimate: that estimate's own latency (speed.measured reports our measured Count Every Rotation CPU time per estimate, 0.65 ms; Count Every Rotation on events reports its real wall-clock latency) plus features and SVM prediction on one core; it excludes the wait for the window to fill.\n\n");
     md.push_str("**Table 1** — the speed classes the simulator draws from, and the speeds flown:\n\n| class | translation (m/s) | yaw (deg/s) | flown translation | flown yaw |\n|---|---|---|---|---|\n");

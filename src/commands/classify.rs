@@ -4,9 +4,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use eventpro_erc::{
-    ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, Signals, Span, cross_validate_commands,
+    ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, Signals, Span, Statistic, cross_validate_commands,
 };
-use eventpro_flight::Motion;
+use eventpro_flight::{AirframeKind, Motion};
 use eventpro_graph::table::read_table;
 use polars::prelude::{DataFrame, DataType};
 
@@ -24,7 +24,10 @@ pub struct ClassifyArgs<'a> {
     pub resample_hz: f64,
     pub cutoff_hz: f64,
     pub tune_svm: bool,
-    pub differential: bool,
+    pub signals: &'a str,
+    pub airframe: Option<&'a str>,
+    /// Comma-separated statistic names.
+    pub statistics: &'a str,
     pub span: &'a str,
     pub seed: u64,
     pub out: &'a Path,
@@ -120,6 +123,32 @@ fn read_labels(path: &Path, window_us: i64, span: Span) -> anyhow::Result<Vec<Se
     Ok(segments)
 }
 
+/// `--signals`, `--airframe` and `--statistics`, checked, on default feature settings.
+fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
+    let signals =
+        Signals::parse(a.signals).ok_or_else(|| anyhow::anyhow!("--signals `{}`: expected rotors, differential or body", a.signals))?;
+    let layout = match a.airframe {
+        Some(name) => {
+            let kind: AirframeKind = serde_json::from_value(serde_json::Value::String(name.into()))
+                .map_err(|_| anyhow::anyhow!("--airframe `{name}`: expected delivery_hex, quad_10in or crazyflie2"))?;
+            eventpro_operators::erc::commands::rotor_layout(kind)
+        }
+        None if signals == Signals::Body => anyhow::bail!("--signals body needs --airframe (whose rotor layout it mixes by)"),
+        None => Vec::new(),
+    };
+    let statistics = a
+        .statistics
+        .split(',')
+        .map(|s| {
+            Statistic::parse(s.trim())
+                .ok_or_else(|| anyhow::anyhow!("--statistics: `{s}`: expected some of mean, std, dominant_hz, energy, entropy"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let fp = FeatureParams { signals, layout, statistics, ..FeatureParams::default() };
+    fp.check_statistics().map_err(|e| anyhow::anyhow!("--statistics: {e}"))?;
+    Ok(fp)
+}
+
 /// Cross-validates a command classifier on a speed table and a label table (and saves it),
 /// or predicts with a saved one.
 pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
@@ -137,8 +166,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     }
     let params = ClassifierParams { model, tune_svm: a.tune_svm, ..ClassifierParams::default() }.check()?;
     let window_us = (a.window_ms * 1e3).round() as i64;
-    let signals = if a.differential { Signals::Differential } else { Signals::Rotors };
-    let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), signals, ..FeatureParams::default() };
+    let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..feature_choice(a)? };
     let speeds = read_speeds(a.speeds)?;
     let segments = read_labels(labels, window_us, span)?;
     let setup = CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, seed: a.seed };
@@ -273,7 +301,7 @@ fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyho
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
         "labels": a.labels.map(|l| l.canonicalize().unwrap_or_else(|_| l.to_path_buf()).display().to_string()),
-        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "differential": a.differential, "span": a.span, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
+        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "signals": a.signals, "airframe": a.airframe, "statistics": a.statistics, "span": a.span, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
         "accuracy": cv.pooled.accuracy(),
         "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
     });

@@ -411,7 +411,7 @@ fn classify_infers_commands_from_a_simulated_flight() {
     assert!(std::fs::read_to_string(c.join("provenance.json")).expect("provenance").contains("git_revision"));
     // Steady span (and differential signals): every window lies in its segment's cruise.
     let steady = out.join("steady");
-    let o = classify(&["--span", "steady", "--differential"], &steady);
+    let o = classify(&["--span", "steady", "--signals", "differential"], &steady);
     assert!(o.status.success(), "{}", text(&o));
     let motions = read_lines(&tables.join("motions.csv"));
     let col = |name: &str| motions[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("motions has no {name}"));
@@ -429,6 +429,16 @@ fn classify_infers_commands_from_a_simulated_flight() {
         let t_end: i64 = f[1].parse().expect("t_us");
         assert!(t_end - 100_000 >= a && t_end <= b, "window ending {t_end} outside the steady span {a}..{b}");
     }
+    // Body signals mix by the airframe's layout, which the CLI must be told.
+    let o =
+        classify(&["--span", "steady", "--signals", "body", "--airframe", "delivery_hex", "--statistics", "mean,std"], &out.join("body"));
+    assert!(o.status.success(), "{}", text(&o));
+    let provenance = std::fs::read_to_string(out.join("body/provenance.json")).expect("provenance");
+    assert!(provenance.contains("\"signals\": \"body\"") && provenance.contains("delivery_hex"), "{provenance}");
+    let o = classify(&["--signals", "body"], &out.join("body-without-airframe"));
+    assert!(!o.status.success() && text(&o).contains("needs --airframe"), "{}", text(&o));
+    let o = classify(&["--signals", "body", "--airframe", "quad_10in"], &out.join("body-wrong-airframe"));
+    assert!(!o.status.success() && text(&o).contains("4 arms for 6 propellers"), "{}", text(&o));
     // The saved model on another flight: scored with its labels, and without them.
     let other = out.join("other");
     let o = eventpro(&["flight", script.to_str().unwrap(), "--seed", "9", "--out", other.to_str().unwrap()]);

@@ -358,6 +358,9 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
     assert!(rmae < 0.2, "RMAE {rmae:.3} % over {} estimates", errors.len());
 }
 
+/// Trials of the quick profile (`eventpro paper-figures --quick --dry-run` lists them).
+const QUICK_TRIALS: usize = 20;
+
 #[test]
 fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_trials() {
     let out = crate::support::temp_dir("paper-quick");
@@ -408,10 +411,11 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
             "fig16: no {m} accuracy"
         );
     }
+    assert!(rows.iter().any(|r| r.starts_with("body_10,svm,")), "fig16: no body-signals row: {rows:?}");
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);
-    assert!(second.status.success() && text.contains(" 0 run, 19 unchanged"), "{text}");
+    assert!(second.status.success() && text.contains(&format!(" 0 run, {QUICK_TRIALS} unchanged")), "{text}");
     // The report alone, from the runs.
     let again = out.join("again");
     let rep = crate::support::eventpro(&["report", out.join("runs").to_str().expect("utf8"), "--out", again.to_str().expect("utf8")]);
@@ -459,7 +463,7 @@ fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experimen
     for (i, child) in children.into_iter().enumerate() {
         let o = child.wait_with_output().expect("shard output");
         let text = crate::support::text(&o);
-        assert!(o.status.success() && text.contains(&format!("shard {i}/3 of 19 trials: ")), "shard {i}: {text}");
+        assert!(o.status.success() && text.contains(&format!("shard {i}/3 of {QUICK_TRIALS} trials: ")), "shard {i}: {text}");
         // A shard runs its trials only and leaves the report to the merge.
         assert!(!shard_dir(i).join("REPORT.md").exists() && shard_dir(i).join("manifest.json").exists());
         owned.push(
@@ -470,7 +474,7 @@ fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experimen
                 .sum::<usize>(),
         );
     }
-    assert_eq!(owned.iter().sum::<usize>(), 19, "the shards together ran every trial once: {owned:?}");
+    assert_eq!(owned.iter().sum::<usize>(), QUICK_TRIALS, "the shards together ran every trial once: {owned:?}");
     println!("3 shards of the quick profile: {:.1} s", started.elapsed().as_secs_f64());
     let report = |trees: &[std::path::PathBuf], out: &std::path::Path| {
         let mut args: Vec<String> = vec!["report".into()];
@@ -483,7 +487,7 @@ fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experimen
     // The pattern is expanded by eventpro (no shell here); shard 0 given twice counts once.
     let merged = root.join("merged");
     let text = report(&[root.join("shard-*"), shard_dir(0)], &merged);
-    assert!(text.contains("trials: 19 from 4 run tree(s) of 19 expected, 0 missing"), "{text}");
+    assert!(text.contains(&format!("trials: {QUICK_TRIALS} from 4 run tree(s) of {QUICK_TRIALS} expected, 0 missing")), "{text}");
     // Timings differ from run to run; every other figure value must be the same.
     let untimed = |path: &std::path::Path| -> Vec<String> {
         let rows = crate::support::read_lines(path);
@@ -498,7 +502,10 @@ fn shards_merge_into_the_unsharded_report(unsharded: &std::path::Path, experimen
         assert_eq!(untimed(&a), untimed(&b), "{table}.csv: unsharded vs 3 shards merged");
     }
     let md = std::fs::read_to_string(merged.join("REPORT.md")).expect("REPORT.md");
-    let twice = format!("19 trial(s) expected; 19 trial(s) in this report; {} found twice under the same key (counted once)", owned[0]);
+    let twice = format!(
+        "{QUICK_TRIALS} trial(s) expected; {QUICK_TRIALS} trial(s) in this report; {} found twice under the same key (counted once)",
+        owned[0]
+    );
     assert!(md.contains(&twice), "{md}");
     // A shard lost: the report still builds, and names each trial it lacks.
     let manifest: serde_json::Value =

@@ -6,3 +6,4 @@ cases:
   distance_60: { measured.distance_m: 60 }
   class_fast: { flight.speed_classes: [fast] }
   steady_10: { measured.distance_m: 10, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady }
+  body_10: { measured.distance_m: 10, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }

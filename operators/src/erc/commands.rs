@@ -14,7 +14,8 @@ use eventpro_erc::{
     ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, Signals, Span, cross_validate_commands,
     predict_commands,
 };
-use eventpro_flight::Motion;
+use eventpro_erc::{RotorArm, Statistic};
+use eventpro_flight::{AirframeKind, Motion};
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
     PrepareContext, Role, RowsMsg, Table, check_int_range, check_range, checked, params_schema, prepare,
@@ -83,11 +84,25 @@ pub struct CommandParams {
     /// Filter forward and backward (offline only; not what latency is measured on).
     #[serde(default)]
     pub zero_phase: bool,
-    /// What the features describe: `rotors` (the paper's: each propeller's squared speed) or
+    /// What the features describe: `rotors` (the paper's: each propeller's squared speed),
     /// `differential` (our extension: the collective squared speed and each propeller's
-    /// relative deviation from it, so that the torque signatures get their own scale).
+    /// relative deviation from it) or `body` (our extension: the collective and the roll,
+    /// pitch and yaw torque shares, mixed by the airframe's rotor layout; needs `airframe` or
+    /// `rotor_layout`).
     #[serde(default)]
     pub signals: Signals,
+    /// The airframe preset whose rotor layout (positions, spins, in its propeller order)
+    /// `signals: body` mixes by.
+    #[serde(default)]
+    pub airframe: Option<AirframeKind>,
+    /// Or the layout itself, one arm per propeller in propeller order: `{x_m, y_m, spin}`
+    /// (spin +1 or -1).
+    #[serde(default)]
+    pub rotor_layout: Option<Vec<RotorArm>>,
+    /// Which of mean, std, dominant_hz, energy, entropy describe each signal (default all
+    /// five, the paper's; distinct, in that order).
+    #[serde(default = "d_statistics")]
+    pub statistics: Vec<Statistic>,
     /// `episode` (default): windows over each whole labelled segment; `steady`: only over its
     /// cruise (columns steady_start_us / steady_end_us of the motions rows).
     #[serde(default)]
@@ -115,6 +130,15 @@ pub struct CommandParams {
     /// are predicted and scored; the model's own window and classifier settings apply.
     #[serde(default)]
     pub model_file: Option<std::path::PathBuf>,
+}
+
+fn d_statistics() -> Vec<Statistic> {
+    Statistic::ALL.to_vec()
+}
+
+/// The rotor layout of an airframe preset, in its propeller order.
+pub fn rotor_layout(kind: AirframeKind) -> Vec<RotorArm> {
+    kind.airframe().rotors.iter().map(|r| RotorArm { x_m: r.position.x, y_m: r.position.y, spin: r.yaw_sign }).collect()
 }
 
 fn d_model() -> ModelName {
@@ -209,6 +233,19 @@ impl Params for CommandParams {
                 ClassifierParams::default()
             }
         };
+        let layout = match (self.signals, self.airframe, &self.rotor_layout) {
+            (_, Some(_), Some(_)) => {
+                pr.push(ParamProblem::field("rotor_layout", "give airframe or rotor_layout, not both"));
+                Vec::new()
+            }
+            (Signals::Body, None, None) => {
+                pr.push(ParamProblem::field("signals", "body needs the rotor layout: set airframe (a preset) or rotor_layout"));
+                Vec::new()
+            }
+            (_, Some(kind), None) => rotor_layout(kind),
+            (_, None, Some(arms)) => arms.clone(),
+            (_, None, None) => Vec::new(),
+        };
         let window_us = (self.window_ms * 1e3).round() as i64;
         let features = FeatureParams {
             window_us,
@@ -217,7 +254,16 @@ impl Params for CommandParams {
             zero_phase: self.zero_phase,
             min_samples: self.min_samples as usize,
             signals: self.signals,
+            layout,
+            statistics: self.statistics.clone(),
         };
+        // The layout against the propeller count waits for the data.
+        if let Err(e) = features.check_statistics() {
+            pr.push(ParamProblem::field("statistics", e.to_string()));
+        }
+        if let Err(e) = features.check_layout(None) {
+            pr.push(ParamProblem::field("rotor_layout", e.to_string()));
+        }
         let hop_us = self.hop_ms.map_or(window_us, |h| (h * 1e3).round() as i64);
         checked(
             pr,
