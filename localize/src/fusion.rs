@@ -27,6 +27,10 @@
 //!   Mehra 1970): the model's error is not stationary (a descent starting is mispredicted far
 //!   more than level flight), and a fixed variance either ignores the model or trusts it too
 //!   long.
+//! - Those two knobs and where the model enters ([`ModelUse`]) are chosen per model on its
+//!   validation flights by [`tune_fusion`] (lowest mean-over-axes error of the fused track
+//!   against their truth), since the closed-loop residual variance treats the model's error
+//!   as white while it persists over the steps of a manoeuvre.
 
 use nalgebra::Vector3;
 
@@ -86,6 +90,80 @@ impl FusionParams {
     pub fn new(gps_variance: [f64; 3]) -> FusionParams {
         FusionParams { gps_variance, sigma_accel: 2.0, process_scale: 1.0, model_use: ModelUse::Prediction, adaptive_window: 0.0 }
     }
+}
+
+/// EKF settings chosen on a model's validation flights ([`tune_fusion`]), saved with it.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TunedFusion {
+    pub process_scale: f64,
+    pub adaptive_window: f64,
+    pub model_use: ModelUse,
+    /// Mean over axes of the fused track's absolute error on the validation flights, m, with
+    /// these settings and with the untuned ones (scale 1, no adaptation, prediction).
+    pub validation_error_m: f64,
+    pub untuned_error_m: f64,
+}
+
+impl TunedFusion {
+    /// `base` with these settings.
+    pub fn apply(&self, base: &FusionParams) -> FusionParams {
+        FusionParams { process_scale: self.process_scale, adaptive_window: self.adaptive_window, model_use: self.model_use, ..base.clone() }
+    }
+}
+
+/// The grid [`tune_fusion`] searches.
+pub const TUNING_SCALES: [f64; 8] = [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
+pub const TUNING_WINDOWS: [f64; 3] = [0.0, 5.0, 20.0];
+
+/// Mean over axes and steps of `|estimate − truth|` of [`Estimator::Fused`] over `flights`.
+fn fused_error(model: &TrajectoryModel, flights: &[(FlightInputs, Vec<[f64; 3]>)], params: &FusionParams) -> Result<f64, LocalizeError> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (flight, truth) in flights {
+        let estimates = run(Estimator::Fused(model), flight, params)?;
+        let first = flight.grid.n - estimates.len();
+        for (k, e) in estimates.iter().enumerate() {
+            let t = truth[first + k];
+            sum += (0..3).map(|a| (e.position[a] - t[a]).abs()).sum::<f64>() / 3.0;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Err(LocalizeError::Data("no validation step to tune the fusion on".into()));
+    }
+    Ok(sum / n as f64)
+}
+
+/// Chooses `process_scale`, `adaptive_window` and `model_use` on validation flights (each
+/// with its truth on the grid and its GPS fixes): the grid of [`TUNING_SCALES`] x
+/// [`TUNING_WINDOWS`] x both model uses, lowest fused error first, ties to the earlier
+/// (smaller) setting. The truth is read here, in training, never by the estimator.
+pub fn tune_fusion(
+    model: &TrajectoryModel,
+    flights: &[(FlightInputs, Vec<[f64; 3]>)],
+    base: &FusionParams,
+) -> Result<TunedFusion, LocalizeError> {
+    let untuned = FusionParams { process_scale: 1.0, adaptive_window: 0.0, model_use: ModelUse::Prediction, ..base.clone() };
+    let untuned_error_m = fused_error(model, flights, &untuned)?;
+    let mut best = TunedFusion {
+        process_scale: 1.0,
+        adaptive_window: 0.0,
+        model_use: ModelUse::Prediction,
+        validation_error_m: untuned_error_m,
+        untuned_error_m,
+    };
+    for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement] {
+        for adaptive_window in TUNING_WINDOWS {
+            for process_scale in TUNING_SCALES {
+                let candidate = FusionParams { process_scale, adaptive_window, model_use, ..base.clone() };
+                let error = fused_error(model, flights, &candidate)?;
+                if error < best.validation_error_m {
+                    best = TunedFusion { process_scale, adaptive_window, model_use, validation_error_m: error, untuned_error_m };
+                }
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// Largest inflation of the learned model's process noise.

@@ -13,7 +13,10 @@ pub mod saved;
 pub mod series;
 pub mod train;
 
-pub use fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, calibrate_process_variance, run};
+pub use fusion::{
+    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, TUNING_SCALES, TUNING_WINDOWS, TunedFusion,
+    calibrate_process_variance, run, tune_fusion,
+};
 pub use kf::PositionFilter;
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
 pub use model::{COMMANDS, Inference, ModelConfig, Normalisation, StepInput, TrajectoryModel};

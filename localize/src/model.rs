@@ -122,6 +122,8 @@ pub struct TrajectoryModel {
     /// Training sets it from validation residuals; until then, one step's displacement
     /// variance (a model no better than knowing nothing).
     pub process_variance: [f64; 3],
+    /// The EKF settings chosen for this model on its validation flights, if any.
+    pub fusion: Option<crate::fusion::TunedFusion>,
     pub(crate) varmap: VarMap,
     encoder: Vec<LSTM>,
     decoder: Vec<LSTM>,
@@ -175,7 +177,7 @@ impl TrajectoryModel {
         let decoder = stack("decoder", 3)?;
         let head = candle_nn::linear(config.hidden, 3, vb.pp("head")).map_err(candle)?;
         let process_variance = normalisation.displacement_std.map(|s| s * s);
-        Ok(TrajectoryModel { config, normalisation, process_variance, varmap, encoder, decoder, head })
+        Ok(TrajectoryModel { config, normalisation, process_variance, fusion: None, varmap, encoder, decoder, head })
     }
 
     /// Standardised displacements `[batch, horizon, 3]` from standardised inputs

@@ -17,6 +17,9 @@ pub struct SavedModel {
     pub config: ModelConfig,
     pub normalisation: Normalisation,
     pub process_variance: [f64; 3],
+    /// The EKF settings tuned on the validation flights (absent in older files).
+    #[serde(default)]
+    pub fusion: Option<crate::fusion::TunedFusion>,
     pub train: TrainParams,
     pub report: TrainReport,
     /// Where the training flights came from (free text, e.g. simulator settings and seeds).
@@ -48,6 +51,7 @@ impl SavedModel {
             config: model.config.clone(),
             normalisation: model.normalisation.clone(),
             process_variance: model.process_variance,
+            fusion: model.fusion,
             train: train.clone(),
             report: report.clone(),
             data,
@@ -69,6 +73,7 @@ impl SavedModel {
         let weights = json_path.parent().unwrap_or(Path::new(".")).join(&saved.weights);
         let mut model = TrajectoryModel::load(saved.config.clone(), saved.normalisation.clone(), &weights)?;
         model.process_variance = saved.process_variance;
+        model.fusion = saved.fusion;
         Ok((saved, model))
     }
 }

@@ -3,7 +3,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
-use crate::fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, run};
+use crate::fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, run, tune_fusion};
 use crate::kf::PositionFilter;
 use crate::metrics::{cdf, position_errors, summarise};
 use crate::model::{ModelConfig, StepInput};
@@ -163,6 +163,48 @@ fn lstm_learns_a_toy_sequence_and_survives_save_and_load() {
             assert!((a[k] - b[k]).abs() < 1e-5 * (1.0 + b[k].abs()), "inference {a:?} vs candle {b:?}");
         }
     }
+    // The fusion tuned on validation flights: its error is what its settings give, and no
+    // worse than the untuned settings' (which the grid holds).
+    let mut model = model;
+    let validation = toy_flights(4, 2);
+    let mut rng = Pcg64Mcg::seed_from_u64(8);
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    let fixes: Vec<Vec<GpsFix>> = validation
+        .iter()
+        .map(|f| {
+            (0..f.len())
+                .step_by(2)
+                .map(|k| GpsFix {
+                    t_measured_us: f.t_us[k],
+                    t_delivered_us: f.t_us[k] + 100_000,
+                    position: std::array::from_fn(|a| f.position[k][a] + noise.sample(&mut rng)),
+                })
+                .collect()
+        })
+        .collect();
+    let flights: Vec<(FlightInputs, Vec<[f64; 3]>)> = validation
+        .iter()
+        .zip(&fixes)
+        .map(|(f, gps)| {
+            let grid = Grid { t0_us: 0, dt_us: 100_000, n: f.len() };
+            (FlightInputs { grid, rpm: &f.rpm, command: &f.command, gps }, f.position.clone())
+        })
+        .collect();
+    let base = FusionParams::new([0.25; 3]);
+    let tuned = tune_fusion(&model, &flights, &base).unwrap();
+    assert!(tuned.validation_error_m <= tuned.untuned_error_m, "{tuned:?}");
+    let (mut sum, mut n) = (0.0, 0);
+    for (flight, truth) in &flights {
+        let est = run(Estimator::Fused(&model), flight, &tuned.apply(&base)).unwrap();
+        let first = flight.grid.n - est.len();
+        for (k, e) in est.iter().enumerate() {
+            sum += (0..3).map(|a| (e.position[a] - truth[first + k][a]).abs()).sum::<f64>() / 3.0;
+            n += 1;
+        }
+    }
+    assert!((sum / n as f64 - tuned.validation_error_m).abs() < 1e-12, "{tuned:?} vs {}", sum / n as f64);
+    model.fusion = Some(tuned);
+
     let dir = std::env::temp_dir().join(format!("eventpro-localize-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let json = dir.join("lstm.json");
@@ -170,6 +212,7 @@ fn lstm_learns_a_toy_sequence_and_survives_save_and_load() {
     let (saved, loaded) = SavedModel::load(&json).unwrap();
     assert_eq!(loaded.predict(&[&steps]).unwrap(), before);
     assert_eq!(saved.process_variance, model.process_variance);
+    assert_eq!(loaded.fusion, Some(tuned), "the tuned fusion survives save and load");
     std::fs::remove_dir_all(&dir).ok();
 
     // Same seed, same model.

@@ -100,6 +100,44 @@ fn table(
 
 const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | LSTM only (m) | ours vs GPS | ours vs KF |\n|---|---:|---:|---:|---:|---:|---:|\n";
 
+/// Cases flown with a receiver other than the consumer preset (`_rtk`, `_white`).
+fn is_other_gps(case: &str) -> bool {
+    case.ends_with("_rtk") || case.ends_with("_white")
+}
+
+/// Why consumer GPS bounds what any GPS-anchored filter can gain: the expected mean-over-axes
+/// error of a fix (bias and white noise, each axis normal) against that of its bias alone,
+/// which is what a filter that removed every bit of white noise would still carry.
+fn gps_structure_text(with_white_cases: bool) -> String {
+    let m = eventpro_flight::GpsModel::consumer();
+    let half_normal = (2.0 / std::f64::consts::PI).sqrt();
+    let mean_axes = |h: f64, v: f64| half_normal * (2.0 * h + v) / 3.0;
+    let fix = mean_axes(m.bias_sigma_h_m.hypot(m.white_sigma_h_m), m.bias_sigma_v_m.hypot(m.white_sigma_v_m));
+    let bias = mean_axes(m.bias_sigma_h_m, m.bias_sigma_v_m);
+    let mut t = format!(
+        "\n*GPS error structure.* The consumer preset's error is a Gauss-Markov bias (σ {} m horizontal, {} m vertical, τ {} s) plus white noise \
+         (σ {} / {} m). A fix is expected to be off by {fix:.2} m (mean over axes); its bias alone by {bias:.2} m. A filter anchored to GPS \
+         removes the white part; the bias, which drifts over {} s like the drone's own slow motion, it could only average over as long as its \
+         motion model holds without GPS, and ours (the LSTM alone) drifts by metres within seconds. So it gains at most about {:.0} % over GPS \
+         alone: the paper's 22 % is out of reach with this receiver, for ours and for the constant-velocity KF alike.",
+        m.bias_sigma_h_m,
+        m.bias_sigma_v_m,
+        m.bias_tau_s,
+        m.white_sigma_h_m,
+        m.white_sigma_v_m,
+        m.bias_tau_s,
+        100.0 * (1.0 - bias / fix),
+    );
+    if with_white_cases {
+        t.push_str(
+            " The `_white` cases fly the same missions with a receiver of the same total variance per axis and no bias (and the filters told so): \
+             there, what a motion model adds shows.",
+        );
+    }
+    t.push_str("\n\n");
+    t
+}
+
 fn sorted_cases(trials: &[TrialData], keep: impl Fn(&str) -> bool) -> Vec<String> {
     let mut c: Vec<String> = trials.iter().map(case).filter(|c| keep(c)).collect();
     c.sort_by(|a, b| {
@@ -129,7 +167,7 @@ fn model_text(trials: &[TrialData]) -> String {
     let flights = m["data"]["flights"].as_array().map_or(0, Vec::len);
     format!(
         "Trajectory model: `{path}`: trained by eventpro at git revision `{}` on {flights} simulated flights ({} for validation), \
-         {} epochs (best {}), hidden {}, history {} and horizon {} steps at {} Hz, commands {}; closed-loop process noise σ {} m per step.\n\n",
+         {} epochs (best {}), hidden {}, history {} and horizon {} steps at {} Hz, commands {}; closed-loop process noise σ {} m per step; {}.\n\n",
         m["data"]["git_revision"].as_str().unwrap_or("?"),
         m["data"]["flights"].as_array().map_or(0, |f| f.iter().filter(|x| x["set"] == "validation").count()),
         m["report"]["epochs"].as_array().map_or(0, Vec::len),
@@ -144,6 +182,17 @@ fn model_text(trials: &[TrialData]) -> String {
             .map(|x| format!("{:.3}", x.as_f64().unwrap_or(f64::NAN).sqrt()))
             .collect::<Vec<_>>()
             .join(" / ")),
+        match m.get("fusion").filter(|f| !f.is_null()) {
+            Some(f) => format!(
+                "EKF settings tuned on the validation flights: process_scale {}, adaptive_window {}, model_use {} (validation error {:.3} m, untuned {:.3} m)",
+                f["process_scale"],
+                f["adaptive_window"],
+                f["model_use"].as_str().unwrap_or("?"),
+                f["validation_error_m"].as_f64().unwrap_or(f64::NAN),
+                f["untuned_error_m"].as_f64().unwrap_or(f64::NAN)
+            ),
+            None => "EKF settings not tuned (a model from before tuning)".into(),
+        },
     )
 }
 
@@ -155,14 +204,16 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     let mut md = format!("## Fig. 17 — localization\n\n![Fig. 17]({})\n\n{}\n\n", rel("figures", &png), provenance_summary(trials));
     md.push_str(&model_text(trials));
     md.push_str(
-        "Mean error over axes, `(|e_x| + |e_y| + |e_z|) / 3`, against the simulator's truth, consumer GPS unless the case says `rtk`.\n\n",
+        "Mean error over axes, `(|e_x| + |e_y| + |e_z|) / 3`, against the simulator's truth, consumer GPS unless the case says `rtk` or `white`.\n\n",
     );
     md.push_str(HEADER);
     let at50 = sorted_cases(trials, |c| c == "vertical_50" || c == "spiral_50");
     let a = table(trials, &at50, &mut rows, &mut md)?;
     let rtk = sorted_cases(trials, |c| c.ends_with("_rtk"));
     table(trials, &rtk, &mut rows, &mut md)?;
-    let altitudes = sorted_cases(trials, |c| !c.contains("accel") && !c.ends_with("_rtk") && c != "vertical_50" && c != "spiral_50");
+    let white = sorted_cases(trials, |c| c.ends_with("_white"));
+    table(trials, &white, &mut rows, &mut md)?;
+    let altitudes = sorted_cases(trials, |c| !c.contains("accel") && !is_other_gps(c) && c != "vertical_50" && c != "spiral_50");
     let b = table(trials, &altitudes, &mut rows, &mut md)?;
     let accels = sorted_cases(trials, |c| c.contains("_accel_"));
     let by_accel = table(trials, &accels, &mut rows, &mut md)?;
@@ -177,12 +228,13 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         improvement("gps").map_or("—".into(), |v| format!("{v:+.1} %")),
         improvement("kf_const_velocity").map_or("—".into(), |v| format!("{v:+.1} %"))
     ));
+    md.push_str(&gps_structure_text(!white.is_empty()));
 
     // (b) CDF over the altitude cases, pooled, of ours, GPS and the KF.
     let mut pooled: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for t in trials.iter().filter(|t| {
         let c = case(t);
-        !c.contains("accel") && !c.ends_with("_rtk")
+        !c.contains("accel") && !is_other_gps(&c)
     }) {
         for (source, e) in read_mean_axis(&t.dir, "position_errors")? {
             pooled.entry(source).or_default().push(e);

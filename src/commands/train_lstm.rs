@@ -211,6 +211,12 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         report.process_variance[1].sqrt(),
         report.process_variance[2].sqrt()
     ));
+    let tuned = eventpro_localize::tune_fusion(&model, &validation_inputs, &fusion)?;
+    say(format!(
+        "EKF tuned on the validation flights: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
+        tuned.process_scale, tuned.adaptive_window, tuned.model_use, tuned.validation_error_m, tuned.untuned_error_m
+    ));
+    model.fusion = Some(tuned);
     let seconds = started.elapsed().as_secs_f64();
     let build = super::build_info();
     let data = serde_json::json!({

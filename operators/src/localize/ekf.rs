@@ -34,23 +34,20 @@ pub struct EkfParams {
     pub model_file: std::path::PathBuf,
     #[serde(flatten)]
     pub noise: GpsNoise,
-    /// Multiplies the model's validated process variance (1e-3-1e3).
-    #[serde(default = "d_scale")]
-    pub process_scale: f64,
+    /// Multiplies the model's validated process variance (1e-3-1e3). Unset: the value
+    /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one).
+    #[serde(default)]
+    pub process_scale: Option<f64>,
     /// `prediction` (the paper: the model's displacement is the EKF's prediction step) or
     /// `velocity_measurement` (constant-velocity prediction, the model's displacement a
-    /// velocity measurement).
+    /// velocity measurement). Unset: the model's tuned choice (else prediction).
     #[serde(default)]
-    pub model_use: eventpro_localize::ModelUse,
+    pub model_use: Option<eventpro_localize::ModelUse>,
     /// GPS fixes over which the normalised innovation is averaged to inflate the model's
-    /// process noise where it errs more than validated (0-1000; 0, the default: the validated
-    /// noise alone).
+    /// process noise where it errs more than validated (0-1000; 0: the validated noise alone).
+    /// Unset: the model's tuned value (else 0).
     #[serde(default)]
-    pub adaptive_window: f64,
-}
-
-fn d_scale() -> f64 {
-    1.0
+    pub adaptive_window: Option<f64>,
 }
 
 pub struct Checked {
@@ -67,14 +64,20 @@ impl Params for EkfParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        check_range(&mut pr, "process_scale", self.process_scale, 1e-3, 1e3);
-        check_range(&mut pr, "adaptive_window", self.adaptive_window, 0.0, 1000.0);
+        if let Some(v) = self.process_scale {
+            check_range(&mut pr, "process_scale", v, 1e-3, 1e3);
+        }
+        if let Some(v) = self.adaptive_window {
+            check_range(&mut pr, "adaptive_window", v, 0.0, 1000.0);
+        }
         let mut c = load_model(&self.model_file, &self.noise, ctx, &mut pr);
+        // The model's tuned settings, then what the graph sets explicitly.
+        let tuned = c.model.as_ref().and_then(|m| m.fusion).map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
-            process_scale: self.process_scale,
-            model_use: self.model_use,
-            adaptive_window: self.adaptive_window,
-            ..c.params
+            process_scale: self.process_scale.unwrap_or(tuned.process_scale),
+            model_use: self.model_use.unwrap_or(tuned.model_use),
+            adaptive_window: self.adaptive_window.unwrap_or(tuned.adaptive_window),
+            ..tuned
         };
         checked(pr, c)
     }
