@@ -208,6 +208,33 @@ enum Command {
     },
     /// Train the trajectory model of paper section 4.2 (LSTM encoder-decoder) on simulated
     /// vertical and spiral missions; saves lstm.json + lstm.safetensors for fuse.ekf.
+    /// Fine-tune a trained trajectory model on the start of a real flight (the tables of
+    /// `eventpro flight --from-ulog`), leaving the rest of the flight for evaluation.
+    #[command(
+        after_help = "Example:\n  eventpro flight --from-ulog log.ulg --out /tmp/f\n  eventpro fine-tune-lstm models/quad_10in/lstm.json --tables /tmp/f/flight/default/tables --train-until-s 24 --out models/quad_real\n\nSteps before --train-until-s train (their last quarter validates); score the model from there on, e.g. with metrics.position_error's skip_s."
+    )]
+    FineTuneLstm {
+        /// The model to start from (`lstm.json` of `eventpro train-lstm`).
+        model: PathBuf,
+        /// Folder with the rotor_speeds, flight_truth, gps and motions tables.
+        #[arg(long)]
+        tables: PathBuf,
+        /// Flight time (s from the first truth row) before which the flight is used.
+        #[arg(long)]
+        train_until_s: f64,
+        /// Refit the speed and displacement statistics on this flight (for another airframe).
+        #[arg(long)]
+        refit_normalisation: bool,
+        #[arg(long, default_value_t = 10)]
+        epochs: usize,
+        #[arg(long, default_value_t = 1e-3)]
+        learning_rate: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder: lstm.json + lstm.safetensors.
+        #[arg(long)]
+        out: PathBuf,
+    },
     #[command(
         name = "train-lstm",
         after_help = "Examples:\n  eventpro train-lstm --out models/hex\n  eventpro train-lstm --flights 8 --validation 2 --epochs 5 --out /tmp/m\n  eventpro train-lstm quad.yaml --no-commands --out models/quad   # quad.yaml: sim.flight params, e.g. `airframe: quad_10in`"
@@ -446,6 +473,22 @@ fn main() -> ExitCode {
                 measured_distance,
                 from_ulog: from_ulog.as_deref(),
                 seed,
+                out: &out,
+            })
+        }
+        Command::FineTuneLstm { model, tables, train_until_s, refit_normalisation, epochs, learning_rate, seed, out } => {
+            commands::fine_tune::fine_tune_lstm(&commands::fine_tune::FineTuneArgs {
+                model: &model,
+                tables: &tables,
+                train_until_s,
+                refit_normalisation,
+                train: eventpro_localize::TrainParams {
+                    epochs,
+                    learning_rate,
+                    seed,
+                    batch: 32,
+                    ..eventpro_localize::TrainParams::default()
+                },
                 out: &out,
             })
         }

@@ -22,7 +22,7 @@ pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
 pub use model::{COMMANDS, Inference, ModelConfig, Normalisation, StepInput, TrajectoryModel};
 pub use saved::SavedModel;
 pub use series::{Grid, Series, interpolate, step_means, step_of};
-pub use train::{EpochReport, TrainParams, TrainReport, train};
+pub use train::{EpochReport, TrainParams, TrainReport, fine_tune, train};
 
 #[derive(Debug, thiserror::Error)]
 pub enum LocalizeError {

@@ -180,10 +180,48 @@ pub fn train(
     train: &[Series],
     validation: &[Series],
     params: &TrainParams,
-    mut progress: impl FnMut(&EpochReport),
+    progress: impl FnMut(&EpochReport),
 ) -> Result<(TrajectoryModel, TrainReport), LocalizeError> {
     let norm = fit_normalisation(train, config.rotors)?;
-    let mut model = TrajectoryModel::new(config.clone(), norm.clone(), params.seed)?;
+    let model = TrajectoryModel::new(config, norm, params.seed)?;
+    train_from(model, train, validation, params, progress)
+}
+
+/// Fine-tunes a trained model on other flights (e.g. part of a real log): training continues
+/// from its weights. With `refit_normalisation`, the input and displacement statistics are
+/// refitted on `train` first, so that another airframe's speeds (a real quad's 1,300-3,000 RPM
+/// against a simulated one's 7,700) reach the network on the scale it was trained on; the
+/// weights then only have to learn what differs.
+pub fn fine_tune(
+    mut model: TrajectoryModel,
+    refit_normalisation: bool,
+    train: &[Series],
+    validation: &[Series],
+    params: &TrainParams,
+    progress: impl FnMut(&EpochReport),
+) -> Result<(TrajectoryModel, TrainReport), LocalizeError> {
+    if let Some(f) = train.iter().chain(validation).find(|f| f.rpm.first().is_some_and(|r| r.len() != model.config.rotors)) {
+        return Err(LocalizeError::Data(format!(
+            "flights with {} propellers for a model of {}",
+            f.rpm.first().map_or(0, Vec::len),
+            model.config.rotors
+        )));
+    }
+    if refit_normalisation {
+        model.normalisation = fit_normalisation(train, model.config.rotors)?;
+    }
+    train_from(model, train, validation, params, progress)
+}
+
+/// The training loop of [`train`] and [`fine_tune`], from `model`'s current weights.
+fn train_from(
+    mut model: TrajectoryModel,
+    train: &[Series],
+    validation: &[Series],
+    params: &TrainParams,
+    mut progress: impl FnMut(&EpochReport),
+) -> Result<(TrajectoryModel, TrainReport), LocalizeError> {
+    let (config, norm) = (model.config.clone(), model.normalisation.clone());
     let mut rng = Pcg64Mcg::seed_from_u64(params.seed ^ 0x5eed);
     let val = windows(validation, &config, &norm, 1, None);
     if val.count == 0 {

@@ -1,6 +1,7 @@
 pub mod classify;
 pub mod estimate;
 pub mod files;
+pub mod fine_tune;
 pub mod flight;
 pub mod graph;
 pub mod ops;

@@ -102,6 +102,25 @@ fn a_model_for_another_airframe_is_refused_with_the_propeller_counts() {
     ]);
     let t = text(&o);
     assert!(!o.status.success() && t.contains("speeds of 6 propellers arrived; the trajectory model was trained on 4"), "{t}");
+    // Fine-tuned on the start of a quad flight's tables, the rest held out.
+    let flight = out.join("flight");
+    let o = eventpro(&["flight", script.to_str().unwrap(), "--seed", "3", "--out", flight.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let tables = flight.join("flight/default/tables");
+    let tune = |until: &str, into: &str| {
+        let args = ["fine-tune-lstm", m, "--tables", tables.to_str().unwrap(), "--train-until-s", until, "--epochs", "2", "--out"];
+        let dir = out.join(into);
+        let mut args: Vec<&str> = args.to_vec();
+        args.push(dir.to_str().unwrap());
+        (eventpro(&args), dir)
+    };
+    let (o, tuned) = tune("20", "tuned");
+    assert!(o.status.success(), "{}", text(&o));
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tuned.join("lstm.json")).unwrap()).unwrap();
+    assert!(saved["data"]["fine_tuned_from"].is_string() && saved["fusion"]["process_scale"].is_number(), "{saved}");
+    assert_eq!(saved["data"]["train_until_s"], 20.0);
+    let (o, _) = tune("1000000", "too-late");
+    assert!(!o.status.success() && text(&o).contains("expected more than 0 and less than the flight's"), "{}", text(&o));
 }
 
 /// An unconnected optional port does not shift the ports after it: `c` is scored as `c`
