@@ -309,8 +309,9 @@ enum Command {
         /// cmax (ours), evtach or eeppr (the paper's baselines).
         #[arg(long, default_value = "cmax")]
         method: String,
-        #[arg(long, default_value = "500:12000")]
-        rpm_range: String,
+        /// Speeds to search, RPM (MIN:MAX, 0 < MIN < MAX).
+        #[arg(long, default_value = "500:12000", value_parser = parse_rpm_range)]
+        rpm_range: (f64, f64),
         /// cmax: the least sensor time between two estimates of a propeller, ms (0: every batch). Each estimate costs ~0.5 ms of CPU; 2 ms caps a rotor at 500 estimates/s.
         #[arg(long, default_value_t = 2.0)]
         min_interval_ms: f64,
@@ -420,7 +421,7 @@ fn main() -> ExitCode {
                 propellers,
                 blades,
                 method: &method,
-                rpm_range: &rpm_range,
+                rpm_range,
                 min_interval_ms,
                 out: out.as_deref(),
                 seed,
@@ -563,6 +564,15 @@ fn main() -> ExitCode {
             }
         },
     }
+}
+
+/// `MIN:MAX` with `0 < MIN < MAX`.
+fn parse_rpm_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = parse_range(s)?;
+    if !(a > 0.0 && b > a) {
+        return Err(format!("`{s}`: expected MIN:MAX with 0 < MIN < MAX, e.g. 500:12000"));
+    }
+    Ok((a, b))
 }
 
 /// `MIN:MAX` (or one value) as a range.

@@ -13,7 +13,8 @@
 # acceleration and deceleration), 50 episodes per motion for 200 windows per motion as in the
 # paper. body_<m>: the steady windows described by the airframe's collective and roll, pitch
 # and yaw torque shares (signals: body) with their mean and std only (our extension; see
-# classify.commands' signals and statistics, and docs/decisions.md).
+# classify.commands' signals and statistics, and docs/decisions.md); body_calm_20: the same
+# without wind.
 name: fig16_commands
 seed: 1
 pace: max
@@ -70,3 +71,4 @@ cases:
   body_20: { measured.distance_m: 20, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
   body_40: { measured.distance_m: 40, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
   body_60: { measured.distance_m: 60, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }
+  body_calm_20: { measured.distance_m: 20, flight.wind: { speed_mps: 0 }, flight.episodes_per_motion: 50, svm.span: steady, tree.span: steady, knn.span: steady, nb.span: steady, svm.signals: body, tree.signals: body, knn.signals: body, nb.signals: body, svm.airframe: delivery_hex, tree.airframe: delivery_hex, knn.airframe: delivery_hex, nb.airframe: delivery_hex, svm.statistics: [mean, std], tree.statistics: [mean, std], knn.statistics: [mean, std], nb.statistics: [mean, std] }

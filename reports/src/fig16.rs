@@ -33,15 +33,18 @@ struct Variant {
     colour: RGBColor,
     /// Its paragraph under the table.
     doc: &'static str,
+    /// Whether panel (a) may show it (not for conditions other than the figure's).
+    reference: bool,
 }
 
-const VARIANTS: [Variant; 2] = [
+const VARIANTS: [Variant; 3] = [
     Variant {
         prefix: "steady",
         line: "SVM, steady span",
         row: "steady span",
         colour: BLACK,
         doc: "*Steady span*: the windows of each episode's cruise only (the classifiers' `span: steady`), without the acceleration, deceleration and settling hover. The paper does not say whether its samples include those transients; in them, stopping a climb asks the rotors for the same thrust change as starting a descent (and stopping a forward pitch as starting a backward one), so a window alone cannot tell them apart. The rows without it use whole episodes.",
+        reference: true,
     },
     Variant {
         prefix: "body",
@@ -49,6 +52,15 @@ const VARIANTS: [Variant; 2] = [
         row: "steady span, body signals",
         colour: RGBColor(148, 103, 189),
         doc: "*Body signals* (our extension): the steady windows described not by each rotor's squared speed but by what the controller commands through them, mixed by the airframe's rotor layout: the collective and the roll, pitch and yaw torque shares (`signals: body`), each by its mean and standard deviation only (`statistics: [mean, std]`). Per rotor, the yaw signature (a few per cent between the clockwise and counter-clockwise rotors) hides under the front-back gradient that the wind puts on the rotors; in the alternating yaw sum that gradient cancels. The paper's five features per rotor are the rows above.",
+        reference: true,
+    },
+    Variant {
+        prefix: "body_calm",
+        line: "SVM, body signals, no wind",
+        row: "steady span, body signals, no wind",
+        colour: RGBColor(140, 86, 75),
+        doc: "*No wind*: the body-signal case flown without wind (the figure's others have 2 m/s). Rotors feel airspeed, not ground speed: in wind, hovering looks like translating at the wind's speed, which is what the body-signal rows still confuse.",
+        reference: false,
     },
 ];
 
@@ -243,7 +255,7 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
     let reference = variants
         .iter()
         .rev()
-        .find(|(_, at)| at.iter().any(|&(_, d)| d == reference_distance))
+        .find(|(v, at)| v.reference && at.iter().any(|&(_, d)| d == reference_distance))
         .map_or(format!("distance_{reference_distance}"), |(v, _)| format!("{}_{reference_distance}", v.prefix));
     let confusion = matrix(&reference, "svm")?.unwrap_or([[0; 6]; 6]);
 

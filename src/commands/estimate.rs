@@ -14,7 +14,8 @@ pub struct EstimateArgs<'a> {
     pub propellers: eventpro_operators::segment::count::PropellerCount,
     pub blades: u32,
     pub method: &'a str,
-    pub rpm_range: &'a str,
+    /// RPM, checked: 0 < min < max.
+    pub rpm_range: (f64, f64),
     pub min_interval_ms: f64,
     pub out: Option<&'a Path>,
     pub seed: u64,
@@ -22,12 +23,7 @@ pub struct EstimateArgs<'a> {
 
 /// Runs the built-in Count Every Rotation graph on a recording and summarises the speeds.
 pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
-    let (lo, hi) = a
-        .rpm_range
-        .split_once(':')
-        .and_then(|(l, h)| Some((l.trim().parse::<f64>().ok()?, h.trim().parse::<f64>().ok()?)))
-        .filter(|(l, h)| l > &0.0 && h > l)
-        .ok_or_else(|| anyhow::anyhow!("--rpm-range `{}`: expected A:B with 0 < A < B, e.g. 500:12000", a.rpm_range))?;
+    let (lo, hi) = a.rpm_range;
     if !(0.0..=1000.0).contains(&a.min_interval_ms) {
         anyhow::bail!("--min-interval-ms {}: expected 0 to 1000", a.min_interval_ms);
     }

@@ -208,6 +208,10 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(!o.status.success() && t.contains("x.truth.csv: column `rpm`: absent (columns: propeller, t_us)"), "{t}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
     assert!(!o.status.success() && text(&o).contains("expected cmax, evtach or eeppr"), "{}", text(&o));
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "3000:30"]);
+    assert!(!o.status.success() && text(&o).contains("`3000:30`: expected MIN:MAX with MIN <= MAX"), "{}", text(&o));
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "0:3000"]);
+    assert!(!o.status.success() && text(&o).contains("`0:3000`: expected MIN:MAX with 0 < MIN < MAX"), "{}", text(&o));
 }
 
 #[test]
