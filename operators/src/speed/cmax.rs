@@ -193,37 +193,49 @@ impl Params for CmaxOpParams {
 
 pub struct CmaxRotation {
     c: Checked,
-    /// `centre: fit`: per propeller, the orbit of its recent batches' centroids, and the
-    /// batches held back while it did not determine the axis (count, first and last end).
-    orbits: BTreeMap<u32, OrbitTracker>,
-    held: BTreeMap<u32, (u32, i64, i64)>,
-    /// Per propeller, the batches held back while the disc's shape was unknown (count,
-    /// first and last end).
-    unshaped: BTreeMap<u32, (u32, i64, i64)>,
-    /// The axis (cx, cy) of each propeller's last batch under `centre: fit`.
-    axes: BTreeMap<u32, (f64, f64)>,
-    tracked: BTreeMap<u32, f64>,
     img: WarpImage,
-    batches_seen: BTreeMap<u32, u32>,
-    /// Per propeller, the end of the batch its last estimate measured (`min_interval_us`).
-    last_estimate_us: BTreeMap<u32, i64>,
+    propellers: BTreeMap<u32, PropellerState>,
+}
+
+/// What the node remembers of one propeller between its batches.
+#[derive(Default)]
+struct PropellerState {
+    /// `centre: fit`: the orbit of the recent batches' centroids, the batches held back while
+    /// it did not determine the axis, and the axis (cx, cy) of the last batch.
+    orbit: Option<OrbitTracker>,
+    held_for_axis: Option<Held>,
+    axis: Option<(f64, f64)>,
+    /// The batches held back while the disc's shape was unknown.
+    held_for_shape: Option<Held>,
+    /// The last estimate's ω (the next batch's prior) and the end of its batch
+    /// (`min_interval_us`).
+    tracked_omega: Option<f64>,
+    last_estimate_us: Option<i64>,
+    /// Batches estimated (`image_every`).
+    estimated: u32,
+}
+
+/// Batches held back: how many, and the first and last batch end.
+#[derive(Clone, Copy)]
+struct Held {
+    count: u32,
+    first_us: i64,
+    last_us: i64,
+}
+
+impl Held {
+    /// Counts `b` into `held`.
+    fn note(held: &mut Option<Held>, b: &EventBatch) {
+        let h = held.get_or_insert(Held { count: 0, first_us: b.t_end_us, last_us: b.t_end_us });
+        (h.count, h.last_us) = (h.count + 1, b.t_end_us);
+    }
 }
 
 impl OperatorFactory for CmaxRotation {
     type Params = CmaxOpParams;
 
     fn build(c: Checked, _ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        Ok(Box::new(CmaxRotation {
-            c,
-            orbits: BTreeMap::new(),
-            held: BTreeMap::new(),
-            unshaped: BTreeMap::new(),
-            axes: BTreeMap::new(),
-            tracked: BTreeMap::new(),
-            img: WarpImage::default(),
-            batches_seen: BTreeMap::new(),
-            last_estimate_us: BTreeMap::new(),
-        }))
+        Ok(Box::new(CmaxRotation { c, img: WarpImage::default(), propellers: BTreeMap::new() }))
     }
 }
 
@@ -242,19 +254,20 @@ impl CmaxRotation {
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
         let circle = Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius);
         let raw = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &circle, true);
-        let orbit = self.orbits.entry(b.propeller).or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
+        let state = self.propellers.entry(b.propeller).or_default();
+        let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
         let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
             AxisState::NoData => return Some(Frame { coords: rectified(b), disc: b.disc, orbiting: false }),
             AxisState::Undetermined(_) => {
-                note_held(&mut self.held, b);
+                Held::note(&mut state.held_for_axis, b);
                 return None;
             }
             AxisState::Known(f) => f,
         };
         // A speed tracked about another axis is no prior for this one.
-        if self.axes.insert(b.propeller, (f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
-            self.tracked.remove(&b.propeller);
+        if state.axis.replace((f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
+            state.tracked_omega = None;
         }
         if f.orbit_px > 0.0 {
             return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), orbiting: true });
@@ -272,7 +285,8 @@ impl CmaxRotation {
         let batch = coords.batch(&disc);
         // The batcher's prior is a speed about the segmentation's disc centre: about an
         // orbiting object's axis it is no prior.
-        let prior = self.tracked.get(&b.propeller).copied().or(b.prior_omega.filter(|_| !orbiting));
+        let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
+        let prior = tracked.or(b.prior_omega.filter(|_| !orbiting));
         let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
         // One evaluation per alias, refined only when one scores above the estimate.
         let span = 2.0 * batch.half_span();
@@ -302,12 +316,6 @@ struct Frame {
     orbiting: bool,
 }
 
-/// Counts `b` as held back for its propeller (count, first and last batch end).
-fn note_held(held: &mut BTreeMap<u32, (u32, i64, i64)>, b: &EventBatch) {
-    let h = held.entry(b.propeller).or_insert((0, b.t_end_us, b.t_end_us));
-    (h.0, h.2) = (h.0 + 1, b.t_end_us);
-}
-
 /// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
 /// fraction of the disc radius), the centroids kept per propeller, and the arc they must
 /// cover before the axis counts as known.
@@ -321,18 +329,22 @@ const FIT_AXIS_MOVE_PX: f64 = 1.0;
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
+        let state = self.propellers.entry(b.propeller).or_default();
         if self.c.hold_until_shape_known && !b.shape_settled {
-            note_held(&mut self.unshaped, b);
+            Held::note(&mut state.held_for_shape, b);
             return Ok(());
         }
-        if self.last_estimate_us.get(&b.propeller).is_some_and(|&t| b.t_end_us - t < self.c.min_interval_us) {
+        if state.last_estimate_us.is_some_and(|t| b.t_end_us - t < self.c.min_interval_us) {
             return Ok(());
         }
         let (found, compute_us) = cpu_timed(|| self.estimate(b));
         let Some((e, coords, disc)) = found else { return Ok(()) };
         let batch = coords.batch(&disc);
-        self.tracked.insert(b.propeller, e.omega);
-        self.last_estimate_us.insert(b.propeller, b.t_end_us);
+        let state = self.propellers.entry(b.propeller).or_default();
+        state.tracked_omega = Some(e.omega);
+        state.last_estimate_us = Some(b.t_end_us);
+        state.estimated += 1;
+        let seen = state.estimated;
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
@@ -347,9 +359,7 @@ impl Operator for CmaxRotation {
             compute_us,
         };
         out.emit(OUT_ESTIMATES, Message::Speed(Arc::new(SpeedMsg { estimates: vec![estimate], t_us: b.t_end_us })));
-        let seen = self.batches_seen.entry(b.propeller).or_insert(0);
-        *seen += 1;
-        if self.c.image_every > 0 && (*seen - 1).is_multiple_of(self.c.image_every) {
+        if self.c.image_every > 0 && (seen - 1).is_multiple_of(self.c.image_every) {
             eventpro_cer::objective(&batch, e.omega, &self.c.p, &mut self.img);
             let (warped, side) = self.img.values();
             let warped = warped.to_vec();
@@ -363,16 +373,20 @@ impl Operator for CmaxRotation {
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        for (held, why) in [
-            (&self.unshaped, "the segmentation knew the disc's shape (hold_until_shape_known)"),
-            (&self.held, "the centroids covered 60° of their orbit (centre: fit)"),
-        ] {
-            for (propeller, (count, first, last)) in held {
-                out.warn(format!(
-                    "propeller {propeller}: {count} batches ending {:.1}-{:.1} ms held back until {why}",
-                    *first as f64 / 1e3,
-                    *last as f64 / 1e3
-                ));
+        let reasons: [(fn(&PropellerState) -> Option<Held>, &str); 2] = [
+            (|s| s.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
+            (|s| s.held_for_axis, "the centroids covered 60° of their orbit (centre: fit)"),
+        ];
+        for (held, why) in reasons {
+            for (propeller, state) in &self.propellers {
+                if let Some(h) = held(state) {
+                    out.warn(format!(
+                        "propeller {propeller}: {} batches ending {:.1}-{:.1} ms held back until {why}",
+                        h.count,
+                        h.first_us as f64 / 1e3,
+                        h.last_us as f64 / 1e3
+                    ));
+                }
             }
         }
         Ok(())
