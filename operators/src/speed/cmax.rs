@@ -373,13 +373,12 @@ impl Operator for CmaxRotation {
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
-        let reasons: [(fn(&PropellerState) -> Option<Held>, &str); 2] = [
-            (|s| s.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
-            (|s| s.held_for_axis, "the centroids covered 60° of their orbit (centre: fit)"),
-        ];
-        for (held, why) in reasons {
-            for (propeller, state) in &self.propellers {
-                if let Some(h) = held(state) {
+        for (propeller, state) in &self.propellers {
+            for (held, why) in [
+                (state.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
+                (state.held_for_axis, "the centroids covered 60° of their orbit (centre: fit)"),
+            ] {
+                if let Some(h) = held {
                     out.warn(format!(
                         "propeller {propeller}: {} batches ending {:.1}-{:.1} ms held back until {why}",
                         h.count,
