@@ -1,7 +1,7 @@
 # yaml-language-server: $schema=../../schema/graph.schema.json
-# Paper Fig. 18a (section 5.4): localization against wind. The flights of
+# Paper Fig. 18a (section 5.4): localization against wind (Fig. 18b, rain: fig18_rain.yaml). The flights of
 # fig17_localization at 50 m in mean winds of 0-3 m/s (Dryden turbulence on top), consumer
-# GPS; same estimators and model. Fig. 18b (rain) needs the events path and is not here yet.
+# GPS; same estimators and model.
 name: fig18_conditions
 extends: fig17_localization.yaml
 repeats: 3

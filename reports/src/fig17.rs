@@ -287,8 +287,9 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
 }
 
-/// Fig. 18a from `fig18_conditions` runs.
-pub fn build_conditions(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
+/// Fig. 18 from `fig18_conditions` runs (a: wind) and `fig18_rain` runs (b: rain, the speeds
+/// from Count Every Rotation on events; cases `rain_<none|slight|moderate|severe>`).
+pub fn build_conditions(trials: &[TrialData], rain: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
     let name = "fig18_conditions";
     let png = out.join("figures").join(format!("{name}.png"));
     let csv = out.join("data").join(format!("{name}.csv"));
@@ -298,16 +299,43 @@ pub fn build_conditions(trials: &[TrialData], out: &Path) -> Result<FigureOutput
     md.push_str(HEADER);
     let winds = sorted_cases(trials, |c| c.contains("_wind_"));
     let w = table(trials, &winds, &mut rows, &mut md)?;
+    let levels: Vec<String> = ["none", "slight", "moderate", "severe"]
+        .iter()
+        .map(|l| format!("rain_{l}"))
+        .filter(|c| rain.iter().any(|t| case(t) == *c))
+        .collect();
+    let r = table(rain, &levels, &mut rows, &mut md)?;
     write_csv(&csv, &["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"], &rows)?;
     {
-        let root = BitMapBackend::new(&png, (900, 560)).into_drawing_area();
+        let root = BitMapBackend::new(&png, (1400, 560)).into_drawing_area();
         let err = plot_err(name);
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let panels = root.split_evenly((1, 2));
         let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
-        linear_panel(&root, "(a) Mean error against wind", "case", "mean error (m)", &winds, &lines).map_err(&err)?;
+        linear_panel(&panels[0], "(a) Mean error against wind", "case", "mean error (m)", &winds, &lines).map_err(&err)?;
+        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&r, s))).collect();
+        linear_panel(&panels[1], "(b) Mean error in rain (speeds from events)", "rain", "mean error (m)", &levels, &lines).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
-    md.push_str("\nFig. 18b (rain) is not reproduced yet: it needs the speeds from Count Every Rotation on events with the event simulator's rain.\n");
+    if rain.is_empty() {
+        md.push_str("\nFig. 18b (rain): no `fig18_rain` runs.\n");
+    } else {
+        let rmae: Vec<String> = levels
+            .iter()
+            .map(|c| {
+                let v: Vec<f64> = rain.iter().filter(|t| case(t) == *c).filter_map(|t| t.rmae("cmax")).collect();
+                let m = (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+                format!("{} {}", c.trim_start_matches("rain_"), m.map_or("—".into(), |m| format!("{m:.2} %")))
+            })
+            .collect();
+        md.push_str(&format!(
+            "\n*Rain* (`fig18_rain`, the `rain_` rows): the camera on the pad, Count Every Rotation on the simulated events (rain streaks included) gives \
+             the rotor speeds that the commands and the LSTM use; the flight is Fig. 16's events flight (six motions at Slow speed from 15 m up). \
+             Count Every Rotation's RMAE by rain: {}. {}\n",
+            rmae.join(", "),
+            provenance_summary(rain)
+        ));
+    }
     md.push_str(&format!("\n{PAPER18}\n\nData behind the figure: [`{0}`]({0}).\n", rel("data", &csv)));
     Ok(FigureOutput { name: name.into(), png, csv, markdown: md })
 }

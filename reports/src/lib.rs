@@ -69,7 +69,7 @@ pub fn build_report(runs: &RunSet, out: &Path, ctx: &Context) -> Result<Vec<Figu
         ("fig15_robustness", None, |t, _, o| fig15::build(t, o)),
         ("fig16_commands", Some("fig16_events"), fig16::build),
         ("fig17_localization", None, |t, _, o| fig17::build(t, o)),
-        ("fig18_conditions", None, |t, _, o| fig17::build_conditions(t, o)),
+        ("fig18_conditions", Some("fig18_rain"), fig17::build_conditions),
     ] {
         let trials = runs.trials(graph);
         if trials.is_empty() {

@@ -359,7 +359,7 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
 }
 
 /// Trials of the quick profile (`eventpro paper-figures --quick --dry-run` lists them).
-const QUICK_TRIALS: usize = 21;
+const QUICK_TRIALS: usize = 23;
 
 #[test]
 fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_trials() {
@@ -412,6 +412,16 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
         );
     }
     assert!(rows.iter().any(|r| r.starts_with("body_10,svm,")), "fig16: no body-signals row: {rows:?}");
+    // Fig. 18b: localization on Count Every Rotation speeds from events, with and without rain.
+    let rows = crate::support::read_lines(&out.join("data/fig18_conditions.csv"));
+    for level in ["rain_none", "rain_severe"] {
+        assert!(
+            rows.iter()
+                .any(|r| r.starts_with(&format!("{level},")) && r.split(',').skip(1).all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))),
+            "fig18: no {level} errors: {rows:?}"
+        );
+    }
+    assert!(report.contains("*Rain*"), "REPORT.md lacks the rain paragraph");
     // Nothing changed: every trial is skipped, the report is rebuilt.
     let second = crate::support::eventpro(&args);
     let text = crate::support::text(&second);

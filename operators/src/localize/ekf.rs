@@ -14,7 +14,7 @@ use eventpro_graph::{
 use eventpro_localize::{Estimator, FusionParams, TrajectoryModel};
 use serde::{Deserialize, Serialize};
 
-use super::{Collected, GpsNoise, MODEL_INPUTS, emit_positions, load_model, take};
+use super::{Collected, GpsNoise, InputTiming, MODEL_INPUTS, emit_positions, load_model, take};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "fuse.ekf",
@@ -34,6 +34,8 @@ pub struct EkfParams {
     pub model_file: std::path::PathBuf,
     #[serde(flatten)]
     pub noise: GpsNoise,
+    #[serde(flatten)]
+    pub timing: InputTiming,
     /// Multiplies the model's validated process variance (1e-3-1e3). Unset: the value
     /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one).
     #[serde(default)]
@@ -53,6 +55,7 @@ pub struct EkfParams {
 pub struct Checked {
     pub model: Option<Arc<TrajectoryModel>>,
     pub params: FusionParams,
+    pub input_delay_us: Option<i64>,
 }
 
 impl Params for EkfParams {
@@ -70,7 +73,7 @@ impl Params for EkfParams {
         if let Some(v) = self.adaptive_window {
             check_range(&mut pr, "adaptive_window", v, 0.0, 1000.0);
         }
-        let mut c = load_model(&self.model_file, &self.noise, ctx, &mut pr);
+        let mut c = load_model(&self.model_file, &self.noise, &self.timing, ctx, &mut pr);
         // The model's tuned settings, then what the graph sets explicitly.
         let tuned = c.model.as_ref().and_then(|m| m.fusion).map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
@@ -102,7 +105,8 @@ pub struct ModelEstimator {
 
 impl ModelEstimator {
     pub fn new(p: Checked, open_loop: bool) -> ModelEstimator {
-        ModelEstimator { p, open_loop, collected: Collected::default() }
+        let collected = Collected { input_delay_us: p.input_delay_us, ..Collected::default() };
+        ModelEstimator { p, open_loop, collected }
     }
 }
 

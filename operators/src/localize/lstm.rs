@@ -30,6 +30,8 @@ pub struct LstmParams {
     pub model_file: std::path::PathBuf,
     #[serde(flatten)]
     pub noise: GpsNoise,
+    #[serde(flatten)]
+    pub timing: super::InputTiming,
 }
 
 impl Params for LstmParams {
@@ -41,7 +43,7 @@ impl Params for LstmParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<ekf::Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        let c = load_model(&self.model_file, &self.noise, ctx, &mut pr);
+        let c = load_model(&self.model_file, &self.noise, &self.timing, ctx, &mut pr);
         checked(pr, c)
     }
 }

@@ -66,6 +66,27 @@ impl GpsNoise {
     }
 }
 
+/// When a speed estimate or a predicted command reaches the estimator.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct InputTiming {
+    /// Delay from a speed estimate's batch end, or a command window's end, to its use, ms
+    /// (0-10000). Unset: each row's own `latency_us`, which Count Every Rotation on events
+    /// measures on the wall clock, so runs may differ in the step an input lands on; set it
+    /// for tables that are the same run to run.
+    #[serde(default)]
+    pub input_delay_ms: Option<f64>,
+}
+
+impl InputTiming {
+    /// The delay in µs, checked.
+    pub fn delay_us(&self, pr: &mut Vec<ParamProblem>) -> Option<i64> {
+        let d = self.input_delay_ms?;
+        check_range(pr, "input_delay_ms", d, 0.0, 10_000.0);
+        Some((d * 1e3).round() as i64)
+    }
+}
+
 /// What an estimator node has received: speeds per propeller, GPS fixes, predicted commands.
 #[derive(Default)]
 pub struct Collected {
@@ -73,6 +94,8 @@ pub struct Collected {
     gps: Vec<GpsFix>,
     /// (t_us when the prediction is available, motion index).
     commands: Vec<(i64, usize)>,
+    /// Replaces each speed's and prediction's own latency ([`InputTiming`]).
+    pub input_delay_us: Option<i64>,
 }
 
 /// A `what rows: …` error for a missing or mistyped column.
@@ -92,7 +115,8 @@ impl Collected {
         for e in &m.estimates {
             if e.rpm.is_finite() {
                 // A prediction can use a speed only once it has been estimated.
-                let ready = e.t_us + if e.latency_us.is_finite() { e.latency_us.round() as i64 } else { 0 };
+                let own = if e.latency_us.is_finite() { e.latency_us.round() as i64 } else { 0 };
+                let ready = e.t_us + self.input_delay_us.unwrap_or(own);
                 self.speeds.entry(e.propeller).or_default().push((ready, e.rpm));
             }
         }
@@ -126,7 +150,8 @@ impl Collected {
             let c = Motion::NAMES.iter().position(|n| *n == predicted[i]).ok_or_else(|| {
                 OpError::msg(format!("command_predictions row {i}: `{}`: expected one of {}", predicted[i], Motion::NAMES.join(", ")))
             })?;
-            self.commands.push((ts[i] + latency.map_or(0, |l| l[i].round() as i64), c));
+            let delay = self.input_delay_us.unwrap_or_else(|| latency.map_or(0, |l| l[i].round() as i64));
+            self.commands.push((ts[i] + delay, c));
         }
         Ok(())
     }
@@ -191,8 +216,15 @@ pub fn emit_positions(out: &mut Outputs, port: usize, source: &str, estimates: &
 
 /// A model-based estimator's `model_file` (resolved against the graph file) loaded, and the
 /// default fusion settings for its GPS noise.
-pub fn load_model(model_file: &std::path::Path, noise: &GpsNoise, ctx: &PrepareContext, pr: &mut Vec<ParamProblem>) -> ekf::Checked {
+pub fn load_model(
+    model_file: &std::path::Path,
+    noise: &GpsNoise,
+    timing: &InputTiming,
+    ctx: &PrepareContext,
+    pr: &mut Vec<ParamProblem>,
+) -> ekf::Checked {
     let params = FusionParams::new(noise.variance(pr));
+    let input_delay_us = timing.delay_us(pr);
     let model = match eventpro_localize::SavedModel::load(&ctx.resolve("model_file", model_file)) {
         Ok((_, m)) => Some(Arc::new(m)),
         Err(e) => {
@@ -200,7 +232,7 @@ pub fn load_model(model_file: &std::path::Path, noise: &GpsNoise, ctx: &PrepareC
             None
         }
     };
-    ekf::Checked { model, params }
+    ekf::Checked { model, params, input_delay_us }
 }
 
 /// Shared input handling of the estimator nodes ([`MODEL_INPUTS`]).
