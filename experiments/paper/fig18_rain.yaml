@@ -33,9 +33,12 @@ nodes:
   - id: flight
     op: sim.flight
     params: *flight
+  # A 20 ms heatmap window (5 ms in Fig. 16's events graph): a raindrop crosses a cell once,
+  # a blade four to five times in 20 ms, so the count test keeps rotors and drops rain
+  # (docs/decisions.md: RMAE in severe rain 21 % at 5 ms, 0.30 % at 20 ms).
   - id: filter
     op: filter.heatmap
-    params: { window_us: 5000, bin_px: 5, polarity_balance: 0.5 }
+    params: { window_us: 20000, bin_px: 5, polarity_balance: 0.5 }
     inputs: { events: cam.events }
   - id: seg
     op: segment.kmeans
