@@ -6,7 +6,7 @@ use anyhow::Context;
 use eventpro_erc::{
     ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, Signals, Span, Statistic, cross_validate_commands,
 };
-use eventpro_flight::{AirframeKind, Motion};
+use eventpro_flight::Motion;
 use eventpro_graph::table::read_table;
 use polars::prelude::{DataFrame, DataType};
 
@@ -129,9 +129,7 @@ fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
         Signals::parse(a.signals).ok_or_else(|| anyhow::anyhow!("--signals `{}`: expected rotors, differential or body", a.signals))?;
     let layout = match a.airframe {
         Some(name) => {
-            let kind: AirframeKind = serde_json::from_value(serde_json::Value::String(name.into()))
-                .map_err(|_| anyhow::anyhow!("--airframe `{name}`: expected delivery_hex, quad_10in or crazyflie2"))?;
-            eventpro_operators::erc::commands::rotor_layout(kind)
+            eventpro_operators::erc::commands::rotor_layout(super::airframe_named(name)?)
         }
         None if signals == Signals::Body => anyhow::bail!("--signals body needs --airframe (whose rotor layout it mixes by)"),
         None => Vec::new(),

@@ -3,7 +3,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use eventpro_flight::{AirframeKind, FlightParams, GpsPreset, MissionKind};
+use eventpro_flight::{FlightParams, GpsPreset, MissionKind};
 use eventpro_graph::run::{load, plan, run_trial};
 use eventpro_graph::runtime::Progress;
 use polars::prelude::DataFrame;
@@ -32,10 +32,7 @@ fn params(a: &FlightArgs) -> anyhow::Result<FlightParams> {
         None => FlightParams::default(),
     };
     if let Some(name) = a.airframe {
-        p.airframe = AirframeKind::parse(name).ok_or_else(|| {
-            let known: Vec<&str> = AirframeKind::ALL.iter().map(|k| k.name()).collect();
-            anyhow::anyhow!("--airframe `{name}`: expected one of {}", known.join(", "))
-        })?;
+        p.airframe = super::airframe_named(name)?;
     }
     if let Some(m) = a.mission {
         p.mission = match m {

@@ -39,6 +39,15 @@ pub fn read_params_file<T: serde::de::DeserializeOwned>(path: &std::path::Path) 
     })
 }
 
+/// The airframe preset `--airframe NAME` names.
+pub fn airframe_named(name: &str) -> anyhow::Result<eventpro_flight::AirframeKind> {
+    use eventpro_flight::AirframeKind;
+    AirframeKind::parse(name).ok_or_else(|| {
+        let known: Vec<&str> = AirframeKind::ALL.iter().map(|k| k.name()).collect();
+        anyhow::anyhow!("--airframe `{name}`: expected one of {}", known.join(", "))
+    })
+}
+
 pub fn build_info() -> eventpro_graph::run::BuildInfo {
     eventpro_graph::run::BuildInfo {
         version: env!("CARGO_PKG_VERSION").to_string(),
