@@ -29,6 +29,20 @@ impl Series {
         self.t_us.is_empty()
     }
 
+    /// A flight on `grid`: per rotor its RPM already on the grid (`step_means`), per step the
+    /// command in force at the step's end, and the track interpolated there (its history is
+    /// the track).
+    pub fn on_grid(grid: &Grid, per_rotor: &[Vec<f64>], command_at: impl Fn(i64) -> Option<usize>, track: &[(i64, [f64; 3])]) -> Series {
+        let mut s = Series::default();
+        for (i, t) in grid.times().into_iter().enumerate() {
+            s.t_us.push(t);
+            s.rpm.push(per_rotor.iter().map(|r| r[i]).collect());
+            s.command.push(command_at(t));
+            s.position.push(interpolate(track, t).unwrap_or([0.0; 3]));
+        }
+        s
+    }
+
     /// The positions the history is built from.
     pub fn history_positions(&self) -> &[[f64; 3]] {
         if self.history.is_empty() { &self.position } else { &self.history }

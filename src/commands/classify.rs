@@ -128,9 +128,7 @@ fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
     let signals =
         Signals::parse(a.signals).ok_or_else(|| anyhow::anyhow!("--signals `{}`: expected rotors, differential or body", a.signals))?;
     let layout = match a.airframe {
-        Some(name) => {
-            eventpro_operators::erc::commands::rotor_layout(super::airframe_named(name)?)
-        }
+        Some(name) => eventpro_operators::erc::commands::rotor_layout(super::airframe_named(name)?),
         None if signals == Signals::Body => anyhow::bail!("--signals body needs --airframe (whose rotor layout it mixes by)"),
         None => Vec::new(),
     };

@@ -12,9 +12,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use eventpro_flight::Motion;
-use eventpro_graph::table::read_table;
-use eventpro_localize::{FlightInputs, FusionParams, GpsFix, Grid, SavedModel, Series, TrainParams, interpolate, step_means};
-use polars::prelude::{DataFrame, DataType};
+use eventpro_graph::table::{read_f64_columns, read_table};
+use eventpro_localize::{FlightInputs, FusionParams, GpsFix, Grid, SavedModel, Series, TrainParams, step_means};
 
 pub struct FineTuneArgs<'a> {
     pub model: &'a Path,
@@ -26,22 +25,10 @@ pub struct FineTuneArgs<'a> {
     pub out: &'a Path,
 }
 
-fn columns(df: &DataFrame, file: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
-    names
-        .iter()
-        .map(|n| {
-            let c = df.column(n).with_context(|| format!("{}: no column `{n}`", file.display()))?;
-            let s = c.as_materialized_series().cast(&DataType::Float64)?;
-            let v = s.f64()?;
-            Ok((0..v.len()).map(|i| v.get(i).unwrap_or(f64::NAN)).collect())
-        })
-        .collect()
-}
-
-fn table(dir: &Path, name: &str) -> anyhow::Result<(DataFrame, std::path::PathBuf)> {
+/// `<dir>/<name>.parquet`'s `columns` as f64 (`eventpro flight --from-ulog` writes them).
+fn columns(dir: &Path, name: &str, columns: &[&str]) -> anyhow::Result<Vec<Vec<f64>>> {
     let path = dir.join(format!("{name}.parquet"));
-    let df = read_table(&path).with_context(|| format!("{}: expected `eventpro flight --from-ulog` tables", dir.display()))?;
-    Ok((df, path))
+    read_f64_columns(&path, columns).with_context(|| format!("{}: expected `eventpro flight --from-ulog` tables", dir.display()))
 }
 
 /// The flight on the model's step grid from `t0` to `t1` (µs), and its GPS fixes there.
@@ -55,25 +42,23 @@ struct RealFlight {
 
 impl RealFlight {
     fn read(dir: &Path) -> anyhow::Result<RealFlight> {
-        let (df, path) = table(dir, "rotor_speeds")?;
-        let c = columns(&df, &path, &["propeller", "t_us", "rpm"])?;
+        let c = columns(dir, "rotor_speeds", &["propeller", "t_us", "rpm"])?;
         let rotors = c[0].iter().fold(0usize, |m, &p| m.max(p as usize + 1));
         let mut rotor_samples = vec![Vec::new(); rotors];
-        for i in 0..df.height() {
+        for i in 0..c[0].len() {
             if c[2][i].is_finite() {
                 rotor_samples[c[0][i] as usize].push((c[1][i] as i64, c[2][i]));
             }
         }
-        let (df, path) = table(dir, "flight_truth")?;
-        let c = columns(&df, &path, &["t_us", "x", "y", "z"])?;
-        let track = (0..df.height()).map(|i| (c[0][i] as i64, [c[1][i], c[2][i], c[3][i]])).collect();
-        let (df, path) = table(dir, "gps")?;
-        let c = columns(&df, &path, &["t_us", "x", "y", "z"])?;
-        let gps = (0..df.height())
+        let c = columns(dir, "flight_truth", &["t_us", "x", "y", "z"])?;
+        let track = (0..c[0].len()).map(|i| (c[0][i] as i64, [c[1][i], c[2][i], c[3][i]])).collect();
+        let c = columns(dir, "gps", &["t_us", "x", "y", "z"])?;
+        let gps = (0..c[0].len())
             .map(|i| GpsFix { t_measured_us: c[0][i] as i64, t_delivered_us: c[0][i] as i64, position: [c[1][i], c[2][i], c[3][i]] })
             .collect();
-        let (df, path) = table(dir, "motions")?;
-        let c = columns(&df, &path, &["t_start_us", "t_end_us"])?;
+        let c = columns(dir, "motions", &["t_start_us", "t_end_us"])?;
+        let path = dir.join("motions.parquet");
+        let df = read_table(&path)?;
         let motion = df.column("motion").with_context(|| format!("{}: no column `motion`", path.display()))?;
         let motion = motion.as_materialized_series().str()?.clone();
         let labels = (0..df.height())
@@ -89,13 +74,8 @@ impl RealFlight {
     fn series(&self, t0: i64, t1: i64, rate_hz: f64) -> (Series, Grid, Vec<GpsFix>) {
         let grid = Grid::covering(t0, t1, rate_hz);
         let per_rotor: Vec<Vec<f64>> = self.rotor_samples.iter().map(|s| step_means(s, &grid)).collect();
-        let mut s = Series::default();
-        for (i, t) in grid.times().into_iter().enumerate() {
-            s.t_us.push(t);
-            s.rpm.push(per_rotor.iter().map(|r| r[i]).collect());
-            s.command.push(self.labels.iter().find(|l| l.0 <= t && t < l.1).map(|l| l.2));
-            s.position.push(interpolate(&self.track, t).unwrap_or([0.0; 3]));
-        }
+        let command_at = |t: i64| self.labels.iter().find(|l| l.0 <= t && t < l.1).map(|l| l.2);
+        let s = Series::on_grid(&grid, &per_rotor, command_at, &self.track);
         let gps = self.gps.iter().filter(|f| f.t_delivered_us > t0 && f.t_delivered_us <= t1).copied().collect();
         (s, grid, gps)
     }

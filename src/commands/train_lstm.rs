@@ -15,8 +15,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use eventpro_flight::{FlightChunk, FlightParams, FlightSim, MissionKind, Motion, rpm};
 use eventpro_localize::{
-    FlightInputs, FusionParams, GpsFix, Grid, ModelConfig, SavedModel, Series, TrainParams, calibrate_process_variance, interpolate,
-    step_means, train,
+    FlightInputs, FusionParams, GpsFix, Grid, ModelConfig, SavedModel, Series, TrainParams, calibrate_process_variance, step_means, train,
 };
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -103,7 +102,6 @@ pub fn simulate_series(
         })
         .collect();
     let track: Vec<(i64, [f64; 3])> = chunk.truth.iter().map(|r| (r.t_us, [r.state.p.x, r.state.p.y, r.state.p.z])).collect();
-    let mut s = Series::default();
     let gps: Vec<GpsFix> = chunk
         .gps
         .iter()
@@ -113,14 +111,12 @@ pub fn simulate_series(
             position: [f.position.x, f.position.y, f.position.z],
         })
         .collect();
-    for (i, t) in grid.times().into_iter().enumerate() {
-        s.t_us.push(t);
-        s.rpm.push(per_rotor.iter().map(|r| r[i]).collect());
+    let command_at = |t: i64| {
         let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
         let motion = sim.plan.segments[row].motion;
-        s.command.push(Motion::ALL.iter().position(|m| *m == motion));
-        s.position.push(interpolate(&track, t).unwrap_or([0.0; 3]));
-    }
+        Motion::ALL.iter().position(|m| *m == motion)
+    };
+    let mut s = Series::on_grid(&grid, &per_rotor, command_at, &track);
     // With `filtered_history`, the history the model learns from is what a constant-velocity
     // filter makes of the GPS fixes (held before the first fix), the kind of estimated track
     // the EKF feeds it; otherwise the truth (plus `history_noise_m`).
