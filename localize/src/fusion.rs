@@ -116,22 +116,17 @@ impl TunedFusion {
 pub const TUNING_SCALES: [f64; 8] = [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
 pub const TUNING_WINDOWS: [f64; 3] = [0.0, 5.0, 20.0];
 
-/// Mean over axes and steps of `|estimate − truth|` of [`Estimator::Fused`] over `flights`.
+/// The paper's mean-over-axes error of [`Estimator::Fused`], pooled over `flights`' steps.
 fn fused_error(model: &TrajectoryModel, flights: &[(FlightInputs, Vec<[f64; 3]>)], params: &FusionParams) -> Result<f64, LocalizeError> {
-    let (mut sum, mut n) = (0.0, 0usize);
+    let mut errors = Vec::new();
     for (flight, truth) in flights {
-        let estimates = run(Estimator::Fused(model), flight, params)?;
-        let first = flight.grid.n - estimates.len();
-        for (k, e) in estimates.iter().enumerate() {
-            let t = truth[first + k];
-            sum += (0..3).map(|a| (e.position[a] - t[a]).abs()).sum::<f64>() / 3.0;
-            n += 1;
-        }
+        let track: Vec<(i64, [f64; 3])> = flight.grid.times().into_iter().zip(truth.iter().copied()).collect();
+        errors.extend(crate::metrics::position_errors(&run(Estimator::Fused(model), flight, params)?, &track));
     }
-    if n == 0 {
+    if errors.is_empty() {
         return Err(LocalizeError::Data("no validation step to tune the fusion on".into()));
     }
-    Ok(sum / n as f64)
+    Ok(crate::metrics::summarise(&errors).mean_axis_m)
 }
 
 /// Chooses `process_scale`, `adaptive_window` and `model_use` on validation flights (each
@@ -156,6 +151,9 @@ pub fn tune_fusion(
         for adaptive_window in TUNING_WINDOWS {
             for process_scale in TUNING_SCALES {
                 let candidate = FusionParams { process_scale, adaptive_window, model_use, ..base.clone() };
+                if candidate == untuned {
+                    continue; // measured above
+                }
                 let error = fused_error(model, flights, &candidate)?;
                 if error < best.validation_error_m {
                     best = TunedFusion { process_scale, adaptive_window, model_use, validation_error_m: error, untuned_error_m };
