@@ -10,9 +10,9 @@
 # The model is trained by `eventpro train-lstm --out models/delivery_hex` (`just models`;
 # `just paper-figures` trains it when missing or built by another executable).
 # Three seeds per case (repeats). Cases: <mission>_<altitude> (Fig. 17a at 50 m, 17b over 10-50 m), <mission>_accel_<a>
-# (Fig. 17c, 50 m), <mission>_50_rtk (both GPS presets), <mission>_50_white: consumer GPS's
-# total variance per axis (1.118 m horizontal, 2.236 m vertical) as white noise alone, no
-# bias, the filters told so: what the GPS error structure does to every estimator.
+# (Fig. 17c, 50 m), <mission>_50_rtk (both GPS presets), <mission>_50_white (preset
+# consumer_white: consumer GPS's total error per axis as white noise alone, no bias, the
+# filters told so): what the GPS error structure does to every estimator.
 name: fig17_localization
 extends: ../erc/localize_vertical.yaml
 set: { flight.altitude_m: 50, measured.distance_m: 50 }
@@ -36,5 +36,5 @@ cases:
   spiral_accel_4: { flight.mission: spiral, flight.accel_mps2: 4 }
   vertical_50_rtk: { flight.gps: rtk, ekf.gps: rtk, lstm.gps: rtk, kf.gps: rtk }
   spiral_50_rtk: { flight.mission: spiral, flight.gps: rtk, ekf.gps: rtk, lstm.gps: rtk, kf.gps: rtk }
-  vertical_50_white: { flight.gps_model: { rate_hz: 5, latency_s: 0.12, bias_sigma_h_m: 0, bias_sigma_v_m: 0, bias_tau_s: 30, white_sigma_h_m: 1.118, white_sigma_v_m: 2.236 }, ekf.gps_sigma_h_m: 1.118, ekf.gps_sigma_v_m: 2.236, lstm.gps_sigma_h_m: 1.118, lstm.gps_sigma_v_m: 2.236, kf.gps_sigma_h_m: 1.118, kf.gps_sigma_v_m: 2.236 }
-  spiral_50_white: { flight.mission: spiral, flight.gps_model: { rate_hz: 5, latency_s: 0.12, bias_sigma_h_m: 0, bias_sigma_v_m: 0, bias_tau_s: 30, white_sigma_h_m: 1.118, white_sigma_v_m: 2.236 }, ekf.gps_sigma_h_m: 1.118, ekf.gps_sigma_v_m: 2.236, lstm.gps_sigma_h_m: 1.118, lstm.gps_sigma_v_m: 2.236, kf.gps_sigma_h_m: 1.118, kf.gps_sigma_v_m: 2.236 }
+  vertical_50_white: { flight.gps: consumer_white, ekf.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white }
+  spiral_50_white: { flight.mission: spiral, flight.gps: consumer_white, ekf.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white }

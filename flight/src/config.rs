@@ -27,6 +27,9 @@ pub enum GpsPreset {
     Consumer,
     /// ≈ 2 cm, 10 Hz, 50 ms.
     Rtk,
+    /// `consumer`'s total error per axis as white noise alone, no bias: what the bias does
+    /// to a filter, by its absence (Fig. 17's `_white` cases).
+    ConsumerWhite,
 }
 
 impl GpsPreset {
@@ -34,6 +37,7 @@ impl GpsPreset {
         match self {
             GpsPreset::Consumer => GpsModel::consumer(),
             GpsPreset::Rtk => GpsModel::rtk(),
+            GpsPreset::ConsumerWhite => GpsModel::consumer().white_only(),
         }
     }
 }
@@ -127,7 +131,7 @@ pub struct FlightParams {
     pub shuffle: bool,
     #[serde(default)]
     pub wind: WindParams,
-    /// `consumer` (default) or `rtk`.
+    /// `consumer` (default), `rtk` or `consumer_white` (consumer's total error as white noise).
     #[serde(default = "d_gps")]
     pub gps: GpsPreset,
     /// Replaces the preset's error model.

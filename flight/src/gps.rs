@@ -51,6 +51,12 @@ impl GpsModel {
         [h, h, self.bias_sigma_v_m.powi(2) + self.white_sigma_v_m.powi(2)]
     }
 
+    /// The same total error per axis ([`Self::variance`]) as white noise alone, no bias.
+    pub fn white_only(&self) -> GpsModel {
+        let [h, _, v] = self.variance();
+        GpsModel { bias_sigma_h_m: 0.0, bias_sigma_v_m: 0.0, white_sigma_h_m: h.sqrt(), white_sigma_v_m: v.sqrt(), ..*self }
+    }
+
     /// An RTK receiver: 10 Hz, 50 ms, bias 1 cm / 2 cm (τ 30 s), white 1 cm / 2 cm.
     pub fn rtk() -> GpsModel {
         GpsModel {
@@ -125,6 +131,16 @@ impl Gps {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn white_only_keeps_the_total_variance_without_bias() {
+        let (m, w) = (GpsModel::consumer(), GpsModel::consumer().white_only());
+        assert_eq!((w.bias_sigma_h_m, w.bias_sigma_v_m), (0.0, 0.0));
+        for (a, b) in m.variance().iter().zip(w.variance()) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
+        assert_eq!((w.rate_hz, w.latency_s), (m.rate_hz, m.latency_s));
+    }
 
     #[test]
     fn error_statistics_match_the_parameters() {

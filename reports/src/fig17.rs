@@ -112,7 +112,8 @@ fn gps_structure_text(with_white_cases: bool) -> String {
     let m = eventpro_flight::GpsModel::consumer();
     let half_normal = (2.0 / std::f64::consts::PI).sqrt();
     let mean_axes = |h: f64, v: f64| half_normal * (2.0 * h + v) / 3.0;
-    let fix = mean_axes(m.bias_sigma_h_m.hypot(m.white_sigma_h_m), m.bias_sigma_v_m.hypot(m.white_sigma_v_m));
+    let [h, _, v] = m.variance();
+    let fix = mean_axes(h.sqrt(), v.sqrt());
     let bias = mean_axes(m.bias_sigma_h_m, m.bias_sigma_v_m);
     let mut t = format!(
         "\n*GPS error structure.* The consumer preset's error is a Gauss-Markov bias (σ {} m horizontal, {} m vertical, τ {} s) plus white noise \

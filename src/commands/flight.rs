@@ -46,7 +46,8 @@ fn params(a: &FlightArgs) -> anyhow::Result<FlightParams> {
         p.gps = match g {
             "consumer" => GpsPreset::Consumer,
             "rtk" => GpsPreset::Rtk,
-            other => anyhow::bail!("--gps `{other}`: expected consumer or rtk"),
+            "consumer_white" => GpsPreset::ConsumerWhite,
+            other => anyhow::bail!("--gps `{other}`: expected consumer, rtk or consumer_white"),
         };
     }
     p.duration_s = a.duration.or(p.duration_s);

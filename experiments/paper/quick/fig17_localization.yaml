@@ -6,4 +6,4 @@ set: { flight.loops: 1, ekf.model_file: ../../../models/delivery_hex_quick/lstm.
 cases:
   vertical_20: { flight.altitude_m: 20, measured.distance_m: 20 }
   spiral_20: { flight.mission: spiral, flight.altitude_m: 20, measured.distance_m: 20 }
-  spiral_20_white: { flight.mission: spiral, flight.altitude_m: 20, measured.distance_m: 20, flight.gps_model: { rate_hz: 5, latency_s: 0.12, bias_sigma_h_m: 0, bias_sigma_v_m: 0, bias_tau_s: 30, white_sigma_h_m: 1.118, white_sigma_v_m: 2.236 }, ekf.gps_sigma_h_m: 1.118, ekf.gps_sigma_v_m: 2.236, lstm.gps_sigma_h_m: 1.118, lstm.gps_sigma_v_m: 2.236, kf.gps_sigma_h_m: 1.118, kf.gps_sigma_v_m: 2.236 }
+  spiral_20_white: { flight.mission: spiral, flight.altitude_m: 20, measured.distance_m: 20, flight.gps: consumer_white, ekf.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white }
