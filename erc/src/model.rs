@@ -107,8 +107,9 @@ impl SavedModel {
             return Err(ClassifyError::Data(format!("model format `{}`: expected `{MODEL_FORMAT}`", self.format)));
         }
         let p = self.classifier_params()?;
-        self.feature_params().check_for(self.propellers)?;
-        let width = self.feature_params().feature_count(self.propellers);
+        let features = self.feature_params();
+        features.check_for(self.propellers)?;
+        let width = features.feature_count(self.propellers);
         if self.features.iter().any(|r| r.len() != width) || self.features.len() != self.labels.len() {
             return Err(ClassifyError::Data(format!(
                 "training windows: expected {} labels and rows of {width} features",
