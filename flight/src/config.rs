@@ -1,6 +1,7 @@
 //! Flight parameters as written (YAML, `deny_unknown_fields`, every default declared once)
 //! and their checked form.
 
+use eventpro_params::{InRange, Ranged};
 use serde::{Deserialize, Serialize};
 
 use crate::airframe::{Airframe, AirframeKind};
@@ -43,104 +44,103 @@ impl GpsPreset {
 }
 
 /// Wind.
+#[eventpro_params::params]
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WindParams {
-    /// Mean wind speed at 20 ft (W20 of MIL-F-8785C), m/s (0-25).
-    #[serde(default)]
+    /// Mean wind speed at 20 ft (W20 of MIL-F-8785C), m/s.
+    #[param(default = 0.0, range = 0.0..=25.0)]
     pub speed_mps: f64,
     /// Direction the wind blows towards, degrees from east counter-clockwise; random per
     /// flight when absent.
     #[serde(default)]
+    #[param(range = -360.0..=360.0)]
     pub direction_deg: Option<f64>,
     /// Dryden turbulence on top of the mean wind.
-    #[serde(default = "d_true")]
+    #[param(default = true)]
     pub turbulence: bool,
 }
 
-impl Default for WindParams {
-    fn default() -> Self {
-        WindParams { speed_mps: 0.0, direction_deg: None, turbulence: true }
-    }
-}
-
 /// Every parameter of a flight (see `eventpro ops sim.flight`).
+#[eventpro_params::params]
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FlightParams {
     /// `delivery_hex` (default), `quad_10in` or `crazyflie2`.
-    #[serde(default = "d_airframe")]
+    #[param(default = AirframeKind::DeliveryHex)]
     pub airframe: AirframeKind,
     /// `motions` (default), `vertical` or `spiral`.
-    #[serde(default = "d_mission")]
+    #[param(default = MissionKind::Motions)]
     pub mission: MissionKind,
     /// Stops the flight early (s, > 0); the plan's own length when absent. A longer duration
     /// hovers at the plan's end.
     #[serde(default)]
+    #[param(range = 1e-3..=1e5)]
     pub duration_s: Option<f64>,
-    /// Integration step, s (1e-4 to 0.01, at most a fifth of the motor time constant).
-    #[serde(default = "d_dt")]
+    /// Integration step, s (at most a fifth of the motor time constant).
+    #[param(default = 0.001, range = 1e-4..=0.01)]
     pub dt_s: f64,
     /// Controller rate, Hz (a divisor of 1/dt_s).
-    #[serde(default = "d_control_rate")]
+    #[param(default = 500.0)]
     pub control_rate_hz: f64,
     /// Rate of the rotor_speeds and flight_truth rows, Hz (a divisor of 1/dt_s).
-    #[serde(default = "d_output_rate")]
+    #[param(default = 200.0)]
     pub output_rate_hz: f64,
-    /// Missions: cruise altitude, m (1-500).
-    #[serde(default = "d_altitude")]
+    /// Missions: cruise altitude, m.
+    #[param(default = 50.0, range = 1.0..=500.0)]
     pub altitude_m: f64,
-    /// Missions: cruise speed, m/s (0.1-20; the paper flies 4 m/s).
-    #[serde(default = "d_cruise")]
+    /// Missions: cruise speed, m/s (the paper flies 4 m/s).
+    #[param(default = 4.0, range = 0.1..=20.0)]
     pub cruise_mps: f64,
-    /// Acceleration limit of every translation, m/s² (0.1-10; Fig. 17c varies 1-4).
-    #[serde(default = "d_accel")]
+    /// Acceleration limit of every translation, m/s² (Fig. 17c varies 1-4).
+    #[param(default = 2.0, range = 0.1..=10.0)]
     pub accel_mps2: f64,
     /// Hover time: the vertical mission's, and each hover episode's, s.
-    #[serde(default = "d_hover")]
+    #[param(default = 4.0, range = 0.0..=3600.0)]
     pub hover_s: f64,
     /// Spiral: loops, first side (m), growth every second leg (m), pause at corners (s).
-    #[serde(default = "d_loops")]
+    #[param(default = 3)]
     pub loops: u32,
-    #[serde(default = "d_side")]
+    #[param(default = 20.0, range = 1.0..=1000.0)]
     pub side_m: f64,
-    #[serde(default = "d_side_step")]
+    #[param(default = 10.0, range = 0.0..=1000.0)]
     pub side_step_m: f64,
-    #[serde(default = "d_pause")]
+    #[param(default = 1.0, range = 0.0..=60.0)]
     pub pause_s: f64,
     /// Motions: which, how many episodes each, and the Table 1 speed classes cycled through.
-    #[serde(default = "d_motions")]
+    #[param(default = Motion::ALL.to_vec())]
     pub motions: Vec<Motion>,
-    #[serde(default = "d_episodes")]
+    #[param(default = 4)]
     pub episodes_per_motion: u32,
-    #[serde(default = "d_classes")]
+    #[param(default = vec![SpeedClass::Moderate])]
     pub speed_classes: Vec<SpeedClass>,
     /// Motions: cruise time of each episode and the settling hover after it, s.
-    #[serde(default = "d_cruise_s")]
+    #[param(default = 2.0, range = 0.0..=600.0)]
     pub cruise_s: f64,
-    #[serde(default = "d_settle")]
+    #[param(default = 1.0, range = 0.0..=60.0)]
     pub settle_s: f64,
     /// Motions: yaw acceleration limit, deg/s².
-    #[serde(default = "d_yaw_accel")]
+    #[param(default = 100.0, range = 1.0..=2000.0)]
     pub yaw_accel_dps2: f64,
     /// Motions: the lowest altitude of any descent, m.
-    #[serde(default = "d_min_altitude")]
+    #[param(default = 20.0, range = 1.0..=500.0)]
     pub min_altitude_m: f64,
     /// Motions: fly the episodes in random order (default) or as listed.
-    #[serde(default = "d_true")]
+    #[param(default = true)]
     pub shuffle: bool,
     #[serde(default)]
+    #[param(nested)]
     pub wind: WindParams,
     /// `consumer` (default), `rtk` or `consumer_white` (consumer's total error as white noise).
-    #[serde(default = "d_gps")]
+    #[param(default = GpsPreset::Consumer)]
     pub gps: GpsPreset,
     /// Replaces the preset's error model.
     #[serde(default)]
     pub gps_model: Option<GpsModel>,
-    /// Per-flight mass and thrust-coefficient variation, ± fraction drawn uniformly (0-0.2).
-    #[serde(default = "d_mass_var")]
+    /// Per-flight mass and thrust-coefficient variation, ± fraction drawn uniformly.
+    #[param(default = 0.03, range = 0.0..=0.2)]
     pub mass_variation: f64,
-    #[serde(default = "d_thrust_var")]
+    #[param(default = 0.02, range = 0.0..=0.2)]
     pub thrust_variation: f64,
     /// A fixed seed for this flight (default: the node's), so that a `sim.flight` node and a
     /// `sim.propeller` watching a flight can fly the same one.
@@ -148,91 +148,8 @@ pub struct FlightParams {
     pub seed: Option<u64>,
 }
 
-fn d_true() -> bool {
-    true
-}
-fn d_airframe() -> AirframeKind {
-    AirframeKind::DeliveryHex
-}
-fn d_mission() -> MissionKind {
-    MissionKind::Motions
-}
-fn d_dt() -> f64 {
-    0.001
-}
-fn d_control_rate() -> f64 {
-    500.0
-}
-fn d_output_rate() -> f64 {
-    200.0
-}
-fn d_altitude() -> f64 {
-    50.0
-}
-fn d_cruise() -> f64 {
-    4.0
-}
-fn d_accel() -> f64 {
-    2.0
-}
-fn d_hover() -> f64 {
-    4.0
-}
-fn d_loops() -> u32 {
-    3
-}
-fn d_side() -> f64 {
-    20.0
-}
-fn d_side_step() -> f64 {
-    10.0
-}
-fn d_pause() -> f64 {
-    1.0
-}
-fn d_motions() -> Vec<Motion> {
-    Motion::ALL.to_vec()
-}
-fn d_episodes() -> u32 {
-    4
-}
-fn d_classes() -> Vec<SpeedClass> {
-    vec![SpeedClass::Moderate]
-}
-fn d_cruise_s() -> f64 {
-    2.0
-}
-fn d_settle() -> f64 {
-    1.0
-}
-fn d_yaw_accel() -> f64 {
-    100.0
-}
-fn d_min_altitude() -> f64 {
-    20.0
-}
-fn d_gps() -> GpsPreset {
-    GpsPreset::Consumer
-}
-fn d_mass_var() -> f64 {
-    0.03
-}
-fn d_thrust_var() -> f64 {
-    0.02
-}
-
-impl Default for FlightParams {
-    fn default() -> Self {
-        serde_json::from_value(serde_json::json!({})).unwrap_or_else(|_| unreachable!("every field has a default"))
-    }
-}
-
 /// A problem with one parameter.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Problem {
-    pub field: String,
-    pub message: String,
-}
+pub type Problem = eventpro_params::RangeProblem;
 
 /// Checked parameters: what [`crate::FlightSim`] runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -247,10 +164,9 @@ pub struct FlightConfig {
     pub warnings: Vec<String>,
 }
 
+/// A range that applies only in some missions, or to a derived value.
 fn range(pr: &mut Vec<Problem>, field: &str, v: f64, lo: f64, hi: f64) {
-    if !(v >= lo && v <= hi) {
-        pr.push(Problem { field: field.into(), message: format!("{v} is out of range: expected {lo} to {hi}") });
-    }
+    v.check_in(field, lo, hi, pr);
 }
 
 /// Steps of `dt_us` per period of `rate_hz`, when it divides exactly.
@@ -271,9 +187,8 @@ impl FlightParams {
     /// Checks every field, reporting all problems at once.
     pub fn check(self) -> Result<FlightConfig, Vec<Problem>> {
         let p = self;
-        let mut pr = Vec::new();
+        let mut pr = p.out_of_range();
         let airframe = p.airframe.airframe();
-        range(&mut pr, "dt_s", p.dt_s, 1e-4, 0.01);
         let tau = airframe.tau_up_s.min(airframe.tau_down_s);
         if p.dt_s > tau / 5.0 {
             pr.push(Problem {
@@ -284,19 +199,9 @@ impl FlightParams {
         let dt_us = (p.dt_s * 1e6).round().max(1.0) as i64;
         let steps_per_control = divisor(&mut pr, "control_rate_hz", p.control_rate_hz, dt_us);
         let steps_per_output = divisor(&mut pr, "output_rate_hz", p.output_rate_hz, dt_us);
-        if let Some(d) = p.duration_s {
-            range(&mut pr, "duration_s", d, 1e-3, 1e5);
-        }
-        range(&mut pr, "altitude_m", p.altitude_m, 1.0, 500.0);
-        range(&mut pr, "cruise_mps", p.cruise_mps, 0.1, 20.0);
-        range(&mut pr, "accel_mps2", p.accel_mps2, 0.1, 10.0);
-        range(&mut pr, "hover_s", p.hover_s, 0.0, 3600.0);
         if p.mission == MissionKind::Spiral && !(1..=20).contains(&p.loops) {
             pr.push(Problem { field: "loops".into(), message: format!("{} is out of range: expected 1 to 20", p.loops) });
         }
-        range(&mut pr, "side_m", p.side_m, 1.0, 1000.0);
-        range(&mut pr, "side_step_m", p.side_step_m, 0.0, 1000.0);
-        range(&mut pr, "pause_s", p.pause_s, 0.0, 60.0);
         if p.mission == MissionKind::Motions {
             if p.motions.is_empty() {
                 pr.push(Problem {
@@ -314,16 +219,6 @@ impl FlightParams {
                 });
             }
         }
-        range(&mut pr, "cruise_s", p.cruise_s, 0.0, 600.0);
-        range(&mut pr, "settle_s", p.settle_s, 0.0, 60.0);
-        range(&mut pr, "yaw_accel_dps2", p.yaw_accel_dps2, 1.0, 2000.0);
-        range(&mut pr, "min_altitude_m", p.min_altitude_m, 1.0, 500.0);
-        range(&mut pr, "wind.speed_mps", p.wind.speed_mps, 0.0, 25.0);
-        if let Some(d) = p.wind.direction_deg {
-            range(&mut pr, "wind.direction_deg", d, -360.0, 360.0);
-        }
-        range(&mut pr, "mass_variation", p.mass_variation, 0.0, 0.2);
-        range(&mut pr, "thrust_variation", p.thrust_variation, 0.0, 0.2);
         let gps = p.gps_model.unwrap_or(p.gps.model());
         range(&mut pr, "gps_model.rate_hz", gps.rate_hz, 0.1, 100.0);
         range(&mut pr, "gps_model.latency_s", gps.latency_s, 0.0, 5.0);

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use eventpro_params::Ranged;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -135,6 +136,12 @@ impl ParamProblem {
     }
 }
 
+impl From<eventpro_params::RangeProblem> for ParamProblem {
+    fn from(p: eventpro_params::RangeProblem) -> Self {
+        ParamProblem { field: Some(p.field), span: None, message: p.message }
+    }
+}
+
 /// Builds an operator from its checked params, once.
 pub type BuildFn = Box<dyn FnOnce(&BuildContext) -> Result<Box<dyn Operator>, OpError> + Send>;
 
@@ -159,7 +166,10 @@ pub struct BuildContext {
 }
 
 /// Linfa-style checked hyper-parameters: typed, defaulted, `deny_unknown_fields`, then checked.
-pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + Sized {
+/// Declared with `#[eventpro_params::params]`: each field's default, doc and range on the field;
+/// [`prepare`] reports the declared ranges ([`eventpro_params::Ranged`]) before and beside what
+/// `check` finds (the relations between fields, the conversion into the kernel's types).
+pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + eventpro_params::Ranged + Sized {
     type Checked: Send + 'static;
     fn check(self, ctx: &PrepareContext) -> Result<Self::Checked, Vec<ParamProblem>>;
 
@@ -174,6 +184,7 @@ pub trait Params: DeserializeOwned + Serialize + schemars::JsonSchema + Sized {
 }
 
 /// The params of an operator that takes none (an empty mapping, or none at all).
+#[eventpro_params::params]
 #[derive(Clone, Debug, Default, serde::Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoParams {}
@@ -200,7 +211,15 @@ where
     let params: F::Params = from_yaml(yaml)
         .map_err(|e| vec![ParamProblem { field: (!e.path.is_empty()).then(|| e.path.join(".")), span: e.span, message: e.message }])?;
     let resolved = serde_json::to_value(params.recorded(ctx)).unwrap_or(serde_json::Value::Null);
-    let checked = params.check(ctx)?;
+    let mut problems: Vec<ParamProblem> = params.out_of_range().into_iter().map(ParamProblem::from).collect();
+    let checked = match params.check(ctx) {
+        Ok(c) if problems.is_empty() => c,
+        Ok(_) => return Err(problems),
+        Err(more) => {
+            problems.extend(more);
+            return Err(problems);
+        }
+    };
     Ok(Prepared { resolved, build: Box::new(move |bctx: &BuildContext| F::build(checked, bctx)) })
 }
 
@@ -283,18 +302,21 @@ pub trait Operator: Send {
     }
 }
 
-/// Range checks shared by params: NaN fails every range.
+/// A range that depends on another field (a declared one belongs on the field, `#[param(range)]`):
+/// NaN fails every range.
 pub fn check_range(problems: &mut Vec<ParamProblem>, field: &str, value: f64, min: f64, max: f64) {
-    if !(value >= min && value <= max) {
-        problems.push(ParamProblem::field(field, format!("{value} is out of range: expected {min} to {max}")));
-    }
+    push_out_of_range(problems, field, &value, min, max);
 }
 
-/// Integer range checks shared by params.
+/// [`check_range`] for integers.
 pub fn check_int_range(problems: &mut Vec<ParamProblem>, field: &str, value: i64, min: i64, max: i64) {
-    if !(min..=max).contains(&value) {
-        problems.push(ParamProblem::field(field, format!("{value} is out of range: expected {min} to {max}")));
-    }
+    push_out_of_range(problems, field, &value, min as f64, max as f64);
+}
+
+fn push_out_of_range(problems: &mut Vec<ParamProblem>, field: &str, value: &dyn eventpro_params::InRange, min: f64, max: f64) {
+    let mut found = Vec::new();
+    value.check_in(field, min, max, &mut found);
+    problems.extend(found.into_iter().map(ParamProblem::from));
 }
 
 /// Fixed windows of sensor time, aligned to multiples of their length so they do not depend

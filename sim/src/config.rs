@@ -1,6 +1,7 @@
 //! Simulator parameters: typed, defaulted, checked. The same struct is the `sim.propeller`
 //! operator's params and the `eventpro sim` scene file.
 
+use eventpro_params::{InRange, Ranged};
 use serde::{Deserialize, Serialize};
 
 /// Which world the camera looks at.
@@ -42,25 +43,22 @@ pub enum Profile {
 
 /// Pinhole camera; defaults: Prophesee EVK4 HD (IMX636, 1280x720, 4.86 um pixels) with the
 /// paper's 8 mm-class lens.
+#[eventpro_params::params]
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CameraParams {
-    #[serde(default = "d_width")]
+    /// Pixels per row (EVT 3.0 addresses up to 2048).
+    #[param(default = 1280, range = 16..=2048)]
     pub width: u32,
-    #[serde(default = "d_height")]
+    /// Pixel rows (EVT 3.0 addresses up to 2048).
+    #[param(default = 720, range = 16..=2048)]
     pub height: u32,
     /// Focal length, mm.
-    #[serde(default = "d_focal")]
+    #[param(default = 8.0, range = 0.5..=500.0)]
     pub focal_mm: f64,
     /// Pixel pitch, micrometres.
-    #[serde(default = "d_pixel")]
+    #[param(default = 4.86, range = 0.5..=100.0)]
     pub pixel_um: f64,
-}
-
-impl Default for CameraParams {
-    fn default() -> Self {
-        CameraParams { width: d_width(), height: d_height(), focal_mm: d_focal(), pixel_um: d_pixel() }
-    }
 }
 
 impl CameraParams {
@@ -70,40 +68,29 @@ impl CameraParams {
     }
 }
 
-fn d_width() -> u32 {
-    1280
-}
-fn d_height() -> u32 {
-    720
-}
-fn d_focal() -> f64 {
-    8.0
-}
-fn d_pixel() -> f64 {
-    4.86
-}
-
 /// All simulator parameters. Scene-dependent defaults are `None` here and resolved by
 /// [`SimParams::resolved`] (indoor: a 5-inch propeller at 1 m; drone: six 15-inch
 /// propellers on 0.6 m arms at 20 m).
+#[eventpro_params::params]
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimParams {
-    #[serde(default = "d_scene")]
+    #[param(default = SceneKind::IndoorTestbed)]
     pub scene: SceneKind,
     /// Simulated time, s.
-    #[serde(default = "d_duration")]
+    #[param(default = 1.0, range = 1e-3..=3600.0)]
     pub duration_s: f64,
     /// Rotation speed, RPM (the base of every profile).
-    #[serde(default = "d_rpm")]
+    #[param(default = 3000.0, range = 0.0..=60_000.0)]
     pub rpm: f64,
     /// Per-propeller speeds, RPM, overriding `rpm` (one per propeller).
     #[serde(default)]
+    #[param(range = 0.0..=60_000.0)]
     pub rpm_per_propeller: Option<Vec<f64>>,
-    #[serde(default = "d_profile")]
+    #[param(default = Profile::Constant)]
     pub profile: Profile,
-    /// Blades per propeller (2 or more).
-    #[serde(default = "d_blades")]
+    /// Blades per propeller.
+    #[param(default = 2, range = 2..=12)]
     pub blades: u32,
     /// Propellers: 1 indoors; 4 or 6 on a drone (default 6, as the paper's delivery drone).
     #[serde(default)]
@@ -118,15 +105,15 @@ pub struct SimParams {
     #[serde(default)]
     pub chord_m: Option<f64>,
     /// Chord taper: tip chord = (1 - taper) * root chord.
-    #[serde(default = "d_taper")]
+    #[param(default = 0.5, range = 0.0..=0.95)]
     pub taper: f64,
     /// Log intensity ratio ln(I_blade / I_background): negative for dark blades on a bright
     /// background (ON/OFF follow its sign).
-    #[serde(default = "d_blade_contrast")]
+    #[param(default = -0.9)]
     pub blade_contrast: f64,
     /// Spin direction of the first propeller: +1 when atan2(y - cy, x - cx) grows with time
     /// (pixel rows down), -1 otherwise. Drone propellers alternate.
-    #[serde(default = "d_direction")]
+    #[param(default = 1)]
     pub direction: i8,
     /// Per-propeller directions (+1/-1), overriding `direction` and the alternation.
     #[serde(default)]
@@ -136,72 +123,76 @@ pub struct SimParams {
     pub distance_m: Option<f64>,
     /// Angle between the view axis and the rotor axis, degrees (0-80): discs become ellipses.
     #[serde(default)]
+    #[param(range = 0.0..=80.0)]
     pub view_angle_deg: f64,
     /// Drone arm length (hub to rotor centre), m.
-    #[serde(default = "d_arm")]
+    #[param(default = 0.6)]
     pub arm_m: f64,
     /// Drone body radius, m (its edges fire when it moves).
-    #[serde(default = "d_body_radius")]
+    #[param(default = 0.3, range = 0.0..=5.0)]
     pub body_radius_m: f64,
     /// ln(I_body / I_background).
-    #[serde(default = "d_body_contrast")]
+    #[param(default = -1.2, range = -5.0..=5.0)]
     pub body_contrast: f64,
     /// Amplitude of body vibration jitter of the rotor centres, pixels.
     #[serde(default)]
     pub vibration_px: Option<f64>,
     /// Frequency of that vibration, Hz.
-    #[serde(default = "d_vibration_hz")]
+    #[param(default = 120.0, range = 0.0..=5000.0)]
     pub vibration_hz: f64,
     /// Slow drift of the whole drone across the image, pixels/s `[vx, vy]`.
     #[serde(default)]
+    #[param(range = -1e4..=1e4)]
     pub drift_px_s: [f64; 2],
     /// Scene illumination, lux (paper L1-L5: 10, 100, 1000, 10000, 100000). Latency, jitter
     /// and background activity scale with sqrt(1000 / lux).
-    #[serde(default = "d_lux")]
+    #[param(default = 1000.0, range = 0.1..=200_000.0)]
     pub lux: f64,
     /// Contrast threshold C (log intensity) of an event.
-    #[serde(default = "d_threshold")]
+    #[param(default = 0.25, range = 0.01..=2.0)]
     pub contrast_threshold: f64,
     /// Per-pixel threshold mismatch, standard deviation as a fraction of C.
-    #[serde(default = "d_mismatch")]
+    #[param(default = 0.03, range = 0.0..=0.5)]
     pub threshold_mismatch: f64,
     /// Refractory period, us: a pixel fires at most once per period.
-    #[serde(default = "d_refractory")]
+    #[param(default = 20.0, range = 0.0..=1e5)]
     pub refractory_us: f64,
     /// Mean timestamp latency at 1000 lux, us.
-    #[serde(default = "d_latency")]
+    #[param(default = 60.0, range = 0.0..=1e5)]
     pub latency_us: f64,
     /// Timestamp jitter (standard deviation) at 1000 lux, us.
-    #[serde(default = "d_jitter")]
+    #[param(default = 5.0, range = 0.0..=1e4)]
     pub jitter_us: f64,
     /// Background activity per pixel at 1000 lux, Hz.
-    #[serde(default = "d_ba")]
+    #[param(default = 0.1, range = 0.0..=1e3)]
     pub background_rate_hz: f64,
     /// Fraction of hot pixels (their rate scales with illumination like background activity).
-    #[serde(default = "d_hot_fraction")]
+    #[param(default = 1e-4, range = 0.0..=0.1)]
     pub hot_pixel_fraction: f64,
     /// Firing rate of a hot pixel, Hz.
-    #[serde(default = "d_hot_rate")]
+    #[param(default = 200.0, range = 0.0..=1e5)]
     pub hot_pixel_rate_hz: f64,
     /// Light flicker frequency, Hz (0 = off): a fraction of the pixels sees the light's
     /// intensity modulation (1/f-like low-frequency background changes).
     #[serde(default)]
+    #[param(range = 0.0..=1e4)]
     pub flicker_hz: f64,
     /// Fraction of pixels that see the flicker.
-    #[serde(default = "d_flicker_fraction")]
+    #[param(default = 0.05, range = 0.0..=1.0)]
     pub flicker_fraction: f64,
     /// Flicker amplitude, log intensity (peak).
-    #[serde(default = "d_flicker_amplitude")]
+    #[param(default = 0.3, range = 0.0..=3.0)]
     pub flicker_amplitude: f64,
-    #[serde(default = "d_rain")]
+    #[param(default = Rain::None)]
     pub rain: Rain,
     #[serde(default)]
+    #[param(nested)]
     pub camera: CameraParams,
     /// Events per output packet (does not change the events).
-    #[serde(default = "d_packet")]
+    #[param(default = 8192, range = 1..=10_000_000)]
     pub packet_events: u32,
     /// Ground-truth sample interval, us.
-    #[serde(default = "d_truth_interval")]
+    #[param(default = 1000, range = 10..=10_000_000)]
     pub truth_interval_us: i64,
     /// A simulated flight to watch (`sim.flight` params; `scene: drone` only): its rotors,
     /// their speeds and the drone's pose replace `propellers`, `rpm`, `profile`, `direction`,
@@ -212,88 +203,12 @@ pub struct SimParams {
     /// Flights: where the camera is (world ENU, m). It looks straight up; image x is east and
     /// rows north, turned by `camera_yaw_deg`.
     #[serde(default)]
+    #[param(range = -1e4..=1e4)]
     pub camera_position_m: [f64; 3],
+    /// Flights: the camera's turn about its view axis, degrees.
     #[serde(default)]
+    #[param(range = -360.0..=360.0)]
     pub camera_yaw_deg: f64,
-}
-
-fn d_scene() -> SceneKind {
-    SceneKind::IndoorTestbed
-}
-fn d_duration() -> f64 {
-    1.0
-}
-fn d_rpm() -> f64 {
-    3000.0
-}
-fn d_profile() -> Profile {
-    Profile::Constant
-}
-fn d_blades() -> u32 {
-    2
-}
-fn d_taper() -> f64 {
-    0.5
-}
-fn d_blade_contrast() -> f64 {
-    -0.9
-}
-fn d_direction() -> i8 {
-    1
-}
-fn d_arm() -> f64 {
-    0.6
-}
-fn d_body_radius() -> f64 {
-    0.3
-}
-fn d_body_contrast() -> f64 {
-    -1.2
-}
-fn d_vibration_hz() -> f64 {
-    120.0
-}
-fn d_lux() -> f64 {
-    1000.0
-}
-fn d_threshold() -> f64 {
-    0.25
-}
-fn d_mismatch() -> f64 {
-    0.03
-}
-fn d_refractory() -> f64 {
-    20.0
-}
-fn d_latency() -> f64 {
-    60.0
-}
-fn d_jitter() -> f64 {
-    5.0
-}
-fn d_ba() -> f64 {
-    0.1
-}
-fn d_hot_fraction() -> f64 {
-    1e-4
-}
-fn d_hot_rate() -> f64 {
-    200.0
-}
-fn d_flicker_fraction() -> f64 {
-    0.05
-}
-fn d_flicker_amplitude() -> f64 {
-    0.3
-}
-fn d_rain() -> Rain {
-    Rain::None
-}
-fn d_packet() -> u32 {
-    8192
-}
-fn d_truth_interval() -> i64 {
-    1000
 }
 
 impl SimParams {
@@ -304,11 +219,7 @@ impl SimParams {
 }
 
 /// A params problem: the field (dotted path) and what is wrong.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Problem {
-    pub field: String,
-    pub message: String,
-}
+pub type Problem = eventpro_params::RangeProblem;
 
 /// Parameters with every scene default filled in and every range checked.
 #[derive(Clone, Debug)]
@@ -326,10 +237,9 @@ pub struct Resolved {
     pub flight: Option<eventpro_flight::FlightConfig>,
 }
 
+/// A range that depends on a resolved value, which no declaration can state.
 fn range(problems: &mut Vec<Problem>, field: &str, v: f64, lo: f64, hi: f64) {
-    if !(v >= lo && v <= hi) {
-        problems.push(Problem { field: field.into(), message: format!("{v} is out of range: expected {lo} to {hi}") });
-    }
+    v.check_in(field, lo, hi, problems);
 }
 
 impl SimParams {
@@ -338,7 +248,7 @@ impl SimParams {
     pub fn resolved(&self, resolve_path: impl Fn(&std::path::Path) -> std::path::PathBuf) -> Result<Resolved, Vec<Problem>> {
         let p = self.clone();
         let indoor = p.scene == SceneKind::IndoorTestbed;
-        let mut pr = Vec::new();
+        let mut pr = p.out_of_range();
         let mut flight = None;
         if let Some(f) = &p.flight {
             if indoor {
@@ -357,10 +267,6 @@ impl SimParams {
         {
             pr.push(Problem { field: "propellers".into(), message: format!("{given}: the flight's airframe has {n} rotors") });
         }
-        for (i, v) in p.camera_position_m.iter().enumerate() {
-            range(&mut pr, &format!("camera_position_m.{i}"), *v, -1e4, 1e4);
-        }
-        range(&mut pr, "camera_yaw_deg", p.camera_yaw_deg, -360.0, 360.0);
         let propellers = flight_rotors.or(p.propellers).unwrap_or(if indoor { 1 } else { 6 });
         if indoor && propellers != 1 {
             pr.push(Problem { field: "propellers".into(), message: format!("{propellers}: the indoor testbed has exactly 1 propeller") });
@@ -374,23 +280,14 @@ impl SimParams {
         let chord_m = p.chord_m.unwrap_or(radius_m * 0.3);
         let distance_m = p.distance_m.unwrap_or(if indoor { 1.0 } else { 20.0 });
         let vibration_px = p.vibration_px.unwrap_or(if indoor { 0.0 } else { 0.2 });
-        range(&mut pr, "duration_s", p.duration_s, 1e-3, 3600.0);
-        range(&mut pr, "rpm", p.rpm, 0.0, 60_000.0);
         if let Some(v) = &p.rpm_per_propeller {
             if v.len() != propellers as usize {
                 pr.push(Problem { field: "rpm_per_propeller".into(), message: format!("{} values for {propellers} propellers", v.len()) });
             }
-            for (i, r) in v.iter().enumerate() {
-                range(&mut pr, &format!("rpm_per_propeller.{i}"), *r, 0.0, 60_000.0);
-            }
-        }
-        if !(2..=12).contains(&p.blades) {
-            pr.push(Problem { field: "blades".into(), message: format!("{} is out of range: expected 2 to 12", p.blades) });
         }
         range(&mut pr, "radius_m", radius_m, 0.005, 2.0);
         range(&mut pr, "hub_radius_m", hub_radius_m, 0.0, radius_m * 0.9);
         range(&mut pr, "chord_m", chord_m, 1e-4, radius_m);
-        range(&mut pr, "taper", p.taper, 0.0, 0.95);
         range(&mut pr, "blade_contrast", p.blade_contrast.abs(), 1e-3, 5.0);
         if p.direction != 1 && p.direction != -1 {
             pr.push(Problem { field: "direction".into(), message: format!("{}: expected 1 or -1", p.direction) });
@@ -409,42 +306,10 @@ impl SimParams {
             }
         }
         range(&mut pr, "distance_m", distance_m, 0.05, 500.0);
-        range(&mut pr, "view_angle_deg", p.view_angle_deg, 0.0, 80.0);
         if flight.is_none() {
             range(&mut pr, "arm_m", p.arm_m, radius_m, 10.0);
         }
-        range(&mut pr, "body_radius_m", p.body_radius_m, 0.0, 5.0);
-        range(&mut pr, "body_contrast", p.body_contrast, -5.0, 5.0);
         range(&mut pr, "vibration_px", vibration_px, 0.0, 5.0);
-        range(&mut pr, "vibration_hz", p.vibration_hz, 0.0, 5000.0);
-        range(&mut pr, "drift_px_s.0", p.drift_px_s[0], -1e4, 1e4);
-        range(&mut pr, "drift_px_s.1", p.drift_px_s[1], -1e4, 1e4);
-        range(&mut pr, "lux", p.lux, 0.1, 200_000.0);
-        range(&mut pr, "contrast_threshold", p.contrast_threshold, 0.01, 2.0);
-        range(&mut pr, "threshold_mismatch", p.threshold_mismatch, 0.0, 0.5);
-        range(&mut pr, "refractory_us", p.refractory_us, 0.0, 1e5);
-        range(&mut pr, "latency_us", p.latency_us, 0.0, 1e5);
-        range(&mut pr, "jitter_us", p.jitter_us, 0.0, 1e4);
-        range(&mut pr, "background_rate_hz", p.background_rate_hz, 0.0, 1e3);
-        range(&mut pr, "hot_pixel_fraction", p.hot_pixel_fraction, 0.0, 0.1);
-        range(&mut pr, "hot_pixel_rate_hz", p.hot_pixel_rate_hz, 0.0, 1e5);
-        range(&mut pr, "flicker_hz", p.flicker_hz, 0.0, 1e4);
-        range(&mut pr, "flicker_fraction", p.flicker_fraction, 0.0, 1.0);
-        range(&mut pr, "flicker_amplitude", p.flicker_amplitude, 0.0, 3.0);
-        if !(16..=2048).contains(&p.camera.width) || !(16..=2048).contains(&p.camera.height) {
-            pr.push(Problem {
-                field: "camera".into(),
-                message: format!("{}x{}: expected 16 to 2048 pixels a side (EVT 3.0 limit)", p.camera.width, p.camera.height),
-            });
-        }
-        range(&mut pr, "camera.focal_mm", p.camera.focal_mm, 0.5, 500.0);
-        range(&mut pr, "camera.pixel_um", p.camera.pixel_um, 0.5, 100.0);
-        if !(1..=10_000_000).contains(&p.packet_events) {
-            pr.push(Problem { field: "packet_events".into(), message: format!("{}: expected 1 to 10000000", p.packet_events) });
-        }
-        if !(10..=10_000_000).contains(&p.truth_interval_us) {
-            pr.push(Problem { field: "truth_interval_us".into(), message: format!("{}: expected 10 to 10000000", p.truth_interval_us) });
-        }
         let mut series = None;
         match &p.profile {
             Profile::Constant => {}

@@ -229,7 +229,8 @@ fn bad_params_are_all_reported() {
     });
     let problems = p.resolved(|x| x.to_path_buf()).expect_err("invalid");
     let fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
-    assert_eq!(fields, vec!["propellers", "blades", "lux"]);
+    // The declared ranges first, in field order, then what depends on the scene.
+    assert_eq!(fields, vec!["blades", "lux", "propellers"]);
 }
 
 #[test]

@@ -4,6 +4,11 @@ use std::process::ExitCode;
 use serde_json::Value;
 
 fn param_lines(schema: &Value) -> Vec<String> {
+    // A newtype's params (`sim.propeller`, `sim.flight`) are a reference to the wrapped struct.
+    let schema = match schema["$ref"].as_str().and_then(|r| r.strip_prefix("#/$defs/")) {
+        Some(name) => &schema["$defs"][name],
+        None => schema,
+    };
     let required: Vec<&str> = schema["required"].as_array().map(|a| a.iter().filter_map(Value::as_str).collect()).unwrap_or_default();
     let Some(props) = schema["properties"].as_object() else { return Vec::new() };
     props
@@ -20,9 +25,20 @@ fn param_lines(schema: &Value) -> Vec<String> {
                 p.get("default").map_or("optional".into(), |d| format!("default {d}"))
             };
             let doc = p["description"].as_str().unwrap_or("").replace('\n', " ");
-            format!("    {name}: {ty} ({default}) — {doc}")
+            format!("    {name}: {ty}{} ({default}) — {doc}", declared_range(p))
         })
         .collect()
+}
+
+/// ` in LO..=HI` from the schema's bounds (an array's or list's on its items; an optional
+/// value's on its value), or nothing.
+fn declared_range(p: &Value) -> String {
+    let bounds = |v: &Value| match (v.get("minimum"), v.get("maximum")) {
+        (Some(lo), Some(hi)) => Some(format!(" in {lo}..={hi}")),
+        (Some(lo), None) if lo != 0 => Some(format!(" ≥ {lo}")),
+        _ => None,
+    };
+    bounds(p).or_else(|| p.get("items").and_then(bounds).map(|b| format!(", each{b}"))).unwrap_or_default()
 }
 
 pub fn ops(only: Option<&str>, json: bool) -> anyhow::Result<ExitCode> {

@@ -24,7 +24,7 @@ use eventpro_cer::{CmaxParams, Coords, WarpImage};
 use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, check_int_range, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -50,39 +50,41 @@ pub enum BatchMode {
     Adaptive,
 }
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchParams {
-    #[serde(default = "d_mode")]
+    #[param(default = BatchMode::Adaptive)]
     pub mode: BatchMode,
     /// fixed_time: batch length, µs.
-    #[serde(default = "d_batch_us")]
+    #[param(default = 3000, range = 50..=1_000_000)]
     pub batch_us: i64,
     /// fixed_count: events per batch.
-    #[serde(default = "d_batch_events")]
+    #[param(default = 3000, range = 10..=10_000_000)]
     pub batch_events: u32,
     /// adaptive: bundle length (Δt), µs.
-    #[serde(default = "d_bundle_us")]
+    #[param(default = 500, range = 10..=100_000)]
     pub bundle_us: i64,
     /// adaptive: the paper's threshold δ on the consistency rate λ (a huge value never closes
     /// for consistency). `lambda`, its name before, is still read.
-    #[serde(default = "d_delta", alias = "lambda")]
+    #[serde(alias = "lambda")]
+    #[param(default = 0.3, range = 0.0..=1e12)]
     pub delta: f64,
     /// adaptive: most bundles per batch (β).
-    #[serde(default = "d_max_bundles")]
+    #[param(default = 8, range = 1..=1000)]
     pub max_bundles: u32,
     /// Events kept by density importance sampling (0: keep all).
-    #[serde(default = "d_sample")]
+    #[param(default = 1500)]
     pub sample_events: u32,
     /// Batches holding more than this many times `sample_events` are first thinned evenly to
     /// that many, and densities counted on those (0: off). Our addition for speed: counting
     /// every event of a long batch cost a sixth of the pipeline's CPU; a uniform subset
     /// estimates the same relative densities.
-    #[serde(default = "d_presample")]
+    #[param(default = 8, range = 0..=1000)]
     pub presample_factor: u32,
-    #[serde(default = "d_nb_px")]
+    #[param(default = 2.0, range = 0.1..=50.0)]
     pub neighbourhood_px: f64,
-    #[serde(default = "d_nb_us")]
+    #[param(default = 200, range = 1..=100_000)]
     pub neighbourhood_us: i64,
     /// adaptive: before the consistency test may close a batch, its rim must have travelled
     /// this far at the tracked speed, px (angle times disc radius; 0: off). Our addition:
@@ -90,52 +92,16 @@ pub struct BatchParams {
     /// error is about that fraction over the rim travel, whatever the disc size; the λ test
     /// alone closes batches on small (distant) discs long before that is small.
     #[serde(default)]
+    #[param(range = 0.0..=1e5)]
     pub min_rim_travel_px: f64,
     /// Events (an evenly strided subset of the kept ones) the batcher's own tracking
     /// estimate uses: it only steers the consistency test, so it may be coarser than the
     /// speed estimator downstream (0: all kept events).
-    #[serde(default = "d_tracking_events")]
+    #[param(default = 400)]
     pub tracking_events: u32,
-    /// Speed range of the batcher's own tracking, RPM.
-    #[serde(default = "d_rpm_range")]
+    /// Speed range of the batcher's own tracking, RPM: lowest and highest.
+    #[param(default = [CmaxParams::default().rpm_min, CmaxParams::default().rpm_max], range = 1.0..=100_000.0)]
     pub rpm_range: [f64; 2],
-}
-
-fn d_mode() -> BatchMode {
-    BatchMode::Adaptive
-}
-fn d_batch_us() -> i64 {
-    3000
-}
-fn d_batch_events() -> u32 {
-    3000
-}
-fn d_bundle_us() -> i64 {
-    500
-}
-fn d_delta() -> f64 {
-    0.3
-}
-fn d_max_bundles() -> u32 {
-    8
-}
-fn d_sample() -> u32 {
-    1500
-}
-fn d_presample() -> u32 {
-    8
-}
-fn d_nb_px() -> f64 {
-    2.0
-}
-fn d_nb_us() -> i64 {
-    200
-}
-fn d_tracking_events() -> u32 {
-    400
-}
-fn d_rpm_range() -> [f64; 2] {
-    [500.0, 12_000.0]
 }
 
 impl Params for BatchParams {
@@ -143,28 +109,12 @@ impl Params for BatchParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        for (field, v, lo, hi) in [
-            ("batch_us", self.batch_us, 50, 1_000_000),
-            ("bundle_us", self.bundle_us, 10, 100_000),
-            ("neighbourhood_us", self.neighbourhood_us, 1, 100_000),
-        ] {
-            if !(lo..=hi).contains(&v) {
-                pr.push(ParamProblem::field(field, format!("{v} is out of range: expected {lo} to {hi}")));
-            }
-        }
-        check_int_range(&mut pr, "batch_events", self.batch_events as i64, 10, 10_000_000);
-        check_int_range(&mut pr, "max_bundles", self.max_bundles as i64, 1, 1000);
-        check_int_range(&mut pr, "presample_factor", self.presample_factor as i64, 0, 1000);
         if self.tracking_events != 0 && self.tracking_events < 50 {
             pr.push(ParamProblem::field("tracking_events", format!("{}: expected 0 (all) or at least 50", self.tracking_events)));
         }
         if self.sample_events != 0 && self.sample_events < 50 {
             pr.push(ParamProblem::field("sample_events", format!("{}: expected 0 (off) or at least 50", self.sample_events)));
         }
-        check_range(&mut pr, "delta", self.delta, 0.0, 1e12);
-        check_range(&mut pr, "neighbourhood_px", self.neighbourhood_px, 0.1, 50.0);
-        check_range(&mut pr, "min_rim_travel_px", self.min_rim_travel_px, 0.0, 1e5);
-        check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
         checked(pr, self)
     }

@@ -18,7 +18,7 @@ use eventpro_erc::{RotorArm, Statistic};
 use eventpro_flight::{AirframeKind, Motion};
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, Table, check_int_range, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -59,27 +59,29 @@ pub enum ModelName {
     Nb,
 }
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CommandParams {
     /// svm (default), tree, knn or nb.
-    #[serde(default = "d_model")]
+    #[param(default = ModelName::Svm)]
     pub model: ModelName,
-    /// Cross-validation folds (2-50).
-    #[serde(default = "d_folds")]
+    /// Cross-validation folds.
+    #[param(default = 5, range = 2..=50)]
     pub folds: u32,
-    /// Window length T_h, ms (1-60000). The paper's samples last "about 100 microseconds",
+    /// Window length T_h, ms. The paper's samples last "about 100 microseconds",
     /// which no speed estimator's update rate supports: we read 100 ms.
-    #[serde(default = "d_window")]
+    #[param(default = 100.0, range = 1.0..=60_000.0)]
     pub window_ms: f64,
     /// Step between windows, ms (default: the window, no overlap).
     #[serde(default)]
+    #[param(range = 1.0..=60_000.0)]
     pub hop_ms: Option<f64>,
-    /// Uniform resampling of each window, Hz (1-10000).
-    #[serde(default = "d_resample")]
+    /// Uniform resampling of each window, Hz.
+    #[param(default = 300.0, range = 1.0..=10_000.0)]
     pub resample_hz: f64,
     /// Causal Butterworth low-pass cutoff, Hz (below resample_hz / 2); null: no filter.
-    #[serde(default = "d_cutoff")]
+    #[param(default = Some(50.0))]
     pub cutoff_hz: Option<f64>,
     /// Filter forward and backward (offline only; not what latency is measured on).
     #[serde(default)]
@@ -101,17 +103,17 @@ pub struct CommandParams {
     pub rotor_layout: Option<Vec<RotorArm>>,
     /// Which of mean, std, dominant_hz, energy, entropy describe each signal (default all
     /// five, the paper's; distinct, in that order).
-    #[serde(default = "d_statistics")]
+    #[param(default = Statistic::ALL.to_vec())]
     pub statistics: Vec<Statistic>,
     /// `episode` (default): windows over each whole labelled segment; `steady`: only over its
     /// cruise (columns steady_start_us / steady_end_us of the motions rows).
     #[serde(default)]
     pub span: Span,
-    /// Speed samples every propeller needs in a window (1-1000).
-    #[serde(default = "d_min_samples")]
+    /// Speed samples every propeller needs in a window.
+    #[param(default = 2, range = 1..=1000)]
     pub min_samples: u32,
     /// SVM penalty C (> 0) and kernel width eps = 1/gamma (> 0; null: the number of features).
-    #[serde(default = "d_svm_c")]
+    #[param(default = ClassifierParams::default().svm_c)]
     pub svm_c: f64,
     #[serde(default)]
     pub svm_eps: Option<f64>,
@@ -121,9 +123,9 @@ pub struct CommandParams {
     #[serde(default)]
     pub tune_svm: bool,
     /// Decision tree depth (1-100), neighbours of KNN (1-100).
-    #[serde(default = "d_depth")]
+    #[param(default = ClassifierParams::default().tree_max_depth as u32)]
     pub tree_max_depth: u32,
-    #[serde(default = "d_k")]
+    #[param(default = ClassifierParams::default().knn_k as u32)]
     pub knn_k: u32,
     /// Predict with a model saved by `eventpro classify --save-model` (relative to the graph
     /// file) instead of cross-validating a new one: the windows of the `motions` segments
@@ -132,41 +134,9 @@ pub struct CommandParams {
     pub model_file: Option<std::path::PathBuf>,
 }
 
-fn d_statistics() -> Vec<Statistic> {
-    Statistic::ALL.to_vec()
-}
-
 /// The rotor layout of an airframe preset, in its propeller order.
 pub fn rotor_layout(kind: AirframeKind) -> Vec<RotorArm> {
     kind.airframe().rotors.iter().map(|r| RotorArm { x_m: r.position.x, y_m: r.position.y, spin: r.yaw_sign }).collect()
-}
-
-fn d_model() -> ModelName {
-    ModelName::Svm
-}
-fn d_folds() -> u32 {
-    5
-}
-fn d_window() -> f64 {
-    100.0
-}
-fn d_resample() -> f64 {
-    300.0
-}
-fn d_cutoff() -> Option<f64> {
-    Some(50.0)
-}
-fn d_min_samples() -> u32 {
-    2
-}
-fn d_svm_c() -> f64 {
-    ClassifierParams::default().svm_c
-}
-fn d_depth() -> u32 {
-    ClassifierParams::default().tree_max_depth as u32
-}
-fn d_k() -> u32 {
-    ClassifierParams::default().knn_k as u32
 }
 
 pub struct Checked {
@@ -197,16 +167,9 @@ impl Params for CommandParams {
                 }
             }
         });
-        check_int_range(&mut pr, "folds", self.folds.into(), 2, 50);
-        check_range(&mut pr, "window_ms", self.window_ms, 1.0, 60_000.0);
-        if let Some(h) = self.hop_ms {
-            check_range(&mut pr, "hop_ms", h, 1.0, 60_000.0);
-        }
-        check_range(&mut pr, "resample_hz", self.resample_hz, 1.0, 10_000.0);
         if let Some(c) = self.cutoff_hz {
             check_range(&mut pr, "cutoff_hz", c, 1e-3, self.resample_hz / 2.0 * 0.999);
         }
-        check_int_range(&mut pr, "min_samples", self.min_samples.into(), 1, 1000);
         let model = match self.model {
             ModelName::Svm => ModelKind::Svm,
             ModelName::Tree => ModelKind::Tree,

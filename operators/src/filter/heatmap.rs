@@ -23,7 +23,7 @@ use std::sync::Arc;
 use eventpro_graph::events::{EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, ColumnData, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
-    PortType, PrepareContext, Role, RowsMsg, Table, Windows, check_int_range, check_range, checked, params_schema, prepare,
+    PortType, PrepareContext, Role, RowsMsg, Table, Windows, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -46,20 +46,21 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Heatmap>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HeatmapParams {
-    /// Window length, µs (10 to 1,000,000).
-    #[serde(default = "d_window")]
+    /// Window length, µs.
+    #[param(default = 5000, range = 10..=1_000_000)]
     pub window_us: i64,
-    /// Cell side, px (1 to 256).
-    #[serde(default = "d_bin")]
+    /// Cell side, px.
+    #[param(default = 5, range = 1..=256)]
     pub bin_px: u32,
-    /// Drop cells with fewer events than this times the mean of non-empty cells (0 to 1).
-    #[serde(default = "d_ratio")]
+    /// Drop cells with fewer events than this times the mean of non-empty cells.
+    #[param(default = 1.0 / 3.0, range = 0.0..=1.0)]
     pub count_ratio: f64,
-    /// Drop cells whose ON share differs from 0.5 by more than this (0 to 0.5; 0.5 keeps all).
-    #[serde(default = "d_balance")]
+    /// Drop cells whose ON share differs from 0.5 by more than this (0.5 keeps all).
+    #[param(default = 0.4, range = 0.0..=0.5)]
     pub polarity_balance: f64,
     /// The mean `count_ratio` applies to: `events` (event-weighted) or `cells` (non-empty cells).
     #[serde(default)]
@@ -77,29 +78,11 @@ pub enum CountReference {
     Cells,
 }
 
-fn d_window() -> i64 {
-    5000
-}
-fn d_bin() -> u32 {
-    5
-}
-fn d_ratio() -> f64 {
-    1.0 / 3.0
-}
-fn d_balance() -> f64 {
-    0.4
-}
-
 impl Params for HeatmapParams {
     type Checked = HeatmapParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
-        let mut problems = Vec::new();
-        check_int_range(&mut problems, "window_us", self.window_us, 10, 1_000_000);
-        check_int_range(&mut problems, "bin_px", self.bin_px as i64, 1, 256);
-        check_range(&mut problems, "count_ratio", self.count_ratio, 0.0, 1.0);
-        check_range(&mut problems, "polarity_balance", self.polarity_balance, 0.0, 0.5);
-        checked(problems, self)
+        Ok(self)
     }
 }
 

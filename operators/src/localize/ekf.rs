@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, check_range, checked, params_schema, prepare,
+    Role, checked, params_schema, prepare,
 };
 use eventpro_localize::{Estimator, FusionParams, TrajectoryModel};
 use serde::{Deserialize, Serialize};
@@ -27,18 +27,22 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Ekf>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EkfParams {
     /// A model saved by `eventpro train-lstm` (its `.json`; relative to the graph file).
     pub model_file: std::path::PathBuf,
     #[serde(flatten)]
+    #[param(nested)]
     pub noise: GpsNoise,
     #[serde(flatten)]
+    #[param(nested)]
     pub timing: InputTiming,
-    /// Multiplies the model's validated process variance (1e-3-1e3). Unset: the value
+    /// Multiplies the model's validated process variance. Unset: the value
     /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one).
     #[serde(default)]
+    #[param(range = 1e-3..=1e3)]
     pub process_scale: Option<f64>,
     /// `prediction` (the paper: the model's displacement is the EKF's prediction step) or
     /// `velocity_measurement` (constant-velocity prediction, the model's displacement a
@@ -46,9 +50,10 @@ pub struct EkfParams {
     #[serde(default)]
     pub model_use: Option<eventpro_localize::ModelUse>,
     /// GPS fixes over which the normalised innovation is averaged to inflate the model's
-    /// process noise where it errs more than validated (0-1000; 0: the validated noise alone).
+    /// process noise where it errs more than validated (0: the validated noise alone).
     /// Unset: the model's tuned value (else 0).
     #[serde(default)]
+    #[param(range = 0.0..=1000.0)]
     pub adaptive_window: Option<f64>,
 }
 
@@ -67,12 +72,6 @@ impl Params for EkfParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        if let Some(v) = self.process_scale {
-            check_range(&mut pr, "process_scale", v, 1e-3, 1e3);
-        }
-        if let Some(v) = self.adaptive_window {
-            check_range(&mut pr, "adaptive_window", v, 0.0, 1000.0);
-        }
         let mut c = load_model(&self.model_file, &self.noise, &self.timing, ctx, &mut pr);
         // The model's tuned settings, then what the graph sets explicitly.
         let tuned = c.model.as_ref().and_then(|m| m.fusion).map_or(c.params.clone(), |f| f.apply(&c.params));

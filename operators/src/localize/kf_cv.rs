@@ -5,7 +5,7 @@
 
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, check_range, checked, params_schema, prepare,
+    Role, params_schema, prepare,
 };
 use eventpro_localize::{Estimator, FusionParams};
 use serde::{Deserialize, Serialize};
@@ -26,24 +26,19 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Cv>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CvParams {
-    /// Estimates per second, Hz (1-1000): the same grid as the trajectory model's.
-    #[serde(default = "d_rate")]
+    /// Estimates per second, Hz: the same grid as the trajectory model's.
+    #[param(default = 10.0, range = 1.0..=1000.0)]
     pub rate_hz: f64,
-    /// White acceleration noise, m/s² (1e-3-100).
-    #[serde(default = "d_accel")]
+    /// White acceleration noise, m/s².
+    #[param(default = 2.0, range = 1e-3..=100.0)]
     pub sigma_accel_mps2: f64,
     #[serde(flatten)]
+    #[param(nested)]
     pub noise: GpsNoise,
-}
-
-fn d_rate() -> f64 {
-    10.0
-}
-fn d_accel() -> f64 {
-    2.0
 }
 
 pub struct Checked {
@@ -55,17 +50,11 @@ impl Params for CvParams {
     type Checked = Checked;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
-        let mut pr = Vec::new();
-        check_range(&mut pr, "rate_hz", self.rate_hz, 1.0, 1000.0);
-        check_range(&mut pr, "sigma_accel_mps2", self.sigma_accel_mps2, 1e-3, 100.0);
-        let gps_variance = self.noise.variance(&mut pr);
-        checked(
-            pr,
-            Checked {
-                rate_hz: self.rate_hz,
-                params: FusionParams { sigma_accel: self.sigma_accel_mps2, ..FusionParams::new(gps_variance) },
-            },
-        )
+        let gps_variance = self.noise.variance();
+        Ok(Checked {
+            rate_hz: self.rate_hz,
+            params: FusionParams { sigma_accel: self.sigma_accel_mps2, ..FusionParams::new(gps_variance) },
+        })
     }
 }
 

@@ -23,14 +23,17 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Lstm>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LstmParams {
     /// A model saved by `eventpro train-lstm` (its `.json`; relative to the graph file).
     pub model_file: std::path::PathBuf,
     #[serde(flatten)]
+    #[param(nested)]
     pub noise: GpsNoise,
     #[serde(flatten)]
+    #[param(nested)]
     pub timing: super::InputTiming,
 }
 

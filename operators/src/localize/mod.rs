@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_flight::{GpsPreset, Motion};
-use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, PrepareContext, RowsMsg, Table, check_range};
+use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, PrepareContext, RowsMsg, Table};
 use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, step_means};
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +40,7 @@ pub const MODEL_INPUTS: &[eventpro_graph::PortSpec] = &[
 ];
 
 /// GPS measurement noise the filters assume.
+#[eventpro_params::params]
 #[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GpsNoise {
@@ -47,42 +48,43 @@ pub struct GpsNoise {
     /// variance: `consumer` (default), `rtk` or `consumer_white`; match the `sim.flight` node's `gps`.
     #[serde(default)]
     pub gps: Option<GpsPreset>,
-    /// Replaces the preset: horizontal and vertical standard deviation per axis, m (1e-4-100).
+    /// Replaces the preset: horizontal and vertical standard deviation per axis, m.
     #[serde(default)]
+    #[param(range = 1e-4..=100.0)]
     pub gps_sigma_h_m: Option<f64>,
     #[serde(default)]
+    #[param(range = 1e-4..=100.0)]
     pub gps_sigma_v_m: Option<f64>,
 }
 
 impl GpsNoise {
     /// The per-axis measurement variance: the preset's total error, or the given sigmas.
-    pub fn variance(&self, pr: &mut Vec<ParamProblem>) -> [f64; 3] {
+    pub fn variance(&self) -> [f64; 3] {
         let preset = self.gps.unwrap_or(GpsPreset::Consumer).model().variance();
         let h = self.gps_sigma_h_m.unwrap_or(preset[0].sqrt());
         let v = self.gps_sigma_v_m.unwrap_or(preset[2].sqrt());
-        check_range(pr, "gps_sigma_h_m", h, 1e-4, 100.0);
-        check_range(pr, "gps_sigma_v_m", v, 1e-4, 100.0);
         [h * h, h * h, v * v]
     }
 }
 
 /// When a speed estimate or a predicted command reaches the estimator.
+#[eventpro_params::params]
 #[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputTiming {
-    /// Delay from a speed estimate's batch end, or a command window's end, to its use, ms
-    /// (0-10000). Unset: each row's own `latency_us`, which Count Every Rotation on events
+    /// Delay from a speed estimate's batch end, or a command window's end, to its use, ms.
+    /// Unset: each row's own `latency_us`, which Count Every Rotation on events
     /// measures on the wall clock, so runs may differ in the step an input lands on; set it
     /// for tables that are the same run to run.
     #[serde(default)]
+    #[param(range = 0.0..=10_000.0)]
     pub input_delay_ms: Option<f64>,
 }
 
 impl InputTiming {
-    /// The delay in µs, checked.
-    pub fn delay_us(&self, pr: &mut Vec<ParamProblem>) -> Option<i64> {
+    /// The delay in µs.
+    pub fn delay_us(&self) -> Option<i64> {
         let d = self.input_delay_ms?;
-        check_range(pr, "input_delay_ms", d, 0.0, 10_000.0);
         Some((d * 1e3).round() as i64)
     }
 }
@@ -223,8 +225,8 @@ pub fn load_model(
     ctx: &PrepareContext,
     pr: &mut Vec<ParamProblem>,
 ) -> ekf::Checked {
-    let params = FusionParams::new(noise.variance(pr));
-    let input_delay_us = timing.delay_us(pr);
+    let params = FusionParams::new(noise.variance());
+    let input_delay_us = timing.delay_us();
     let model = match eventpro_localize::SavedModel::load(&ctx.resolve("model_file", model_file)) {
         Ok((_, m)) => Some(Arc::new(m)),
         Err(e) => {

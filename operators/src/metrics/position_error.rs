@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, RowsMsg, Table, params_schema, prepare,
 };
 use eventpro_localize::{Estimate, position_errors, summarise};
 use serde::{Deserialize, Serialize};
@@ -50,11 +50,13 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<PositionError>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ErrorParams {
-    /// Leave out estimates before this flight time, s (0-1e6): e.g. the ground before take-off.
+    /// Leave out estimates before this flight time, s: e.g. the ground before take-off.
     #[serde(default)]
+    #[param(range = 0.0..=1e6)]
     pub skip_s: f64,
 }
 
@@ -62,9 +64,7 @@ impl Params for ErrorParams {
     type Checked = ErrorParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<ErrorParams, Vec<ParamProblem>> {
-        let mut pr = Vec::new();
-        check_range(&mut pr, "skip_s", self.skip_s, 0.0, 1e6);
-        checked(pr, self)
+        Ok(self)
     }
 }
 

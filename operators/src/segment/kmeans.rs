@@ -27,7 +27,7 @@ use super::count::PropellerCount;
 use eventpro_graph::events::{Disc, EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    PropellerEvents, Role, Windows, check_int_range, check_range, checked, params_schema, prepare,
+    PropellerEvents, Role, Windows, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -42,39 +42,40 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Kmeans>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KmeansParams {
     /// Number of propellers K (1 to 16), or `auto` to infer it from the first `infer_window_us`.
-    #[serde(default = "d_k")]
+    #[param(default = PropellerCount::Fixed(1))]
     pub propellers: PropellerCount,
-    /// With `propellers: auto`: the largest K considered (2 to 16).
-    #[serde(default = "d_max_k")]
+    /// With `propellers: auto`: the largest K considered.
+    #[param(default = 8, range = 2..=16)]
     pub max_propellers: u32,
     /// With `propellers: auto`: events held back to infer K from, µs of sensor time (then
     /// clustered like the rest: none are lost).
-    #[serde(default = "d_infer_window")]
+    #[param(default = 20_000, range = 1000..=10_000_000)]
     pub infer_window_us: i64,
     /// With `propellers: auto`: the mean silhouette the best K > 1 must reach, else K = 1.
-    #[serde(default = "d_min_silhouette")]
+    #[param(default = 0.55, range = -1.0..=1.0)]
     pub min_silhouette: f64,
     /// Window length, µs.
-    #[serde(default = "d_window")]
+    #[param(default = 2000, range = 100..=1_000_000)]
     pub window_us: i64,
     /// Lloyd iterations at most.
-    #[serde(default = "d_iter")]
+    #[param(default = 20, range = 1..=1000)]
     pub max_iter: u32,
-    /// Weight of the previous centre when smoothing (0 to 0.99).
-    #[serde(default = "d_smooth")]
+    /// Weight of the previous centre when smoothing.
+    #[param(default = 0.8, range = 0.0..=0.99)]
     pub centre_smoothing: f64,
-    /// Quantile of member distances taken as the disc radius (0.5 to 1).
-    #[serde(default = "d_quantile")]
+    /// Quantile of member distances taken as the disc radius.
+    #[param(default = 0.98, range = 0.5..=1.0)]
     pub radius_quantile: f64,
     /// Our addition: iterations refining each centre to the mean of its cluster's events
     /// within 1.25 radii (radius as above) of the centre; events of the body or a
     /// neighbour beyond the disc otherwise pull the centroid off the rotation axis, and a
     /// sub-pixel offset costs per cents of speed (docs/decisions.md). 0: the paper's centroid.
-    #[serde(default = "d_refine")]
+    #[param(default = 3, range = 0..=100)]
     pub centre_refine_iters: u32,
     /// Our addition for oblique views: fit each disc's ellipse (axis ratio and direction)
     /// from the area moments of the pixels that fired within `shape_memory_us` near the
@@ -82,73 +83,22 @@ pub struct KmeansParams {
     /// whatever the event density. (Moments of the events themselves carry the anisotropy
     /// of the few sectors the blades swept lately.) Speed estimators then rotate events in
     /// the rectified frame, where the disc is a circle.
-    #[serde(default = "d_fit_ellipse")]
+    #[param(default = true)]
     pub fit_ellipse: bool,
     /// How long a pixel that fired counts as part of the disc, µs; the fit starts after a
     /// quarter of it, so it must span a few rotations.
-    #[serde(default = "d_shape_memory")]
+    #[param(default = 100_000, range = 1..=100_000_000)]
     pub shape_memory_us: i64,
     /// Views closer to fronto-parallel than this are taken as circles (deg).
-    #[serde(default = "d_min_tilt")]
+    #[param(default = 10.0, range = 0.0..=80.0)]
     pub min_tilt_deg: f64,
-}
-
-fn d_fit_ellipse() -> bool {
-    true
-}
-fn d_shape_memory() -> i64 {
-    100_000
-}
-fn d_min_tilt() -> f64 {
-    10.0
-}
-
-fn d_max_k() -> u32 {
-    8
-}
-fn d_infer_window() -> i64 {
-    20_000
-}
-fn d_min_silhouette() -> f64 {
-    0.55
-}
-
-fn d_refine() -> u32 {
-    3
-}
-
-fn d_k() -> PropellerCount {
-    PropellerCount::Fixed(1)
-}
-fn d_window() -> i64 {
-    2000
-}
-fn d_iter() -> u32 {
-    20
-}
-fn d_smooth() -> f64 {
-    0.8
-}
-fn d_quantile() -> f64 {
-    0.98
 }
 
 impl Params for KmeansParams {
     type Checked = KmeansParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
-        let mut problems = Vec::new();
-        check_int_range(&mut problems, "max_propellers", self.max_propellers as i64, 2, 16);
-        check_int_range(&mut problems, "infer_window_us", self.infer_window_us, 1000, 10_000_000);
-        check_range(&mut problems, "min_silhouette", self.min_silhouette, -1.0, 1.0);
-        check_int_range(&mut problems, "window_us", self.window_us, 100, 1_000_000);
-        check_int_range(&mut problems, "max_iter", self.max_iter as i64, 1, 1000);
-        check_int_range(&mut problems, "centre_refine_iters", self.centre_refine_iters as i64, 0, 100);
-        check_int_range(&mut problems, "shape_memory_us", self.shape_memory_us, 1, 100_000_000);
-        check_range(&mut problems, "min_tilt_deg", self.min_tilt_deg, 0.0, 80.0);
-        check_range(&mut problems, "centre_smoothing", self.centre_smoothing, 0.0, 0.99);
-        check_range(&mut problems, "radius_quantile", self.radius_quantile, 0.5, 1.0);
-        checked(problems, self)
+        Ok(self)
     }
 }
 

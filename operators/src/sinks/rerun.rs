@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    PropellerTruth, Role, Windows, check_range, checked, params_schema, prepare,
+    PropellerTruth, Role, Windows, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -39,14 +39,16 @@ pub const SPEC: OpSpec = OpSpec {
 const ON_RGB: [u8; 3] = [64, 160, 255];
 const OFF_RGB: [u8; 3] = [255, 80, 48];
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RerunSinkParams {
     /// File stem of the recording under logs/ (default: the graph's name).
     #[serde(default)]
     pub name: Option<String>,
-    /// Sensor time per frame, µs (100 to 10,000,000).
+    /// Sensor time per frame, µs.
     #[serde(default = "default_frame")]
+    #[param(range = 100.0..=1e7)]
     pub frame_us: f64,
     /// Stop logging frames after this many (the counts keep going), to bound file size.
     #[serde(default = "default_max_frames")]
@@ -66,7 +68,6 @@ impl Params for RerunSinkParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        check_range(&mut problems, "frame_us", self.frame_us, 100.0, 1e7);
         if let Some(n) = &self.name
             && (n.is_empty() || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
         {

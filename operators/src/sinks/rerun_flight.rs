@@ -16,7 +16,7 @@
 
 use eventpro_graph::{
     BuildContext, ColumnData, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, Table, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, Table, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -50,28 +50,19 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<RerunFlight>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RerunFlightParams {
     /// File stem of the recording under logs/ (default: `flight`).
-    #[serde(default = "d_name")]
+    #[param(default = "flight".into())]
     pub name: String,
-    /// Sensor time between logged poses, µs (1000 to 10,000,000).
-    #[serde(default = "d_every")]
+    /// Sensor time between logged poses, µs.
+    #[param(default = 50_000.0, range = 1000.0..=1e7)]
     pub every_us: f64,
-    /// Half size of the drone's box, m (0.01-5).
-    #[serde(default = "d_half")]
+    /// Half size of the drone's box, m.
+    #[param(default = 0.3, range = 0.01..=5.0)]
     pub half_size_m: f64,
-}
-
-fn d_name() -> String {
-    "flight".into()
-}
-fn d_every() -> f64 {
-    50_000.0
-}
-fn d_half() -> f64 {
-    0.3
 }
 
 impl Params for RerunFlightParams {
@@ -79,8 +70,6 @@ impl Params for RerunFlightParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut problems = Vec::new();
-        check_range(&mut problems, "every_us", self.every_us, 1000.0, 1e7);
-        check_range(&mut problems, "half_size_m", self.half_size_m, 0.01, 5.0);
         if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
             problems.push(ParamProblem::field("name", format!("`{}`: expected letters, digits, `_` or `-`", self.name)));
         }

@@ -19,6 +19,7 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<TableSink>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TableSinkParams {

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use eventpro_graph::events::{self, EventPacket, EventReader, Format, SensorSize};
 use eventpro_graph::{
     BuildContext, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, check_int_range, checked, params_schema, prepare,
+    PrepareContext, Role, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +27,7 @@ pub const SPEC: OpSpec = OpSpec {
 };
 
 /// Params of `source.file`.
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FileSourceParams {
@@ -38,8 +39,9 @@ pub struct FileSourceParams {
     /// Sensor `[width, height]`, overriding the header (needed when it has none).
     #[serde(default)]
     pub sensor: Option<[u32; 2]>,
-    /// Events per packet (1 to 10,000,000).
+    /// Events per packet.
     #[serde(default = "default_packet_events")]
+    #[param(range = 1..=10_000_000)]
     pub packet_events: u32,
 }
 
@@ -93,7 +95,6 @@ impl Params for FileSourceParams {
             }
             None => None,
         };
-        check_int_range(&mut problems, "packet_events", self.packet_events as i64, 1, 10_000_000);
         checked(problems, CheckedFileSource { path, format, sensor, packet_events: self.packet_events as usize })
     }
 }

@@ -48,6 +48,7 @@ pub const SPEC: OpSpec = OpSpec {
 };
 
 /// The flight's parameters (see `eventpro ops sim.flight`).
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(transparent)]
 pub struct FlightSourceParams(pub FlightParams);

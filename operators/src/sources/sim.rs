@@ -35,6 +35,7 @@ pub const SPEC: OpSpec = OpSpec {
 };
 
 /// The simulator's parameters (see `eventpro ops sim.propeller`).
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(transparent)]
 pub struct SimSourceParams(pub SimParams);

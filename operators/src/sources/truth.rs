@@ -33,6 +33,7 @@ const COLUMNS: [&str; 10] = ["propeller", "t_us", "rpm", "phase_rad", "cx", "cy"
 /// Samples per message.
 const CHUNK: usize = 4096;
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruthSourceParams {

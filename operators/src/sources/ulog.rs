@@ -52,6 +52,7 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<UlogSource>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UlogParams {

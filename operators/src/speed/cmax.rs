@@ -13,7 +13,7 @@ use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, SpeedEstimate, SpeedMsg, WarpedImage, check_int_range, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, SpeedEstimate, SpeedMsg, WarpedImage, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -53,27 +53,31 @@ pub enum CentreName {
     Fit,
 }
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+/// Defaults are the kernel's ([`CmaxParams::default`]) except where said.
 pub struct CmaxOpParams {
-    #[serde(default = "d_objective")]
+    #[param(default = CmaxParams::default().objective)]
     pub objective: Objective,
-    #[serde(default = "d_voting")]
+    /// Bilinear, not the kernel's nearest-pixel default (see the module docs).
+    #[param(default = Voting::Bilinear)]
     pub voting: Voting,
     /// Gaussian blur of the warped image, px (0: none).
     #[serde(default)]
+    #[param(range = 0.0..=20.0)]
     pub blur_px: f64,
     /// ε of r_spa.
-    #[serde(default = "d_eps")]
+    #[param(default = CmaxParams::default().epsilon, range = 1e-9..=1e6)]
     pub epsilon: f64,
-    /// Search range, RPM.
-    #[serde(default = "d_range")]
+    /// Search range, RPM: lowest and highest.
+    #[param(default = [CmaxParams::default().rpm_min, CmaxParams::default().rpm_max], range = 1.0..=100_000.0)]
     pub rpm_range: [f64; 2],
     /// Spin direction: `auto` (search both), `positive` (clockwise on screen) or `negative`.
     #[serde(default)]
     pub direction: Direction,
-    /// Blades per propeller (1-12), for the alias check; 1 for a single marker or blade.
-    #[serde(default = "d_blades")]
+    /// Blades per propeller, for the alias check; 1 for a single marker or blade.
+    #[param(default = 2, range = 1..=12)]
     pub blades: u32,
     /// `disc` (default) or `fit`: see [`CentreName`].
     #[serde(default)]
@@ -84,61 +88,29 @@ pub struct CmaxOpParams {
     /// out several per cent off, and the tracker then drags that error on
     /// (docs/decisions.md). The cost is that delay before a rotor's first estimate; the
     /// run's warnings state it per propeller.
-    #[serde(default = "d_true")]
+    #[param(default = true)]
     pub hold_until_shape_known: bool,
     /// Relative half-width of the search around the tracked speed.
-    #[serde(default = "d_track")]
+    #[param(default = CmaxParams::default().track_window, range = 0.001..=1.0)]
     pub track_window: f64,
     /// The narrower window searched first; `track_window` follows only when the best speed
-    /// lies on its edge.
-    #[serde(default = "d_track_min")]
+    /// lies on its edge (at least 0.001, at most `track_window`).
+    #[param(default = CmaxParams::default().track_window_min)]
     pub track_window_min: f64,
     /// Brent's tolerance, RPM.
-    #[serde(default = "d_tol")]
+    #[param(default = CmaxParams::default().tol_rpm, range = 1e-6..=100.0)]
     pub tol_rpm: f64,
     /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
-    #[serde(default = "d_image_every")]
+    #[param(default = 25)]
     pub image_every: u32,
-    /// The least sensor time between two estimates of one propeller, µs (0 to 1 s; 0: every
+    /// The least sensor time between two estimates of one propeller, µs (0: every
     /// batch, as the paper). A batch ending sooner after the propeller's last estimate is
     /// skipped unmeasured: each estimate costs about 0.4-0.6 ms of CPU (release, one core),
     /// so a rotor whose adaptive batches last 1.5 ms asks for a third of a core by itself,
     /// and this trades estimates per second for CPU.
     #[serde(default)]
+    #[param(range = 0..=1_000_000)]
     pub min_interval_us: i64,
-}
-
-fn d_true() -> bool {
-    true
-}
-
-fn d_image_every() -> u32 {
-    25
-}
-
-fn d_objective() -> Objective {
-    Objective::AccSpa
-}
-fn d_voting() -> Voting {
-    Voting::Bilinear
-}
-fn d_eps() -> f64 {
-    1.0
-}
-fn d_range() -> [f64; 2] {
-    [500.0, 12_000.0]
-}
-fn d_blades() -> u32 {
-    2
-}
-fn d_track() -> f64 {
-    0.1
-}
-fn d_track_min() -> f64 {
-    0.02
-}
-fn d_tol() -> f64 {
-    0.1
 }
 
 pub struct Checked {
@@ -155,15 +127,8 @@ impl Params for CmaxOpParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        check_range(&mut pr, "blur_px", self.blur_px, 0.0, 20.0);
-        check_range(&mut pr, "epsilon", self.epsilon, 1e-9, 1e6);
-        check_range(&mut pr, "rpm_range.0", self.rpm_range[0], 1.0, 100_000.0);
         check_range(&mut pr, "rpm_range.1", self.rpm_range[1], self.rpm_range[0], 100_000.0);
-        check_range(&mut pr, "track_window", self.track_window, 0.001, 1.0);
         check_range(&mut pr, "track_window_min", self.track_window_min, 0.001, self.track_window);
-        check_range(&mut pr, "tol_rpm", self.tol_rpm, 1e-6, 100.0);
-        check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
-        check_int_range(&mut pr, "min_interval_us", self.min_interval_us, 0, 1_000_000);
         let p = CmaxParams {
             objective: self.objective,
             voting: self.voting,

@@ -33,41 +33,26 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Eeppr>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EepprOpParams {
     /// Events read per estimate, µs (the reference: 0.5 s with a ROI). What is left at the end
     /// of the stream (all of a shorter recording) is one more, shorter read.
-    #[serde(default = "d_read")]
+    #[param(default = 500_000, range = 1000..=10_000_000)]
     pub read_us: i64,
     /// Voxel bin, µs.
-    #[serde(default = "d_aggreg")]
+    #[param(default = 100)]
     pub aggreg_t_us: i64,
     /// Window side, px (a smaller ROI is one window of its size).
-    #[serde(default = "d_window")]
+    #[param(default = 45, range = 2..=1024)]
     pub window_px: u32,
     /// Events a window and its template need.
-    #[serde(default = "d_events")]
+    #[param(default = 1800, range = 1..=100_000_000)]
     pub template_events: u32,
     /// Blades per propeller: the appearance repeats `blades` times per turn.
-    #[serde(default = "d_blades")]
+    #[param(default = 2, range = 1..=12)]
     pub blades: u32,
-}
-
-fn d_read() -> i64 {
-    500_000
-}
-fn d_aggreg() -> i64 {
-    100
-}
-fn d_window() -> u32 {
-    45
-}
-fn d_events() -> u32 {
-    1800
-}
-fn d_blades() -> u32 {
-    2
 }
 
 impl Params for EepprOpParams {
@@ -75,11 +60,7 @@ impl Params for EepprOpParams {
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        check_int_range(&mut pr, "read_us", self.read_us, 1000, 10_000_000);
         check_int_range(&mut pr, "aggreg_t_us", self.aggreg_t_us, 1, self.read_us.max(1) / 8);
-        check_int_range(&mut pr, "window_px", self.window_px as i64, 2, 1024);
-        check_int_range(&mut pr, "template_events", self.template_events as i64, 1, 100_000_000);
-        check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
         checked(pr, self)
     }
 }

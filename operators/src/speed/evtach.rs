@@ -15,7 +15,7 @@ use eventpro_cer::evtach::{IcpParams, KdTree, icp, unalias};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, SpeedEstimate, SpeedMsg, check_int_range, check_range, checked, params_schema, prepare,
+    PrepareContext, Role, SpeedEstimate, SpeedMsg, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -33,68 +33,41 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Evtach>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvtachParams {
-    #[serde(default = "d_blades")]
+    #[param(default = 2, range = 1..=12)]
     pub blades: u32,
     /// Weigh events by their time within the slice.
     #[serde(default)]
     pub time_weighted: bool,
     /// Register with a rigid transform (rotation and translation); false: rotation about
     /// the rotor centre only.
-    #[serde(default = "d_translation")]
+    #[param(default = true)]
     pub translation: bool,
-    #[serde(default = "d_iter")]
+    #[param(default = 30, range = 1..=1000)]
     pub max_iter: u32,
     /// Convergence: rotation change, rad.
-    #[serde(default = "d_tol_rad")]
+    #[param(default = 1e-6, range = 1e-12..=0.1)]
     pub tol_rad: f64,
     /// Convergence: translation change, px.
-    #[serde(default = "d_tol_px")]
+    #[param(default = 1e-4, range = 1e-12..=10.0)]
     pub tol_px: f64,
     /// Pairs farther apart than this times the median pair distance are outliers.
-    #[serde(default = "d_reject")]
+    #[param(default = 2.5, range = 1.0..=100.0)]
     pub reject_factor: f64,
     /// Most events per slice used (an even stride over the slice; 0: all). ICP costs
     /// n log n per iteration.
-    #[serde(default = "d_max_points")]
+    #[param(default = 1500)]
     pub max_points: u32,
-}
-
-fn d_blades() -> u32 {
-    2
-}
-fn d_translation() -> bool {
-    true
-}
-fn d_iter() -> u32 {
-    30
-}
-fn d_tol_rad() -> f64 {
-    1e-6
-}
-fn d_tol_px() -> f64 {
-    1e-4
-}
-fn d_reject() -> f64 {
-    2.5
-}
-fn d_max_points() -> u32 {
-    1500
 }
 
 impl Params for EvtachParams {
     type Checked = EvtachParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
-        let mut pr = Vec::new();
-        check_int_range(&mut pr, "blades", self.blades as i64, 1, 12);
-        check_int_range(&mut pr, "max_iter", self.max_iter as i64, 1, 1000);
-        check_range(&mut pr, "tol_rad", self.tol_rad, 1e-12, 0.1);
-        check_range(&mut pr, "tol_px", self.tol_px, 1e-12, 10.0);
-        check_range(&mut pr, "reject_factor", self.reject_factor, 1.0, 100.0);
-        checked(pr, self)
+        Ok(self)
     }
 }
 

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    Role, SpeedEstimate, SpeedMsg, check_range, checked, params_schema, prepare,
+    Role, SpeedEstimate, SpeedMsg, params_schema, prepare,
 };
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -51,29 +51,25 @@ pub const MEASURED_BY_DISTANCE: [(f64, f64, f64); 6] =
 /// Our measured median CPU time per CMax estimate in the same runs (600-770 us by distance).
 pub const MEASURED_LATENCY_US: f64 = 650.0;
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MeasuredParams {
-    /// Camera-to-drone distance, m (10-60): picks `rel_error` from our measured table
+    /// Camera-to-drone distance, m: picks `rel_error` from our measured table
     /// (linear between its points).
-    #[serde(default = "d_distance")]
+    #[param(default = 20.0, range = 10.0..=60.0)]
     pub distance_m: f64,
-    /// Mean relative error (fraction, 0-0.5), replacing the table's.
+    /// Mean relative error (fraction), replacing the table's.
     #[serde(default)]
+    #[param(range = 0.0..=0.5)]
     pub rel_error: Option<f64>,
-    /// Estimates per second per propeller (1-10000), replacing the table's.
+    /// Estimates per second per propeller, replacing the table's.
     #[serde(default)]
+    #[param(range = 1.0..=10_000.0)]
     pub update_rate_hz: Option<f64>,
-    /// Reported on each estimate, µs (0-1e6).
-    #[serde(default = "d_latency")]
+    /// Reported on each estimate, µs.
+    #[param(default = MEASURED_LATENCY_US, range = 0.0..=1e6)]
     pub latency_us: f64,
-}
-
-fn d_distance() -> f64 {
-    20.0
-}
-fn d_latency() -> f64 {
-    MEASURED_LATENCY_US
 }
 
 /// Our measured (RMAE fraction, update rate Hz) at `distance_m`, linear between measured
@@ -97,19 +93,10 @@ impl Params for MeasuredParams {
     type Checked = Checked;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
-        let mut pr = Vec::new();
-        check_range(&mut pr, "distance_m", self.distance_m, 10.0, 60.0);
-        if let Some(e) = self.rel_error {
-            check_range(&mut pr, "rel_error", e, 0.0, 0.5);
-        }
-        if let Some(r) = self.update_rate_hz {
-            check_range(&mut pr, "update_rate_hz", r, 1.0, 10_000.0);
-        }
-        check_range(&mut pr, "latency_us", self.latency_us, 0.0, 1e6);
         let (table_error, table_rate) = measured_at(self.distance_m);
         let rel_error = self.rel_error.unwrap_or(table_error);
         let rate = self.update_rate_hz.unwrap_or(table_rate);
-        checked(pr, Checked { rel_error, period_us: 1e6 / rate, latency_us: self.latency_us })
+        Ok(Checked { rel_error, period_us: 1e6 / rate, latency_us: self.latency_us })
     }
 }
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use eventpro_graph::{
     BuildContext, ColumnData, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, Table, check_int_range, checked, params_schema, prepare,
+    PrepareContext, Role, RowsMsg, Table, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -24,11 +24,13 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<EventRate>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EventRateParams {
-    /// Window length in microseconds (1 to 60,000,000).
+    /// Window length in microseconds.
     #[serde(default = "default_window")]
+    #[param(range = 1..=60_000_000)]
     pub window_us: i64,
 }
 
@@ -40,9 +42,7 @@ impl Params for EventRateParams {
     type Checked = i64;
 
     fn check(self, _ctx: &PrepareContext) -> Result<i64, Vec<ParamProblem>> {
-        let mut problems = Vec::new();
-        check_int_range(&mut problems, "window_us", self.window_us, 1, 60_000_000);
-        checked(problems, self.window_us)
+        Ok(self.window_us)
     }
 }
 

@@ -24,6 +24,7 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Roi>,
 };
 
+#[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RoiParams {
