@@ -7,10 +7,12 @@
 pub mod brent;
 pub mod centre;
 pub mod cmax;
+pub mod disc_fit;
 pub mod eeppr;
 pub mod evtach;
 pub mod kmeans;
 pub mod sample;
+pub mod segmenter;
 
 pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
 

@@ -280,10 +280,10 @@ impl SimParams {
         let chord_m = p.chord_m.unwrap_or(radius_m * 0.3);
         let distance_m = p.distance_m.unwrap_or(if indoor { 1.0 } else { 20.0 });
         let vibration_px = p.vibration_px.unwrap_or(if indoor { 0.0 } else { 0.2 });
-        if let Some(v) = &p.rpm_per_propeller {
-            if v.len() != propellers as usize {
-                pr.push(Problem { field: "rpm_per_propeller".into(), message: format!("{} values for {propellers} propellers", v.len()) });
-            }
+        if let Some(v) = &p.rpm_per_propeller
+            && v.len() != propellers as usize
+        {
+            pr.push(Problem { field: "rpm_per_propeller".into(), message: format!("{} values for {propellers} propellers", v.len()) });
         }
         range(&mut pr, "radius_m", radius_m, 0.005, 2.0);
         range(&mut pr, "hub_radius_m", hub_radius_m, 0.0, radius_m * 0.9);

@@ -1,0 +1,164 @@
+//! A rotor's disc from its events (paper section 3.1.2, with our ellipse fit for oblique
+//! views): the radius as a quantile of the events' distances to the centre, and the
+//! ellipse (axis ratio, major-axis direction) from the area moments of the pixels that
+//! fired lately near the centre.
+//!
+//! Why pixels and not events: once the blades have swept every angle, the pixels that fired
+//! within a memory fill the projected disc whatever the event density, while the moments of
+//! the events themselves carry the anisotropy of the few sectors the blades swept lately.
+
+use eventpro_events::{Disc, EventPacket, SensorSize};
+
+/// When each pixel last fired, µs (row-major), for the ellipse fit.
+#[derive(Clone, Debug, Default)]
+pub struct FiringMemory {
+    last_fired: Vec<i64>,
+    sensor: Option<SensorSize>,
+}
+
+impl FiringMemory {
+    /// Records the events' pixels as fired at their times.
+    pub fn record(&mut self, e: &EventPacket, sensor: SensorSize) {
+        let w = sensor.width as usize;
+        if self.sensor != Some(sensor) {
+            self.last_fired = vec![i64::MIN; w * sensor.height as usize];
+            self.sensor = Some(sensor);
+        }
+        for ((&t, &x), &y) in e.t.iter().zip(&e.x).zip(&e.y) {
+            if let Some(p) = self.last_fired.get_mut(y as usize * w + x as usize) {
+                *p = t;
+            }
+        }
+    }
+
+    /// Mean of (dx², dy², dx dy) over the pixels within `radius` of `c` that fired at or
+    /// after `since` (`None` when none did).
+    pub fn area_moments(&self, c: [f64; 2], radius: f64, since: i64) -> Option<[f64; 3]> {
+        let sensor = self.sensor?;
+        let (w, h) = (sensor.width as i64, sensor.height as i64);
+        let (x0, x1) = (((c[0] - radius).floor() as i64).max(0), ((c[0] + radius).ceil() as i64).min(w - 1));
+        let (y0, y1) = (((c[1] - radius).floor() as i64).max(0), ((c[1] + radius).ceil() as i64).min(h - 1));
+        let (mut m, mut n) = ([0.0; 3], 0usize);
+        for y in y0..=y1 {
+            let dy = y as f64 - c[1];
+            for x in x0..=x1 {
+                let dx = x as f64 - c[0];
+                if dx * dx + dy * dy <= radius * radius && self.last_fired[(y * w + x) as usize] >= since {
+                    m[0] += dx * dx;
+                    m[1] += dy * dy;
+                    m[2] += dx * dy;
+                    n += 1;
+                }
+            }
+        }
+        (n > 0).then(|| m.map(|v| v / n as f64))
+    }
+}
+
+/// The ellipse of a set of second moments (dx², dy², dx dy).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EllipseShape {
+    /// Minor over major axis, in [0.05, 1] (cos of the view angle for a tilted circle).
+    pub axis_ratio: f64,
+    /// Direction of the major axis, rad.
+    pub major_angle_rad: f64,
+}
+
+impl EllipseShape {
+    pub fn of_moments(m: [f64; 3]) -> EllipseShape {
+        let (a, b, c) = (m[0], m[1], m[2]);
+        let mid = (a + b) / 2.0;
+        let half = ((a - b) / 2.0).hypot(c);
+        let (major, minor) = (mid + half, (mid - half).max(0.0));
+        if major <= 0.0 {
+            return EllipseShape { axis_ratio: 1.0, major_angle_rad: 0.0 };
+        }
+        EllipseShape { axis_ratio: (minor / major).sqrt().clamp(0.05, 1.0), major_angle_rad: 0.5 * (2.0 * c).atan2(a - b) }
+    }
+}
+
+/// The `q` quantile of the events' distances to the disc's centre in its rectified frame
+/// (`None` without events).
+pub fn quantile_radius(e: &EventPacket, disc: &Disc, q: f64) -> Option<f64> {
+    let rectify = disc.rectifier();
+    // Squared distances: the quantile of the squares is the square of the quantile.
+    let mut dist2: Vec<f64> =
+        e.x.iter()
+            .zip(&e.y)
+            .map(|(&x, &y)| {
+                let (u, v) = rectify.apply(x as f64, y as f64);
+                (u - disc.cx).powi(2) + (v - disc.cy).powi(2)
+            })
+            .collect();
+    let rank = ((dist2.len().checked_sub(1)?) as f64 * q).round() as usize;
+    Some(dist2.select_nth_unstable_by(rank, f64::total_cmp).1.sqrt())
+}
+
+/// The `q` quantile of the events' distances to `c` (`None` without events).
+pub fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64) -> Option<f64> {
+    quantile_radius(e, &Disc::circle(c[0], c[1], 0.0), q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn packet(points: &[(u16, u16)], t: i64) -> EventPacket {
+        let mut e = EventPacket::with_capacity(points.len());
+        for &(x, y) in points {
+            e.push(t, x, y, 1);
+        }
+        e
+    }
+
+    /// The pixels of an ellipse with semi-axes `a` (along `angle`) and `b` about `c`.
+    fn filled_ellipse(c: [f64; 2], a: f64, b: f64, angle: f64) -> Vec<(u16, u16)> {
+        let (s, co) = angle.sin_cos();
+        let mut v = Vec::new();
+        for y in 0..200u16 {
+            for x in 0..200u16 {
+                let (dx, dy) = (x as f64 - c[0], y as f64 - c[1]);
+                let (u, w) = (dx * co + dy * s, -dx * s + dy * co);
+                if (u / a).powi(2) + (w / b).powi(2) <= 1.0 {
+                    v.push((x, y));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn a_filled_tilted_ellipse_gives_its_ratio_and_direction() {
+        let c = [100.0, 100.0];
+        let mut memory = FiringMemory::default();
+        memory.record(&packet(&filled_ellipse(c, 60.0, 30.0, 0.5), 1000), SensorSize { width: 200, height: 200 });
+        let shape = EllipseShape::of_moments(memory.area_moments(c, 70.0, 0).expect("fired"));
+        assert!((shape.axis_ratio - 0.5).abs() < 0.01, "{shape:?}");
+        assert!((shape.major_angle_rad - 0.5).abs() < 0.01, "{shape:?}");
+        // Pixels that fired before `since` are forgotten.
+        assert!(memory.area_moments(c, 70.0, 1001).is_none());
+    }
+
+    #[test]
+    fn a_circle_has_ratio_one_and_its_radius_is_the_quantile() {
+        let c = [100.0, 100.0];
+        let e = packet(&filled_ellipse(c, 40.0, 40.0, 0.0), 0);
+        let mut memory = FiringMemory::default();
+        memory.record(&e, SensorSize { width: 200, height: 200 });
+        let shape = EllipseShape::of_moments(memory.area_moments(c, 50.0, 0).expect("fired"));
+        assert!(shape.axis_ratio > 0.99, "{shape:?}");
+        // A filled disc's median distance is R / sqrt(2).
+        let median = quantile_distance(&e, c, 0.5).expect("events");
+        assert!((median - 40.0 / 2f64.sqrt()).abs() < 0.5, "{median}");
+        assert!(quantile_distance(&EventPacket::default(), c, 0.5).is_none());
+    }
+
+    #[test]
+    fn the_rectified_radius_of_an_ellipse_is_its_major_semi_axis() {
+        let c = [100.0, 100.0];
+        let e = packet(&filled_ellipse(c, 60.0, 30.0, 0.5), 0);
+        let disc = Disc { axis_ratio: 0.5, major_angle_rad: 0.5, ..Disc::circle(c[0], c[1], 0.0) };
+        let r = quantile_radius(&e, &disc, 1.0).expect("events");
+        assert!((r - 60.0).abs() < 1.5, "{r}");
+    }
+}

@@ -1,0 +1,338 @@
+//! Spatial distribution-informed propeller segmentation (paper section 3.1.2), one window at
+//! a time: the kernel of `segment.kmeans` (whose doc comment states the method and our
+//! additions). [`Segmenter::segment`] takes a window's events and returns each propeller's
+//! events with its disc; the state carried between windows (centres, smoothed centres,
+//! discs, the pixels' firing memory) lives in the segmenter.
+
+use eventpro_events::{Disc, EventPacket, SensorSize};
+
+use crate::disc_fit::{EllipseShape, FiringMemory, quantile_distance, quantile_radius};
+use crate::kmeans;
+
+/// Grid cell and density share that gate the first window's farthest-point start and the
+/// events Lloyd runs on ([`kmeans::dense_mask`]).
+pub const DENSE_CELL_PX: f32 = 8.0;
+pub const DENSE_FRACTION: f64 = 0.2;
+/// Events farther from their centre than this multiple of the dense members' median
+/// distance (plus one grid cell) are noise, not rotor (a filled disc's median is 0.71 R).
+const OUTLIER_REACH: f64 = 2.0;
+/// Most (dense) events a window's Lloyd iterations run on.
+const LLOYD_POINTS: usize = 4096;
+/// A cluster with less than this share of an even split of the window's events is lost.
+const LOST_CLUSTER_SHARE: f64 = 0.05;
+/// The refining disc is this much wider than the quantile radius: cut at the rim, a
+/// window's few blade sectors make the mean wander by pixels; a margin keeps the whole disc.
+const REFINE_MARGIN: f64 = 1.25;
+
+/// The segmenter's settings (`segment.kmeans` declares their defaults and ranges).
+#[derive(Clone, Copy, Debug)]
+pub struct SegmenterParams {
+    pub window_us: i64,
+    pub max_iter: usize,
+    pub centre_smoothing: f64,
+    pub radius_quantile: f64,
+    pub centre_refine_iters: usize,
+    pub fit_ellipse: bool,
+    pub shape_memory_us: i64,
+    pub min_tilt_deg: f64,
+}
+
+/// One propeller's events of a window.
+#[derive(Clone, Debug)]
+pub struct Segment {
+    pub propeller: u32,
+    pub disc: Disc,
+    /// Whether the disc's shape is known yet ([`Segmenter::shape_settled`]).
+    pub shape_settled: bool,
+    pub events: EventPacket,
+}
+
+/// k-means segmentation carried from window to window.
+#[derive(Clone, Debug)]
+pub struct Segmenter {
+    p: SegmenterParams,
+    k: usize,
+    centres: Vec<[f64; 2]>,
+    smoothed: Vec<[f64; 2]>,
+    /// Per cluster: the disc last fitted (kept through a partial window).
+    discs: Vec<Disc>,
+    memory: FiringMemory,
+    first_window: Option<i64>,
+}
+
+/// A window's events split among the centres: labels, squared distances, and which events
+/// lie in dense cells.
+struct Assignment {
+    members: Vec<EventPacket>,
+}
+
+impl Segmenter {
+    pub fn new(p: SegmenterParams, k: usize) -> Segmenter {
+        Segmenter {
+            p,
+            k: k.max(1),
+            centres: Vec::new(),
+            smoothed: Vec::new(),
+            discs: Vec::new(),
+            memory: FiringMemory::default(),
+            first_window: None,
+        }
+    }
+
+    /// Whether the window starting at `start` knows the discs' shapes: without `fit_ellipse`
+    /// a circle is all there is to know; with it, a quarter memory must have passed, before
+    /// which the blades may not have covered the disc.
+    pub fn shape_settled(&self, start: i64) -> bool {
+        !self.p.fit_ellipse || start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us / 4
+    }
+
+    /// Segments the window of events starting at `start`. A `partial` window (the stream's
+    /// last) keeps the centres it has: the few events of a cut window cover the discs
+    /// unevenly and would pull them.
+    pub fn segment(&mut self, e: &EventPacket, sensor: SensorSize, start: i64, partial: bool) -> Vec<Segment> {
+        if e.is_empty() {
+            return Vec::new();
+        }
+        let points: Vec<[f32; 2]> = e.x.iter().zip(&e.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
+        let dense = kmeans::dense_mask(&points, DENSE_CELL_PX, DENSE_FRACTION);
+        let keep_centres = partial && self.centres.len() == self.k && self.smoothed.len() == self.k;
+        if !keep_centres {
+            self.centres = self.lloyd(&points, &dense);
+        }
+        let Assignment { members } = self.assign(e, &points, &dense);
+        if !keep_centres {
+            self.forget_lost_clusters(&members, e.len());
+            self.refine_and_smooth(&members);
+        }
+        self.first_window.get_or_insert(start);
+        if self.p.fit_ellipse {
+            self.memory.record(e, sensor);
+        }
+        self.discs.resize(self.smoothed.len(), Disc::default());
+        let shape_settled = self.shape_settled(start);
+        let mut segments = Vec::new();
+        for (j, events) in members.into_iter().enumerate() {
+            let Some(&c) = self.smoothed.get(j) else { break };
+            if events.is_empty() {
+                continue;
+            }
+            if !keep_centres || self.discs[j].radius == 0.0 {
+                let Some(disc) = self.fit_disc(c, &events, start) else { continue };
+                self.discs[j] = disc;
+            }
+            segments.push(Segment { propeller: j as u32, disc: self.discs[j], shape_settled, events });
+        }
+        segments
+    }
+
+    /// Lloyd's centres, warm-started from the last window's, on the events of dense cells
+    /// (noise cannot capture a centre), at most [`LLOYD_POINTS`] of them evenly strided:
+    /// Lloyd needs the clusters' shapes, not every event.
+    fn lloyd(&self, points: &[[f32; 2]], dense: &[bool]) -> Vec<[f64; 2]> {
+        let dense_points: Vec<[f32; 2]> = points.iter().zip(dense).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
+        let fit_on = if dense_points.len() >= self.k { &dense_points[..] } else { points };
+        let stride = fit_on.len().div_ceil(LLOYD_POINTS).max(1);
+        let subset: Vec<[f32; 2]> = fit_on.iter().step_by(stride).copied().collect();
+        let init = if self.centres.len() == self.k { self.centres.clone() } else { kmeans::farthest_point_init(&subset, self.k) };
+        let mut labels = Vec::new();
+        kmeans::lloyd(&subset, &init, self.p.max_iter, &mut labels)
+    }
+
+    /// Every event joins its nearest centre, unless it lies beyond that cluster's reach:
+    /// [`OUTLIER_REACH`] times its dense members' median distance, plus a grid cell.
+    fn assign(&self, e: &EventPacket, points: &[[f32; 2]], dense: &[bool]) -> Assignment {
+        // Squared distances throughout: the median of the squares is the median's square.
+        let (labels, dist2) = kmeans::assign_nearest(points, &self.centres);
+        let mut dense_dist2 = vec![Vec::new(); self.centres.len()];
+        for ((&l, &d), &is_dense) in labels.iter().zip(&dist2).zip(dense) {
+            if is_dense {
+                dense_dist2[l as usize].push(d);
+            }
+        }
+        let reach2: Vec<f64> = dense_dist2
+            .iter_mut()
+            .map(|d| {
+                if d.is_empty() {
+                    return f64::INFINITY;
+                }
+                let mid = d.len() / 2;
+                (OUTLIER_REACH * d.select_nth_unstable_by(mid, f64::total_cmp).1.sqrt() + DENSE_CELL_PX as f64).powi(2)
+            })
+            .collect();
+        let mut sizes = vec![0usize; self.centres.len()];
+        for &l in &labels {
+            sizes[l as usize] += 1;
+        }
+        let mut members: Vec<EventPacket> = sizes.iter().map(|&n| EventPacket::with_capacity(n)).collect();
+        for (i, (&l, &d)) in labels.iter().zip(&dist2).enumerate() {
+            if d <= reach2[l as usize] {
+                members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
+            }
+        }
+        Assignment { members }
+    }
+
+    /// A cluster holding almost nothing has lost its rotor (or caught noise): the next
+    /// window starts afresh. Ids may then change, which beats a permanently wrong cluster.
+    fn forget_lost_clusters(&mut self, members: &[EventPacket], events: usize) {
+        if members.iter().any(|m| (m.len() as f64) < LOST_CLUSTER_SHARE * events as f64 / self.k as f64) {
+            self.centres.clear();
+            self.smoothed.clear();
+            self.discs.clear();
+        }
+    }
+
+    /// Each centre moved to the mean of its members within the refining disc, then smoothed
+    /// exponentially over windows.
+    fn refine_and_smooth(&mut self, members: &[EventPacket]) {
+        let q = self.p.radius_quantile;
+        let refined: Vec<[f64; 2]> = self
+            .centres
+            .iter()
+            .zip(members)
+            .map(|(&c, m)| match quantile_distance(m, c, q) {
+                Some(r) => kmeans::disc_mean(&m.x, &m.y, c, REFINE_MARGIN * r, self.p.centre_refine_iters),
+                None => c,
+            })
+            .collect();
+        if self.smoothed.len() != refined.len() {
+            self.smoothed = refined;
+            return;
+        }
+        let a = self.p.centre_smoothing;
+        for (s, c) in self.smoothed.iter_mut().zip(&refined) {
+            *s = [a * s[0] + (1.0 - a) * c[0], a * s[1] + (1.0 - a) * c[1]];
+        }
+    }
+
+    /// The disc about centre `c` of a cluster's events: radius the `radius_quantile` of
+    /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels
+    /// (a circle until the shape is settled, or when the view is nearer fronto-parallel
+    /// than `min_tilt_deg`).
+    fn fit_disc(&self, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
+        let q = self.p.radius_quantile;
+        let radius = quantile_distance(members, c, q)?;
+        let disc = Disc::circle(c[0], c[1], radius.max(1.0));
+        if !self.p.fit_ellipse {
+            return Some(disc);
+        }
+        let since = start + self.p.window_us - self.p.shape_memory_us;
+        let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else { return Some(disc) };
+        let shape = EllipseShape::of_moments(moments);
+        if !self.shape_settled(start) || shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
+            return Some(disc);
+        }
+        let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
+        Some(Disc { radius: quantile_radius(members, &ellipse, q).unwrap_or(radius).max(1.0), ..ellipse })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SENSOR: SensorSize = SensorSize { width: 320, height: 240 };
+
+    fn params() -> SegmenterParams {
+        SegmenterParams {
+            window_us: 2000,
+            max_iter: 20,
+            centre_smoothing: 0.0,
+            radius_quantile: 1.0,
+            centre_refine_iters: 3,
+            fit_ellipse: false,
+            shape_memory_us: 100_000,
+            min_tilt_deg: 10.0,
+        }
+    }
+
+    /// Every pixel of the filled discs, once, at `t`.
+    fn discs(centres: &[[f64; 2]], radius: f64, t: i64) -> EventPacket {
+        let mut e = EventPacket::default();
+        for y in 0..SENSOR.height as u16 {
+            for x in 0..SENSOR.width as u16 {
+                if centres.iter().any(|c| (x as f64 - c[0]).hypot(y as f64 - c[1]) <= radius) {
+                    e.push(t, x, y, 1);
+                }
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn two_filled_discs_give_two_propellers_at_their_centres() {
+        let centres = [[80.0, 120.0], [240.0, 120.0]];
+        let mut s = Segmenter::new(params(), 2);
+        let segments = s.segment(&discs(&centres, 30.0, 0), SENSOR, 0, false);
+        assert_eq!(segments.len(), 2);
+        for seg in &segments {
+            let truth = centres
+                .iter()
+                .min_by(|a, b| (a[0] - seg.disc.cx).hypot(a[1] - seg.disc.cy).total_cmp(&(b[0] - seg.disc.cx).hypot(b[1] - seg.disc.cy)));
+            let truth = truth.expect("centres");
+            assert!((seg.disc.cx - truth[0]).abs() < 0.01 && (seg.disc.cy - truth[1]).abs() < 0.01, "{:?}", seg.disc);
+            assert!((seg.disc.radius - 30.0).abs() < 0.01, "{:?}", seg.disc);
+            assert!(seg.shape_settled, "a circle is all there is to know without the ellipse fit");
+            assert_eq!(seg.events.len(), discs(&[*truth], 30.0, 0).len(), "every event of its disc, no other");
+        }
+        // Ids stay with their rotors from window to window.
+        let again = s.segment(&discs(&centres, 30.0, 2000), SENSOR, 2000, false);
+        for (a, b) in segments.iter().zip(&again) {
+            assert_eq!(a.propeller, b.propeller);
+            assert!((a.disc.cx - b.disc.cx).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn far_noise_does_not_join_a_propeller() {
+        let mut e = discs(&[[100.0, 100.0]], 20.0, 0);
+        let rotor = e.len();
+        e.push(0, 300, 230, 1);
+        e.push(0, 5, 5, 0);
+        let segments = Segmenter::new(params(), 1).segment(&e, SENSOR, 0, false);
+        assert_eq!(segments[0].events.len(), rotor);
+    }
+
+    #[test]
+    fn a_partial_window_keeps_the_centres() {
+        let mut s = Segmenter::new(params(), 1);
+        let first = s.segment(&discs(&[[100.0, 100.0]], 20.0, 0), SENSOR, 0, false);
+        // A cut window holding only the disc's left half would pull a fresh centre left.
+        let mut half = EventPacket::default();
+        let full = discs(&[[100.0, 100.0]], 20.0, 2000);
+        for i in 0..full.len() {
+            if full.x[i] < 100 {
+                half.push(full.t[i], full.x[i], full.y[i], full.p[i]);
+            }
+        }
+        let kept = s.segment(&half, SENSOR, 2000, true);
+        assert_eq!(kept[0].disc, first[0].disc);
+        let moved = s.segment(&half, SENSOR, 4000, false);
+        assert!(moved[0].disc.cx < 95.0, "{:?}", moved[0].disc);
+    }
+
+    #[test]
+    fn an_oblique_disc_is_fitted_as_an_ellipse_once_its_shape_is_settled() {
+        let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, ..params() };
+        let mut s = Segmenter::new(p, 1);
+        // A circle of radius 40 seen at 60°: semi-axes 40 and 20.
+        let mut e = EventPacket::default();
+        for y in 0..SENSOR.height as u16 {
+            for x in 0..SENSOR.width as u16 {
+                if ((x as f64 - 160.0) / 40.0).powi(2) + ((y as f64 - 120.0) / 20.0).powi(2) <= 1.0 {
+                    e.push(0, x, y, 1);
+                }
+            }
+        }
+        let first = s.segment(&e, SENSOR, 0, false);
+        assert!(!first[0].shape_settled);
+        assert_eq!(first[0].disc.axis_ratio, 1.0, "a circle until a quarter memory has passed");
+        let mut later = e.clone();
+        later.t.iter_mut().for_each(|t| *t = 2000);
+        let settled = s.segment(&later, SENSOR, 2000, false);
+        assert!(settled[0].shape_settled);
+        assert!((settled[0].disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled[0].disc);
+        assert!(settled[0].disc.major_angle_rad.abs() < 0.02, "{:?}", settled[0].disc);
+        assert!((settled[0].disc.radius - 40.0).abs() < 1.0, "{:?}", settled[0].disc);
+    }
+}
