@@ -648,3 +648,30 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     objective(batch, w, p, img);
     Some(Estimate { omega: w, rpm: w.abs() / RPM, direction: if w >= 0.0 { 1 } else { -1 }, objective: r, evaluations })
 }
+
+/// [`estimate`], then the n-blade aliases of the batch's span checked explicitly: an
+/// `blades`-fold pattern looks the same after turning by 2π/n, so over a batch of span T the
+/// speeds ω ± 2π/(n T) line the blades up at both ends as well as ω does, and a search
+/// started near one of them (a prior from a wrong first estimate) may stay there. Each alias
+/// of the same sign inside `rpm_min..rpm_max` costs one evaluation, and a full search only
+/// when it scores above the estimate; the better estimate is kept.
+pub fn estimate_checking_aliases(batch: &Batch, p: &CmaxParams, prior: Option<f64>, blades: u32, img: &mut WarpImage) -> Option<Estimate> {
+    let mut e = estimate(batch, p, prior, img)?;
+    let span = 2.0 * batch.half_span();
+    if span <= 0.0 || blades == 0 {
+        return Some(e);
+    }
+    for k in [-1.0, 1.0] {
+        let alias = e.omega + k * std::f64::consts::TAU / (blades as f64 * span);
+        let rpm = alias.abs() / RPM;
+        let in_range = rpm >= p.rpm_min && rpm <= p.rpm_max && alias.signum() == e.omega.signum();
+        if in_range
+            && objective(batch, alias, p, img) > e.objective
+            && let Some(a) = estimate(batch, p, Some(alias), img)
+            && a.objective > e.objective
+        {
+            e = a;
+        }
+    }
+    Some(e)
+}

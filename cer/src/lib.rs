@@ -4,6 +4,7 @@
 //! and the baselines the paper compares against (section 5.2): EEPPR and Ev-Tach. Graph
 //! operators wrap it; it knows nothing of graphs, files or Rerun.
 
+pub mod batching;
 pub mod brent;
 pub mod centre;
 pub mod cmax;

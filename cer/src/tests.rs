@@ -287,3 +287,23 @@ fn nearest_voting_score_table_equals_the_exponentials() {
     assert!(counts.values().any(|&n| n as usize >= 256), "a cell beyond the table");
     assert!((got - expect).abs() <= 1e-9 * expect.abs(), "{got} vs {expect}");
 }
+
+#[test]
+fn a_search_started_at_an_n_blade_alias_is_brought_back() {
+    let rpm = 3000.0;
+    let (ev, truth) = simulate(|p| p.rpm = rpm, 2);
+    let len = 2_000;
+    let o = batch_of(&ev, &truth[0], 12_000, len);
+    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
+    let omega = rpm * std::f64::consts::TAU / 60.0;
+    // The 2-blade alias of a 2 ms batch: 2π / (2 · 2 ms) above the speed, 15,000 RPM away.
+    let alias = omega + std::f64::consts::TAU / (2.0 * b.half_span() * 2.0);
+    // Narrow tracking windows: the search stays near where it starts.
+    let p = CmaxParams { rpm_max: 20_000.0, track_window: 0.01, track_window_min: 0.005, ..CmaxParams::default() };
+    let mut img = WarpImage::default();
+    let stuck = estimate(&b, &p, Some(alias), &mut img).expect("estimate");
+    assert!((stuck.rpm - rpm).abs() > 1000.0, "a prior at the alias keeps the search there: {} RPM", stuck.rpm);
+    let checked = crate::cmax::estimate_checking_aliases(&b, &p, Some(alias), 2, &mut img).expect("estimate");
+    assert!((checked.rpm - rpm).abs() < 3.0, "{} RPM (stuck at {} RPM, span {} s)", checked.rpm, stuck.rpm, b.half_span() * 2.0);
+    assert!(checked.objective > stuck.objective);
+}

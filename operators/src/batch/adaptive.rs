@@ -20,6 +20,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use eventpro_cer::batching::{consistency_rate, rim_travel_px};
 use eventpro_cer::{CmaxParams, Coords, WarpImage};
 use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
@@ -267,7 +268,7 @@ impl AdaptiveBatcher {
         let k0 = tr.events.t.partition_point(|&x| x < cand_start - d);
         let k1 = tr.events.t.partition_point(|&x| x < cand_start);
         let k2 = tr.events.t.partition_point(|&x| x < cand_end);
-        let travel = |t: i64| tr.omega.map_or(0.0, |w| w.abs() * (t - start) as f64 * 1e-6) * tr.disc.radius;
+        let travel = |t: i64| rim_travel_px(tr.omega, t - start, tr.disc.radius);
         let too_short = travel(cand_start) < self.p.min_rim_travel_px;
         // The cap β yields to the rim-travel minimum once a speed is known (the tracked speed
         // stays above rpm_range.0, so the wait is bounded).
@@ -283,7 +284,7 @@ impl AdaptiveBatcher {
                 };
                 let rm = score(&tr.events, k1..k2, start, tr, w, &self.cmax, &mut self.img);
                 self.tracks.entry(id).or_default().scored = Some((start, cand_start, w.to_bits(), rm));
-                rk != 0.0 && ((rm - rk) / rk).abs() < delta
+                consistency_rate(rk, rm).is_some_and(|lambda| lambda < delta)
             }
         };
         if consistent {
@@ -296,7 +297,7 @@ impl AdaptiveBatcher {
                 let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img);
                 tr.omega = w;
                 tr.warm_up_only = w.is_some();
-                if w.is_none_or(|w| w.abs() * (cand_end - start) as f64 * 1e-6 * tr.disc.radius >= self.p.min_rim_travel_px) {
+                if w.is_none() || rim_travel_px(w, cand_end - start, tr.disc.radius) >= self.p.min_rim_travel_px {
                     self.close(id, k2, cand_end, Some(cand_end), out);
                 }
             } else if tr.complete >= beta && may_cap {
@@ -376,8 +377,9 @@ impl Operator for AdaptiveBatcher {
                 BatchMode::FixedTime => 2 * span >= self.p.batch_us,
                 BatchMode::FixedCount => 2 * n >= self.p.batch_events as usize,
                 BatchMode::Adaptive => {
-                    let turned = tr.omega.map_or(0.0, |w| w.abs() * span as f64 * 1e-6);
-                    tr.complete >= 1 && span >= self.p.bundle_us && turned * tr.disc.radius >= self.p.min_rim_travel_px
+                    tr.complete >= 1
+                        && span >= self.p.bundle_us
+                        && rim_travel_px(tr.omega, span, tr.disc.radius) >= self.p.min_rim_travel_px
                 }
             };
             if enough {

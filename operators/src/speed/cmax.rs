@@ -252,23 +252,7 @@ impl CmaxRotation {
         // orbiting object's axis it is no prior.
         let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
         let prior = tracked.or(b.prior_omega.filter(|_| !orbiting));
-        let mut e = eventpro_cer::estimate(&batch, &self.c.p, prior, &mut self.img)?;
-        // One evaluation per alias, refined only when one scores above the estimate.
-        let span = 2.0 * batch.half_span();
-        if span > 0.0 {
-            for k in [-1.0, 1.0] {
-                let alias = e.omega + k * std::f64::consts::TAU / (self.c.blades as f64 * span);
-                let rpm = alias.abs() * 60.0 / std::f64::consts::TAU;
-                let in_range = rpm >= self.c.p.rpm_min && rpm <= self.c.p.rpm_max && alias.signum() == e.omega.signum();
-                if in_range
-                    && eventpro_cer::objective(&batch, alias, &self.c.p, &mut self.img) > e.objective
-                    && let Some(a) = eventpro_cer::estimate(&batch, &self.c.p, Some(alias), &mut self.img)
-                    && a.objective > e.objective
-                {
-                    e = a;
-                }
-            }
-        }
+        let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
         Some((e, coords, disc))
     }
 }
