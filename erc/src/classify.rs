@@ -18,11 +18,17 @@ use ndarray::{Array1, Array2};
 use crate::tree::DecisionTree;
 
 /// Which classifier.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum ModelKind {
+    /// Support vector machine, RBF kernel, one-vs-all (linfa-svm).
     Svm,
+    /// Decision tree.
     Tree,
+    /// k nearest neighbours, majority vote.
     Knn,
+    /// Gaussian naive Bayes (linfa-bayes).
+    #[serde(rename = "nb")]
     NaiveBayes,
 }
 

@@ -24,7 +24,7 @@ fn ops_lists_ports_params_and_docs() {
         "output events: EventPacket",
         "sink.table",
         "input  rows: Rows",
-        "window_us: integer (default 1000)",
+        "window_us: integer in 1..=60000000 (default 1000)",
         "path: string (required)",
     ] {
         assert!(t.contains(needle), "`{needle}` missing from:\n{t}");

@@ -134,9 +134,17 @@ struct Track {
     omega: Option<f64>,
     /// `omega` comes from the warm-up bundles only: too short a span to trust as a prior.
     warm_up_only: bool,
-    /// The last bundle score: (batch start, bundle start, omega bits, R). The candidate
-    /// scored in one consistency test is the reference bundle of the next.
-    scored: Option<(i64, i64, u64, f64)>,
+    /// The last candidate's score: the reference bundle of the next consistency test.
+    scored: Option<BundleScore>,
+}
+
+/// R of one bundle, and what it was computed for.
+#[derive(Clone, Copy)]
+struct BundleScore {
+    batch_start_us: i64,
+    bundle_start_us: i64,
+    omega: f64,
+    r: f64,
 }
 
 pub struct AdaptiveBatcher {
@@ -279,11 +287,12 @@ impl AdaptiveBatcher {
             _ if k1 == k2 || k0 == k1 => true,
             (_, Some(w)) => {
                 let rk = match tr.scored {
-                    Some((s, b, bits, r)) if s == start && b == cand_start - d && bits == w.to_bits() => r,
+                    Some(s) if s.batch_start_us == start && s.bundle_start_us == cand_start - d && s.omega.to_bits() == w.to_bits() => s.r,
                     _ => score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img),
                 };
                 let rm = score(&tr.events, k1..k2, start, tr, w, &self.cmax, &mut self.img);
-                self.tracks.entry(id).or_default().scored = Some((start, cand_start, w.to_bits(), rm));
+                self.tracks.entry(id).or_default().scored =
+                    Some(BundleScore { batch_start_us: start, bundle_start_us: cand_start, omega: w, r: rm });
                 consistency_rate(rk, rm).is_some_and(|lambda| lambda < delta)
             }
         };

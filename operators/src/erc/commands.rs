@@ -50,22 +50,13 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<Commands>,
 };
 
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, schemars::JsonSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum ModelName {
-    Svm,
-    Tree,
-    Knn,
-    Nb,
-}
-
 #[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CommandParams {
     /// svm (default), tree, knn or nb.
-    #[param(default = ModelName::Svm)]
-    pub model: ModelName,
+    #[param(default = ModelKind::Svm)]
+    pub model: ModelKind,
     /// Cross-validation folds.
     #[param(default = 5, range = 2..=50)]
     pub folds: u32,
@@ -170,12 +161,7 @@ impl Params for CommandParams {
         if let Some(c) = self.cutoff_hz {
             check_range(&mut pr, "cutoff_hz", c, 1e-3, self.resample_hz / 2.0 * 0.999);
         }
-        let model = match self.model {
-            ModelName::Svm => ModelKind::Svm,
-            ModelName::Tree => ModelKind::Tree,
-            ModelName::Knn => ModelKind::Knn,
-            ModelName::Nb => ModelKind::NaiveBayes,
-        };
+        let model = self.model;
         let classifier = ClassifierParams {
             model,
             svm_c: self.svm_c,

@@ -103,8 +103,8 @@ impl Params for MeasuredParams {
 pub struct Measured {
     p: Checked,
     rng: Pcg64Mcg,
-    /// Per propeller: the last truth sample and the next update time (µs, fractional).
-    last: BTreeMap<u32, ((i64, f64), f64)>,
+    /// Per propeller: the last truth sample and the next update.
+    last: BTreeMap<u32, Sampling>,
 }
 
 impl OperatorFactory for Measured {
@@ -115,14 +115,23 @@ impl OperatorFactory for Measured {
     }
 }
 
+/// One propeller's last truth sample and when its next measured speed is due (µs,
+/// fractional: the period need not be a whole number of µs).
+#[derive(Clone, Copy)]
+struct Sampling {
+    truth_t_us: i64,
+    truth_rpm: f64,
+    next_us: f64,
+}
+
 impl Operator for Measured {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Speed(m) = msg else { return Ok(()) };
         let sigma = self.p.rel_error * std::f64::consts::FRAC_PI_2.sqrt();
         let mut estimates = Vec::new();
         for s in &m.estimates {
-            let Some(&((t0, rpm0), next)) = self.last.get(&s.propeller) else {
-                self.last.insert(s.propeller, ((s.t_us, s.rpm), s.t_us as f64 + self.p.period_us));
+            let Some(&Sampling { truth_t_us: t0, truth_rpm: rpm0, next_us: next }) = self.last.get(&s.propeller) else {
+                self.last.insert(s.propeller, Sampling { truth_t_us: s.t_us, truth_rpm: s.rpm, next_us: s.t_us as f64 + self.p.period_us });
                 continue;
             };
             let mut next = next;
@@ -140,7 +149,7 @@ impl Operator for Measured {
                 });
                 next += self.p.period_us;
             }
-            self.last.insert(s.propeller, ((s.t_us, s.rpm), next));
+            self.last.insert(s.propeller, Sampling { truth_t_us: s.t_us, truth_rpm: s.rpm, next_us: next });
         }
         if !estimates.is_empty() {
             estimates.sort_by_key(|e| (e.t_us, e.propeller));
