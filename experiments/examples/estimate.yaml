@@ -29,9 +29,15 @@ nodes:
     op: segment.kmeans
     params: { propellers: 1 }
     inputs: { events: filter.events }
+  # An orbiting object (`eventpro estimate --blades 1`): fixed 5 ms batches of every event.
+  # The adaptive consistency test and the batcher's own speed warp about the segmentation's
+  # centre, which is not an orbiting object's axis, and density sampling favours the pixels
+  # the object lingers on: on the spinner they moved the median from 1,162 to 1,196 RPM
+  # (docs/decisions.md). `--blades 2` and more replace these params with the paper's
+  # adaptive, sampled batches.
   - id: batch
     op: batch.adaptive
-    params: { rpm_range: [300, 3000] }
+    params: { mode: fixed_time, batch_us: 5000, sample_events: 0, rpm_range: [300, 3000] }
     inputs: { events: seg.propeller_events }
   - id: speed
     op: cmax.rotation

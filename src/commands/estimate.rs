@@ -61,13 +61,20 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         ]
     };
     match a.method {
-        "cmax" => sets.extend([
-            ("speed.blades".to_string(), a.blades.to_string()),
-            // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
-            ("speed.centre".into(), if a.blades == 1 { "fit" } else { "disc" }.into()),
-            ("speed.rpm_range".into(), range),
-            ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
-        ]),
+        "cmax" => {
+            sets.extend([
+                ("speed.blades".to_string(), a.blades.to_string()),
+                // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
+                ("speed.centre".into(), if a.blades == 1 { "fit" } else { "disc" }.into()),
+                ("speed.rpm_range".into(), range.clone()),
+                ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
+            ]);
+            // The template batches an orbiting object (fixed 5 ms, every event: see its
+            // comment); a symmetric rotor gets the paper's adaptive, sampled batches.
+            if a.blades != 1 {
+                sets.push(("batch.params".into(), format!("{{ rpm_range: {range} }}")));
+            }
+        }
         "evtach" => sets.extend(baseline("baseline.evtach", 500)),
         "eeppr" => sets.extend(baseline("baseline.eeppr", 1000)),
         other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),

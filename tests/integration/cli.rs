@@ -274,7 +274,9 @@ fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     let median = median_rpm(&t);
-    assert!((median - 1176.0).abs() / 1176.0 < 0.05, "median {median} RPM against 1176:\n{t}");
+    // Within 1 % of the independent fit (19.4 rev/s = 1164 RPM); the dataset's 19.6 rev/s is
+    // 1 % above it, and a CMax of the whole clip about its best axis gives 1163 (docs/decisions.md).
+    assert!((median - 1164.0).abs() / 1164.0 < 0.01, "median {median} RPM against 1164:\n{t}");
     assert!(t.contains("direction +1"), "{t}");
 }
 

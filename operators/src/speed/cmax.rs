@@ -45,7 +45,7 @@ pub enum CentreName {
     /// Fitted from the orbit of the events' centroid over time slices of this and earlier
     /// batches (`eventpro_cer::centre`): for off-centre objects (a marker on a disc, one
     /// blade), whose events' centroid is not the axis; on a symmetric rotor it returns the hub.
-    /// Until the centroids cover 60° of their orbit the axis is unknown and the propeller's
+    /// Until the centroids cover `fit_min_arc_deg` of their orbit the axis is unknown and the propeller's
     /// batches are held back (no estimate; the run's warnings say how many and how long).
     /// An orbiting object is warped in the sensor's frame (the segmentation's ellipse is the
     /// object's smear, not a view of the axis) and without the batcher's prior (a speed
@@ -82,6 +82,13 @@ pub struct CmaxOpParams {
     /// `disc` (default) or `fit`: see [`CentreName`].
     #[serde(default)]
     pub centre: CentreName,
+    /// `centre: fit`: the arc of their orbit the centroids must cover before the axis counts
+    /// as known, degrees. A circle through a short arc is poorly placed: on the Prophesee
+    /// spinner, 60° puts the axis 3 px off a 105 px orbit (3 % of speed), 120° 0.7 px
+    /// (docs/decisions.md). Batches before then are held back (the warnings say how many):
+    /// a third of a turn.
+    #[param(default = 120.0, range = 10.0..=360.0)]
+    pub fit_min_arc_deg: f64,
     /// Report nothing for batches whose disc shape the segmentation does not know yet
     /// (`shape_settled`: for `segment.kmeans`, its first `shape_memory_us / 4`): on an oblique
     /// view their speed is measured in a circle's frame instead of the ellipse's and comes
@@ -118,6 +125,7 @@ pub struct Checked {
     blades: u32,
     min_interval_us: i64,
     centre: CentreName,
+    fit_min_arc_rad: f64,
     hold_until_shape_known: bool,
     image_every: u32,
 }
@@ -149,6 +157,7 @@ impl Params for CmaxOpParams {
                 blades: self.blades,
                 min_interval_us: self.min_interval_us,
                 centre: self.centre,
+                fit_min_arc_rad: self.fit_min_arc_deg.to_radians(),
                 hold_until_shape_known: self.hold_until_shape_known,
                 image_every: self.image_every,
             },
@@ -220,11 +229,13 @@ impl CmaxRotation {
         let circle = Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius);
         let raw = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &circle, true);
         let state = self.propellers.entry(b.propeller).or_default();
-        let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, FIT_MIN_ARC_RAD));
+        let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, self.c.fit_min_arc_rad));
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
         let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
-            AxisState::NoData => return Some(Frame { coords: rectified(b), disc: b.disc, orbiting: false }),
-            AxisState::Undetermined(_) => {
+            // Too few centroids to tell a hub from an orbit (a sparse first batch): about
+            // the disc's centre an orbiting object's speed would be wrong (3045 RPM for the
+            // spinner's 1164), so it waits like an undetermined axis.
+            AxisState::NoData | AxisState::Undetermined(_) => {
                 Held::note(&mut state.held_for_axis, b);
                 return None;
             }
@@ -245,8 +256,8 @@ impl CmaxRotation {
     }
 
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
-    fn estimate(&mut self, b: &EventBatch) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
-        let Frame { coords, disc, orbiting } = self.coords(b)?;
+    fn estimate(&mut self, b: &EventBatch, frame: Frame) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
+        let Frame { coords, disc, orbiting } = frame;
         let batch = coords.batch(&disc);
         // The batcher's prior is a speed about the segmentation's disc centre: about an
         // orbiting object's axis it is no prior.
@@ -266,27 +277,41 @@ struct Frame {
 }
 
 /// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
-/// fraction of the disc radius), the centroids kept per propeller, and the arc they must
-/// cover before the axis counts as known.
+/// fraction of the disc radius) and the centroids kept per propeller.
 const FIT_SLICES: usize = 24;
 const FIT_MIN_ORBIT: f64 = 0.05;
 const FIT_TRACK: usize = 2400;
-const FIT_MIN_ARC_RAD: f64 = std::f64::consts::FRAC_PI_3;
 /// How far the fitted axis may move between batches before the tracked speed is dropped, px.
 const FIT_AXIS_MOVE_PX: f64 = 1.0;
 
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Message::Batch(b) = msg else { return Ok(()) };
+        // `centre: fit` follows the centroids of every batch, estimated or not: the axis
+        // needs them. The disc's frame costs nothing to skip.
+        let (fitted, fit_us) = match self.c.centre {
+            CentreName::Fit => {
+                let (frame, us) = cpu_timed(|| self.coords(b));
+                let Some(frame) = frame else { return Ok(()) };
+                (Some(frame), us)
+            }
+            CentreName::Disc => (None, 0.0),
+        };
+        // An orbiting object is warped in the sensor's frame: its disc's shape is no matter.
+        let orbiting = fitted.as_ref().is_some_and(|f| f.orbiting);
         let state = self.propellers.entry(b.propeller).or_default();
-        if self.c.hold_until_shape_known && !b.shape_settled {
+        if self.c.hold_until_shape_known && !b.shape_settled && !orbiting {
             Held::note(&mut state.held_for_shape, b);
             return Ok(());
         }
         if state.last_estimate_us.is_some_and(|t| b.t_end_us - t < self.c.min_interval_us) {
             return Ok(());
         }
-        let (found, compute_us) = cpu_timed(|| self.estimate(b));
+        let (found, compute_us) = cpu_timed(|| {
+            let frame = fitted.or_else(|| self.coords(b))?;
+            self.estimate(b, frame)
+        });
+        let compute_us = compute_us + fit_us;
         let Some((e, coords, disc)) = found else { return Ok(()) };
         let batch = coords.batch(&disc);
         let state = self.propellers.entry(b.propeller).or_default();
@@ -325,7 +350,7 @@ impl Operator for CmaxRotation {
         for (propeller, state) in &self.propellers {
             for (held, why) in [
                 (state.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
-                (state.held_for_axis, "the centroids covered 60° of their orbit (centre: fit)"),
+                (state.held_for_axis, "the centroids covered fit_min_arc_deg of their orbit (centre: fit)"),
             ] {
                 if let Some(h) = held {
                     out.warn(format!(
