@@ -297,7 +297,7 @@ enum Command {
     },
     /// Estimate propeller speeds in any readable recording (built-in Count Every Rotation graph).
     #[command(
-        after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --out /tmp/wheel"
+        after_help = "Examples:\n  eventpro estimate rec.raw\n  eventpro estimate drone.raw --propellers 6 --blades 2 --rpm-range 1000:9000\n  eventpro estimate unknown_drone.raw --propellers auto\n  eventpro estimate wheel.aedat4 --rpm-range 30:3000 --centre search --min-events 100 --out /tmp/wheel"
     )]
     Estimate {
         file: PathBuf,
@@ -315,6 +315,12 @@ enum Command {
         /// cmax: the least sensor time between two estimates of a propeller, ms (0: every batch). Each estimate costs ~0.5 ms of CPU; 2 ms caps a rotor at 500 estimates/s.
         #[arg(long, default_value_t = 2.0)]
         min_interval_ms: f64,
+        /// cmax: the axis: `disc` (the segmentation's centre, for symmetric rotors), `fit` (an orbiting marker's; the default with --blades 1) or `search` (the hub the first 0.2 s warp sharpest about: a wheel or rotor seen in part; costs seconds once).
+        #[arg(long, value_parser = ["disc", "fit", "search"])]
+        centre: Option<String>,
+        /// cmax: batches with fewer events are not estimated (a scene at rest still gives noise events).
+        #[arg(long, default_value_t = 0)]
+        min_events: u32,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -415,7 +421,7 @@ fn main() -> ExitCode {
             })
         }
         Command::Report { runs, out } => commands::paper::report(&runs, &out),
-        Command::Estimate { file, propellers, blades, method, rpm_range, min_interval_ms, out, seed } => {
+        Command::Estimate { file, propellers, blades, method, rpm_range, min_interval_ms, centre, min_events, out, seed } => {
             commands::estimate::estimate(&commands::estimate::EstimateArgs {
                 file: &file,
                 propellers,
@@ -423,6 +429,8 @@ fn main() -> ExitCode {
                 method: &method,
                 rpm_range,
                 min_interval_ms,
+                centre: centre.as_deref(),
+                min_events,
                 out: out.as_deref(),
                 seed,
             })

@@ -114,6 +114,98 @@ impl OrbitTracker {
     }
 }
 
+/// How [`search_axis`] looks for a hub.
+#[derive(Clone, Copy, Debug)]
+pub struct AxisSearch {
+    /// Candidates lie within this distance of the seed, px (a square).
+    pub half_width_px: f64,
+    /// Spacing of the coarse grid, px; a pattern search (the 8 neighbours at half the
+    /// spacing, down to 1 px) refines its best.
+    pub coarse_step_px: f64,
+    /// Events per batch the coarse grid and the refinement warp (even subsets): the coarse
+    /// grid only has to land near the hub.
+    pub coarse_events: usize,
+    pub fine_events: usize,
+}
+
+/// The centre about which `batches` (time-sorted events of one object, sensor frame, each
+/// batch's times about its own reference) warp sharpest: the sum over the batches of the
+/// best CMax objective about the centre, each batch searched over the speed range, on a
+/// grid about `seed` (coarse, then 1 px about its best). For a hub the events do not centre
+/// on: a wheel seen partly, a rotor the segmentation cuts. Every candidate warps the same
+/// events into the same image (radius `reach_px` + the half width about the seed), so their
+/// objectives compare. `None` without a batch that has events.
+pub fn search_axis(
+    batches: &[crate::Coords],
+    seed: (f64, f64),
+    reach_px: f64,
+    s: &AxisSearch,
+    p: &crate::CmaxParams,
+    img: &mut crate::WarpImage,
+) -> Option<(f64, f64)> {
+    let subsets = |events: usize| -> Vec<crate::Coords> {
+        batches
+            .iter()
+            .filter(|b| b.x.len() >= 3)
+            .map(|b| {
+                let mut c = b.clone();
+                c.keep_every(b.x.len().div_ceil(events.max(1)));
+                c
+            })
+            .collect()
+    };
+    let (coarse_set, fine_set) = (subsets(s.coarse_events), subsets(s.fine_events));
+    if coarse_set.is_empty() {
+        return None;
+    }
+    let radius = reach_px + s.half_width_px * std::f64::consts::SQRT_2;
+    // The sum of squared counts (the classical CMax variance, the image fixed): r_acc's
+    // exponential rewards a few peaky cells, which a wrong centre with a wrong speed can
+    // pile up (a cropped bar: 45 % above the hub's score, 3 px off).
+    let p = crate::CmaxParams { objective: crate::Objective::SumOfSquares, ..p.clone() };
+    let step = s.coarse_step_px.max(1.0);
+    let n = (s.half_width_px / step).floor() as i64;
+    let mut best = (f64::NEG_INFINITY, seed);
+    for i in -n..=n {
+        for j in -n..=n {
+            let c = (seed.0 + i as f64 * step, seed.1 + j as f64 * step);
+            let score = axis_score(&coarse_set, c.0, c.1, radius, &p, img);
+            if score > best.0 {
+                best = (score, c);
+            }
+        }
+    }
+    let mut centre = best.1;
+    let mut best_score = axis_score(&fine_set, centre.0, centre.1, radius, &p, img);
+    let mut step = step / 2.0;
+    while step >= 0.5 {
+        let mut moved = false;
+        for (di, dj) in [(-1.0, -1.0), (-1.0, 0.0), (-1.0, 1.0), (0.0, -1.0), (0.0, 1.0), (1.0, -1.0), (1.0, 0.0), (1.0, 1.0)] {
+            let c = (centre.0 + di * step, centre.1 + dj * step);
+            let score = axis_score(&fine_set, c.0, c.1, radius, &p, img);
+            if score > best_score {
+                (best_score, centre, moved) = (score, c, true);
+            }
+        }
+        // Stay at this spacing while it improves; halve it once it does not.
+        if !moved {
+            step /= 2.0;
+        }
+    }
+    Some(centre)
+}
+
+/// [`search_axis`]'s score of one centre: the batches' best objectives about it, each batch
+/// searched over the whole speed range (a speed tracked from the last batch can lose a
+/// spinning-up or slowing object, and score the right centre low), in images of `radius`.
+pub fn axis_score(batches: &[crate::Coords], cx: f64, cy: f64, radius: f64, p: &crate::CmaxParams, img: &mut crate::WarpImage) -> f64 {
+    batches
+        .iter()
+        .filter_map(|c| crate::estimate(&crate::Batch { x: &c.x, y: &c.y, t_s: &c.t_s, cx, cy, radius }, p, None, img))
+        .map(|e| e.objective)
+        .sum()
+}
+
 /// The farthest of the events from (cx, cy), px.
 pub fn reach(x: &[f32], y: &[f32], cx: f64, cy: f64) -> f64 {
     x.iter().zip(y).map(|(&a, &b)| (a as f64 - cx).powi(2) + (b as f64 - cy).powi(2)).fold(0.0, f64::max).sqrt()
@@ -217,5 +309,58 @@ mod tests {
         assert_eq!(OrbitTracker::new(24, 2400, 0.0).update(&[1.0, 2.0], &[1.0, 2.0], &[0.0, 1.0], 2.0), AxisState::NoData);
         let (x, y, t) = spot(0.0, 0.0, 10.0, 10.0, 1.0);
         assert_eq!(OrbitTracker::new(2, 2400, 0.0).update(&x, &y, &t, 2.0), AxisState::NoData);
+    }
+    /// Events of a bar through a hub at (60, 50) turning at `omega`, 1000 per 40 ms batch,
+    /// seen through a window that cuts off everything right of x = 64: their centroid is far
+    /// from the hub.
+    fn cropped_bar(omega: f64, batches: usize) -> Vec<crate::Coords> {
+        let mut rng = 12345u64;
+        let mut uniform = move || {
+            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..batches)
+            .map(|b| {
+                let mut c = crate::Coords::default();
+                while c.x.len() < 1000 {
+                    let t = uniform() * 0.04;
+                    let (r, w) = (uniform() * 80.0 - 40.0, uniform() * 2.0 - 1.0);
+                    let a = omega * (b as f64 * 0.04 + t);
+                    let (x, y) = (60.0 + r * a.cos() - w * a.sin(), 50.0 + r * a.sin() + w * a.cos());
+                    if x < 64.0 {
+                        c.x.push(x as f32);
+                        c.y.push(y as f32);
+                        c.t_s.push((t - 0.02) as f32);
+                    }
+                }
+                c
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_search_finds_the_hub_of_a_bar_seen_in_part() {
+        let omega = 6.0 * std::f64::consts::TAU;
+        // Each batch turns the bar by 1.5 rad: a centre error of δ smears the warped bar by
+        // about δ times that, so the batches must turn by a good part of a radian.
+        let batches = cropped_bar(omega, 4);
+        let n = batches.iter().map(|b| b.x.len()).sum::<usize>() as f64;
+        let mx = batches.iter().flat_map(|b| &b.x).map(|&v| v as f64).sum::<f64>() / n;
+        assert!(60.0 - mx > 8.0, "the events' centroid ({mx}) is not the hub");
+        let my = batches.iter().flat_map(|b| &b.y).map(|&v| v as f64).sum::<f64>() / n;
+        let p = crate::CmaxParams { rpm_min: 30.0, rpm_max: 3000.0, ..crate::CmaxParams::default() };
+        let s = AxisSearch { half_width_px: 24.0, coarse_step_px: 4.0, coarse_events: 400, fine_events: 2000 };
+        let (cx, cy) = search_axis(&batches, (mx, my), 45.0, &s, &p, &mut crate::WarpImage::default()).expect("batches");
+        assert!((cx - 60.0).abs() <= 1.0 && (cy - 50.0).abs() <= 1.0, "found ({cx}, {cy}) for (60, 50)");
+        // About the hub the speed comes out, about the centroid not (by the variance objective
+        // the search uses: the exponential r_acc favours 4 % slow on this synthetic bar).
+        let b = batches[3].batch(&eventpro_events::Disc::circle(cx, cy, 45.0));
+        let p = crate::CmaxParams { objective: crate::Objective::SumOfSquares, ..p };
+        let e = crate::estimate(&b, &p, None, &mut crate::WarpImage::default()).expect("estimate");
+        // A pixel off the hub of a 40 px bar costs a few per cent (0.5 % about the hub itself).
+        assert!((e.omega.abs() - omega).abs() / omega < 0.05, "{} rad/s for {omega}", e.omega);
+        let centroid = batches[3].batch(&eventpro_events::Disc::circle(mx, my, 45.0));
+        let off = crate::estimate(&centroid, &p, None, &mut crate::WarpImage::default()).expect("estimate");
+        assert!((off.omega.abs() - omega).abs() / omega > 0.05, "{} rad/s about the centroid", off.omega);
     }
 }

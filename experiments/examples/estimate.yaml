@@ -29,11 +29,12 @@ nodes:
     op: segment.kmeans
     params: { propellers: 1 }
     inputs: { events: filter.events }
-  # An orbiting object (`eventpro estimate --blades 1`): fixed 5 ms batches of every event.
-  # The adaptive consistency test and the batcher's own speed warp about the segmentation's
-  # centre, which is not an orbiting object's axis, and density sampling favours the pixels
-  # the object lingers on: on the spinner they moved the median from 1,162 to 1,196 RPM
-  # (docs/decisions.md). `--blades 2` and more replace these params with the paper's
+  # An axis of our own (`eventpro estimate --blades 1`, `--centre fit|search`): fixed 5 ms
+  # batches of every event. The adaptive consistency test and the batcher's own speed warp
+  # about the segmentation's centre, which is not an orbiting object's axis nor a hub the
+  # events do not centre on, and density sampling favours the pixels an object lingers on:
+  # on the spinner they moved the median from 1,162 to 1,196 RPM (docs/decisions.md).
+  # `--centre disc` (the default from 2 blades) replaces these params with the paper's
   # adaptive, sampled batches.
   - id: batch
     op: batch.adaptive

@@ -17,6 +17,9 @@ pub struct EstimateArgs<'a> {
     /// RPM, checked: 0 < min < max.
     pub rpm_range: (f64, f64),
     pub min_interval_ms: f64,
+    /// `disc`, `fit` or `search`; `None`: `fit` for one blade, else `disc`.
+    pub centre: Option<&'a str>,
+    pub min_events: u32,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -62,16 +65,18 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     };
     match a.method {
         "cmax" => {
+            // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
+            let centre = a.centre.unwrap_or(if a.blades == 1 { "fit" } else { "disc" });
             sets.extend([
                 ("speed.blades".to_string(), a.blades.to_string()),
-                // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
-                ("speed.centre".into(), if a.blades == 1 { "fit" } else { "disc" }.into()),
+                ("speed.centre".into(), centre.into()),
                 ("speed.rpm_range".into(), range.clone()),
                 ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
+                ("speed.min_events".into(), a.min_events.to_string()),
             ]);
-            // The template batches an orbiting object (fixed 5 ms, every event: see its
-            // comment); a symmetric rotor gets the paper's adaptive, sampled batches.
-            if a.blades != 1 {
+            // The template batches for an axis of our own (fixed 5 ms, every event: see its
+            // comment); about the segmentation's centre, the paper's adaptive, sampled batches.
+            if centre == "disc" {
                 sets.push(("batch.params".into(), format!("{{ rpm_range: {range} }}")));
             }
         }

@@ -286,12 +286,28 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
         println!("SKIP: ../shared/data absent; this test reads a wheel recording");
         return;
     };
-    // A hand-spun wheel (a bar through its hub, 5-8.5 rev/s at its peak): its bar takes
-    // longer than the filter's window to cross a cell, so the polarity test dropped every
-    // event of the spin (1,350 of 137,177 kept, no estimate from 0.85 to 1.18 s).
+    // A hand-spun wheel (a bar through its hub, 5-8.5 rev/s at its peak, below 1 rev/s within
+    // about 0.4 s, by an independent track of the bar's angle), seen through a 100 x 100 crop
+    // that cuts the hub off-centre: its events centre 14 px beside the hub.
+    // - The bar takes longer than the filter's window to cross a cell, so the polarity test
+    //   dropped every event of the spin (1,350 of 137,177 kept, no estimate from 0.85 to
+    //   1.18 s).
+    // - About the segmentation's centre the speed ran 0.4-28 rev/s; about the searched hub it
+    //   decays smoothly; with --min-events the wheel at rest gives no estimates.
     let rec = data.join("aedat4/wheel/wheel_11_34_19_100x100.aedat4");
     let out = temp_dir("wheel");
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "30:3000", "--out", &out.display().to_string()]);
+    let o = eventpro(&[
+        "estimate",
+        &rec.display().to_string(),
+        "--rpm-range",
+        "30:3000",
+        "--centre",
+        "search",
+        "--min-events",
+        "100",
+        "--out",
+        &out.display().to_string(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let dir = out.join("estimate/default/tables");
     let metrics = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics");
@@ -301,13 +317,40 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
         .and_then(|l| l.split(',').nth(7)?.parse().ok())
         .unwrap_or_else(|| panic!("{metrics}"));
     assert!(kept > 100_000, "the filter kept {kept} of 137,177 events");
-    // Estimates all through the spin (0.85-1.15 s after the first event).
     let rows = crate::support::read_lines(&dir.join("speed_estimates.csv"));
-    let t_col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
-    let t: Vec<i64> = rows[1..].iter().filter_map(|r| r.split(',').nth(t_col)?.parse().ok()).collect();
+    let col = |name: &str| rows[0].split(',').position(|c| c == name).expect(name);
+    let (t_col, rpm_col) = (col("t_us"), col("rpm"));
     let first_event = 1_732_617_259_261_877;
-    let during = t.iter().filter(|&&t| (850_000..1_150_000).contains(&(t - first_event))).count();
+    let estimates: Vec<(i64, f64)> = rows[1..]
+        .iter()
+        .filter_map(|r| {
+            let f: Vec<&str> = r.split(',').collect();
+            Some((f.get(t_col)?.parse::<i64>().ok()? - first_event, f.get(rpm_col)?.parse::<f64>().ok()? / 60.0))
+        })
+        .collect();
+    let during = estimates.iter().filter(|(t, _)| (850_000..1_150_000).contains(t)).count();
     assert!(during >= 30, "{during} estimates during the spin");
+    // Medians of 40 ms: the peak, then a decay below 1 rev/s, nothing after the wheel stops.
+    let mut bins: std::collections::BTreeMap<i64, Vec<f64>> = Default::default();
+    for &(t, rev_s) in &estimates {
+        bins.entry(t / 40_000).or_default().push(rev_s);
+    }
+    let medians: Vec<(i64, f64)> = bins
+        .into_iter()
+        .map(|(b, mut v)| {
+            v.sort_by(f64::total_cmp);
+            (b * 40_000, v[v.len() / 2])
+        })
+        .collect();
+    let peak = medians.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).expect("estimates");
+    assert!((5.0..=8.5).contains(&peak.1), "peak {peak:?} in {medians:?}");
+    let after: Vec<(i64, f64)> = medians.iter().copied().filter(|(t, _)| *t > peak.0).collect();
+    let slow = after.iter().find(|(_, v)| *v < 1.0).unwrap_or_else(|| panic!("no decay below 1 rev/s: {medians:?}"));
+    assert!(slow.0 - peak.0 <= 400_000, "below 1 rev/s {} ms after the peak: {medians:?}", (slow.0 - peak.0) / 1000);
+    let decay: Vec<f64> = after.iter().filter(|(t, _)| *t <= slow.0).map(|(_, v)| *v).collect();
+    assert!(decay.windows(2).all(|w| w[1] <= w[0] * 1.1), "not a smooth decay: {medians:?}");
+    let last = estimates.last().map_or(0, |e| e.0);
+    assert!(last - slow.0 <= 300_000, "estimates {} ms after the wheel slowed: {medians:?}", (last - slow.0) / 1000);
 }
 
 #[test]

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use eventpro_cer::centre::{AxisState, OrbitTracker};
+use eventpro_cer::centre::{AxisSearch, AxisState, OrbitTracker};
 use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
@@ -51,6 +51,13 @@ pub enum CentreName {
     /// object's smear, not a view of the axis) and without the batcher's prior (a speed
     /// about the object's own centre).
     Fit,
+    /// Searched: the hub about which the propeller's first `search_span_us` of batches warp
+    /// sharpest (`eventpro_cer::centre::search_axis`, a grid within half the disc radius of
+    /// the segmentation's centre), then kept. For a hub the events do not centre on: a wheel
+    /// or rotor seen in part (cropped, occluded), a segmentation cut. Those first batches are
+    /// held and estimated once the hub is found (their latency shows the wait); the sensor's
+    /// frame, no batcher prior, as for `fit`.
+    Search,
 }
 
 #[eventpro_params::params]
@@ -89,6 +96,18 @@ pub struct CmaxOpParams {
     /// a third of a turn.
     #[param(default = 120.0, range = 10.0..=360.0)]
     pub fit_min_arc_deg: f64,
+    /// `centre: search`: sensor time of batches the hub is searched on, µs, in windows of
+    /// `search_window_us` (the centre shows in how much a window turns: a few degrees
+    /// leave it loose).
+    #[param(default = 200_000, range = 1000..=10_000_000)]
+    pub search_span_us: i64,
+    #[param(default = 20_000, range = 100..=1_000_000)]
+    pub search_window_us: i64,
+    /// Batches with fewer events are not estimated (0: every batch, as the paper): a scene
+    /// at rest still gives a few noise events, and a speed from them is noise.
+    #[serde(default)]
+    #[param(range = 0..=10_000_000)]
+    pub min_events: u32,
     /// Report nothing for batches whose disc shape the segmentation does not know yet
     /// (`shape_settled`: for `segment.kmeans`, its first `shape_memory_us / 4`): on an oblique
     /// view their speed is measured in a circle's frame instead of the ellipse's and comes
@@ -126,6 +145,9 @@ pub struct Checked {
     min_interval_us: i64,
     centre: CentreName,
     fit_min_arc_rad: f64,
+    search_span_us: i64,
+    search_window_us: i64,
+    min_events: usize,
     hold_until_shape_known: bool,
     image_every: u32,
 }
@@ -158,6 +180,9 @@ impl Params for CmaxOpParams {
                 min_interval_us: self.min_interval_us,
                 centre: self.centre,
                 fit_min_arc_rad: self.fit_min_arc_deg.to_radians(),
+                search_span_us: self.search_span_us,
+                search_window_us: self.search_window_us,
+                min_events: self.min_events as usize,
                 hold_until_shape_known: self.hold_until_shape_known,
                 image_every: self.image_every,
             },
@@ -181,6 +206,8 @@ struct PropellerState {
     axis: Option<(f64, f64)>,
     /// The batches held back while the disc's shape was unknown.
     held_for_shape: Option<Held>,
+    /// `centre: search`: the batches waiting for the hub (`axis` once found).
+    searching: Vec<Arc<EventBatch>>,
     /// The last estimate's ω (the next batch's prior) and the end of its batch
     /// (`min_interval_us`).
     tracked_omega: Option<f64>,
@@ -214,6 +241,69 @@ impl OperatorFactory for CmaxRotation {
 }
 
 impl CmaxRotation {
+    /// `centre: search`: holds batches until they span `search_span_us`, searches the hub on
+    /// them, then estimates them and every later batch about it.
+    fn process_searching(&mut self, b: &Arc<EventBatch>, out: &mut Outputs) -> Result<(), OpError> {
+        let state = self.propellers.entry(b.propeller).or_default();
+        let axis = match state.axis {
+            Some(axis) => axis,
+            None => {
+                state.searching.push(Arc::clone(b));
+                let first = state.searching[0].t_start_us;
+                if b.t_end_us - first < self.c.search_span_us {
+                    return Ok(());
+                }
+                self.search_and_release(b.propeller, out);
+                return Ok(());
+            }
+        };
+        self.estimate_and_emit(b, Some(searched_frame(b, axis)), 0.0, out);
+        Ok(())
+    }
+
+    /// Searches propeller `k`'s hub on its held batches, then estimates them about it.
+    fn search_and_release(&mut self, k: u32, out: &mut Outputs) {
+        let state = self.propellers.entry(k).or_default();
+        let held = std::mem::take(&mut state.searching);
+        if held.is_empty() {
+            return;
+        }
+        let (axis, search_us) = cpu_timed(|| self.search_hub(&held));
+        self.propellers.entry(k).or_default().axis = Some(axis);
+        for (i, h) in held.iter().enumerate() {
+            // The search's CPU counts in the first estimate's.
+            self.estimate_and_emit(h, Some(searched_frame(h, axis)), if i == 0 { search_us } else { 0.0 }, out);
+        }
+    }
+
+    /// The hub the held batches warp sharpest about, in windows of `search_window_us`.
+    fn search_hub(&mut self, held: &[Arc<EventBatch>]) -> (f64, f64) {
+        let last = &held[held.len() - 1];
+        let mut windows: Vec<Coords> = Vec::new();
+        let mut start = 0;
+        for end in 1..=held.len() {
+            let span = held[end - 1].t_end_us - held[start].t_start_us;
+            if span >= self.c.search_window_us || end == held.len() {
+                let t_ref = (held[start].t_start_us + held[end - 1].t_end_us) / 2;
+                let mut w = Coords::default();
+                for h in &held[start..end] {
+                    let c =
+                        Coords::from_packet(&h.events, 0..h.events.len(), t_ref, &Disc::circle(h.disc.cx, h.disc.cy, h.disc.radius), true);
+                    w.x.extend(c.x);
+                    w.y.extend(c.y);
+                    w.t_s.extend(c.t_s);
+                }
+                windows.push(w);
+                start = end;
+            }
+        }
+        let seed = (last.disc.cx, last.disc.cy);
+        let radius = last.disc.radius;
+        let search =
+            AxisSearch { half_width_px: 0.5 * radius, coarse_step_px: (radius / 5.0).max(1.0), coarse_events: 1000, fine_events: 2000 };
+        eventpro_cer::centre::search_axis(&windows, seed, radius, &search, &self.c.p, &mut self.img).unwrap_or(seed)
+    }
+
     /// The batch's events (in the disc's rectified frame) and the disc about whose centre
     /// they turn; `None` while `centre: fit` has not determined the axis.
     fn coords(&mut self, b: &EventBatch) -> Option<Frame> {
@@ -222,7 +312,7 @@ impl CmaxRotation {
         // object's disc follows the object, so its events are the object's, not the axis's.
         let rectified = |b: &EventBatch| Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
         if self.c.centre == CentreName::Disc {
-            return Some(Frame { coords: rectified(b), disc: b.disc, orbiting: false });
+            return Some(Frame { coords: rectified(b), disc: b.disc, own_axis: false });
         }
         // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
@@ -246,73 +336,47 @@ impl CmaxRotation {
             state.tracked_omega = None;
         }
         if f.orbit_px > 0.0 {
-            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), orbiting: true });
+            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), own_axis: true });
         }
         // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
         let coords = rectified(b);
         let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
         let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, cx, cy);
-        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, orbiting: false })
+        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, own_axis: false })
     }
 
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
     fn estimate(&mut self, b: &EventBatch, frame: Frame) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
-        let Frame { coords, disc, orbiting } = frame;
+        let Frame { coords, disc, own_axis } = frame;
         let batch = coords.batch(&disc);
         // The batcher's prior is a speed about the segmentation's disc centre: about an
         // orbiting object's axis it is no prior.
         let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
-        let prior = tracked.or(b.prior_omega.filter(|_| !orbiting));
+        let prior = tracked.or(b.prior_omega.filter(|_| !own_axis));
         let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
         Some((e, coords, disc))
     }
-}
 
-/// What a batch is warped in: its events, the disc about whose centre they turn, and
-/// whether that centre is an orbiting object's fitted axis rather than the segmentation's.
-struct Frame {
-    coords: Coords,
-    disc: Disc,
-    orbiting: bool,
-}
-
-/// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
-/// fraction of the disc radius) and the centroids kept per propeller.
-const FIT_SLICES: usize = 24;
-const FIT_MIN_ORBIT: f64 = 0.05;
-const FIT_TRACK: usize = 2400;
-/// How far the fitted axis may move between batches before the tracked speed is dropped, px.
-const FIT_AXIS_MOVE_PX: f64 = 1.0;
-
-impl Operator for CmaxRotation {
-    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
-        let Message::Batch(b) = msg else { return Ok(()) };
-        // `centre: fit` follows the centroids of every batch, estimated or not: the axis
-        // needs them. The disc's frame costs nothing to skip.
-        let (fitted, fit_us) = match self.c.centre {
-            CentreName::Fit => {
-                let (frame, us) = cpu_timed(|| self.coords(b));
-                let Some(frame) = frame else { return Ok(()) };
-                (Some(frame), us)
-            }
-            CentreName::Disc => (None, 0.0),
-        };
-        // An orbiting object is warped in the sensor's frame: its disc's shape is no matter.
-        let orbiting = fitted.as_ref().is_some_and(|f| f.orbiting);
+    /// Estimates batch `b` (in `frame` when the axis is already placed, else its own) and
+    /// emits the estimate, and every `image_every`-th time its images; `fit_us` is the CPU
+    /// the frame took.
+    fn estimate_and_emit(&mut self, b: &EventBatch, frame: Option<Frame>, fit_us: f64, out: &mut Outputs) {
+        let own_axis = frame.as_ref().is_some_and(|f| f.own_axis);
         let state = self.propellers.entry(b.propeller).or_default();
-        if self.c.hold_until_shape_known && !b.shape_settled && !orbiting {
+        if self.c.hold_until_shape_known && !b.shape_settled && !own_axis {
             Held::note(&mut state.held_for_shape, b);
-            return Ok(());
+            return;
         }
         if state.last_estimate_us.is_some_and(|t| b.t_end_us - t < self.c.min_interval_us) {
-            return Ok(());
+            return;
         }
         let (found, compute_us) = cpu_timed(|| {
-            let frame = fitted.or_else(|| self.coords(b))?;
+            let frame = frame.or_else(|| self.coords(b))?;
             self.estimate(b, frame)
         });
         let compute_us = compute_us + fit_us;
-        let Some((e, coords, disc)) = found else { return Ok(()) };
+        let Some((e, coords, disc)) = found else { return };
+
         let batch = coords.batch(&disc);
         let state = self.propellers.entry(b.propeller).or_default();
         state.tracked_omega = Some(e.omega);
@@ -343,10 +407,70 @@ impl Operator for CmaxRotation {
                 WarpedImage { propeller: b.propeller, t_us: b.t_end_us, rpm: e.rpm, cx: disc.cx, cy: disc.cy, side, warped, unwarped };
             out.emit(OUT_IMAGES, Message::Image(Arc::new(image)));
         }
+    }
+}
+
+/// A batch in the sensor's frame about a searched hub: its events within the segmentation's
+/// disc, imaged out to the farthest of them.
+fn searched_frame(b: &EventBatch, axis: (f64, f64)) -> Frame {
+    let coords = Coords::from_packet(
+        &b.events,
+        0..b.events.len(),
+        (b.t_start_us + b.t_end_us) / 2,
+        &Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius),
+        true,
+    );
+    let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, axis.0, axis.1);
+    Frame { coords, disc: Disc::circle(axis.0, axis.1, reach.max(1.0)), own_axis: true }
+}
+
+/// What a batch is warped in: its events, the disc about whose centre they turn, and
+/// whether that centre is an axis of our own (an orbiting object's fitted axis, a searched
+/// hub) rather than the segmentation's: then the events are in the sensor's frame, the
+/// disc's shape does not matter and the batcher's prior (a speed about the segmentation's
+/// centre) is none.
+struct Frame {
+    coords: Coords,
+    disc: Disc,
+    own_axis: bool,
+}
+
+/// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
+/// fraction of the disc radius) and the centroids kept per propeller.
+const FIT_SLICES: usize = 24;
+const FIT_MIN_ORBIT: f64 = 0.05;
+const FIT_TRACK: usize = 2400;
+/// How far the fitted axis may move between batches before the tracked speed is dropped, px.
+const FIT_AXIS_MOVE_PX: f64 = 1.0;
+
+impl Operator for CmaxRotation {
+    fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
+        let Message::Batch(b) = msg else { return Ok(()) };
+        if b.events.len() < self.c.min_events {
+            return Ok(());
+        }
+        // `centre: fit` follows the centroids of every batch, estimated or not: the axis
+        // needs them. The disc's frame costs nothing to skip.
+        let (fitted, fit_us) = match self.c.centre {
+            CentreName::Fit => {
+                let (frame, us) = cpu_timed(|| self.coords(b));
+                let Some(frame) = frame else { return Ok(()) };
+                (Some(frame), us)
+            }
+            CentreName::Search => return self.process_searching(b, out),
+            CentreName::Disc => (None, 0.0),
+        };
+        self.estimate_and_emit(b, fitted, fit_us, out);
         Ok(())
     }
 
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
+        // A stream shorter than `search_span_us`: the hub from what there is.
+        let waiting: Vec<u32> =
+            self.propellers.iter().filter(|(_, s)| s.axis.is_none() && !s.searching.is_empty()).map(|(k, _)| *k).collect();
+        for k in waiting {
+            self.search_and_release(k, out);
+        }
         for (propeller, state) in &self.propellers {
             for (held, why) in [
                 (state.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
