@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use eventpro_cer::centre::{AxisSearch, AxisState, OrbitTracker};
+use eventpro_cer::centre::OrbitTracker;
 use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
@@ -16,6 +16,9 @@ use eventpro_graph::{
     PrepareContext, Role, SpeedEstimate, SpeedMsg, WarpedImage, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
+
+mod axis;
+use axis::Frame;
 
 /// Port indices, in the order of `SPEC`'s lists.
 const OUT_ESTIMATES: usize = 0;
@@ -241,110 +244,6 @@ impl OperatorFactory for CmaxRotation {
 }
 
 impl CmaxRotation {
-    /// `centre: search`: holds batches until they span `search_span_us`, searches the hub on
-    /// them, then estimates them and every later batch about it.
-    fn process_searching(&mut self, b: &Arc<EventBatch>, out: &mut Outputs) -> Result<(), OpError> {
-        let state = self.propellers.entry(b.propeller).or_default();
-        let axis = match state.axis {
-            Some(axis) => axis,
-            None => {
-                state.searching.push(Arc::clone(b));
-                let first = state.searching[0].t_start_us;
-                if b.t_end_us - first < self.c.search_span_us {
-                    return Ok(());
-                }
-                self.search_and_release(b.propeller, out);
-                return Ok(());
-            }
-        };
-        self.estimate_and_emit(b, Some(searched_frame(b, axis)), 0.0, out);
-        Ok(())
-    }
-
-    /// Searches propeller `k`'s hub on its held batches, then estimates them about it.
-    fn search_and_release(&mut self, k: u32, out: &mut Outputs) {
-        let state = self.propellers.entry(k).or_default();
-        let held = std::mem::take(&mut state.searching);
-        if held.is_empty() {
-            return;
-        }
-        let (axis, search_us) = cpu_timed(|| self.search_hub(&held));
-        self.propellers.entry(k).or_default().axis = Some(axis);
-        for (i, h) in held.iter().enumerate() {
-            // The search's CPU counts in the first estimate's.
-            self.estimate_and_emit(h, Some(searched_frame(h, axis)), if i == 0 { search_us } else { 0.0 }, out);
-        }
-    }
-
-    /// The hub the held batches warp sharpest about, in windows of `search_window_us`.
-    fn search_hub(&mut self, held: &[Arc<EventBatch>]) -> (f64, f64) {
-        let last = &held[held.len() - 1];
-        let mut windows: Vec<Coords> = Vec::new();
-        let mut start = 0;
-        for end in 1..=held.len() {
-            let span = held[end - 1].t_end_us - held[start].t_start_us;
-            if span >= self.c.search_window_us || end == held.len() {
-                let t_ref = (held[start].t_start_us + held[end - 1].t_end_us) / 2;
-                let mut w = Coords::default();
-                for h in &held[start..end] {
-                    let c =
-                        Coords::from_packet(&h.events, 0..h.events.len(), t_ref, &Disc::circle(h.disc.cx, h.disc.cy, h.disc.radius), true);
-                    w.x.extend(c.x);
-                    w.y.extend(c.y);
-                    w.t_s.extend(c.t_s);
-                }
-                windows.push(w);
-                start = end;
-            }
-        }
-        let seed = (last.disc.cx, last.disc.cy);
-        let radius = last.disc.radius;
-        let search =
-            AxisSearch { half_width_px: 0.5 * radius, coarse_step_px: (radius / 5.0).max(1.0), coarse_events: 1000, fine_events: 2000 };
-        eventpro_cer::centre::search_axis(&windows, seed, radius, &search, &self.c.p, &mut self.img).unwrap_or(seed)
-    }
-
-    /// The batch's events (in the disc's rectified frame) and the disc about whose centre
-    /// they turn; `None` while `centre: fit` has not determined the axis.
-    fn coords(&mut self, b: &EventBatch) -> Option<Frame> {
-        // Only the rotor disc: events the segmentation assigned but that lie beyond its
-        // radius (a neighbour's or the body's edges) would vote as noise. An off-centre
-        // object's disc follows the object, so its events are the object's, not the axis's.
-        let rectified = |b: &EventBatch| Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
-        if self.c.centre == CentreName::Disc {
-            return Some(Frame { coords: rectified(b), disc: b.disc, own_axis: false });
-        }
-        // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
-        // smear along the orbit, whose ellipse says nothing about the view of the axis.
-        let circle = Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius);
-        let raw = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &circle, true);
-        let state = self.propellers.entry(b.propeller).or_default();
-        let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, self.c.fit_min_arc_rad));
-        let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
-        let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
-            // Too few centroids to tell a hub from an orbit (a sparse first batch): about
-            // the disc's centre an orbiting object's speed would be wrong (3045 RPM for the
-            // spinner's 1164), so it waits like an undetermined axis.
-            AxisState::NoData | AxisState::Undetermined(_) => {
-                Held::note(&mut state.held_for_axis, b);
-                return None;
-            }
-            AxisState::Known(f) => f,
-        };
-        // A speed tracked about another axis is no prior for this one.
-        if state.axis.replace((f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
-            state.tracked_omega = None;
-        }
-        if f.orbit_px > 0.0 {
-            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), own_axis: true });
-        }
-        // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
-        let coords = rectified(b);
-        let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
-        let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, cx, cy);
-        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, own_axis: false })
-    }
-
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
     fn estimate(&mut self, b: &EventBatch, frame: Frame) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
         let Frame { coords, disc, own_axis } = frame;
@@ -409,39 +308,6 @@ impl CmaxRotation {
         }
     }
 }
-
-/// A batch in the sensor's frame about a searched hub: its events within the segmentation's
-/// disc, imaged out to the farthest of them.
-fn searched_frame(b: &EventBatch, axis: (f64, f64)) -> Frame {
-    let coords = Coords::from_packet(
-        &b.events,
-        0..b.events.len(),
-        (b.t_start_us + b.t_end_us) / 2,
-        &Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius),
-        true,
-    );
-    let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, axis.0, axis.1);
-    Frame { coords, disc: Disc::circle(axis.0, axis.1, reach.max(1.0)), own_axis: true }
-}
-
-/// What a batch is warped in: its events, the disc about whose centre they turn, and
-/// whether that centre is an axis of our own (an orbiting object's fitted axis, a searched
-/// hub) rather than the segmentation's: then the events are in the sensor's frame, the
-/// disc's shape does not matter and the batcher's prior (a speed about the segmentation's
-/// centre) is none.
-struct Frame {
-    coords: Coords,
-    disc: Disc,
-    own_axis: bool,
-}
-
-/// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
-/// fraction of the disc radius) and the centroids kept per propeller.
-const FIT_SLICES: usize = 24;
-const FIT_MIN_ORBIT: f64 = 0.05;
-const FIT_TRACK: usize = 2400;
-/// How far the fitted axis may move between batches before the tracked speed is dropped, px.
-const FIT_AXIS_MOVE_PX: f64 = 1.0;
 
 impl Operator for CmaxRotation {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
