@@ -4,7 +4,8 @@
 # light and background noise, simulated by `eventpro sim` (indoor testbed, 0.3 s) and estimated
 # by `eventpro estimate` as a user would, with its truth table beside it. Prints the RMAE with
 # and without each rotor's first estimate. Usage: benches/scene_matrix.sh [ROWS] [SEED]
-# (`just scene-matrix`); EVENTPRO names the binary (default: the release build).
+# (`just scene-matrix`); EVENTPRO names the binary (default: the release build), and
+# ESTIMATE_ARGS adds flags to `eventpro estimate` (e.g. `--min-rim-travel-px 0`).
 set -euo pipefail
 rows="${1:-12}"
 seed="${2:-1}"
@@ -36,7 +37,8 @@ background_rate_hz: $noise
 duration_s: 0.3
 EOF
     "$bin" sim "$work/s.yaml" --seed "$((seed * 1000 + i))" --out "$work/r.raw" > /dev/null
-    "$bin" estimate "$work/r.raw" --blades "$blades" --out "$work/o" > /dev/null 2>&1 || true
+    # shellcheck disable=SC2086 # ESTIMATE_ARGS is a list of flags
+    "$bin" estimate "$work/r.raw" --blades "$blades" ${ESTIMATE_ARGS:-} --out "$work/o" > /dev/null 2>&1 || true
     table="$work/o/estimate/default/tables/speed_estimates.csv"
     # The radius the simulator actually drew, from its truth table.
     radius_px=$(awk -F, 'NR == 1 { for (k = 1; k <= NF; k++) if ($k == "radius_px") c = k } NR == 2 { printf "%.0f", $c }' "$work/r.truth.csv")

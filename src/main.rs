@@ -321,6 +321,9 @@ enum Command {
         /// cmax: batches with fewer events are not estimated (a scene at rest still gives noise events).
         #[arg(long, default_value_t = 0)]
         min_events: u32,
+        /// cmax, `--centre disc`: a batch's rim must have travelled this far at the tracked speed before the consistency test may close it, px, with batches of up to 40 bundles (0: the paper's λ test alone, 8 bundles). A simulated hexacopter at 10 / 30 / 50 m: RMAE 0.42 / 3.3 / 5.0 % with 0, 0.03 / 0.06 / 0.05 % with 400, at a fifth to a fortieth of the estimates per second (docs/decisions.md).
+        #[arg(long, default_value_t = 400.0)]
+        min_rim_travel_px: f64,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -421,20 +424,31 @@ fn main() -> ExitCode {
             })
         }
         Command::Report { runs, out } => commands::paper::report(&runs, &out),
-        Command::Estimate { file, propellers, blades, method, rpm_range, min_interval_ms, centre, min_events, out, seed } => {
-            commands::estimate::estimate(&commands::estimate::EstimateArgs {
-                file: &file,
-                propellers,
-                blades,
-                method: &method,
-                rpm_range,
-                min_interval_ms,
-                centre: centre.as_deref(),
-                min_events,
-                out: out.as_deref(),
-                seed,
-            })
-        }
+        Command::Estimate {
+            file,
+            propellers,
+            blades,
+            method,
+            rpm_range,
+            min_interval_ms,
+            centre,
+            min_events,
+            min_rim_travel_px,
+            out,
+            seed,
+        } => commands::estimate::estimate(&commands::estimate::EstimateArgs {
+            file: &file,
+            propellers,
+            blades,
+            method: &method,
+            rpm_range,
+            min_interval_ms,
+            centre: centre.as_deref(),
+            min_events,
+            min_rim_travel_px,
+            out: out.as_deref(),
+            seed,
+        }),
         Command::Classify {
             speeds,
             labels,

@@ -20,6 +20,8 @@ pub struct EstimateArgs<'a> {
     /// `disc`, `fit` or `search`; `None`: `fit` for one blade, else `disc`.
     pub centre: Option<&'a str>,
     pub min_events: u32,
+    /// The batcher's `min_rim_travel_px` about the segmentation's centre.
+    pub min_rim_travel_px: f64,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -77,7 +79,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
             // The template batches for an axis of our own (fixed 5 ms, every event: see its
             // comment); about the segmentation's centre, the paper's adaptive, sampled batches.
             if centre == "disc" {
-                sets.push(("batch.params".into(), format!("{{ rpm_range: {range} }}")));
+                // A rim travel, with β = 40 bundles as experiments/cer/drone.yaml has it.
+                let rim = a.min_rim_travel_px;
+                let travel = if rim > 0.0 { format!(", min_rim_travel_px: {rim}, max_bundles: 40") } else { String::new() };
+                sets.push(("batch.params".into(), format!("{{ rpm_range: {range}{travel} }}")));
             }
         }
         "evtach" => sets.extend(baseline("baseline.evtach", 500)),

@@ -361,7 +361,17 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     assert!(o.status.success(), "{}", text(&o));
     let times = |interval: &str| -> Vec<i64> {
         let out = dir.join(format!("run-{interval}"));
-        let o = eventpro(&["estimate", &rec.display().to_string(), "--min-interval-ms", interval, "--out", &out.display().to_string()]);
+        // The paper's short batches (no rim travel), so that there is something to space out.
+        let o = eventpro(&[
+            "estimate",
+            &rec.display().to_string(),
+            "--min-interval-ms",
+            interval,
+            "--min-rim-travel-px",
+            "0",
+            "--out",
+            &out.display().to_string(),
+        ]);
         assert!(o.status.success(), "{}", text(&o));
         let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
         let col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
