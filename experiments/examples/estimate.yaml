@@ -21,9 +21,11 @@ nodes:
   # within the window, which holds for the paper's propellers but not for what users bring
   # (a lone marker's edges are each of one polarity; a slow wheel's bar crosses a cell in
   # longer than the window). Measured in docs/decisions.md.
+  # And the background test: where noise fills every cell (a dim, noisy sensor) the count
+  # test's reference is the noise itself (docs/decisions.md).
   - id: filter
     op: filter.heatmap
-    params: { polarity_balance: 0.5 }
+    params: { polarity_balance: 0.5, background_sigmas: 3 }
     inputs: { events: cam.events }
   - id: seg
     op: segment.kmeans

@@ -65,6 +65,14 @@ pub struct HeatmapParams {
     /// The mean `count_ratio` applies to: `events` (event-weighted) or `cells` (non-empty cells).
     #[serde(default)]
     pub count_reference: CountReference,
+    /// Our addition against dense uniform noise (0: off): also drop cells whose count is
+    /// within this many standard deviations of a uniform background's, m + k √m with m the
+    /// window's events over all the sensor's cells (Poisson). Where noise fills every cell
+    /// the count test's reference is the noise itself and keeps it; a sparse background
+    /// makes m tiny and the test a no-op (docs/decisions.md).
+    #[serde(default)]
+    #[param(range = 0.0..=10.0)]
+    pub background_sigmas: f64,
 }
 
 /// The reference count of the count test (see the module docs).
@@ -161,12 +169,15 @@ impl Heatmap {
                 squares / e.len() as f64
             }
         };
+        let background = e.len() as f64 / self.counts.len().max(1) as f64;
+        // A uniform background's count plus k standard deviations (-1 when off: drops nothing).
+        let background_max = if self.p.background_sigmas > 0.0 { background + self.p.background_sigmas * background.sqrt() } else { -1.0 };
         let min_count = reference * self.p.count_ratio;
         let mut kept = EventPacket::with_capacity(e.len());
         let (mut by_count, mut by_polarity) = (0u64, 0u64);
         for (i, &c) in cell.iter().enumerate() {
             let n = self.counts[c] as f64;
-            if n < min_count {
+            if n < min_count || n <= background_max {
                 by_count += 1;
             } else if (self.on[c] as f64 / n - 0.5).abs() > self.p.polarity_balance {
                 by_polarity += 1;
