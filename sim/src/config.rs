@@ -89,8 +89,8 @@ pub struct SimParams {
     pub rpm_per_propeller: Option<Vec<f64>>,
     #[param(default = Profile::Constant)]
     pub profile: Profile,
-    /// Blades per propeller.
-    #[param(default = 2, range = 2..=12)]
+    /// Blades per propeller (1: a single blade, as on counterweighted one-blade props).
+    #[param(default = 2, range = 1..=12)]
     pub blades: u32,
     /// Propellers: 1 indoors; 4 or 6 on a drone (default 6, as the paper's delivery drone).
     #[serde(default)]

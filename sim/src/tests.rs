@@ -222,7 +222,7 @@ fn packet_size_does_not_change_events() {
 #[test]
 fn bad_params_are_all_reported() {
     let p = params(|p| {
-        p.blades = 1;
+        p.blades = 0;
         p.lux = f64::NAN;
         p.propellers = Some(5);
         p.scene = SceneKind::Drone;

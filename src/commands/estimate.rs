@@ -22,6 +22,8 @@ pub struct EstimateArgs<'a> {
     pub min_events: u32,
     /// The batcher's `min_rim_travel_px` about the segmentation's centre.
     pub min_rim_travel_px: f64,
+    /// The batcher's `max_bundles` (β) with a rim travel.
+    pub max_bundles: u32,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -79,9 +81,17 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
             // The template batches for an axis of our own (fixed 5 ms, every event: see its
             // comment); about the segmentation's centre, the paper's adaptive, sampled batches.
             if centre == "disc" {
-                // A rim travel, with β = 40 bundles as experiments/cer/drone.yaml has it.
+                // A rim travel after a 40-bundle warm-up, β from the flag (the paper's 8 by
+                // default), and a sample that grows with the disc (docs/decisions.md).
                 let rim = a.min_rim_travel_px;
-                let travel = if rim > 0.0 { format!(", min_rim_travel_px: {rim}, max_bundles: 40") } else { String::new() };
+                let travel = if rim > 0.0 {
+                    format!(
+                        ", min_rim_travel_px: {rim}, max_bundles: {}, warm_up_bundles: 40, sample_events_per_radius_px: 15",
+                        a.max_bundles
+                    )
+                } else {
+                    String::new()
+                };
                 sets.push(("batch.params".into(), format!("{{ rpm_range: {range}{travel} }}")));
             }
         }

@@ -194,6 +194,31 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
     assert_eq!(prior, None);
     let (span, _) = first_span("{ bundle_us: 500, max_bundles: 8, sample_events: 0 }");
     assert_eq!(span, 4000, "without a rim travel the first batch is the bundle cap");
+    // A warm-up of 40 bundles: the tracked speed comes from 20 ms, and the first batch
+    // still ends at the rim travel.
+    let (span, _) = first_span("{ bundle_us: 500, max_bundles: 8, warm_up_bundles: 40, min_rim_travel_px: 400, sample_events: 0 }");
+    assert!((63_500..=66_000).contains(&span), "first batch after a 20 ms warm-up: {span} us");
+    // After it, a batch closes at β = 8 bundles once its rim has travelled 100 px (15.9 ms
+    // on this disc): here the rim travel decides, not the cap.
+    let mut op =
+        build("batch.adaptive", "{ bundle_us: 500, max_bundles: 8, warm_up_bundles: 40, min_rim_travel_px: 100, sample_events: 0 }");
+    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let spans: Vec<i64> = b.iter().skip(1).map(|b| b.t_end_us - b.t_start_us).collect();
+    assert!(spans.iter().all(|&s| (15_500..=17_000).contains(&s)), "100 px of rim travel is 15.9 ms: {spans:?}");
+}
+
+#[test]
+fn sampling_keeps_more_events_of_a_larger_disc() {
+    // A 20 px disc: 50 events per px of radius are 1000 events, more than sample_events.
+    let ev = spinning_bar(3000.0, 20_000);
+    let kept = |params: &str| {
+        let mut op = build("batch.adaptive", params);
+        let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+        b[0].events.len()
+    };
+    assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500 }"), 500);
+    assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500, sample_events_per_radius_px: 50 }"), 1000);
+    assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500, sample_events_per_radius_px: 10 }"), 500);
 }
 
 fn propeller_events(id: u32, ts: &[(i64, u16, u16, u8)]) -> Message {

@@ -74,9 +74,23 @@ pub struct BatchParams {
     /// adaptive: most bundles per batch (β).
     #[param(default = 8, range = 1..=1000)]
     pub max_bundles: u32,
+    /// adaptive, with `min_rim_travel_px`: bundles of a propeller's first batch, which only
+    /// warm the tracked speed up (0: `max_bundles`). Our addition: a distant rotor's few
+    /// events in β bundles give a rough first speed, and a longer warm-up costs only its
+    /// delay, where long batches later would smear a speed that changes.
+    #[serde(default)]
+    #[param(range = 0..=1000)]
+    pub warm_up_bundles: u32,
     /// Events kept by density importance sampling (0: keep all).
     #[param(default = 1500)]
     pub sample_events: u32,
+    /// Events kept per pixel of disc radius, when that is more than `sample_events` (0: off).
+    /// Our addition: a fixed count spreads thin over a large disc, and with low light's
+    /// timestamp jitter 1,500 events of a 196 px disc left the objective flat and the speed
+    /// lost (docs/decisions.md).
+    #[serde(default)]
+    #[param(range = 0.0..=1e4)]
+    pub sample_events_per_radius_px: f64,
     /// Batches holding more than this many times `sample_events` are first thinned evenly to
     /// that many, and densities counted on those (0: off). Our addition for speed: counting
     /// every event of a long batch cost a sixth of the pipeline's CPU; a uniform subset
@@ -208,7 +222,8 @@ impl AdaptiveBatcher {
         }
         let total = all.len();
         let kept = if self.p.sample_events > 0 {
-            let (sample, factor) = (self.p.sample_events as usize, self.p.presample_factor as usize);
+            let per_radius = (self.p.sample_events_per_radius_px * tr.disc.radius) as usize;
+            let (sample, factor) = ((self.p.sample_events as usize).max(per_radius), self.p.presample_factor as usize);
             let stride = if factor > 0 { total.div_ceil(factor * sample).max(1) } else { 1 };
             let thinned;
             let from = if stride > 1 {
@@ -299,8 +314,12 @@ impl AdaptiveBatcher {
         if consistent {
             let tr = self.tracks.entry(id).or_default();
             tr.complete += 1;
-            if tr.complete >= beta && tr.omega.is_none() && self.p.min_rim_travel_px > 0.0 {
-                // Warm-up: the first β bundles only give the tracked speed; the batch grows on
+            let warm_up = if self.p.warm_up_bundles > 0 { self.p.warm_up_bundles } else { beta };
+            if tr.omega.is_none() && self.p.min_rim_travel_px > 0.0 {
+                if tr.complete < warm_up {
+                    return;
+                }
+                // Warm-up: the first `warm_up` bundles only give the tracked speed; the batch grows on
                 // until its rim travel is reached, so the first estimate is as fine as the rest.
                 let c = Coords::from_packet(&tr.events, 0..k2, (start + cand_end) / 2, &tr.disc, false);
                 let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img);
