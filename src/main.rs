@@ -324,7 +324,7 @@ enum Command {
         /// cmax, `--centre disc`: a batch's rim must have travelled this far at the tracked speed before the consistency test may close it, px, after a first batch of 40 bundles that warms the tracked speed up (0: the paper's λ test alone). A simulated hexacopter at 10 / 30 / 50 m: RMAE 0.42 / 3.3 / 5.0 % with 0, 0.03 / 0.06 / 0.05 % with 400, at a fifth to a fortieth of the estimates per second (docs/decisions.md).
         #[arg(long, default_value_t = 400.0)]
         min_rim_travel_px: f64,
-        /// cmax, `--centre disc`: the most bundles (500 µs each) a batch takes once its rim travel is reached (the paper's β). With 40, a rotor whose speed ripples by 2 % at 7 Hz was 4.3 % off, 0.12 % with 8 (docs/decisions.md).
+        /// cmax, `--centre disc`: the most bundles (500 µs each) a batch takes once its rim travel is reached (the paper's β; 40 while the tracked speed is steady). With 40 throughout, a rotor whose speed ripples by 2 % at 7 Hz was 4.3 % off, 0.12 % with 8 (docs/decisions.md).
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
         max_bundles: u32,
         /// Run directory root (default: runs/estimate-<file stem>).

@@ -86,7 +86,7 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 let rim = a.min_rim_travel_px;
                 let travel = if rim > 0.0 {
                     format!(
-                        ", min_rim_travel_px: {rim}, max_bundles: {}, warm_up_bundles: 40, sample_events_per_radius_px: 15",
+                        ", min_rim_travel_px: {rim}, max_bundles: {}, steady_max_bundles: 40, warm_up_bundles: 40, sample_events_per_radius_px: 15",
                         a.max_bundles
                     )
                 } else {

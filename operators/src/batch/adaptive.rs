@@ -5,11 +5,12 @@
 //! (`bundle_us`): a candidate bundle joins while its consistency rate
 //! `λ = |R(bundle) - R(last bundle)| / R(last bundle)` — both warped to the batch start
 //! with the current speed — stays below `delta` (δ) and the batch has fewer than `max_bundles`
-//! bundles; otherwise the batch closes and the candidate starts the next one. The current
+//! bundles (`steady_max_bundles` while the tracked speed is steady: ours); otherwise the
+//! batch closes and the candidate starts the next one. The current
 //! speed is the batcher's own tracked CMax estimate (crate `eventpro-cer`, default
 //! objective) on each closed batch; before the first estimate a batch takes `max_bundles`
-//! bundles, and with `min_rim_travel_px` those only warm the tracked speed up: the first
-//! batch grows on until its rim has travelled that far. Then density importance sampling
+//! bundles, and with `min_rim_travel_px` those (`warm_up_bundles` of them) only warm the
+//! tracked speed up: the first batch grows on until its rim has travelled that far. Then density importance sampling
 //! (3.3.2) keeps `sample_events` events (0: all), density counted within `neighbourhood_px`
 //! (sensor pixels, not an oblique disc's rectified frame) and `neighbourhood_us`, on an even
 //! subset of `presample_factor` times `sample_events` events of a long batch. The batch
@@ -74,6 +75,17 @@ pub struct BatchParams {
     /// adaptive: most bundles per batch (β).
     #[param(default = 8, range = 1..=1000)]
     pub max_bundles: u32,
+    /// adaptive: most bundles per batch while the speed is steady (0: always `max_bundles`):
+    /// while the batcher's tracked speed has stayed within `steady_tolerance` over the last
+    /// `steady_max_bundles` bundles, batches may grow to that many. Our addition: at a
+    /// constant speed a batch whose rim travels five times as far is five times as
+    /// precise, while a changing speed smears a long batch (docs/decisions.md).
+    #[serde(default)]
+    #[param(range = 0..=1000)]
+    pub steady_max_bundles: u32,
+    /// Relative spread of the tracked speed that still counts as steady.
+    #[param(default = 0.005, range = 0.0..=1.0)]
+    pub steady_tolerance: f64,
     /// adaptive, with `min_rim_travel_px`: bundles of a propeller's first batch, which only
     /// warm the tracked speed up (0: `max_bundles`). Our addition: a distant rotor's few
     /// events in β bundles give a rough first speed, and a longer warm-up costs only its
@@ -150,6 +162,24 @@ struct Track {
     warm_up_only: bool,
     /// The last candidate's score: the reference bundle of the next consistency test.
     scored: Option<BundleScore>,
+    /// Tracked speeds at the ends of recent batches (`steady_max_bundles`), oldest first.
+    recent: std::collections::VecDeque<(i64, f64)>,
+    /// Whether `recent` spans the steady window and stays within the tolerance.
+    steady: bool,
+}
+
+impl Track {
+    /// Records the tracked speed `omega` at batch end `t_us`: steady when the speeds over the
+    /// last `window_us` (and one before, so the window is covered) stay within `tolerance`
+    /// of it.
+    fn note_speed(&mut self, t_us: i64, omega: f64, window_us: i64, tolerance: f64) {
+        self.recent.push_back((t_us, omega));
+        while self.recent.len() > 2 && self.recent[1].0 <= t_us - window_us {
+            self.recent.pop_front();
+        }
+        let covered = self.recent.front().is_some_and(|&(t, _)| t <= t_us - window_us);
+        self.steady = covered && self.recent.iter().all(|&(_, w)| (w - omega).abs() <= tolerance * omega.abs());
+    }
 }
 
 /// R of one bundle, and what it was computed for.
@@ -264,6 +294,9 @@ impl AdaptiveBatcher {
             let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
             if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img) {
                 tr.omega = Some(w);
+                if self.p.steady_max_bundles > 0 {
+                    tr.note_speed(t_end, w, self.p.steady_max_bundles as i64 * self.p.bundle_us, self.p.steady_tolerance);
+                }
             }
         }
         let batch = EventBatch {
@@ -283,8 +316,9 @@ impl AdaptiveBatcher {
 
     /// Adaptive mode: the bundle filling in track `id` completed before `t`; accept it or close.
     fn bundle_complete(&mut self, id: u32, out: &mut Outputs) {
-        let (d, beta, delta) = (self.p.bundle_us, self.p.max_bundles, self.p.delta);
+        let (d, delta) = (self.p.bundle_us, self.p.delta);
         let Some(tr) = self.tracks.get(&id) else { return };
+        let beta = if tr.steady { self.p.steady_max_bundles.max(self.p.max_bundles) } else { self.p.max_bundles };
         let Some(start) = tr.start else { return };
         let cand_start = start + tr.complete as i64 * d;
         let cand_end = cand_start + d;
@@ -415,5 +449,33 @@ impl Operator for AdaptiveBatcher {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Track;
+
+    #[test]
+    fn a_speed_is_steady_once_the_window_is_covered_within_the_tolerance() {
+        let mut tr = Track::default();
+        // Batches every 4 ms at 1000 rad/s, a 20 ms window, 0.5 %.
+        for (i, t) in (4_000..=16_000).step_by(4_000).enumerate() {
+            tr.note_speed(t, 1000.0 + i as f64, 20_000, 0.005);
+            assert!(!tr.steady, "{t}: the window is not covered yet");
+        }
+        tr.note_speed(20_000, 1001.0, 20_000, 0.005);
+        tr.note_speed(24_000, 1002.0, 20_000, 0.005);
+        assert!(tr.steady, "within 0.5 % over 20 ms");
+        // A ripple: 1 % within the window is not steady, and stays so until it leaves it.
+        tr.note_speed(28_000, 1012.0, 20_000, 0.005);
+        assert!(!tr.steady);
+        for t in (32_000..=44_000).step_by(4_000) {
+            tr.note_speed(t, 1012.0, 20_000, 0.005);
+            assert!(!tr.steady, "{t}: 1002 is still within the window");
+        }
+        tr.note_speed(52_000, 1012.0, 20_000, 0.005);
+        assert!(tr.steady);
+        assert!(tr.recent.len() <= 7, "memory is bounded by the window: {}", tr.recent.len());
     }
 }
