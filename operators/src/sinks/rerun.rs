@@ -5,8 +5,8 @@
 //! connected (a simulator), the ground-truth rotor outlines and blades at the frame's end
 //! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
 //! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
-//! segmentation (`camera/segments`: each propeller's events in its colour, its centre and
-//! disc, at most once per frame), estimated speeds (`speed/propeller_<k>/rpm`, beside the
+//! segmentation (`camera/segments`: each propeller's events, up to `max_segment_points` of
+//! them, in its colour, its centre and disc, at most once per frame), estimated speeds (`speed/propeller_<k>/rpm`, beside the
 //! truth series) and the estimator's image of warped events next to the unwarped one
 //! (`cmax/propeller_<k>/warped` and `/unwarped`, the paper's Fig. 9 picture).
 
@@ -47,20 +47,16 @@ pub struct RerunSinkParams {
     #[serde(default)]
     pub name: Option<String>,
     /// Sensor time per frame, µs.
-    #[serde(default = "default_frame")]
-    #[param(range = 100.0..=1e7)]
+    #[param(default = 10_000.0, range = 100.0..=1e7)]
     pub frame_us: f64,
     /// Stop logging frames after this many (the counts keep going), to bound file size.
-    #[serde(default = "default_max_frames")]
+    #[param(default = 2000)]
     pub max_frames: u32,
-}
-
-fn default_frame() -> f64 {
-    10_000.0
-}
-
-fn default_max_frames() -> u32 {
-    2000
+    /// Points drawn per propeller's segmentation log, at most (an even subset; 0: all): a
+    /// close rotor's window holds ~10^5 events, which look the same as a few thousand and
+    /// cost the log most of its CPU (docs/decisions.md).
+    #[param(default = 4000)]
+    pub max_segment_points: u32,
 }
 
 impl Params for RerunSinkParams {
@@ -81,6 +77,7 @@ pub struct RerunSink {
     rec: rerun::RecordingStream,
     frame_us: i64,
     max_frames: u32,
+    max_segment_points: u32,
     frames: u32,
     sensor: Option<SensorSize>,
     image: Vec<u8>,
@@ -120,6 +117,7 @@ impl OperatorFactory for RerunSink {
             rec,
             frame_us: p.frame_us.round() as i64,
             max_frames: p.max_frames,
+            max_segment_points: p.max_segment_points,
             frames: 0,
             sensor: None,
             image: Vec::new(),
@@ -135,8 +133,12 @@ impl RerunSink {
     fn log_window(&mut self, start: i64) -> Result<(), OpError> {
         let Some(sensor) = self.sensor else { return Ok(()) };
         self.rec.set_duration_secs("sensor_time", (start + self.frame_us) as f64 * 1e-6);
+        // The frame's buffer goes to the log and a fresh zeroed one (untouched pages cost
+        // nothing) takes its place: no copy and no clearing of a mostly black image.
+        let fresh = vec![0; self.image.len()];
+        let frame = std::mem::replace(&mut self.image, fresh);
         if self.frames < self.max_frames {
-            let image = rerun::Image::from_rgb24(self.image.clone(), [sensor.width, sensor.height]);
+            let image = rerun::Image::from_rgb24(frame, [sensor.width, sensor.height]);
             self.rec.log("camera/events", &image).map_err(rerun_err)?;
             self.frames += 1;
         }
@@ -146,7 +148,6 @@ impl RerunSink {
             let lines = rerun::LineStrips2D::new(strips).with_colors([rerun::Color::from_rgb(80, 255, 120)]);
             self.rec.log("camera/truth", &lines).map_err(rerun_err)?;
         }
-        self.image.fill(0);
         self.count = 0;
         Ok(())
     }
@@ -189,7 +190,9 @@ impl Operator for RerunSink {
                 self.segments_logged.insert(m.propeller, frame);
                 self.rec.set_duration_secs("sensor_time", m.t_end_us as f64 * 1e-6);
                 let colour = PALETTE[m.propeller as usize % PALETTE.len()];
-                let points: Vec<[f32; 2]> = m.events.x.iter().zip(&m.events.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
+                let stride = if self.max_segment_points > 0 { m.events.len().div_ceil(self.max_segment_points as usize).max(1) } else { 1 };
+                let points: Vec<[f32; 2]> =
+                    m.events.x.iter().zip(&m.events.y).step_by(stride).map(|(&x, &y)| [x as f32, y as f32]).collect();
                 let base = format!("camera/segments/propeller_{}", m.propeller);
                 let pts = rerun::Points2D::new(points)
                     .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
@@ -224,16 +227,18 @@ impl Operator for RerunSink {
             self.image = vec![0; m.sensor.width as usize * m.sensor.height as usize * 3];
         }
         let w = m.sensor.width as usize;
-        for i in 0..m.events.len() {
-            if let Some(closed) = self.frames_clock.advance(m.events.t[i]) {
+        let e = &m.events;
+        for (closed, run) in self.frames_clock.segments(&e.t) {
+            if let Some(closed) = closed {
                 self.log_window(closed)?;
             }
-            let px = (m.events.y[i] as usize * w + m.events.x[i] as usize) * 3;
-            let rgb = if m.events.p[i] != 0 { ON_RGB } else { OFF_RGB };
-            if let Some(dst) = self.image.get_mut(px..px + 3) {
-                dst.copy_from_slice(&rgb);
+            self.count += run.len() as u64;
+            for ((&x, &y), &p) in e.x[run.clone()].iter().zip(&e.y[run.clone()]).zip(&e.p[run]) {
+                let px = (y as usize * w + x as usize) * 3;
+                if let Some(dst) = self.image.get_mut(px..px + 3) {
+                    dst.copy_from_slice(if p != 0 { &ON_RGB } else { &OFF_RGB });
+                }
             }
-            self.count += 1;
         }
         Ok(())
     }
