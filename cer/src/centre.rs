@@ -201,7 +201,7 @@ pub fn search_axis(
 pub fn axis_score(batches: &[crate::Coords], cx: f64, cy: f64, radius: f64, p: &crate::CmaxParams, img: &mut crate::WarpImage) -> f64 {
     batches
         .iter()
-        .filter_map(|c| crate::estimate(&crate::Batch { x: &c.x, y: &c.y, t_s: &c.t_s, cx, cy, radius }, p, None, img))
+        .filter_map(|c| crate::estimate(&c.batch(&eventpro_events::Disc::circle(cx, cy, radius)), p, None, img))
         .map(|e| e.objective)
         .sum()
 }

@@ -60,12 +60,6 @@ pub struct Segmenter {
     first_window: Option<i64>,
 }
 
-/// A window's events split among the centres: labels, squared distances, and which events
-/// lie in dense cells.
-struct Assignment {
-    members: Vec<EventPacket>,
-}
-
 impl Segmenter {
     pub fn new(p: SegmenterParams, k: usize) -> Segmenter {
         Segmenter {
@@ -99,7 +93,7 @@ impl Segmenter {
         if !keep_centres {
             self.centres = self.lloyd(&points, &dense);
         }
-        let Assignment { members } = self.assign(e, &points, &dense);
+        let members = self.assign(e, &points, &dense);
         if !keep_centres {
             self.forget_lost_clusters(&members, e.len());
             self.refine_and_smooth(&members);
@@ -138,9 +132,10 @@ impl Segmenter {
         kmeans::lloyd(&subset, &init, self.p.max_iter, &mut labels)
     }
 
-    /// Every event joins its nearest centre, unless it lies beyond that cluster's reach:
-    /// [`OUTLIER_REACH`] times its dense members' median distance, plus a grid cell.
-    fn assign(&self, e: &EventPacket, points: &[[f32; 2]], dense: &[bool]) -> Assignment {
+    /// Each centre's members: every event joins its nearest centre, unless it lies beyond
+    /// that cluster's reach ([`OUTLIER_REACH`] times its dense members' median distance,
+    /// plus a grid cell).
+    fn assign(&self, e: &EventPacket, points: &[[f32; 2]], dense: &[bool]) -> Vec<EventPacket> {
         // Squared distances throughout: the median of the squares is the median's square.
         let (labels, dist2) = kmeans::assign_nearest(points, &self.centres);
         let mut dense_dist2 = vec![Vec::new(); self.centres.len()];
@@ -169,7 +164,7 @@ impl Segmenter {
                 members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
             }
         }
-        Assignment { members }
+        members
     }
 
     /// A cluster holding almost nothing has lost its rotor (or caught noise): the next

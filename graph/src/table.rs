@@ -273,7 +273,11 @@ pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
 /// The named columns of a table file (as [`read_table`]) cast to `f64`, in order; an
 /// error names the file and the absent, null-holding or non-numeric column.
 pub fn read_f64_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, TableError> {
-    let df = read_table(path)?;
+    f64_columns(&read_table(path)?, path, names)
+}
+
+/// [`read_f64_columns`] of a table already read from `path` (which errors name).
+pub fn f64_columns(df: &DataFrame, path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, TableError> {
     let column_err = |name: &str, message: String| TableError::Column { path: path.to_path_buf(), name: name.into(), message };
     names
         .iter()

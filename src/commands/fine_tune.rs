@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use eventpro_flight::Motion;
-use eventpro_graph::table::{read_f64_columns, read_table};
+use eventpro_graph::table::{f64_columns, read_f64_columns, read_table};
 use eventpro_localize::{FlightInputs, FusionParams, GpsFix, Grid, SavedModel, Series, TrainParams, step_means};
 
 pub struct FineTuneArgs<'a> {
@@ -56,9 +56,9 @@ impl RealFlight {
         let gps = (0..c[0].len())
             .map(|i| GpsFix { t_measured_us: c[0][i] as i64, t_delivered_us: c[0][i] as i64, position: [c[1][i], c[2][i], c[3][i]] })
             .collect();
-        let c = columns(dir, "motions", &["t_start_us", "t_end_us"])?;
         let path = dir.join("motions.parquet");
-        let df = read_table(&path)?;
+        let df = read_table(&path).with_context(|| format!("{}: expected `eventpro flight --from-ulog` tables", dir.display()))?;
+        let c = f64_columns(&df, &path, &["t_start_us", "t_end_us"])?;
         let motion = df.column("motion").with_context(|| format!("{}: no column `motion`", path.display()))?;
         let motion = motion.as_materialized_series().str()?.clone();
         let labels = (0..df.height())

@@ -167,7 +167,7 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let rec = dir.join("rec.raw");
     let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.1", "--seed", "9", "--out", &rec.display().to_string()]);
     assert!(o.status.success(), "{}", text(&o));
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--out", &dir.join("run").display().to_string()]);
+    let o = estimate(&rec, &[], &dir.join("run"));
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     let median = median_rpm(&t);
@@ -184,17 +184,17 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(dir.join("run/estimate/default/tables/speed_estimates.csv").is_file());
     assert!(dir.join("run/estimate/default/logs/estimate.rrd").is_file());
     // The baselines through the same command; EEPPR cannot tell the direction.
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "evtach", "--out", &dir.join("evtach").display().to_string()]);
+    let o = estimate(&rec, &["--method", "evtach"], &dir.join("evtach"));
     let t = text(&o);
     let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
     // EEPPR on a recording shorter than its 0.5 s read window: one read over what there is.
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "eeppr", "--out", &dir.join("eeppr").display().to_string()]);
+    let o = estimate(&rec, &["--method", "eeppr"], &dir.join("eeppr"));
     let t = text(&o);
     let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03 && t.contains("direction unknown"), "{t}");
     // One blade is accepted (the axis is then fitted, `centre: fit`).
-    let o = eventpro(&["estimate", &rec.display().to_string(), "--blades", "1", "--out", &dir.join("one").display().to_string()]);
+    let o = estimate(&rec, &["--blades", "1"], &dir.join("one"));
     assert!(o.status.success(), "{}", text(&o));
     let graph = std::fs::read_to_string(dir.join("one/estimate.yaml")).expect("graph");
     assert!(graph.contains("blades: 1") && graph.contains("centre: fit"), "{graph}");
@@ -203,7 +203,7 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     std::fs::create_dir_all(&bad).expect("dir");
     std::fs::copy(&rec, bad.join("x.raw")).expect("copy");
     std::fs::write(bad.join("x.truth.csv"), "propeller,t_us\n0,0\n").expect("truth");
-    let o = eventpro(&["estimate", &bad.join("x.raw").display().to_string(), "--out", &bad.join("run").display().to_string()]);
+    let o = estimate(&bad.join("x.raw"), &[], &bad.join("run"));
     let t = text(&o);
     assert!(!o.status.success() && t.contains("x.truth.csv: column `rpm`: absent (columns: propeller, t_us)"), "{t}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--method", "icp"]);
@@ -261,16 +261,7 @@ fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
     // this gave 2,400-5,000 RPM.
     let rec = data.join("prophesee/spinner_gen3_evt2.raw");
     let out = temp_dir("spinner-one-blade");
-    let o = eventpro(&[
-        "estimate",
-        &rec.display().to_string(),
-        "--blades",
-        "1",
-        "--rpm-range",
-        "300:3000",
-        "--out",
-        &out.display().to_string(),
-    ]);
+    let o = estimate(&rec, &["--blades", "1", "--rpm-range", "300:3000"], &out);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     let median = median_rpm(&t);
@@ -296,18 +287,7 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
     //   decays smoothly; with --min-events the wheel at rest gives no estimates.
     let rec = data.join("aedat4/wheel/wheel_11_34_19_100x100.aedat4");
     let out = temp_dir("wheel");
-    let o = eventpro(&[
-        "estimate",
-        &rec.display().to_string(),
-        "--rpm-range",
-        "30:3000",
-        "--centre",
-        "search",
-        "--min-events",
-        "100",
-        "--out",
-        &out.display().to_string(),
-    ]);
+    let o = estimate(&rec, &["--rpm-range", "30:3000", "--centre", "search", "--min-events", "100"], &out);
     assert!(o.status.success(), "{}", text(&o));
     let dir = out.join("estimate/default/tables");
     let metrics = std::fs::read_to_string(dir.join("metrics.csv")).expect("metrics");
@@ -362,16 +342,7 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     let times = |interval: &str| -> Vec<i64> {
         let out = dir.join(format!("run-{interval}"));
         // The paper's short batches (no rim travel), so that there is something to space out.
-        let o = eventpro(&[
-            "estimate",
-            &rec.display().to_string(),
-            "--min-interval-ms",
-            interval,
-            "--min-rim-travel-px",
-            "0",
-            "--out",
-            &out.display().to_string(),
-        ]);
+        let o = estimate(&rec, &["--min-interval-ms", interval, "--min-rim-travel-px", "0"], &out);
         assert!(o.status.success(), "{}", text(&o));
         let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
         let col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
@@ -382,6 +353,15 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     assert!(every.windows(2).any(|w| w[1] - w[0] < 10_000) && spaced.len() < every.len(), "{} vs {}", every.len(), spaced.len());
     let o = eventpro(&["estimate", &rec.display().to_string(), "--min-interval-ms=5000"]);
     assert!(!o.status.success() && text(&o).contains("--min-interval-ms 5000: expected 0 to 1000"), "{}", text(&o));
+}
+
+/// `eventpro estimate REC FLAGS --out OUT`.
+fn estimate(rec: &std::path::Path, flags: &[&str], out: &std::path::Path) -> std::process::Output {
+    let (rec, out) = (rec.display().to_string(), out.display().to_string());
+    let mut args = vec!["estimate", rec.as_str()];
+    args.extend_from_slice(flags);
+    args.extend(["--out", out.as_str()]);
+    eventpro(&args)
 }
 
 /// The median speed `eventpro estimate` prints (`propeller 0: N estimates, median X RPM`).

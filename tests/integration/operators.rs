@@ -184,8 +184,7 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
     // (4 ms) only warm the tracked speed up; the first batch then grows to that travel.
     let ev = spinning_bar(3000.0, 150_000);
     let first_span = |params: &str| {
-        let mut op = build("batch.adaptive", params);
-        let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+        let b = batched(params, &ev);
         (b[0].t_end_us - b[0].t_start_us, b[0].prior_omega)
     };
     let (span, prior) = first_span("{ bundle_us: 500, max_bundles: 8, min_rim_travel_px: 400, sample_events: 0 }");
@@ -200,9 +199,7 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
     assert!((63_500..=66_000).contains(&span), "first batch after a 20 ms warm-up: {span} us");
     // After it, a batch closes at β = 8 bundles once its rim has travelled 100 px (15.9 ms
     // on this disc): here the rim travel decides, not the cap.
-    let mut op =
-        build("batch.adaptive", "{ bundle_us: 500, max_bundles: 8, warm_up_bundles: 40, min_rim_travel_px: 100, sample_events: 0 }");
-    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let b = batched("{ bundle_us: 500, max_bundles: 8, warm_up_bundles: 40, min_rim_travel_px: 100, sample_events: 0 }", &ev);
     let spans: Vec<i64> = b.iter().skip(1).map(|b| b.t_end_us - b.t_start_us).collect();
     assert!(spans.iter().all(|&s| (15_500..=17_000).contains(&s)), "100 px of rim travel is 15.9 ms: {spans:?}");
 }
@@ -211,11 +208,7 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
 fn sampling_keeps_more_events_of_a_larger_disc() {
     // A 20 px disc: 50 events per px of radius are 1000 events, more than sample_events.
     let ev = spinning_bar(3000.0, 20_000);
-    let kept = |params: &str| {
-        let mut op = build("batch.adaptive", params);
-        let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
-        b[0].events.len()
-    };
+    let kept = |params: &str| batched(params, &ev)[0].events.len();
     assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500 }"), 500);
     assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500, sample_events_per_radius_px: 50 }"), 1000);
     assert_eq!(kept("{ mode: fixed_time, batch_us: 10000, sample_events: 500, sample_events_per_radius_px: 10 }"), 500);
@@ -341,6 +334,12 @@ fn kmeans_fits_the_ellipse_of_an_oblique_disc() {
     assert!((d.radius - 20.0).abs() < 2.0, "{d:?}");
 }
 
+/// The batches `batch.adaptive` with `params` makes of one propeller's events `ev`.
+fn batched(params: &str, ev: &[(i64, u16, u16, u8)]) -> Vec<Arc<eventpro_graph::EventBatch>> {
+    let mut op = build("batch.adaptive", params);
+    batches(&drive(op.as_mut(), vec![(0, propeller_events(0, ev))]))
+}
+
 fn batches(out: &[(usize, Message)]) -> Vec<Arc<eventpro_graph::EventBatch>> {
     out.iter().filter_map(|(_, m)| if let Message::Batch(b) = m { Some(b.clone()) } else { None }).collect()
 }
@@ -348,21 +347,17 @@ fn batches(out: &[(usize, Message)]) -> Vec<Arc<eventpro_graph::EventBatch>> {
 #[test]
 fn fixed_batches_cut_at_exact_boundaries() {
     let ev: Vec<_> = (0..100i64).map(|i| (i * 100, 30 + (i % 5) as u16, 20, (i % 2) as u8)).collect();
-    let mut op = build("batch.adaptive", "{ mode: fixed_time, batch_us: 3000, sample_events: 0 }");
-    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let b = batched("{ mode: fixed_time, batch_us: 3000, sample_events: 0 }", &ev);
     let spans: Vec<(i64, i64, usize)> = b.iter().map(|b| (b.t_start_us, b.t_end_us, b.events.len())).collect();
     // The last 900 us are under half a batch: no sliver batch at the end.
     assert_eq!(spans, [(0, 3000, 30), (3000, 6000, 30), (6000, 9000, 30)]);
-    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 40, sample_events: 0 }");
-    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let b = batched("{ mode: fixed_count, batch_events: 40, sample_events: 0 }", &ev);
     assert_eq!(b.iter().map(|b| b.events.len()).collect::<Vec<_>>(), vec![40, 40, 20]);
     // Downsampling keeps exactly the target.
-    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 100, sample_events: 50 }");
-    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let b = batched("{ mode: fixed_count, batch_events: 100, sample_events: 50 }", &ev);
     assert_eq!((b[0].events.len(), b[0].events_total), (50, 100));
     // Presampling to 1 x 50: the 100 events are thinned to every second one first.
-    let mut op = build("batch.adaptive", "{ mode: fixed_count, batch_events: 100, sample_events: 50, presample_factor: 1 }");
-    let b = batches(&drive(op.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let b = batched("{ mode: fixed_count, batch_events: 100, sample_events: 50, presample_factor: 1 }", &ev);
     assert_eq!((b[0].events.len(), b[0].events_total), (50, 100));
     assert!(b[0].events.t.iter().all(|t| t % 200 == 0), "only the even events: {:?}", b[0].events.t);
 }
@@ -417,13 +412,11 @@ fn adaptive_with_an_infinite_budget_is_one_fixed_batch() {
     // Oracle: when neither consistency nor the bundle cap can close a batch, the adaptive
     // batcher yields exactly the single batch a long fixed-time batcher yields.
     let ev: Vec<_> = (0..400i64).map(|i| (i * 97, 20 + (i % 23) as u16, 10 + (i % 17) as u16, (i % 2) as u8)).collect();
-    let mut adaptive = build("batch.adaptive", "{ mode: adaptive, bundle_us: 1000, delta: 1e12, max_bundles: 1000, sample_events: 0 }");
+    let a = batched("{ mode: adaptive, bundle_us: 1000, delta: 1e12, max_bundles: 1000, sample_events: 0 }", &ev);
     // The threshold's old name (the paper's λ is the rate, δ the threshold) still reads.
     let _ = build("batch.adaptive", "{ lambda: 0.5 }");
     // 60 ms: longer than the 38.7 ms stream, and the stream is over half of it.
-    let mut fixed = build("batch.adaptive", "{ mode: fixed_time, batch_us: 60000, sample_events: 0 }");
-    let a = batches(&drive(adaptive.as_mut(), vec![(0, propeller_events(0, &ev))]));
-    let f = batches(&drive(fixed.as_mut(), vec![(0, propeller_events(0, &ev))]));
+    let f = batched("{ mode: fixed_time, batch_us: 60000, sample_events: 0 }", &ev);
     assert_eq!((a.len(), f.len()), (1, 1));
     assert_eq!(a[0].events, f[0].events);
     assert_eq!(a[0].events.len(), 400);

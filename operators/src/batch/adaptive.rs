@@ -4,18 +4,19 @@
 //! `batch_events` events; `adaptive` (the paper's 3.3.1) grows a batch bundle by bundle
 //! (`bundle_us`): a candidate bundle joins while its consistency rate
 //! `λ = |R(bundle) - R(last bundle)| / R(last bundle)` — both warped to the batch start
-//! with the current speed — stays below `delta` (δ) and the batch has fewer than `max_bundles`
-//! bundles (`steady_max_bundles` while the tracked speed is steady: ours); otherwise the
-//! batch closes and the candidate starts the next one. The current
-//! speed is the batcher's own tracked CMax estimate (crate `eventpro-cer`, default
-//! objective) on each closed batch; before the first estimate a batch takes `max_bundles`
-//! bundles, and with `min_rim_travel_px` those (`warm_up_bundles` of them) only warm the
-//! tracked speed up: the first batch grows on until its rim has travelled that far. Then density importance sampling
-//! (3.3.2) keeps `sample_events` events (0: all), density counted within `neighbourhood_px`
-//! (sensor pixels, not an oblique disc's rectified frame) and `neighbourhood_us`, on an even
-//! subset of `presample_factor` times `sample_events` events of a long batch. The batch
-//! carries the speed the batcher had before it, as a prior (none for the first: a warm-up
-//! speed is too rough to narrow the search).
+//! with the current speed — stays below `delta` (δ) and the batch has fewer than
+//! `max_bundles` bundles (`steady_max_bundles` while the tracked speed is steady: ours);
+//! otherwise the batch closes and the candidate starts the next one. The current speed is
+//! the batcher's own tracked CMax estimate (crate `eventpro-cer`, default objective) on each
+//! closed batch; before the first estimate a batch takes `max_bundles` bundles, and with
+//! `min_rim_travel_px` those (`warm_up_bundles` of them) only warm the tracked speed up: the
+//! first batch grows on until its rim has travelled that far. Then density importance
+//! sampling (3.3.2) keeps `sample_events` events (0: all; at least
+//! `sample_events_per_radius_px` times the disc radius: ours), density counted within
+//! `neighbourhood_px` (sensor pixels, not an oblique disc's rectified frame) and
+//! `neighbourhood_us`, on an even subset of `presample_factor` times `sample_events` events
+//! of a long batch. The batch carries the speed the batcher had before it, as a prior (none
+//! for the first: a warm-up speed is too rough to narrow the search).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -348,13 +349,14 @@ impl AdaptiveBatcher {
         if consistent {
             let tr = self.tracks.entry(id).or_default();
             tr.complete += 1;
-            let warm_up = if self.p.warm_up_bundles > 0 { self.p.warm_up_bundles } else { beta };
+            let warm_up = if self.p.warm_up_bundles > 0 { self.p.warm_up_bundles } else { self.p.max_bundles };
             if tr.omega.is_none() && self.p.min_rim_travel_px > 0.0 {
                 if tr.complete < warm_up {
                     return;
                 }
-                // Warm-up: the first `warm_up` bundles only give the tracked speed; the batch grows on
-                // until its rim travel is reached, so the first estimate is as fine as the rest.
+                // Warm-up: the first `warm_up` bundles only give the tracked speed; the batch
+                // grows on until its rim travel is reached, so the first estimate is as fine as
+                // the rest.
                 let c = Coords::from_packet(&tr.events, 0..k2, (start + cand_end) / 2, &tr.disc, false);
                 let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img);
                 tr.omega = w;

@@ -45,7 +45,8 @@ pub const MODEL_INPUTS: &[eventpro_graph::PortSpec] = &[
 #[serde(deny_unknown_fields)]
 pub struct GpsNoise {
     /// Receiver preset whose total error (bias and white, per axis) is the measurement
-    /// variance: `consumer` (default), `rtk` or `consumer_white`; match the `sim.flight` node's `gps`.
+    /// variance: `consumer` (default), `rtk` or `consumer_white`; match the `sim.flight`
+    /// node's `gps`.
     #[serde(default)]
     pub gps: Option<GpsPreset>,
     /// Replaces the preset: horizontal and vertical standard deviation per axis, m.

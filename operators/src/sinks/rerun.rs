@@ -6,9 +6,10 @@
 //! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
 //! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
 //! segmentation (`camera/segments`: each propeller's events, up to `max_segment_points` of
-//! them, in its colour, its centre and disc, at most once per frame), estimated speeds (`speed/propeller_<k>/rpm`, beside the
-//! truth series) and the estimator's image of warped events next to the unwarped one
-//! (`cmax/propeller_<k>/warped` and `/unwarped`, the paper's Fig. 9 picture).
+//! them, in its colour, its centre and disc, at most once per frame), estimated speeds
+//! (`speed/propeller_<k>/rpm`, beside the truth series) and the estimator's image of warped
+//! events next to the unwarped one (`cmax/propeller_<k>/warped` and `/unwarped`, the
+//! paper's Fig. 9 picture).
 
 use std::collections::BTreeMap;
 

@@ -26,15 +26,11 @@ pub struct TableSinkParams {
     /// Table name: lowercase letters, digits and `_` (the file stem).
     pub name: String,
     /// Write Parquet.
-    #[serde(default = "yes")]
+    #[param(default = true)]
     pub parquet: bool,
     /// Write CSV.
-    #[serde(default = "yes")]
+    #[param(default = true)]
     pub csv: bool,
-}
-
-fn yes() -> bool {
-    true
 }
 
 impl Params for TableSinkParams {

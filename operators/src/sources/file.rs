@@ -34,23 +34,14 @@ pub struct FileSourceParams {
     /// Recording to read; relative paths are resolved against the graph file's folder.
     pub path: PathBuf,
     /// `auto` (detect from the header) or one of evt2, evt3, dat, aedat4, csv.
-    #[serde(default = "default_format")]
+    #[param(default = "auto".into())]
     pub format: String,
     /// Sensor `[width, height]`, overriding the header (needed when it has none).
     #[serde(default)]
     pub sensor: Option<[u32; 2]>,
     /// Events per packet.
-    #[serde(default = "default_packet_events")]
-    #[param(range = 1..=10_000_000)]
+    #[param(default = 8192, range = 1..=10_000_000)]
     pub packet_events: u32,
-}
-
-fn default_format() -> String {
-    "auto".into()
-}
-
-fn default_packet_events() -> u32 {
-    8192
 }
 
 pub struct CheckedFileSource {

@@ -48,8 +48,9 @@ pub enum CentreName {
     /// Fitted from the orbit of the events' centroid over time slices of this and earlier
     /// batches (`eventpro_cer::centre`): for off-centre objects (a marker on a disc, one
     /// blade), whose events' centroid is not the axis; on a symmetric rotor it returns the hub.
-    /// Until the centroids cover `fit_min_arc_deg` of their orbit the axis is unknown and the propeller's
-    /// batches are held back (no estimate; the run's warnings say how many and how long).
+    /// Until the centroids cover `fit_min_arc_deg` of their orbit the axis is unknown and the
+    /// propeller's batches are held back (no estimate; the run's warnings say how many and
+    /// how long).
     /// An orbiting object is warped in the sensor's frame (the segmentation's ellipse is the
     /// object's smear, not a view of the axis) and without the batcher's prior (a speed
     /// about the object's own centre).

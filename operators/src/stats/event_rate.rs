@@ -29,13 +29,8 @@ pub const SPEC: OpSpec = OpSpec {
 #[serde(deny_unknown_fields)]
 pub struct EventRateParams {
     /// Window length in microseconds.
-    #[serde(default = "default_window")]
-    #[param(range = 1..=60_000_000)]
+    #[param(default = 1000, range = 1..=60_000_000)]
     pub window_us: i64,
-}
-
-fn default_window() -> i64 {
-    1000
 }
 
 impl Params for EventRateParams {

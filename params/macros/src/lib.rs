@@ -14,8 +14,9 @@
 //! From `#[param(default = EXPR)]` it writes the serde default (a hidden function), from
 //! `#[param(range = LO..=HI)]` the schema's `minimum`/`maximum` (on the items of an array or
 //! a list) and the check of `eventpro_params::Ranged`; `#[param(nested)]` checks a field's own
-//! ranges under its name (a `#[serde(flatten)]` one's as the owner's own). `Default` is implemented when every field has a default (a
-//! `#[param(default)]` or a bare `#[serde(default)]`). The attribute must sit above the
+//! ranges under its name (a `#[serde(flatten)]` one's as the owner's own). `Default` is
+//! implemented when every field has a default (a `#[param(default)]` or a bare
+//! `#[serde(default)]`). The attribute must sit above the
 //! derives, which then see the serde and schemars attributes it wrote. On a newtype it checks
 //! the wrapped value's ranges.
 

@@ -59,8 +59,7 @@ impl CmaxRotation {
                 let t_ref = (held[start].t_start_us + held[end - 1].t_end_us) / 2;
                 let mut w = Coords::default();
                 for h in &held[start..end] {
-                    let c =
-                        Coords::from_packet(&h.events, 0..h.events.len(), t_ref, &Disc::circle(h.disc.cx, h.disc.cy, h.disc.radius), true);
+                    let c = sensor_frame(h, t_ref);
                     w.x.extend(c.x);
                     w.y.extend(c.y);
                     w.t_s.extend(c.t_s);
@@ -88,8 +87,7 @@ impl CmaxRotation {
         }
         // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
-        let circle = Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius);
-        let raw = Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &circle, true);
+        let raw = sensor_frame(b, (b.t_start_us + b.t_end_us) / 2);
         let state = self.propellers.entry(b.propeller).or_default();
         let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, self.c.fit_min_arc_rad));
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
@@ -121,15 +119,15 @@ impl CmaxRotation {
 /// A batch in the sensor's frame about a searched hub: its events within the segmentation's
 /// disc, imaged out to the farthest of them.
 pub(super) fn searched_frame(b: &EventBatch, axis: (f64, f64)) -> Frame {
-    let coords = Coords::from_packet(
-        &b.events,
-        0..b.events.len(),
-        (b.t_start_us + b.t_end_us) / 2,
-        &Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius),
-        true,
-    );
+    let coords = sensor_frame(b, (b.t_start_us + b.t_end_us) / 2);
     let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, axis.0, axis.1);
     Frame { coords, disc: Disc::circle(axis.0, axis.1, reach.max(1.0)), own_axis: true }
+}
+
+/// A batch's events in the sensor's frame (an oblique disc not rectified), those within the
+/// segmentation's radius of its centre, times about `t_ref_us`.
+fn sensor_frame(b: &EventBatch, t_ref_us: i64) -> Coords {
+    Coords::from_packet(&b.events, 0..b.events.len(), t_ref_us, &Disc::circle(b.disc.cx, b.disc.cy, b.disc.radius), true)
 }
 
 /// What a batch is warped in: its events, the disc about whose centre they turn, and
