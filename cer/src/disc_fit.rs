@@ -78,25 +78,23 @@ impl EllipseShape {
 }
 
 /// The `q` quantile of the events' distances to the disc's centre in its rectified frame
-/// (`None` without events).
-pub fn quantile_radius(e: &EventPacket, disc: &Disc, q: f64) -> Option<f64> {
+/// (`None` without events). `keys` is scratch space, reused across calls.
+pub fn quantile_radius(e: &EventPacket, disc: &Disc, q: f64, keys: &mut Vec<u64>) -> Option<f64> {
     let rectify = disc.rectifier();
-    // Squared distances: the quantile of the squares is the square of the quantile.
-    let mut dist2: Vec<f64> =
-        e.x.iter()
-            .zip(&e.y)
-            .map(|(&x, &y)| {
-                let (u, v) = rectify.apply(x as f64, y as f64);
-                (u - disc.cx).powi(2) + (v - disc.cy).powi(2)
-            })
-            .collect();
-    let rank = ((dist2.len().checked_sub(1)?) as f64 * q).round() as usize;
-    Some(dist2.select_nth_unstable_by(rank, f64::total_cmp).1.sqrt())
+    // Squared distances: the quantile of the squares is the square of the quantile, and
+    // non-negative floats order as their bits do.
+    keys.clear();
+    keys.extend(e.x.iter().zip(&e.y).map(|(&x, &y)| {
+        let (u, v) = rectify.apply(x as f64, y as f64);
+        ((u - disc.cx).powi(2) + (v - disc.cy).powi(2)).to_bits()
+    }));
+    let rank = ((keys.len().checked_sub(1)?) as f64 * q).round() as usize;
+    Some(f64::from_bits(*keys.select_nth_unstable(rank).1).sqrt())
 }
 
 /// The `q` quantile of the events' distances to `c` (`None` without events).
-pub fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64) -> Option<f64> {
-    quantile_radius(e, &Disc::circle(c[0], c[1], 0.0), q)
+pub fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64, keys: &mut Vec<u64>) -> Option<f64> {
+    quantile_radius(e, &Disc::circle(c[0], c[1], 0.0), q, keys)
 }
 
 #[cfg(test)]
@@ -148,9 +146,9 @@ mod tests {
         let shape = EllipseShape::of_moments(memory.area_moments(c, 50.0, 0).expect("fired"));
         assert!(shape.axis_ratio > 0.99, "{shape:?}");
         // A filled disc's median distance is R / sqrt(2).
-        let median = quantile_distance(&e, c, 0.5).expect("events");
+        let median = quantile_distance(&e, c, 0.5, &mut Vec::new()).expect("events");
         assert!((median - 40.0 / 2f64.sqrt()).abs() < 0.5, "{median}");
-        assert!(quantile_distance(&EventPacket::default(), c, 0.5).is_none());
+        assert!(quantile_distance(&EventPacket::default(), c, 0.5, &mut Vec::new()).is_none());
     }
 
     #[test]
@@ -158,7 +156,7 @@ mod tests {
         let c = [100.0, 100.0];
         let e = packet(&filled_ellipse(c, 60.0, 30.0, 0.5), 0);
         let disc = Disc { axis_ratio: 0.5, major_angle_rad: 0.5, ..Disc::circle(c[0], c[1], 0.0) };
-        let r = quantile_radius(&e, &disc, 1.0).expect("events");
+        let r = quantile_radius(&e, &disc, 1.0, &mut Vec::new()).expect("events");
         assert!((r - 60.0).abs() < 1.5, "{r}");
     }
 }

@@ -63,48 +63,73 @@ pub fn disc_mean(x: &[u16], y: &[u16], mut c: [f64; 2], radius: f64, iters: usiz
     c
 }
 
-/// Whether each point lies in a dense cell of a `cell_px` grid: a cell holding at least
-/// `fraction` of the 90th-percentile count of occupied cells. Farthest-point starts and
-/// Lloyd iterations over all points chase isolated noise events; over these they stay on
-/// the rotors.
-pub fn dense_mask(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<bool> {
-    if points.is_empty() {
-        return Vec::new();
-    }
-    let cell = |v: f32| crate::sample::floor(v / cell_px);
-    let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
-    for p in points {
-        for a in 0..2 {
-            lo[a] = lo[a].min(cell(p[a]));
-            hi[a] = hi[a].max(cell(p[a]));
-        }
-    }
-    let cols = (hi[0] - lo[0] + 1) as usize;
-    let rows = (hi[1] - lo[1] + 1) as usize;
-    let index: Vec<usize> = points.iter().map(|p| (cell(p[1]) - lo[1]) as usize * cols + (cell(p[0]) - lo[0]) as usize).collect();
-    // Sensor coordinates keep the grid small; a far-flung point set falls back to a map.
-    let (per_point, mut occupied): (Vec<u32>, Vec<u32>) = if cols.saturating_mul(rows) <= 1 << 22 {
-        let mut grid = vec![0u32; cols * rows];
-        for &i in &index {
-            grid[i] += 1;
-        }
-        (index.iter().map(|&i| grid[i]).collect(), grid.into_iter().filter(|&c| c > 0).collect())
-    } else {
-        let mut map: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
-        for &i in &index {
-            *map.entry(i).or_insert(0) += 1;
-        }
-        (index.iter().map(|i| map.get(i).copied().unwrap_or(0)).collect(), map.into_values().collect())
-    };
-    let rank = (occupied.len() - 1) * 9 / 10;
-    let p90 = *occupied.select_nth_unstable(rank).1;
-    let min = (fraction * p90 as f64).max(1.0);
-    per_point.iter().map(|&c| c as f64 >= min).collect()
+/// The grid behind [`DenseGrid::mask`], kept between windows so a window allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct DenseGrid {
+    cells: Vec<u32>,
+    counts: Vec<u32>,
+    occupied: Vec<u32>,
 }
 
-/// The points in dense cells (see [`dense_mask`]).
-pub fn dense_points(points: &[[f32; 2]], cell_px: f32, fraction: f64) -> Vec<[f32; 2]> {
-    points.iter().zip(dense_mask(points, cell_px, fraction)).filter(|(_, d)| *d).map(|(p, _)| *p).collect()
+/// Cells beyond which the grid falls back to a map (two events at opposite corners of a
+/// huge sensor would otherwise ask for a quarter gigabyte).
+const MAX_GRID_CELLS: usize = 1 << 22;
+
+impl DenseGrid {
+    /// Whether each event's pixel `(x[i], y[i])` lies in a dense cell of a grid of
+    /// `2^cell_shift` px cells: a cell holding at least `fraction` of the 90th-percentile
+    /// count of occupied cells. Farthest-point starts and Lloyd iterations over all events
+    /// chase isolated noise; over these they stay on the rotors. Integer cells and counts:
+    /// it runs on every event of every window.
+    pub fn mask(&mut self, x: &[u16], y: &[u16], cell_shift: u32, fraction: f64, dense: &mut Vec<bool>) {
+        dense.clear();
+        let (Some((x_lo, x_hi)), Some((y_lo, y_hi))) = (min_max(x), min_max(y)) else { return };
+        let (col0, row0) = ((x_lo >> cell_shift) as u32, (y_lo >> cell_shift) as u32);
+        let cols = (x_hi >> cell_shift) as u32 - col0 + 1;
+        let rows = (y_hi >> cell_shift) as u32 - row0 + 1;
+        self.cells.clear();
+        self.cells.extend(x.iter().zip(y).map(|(&px, &py)| ((py >> cell_shift) as u32 - row0) * cols + ((px >> cell_shift) as u32 - col0)));
+        self.occupied.clear();
+        if (cols as usize) * (rows as usize) <= MAX_GRID_CELLS {
+            self.counts.clear();
+            self.counts.resize((cols * rows) as usize, 0);
+            for &c in &self.cells {
+                self.counts[c as usize] += 1;
+            }
+            self.occupied.extend(self.counts.iter().copied().filter(|&n| n > 0));
+            let min_count = threshold(&mut self.occupied, fraction);
+            dense.extend(self.cells.iter().map(|&c| self.counts[c as usize] >= min_count));
+        } else {
+            let mut map: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
+            for &c in &self.cells {
+                *map.entry(c).or_insert(0) += 1;
+            }
+            self.occupied.extend(map.values().copied());
+            let min_count = threshold(&mut self.occupied, fraction);
+            dense.extend(self.cells.iter().map(|c| map.get(c).copied().unwrap_or(0) >= min_count));
+        }
+    }
+}
+
+/// The least count of a dense cell: `fraction` of the occupied cells' 90th percentile, at
+/// least one event.
+fn threshold(occupied: &mut [u32], fraction: f64) -> u32 {
+    let rank = (occupied.len() - 1) * 9 / 10;
+    let p90 = *occupied.select_nth_unstable(rank).1;
+    // A count (an integer) reaches a real threshold exactly when it reaches its ceiling.
+    (fraction * p90 as f64).max(1.0).ceil() as u32
+}
+
+fn min_max(v: &[u16]) -> Option<(u16, u16)> {
+    let first = *v.first()?;
+    Some(v.iter().fold((first, first), |(lo, hi), &a| (lo.min(a), hi.max(a))))
+}
+
+/// The events' pixels in dense cells (see [`DenseGrid::mask`]), as points.
+pub fn dense_points(x: &[u16], y: &[u16], cell_shift: u32, fraction: f64) -> Vec<[f32; 2]> {
+    let mut dense = Vec::new();
+    DenseGrid::default().mask(x, y, cell_shift, fraction, &mut dense);
+    x.iter().zip(y).zip(dense).filter(|(_, d)| *d).map(|((&x, &y), _)| [x as f32, y as f32]).collect()
 }
 
 /// The squared distance to the nearest centre and its index (the first of equals).
@@ -120,16 +145,16 @@ fn nearest(x: f64, y: f64, centres: &[[f64; 2]]) -> (f64, u32) {
     best
 }
 
-/// Index of the nearest centre to each point and the squared distance to it.
-pub fn assign_nearest(points: &[[f32; 2]], centres: &[[f64; 2]]) -> (Vec<u32>, Vec<f64>) {
-    let mut labels = Vec::with_capacity(points.len());
-    let mut dist = Vec::with_capacity(points.len());
-    for p in points {
-        let best = nearest(p[0] as f64, p[1] as f64, centres);
+/// Index of the nearest centre to each pixel `(x[i], y[i])` and the squared distance to it,
+/// into `labels` and `dist2` (cleared first).
+pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
+    labels.clear();
+    dist2.clear();
+    for (&px, &py) in x.iter().zip(y) {
+        let best = nearest(px as f64, py as f64, centres);
         labels.push(best.1);
-        dist.push(best.0);
+        dist2.push(best.0);
     }
-    (labels, dist)
 }
 
 /// Deterministic starting centres for `k` clusters.
@@ -165,13 +190,38 @@ mod tests {
 
     #[test]
     fn dense_points_drop_isolated_noise() {
-        let mut pts: Vec<[f32; 2]> = (0..200).map(|i| [100.0 + (i % 10) as f32 * 0.3, 50.0 + (i / 10) as f32 * 0.2]).collect();
-        pts.extend((0..200).map(|i| [300.0 + (i % 10) as f32 * 0.3, 80.0 + (i / 10) as f32 * 0.2]));
-        pts.extend([[5.0, 5.0], [600.0, 400.0], [900.0, 10.0]]);
-        let dense = dense_points(&pts, 8.0, 0.2);
+        // Two blobs of 200 events on 4 pixels each, and three lone events far away.
+        let mut pixels: Vec<(u16, u16)> = (0..200).map(|i| (100 + i % 2, 50 + (i / 2) % 2)).collect();
+        pixels.extend((0..200).map(|i| (300 + i % 2, 80 + (i / 2) % 2)));
+        pixels.extend([(5, 5), (600, 400), (900, 10)]);
+        let (x, y): (Vec<u16>, Vec<u16>) = pixels.into_iter().unzip();
+        let dense = dense_points(&x, &y, 3, 0.2);
         assert_eq!(dense.len(), 400, "the three isolated points go");
         let c = farthest_point_init(&dense, 2);
         assert!(c.iter().any(|c| c[0] < 110.0) && c.iter().any(|c| c[0] > 290.0), "{c:?}");
+    }
+
+    #[test]
+    fn a_cell_is_dense_from_its_share_of_the_p90_count() {
+        // Ten cells of 8 px holding 1..=10 events: p90 (rank 8 of 0..9) is 9, so with a 0.3
+        // share a cell needs ceil(2.7) = 3 events.
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for cell in 0..10u16 {
+            for _ in 0..=cell {
+                x.push(8 * cell + 3);
+                y.push(5);
+            }
+        }
+        let mut dense = Vec::new();
+        DenseGrid::default().mask(&x, &y, 3, 0.3, &mut dense);
+        let dense_cells: Vec<u16> = x.iter().zip(&dense).filter(|(_, d)| **d).map(|(x, _)| x / 8).collect();
+        assert_eq!(dense_cells.first(), Some(&2), "cells of 1 and 2 events are sparse");
+        assert_eq!(dense_cells.len(), (3..=10).sum::<usize>());
+        // Far-flung events take the map instead of a grid: the same answer.
+        x.push(u16::MAX);
+        y.push(u16::MAX);
+        DenseGrid::default().mask(&x, &y, 3, 0.3, &mut dense);
+        assert_eq!(dense.iter().filter(|d| **d).count(), (3..=10).sum::<usize>());
     }
 
     #[test]

@@ -7,11 +7,12 @@
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
 use crate::disc_fit::{EllipseShape, FiringMemory, quantile_distance, quantile_radius};
-use crate::kmeans;
+use crate::kmeans::{self, DenseGrid};
 
-/// Grid cell and density share that gate the first window's farthest-point start and the
-/// events Lloyd runs on ([`kmeans::dense_mask`]).
-pub const DENSE_CELL_PX: f32 = 8.0;
+/// Grid cell (`2^DENSE_CELL_SHIFT` px) and density share that gate the first window's
+/// farthest-point start and the events Lloyd runs on ([`DenseGrid::mask`]).
+pub const DENSE_CELL_SHIFT: u32 = 3;
+pub const DENSE_CELL_PX: f64 = (1u32 << DENSE_CELL_SHIFT) as f64;
 pub const DENSE_FRACTION: f64 = 0.2;
 /// Events farther from their centre than this multiple of the dense members' median
 /// distance (plus one grid cell) are noise, not rotor (a filled disc's median is 0.71 R).
@@ -58,6 +59,23 @@ pub struct Segmenter {
     discs: Vec<Disc>,
     memory: FiringMemory,
     first_window: Option<i64>,
+    scratch: Scratch,
+}
+
+/// Per-event buffers a window fills, kept so that windows allocate nothing but their output.
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    grid: DenseGrid,
+    dense: Vec<bool>,
+    labels: Vec<u32>,
+    dist2: Vec<f64>,
+    /// Per cluster: its dense members' squared distances (as ordered bits).
+    dense_dist2: Vec<Vec<u64>>,
+    /// Kept events' indices grouped by cluster, and how many each cluster has.
+    order: Vec<u32>,
+    sizes: Vec<usize>,
+    /// Squared distances a quantile is selected from.
+    keys: Vec<u64>,
 }
 
 impl Segmenter {
@@ -70,6 +88,7 @@ impl Segmenter {
             discs: Vec::new(),
             memory: FiringMemory::default(),
             first_window: None,
+            scratch: Scratch::default(),
         }
     }
 
@@ -87,13 +106,13 @@ impl Segmenter {
         if e.is_empty() {
             return Vec::new();
         }
-        let points: Vec<[f32; 2]> = e.x.iter().zip(&e.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
-        let dense = kmeans::dense_mask(&points, DENSE_CELL_PX, DENSE_FRACTION);
+        let scratch = &mut self.scratch;
+        scratch.grid.mask(&e.x, &e.y, DENSE_CELL_SHIFT, DENSE_FRACTION, &mut scratch.dense);
         let keep_centres = partial && self.centres.len() == self.k && self.smoothed.len() == self.k;
         if !keep_centres {
-            self.centres = self.lloyd(&points, &dense);
+            self.centres = self.lloyd(e);
         }
-        let members = self.assign(e, &points, &dense);
+        let members = self.assign(e);
         if !keep_centres {
             self.forget_lost_clusters(&members, e.len());
             self.refine_and_smooth(&members);
@@ -122,11 +141,23 @@ impl Segmenter {
     /// Lloyd's centres, warm-started from the last window's, on the events of dense cells
     /// (noise cannot capture a centre), at most [`LLOYD_POINTS`] of them evenly strided:
     /// Lloyd needs the clusters' shapes, not every event.
-    fn lloyd(&self, points: &[[f32; 2]], dense: &[bool]) -> Vec<[f64; 2]> {
-        let dense_points: Vec<[f32; 2]> = points.iter().zip(dense).filter(|(_, d)| **d).map(|(p, _)| *p).collect();
-        let fit_on = if dense_points.len() >= self.k { &dense_points[..] } else { points };
-        let stride = fit_on.len().div_ceil(LLOYD_POINTS).max(1);
-        let subset: Vec<[f32; 2]> = fit_on.iter().step_by(stride).copied().collect();
+    fn lloyd(&self, e: &EventPacket) -> Vec<[f64; 2]> {
+        let dense = &self.scratch.dense;
+        let dense_events = dense.iter().filter(|d| **d).count();
+        let only_dense = dense_events >= self.k;
+        let fit_on = if only_dense { dense_events } else { e.len() };
+        let stride = fit_on.div_ceil(LLOYD_POINTS).max(1);
+        let mut subset = Vec::with_capacity(fit_on.div_ceil(stride));
+        let mut seen = 0usize;
+        for ((&x, &y), &is_dense) in e.x.iter().zip(&e.y).zip(dense) {
+            if only_dense && !is_dense {
+                continue;
+            }
+            if seen % stride == 0 {
+                subset.push([x as f32, y as f32]);
+            }
+            seen += 1;
+        }
         let init = if self.centres.len() == self.k { self.centres.clone() } else { kmeans::farthest_point_init(&subset, self.k) };
         let mut labels = Vec::new();
         kmeans::lloyd(&subset, &init, self.p.max_iter, &mut labels)
@@ -135,36 +166,56 @@ impl Segmenter {
     /// Each centre's members: every event joins its nearest centre, unless it lies beyond
     /// that cluster's reach ([`OUTLIER_REACH`] times its dense members' median distance,
     /// plus a grid cell).
-    fn assign(&self, e: &EventPacket, points: &[[f32; 2]], dense: &[bool]) -> Vec<EventPacket> {
-        // Squared distances throughout: the median of the squares is the median's square.
-        let (labels, dist2) = kmeans::assign_nearest(points, &self.centres);
-        let mut dense_dist2 = vec![Vec::new(); self.centres.len()];
-        for ((&l, &d), &is_dense) in labels.iter().zip(&dist2).zip(dense) {
+    fn assign(&mut self, e: &EventPacket) -> Vec<EventPacket> {
+        let k = self.centres.len();
+        let s = &mut self.scratch;
+        kmeans::assign_nearest(&e.x, &e.y, &self.centres, &mut s.labels, &mut s.dist2);
+        // Squared distances throughout: the median of the squares is the median's square,
+        // and non-negative floats order as their bits do.
+        s.dense_dist2.resize_with(k, Vec::new);
+        s.dense_dist2.iter_mut().for_each(Vec::clear);
+        for ((&l, &d), &is_dense) in s.labels.iter().zip(&s.dist2).zip(&s.dense) {
             if is_dense {
-                dense_dist2[l as usize].push(d);
+                s.dense_dist2[l as usize].push(d.to_bits());
             }
         }
-        let reach2: Vec<f64> = dense_dist2
+        let reach2: Vec<f64> = s.dense_dist2[..k]
             .iter_mut()
             .map(|d| {
                 if d.is_empty() {
                     return f64::INFINITY;
                 }
                 let mid = d.len() / 2;
-                (OUTLIER_REACH * d.select_nth_unstable_by(mid, f64::total_cmp).1.sqrt() + DENSE_CELL_PX as f64).powi(2)
+                let median = f64::from_bits(*d.select_nth_unstable(mid).1).sqrt();
+                (OUTLIER_REACH * median + DENSE_CELL_PX).powi(2)
             })
             .collect();
-        let mut sizes = vec![0usize; self.centres.len()];
-        for &l in &labels {
-            sizes[l as usize] += 1;
-        }
-        let mut members: Vec<EventPacket> = sizes.iter().map(|&n| EventPacket::with_capacity(n)).collect();
-        for (i, (&l, &d)) in labels.iter().zip(&dist2).enumerate() {
+        // Grouped by a counting sort of the kept events' indices, then each column gathered.
+        s.sizes.clear();
+        s.sizes.resize(k, 0);
+        for (&l, &d) in s.labels.iter().zip(&s.dist2) {
             if d <= reach2[l as usize] {
-                members[l as usize].push(e.t[i], e.x[i], e.y[i], e.p[i]);
+                s.sizes[l as usize] += 1;
             }
         }
-        members
+        let mut next: Vec<usize> = s.sizes.iter().scan(0, |start, &n| Some(std::mem::replace(start, *start + n))).collect();
+        s.order.clear();
+        s.order.resize(s.sizes.iter().sum(), 0);
+        for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
+            if d <= reach2[l as usize] {
+                s.order[next[l as usize]] = i as u32;
+                next[l as usize] += 1;
+            }
+        }
+        let mut start = 0;
+        s.sizes
+            .iter()
+            .map(|&n| {
+                let members = e.gather(&s.order[start..start + n]);
+                start += n;
+                members
+            })
+            .collect()
     }
 
     /// A cluster holding almost nothing has lost its rotor (or caught noise): the next
@@ -185,7 +236,7 @@ impl Segmenter {
             .centres
             .iter()
             .zip(members)
-            .map(|(&c, m)| match quantile_distance(m, c, q) {
+            .map(|(&c, m)| match quantile_distance(m, c, q, &mut self.scratch.keys) {
                 Some(r) => kmeans::disc_mean(&m.x, &m.y, c, REFINE_MARGIN * r, self.p.centre_refine_iters),
                 None => c,
             })
@@ -204,9 +255,11 @@ impl Segmenter {
     /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels
     /// (a circle until the shape is settled, or when the view is nearer fronto-parallel
     /// than `min_tilt_deg`).
-    fn fit_disc(&self, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
+    fn fit_disc(&mut self, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
         let q = self.p.radius_quantile;
-        let radius = quantile_distance(members, c, q)?;
+        let settled = self.shape_settled(start);
+        let keys = &mut self.scratch.keys;
+        let radius = quantile_distance(members, c, q, keys)?;
         let disc = Disc::circle(c[0], c[1], radius.max(1.0));
         if !self.p.fit_ellipse {
             return Some(disc);
@@ -214,11 +267,11 @@ impl Segmenter {
         let since = start + self.p.window_us - self.p.shape_memory_us;
         let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else { return Some(disc) };
         let shape = EllipseShape::of_moments(moments);
-        if !self.shape_settled(start) || shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
+        if !settled || shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
-        Some(Disc { radius: quantile_radius(members, &ellipse, q).unwrap_or(radius).max(1.0), ..ellipse })
+        Some(Disc { radius: quantile_radius(members, &ellipse, q, keys).unwrap_or(radius).max(1.0), ..ellipse })
     }
 }
 

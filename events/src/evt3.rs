@@ -9,7 +9,7 @@ use std::fs::File;
 
 use crate::error::ReadError;
 use crate::packet::EventPacket;
-use crate::reader::{EventReader, StreamInfo, WordFile, check_bounds};
+use crate::reader::{EventReader, MAX_READ_OVERSHOOT, StreamInfo, WordFile, check_bounds};
 
 const ADDR_Y: u16 = 0x0;
 const ADDR_X: u16 = 0x2;
@@ -59,10 +59,10 @@ impl EventReader for Evt3Reader {
     fn read_into(&mut self, out: &mut EventPacket, max_events: usize) -> Result<usize, ReadError> {
         let start_len = out.len();
         let target = start_len + max_events.max(1);
-        out.t.reserve(max_events + 12);
-        out.x.reserve(max_events + 12);
-        out.y.reserve(max_events + 12);
-        out.p.reserve(max_events + 12);
+        out.t.reserve(max_events + MAX_READ_OVERSHOOT);
+        out.x.reserve(max_events + MAX_READ_OVERSHOOT);
+        out.y.reserve(max_events + MAX_READ_OVERSHOOT);
+        out.p.reserve(max_events + MAX_READ_OVERSHOOT);
         loop {
             let words = self.io.available();
             let (consumed, bad) = decode(&mut self.state, words, out, target, self.info.sensor.map(|s| (s.width, s.height)));

@@ -28,7 +28,7 @@ pub use error::{ReadError, ReadErrorKind};
 pub use evt3_writer::Evt3Writer;
 pub use format::Format;
 pub use packet::{EventPacket, SensorSize};
-pub use reader::{EventReader, StreamInfo, open, open_with, read_all};
+pub use reader::{EventReader, MAX_READ_OVERSHOOT, StreamInfo, open, open_with, read_all};
 pub use truth::PropellerTruth;
 
 #[cfg(test)]

@@ -75,6 +75,14 @@ impl EventPacket {
         dropped
     }
 
+    /// The events at `indices`, in that order.
+    pub fn gather(&self, indices: &[u32]) -> EventPacket {
+        fn column<T: Copy>(c: &[T], indices: &[u32]) -> Vec<T> {
+            indices.iter().map(|&i| c[i as usize]).collect()
+        }
+        EventPacket { t: column(&self.t, indices), x: column(&self.x, indices), y: column(&self.y, indices), p: column(&self.p, indices) }
+    }
+
     /// Splits off the events from index `at` on into a new packet.
     pub fn split_off(&mut self, at: usize) -> EventPacket {
         EventPacket { t: self.t.split_off(at), x: self.x.split_off(at), y: self.y.split_off(at), p: self.p.split_off(at) }

@@ -22,10 +22,15 @@ pub struct StreamInfo {
 pub trait EventReader: Send {
     fn info(&self) -> &StreamInfo;
 
-    /// Appends about `max_events` events (at most `max_events + 11`: a vectorised EVT3 word is
-    /// never split) to `out`. Returns the number appended; 0 means end of file.
+    /// Appends about `max_events` events (at most `max_events + MAX_READ_OVERSHOOT`: a
+    /// vectorised EVT3 word is never split) to `out`. Returns the number appended; 0 means end
+    /// of file.
     fn read_into(&mut self, out: &mut EventPacket, max_events: usize) -> Result<usize, ReadError>;
 }
+
+/// How many events past `max_events` one `read_into` may append. A packet allocated with
+/// `max_events + MAX_READ_OVERSHOOT` capacity is never reallocated by the reader.
+pub const MAX_READ_OVERSHOOT: usize = 11;
 
 /// Opens `path`, detecting the format from its first bytes (and, for CSV, its extension).
 pub fn open(path: &Path) -> Result<Box<dyn EventReader>, ReadError> {

@@ -24,7 +24,7 @@
 use std::sync::Arc;
 
 use super::count::PropellerCount;
-use eventpro_cer::segmenter::{DENSE_CELL_PX, DENSE_FRACTION, Segmenter, SegmenterParams};
+use eventpro_cer::segmenter::{DENSE_CELL_SHIFT, DENSE_FRACTION, Segmenter, SegmenterParams};
 use eventpro_graph::events::EventPacket;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
@@ -190,8 +190,7 @@ impl Kmeans {
     /// them like any others.
     fn infer_k(&mut self, out: &mut Outputs) {
         let held = std::mem::take(&mut self.held);
-        let points: Vec<[f32; 2]> = held.x.iter().zip(&held.y).map(|(&x, &y)| [x as f32, y as f32]).collect();
-        let dense = eventpro_cer::kmeans::dense_points(&points, DENSE_CELL_PX, DENSE_FRACTION);
+        let dense = eventpro_cer::kmeans::dense_points(&held.x, &held.y, DENSE_CELL_SHIFT, DENSE_FRACTION);
         let choice = eventpro_cer::kmeans::infer_k(&dense, self.p.max_propellers as usize, self.p.min_silhouette, self.seed);
         tracing::info!(k = choice.k, silhouettes = ?choice.silhouettes, "segment.kmeans inferred the number of propellers");
         self.segmenter = Some(Segmenter::new(self.p.segmenter(), choice.k));

@@ -128,7 +128,7 @@ fn scan_sensor_size(path: &std::path::Path, format: Option<Format>) -> Result<Se
 
 impl Operator for FileSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
-        let mut events = EventPacket::with_capacity(self.packet_events);
+        let mut events = EventPacket::with_capacity(self.packet_events + events::MAX_READ_OVERSHOOT);
         let n = self.reader.read_into(&mut events, self.packet_events)?;
         if n == 0 {
             return Ok(false);
