@@ -399,7 +399,22 @@ fn stop_on_signals() {
     }
 }
 
+/// Lets glibc keep and reuse freed memory instead of returning it to the kernel: operators
+/// hand event packets of 0.1-2 MB between threads many times a second, and with glibc's
+/// defaults (packets above a 128 KiB-and-rising threshold mapped afresh, a heap top beyond
+/// 128 KiB trimmed) every packet's pages fault in again. Measured (quadrotor 5 m, 0.2 s,
+/// farm-bench 9 runs): 105 k -> 50 k page faults, wall -10 % (docs/decisions.md).
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters, and runs before any other thread.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     stop_on_signals();
     let cli = Cli::parse();

@@ -153,7 +153,7 @@ impl Segmenter {
             if only_dense && !is_dense {
                 continue;
             }
-            if seen % stride == 0 {
+            if seen.is_multiple_of(stride) {
                 subset.push([x as f32, y as f32]);
             }
             seen += 1;

@@ -83,6 +83,15 @@ impl EventPacket {
         EventPacket { t: column(&self.t, indices), x: column(&self.x, indices), y: column(&self.y, indices), p: column(&self.p, indices) }
     }
 
+    /// Drops the first `n` events, keeping the columns' capacity.
+    pub fn remove_front(&mut self, n: usize) {
+        let n = n.min(self.len());
+        self.t.drain(..n);
+        self.x.drain(..n);
+        self.y.drain(..n);
+        self.p.drain(..n);
+    }
+
     /// Splits off the events from index `at` on into a new packet.
     pub fn split_off(&mut self, at: usize) -> EventPacket {
         EventPacket { t: self.t.split_off(at), x: self.x.split_off(at), y: self.y.split_off(at), p: self.p.split_off(at) }

@@ -243,36 +243,35 @@ impl AdaptiveBatcher {
     fn close(&mut self, id: u32, end: usize, t_end: i64, next_start: Option<i64>, out: &mut Outputs) {
         let Some(tr) = self.tracks.get_mut(&id) else { return };
         let Some(start) = tr.start else { return };
-        let rest = tr.events.split_off(end.min(tr.events.len()));
-        let all = std::mem::replace(&mut tr.events, rest);
+        let end = end.min(tr.events.len());
         let bundles = tr.complete.max(1);
         tr.start = next_start;
         tr.complete = 0;
-        if all.is_empty() {
+        if end == 0 {
             return;
         }
-        let total = all.len();
+        // The batch leaves as a sample or a copy; the track's buffer keeps its capacity for
+        // the next batch (growing a fresh one cost reallocations and page faults).
+        let events = &tr.events;
         let kept = if self.p.sample_events > 0 {
             let per_radius = (self.p.sample_events_per_radius_px * tr.disc.radius) as usize;
             let (sample, factor) = ((self.p.sample_events as usize).max(per_radius), self.p.presample_factor as usize);
-            let stride = if factor > 0 { total.div_ceil(factor * sample).max(1) } else { 1 };
-            let thinned;
-            let from = if stride > 1 {
-                thinned = EventPacket {
-                    t: all.t.iter().step_by(stride).copied().collect(),
-                    x: all.x.iter().step_by(stride).copied().collect(),
-                    y: all.y.iter().step_by(stride).copied().collect(),
-                    p: all.p.iter().step_by(stride).copied().collect(),
-                };
-                &thinned
-            } else {
-                &all
+            let stride = if factor > 0 { end.div_ceil(factor * sample).max(1) } else { 1 };
+            let thinned = (stride > 1).then(|| EventPacket {
+                t: events.t[..end].iter().step_by(stride).copied().collect(),
+                x: events.x[..end].iter().step_by(stride).copied().collect(),
+                y: events.y[..end].iter().step_by(stride).copied().collect(),
+                p: events.p[..end].iter().step_by(stride).copied().collect(),
+            });
+            let (from, n) = match &thinned {
+                Some(t) => (t, t.len()),
+                None => (events, end),
             };
             // Densities in sensor pixels, where the events were counted (not the rectified frame).
             let idx = eventpro_cer::sample::density_sample(
-                &from.x,
-                &from.y,
-                &from.t,
+                &from.x[..n],
+                &from.y[..n],
+                &from.t[..n],
                 self.p.neighbourhood_px as f32,
                 self.p.neighbourhood_us,
                 sample,
@@ -284,8 +283,11 @@ impl AdaptiveBatcher {
             }
             k
         } else {
+            let mut all = EventPacket::with_capacity(end);
+            all.extend_from_range(events, 0..end);
             all
         };
+        tr.events.remove_front(end);
         // A warm-up speed from one short span can sit on a false peak (1 in 6 rotors at 30 m);
         // the first full batch is searched over the whole range instead.
         let prior = tr.omega.filter(|_| !tr.warm_up_only);
@@ -307,7 +309,7 @@ impl AdaptiveBatcher {
             events: kept,
             t_start_us: start,
             t_end_us: t_end,
-            events_total: total as u32,
+            events_total: end as u32,
             bundles,
             prior_omega: prior,
             ready_at: Instant::now(),

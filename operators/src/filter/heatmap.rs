@@ -102,6 +102,8 @@ pub struct Heatmap {
     counts: Vec<u32>,
     on: Vec<u32>,
     touched: Vec<usize>,
+    /// The pending window's cell of each event (kept between windows: no allocation).
+    cell_of_event: Vec<u32>,
     /// Cell column of each pixel column, and first cell of each pixel row.
     col_of: Vec<u32>,
     row_of: Vec<u32>,
@@ -121,6 +123,7 @@ impl OperatorFactory for Heatmap {
             counts: Vec::new(),
             on: Vec::new(),
             touched: Vec::new(),
+            cell_of_event: Vec::new(),
             col_of: Vec::new(),
             row_of: Vec::new(),
             stats: Default::default(),
@@ -146,15 +149,14 @@ impl Heatmap {
         }
         // Coordinates beyond the sensor (a reader's business to reject) count in the edge cell.
         let (last_col, last_row) = (self.col_of.last().copied().unwrap_or(0), self.row_of.last().copied().unwrap_or(0));
-        let cell: Vec<usize> =
-            e.x.iter()
-                .zip(&e.y)
-                .map(|(&x, &y)| {
-                    let row = self.row_of.get(y as usize).copied().unwrap_or(last_row);
-                    (row + self.col_of.get(x as usize).copied().unwrap_or(last_col)) as usize
-                })
-                .collect();
+        let mut cell = std::mem::take(&mut self.cell_of_event);
+        cell.clear();
+        cell.extend(e.x.iter().zip(&e.y).map(|(&x, &y)| {
+            let row = self.row_of.get(y as usize).copied().unwrap_or(last_row);
+            row + self.col_of.get(x as usize).copied().unwrap_or(last_col)
+        }));
         for (i, &c) in cell.iter().enumerate() {
+            let c = c as usize;
             if self.counts[c] == 0 {
                 self.touched.push(c);
             }
@@ -176,15 +178,16 @@ impl Heatmap {
         let mut kept = EventPacket::with_capacity(e.len());
         let (mut by_count, mut by_polarity) = (0u64, 0u64);
         for (i, &c) in cell.iter().enumerate() {
-            let n = self.counts[c] as f64;
+            let n = self.counts[c as usize] as f64;
             if n < min_count || n <= background_max {
                 by_count += 1;
-            } else if (self.on[c] as f64 / n - 0.5).abs() > self.p.polarity_balance {
+            } else if (self.on[c as usize] as f64 / n - 0.5).abs() > self.p.polarity_balance {
                 by_polarity += 1;
             } else {
                 kept.push(e.t[i], e.x[i], e.y[i], e.p[i]);
             }
         }
+        self.cell_of_event = cell;
         for &c in &self.touched {
             self.counts[c] = 0;
             self.on[c] = 0;
