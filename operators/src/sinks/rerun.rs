@@ -1,7 +1,8 @@
 //! `sink.rerun`: the only module that knows Rerun. Saves `logs/<name>.rrd` on the
 //! `sensor_time` timeline (seconds of sensor time): per window of `frame_us`, an image of the
 //! accumulated events (ON blue, OFF red on black; a pixel takes the colour of its last event)
-//! at `camera/events`, and the window's event count at `camera/event_count`. With `truth`
+//! at `camera/events`, as a segmentation image (one byte per pixel, its three classes coloured
+//! by an annotation context: a third of an RGB frame to copy, compress and store), and the window's event count at `camera/event_count`. With `truth`
 //! connected (a simulator), the ground-truth rotor outlines and blades at the frame's end
 //! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
 //! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
@@ -37,6 +38,10 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<RerunSink>,
 };
 
+/// The event frame's classes: no event, last event ON, last event OFF.
+const NO_EVENT: u8 = 0;
+const ON_CLASS: u8 = 1;
+const OFF_CLASS: u8 = 2;
 const ON_RGB: [u8; 3] = [64, 160, 255];
 const OFF_RGB: [u8; 3] = [255, 80, 48];
 
@@ -139,7 +144,8 @@ impl RerunSink {
         let fresh = vec![0; self.image.len()];
         let frame = std::mem::replace(&mut self.image, fresh);
         if self.frames < self.max_frames {
-            let image = rerun::Image::from_rgb24(frame, [sensor.width, sensor.height]);
+            let format = rerun::datatypes::ImageFormat::segmentation([sensor.width, sensor.height], rerun::datatypes::ChannelDatatype::U8);
+            let image = rerun::SegmentationImage::new(frame, format).with_opacity(1.0);
             self.rec.log("camera/events", &image).map_err(rerun_err)?;
             self.frames += 1;
         }
@@ -225,7 +231,13 @@ impl Operator for RerunSink {
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
             self.sensor = Some(m.sensor);
-            self.image = vec![0; m.sensor.width as usize * m.sensor.height as usize * 3];
+            self.image = vec![NO_EVENT; m.sensor.width as usize * m.sensor.height as usize];
+            let classes = rerun::AnnotationContext::new([
+                (NO_EVENT as u16, "no event", rerun::Rgba32::from_rgb(0, 0, 0)),
+                (ON_CLASS as u16, "ON", rerun::Rgba32::from_rgb(ON_RGB[0], ON_RGB[1], ON_RGB[2])),
+                (OFF_CLASS as u16, "OFF", rerun::Rgba32::from_rgb(OFF_RGB[0], OFF_RGB[1], OFF_RGB[2])),
+            ]);
+            self.rec.log_static("camera/events", &classes).map_err(rerun_err)?;
         }
         let w = m.sensor.width as usize;
         let e = &m.events;
@@ -235,9 +247,8 @@ impl Operator for RerunSink {
             }
             self.count += run.len() as u64;
             for ((&x, &y), &p) in e.x[run.clone()].iter().zip(&e.y[run.clone()]).zip(&e.p[run]) {
-                let px = (y as usize * w + x as usize) * 3;
-                if let Some(dst) = self.image.get_mut(px..px + 3) {
-                    dst.copy_from_slice(if p != 0 { &ON_RGB } else { &OFF_RGB });
+                if let Some(dst) = self.image.get_mut(y as usize * w + x as usize) {
+                    *dst = if p != 0 { ON_CLASS } else { OFF_CLASS };
                 }
             }
         }
