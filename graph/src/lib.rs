@@ -21,7 +21,7 @@ pub use message::{
     EventBatch, EventMsg, Message, PortType, PropellerEvents, PropellerTruth, RowsMsg, SpeedEstimate, SpeedMsg, TruthMsg, WarpedImage,
 };
 pub use registry::{
-    BuildContext, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext, Registry,
-    Role, Windows, check_int_range, check_range, checked, prepare, schema as params_schema,
+    BuildContext, FanIn, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext,
+    Registry, Role, Windows, check_int_range, check_range, checked, prepare, schema as params_schema,
 };
 pub use table::{ColumnData, ColumnError, Table, TableError};

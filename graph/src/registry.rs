@@ -283,9 +283,26 @@ impl Outputs {
     }
 }
 
+/// How a node with several inputs takes their messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FanIn {
+    /// In sensor-time order across inputs (ties by port): deterministic, but a node waits
+    /// for a head message on every open input and holds what the others deliver meanwhile.
+    TimeOrdered,
+    /// As they arrive. For nodes whose output does not depend on the interleaving of their
+    /// inputs (a log keyed by sensor time): a late input (estimates come a batch after the
+    /// events) then costs no buffering of the early ones.
+    Arrival,
+}
+
 /// A running node. Sources implement `produce`; transforms and sinks `process`; all may
 /// `finish` at end of stream. State lives in the struct; no global state.
 pub trait Operator: Send {
+    /// How the runtime feeds this node's inputs (see [`FanIn`]).
+    fn fan_in(&self) -> FanIn {
+        FanIn::TimeOrdered
+    }
+
     /// Sources: emit the next messages; `Ok(false)` when exhausted.
     fn produce(&mut self, _out: &mut Outputs) -> Result<bool, OpError> {
         Ok(false)

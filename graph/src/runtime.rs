@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{Receiver, Select, Sender, bounded};
 
 use crate::message::Message;
-use crate::registry::{BuildContext, OpError, Operator, Outputs, Role};
+use crate::registry::{BuildContext, FanIn, OpError, Operator, Outputs, Role};
 use crate::spec::Pace;
 use crate::validate::Plan;
 
@@ -386,9 +386,11 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
     let k = io.inputs.len();
     let mut queues: Vec<VecDeque<Message>> = (0..k).map(|_| VecDeque::new()).collect();
     let mut open = vec![true; k];
+    let arrival = op.fan_in() == FanIn::Arrival;
     loop {
-        // Wait until every open input has a head message, draining all inputs meanwhile.
-        while (0..k).any(|i| open[i] && queues[i].is_empty()) {
+        // Wait until every open input has a head message (arrival order: any one), draining
+        // all inputs meanwhile.
+        while (0..k).any(|i| open[i] && queues[i].is_empty()) && !(arrival && queues.iter().any(|q| !q.is_empty())) {
             let ready: Vec<usize> = (0..k).filter(|&i| open[i]).collect();
             let mut sel = Select::new();
             for &i in &ready {

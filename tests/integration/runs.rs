@@ -92,6 +92,22 @@ fn the_quickstart_prints_speeds_against_truth_and_what_it_wrote() {
     verify_rrd(&rrd);
 }
 
+/// The Rerun sink takes its inputs as they arrive: waiting for the estimates (a batch behind
+/// the events) used to hold the event stream in its queues (594 messages on a quadrotor).
+#[test]
+fn the_rerun_sink_does_not_hold_the_event_stream_while_estimates_lag() {
+    let graph = repo().join("experiments/quickstart.yaml");
+    let short = [set("cam.duration_s", "0.1"), set("queue", "2")];
+    let run = &run_graph(&graph, &short, &temp_dir("fan-in"))[0];
+    assert!(run.1, "run incomplete");
+    let (events, estimates) = (metric(&run.0, "cam", "messages_out"), metric(&run.0, "speed", "messages_out"));
+    assert!(events > 50 && estimates > 0, "{events} event packets, {estimates} estimates");
+    // Five inputs, each a queue of 2 and the one message being taken.
+    let held = metric(&run.0, "viz", "queue_high_water");
+    assert!(held <= 3, "the sink held {held} messages of one input");
+    verify_rrd(&run.0.join("logs/quickstart.rrd"));
+}
+
 #[test]
 fn simulated_runs_are_deterministic_and_seeded() {
     let graph = repo().join("experiments/examples/event_rate.yaml");

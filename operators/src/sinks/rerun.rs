@@ -2,22 +2,27 @@
 //! `sensor_time` timeline (seconds of sensor time): per window of `frame_us`, an image of the
 //! accumulated events (ON blue, OFF red on black; a pixel takes the colour of its last event)
 //! at `camera/events`, as a segmentation image (one byte per pixel, its three classes coloured
-//! by an annotation context: a third of an RGB frame to copy, compress and store), and the window's event count at `camera/event_count`. With `truth`
-//! connected (a simulator), the ground-truth rotor outlines and blades at the frame's end
-//! are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
+//! by an annotation context: a third of an RGB frame to copy, compress and store), and the
+//! window's event count at `camera/event_count`. With `truth` connected (a simulator), the
+//! ground-truth rotor outlines and blades at the frame's end (the latest sample at or before
+//! it) are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
 //! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
 //! segmentation (`camera/segments`: each propeller's events, up to `max_segment_points` of
 //! them, in its colour, its centre and disc, at most once per frame), estimated speeds
 //! (`speed/propeller_<k>/rpm`, beside the truth series) and the estimator's image of warped
 //! events next to the unwarped one (`cmax/propeller_<k>/warped` and `/unwarped`, the
 //! paper's Fig. 9 picture).
+//!
+//! Inputs are taken as they arrive ([`FanIn::Arrival`]): everything is logged at its own
+//! sensor time, so their interleaving changes only the order of the log, and waiting for the
+//! estimates (a batch behind the events) would hold the whole event stream in memory.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
-    BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
-    PropellerTruth, Role, Windows, checked, params_schema, prepare,
+    BuildContext, FanIn, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    PrepareContext, PropellerTruth, Role, Windows, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -89,8 +94,8 @@ pub struct RerunSink {
     image: Vec<u8>,
     frames_clock: Windows,
     count: u64,
-    /// Latest truth per propeller.
-    truth: BTreeMap<u32, PropellerTruth>,
+    /// Truth samples per propeller not yet behind the frames, in time order.
+    truth: BTreeMap<u32, VecDeque<PropellerTruth>>,
     /// Frame start of the last segmentation logged, per propeller.
     segments_logged: BTreeMap<u32, i64>,
 }
@@ -151,7 +156,14 @@ impl RerunSink {
         }
         self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
         if !self.truth.is_empty() {
-            let strips: Vec<Vec<[f32; 2]>> = self.truth.values().flat_map(outline).collect();
+            let frame_end = start + self.frame_us;
+            for samples in self.truth.values_mut() {
+                // Keep the latest sample at or before the frame's end, and the later ones.
+                while samples.len() > 1 && samples[1].t_us <= frame_end {
+                    samples.pop_front();
+                }
+            }
+            let strips: Vec<Vec<[f32; 2]>> = self.truth.values().filter_map(|s| s.front()).flat_map(outline).collect();
             let lines = rerun::LineStrips2D::new(strips).with_colors([rerun::Color::from_rgb(80, 255, 120)]);
             self.rec.log("camera/truth", &lines).map_err(rerun_err)?;
         }
@@ -172,6 +184,10 @@ fn outline(t: &PropellerTruth) -> Vec<Vec<[f32; 2]>> {
 }
 
 impl Operator for RerunSink {
+    fn fan_in(&self) -> FanIn {
+        FanIn::Arrival
+    }
+
     fn process(&mut self, _port: usize, msg: &Message, _out: &mut Outputs) -> Result<(), OpError> {
         match msg {
             Message::Speed(m) => {
@@ -224,7 +240,7 @@ impl Operator for RerunSink {
             for s in &t.samples {
                 self.rec.set_duration_secs("sensor_time", s.t_us as f64 * 1e-6);
                 self.rec.log(format!("truth/propeller_{}/rpm", s.propeller), &rerun::Scalars::single(s.rpm)).map_err(rerun_err)?;
-                self.truth.insert(s.propeller, s.clone());
+                self.truth.entry(s.propeller).or_default().push_back(s.clone());
             }
             return Ok(());
         }
