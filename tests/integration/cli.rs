@@ -147,6 +147,33 @@ fn sim_writes_a_recording_and_its_truth() {
     assert!(text(&o).contains("scene.yaml:3:1") && text(&o).contains("unknown field `blade`"), "{}", text(&o));
 }
 
+/// A recording that goes back in time, or has an event beyond the sensor it declares, stops
+/// the run with the file and the event (the source checks whole packets, then looks for the
+/// culprit).
+#[test]
+fn out_of_order_and_out_of_sensor_events_are_named() {
+    let dir = temp_dir("bad-events");
+    let rows = |ts: &[i64]| {
+        let mut csv = String::from("t,x,y,p\n");
+        for (i, t) in ts.iter().enumerate() {
+            csv.push_str(&format!("{t},{},{},{}\n", i % 8, i % 4, i % 2));
+        }
+        csv
+    };
+    let back = dir.join("back.csv");
+    let mut ts: Vec<i64> = (0..40).map(|i| i * 100).collect();
+    ts[30] = 2000;
+    std::fs::write(&back, rows(&ts)).expect("csv");
+    let o = estimate(&back, &[], &dir.join("back"));
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("back.csv: events go back in time (2000 us after 2900 us, event 30 of a packet)"), "{t}");
+    let wide = dir.join("wide.csv");
+    std::fs::write(&wide, format!("%geometry:6,4\n{}", rows(&(0..40).map(|i| i * 100).collect::<Vec<_>>()))).expect("csv");
+    let o = estimate(&wide, &[], &dir.join("wide"));
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("event at x=6, y=2 lies outside the 6x4 sensor"), "{t}");
+}
+
 #[test]
 fn sim_same_seed_same_bytes() {
     let dir = temp_dir("sim-bytes");

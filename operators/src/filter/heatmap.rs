@@ -102,8 +102,11 @@ pub struct Heatmap {
     counts: Vec<u32>,
     on: Vec<u32>,
     touched: Vec<usize>,
-    /// The pending window's cell of each event (kept between windows: no allocation).
+    /// The pending window's cell of each event, each cell's verdict and the kept events'
+    /// indices (kept between windows: no allocation).
     cell_of_event: Vec<u32>,
+    keep_cell: Vec<bool>,
+    kept_idx: Vec<u32>,
     /// Cell column of each pixel column, and first cell of each pixel row.
     col_of: Vec<u32>,
     row_of: Vec<u32>,
@@ -124,6 +127,8 @@ impl OperatorFactory for Heatmap {
             on: Vec::new(),
             touched: Vec::new(),
             cell_of_event: Vec::new(),
+            keep_cell: Vec::new(),
+            kept_idx: Vec::new(),
             col_of: Vec::new(),
             row_of: Vec::new(),
             stats: Default::default(),
@@ -175,22 +180,30 @@ impl Heatmap {
         // A uniform background's count plus k standard deviations (-1 when off: drops nothing).
         let background_max = if self.p.background_sigmas > 0.0 { background + self.p.background_sigmas * background.sqrt() } else { -1.0 };
         let min_count = reference * self.p.count_ratio;
-        let mut kept = EventPacket::with_capacity(e.len());
+        // The verdict is the cell's: taken once per touched cell, then each event looks it up.
         let (mut by_count, mut by_polarity) = (0u64, 0u64);
-        for (i, &c) in cell.iter().enumerate() {
-            let n = self.counts[c as usize] as f64;
-            if n < min_count || n <= background_max {
-                by_count += 1;
-            } else if (self.on[c as usize] as f64 / n - 0.5).abs() > self.p.polarity_balance {
-                by_polarity += 1;
+        for &c in &self.touched {
+            let n = self.counts[c] as f64;
+            self.keep_cell[c] = if n < min_count || n <= background_max {
+                by_count += self.counts[c] as u64;
+                false
+            } else if (self.on[c] as f64 / n - 0.5).abs() > self.p.polarity_balance {
+                by_polarity += self.counts[c] as u64;
+                false
             } else {
-                kept.push(e.t[i], e.x[i], e.y[i], e.p[i]);
-            }
+                true
+            };
         }
+        let mut kept_idx = std::mem::take(&mut self.kept_idx);
+        kept_idx.clear();
+        kept_idx.extend(cell.iter().enumerate().filter(|&(_, &c)| self.keep_cell[c as usize]).map(|(i, _)| i as u32));
+        let kept = e.gather(&kept_idx);
+        self.kept_idx = kept_idx;
         self.cell_of_event = cell;
         for &c in &self.touched {
             self.counts[c] = 0;
             self.on[c] = 0;
+            self.keep_cell[c] = false;
         }
         self.touched.clear();
         self.starts.push(start);
@@ -229,6 +242,7 @@ impl Operator for Heatmap {
             let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
             self.counts = vec![0; cells];
             self.on = vec![0; cells];
+            self.keep_cell = vec![false; cells];
         }
         for (closed, run) in self.window.segments(&m.events.t) {
             if let Some(closed) = closed {
