@@ -2,10 +2,14 @@
 """Real time on this machine (issue 17): `eventpro estimate` as a whole process (start-up,
 decoding, tables and .rrd included) on four simulated scenes, median wall time of RUNS runs.
 Prints one table: scene, events/s of the scene, wall, real-time factor (sensor time / wall),
-CPU per node, CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
+the process's CPU (user + system, median), CPU per node, the front end's rate (the scene's
+events over the CPU of decode, filter and segmentation: M events/s per core), the share of
+the process's CPU not spent in the pipeline's nodes but the sink's (Rerun's encoder threads,
+start-up), CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
   benches/realtime.py [RUNS]        EVENTPRO names the binary (default: the release build)
 """
 import csv
+import resource
 import os
 import statistics
 import subprocess
@@ -45,12 +49,15 @@ def main():
             f.write(scene + f"duration_s: {DURATION_S}\n")
         rec = os.path.join(work, f"r{i}.raw")
         subprocess.run([BIN, "sim", scene_file, "--seed", "1", "--out", rec], check=True, capture_output=True)
-        walls = []
+        walls, cpus = [], []
         for _ in range(RUNS):
             out = os.path.join(work, f"o{i}")
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             started = time.perf_counter()
             done = subprocess.run([BIN, "estimate", rec, "--propellers", str(propellers), "--out", out], capture_output=True, text=True)
             walls.append(time.perf_counter() - started)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
             if done.returncode != 0:
                 sys.exit(f"{name}: eventpro estimate failed:\n{done.stdout}{done.stderr}")
         tables = os.path.join(out, "estimate", "default", "tables")
@@ -61,13 +68,21 @@ def main():
         compute = [float(e["compute_us"]) / 1e3 for e in estimates if e["compute_us"]]
         wall = statistics.median(walls)
         cpu = ", ".join(f"{n} {float(m['cpu_ms']):.0f}" for n, m in metrics.items() if m["cpu_ms"] and float(m["cpu_ms"]) >= 1)
-        rows.append((name, events / DURATION_S / 1e6, wall, DURATION_S / wall, cpu, quantile(compute, 0.5), quantile(compute, 0.99),
+        node_ms = {n: float(m["cpu_ms"]) for n, m in metrics.items() if m["cpu_ms"]}
+        front_ms = sum(node_ms.get(n, 0.0) for n in ("cam", "filter", "seg"))
+        process_ms = 1e3 * statistics.median(cpus)
+        # The sink's node, plus what no node accounts for (Rerun's own threads, start-up).
+        outside = process_ms - sum(v for n, v in node_ms.items() if n != "viz")
+        rows.append((name, events / DURATION_S / 1e6, wall, DURATION_S / wall, process_ms, cpu, events / front_ms / 1e3,
+                     100 * outside / process_ms, quantile(compute, 0.5), quantile(compute, 0.99),
                      len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
     print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene ({BIN})")
-    print("| scene | M events/s | wall s | real-time factor | CPU ms per node | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
-    print("|---|---:|---:|---:|---|---:|---:|---:|")
+    print("| scene | M events/s | wall s | real-time factor | process CPU ms | CPU ms per node | front end M events/s/core "
+          "| sink + Rerun threads + start-up % CPU | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
+    print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]} | {r[5]:.2f} / {r[6]:.2f} | {r[7]} | {r[8]:.3f} |")
+        print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]:.0f} | {r[5]} | {r[6]:.1f} | {r[7]:.0f} | {r[8]:.2f} / {r[9]:.2f} "
+              f"| {r[10]} | {r[11]:.3f} |")
 
 
 if __name__ == "__main__":
