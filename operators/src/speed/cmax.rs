@@ -135,9 +135,11 @@ pub struct CmaxOpParams {
     pub image_every: u32,
     /// The least sensor time between two estimates of one propeller, µs (0: every
     /// batch, as the paper). A batch ending sooner after the propeller's last estimate is
-    /// skipped unmeasured: each estimate costs about 0.4-0.6 ms of CPU (release, one core),
-    /// so a rotor whose adaptive batches last 1.5 ms asks for a third of a core by itself,
-    /// and this trades estimates per second for CPU.
+    /// skipped unmeasured: a tracked estimate costs about 1-1.5 ms of CPU on the 1,500-3,000
+    /// sampled events of `eventpro estimate`'s batches (release, one core, `just realtime`;
+    /// 0.4-0.6 ms on 1,500), a rotor's first (a global scan) 3-30 ms, so a rotor whose
+    /// batches last 1.5 ms would ask for most of a core by itself, and this trades estimates
+    /// per second for CPU.
     #[serde(default)]
     #[param(range = 0..=1_000_000)]
     pub min_interval_us: i64,
