@@ -71,8 +71,8 @@ pub struct DenseGrid {
     occupied: Vec<u32>,
 }
 
-/// Cells beyond which the grid falls back to a map (two events at opposite corners of a
-/// huge sensor would otherwise ask for a quarter gigabyte).
+/// Cells beyond which the grid counts only the occupied ones (two events at opposite corners
+/// of a huge sensor would otherwise ask for a quarter gigabyte).
 const MAX_GRID_CELLS: usize = 1 << 22;
 
 impl DenseGrid {
@@ -89,25 +89,26 @@ impl DenseGrid {
         let rows = (y_hi >> cell_shift) as u32 - row0 + 1;
         self.cells.clear();
         self.cells.extend(x.iter().zip(y).map(|(&px, &py)| ((py >> cell_shift) as u32 - row0) * cols + ((px >> cell_shift) as u32 - col0)));
-        self.occupied.clear();
-        if (cols as usize) * (rows as usize) <= MAX_GRID_CELLS {
-            self.counts.clear();
-            self.counts.resize((cols * rows) as usize, 0);
-            for &c in &self.cells {
-                self.counts[c as usize] += 1;
-            }
-            self.occupied.extend(self.counts.iter().copied().filter(|&n| n > 0));
-            let min_count = threshold(&mut self.occupied, fraction);
-            dense.extend(self.cells.iter().map(|&c| self.counts[c as usize] >= min_count));
+        // A far-flung set's cells are renumbered densely (in order of appearance) first.
+        let n_cells = if (cols as usize) * (rows as usize) <= MAX_GRID_CELLS {
+            (cols * rows) as usize
         } else {
-            let mut map: std::collections::HashMap<u32, u32> = std::collections::HashMap::new();
-            for &c in &self.cells {
-                *map.entry(c).or_insert(0) += 1;
+            let mut ids = std::collections::HashMap::new();
+            for c in &mut self.cells {
+                let next = ids.len() as u32;
+                *c = *ids.entry(*c).or_insert(next);
             }
-            self.occupied.extend(map.values().copied());
-            let min_count = threshold(&mut self.occupied, fraction);
-            dense.extend(self.cells.iter().map(|c| map.get(c).copied().unwrap_or(0) >= min_count));
+            ids.len()
+        };
+        self.counts.clear();
+        self.counts.resize(n_cells, 0);
+        for &c in &self.cells {
+            self.counts[c as usize] += 1;
         }
+        self.occupied.clear();
+        self.occupied.extend(self.counts.iter().copied().filter(|&n| n > 0));
+        let min_count = threshold(&mut self.occupied, fraction);
+        dense.extend(self.cells.iter().map(|&c| self.counts[c as usize] >= min_count));
     }
 }
 
@@ -217,7 +218,7 @@ mod tests {
         let dense_cells: Vec<u16> = x.iter().zip(&dense).filter(|(_, d)| **d).map(|(x, _)| x / 8).collect();
         assert_eq!(dense_cells.first(), Some(&2), "cells of 1 and 2 events are sparse");
         assert_eq!(dense_cells.len(), (3..=10).sum::<usize>());
-        // Far-flung events take the map instead of a grid: the same answer.
+        // Far-flung events have their occupied cells renumbered instead of a grid: the same answer.
         x.push(u16::MAX);
         y.push(u16::MAX);
         DenseGrid::default().mask(&x, &y, 3, 0.3, &mut dense);

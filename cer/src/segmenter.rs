@@ -71,9 +71,8 @@ struct Scratch {
     dist2: Vec<f64>,
     /// Per cluster: its dense members' squared distances (as ordered bits).
     dense_dist2: Vec<Vec<u64>>,
-    /// Kept events' indices grouped by cluster, and how many each cluster has.
-    order: Vec<u32>,
-    sizes: Vec<usize>,
+    /// Per cluster: its kept events' indices.
+    members: Vec<Vec<u32>>,
     /// Squared distances a quantile is selected from.
     keys: Vec<u64>,
 }
@@ -190,32 +189,15 @@ impl Segmenter {
                 (OUTLIER_REACH * median + DENSE_CELL_PX).powi(2)
             })
             .collect();
-        // Grouped by a counting sort of the kept events' indices, then each column gathered.
-        s.sizes.clear();
-        s.sizes.resize(k, 0);
-        for (&l, &d) in s.labels.iter().zip(&s.dist2) {
-            if d <= reach2[l as usize] {
-                s.sizes[l as usize] += 1;
-            }
-        }
-        let mut next: Vec<usize> = s.sizes.iter().scan(0, |start, &n| Some(std::mem::replace(start, *start + n))).collect();
-        s.order.clear();
-        s.order.resize(s.sizes.iter().sum(), 0);
+        // Each cluster's kept events by index, then their columns gathered.
+        s.members.resize_with(k, Vec::new);
+        s.members.iter_mut().for_each(Vec::clear);
         for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
             if d <= reach2[l as usize] {
-                s.order[next[l as usize]] = i as u32;
-                next[l as usize] += 1;
+                s.members[l as usize].push(i as u32);
             }
         }
-        let mut start = 0;
-        s.sizes
-            .iter()
-            .map(|&n| {
-                let members = e.gather(&s.order[start..start + n]);
-                start += n;
-                members
-            })
-            .collect()
+        s.members[..k].iter().map(|idx| e.gather(idx)).collect()
     }
 
     /// A cluster holding almost nothing has lost its rotor (or caught noise): the next

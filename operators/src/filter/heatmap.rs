@@ -154,13 +154,14 @@ impl Heatmap {
         }
         // Coordinates beyond the sensor (a reader's business to reject) count in the edge cell.
         let (last_col, last_row) = (self.col_of.last().copied().unwrap_or(0), self.row_of.last().copied().unwrap_or(0));
-        let mut cell = std::mem::take(&mut self.cell_of_event);
-        cell.clear();
-        cell.extend(e.x.iter().zip(&e.y).map(|(&x, &y)| {
-            let row = self.row_of.get(y as usize).copied().unwrap_or(last_row);
-            row + self.col_of.get(x as usize).copied().unwrap_or(last_col)
-        }));
-        for (i, &c) in cell.iter().enumerate() {
+        let (row_of, col_of) = (&self.row_of, &self.col_of);
+        self.cell_of_event.clear();
+        self.cell_of_event.extend(
+            e.x.iter()
+                .zip(&e.y)
+                .map(|(&x, &y)| row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)),
+        );
+        for (i, &c) in self.cell_of_event.iter().enumerate() {
             let c = c as usize;
             if self.counts[c] == 0 {
                 self.touched.push(c);
@@ -194,12 +195,10 @@ impl Heatmap {
                 true
             };
         }
-        let mut kept_idx = std::mem::take(&mut self.kept_idx);
-        kept_idx.clear();
-        kept_idx.extend(cell.iter().enumerate().filter(|&(_, &c)| self.keep_cell[c as usize]).map(|(i, _)| i as u32));
-        let kept = e.gather(&kept_idx);
-        self.kept_idx = kept_idx;
-        self.cell_of_event = cell;
+        let keep_cell = &self.keep_cell;
+        self.kept_idx.clear();
+        self.kept_idx.extend(self.cell_of_event.iter().enumerate().filter(|&(_, &c)| keep_cell[c as usize]).map(|(i, _)| i as u32));
+        let kept = e.gather(&self.kept_idx);
         for &c in &self.touched {
             self.counts[c] = 0;
             self.on[c] = 0;

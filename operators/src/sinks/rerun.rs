@@ -144,15 +144,16 @@ impl RerunSink {
     fn log_window(&mut self, start: i64) -> Result<(), OpError> {
         let Some(sensor) = self.sensor else { return Ok(()) };
         self.rec.set_duration_secs("sensor_time", (start + self.frame_us) as f64 * 1e-6);
-        // The frame's buffer goes to the log and a fresh zeroed one (untouched pages cost
-        // nothing) takes its place: no copy and no clearing of a mostly black image.
-        let fresh = vec![0; self.image.len()];
-        let frame = std::mem::replace(&mut self.image, fresh);
         if self.frames < self.max_frames {
+            // The frame's buffer goes to the log (no copy) and a zeroed one takes its place.
+            let zeroed = vec![NO_EVENT; self.image.len()];
+            let frame = std::mem::replace(&mut self.image, zeroed);
             let format = rerun::datatypes::ImageFormat::segmentation([sensor.width, sensor.height], rerun::datatypes::ChannelDatatype::U8);
             let image = rerun::SegmentationImage::new(frame, format).with_opacity(1.0);
             self.rec.log("camera/events", &image).map_err(rerun_err)?;
             self.frames += 1;
+        } else {
+            self.image.fill(NO_EVENT);
         }
         self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
         if !self.truth.is_empty() {

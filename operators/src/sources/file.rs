@@ -133,35 +133,23 @@ impl Operator for FileSource {
         if n == 0 {
             return Ok(false);
         }
-        // Checked a packet at a time (loops without early exits, which vectorise); the event
-        // that fails is looked for only when one does.
-        let first_t = events.t[0];
-        let ordered = self.last_t.is_none_or(|last| first_t >= last) && events.t.windows(2).all(|w| w[0] <= w[1]);
-        if !ordered {
-            let mut last = self.last_t.unwrap_or(first_t);
-            for (i, &t) in events.t.iter().enumerate() {
-                if t < last {
-                    return Err(OpError::msg(format!(
-                        "{}: events go back in time ({t} us after {last} us, event {i} of a packet); only time-ordered recordings are supported",
-                        self.reader.info().path.display(),
-                    )));
-                }
-                last = t;
+        for (i, &t) in events.t.iter().enumerate() {
+            if let Some(last) = self.last_t.filter(|&last| t < last) {
+                return Err(OpError::msg(format!(
+                    "{}: events go back in time ({t} us after {last} us, event {i} of a packet); only time-ordered recordings are supported",
+                    self.reader.info().path.display(),
+                )));
             }
-        }
-        self.last_t = events.last_t();
-        let (width, height) = (self.sensor.width, self.sensor.height);
-        let max_x = events.x.iter().fold(0u16, |m, &x| m.max(x));
-        let max_y = events.y.iter().fold(0u16, |m, &y| m.max(y));
-        if max_x as u32 >= width || max_y as u32 >= height {
-            let i = (0..n).find(|&i| events.x[i] as u32 >= width || events.y[i] as u32 >= height).unwrap_or(0);
-            return Err(OpError::msg(format!(
-                "{}: event at x={}, y={} lies outside the {} sensor; set `sensor: [width, height]`",
-                self.reader.info().path.display(),
-                events.x[i],
-                events.y[i],
-                self.sensor
-            )));
+            self.last_t = Some(t);
+            if events.x[i] as u32 >= self.sensor.width || events.y[i] as u32 >= self.sensor.height {
+                return Err(OpError::msg(format!(
+                    "{}: event at x={}, y={} lies outside the {} sensor; set `sensor: [width, height]`",
+                    self.reader.info().path.display(),
+                    events.x[i],
+                    events.y[i],
+                    self.sensor
+                )));
+            }
         }
         // Events with the last timestamp may continue in the next packet.
         let t_end_us = events.last_t().unwrap_or_default();
