@@ -196,6 +196,14 @@ enum Command {
         /// (default all five, the paper's).
         #[arg(long, default_value = "mean,std,dominant_hz,energy,entropy")]
         statistics: String,
+        /// Comma-separated lags, ms: append the change of every feature since the window that
+        /// ended that long before (see `classify.commands`' `history_ms`; default none).
+        #[arg(long, value_delimiter = ',')]
+        history_ms: Vec<f64>,
+        /// What the folds deal: window (each on its own) or segment (whole labelled segments,
+        /// so no episode has windows on both sides).
+        #[arg(long, default_value = "window")]
+        folds_by: String,
         /// episode (whole labelled segments) or steady (only their cruise: columns
         /// steady_start_us, steady_end_us, as `eventpro flight` writes them).
         #[arg(long, default_value = "episode")]
@@ -483,6 +491,8 @@ fn main() -> ExitCode {
             signals,
             airframe,
             statistics,
+            history_ms,
+            folds_by,
             span,
             seed,
             out,
@@ -500,6 +510,8 @@ fn main() -> ExitCode {
             signals: &signals,
             airframe: airframe.as_deref(),
             statistics: &statistics,
+            history_ms: &history_ms,
+            folds_by: &folds_by,
             span: &span,
             seed,
             out: &out,

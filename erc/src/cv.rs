@@ -53,6 +53,31 @@ impl Confusion {
     }
 }
 
+/// What cross-validation deals into folds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FoldUnit {
+    /// Each window on its own (stratified by class).
+    #[default]
+    Window,
+    /// Whole labelled segments: no episode has windows in both the training and the test
+    /// folds ([`stratified_group_folds`]).
+    Segment,
+}
+
+impl FoldUnit {
+    pub fn name(self) -> &'static str {
+        match self {
+            FoldUnit::Window => "window",
+            FoldUnit::Segment => "segment",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<FoldUnit> {
+        [FoldUnit::Window, FoldUnit::Segment].into_iter().find(|u| u.name() == name)
+    }
+}
+
 /// Fold of every record: each class's records shuffled (seeded) and dealt round-robin, so
 /// every fold holds each class in proportion (±1).
 pub fn stratified_folds(y: &[usize], k: usize, seed: u64) -> Vec<usize> {
@@ -73,6 +98,49 @@ pub fn stratified_folds(y: &[usize], k: usize, seed: u64) -> Vec<usize> {
     fold
 }
 
+/// Fold of every record when records come in groups (a group's records share a class): each
+/// class's groups shuffled (seeded), each to the fold with the fewest of that class, so a group's records never
+/// straddle the training and test folds and every fold still holds each class in proportion
+/// (± one group). Windows of one flight episode are alike (same wind, speed and heading):
+/// split across folds, a neighbour in the training folds can vouch for a test window.
+pub fn stratified_group_folds(y: &[usize], groups: &[u32], k: usize, seed: u64) -> Vec<usize> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    // Groups in first-seen order, with their class and records.
+    let mut order: Vec<u32> = Vec::new();
+    let mut members: std::collections::HashMap<u32, (usize, Vec<usize>)> = std::collections::HashMap::new();
+    for (i, (&c, &g)) in y.iter().zip(groups).enumerate() {
+        members
+            .entry(g)
+            .or_insert_with(|| {
+                order.push(g);
+                (c, Vec::new())
+            })
+            .1
+            .push(i);
+    }
+    let mut classes: Vec<usize> = y.to_vec();
+    classes.sort_unstable();
+    classes.dedup();
+    let mut fold = vec![0; y.len()];
+    let mut load = vec![0usize; k];
+    for c in classes {
+        let mut of_class: Vec<u32> = order.iter().copied().filter(|g| members[g].0 == c).collect();
+        of_class.shuffle(&mut rng);
+        let mut class_load = vec![0usize; k];
+        for g in of_class {
+            // The fold with the fewest of this class's records, then the fewest records.
+            let f = (0..k).min_by_key(|&f| (class_load[f], load[f])).unwrap_or(0);
+            let records = &members[&g].1;
+            for &i in records {
+                fold[i] = f;
+            }
+            class_load[f] += records.len();
+            load[f] += records.len();
+        }
+    }
+    fold
+}
+
 /// What cross-validation found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CvResult {
@@ -84,11 +152,13 @@ pub struct CvResult {
     pub svm_params: Vec<(f64, f64)>,
 }
 
-/// k-fold cross-validation of `p` on `x` (rows) and classes `y` in `0..classes`.
+/// k-fold cross-validation of `p` on `x` (rows) and classes `y` in `0..classes`; with
+/// `groups` (one per record), folds by [`stratified_group_folds`].
 pub fn cross_validate(
     p: &ClassifierParams,
     x: &Array2<f64>,
     y: &[usize],
+    groups: Option<&[u32]>,
     classes: usize,
     k: usize,
     seed: u64,
@@ -96,7 +166,17 @@ pub fn cross_validate(
     if k < 2 || k > y.len() {
         return Err(ClassifyError::Data(format!("{} records in {k} folds", y.len())));
     }
-    let folds = stratified_folds(y, k, seed);
+    let folds = match groups {
+        Some(g) if g.len() != y.len() => return Err(ClassifyError::Data(format!("{} groups for {} records", g.len(), y.len()))),
+        Some(g) => {
+            let distinct: std::collections::HashSet<&u32> = g.iter().collect();
+            if distinct.len() < k {
+                return Err(ClassifyError::Data(format!("{} groups (segments) in {k} folds", distinct.len())));
+            }
+            stratified_group_folds(y, g, k, seed)
+        }
+        None => stratified_folds(y, k, seed),
+    };
     let mut predictions = vec![(0, 0); y.len()];
     let mut per_fold = Vec::with_capacity(k);
     let mut pooled = Confusion::new(classes);
@@ -105,7 +185,9 @@ pub fn cross_validate(
         let train: Vec<usize> = (0..y.len()).filter(|&i| folds[i] != f).collect();
         let test: Vec<usize> = (0..y.len()).filter(|&i| folds[i] == f).collect();
         let (xt, yt) = (x.select(ndarray::Axis(0), &train), train.iter().map(|&i| y[i]).collect::<Vec<_>>());
-        let chosen = if p.tune_svm && p.model == crate::ModelKind::Svm { tune_svm(p, &xt, &yt, classes, seed)? } else { p.clone() };
+        let gt: Option<Vec<u32>> = groups.map(|g| train.iter().map(|&i| g[i]).collect());
+        let chosen =
+            if p.tune_svm && p.model == crate::ModelKind::Svm { tune_svm(p, &xt, &yt, gt.as_deref(), classes, seed)? } else { p.clone() };
         let model = fit(&chosen, &xt, &yt)?;
         tuned.push((chosen.svm_c, chosen.svm_eps.unwrap_or(x.ncols() as f64)));
         let predicted = model.predict(&x.select(ndarray::Axis(0), &test));
@@ -125,13 +207,21 @@ pub const SVM_C_GRID: [f64; 3] = [10.0, 100.0, 1000.0];
 pub const SVM_EPS_GRID: [f64; 3] = [1.0 / 6.0, 0.5, 1.0];
 
 /// Nested selection: the (C, eps) of the grids with the best accuracy over an inner 3-fold
-/// cross-validation of the training records only (ties: the first, i.e. smaller C and eps).
-pub fn tune_svm(p: &ClassifierParams, x: &Array2<f64>, y: &[usize], classes: usize, seed: u64) -> Result<ClassifierParams, ClassifyError> {
+/// cross-validation of the training records only, grouped as the outer one is (ties: the
+/// first, i.e. smaller C and eps).
+pub fn tune_svm(
+    p: &ClassifierParams,
+    x: &Array2<f64>,
+    y: &[usize],
+    groups: Option<&[u32]>,
+    classes: usize,
+    seed: u64,
+) -> Result<ClassifierParams, ClassifyError> {
     let mut best: Option<(f64, ClassifierParams)> = None;
     for c in SVM_C_GRID {
         for e in SVM_EPS_GRID {
             let candidate = ClassifierParams { svm_c: c, svm_eps: Some(e * x.ncols() as f64), tune_svm: false, ..p.clone() };
-            let acc = cross_validate(&candidate, x, y, classes, 3.min(y.len()), seed ^ 0x5eed)?.pooled.accuracy();
+            let acc = cross_validate(&candidate, x, y, groups, classes, 3.min(y.len()), seed ^ 0x5eed)?.pooled.accuracy();
             if best.as_ref().is_none_or(|b| acc > b.0) {
                 best = Some((acc, candidate));
             }

@@ -29,9 +29,17 @@
 //!   paper's). On noisy, sparse speed estimates the spectral three of a torque share are
 //!   mostly noise, which an RBF kernel weighs like the rest.
 //!
+//! - `history_us` (our extension): for each lag `L`, the change of every feature since the
+//!   window that ended `L` earlier (`f(t) − f(t − L)`), appended after the window's own
+//!   features. Causal (only speeds already measured), so the latency is unchanged. Why: in
+//!   steady wind a hover and a slow translation ask the rotors for the same thing (they feel
+//!   airspeed, not ground speed); what separates them is how the speeds got there, which the
+//!   window alone does not see. A window whose lagged window lacks samples is skipped.
+//!
 //! Feature order: signal by signal (propellers in the airframe's fixed order; for
 //! `Differential` the collective first; for `Body` collective, roll, pitch, yaw), each with
-//! the chosen statistics in the order `mean`, `std`, `dominant_hz`, `energy`, `entropy`.
+//! the chosen statistics in the order `mean`, `std`, `dominant_hz`, `energy`, `entropy`; then
+//! the same block of changes for each lag in `history_us`'s order.
 
 use biquad::{Biquad, Coefficients, DirectForm2Transposed, Hertz, Q_BUTTERWORTH_F64, Type};
 use realfft::RealFftPlanner;
@@ -166,6 +174,8 @@ pub struct FeatureParams {
     pub layout: Vec<RotorArm>,
     /// Which statistics describe each signal: distinct, in [`Statistic::ALL`]'s order.
     pub statistics: Vec<Statistic>,
+    /// Lags (µs, > 0) of the feature changes appended to each window: see the module doc.
+    pub history_us: Vec<i64>,
 }
 
 impl Default for FeatureParams {
@@ -179,6 +189,7 @@ impl Default for FeatureParams {
             signals: Signals::Rotors,
             layout: Vec::new(),
             statistics: Statistic::ALL.to_vec(),
+            history_us: Vec::new(),
         }
     }
 }
@@ -186,7 +197,7 @@ impl Default for FeatureParams {
 impl FeatureParams {
     /// Features per window for `propellers` rotors.
     pub fn feature_count(&self, propellers: usize) -> usize {
-        self.statistics.len() * self.signals.count(propellers)
+        self.statistics.len() * self.signals.count(propellers) * (1 + self.history_us.len())
     }
 
     /// The features' names, in order (`rotor0_mean`, ..., or `yaw_std` for body signals).
@@ -198,13 +209,16 @@ impl FeatureParams {
             }
             Signals::Body => ["collective", "roll", "pitch", "yaw"].map(String::from).to_vec(),
         };
-        signals.iter().flat_map(|s| self.statistics.iter().map(move |st| format!("{s}_{}", st.name()))).collect()
+        let own: Vec<String> = signals.iter().flat_map(|s| self.statistics.iter().map(move |st| format!("{s}_{}", st.name()))).collect();
+        let changes = self.history_us.iter().flat_map(|lag| own.iter().map(move |f| format!("{f}_change_{}ms", *lag as f64 / 1e3)));
+        own.iter().cloned().chain(changes).collect()
     }
 
     /// What these settings need of `propellers` speed series: [`Self::check_statistics`]
     /// and, for body signals, [`Self::check_layout`].
     pub fn check_for(&self, propellers: usize) -> Result<(), crate::ClassifyError> {
         self.check_statistics()?;
+        self.check_history()?;
         if self.signals == Signals::Body { self.check_layout(Some(propellers)) } else { Ok(()) }
     }
 
@@ -214,6 +228,20 @@ impl FeatureParams {
             return Err(crate::ClassifyError::Features(format!(
                 "statistics {:?}: expected distinct ones of mean, std, dominant_hz, energy, entropy in that order",
                 self.statistics.iter().map(|s| s.name()).collect::<Vec<_>>()
+            )));
+        }
+        Ok(())
+    }
+
+    /// History lags: positive, distinct.
+    pub fn check_history(&self) -> Result<(), crate::ClassifyError> {
+        let mut sorted = self.history_us.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        if self.history_us.iter().any(|&l| l <= 0) || sorted.len() != self.history_us.len() {
+            return Err(crate::ClassifyError::Features(format!(
+                "history lags {:?} ms: expected distinct lags above 0",
+                self.history_us.iter().map(|l| *l as f64 / 1e3).collect::<Vec<_>>()
             )));
         }
         Ok(())
@@ -298,14 +326,28 @@ pub fn low_pass(x: &mut [f64], fs: f64, cutoff_hz: f64, zero_phase: bool) {
 }
 
 /// Features of the window ending at `t_end_us` over every propeller's speed series
-/// (`(t_us, rpm)`, time-sorted); `None` when a propeller has fewer than `min_samples`
-/// samples in the window.
+/// (`(t_us, rpm)`, time-sorted), with the changes since each `history_us` lag; `None` when a
+/// propeller has fewer than `min_samples` samples in the window or in a lagged one.
 pub fn window_features(
     series: &[Vec<(i64, f64)>],
     t_end_us: i64,
     p: &FeatureParams,
     planner: &mut RealFftPlanner<f64>,
 ) -> Option<Vec<f64>> {
+    let mut out = own_features(series, t_end_us, p, planner)?;
+    let own = out.len();
+    out.reserve(own * p.history_us.len());
+    for &lag in &p.history_us {
+        let past = own_features(series, t_end_us - lag, p, planner)?;
+        for i in 0..own {
+            out.push(out[i] - past[i]);
+        }
+    }
+    Some(out)
+}
+
+/// The window's own features (no history).
+fn own_features(series: &[Vec<(i64, f64)>], t_end_us: i64, p: &FeatureParams, planner: &mut RealFftPlanner<f64>) -> Option<Vec<f64>> {
     let t0 = t_end_us - p.window_us;
     let n = ((p.window_us as f64 * 1e-6 * p.resample_hz).round() as usize).max(1);
     let mut squared_series = Vec::with_capacity(series.len());
@@ -319,7 +361,7 @@ pub fn window_features(
         let squared: Vec<(i64, f64)> = around.iter().map(|&(t, r)| (t, r * r)).collect();
         squared_series.push((0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect());
     }
-    let mut out = Vec::with_capacity(p.feature_count(series.len()));
+    let mut out = Vec::with_capacity(p.statistics.len() * p.signals.count(series.len()));
     for mut x in p.signals.mix(squared_series, &p.layout) {
         if let Some(fc) = p.cutoff_hz {
             low_pass(&mut x, p.resample_hz, fc, p.zero_phase);
@@ -428,6 +470,32 @@ mod tests {
         let f = window_features(&pitching, 300_000, &p, &mut planner).expect("dense");
         assert!(f[2] > 0.1 && f[1].abs() < 1e-9 && f[3].abs() < 1e-9, "{f:?}");
         assert_eq!(p.feature_names(6), ["collective_mean", "roll_mean", "pitch_mean", "yaw_mean"]);
+    }
+
+    #[test]
+    fn history_appends_each_feature_change_since_the_lagged_window() {
+        // One rotor at 3000 RPM until 1 s, then 4000: a 0.5 s window ending at 1.8 s against
+        // the one 1 s earlier (ending at 0.8 s) changed its mean by 16e6 - 9e6.
+        let step: Vec<(i64, f64)> = (0..400).map(|i| (i * 5000, if i * 5000 < 1_000_000 { 3000.0 } else { 4000.0 })).collect();
+        let p = FeatureParams {
+            window_us: 500_000,
+            cutoff_hz: None,
+            statistics: vec![Statistic::Mean, Statistic::Std],
+            history_us: vec![1_000_000],
+            ..FeatureParams::default()
+        };
+        let mut planner = RealFftPlanner::new();
+        let f = window_features(std::slice::from_ref(&step), 1_800_000, &p, &mut planner).expect("dense");
+        assert_eq!(f.len(), p.feature_count(1));
+        assert_eq!(f.len(), 4);
+        assert!((f[0] - 16e6).abs() < 1e-6 && f[1].abs() < 1e-6, "own window: {f:?}");
+        assert!((f[2] - 7e6).abs() < 1e-6 && f[3].abs() < 1e-6, "changes: {f:?}");
+        assert_eq!(p.feature_names(1), ["rotor0_mean", "rotor0_std", "rotor0_mean_change_1000ms", "rotor0_std_change_1000ms"]);
+        // The lagged window would end before the first sample: no features.
+        assert!(window_features(std::slice::from_ref(&step), 900_000, &p, &mut planner).is_none());
+        for bad in [vec![0], vec![-5], vec![1000, 1000]] {
+            assert!(FeatureParams { history_us: bad.clone(), ..FeatureParams::default() }.check_for(1).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ pub mod tree;
 pub mod windows;
 
 pub use classify::{ClassifierParams, ClassifyError, ModelKind, Trained, fit};
-pub use cv::{Confusion, CvResult, cross_validate, stratified_folds};
+pub use cv::{Confusion, CvResult, FoldUnit, cross_validate, stratified_folds, stratified_group_folds};
 pub use features::{FEATURE_NAMES, FeatureParams, RotorArm, Signals, Statistic, window_features};
 pub use labels::{MotionThresholds, TrackSample};
 pub use model::{MODEL_FORMAT, SavedModel};

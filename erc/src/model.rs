@@ -35,6 +35,9 @@ pub struct SavedModel {
     /// Absent in models saved before the option existed: those used all five.
     #[serde(default = "all_statistics")]
     pub statistics: Vec<crate::Statistic>,
+    /// Lags of the feature changes (µs); absent in models saved before the option existed.
+    #[serde(default)]
+    pub history_us: Vec<i64>,
     /// Propellers the features describe, in order.
     pub propellers: usize,
     /// Class names, in class-index order.
@@ -65,6 +68,7 @@ impl SavedModel {
             signals: f.signals,
             layout: f.layout.clone(),
             statistics: f.statistics.clone(),
+            history_us: f.history_us.clone(),
             propellers,
             classes: classes.iter().map(|c| c.to_string()).collect(),
             features: x.rows().into_iter().map(|r| r.to_vec()).collect(),
@@ -83,6 +87,7 @@ impl SavedModel {
             signals: self.signals,
             layout: self.layout.clone(),
             statistics: self.statistics.clone(),
+            history_us: self.history_us.clone(),
         }
     }
 

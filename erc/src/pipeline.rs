@@ -36,6 +36,8 @@ pub struct CommandSetup {
     /// Classes are `0..classes`.
     pub classes: usize,
     pub folds: usize,
+    /// Whether folds deal windows or whole segments.
+    pub fold_unit: crate::FoldUnit,
     pub seed: u64,
 }
 
@@ -91,9 +93,11 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     }
     let y: Vec<usize> = windows.iter().map(|w| w.class).collect();
     let params = &s.classifier;
-    let cv = cross_validate(params, &x, &y, s.classes, s.folds, s.seed)?;
+    let segments_of: Vec<u32> = windows.iter().map(|w| w.segment).collect();
+    let groups = (s.fold_unit == crate::FoldUnit::Segment).then_some(segments_of.as_slice());
+    let cv = cross_validate(params, &x, &y, groups, s.classes, s.folds, s.seed)?;
     let final_params = if params.tune_svm && params.model == crate::ModelKind::Svm {
-        crate::cv::tune_svm(params, &x, &y, s.classes, s.seed)?
+        crate::cv::tune_svm(params, &x, &y, groups, s.classes, s.seed)?
     } else {
         params.clone()
     };

@@ -37,7 +37,7 @@ struct Variant {
     reference: bool,
 }
 
-const VARIANTS: [Variant; 3] = [
+const VARIANTS: [Variant; 4] = [
     Variant {
         prefix: "steady",
         line: "SVM, steady span",
@@ -52,6 +52,14 @@ const VARIANTS: [Variant; 3] = [
         row: "steady span, body signals",
         colour: RGBColor(148, 103, 189),
         doc: "*Body signals* (our extension): the steady windows described not by each rotor's squared speed but by what the controller commands through them, mixed by the airframe's rotor layout: the collective and the roll, pitch and yaw torque shares (`signals: body`), each by its mean and standard deviation only (`statistics: [mean, std]`). Per rotor, the yaw signature (a few per cent between the clockwise and counter-clockwise rotors) hides under the front-back gradient that the wind puts on the rotors; in the alternating yaw sum that gradient cancels. The paper's five features per rotor are the rows above.",
+        reference: true,
+    },
+    Variant {
+        prefix: "body_history",
+        line: "SVM, body signals + 2 s history",
+        row: "steady span, body signals, 2 s history, episode folds",
+        colour: RGBColor(23, 190, 207),
+        doc: "*2 s history* (our extension): the body-signal windows with each feature's change since the window that ended 2 s earlier appended (`history_ms: [2000]`). It is causal (speeds already measured), so the latency is unchanged. In steady wind a hover and a slow translation ask the rotors for the same thing; how the speeds got there (the ramp into the motion) separates them. The folds of these rows deal whole episodes (`folds_by: segment`): no test window has a window of its own episode in the training folds, so a neighbour cannot vouch for it.",
         reference: true,
     },
     Variant {

@@ -4,7 +4,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use eventpro_erc::{
-    ClassifierParams, CommandSetup, FeatureParams, LabelledWindow, ModelKind, Segment, Signals, Span, Statistic, cross_validate_commands,
+    ClassifierParams, CommandSetup, FeatureParams, FoldUnit, LabelledWindow, ModelKind, Segment, Signals, Span, Statistic,
+    cross_validate_commands,
 };
 use eventpro_flight::Motion;
 use eventpro_graph::table::read_table;
@@ -28,6 +29,8 @@ pub struct ClassifyArgs<'a> {
     pub airframe: Option<&'a str>,
     /// Comma-separated statistic names.
     pub statistics: &'a str,
+    pub history_ms: &'a [f64],
+    pub folds_by: &'a str,
     pub span: &'a str,
     pub seed: u64,
     pub out: &'a Path,
@@ -123,7 +126,8 @@ fn read_labels(path: &Path, window_us: i64, span: Span) -> anyhow::Result<Vec<Se
     Ok(segments)
 }
 
-/// `--signals`, `--airframe` and `--statistics`, checked, on default feature settings.
+/// `--signals`, `--airframe`, `--statistics` and `--history-ms`, checked, on default feature
+/// settings.
 fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
     let signals =
         Signals::parse(a.signals).ok_or_else(|| anyhow::anyhow!("--signals `{}`: expected rotors, differential or body", a.signals))?;
@@ -140,8 +144,10 @@ fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
                 .ok_or_else(|| anyhow::anyhow!("--statistics: `{s}`: expected some of mean, std, dominant_hz, energy, entropy"))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let fp = FeatureParams { signals, layout, statistics, ..FeatureParams::default() };
+    let history_us = a.history_ms.iter().map(|ms| (ms * 1e3).round() as i64).collect();
+    let fp = FeatureParams { signals, layout, statistics, history_us, ..FeatureParams::default() };
     fp.check_statistics().map_err(|e| anyhow::anyhow!("--statistics: {e}"))?;
+    fp.check_history().map_err(|e| anyhow::anyhow!("--history-ms: {e}"))?;
     Ok(fp)
 }
 
@@ -165,7 +171,10 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     let fp = FeatureParams { window_us, resample_hz: a.resample_hz, cutoff_hz: Some(a.cutoff_hz), ..feature_choice(a)? };
     let speeds = read_speeds(a.speeds)?;
     let segments = read_labels(labels, window_us, span)?;
-    let setup = CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, seed: a.seed };
+    let fold_unit =
+        FoldUnit::parse(a.folds_by).ok_or_else(|| anyhow::anyhow!("--folds-by `{}`: expected window or segment", a.folds_by))?;
+    let setup =
+        CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, fold_unit, seed: a.seed };
     let report = cross_validate_commands(&speeds, &segments, &setup)?;
     let names = eventpro_operators::erc::commands::motion_names();
     println!(
@@ -297,7 +306,7 @@ fn write_tables(a: &ClassifyArgs, report: &eventpro_erc::CommandReport) -> anyho
         "command": "eventpro classify",
         "speeds": a.speeds.canonicalize().unwrap_or_else(|_| a.speeds.to_path_buf()).display().to_string(),
         "labels": a.labels.map(|l| l.canonicalize().unwrap_or_else(|_| l.to_path_buf()).display().to_string()),
-        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "signals": a.signals, "airframe": a.airframe, "statistics": a.statistics, "span": a.span, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
+        "model": a.model, "folds": a.folds, "window_ms": a.window_ms, "resample_hz": a.resample_hz, "cutoff_hz": a.cutoff_hz, "tune_svm": a.tune_svm, "signals": a.signals, "airframe": a.airframe, "statistics": a.statistics, "history_ms": a.history_ms, "folds_by": a.folds_by, "span": a.span, "seed": a.seed, "svm_params_per_fold": cv.svm_params,
         "accuracy": cv.pooled.accuracy(),
         "eventpro_version": env!("CARGO_PKG_VERSION"), "git_revision": env!("EVENTPRO_GIT_REVISION"),
     });

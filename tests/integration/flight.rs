@@ -435,6 +435,25 @@ fn classify_infers_commands_from_a_simulated_flight() {
     assert!(o.status.success(), "{}", text(&o));
     let provenance = std::fs::read_to_string(out.join("body/provenance.json")).expect("provenance");
     assert!(provenance.contains("\"signals\": \"body\"") && provenance.contains("delivery_hex"), "{provenance}");
+    // History features with episode folds: every segment's windows in one fold.
+    let o = classify(
+        &["--span", "steady", "--signals", "body", "--airframe", "delivery_hex", "--history-ms", "2000", "--folds-by", "segment"],
+        &out.join("history"),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = read_lines(&out.join("history/tables/command_predictions.csv"));
+    let mut fold_of: std::collections::BTreeMap<String, std::collections::BTreeSet<String>> = Default::default();
+    for r in &rows[1..] {
+        let f: Vec<&str> = r.split(',').collect();
+        fold_of.entry(f[0].to_string()).or_default().insert(f[4].to_string());
+    }
+    assert!(fold_of.len() > 6 && fold_of.values().all(|f| f.len() == 1), "segments split over folds: {fold_of:?}");
+    let provenance = std::fs::read_to_string(out.join("history/provenance.json")).expect("provenance");
+    assert!(provenance.contains("\"history_ms\": [") && provenance.contains("\"folds_by\": \"segment\""), "{provenance}");
+    let o = classify(&["--history-ms", "0"], &out.join("history-zero"));
+    assert!(!o.status.success() && text(&o).contains("--history-ms: history lags [0.0] ms"), "{}", text(&o));
+    let o = classify(&["--folds-by", "episode"], &out.join("folds-by-episode"));
+    assert!(!o.status.success() && text(&o).contains("--folds-by `episode`: expected window or segment"), "{}", text(&o));
     let o = classify(&["--signals", "body"], &out.join("body-without-airframe"));
     assert!(!o.status.success() && text(&o).contains("needs --airframe"), "{}", text(&o));
     let o = classify(&["--signals", "body", "--airframe", "quad_10in"], &out.join("body-wrong-airframe"));

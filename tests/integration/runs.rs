@@ -427,7 +427,9 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
             "fig16: no {m} accuracy"
         );
     }
-    assert!(rows.iter().any(|r| r.starts_with("body_10,svm,")), "fig16: no body-signals row: {rows:?}");
+    for case in ["body_10", "body_history_10"] {
+        assert!(rows.iter().any(|r| r.starts_with(&format!("{case},svm,"))), "fig16: no {case} row: {rows:?}");
+    }
     // Fig. 18b: localization on Count Every Rotation speeds from events, with and without rain.
     let rows = crate::support::read_lines(&out.join("data/fig18_conditions.csv"));
     for level in ["rain_none", "rain_severe"] {

@@ -14,7 +14,7 @@ use eventpro_erc::{
     ClassifierParams, CommandReport, CommandSetup, FeatureParams, ModelKind, Segment, Signals, Span, cross_validate_commands,
     predict_commands,
 };
-use eventpro_erc::{RotorArm, Statistic};
+use eventpro_erc::{FoldUnit, RotorArm, Statistic};
 use eventpro_flight::{AirframeKind, Motion};
 use eventpro_graph::{
     BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -60,6 +60,12 @@ pub struct CommandParams {
     /// Cross-validation folds.
     #[param(default = 5, range = 2..=50)]
     pub folds: u32,
+    /// What the folds deal: `window` (each window on its own, stratified by motion) or
+    /// `segment` (whole labelled segments, stratified: no episode has windows in both the
+    /// training and the test folds, so a neighbouring window of the same episode cannot
+    /// vouch for a test window).
+    #[serde(default)]
+    pub folds_by: FoldUnit,
     /// Window length T_h, ms. The paper's samples last "about 100 microseconds",
     /// which no speed estimator's update rate supports: we read 100 ms.
     #[param(default = 100.0, range = 1.0..=60_000.0)]
@@ -96,6 +102,12 @@ pub struct CommandParams {
     /// five, the paper's; distinct, in that order).
     #[param(default = Statistic::ALL.to_vec())]
     pub statistics: Vec<Statistic>,
+    /// Lags, ms (our extension): append, for each, the change of every feature since the
+    /// window that ended that long before (causal: latency unchanged). In steady wind a hover
+    /// and a slow translation need the same rotor speeds; how the speeds got there separates
+    /// them. Windows whose lagged window lacks speed samples are skipped. Default none.
+    #[param(default = Vec::new())]
+    pub history_ms: Vec<f64>,
     /// `episode` (default): windows over each whole labelled segment; `steady`: only over its
     /// cruise (columns steady_start_us / steady_end_us of the motions rows).
     #[serde(default)]
@@ -205,10 +217,14 @@ impl Params for CommandParams {
             signals: self.signals,
             layout,
             statistics: self.statistics.clone(),
+            history_us: self.history_ms.iter().map(|ms| (ms * 1e3).round() as i64).collect(),
         };
         // The layout against the propeller count waits for the data.
         if let Err(e) = features.check_statistics() {
             pr.push(ParamProblem::field("statistics", e.to_string()));
+        }
+        if let Err(e) = features.check_history() {
+            pr.push(ParamProblem::field("history_ms", e.to_string()));
         }
         if let Err(e) = features.check_layout(None) {
             pr.push(ParamProblem::field("rotor_layout", e.to_string()));
@@ -217,7 +233,15 @@ impl Params for CommandParams {
         checked(
             pr,
             Checked {
-                setup: CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, seed: 0 },
+                setup: CommandSetup {
+                    features,
+                    hop_us,
+                    classifier,
+                    classes: 6,
+                    folds: self.folds as usize,
+                    fold_unit: self.folds_by,
+                    seed: 0,
+                },
                 span: self.span,
                 saved,
             },
