@@ -3,7 +3,8 @@
 # the six basic motions at Moderate speed (Table 1) in 2 m/s wind; its rotor speeds are
 # measured as Count Every Rotation measures them at 20 m (our measured error and update
 # rate, speed.measured); an SVM classifies 100 ms windows, 5-fold cross-validated; a second
-# node does the same on the true speeds (what the features can do with perfect speeds).
+# node does the same on the true speeds (what the features can do with perfect speeds). The
+# measured-speed SVM, trained on every window, is saved as models/commands_svm.json.
 name: erc_commands
 seed: 1
 pace: max
@@ -32,6 +33,11 @@ nodes:
     op: sink.table
     params: { name: confusion }
     inputs: { rows: commands.confusion }
+  # The SVM trained on every window, for a later graph's `model_file`.
+  - id: model
+    op: sink.model
+    params: { name: commands_svm }
+    inputs: { model: commands.model }
   # The same classifier on the true rotor speeds.
   - id: commands_true
     op: classify.commands

@@ -18,7 +18,8 @@ pub mod yaml;
 pub use diag::{Diagnostic, Diagnostics};
 pub use eventpro_events as events;
 pub use message::{
-    EventBatch, EventMsg, Message, PortType, PropellerEvents, PropellerTruth, RowsMsg, SpeedEstimate, SpeedMsg, TruthMsg, WarpedImage,
+    EventBatch, EventMsg, Message, ModelMsg, PortType, PropellerEvents, PropellerTruth, RowsMsg, SpeedEstimate, SpeedMsg, TruthMsg,
+    WarpedImage,
 };
 pub use registry::{
     BuildContext, FanIn, NoParams, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PrepareContext,

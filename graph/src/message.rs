@@ -24,6 +24,8 @@ pub enum PortType {
     SpeedEstimate,
     /// [`WarpedImage`]: an estimator's image of warped events, for viewing.
     WarpedImage,
+    /// [`ModelMsg`]: a trained model, serialised, for a sink to save.
+    Model,
 }
 
 impl PortType {
@@ -36,6 +38,7 @@ impl PortType {
             PortType::EventBatch => "EventBatch",
             PortType::SpeedEstimate => "SpeedEstimate",
             PortType::WarpedImage => "WarpedImage",
+            PortType::Model => "Model",
         }
     }
 
@@ -235,6 +238,16 @@ pub struct WarpedImage {
     pub unwarped: Vec<f32>,
 }
 
+/// A trained model as its own serialisation (JSON), which the operator that trained it
+/// defines; `format` names it (e.g. `eventpro-commands-model/1`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelMsg {
+    pub format: String,
+    pub json: String,
+    /// Sensor time of the last data it was trained on.
+    pub t_us: i64,
+}
+
 /// What an edge carries. Payloads are shared (`Arc`) so fan-out costs no copy.
 #[derive(Clone, Debug)]
 pub enum Message {
@@ -245,6 +258,7 @@ pub enum Message {
     Batch(Arc<EventBatch>),
     Speed(Arc<SpeedMsg>),
     Image(Arc<WarpedImage>),
+    Model(Arc<ModelMsg>),
 }
 
 impl Message {
@@ -257,6 +271,7 @@ impl Message {
             Message::Batch(_) => PortType::EventBatch,
             Message::Speed(_) => PortType::SpeedEstimate,
             Message::Image(_) => PortType::WarpedImage,
+            Message::Model(_) => PortType::Model,
         }
     }
 
@@ -270,6 +285,7 @@ impl Message {
             Message::Batch(m) => m.t_end_us,
             Message::Speed(m) => m.t_us,
             Message::Image(m) => m.t_us,
+            Message::Model(m) => m.t_us,
         }
     }
 
@@ -282,7 +298,7 @@ impl Message {
             Message::Propeller(m) => m.events.len() as u64,
             Message::Batch(m) => m.events.len() as u64,
             Message::Speed(m) => m.estimates.len() as u64,
-            Message::Image(_) => 1,
+            Message::Image(_) | Message::Model(_) => 1,
         }
     }
 
@@ -306,7 +322,7 @@ impl Message {
             Message::Rows(m) => Some(std::borrow::Cow::Borrowed(&m.table)),
             Message::Truth(m) => Some(std::borrow::Cow::Owned(m.to_table())),
             Message::Speed(m) => Some(std::borrow::Cow::Owned(m.to_table())),
-            Message::Events(_) | Message::Propeller(_) | Message::Batch(_) | Message::Image(_) => None,
+            Message::Events(_) | Message::Propeller(_) | Message::Batch(_) | Message::Image(_) | Message::Model(_) => None,
         }
     }
 

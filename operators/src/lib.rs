@@ -47,6 +47,7 @@ pub fn registry() -> &'static Registry {
             metrics::position_error::SPEC,
             stats::event_rate::SPEC,
             sinks::table::SPEC,
+            sinks::model::SPEC,
             sinks::rerun::SPEC,
             sinks::rerun_flight::SPEC,
         ],

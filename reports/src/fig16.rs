@@ -56,10 +56,10 @@ const VARIANTS: [Variant; 4] = [
     },
     Variant {
         prefix: "body_history",
-        line: "SVM, body signals + 2 s history",
-        row: "steady span, body signals, 2 s history, episode folds",
+        line: "SVM, body signals + 2 s history, 1 s windows",
+        row: "steady span, body signals, 2 s history, 1 s windows every 0.5 s, episode folds",
         colour: RGBColor(23, 190, 207),
-        doc: "*2 s history* (our extension): the body-signal windows with each feature's change since the window that ended 2 s earlier appended (`history_ms: [2000]`). It is causal (speeds already measured), so the latency is unchanged. In steady wind a hover and a slow translation ask the rotors for the same thing; how the speeds got there (the ramp into the motion) separates them. The folds of these rows deal whole episodes (`folds_by: segment`): no test window has a window of its own episode in the training folds, so a neighbour cannot vouch for it.",
+        doc: "*2 s history* (our extension): the body-signal windows with each feature's change since the window that ended 2 s earlier appended (`history_ms: [2000]`). It is causal (speeds already measured), so the latency is unchanged. In steady wind a hover and a slow translation ask the rotors for the same thing; how the speeds got there (the ramp into the motion) separates them. These rows take 1 s windows every 0.5 s (`window_ms: 1000`, `hop_ms: 500`; at 50 m a 500 ms window holds 2-3 estimates per rotor) over 67 episodes per motion, and their folds deal whole episodes (`folds_by: segment`): no test window has a window of its own episode, overlapping or not, in the training folds, so a neighbour cannot vouch for it.",
         reference: true,
     },
     Variant {

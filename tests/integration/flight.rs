@@ -584,6 +584,27 @@ fn the_commands_graph_classifies_measured_and_true_speeds() {
         "trial,segment,t_us,motion,predicted,fold,classify_us,speed_latency_us,latency_us"
     );
     verify_rrd(&out.join("erc_commands/default/logs/commands.rrd"));
+    // The saved model predicts another flight from a graph's `model_file`.
+    let model = out.join("erc_commands/default/models/commands_svm.json");
+    let saved = std::fs::read_to_string(&model).expect("models/commands_svm.json");
+    assert!(saved.contains("\"format\":\"eventpro-commands-model/1\""), "{}", &saved[..200.min(saved.len())]);
+    let graph = out.join("predict.yaml");
+    std::fs::write(
+        &graph,
+        format!(
+            "name: predict\nseed: 2\nnodes:\n  - {{ id: flight, op: sim.flight, params: {{ airframe: delivery_hex, mission: motions, episodes_per_motion: 2 }} }}\n  \
+             - {{ id: measured, op: speed.measured, params: {{ distance_m: 20 }}, inputs: {{ speeds: flight.rotor_speeds }} }}\n  \
+             - {{ id: svm, op: classify.commands, params: {{ model_file: {} }}, inputs: {{ speeds: measured.estimates, motions: flight.motions }} }}\n  \
+             - {{ id: confusion, op: sink.table, params: {{ name: confusion }}, inputs: {{ rows: svm.confusion }} }}\n",
+            model.display()
+        ),
+    )
+    .expect("graph");
+    let o = eventpro(&["run", graph.to_str().unwrap(), "--out", out.join("predicted").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = read_lines(&out.join("predicted/predict/default/tables/confusion.csv"));
+    let windows: u64 = rows[1..].iter().map(|r| r.split(',').nth(3).and_then(|n| n.parse::<u64>().ok()).unwrap_or(0)).sum();
+    assert!(rows.len() == 37 && windows > 50, "{} rows, {windows} windows", rows.len());
 }
 
 #[test]

@@ -375,7 +375,7 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
 }
 
 /// Trials of the quick profile (`eventpro paper-figures --quick --dry-run` lists them).
-const QUICK_TRIALS: usize = 23;
+const QUICK_TRIALS: usize = 24;
 
 #[test]
 fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_trials() {

@@ -17,14 +17,15 @@ use eventpro_erc::{
 use eventpro_erc::{FoldUnit, RotorArm, Statistic};
 use eventpro_flight::{AirframeKind, Motion};
 use eventpro_graph::{
-    BuildContext, ColumnData as C, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
+    BuildContext, ColumnData as C, Message, ModelMsg, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
+    PortType, PrepareContext, Role, RowsMsg, Table, check_range, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
 /// Port indices, in the order of `SPEC`'s lists.
 const OUT_PREDICTIONS: usize = 0;
 const OUT_CONFUSION: usize = 1;
+const OUT_MODEL: usize = 2;
 const IN_SPEEDS: usize = 0;
 const IN_MOTIONS: usize = 1;
 
@@ -45,6 +46,11 @@ pub const SPEC: OpSpec = OpSpec {
             "command_predictions: segment, t_us, motion, predicted, fold, classify_us, speed_latency_us, latency_us",
         ),
         PortSpec::new("confusion", PortType::Rows, "confusion: motion, predicted, count"),
+        PortSpec::new(
+            "model",
+            PortType::Model,
+            "after cross-validation, the classifier trained on every window (for sink.model; a later graph's model_file loads it)",
+        ),
     ],
     params_schema: params_schema::<CommandParams>,
     prepare: prepare::<Commands>,
@@ -349,6 +355,13 @@ impl Operator for Commands {
         let t_us = report.windows.last().map_or(0, |w| w.t_end_us);
         out.emit(OUT_PREDICTIONS, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
         out.emit(OUT_CONFUSION, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
+        if self.p.saved.is_none() {
+            let names = motion_names();
+            let saved =
+                eventpro_erc::SavedModel::new(&report.final_params, &self.p.setup.features, series.len(), &names, &report.x, &report.y);
+            let json = serde_json::to_string(&saved).map_err(|e| OpError::msg(format!("model: {e}")))?;
+            out.emit(OUT_MODEL, Message::Model(Arc::new(ModelMsg { format: saved.format.clone(), json, t_us })));
+        }
         Ok(())
     }
 }
