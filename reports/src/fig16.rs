@@ -1,7 +1,8 @@
 //! Fig. 16 and Table 1 (paper sections 4.1, 5.3, command inference) from `fig16_commands`
 //! runs (cases `distance_<m>` and `class_<name>`): (a) the SVM's confusion matrix at 20 m,
 //! (b) the per-window latency of features + SVM prediction against distance, (c) SVM
-//! accuracy against the Table 1 speed class, (d) mean per-class precision of the four
+//! accuracy against the Table 1 speed class (also with the `body_history` features, cases
+//! `body_history_class_<c>`), (d) mean per-class precision of the four
 //! classifiers at every distance. Table 1 is rendered from the speed bins the simulator drew
 //! from and the speeds its flights actually flew.
 
@@ -37,6 +38,10 @@ struct Variant {
     reference: bool,
 }
 
+const HISTORY_LINE: &str = "SVM, body signals + 2 s history, 1 s windows";
+const HISTORY_COLOUR: RGBColor = RGBColor(23, 190, 207);
+const HISTORY_ROW: &str = "steady span, body signals, 2 s history, 1 s windows every 0.5 s, episode folds";
+
 const VARIANTS: [Variant; 4] = [
     Variant {
         prefix: "steady",
@@ -56,9 +61,9 @@ const VARIANTS: [Variant; 4] = [
     },
     Variant {
         prefix: "body_history",
-        line: "SVM, body signals + 2 s history, 1 s windows",
-        row: "steady span, body signals, 2 s history, 1 s windows every 0.5 s, episode folds",
-        colour: RGBColor(23, 190, 207),
+        line: HISTORY_LINE,
+        row: HISTORY_ROW,
+        colour: HISTORY_COLOUR,
         doc: "*2 s history* (our extension): the body-signal windows with each feature's change since the window that ended 2 s earlier appended (`history_ms: [2000]`). It is causal (speeds already measured), so the latency is unchanged. In steady wind a hover and a slow translation ask the rotors for the same thing; how the speeds got there (the ramp into the motion) separates them. These rows take 1 s windows every 0.5 s (`window_ms: 1000`, `hop_ms: 500`; at 50 m a 500 ms window holds 2-3 estimates per rotor) over 67 episodes per motion, and their folds deal whole episodes (`folds_by: segment`): no test window has a window of its own episode, overlapping or not, in the training folds, so a neighbour cannot vouch for it.",
         reference: true,
     },
@@ -250,11 +255,17 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         rows.push(vec![format!("events_{d:.1}"), "svm".into(), String::new(), String::new(), format!("{l:.3}")]);
     }
     let mut accuracy_by_class = Vec::new();
+    // `body_history_class_<c>`: the same classes with the body_history variant's features.
+    let mut history_by_class = Vec::new();
     for c in &classes {
-        let m = matrix(&format!("class_{c}"), "svm")?;
-        let acc = m.as_ref().and_then(accuracy);
-        accuracy_by_class.push(acc);
-        rows.push(vec![format!("class_{c}"), "svm".into(), fmt(acc), fmt(m.as_ref().and_then(mean_precision)), String::new()]);
+        for (case, into) in [(format!("class_{c}"), &mut accuracy_by_class), (format!("body_history_class_{c}"), &mut history_by_class)] {
+            let m = matrix(&case, "svm")?;
+            let acc = m.as_ref().and_then(accuracy);
+            into.push(acc);
+            if m.is_some() {
+                rows.push(vec![case, "svm".into(), fmt(acc), fmt(m.as_ref().and_then(mean_precision)), String::new()]);
+            }
+        }
     }
     write_csv(&csv, &["case", "model", "accuracy_pct", "mean_precision_pct", "latency_p50_ms"], &rows)?;
     // Panel (a): at 20 m (else the nearest distance), the last variant run there, else the
@@ -287,16 +298,13 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         linear_panel(&panels[1], "(b) Latency per window (speed + features + SVM), median", "distance (m)", "latency (ms)", &names, &lines)
             .map_err(&err)?;
         let cnames: Vec<String> = classes.iter().map(|c| c.to_string()).collect();
-        let acc: Vec<(usize, f64)> = accuracy_by_class.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
-        linear_panel(
-            &panels[2],
-            "(c) SVM accuracy by speed class (20 m)",
-            "Table 1 speed class",
-            "accuracy (%)",
-            &cnames,
-            &[("SVM", MODELS[0].2, acc)],
-        )
-        .map_err(&err)?;
+        let points = |a: &[Option<f64>]| a.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect::<Vec<_>>();
+        let mut by_class: Vec<Line> = vec![("SVM", MODELS[0].2, points(&accuracy_by_class))];
+        if history_by_class.iter().any(Option::is_some) {
+            by_class.push((HISTORY_LINE, HISTORY_COLOUR, points(&history_by_class)));
+        }
+        linear_panel(&panels[2], "(c) SVM accuracy by speed class (20 m)", "Table 1 speed class", "accuracy (%)", &cnames, &by_class)
+            .map_err(&err)?;
         let mut series: Vec<Line> = MODELS
             .iter()
             .zip(&precision)
@@ -330,6 +338,11 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
     }
     for (c, a) in classes.iter().zip(&accuracy_by_class) {
         md.push_str(&format!("| {c} (20 m) | {} | | | | | |\n", a.map_or("—".into(), |v| format!("{v:.1}"))));
+    }
+    for (c, a) in classes.iter().zip(&history_by_class) {
+        if let Some(a) = a {
+            md.push_str(&format!("| {c} (20 m), {HISTORY_ROW} | {a:.1} | | | | | |\n"));
+        }
     }
     md.push_str("\nPer-motion recall of the SVM (");
     md.push_str(&reference);
