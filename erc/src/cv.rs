@@ -103,7 +103,9 @@ pub fn stratified_folds(y: &[usize], k: usize, seed: u64) -> Vec<usize> {
 /// straddle the training and test folds and every fold still holds each class in proportion
 /// (± one group). Windows of one flight episode are alike (same wind, speed and heading):
 /// split across folds, a neighbour in the training folds can vouch for a test window.
+/// `groups` must hold one group per record and `k` be at least 1 ([`cross_validate`] checks).
 pub fn stratified_group_folds(y: &[usize], groups: &[u32], k: usize, seed: u64) -> Vec<usize> {
+    let k = k.max(1);
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
     // Groups in first-seen order, with their class and records.
     let mut order: Vec<u32> = Vec::new();
@@ -221,7 +223,11 @@ pub fn tune_svm(
     for c in SVM_C_GRID {
         for e in SVM_EPS_GRID {
             let candidate = ClassifierParams { svm_c: c, svm_eps: Some(e * x.ncols() as f64), tune_svm: false, ..p.clone() };
-            let acc = cross_validate(&candidate, x, y, groups, classes, 3.min(y.len()), seed ^ 0x5eed)?.pooled.accuracy();
+            let units = groups.map_or(y.len(), |g| g.iter().collect::<std::collections::HashSet<_>>().len());
+            let acc = cross_validate(&candidate, x, y, groups, classes, 3.min(units), seed ^ 0x5eed)
+                .map_err(|e| ClassifyError::Data(format!("tuning the SVM inside a training fold: {e}")))?
+                .pooled
+                .accuracy();
             if best.as_ref().is_none_or(|b| acc > b.0) {
                 best = Some((acc, candidate));
             }

@@ -3,8 +3,10 @@
 //!
 //! Choices where the paper is silent (each a field of [`FeatureParams`]):
 //! - The window is resampled on a uniform grid at `resample_hz` (linear between speed
-//!   samples, held at the ends) because speed estimates arrive irregularly (adaptive batches,
-//!   ESC logs); a window needs `min_samples` real samples of every propeller.
+//!   samples, held after the last one: no sample after the window's end is used, so a
+//!   prediction needs nothing measured after it) because speed estimates arrive irregularly
+//!   (adaptive batches, ESC logs); a window needs `min_samples` real samples of every
+//!   propeller.
 //! - The low-pass is a causal second-order Butterworth (biquad) at `cutoff_hz`, started at
 //!   the window's first value (no start-up transient); `zero_phase` runs it forward and back
 //!   instead (offline only: the latency figures use the causal path).
@@ -43,6 +45,9 @@
 
 use biquad::{Biquad, Coefficients, DirectForm2Transposed, Hertz, Q_BUTTERWORTH_F64, Type};
 use realfft::RealFftPlanner;
+
+/// The longest history lag, µs (10 min, as long as a window may be).
+pub const MAX_HISTORY_US: i64 = 600_000_000;
 
 /// Names of the five features of one signal, in order.
 pub const FEATURE_NAMES: [&str; 5] = ["mean", "std", "dominant_hz", "energy", "entropy"];
@@ -233,15 +238,16 @@ impl FeatureParams {
         Ok(())
     }
 
-    /// History lags: positive, distinct.
+    /// History lags: above 0 and at most [`MAX_HISTORY_US`], distinct.
     pub fn check_history(&self) -> Result<(), crate::ClassifyError> {
         let mut sorted = self.history_us.clone();
         sorted.sort_unstable();
         sorted.dedup();
-        if self.history_us.iter().any(|&l| l <= 0) || sorted.len() != self.history_us.len() {
+        if self.history_us.iter().any(|&l| l <= 0 || l > MAX_HISTORY_US) || sorted.len() != self.history_us.len() {
             return Err(crate::ClassifyError::Features(format!(
-                "history lags {:?} ms: expected distinct lags above 0",
-                self.history_us.iter().map(|l| *l as f64 / 1e3).collect::<Vec<_>>()
+                "history lags {:?} ms: expected distinct lags above 0 and at most {} ms",
+                self.history_us.iter().map(|l| *l as f64 / 1e3).collect::<Vec<_>>(),
+                MAX_HISTORY_US / 1000
             )));
         }
         Ok(())
@@ -356,8 +362,10 @@ fn own_features(series: &[Vec<(i64, f64)>], t_end_us: i64, p: &FeatureParams, pl
         if end - first < p.min_samples || s.is_empty() {
             return None;
         }
-        // The window's samples and one on each side bound every interpolation in it.
-        let around = &s[first.saturating_sub(1)..(end + 1).min(s.len())];
+        // The window's samples and the one before it: every interpolation in the window is
+        // bounded, and after the last sample the value is held (the next sample is the
+        // future when the window closes).
+        let around = &s[first.saturating_sub(1)..end];
         let squared: Vec<(i64, f64)> = around.iter().map(|&(t, r)| (t, r * r)).collect();
         squared_series.push((0..n).map(|i| interpolate(&squared, t0 as f64 + (i + 1) as f64 * 1e6 / p.resample_hz)).collect());
     }
@@ -473,6 +481,15 @@ mod tests {
     }
 
     #[test]
+    fn a_window_uses_no_sample_after_its_end() {
+        // 3000 RPM up to 200 ms, 9000 at 300 ms: the window ending at 290 ms holds 3000.
+        let s = vec![(0, 3000.0), (100_000, 3000.0), (200_000, 3000.0), (300_000, 9000.0)];
+        let p = FeatureParams { cutoff_hz: None, min_samples: 1, statistics: vec![Statistic::Mean], ..FeatureParams::default() };
+        let f = window_features(&[s], 290_000, &p, &mut RealFftPlanner::new()).expect("one sample");
+        assert_eq!(f, vec![9e6], "the sample at 300 ms leaked into the window ending at 290 ms");
+    }
+
+    #[test]
     fn history_appends_each_feature_change_since_the_lagged_window() {
         // One rotor at 3000 RPM until 1 s, then 4000: a 0.5 s window ending at 1.8 s against
         // the one 1 s earlier (ending at 0.8 s) changed its mean by 16e6 - 9e6.
@@ -493,7 +510,7 @@ mod tests {
         assert_eq!(p.feature_names(1), ["rotor0_mean", "rotor0_std", "rotor0_mean_change_1000ms", "rotor0_std_change_1000ms"]);
         // The lagged window would end before the first sample: no features.
         assert!(window_features(std::slice::from_ref(&step), 900_000, &p, &mut planner).is_none());
-        for bad in [vec![0], vec![-5], vec![1000, 1000]] {
+        for bad in [vec![0], vec![-5], vec![1000, 1000], vec![i64::MAX]] {
             assert!(FeatureParams { history_us: bad.clone(), ..FeatureParams::default() }.check_for(1).is_err(), "{bad:?}");
         }
     }

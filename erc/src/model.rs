@@ -35,6 +35,10 @@ pub struct SavedModel {
     /// Absent in models saved before the option existed: those used all five.
     #[serde(default = "all_statistics")]
     pub statistics: Vec<crate::Statistic>,
+    /// Step between windows, µs; absent in models saved before it was kept (those stepped by
+    /// the window).
+    #[serde(default)]
+    pub hop_us: Option<i64>,
     /// Lags of the feature changes (µs); absent in models saved before the option existed.
     #[serde(default)]
     pub history_us: Vec<i64>,
@@ -52,7 +56,15 @@ fn all_statistics() -> Vec<crate::Statistic> {
 }
 
 impl SavedModel {
-    pub fn new(p: &ClassifierParams, f: &FeatureParams, propellers: usize, classes: &[&str], x: &Array2<f64>, y: &[usize]) -> SavedModel {
+    pub fn new(
+        p: &ClassifierParams,
+        f: &FeatureParams,
+        hop_us: i64,
+        propellers: usize,
+        classes: &[&str],
+        x: &Array2<f64>,
+        y: &[usize],
+    ) -> SavedModel {
         SavedModel {
             format: MODEL_FORMAT.into(),
             model: p.model.name().into(),
@@ -68,6 +80,7 @@ impl SavedModel {
             signals: f.signals,
             layout: f.layout.clone(),
             statistics: f.statistics.clone(),
+            hop_us: Some(hop_us),
             history_us: f.history_us.clone(),
             propellers,
             classes: classes.iter().map(|c| c.to_string()).collect(),
@@ -138,16 +151,26 @@ mod tests {
     fn a_loaded_model_predicts_as_the_saved_one() {
         let x =
             Array2::from_shape_fn(
-                (60, 5),
+                (60, 10),
                 |(i, j)| if j == i % 3 { 10.0 + (i as f64 * 0.37).sin() } else { (i as f64 * 0.11 + j as f64).cos() },
             );
         let y: Vec<usize> = (0..60).map(|i| i % 3).collect();
         let p = ClassifierParams::default();
-        let saved = SavedModel::new(&p, &FeatureParams::default(), 1, &["a", "b", "c"], &x, &y);
+        // One rotor, five features and their changes over 2 s: ten columns.
+        let features = FeatureParams { history_us: vec![2_000_000], window_us: 1_000_000, ..FeatureParams::default() };
+        let saved = SavedModel::new(&p, &features, 500_000, 1, &["a", "b", "c"], &x, &y);
         let original = fit(&p, &x, &y).expect("fits").predict(&x);
         let text = serde_json::to_string(&saved).expect("serialises");
         let loaded: SavedModel = serde_json::from_str(&text).expect("parses");
         assert_eq!(loaded.train().expect("refits").predict(&x), original);
+        assert_eq!((loaded.feature_params(), loaded.hop_us), (features, Some(500_000)), "feature settings and hop round-trip");
+        // A file from before history and hop were kept still loads, with neither.
+        let mut old: serde_json::Value = serde_json::from_str(&text).expect("json");
+        for field in ["history_us", "hop_us"] {
+            old.as_object_mut().expect("object").remove(field);
+        }
+        let old: SavedModel = serde_json::from_value(old).expect("an older model loads");
+        assert!(old.history_us.is_empty() && old.hop_us.is_none());
         let broken = SavedModel { propellers: 2, ..loaded };
         assert!(broken.train().is_err(), "rows of the wrong width are refused");
     }

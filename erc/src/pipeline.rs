@@ -24,6 +24,9 @@ pub struct CommandReport {
     /// What the final model (trained on every window) used: the setup's, or with
     /// `tune_svm` the SVM's C and eps chosen on every window.
     pub final_params: ClassifierParams,
+    /// With segment folds: classes with fewer segments than folds, and their segment count
+    /// (some training folds then lack the class, so its recall is low by construction).
+    pub thin_classes: Vec<(usize, usize)>,
 }
 
 /// How to cut, describe and judge windows.
@@ -95,6 +98,18 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     let params = &s.classifier;
     let segments_of: Vec<u32> = windows.iter().map(|w| w.segment).collect();
     let groups = (s.fold_unit == crate::FoldUnit::Segment).then_some(segments_of.as_slice());
+    let thin_classes: Vec<(usize, usize)> = if groups.is_some() {
+        (0..s.classes)
+            .filter_map(|c| {
+                let mut of_class: Vec<u32> = windows.iter().filter(|w| w.class == c).map(|w| w.segment).collect();
+                of_class.sort_unstable();
+                of_class.dedup();
+                (!of_class.is_empty() && of_class.len() < s.folds).then_some((c, of_class.len()))
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let cv = cross_validate(params, &x, &y, groups, s.classes, s.folds, s.seed)?;
     let final_params = if params.tune_svm && params.model == crate::ModelKind::Svm {
         crate::cv::tune_svm(params, &x, &y, groups, s.classes, s.seed)?
@@ -103,7 +118,7 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     };
     let model = fit(&final_params, &x, &y)?;
     let (_, latency_us) = timed_predictions(&model, &x, &feature_us);
-    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params })
+    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params, thin_classes })
 }
 
 /// Windows predicted by a saved model.
@@ -140,7 +155,7 @@ pub fn predict_commands(
     saved: &crate::SavedModel,
 ) -> Result<CommandReport, ClassifyError> {
     let window_us = saved.window_us;
-    let all = labelled_windows(segments, window_us, window_us);
+    let all = labelled_windows(segments, window_us, saved.hop_us.unwrap_or(window_us));
     let Predicted { windows, x, classes: predicted, latency_us } = predict_windows(series, &all, saved)?;
     if windows.is_empty() {
         return Err(none_usable(all.len()));
@@ -157,5 +172,14 @@ pub fn predict_commands(
         predictions: predicted.iter().map(|&p| (0, p)).collect(),
         svm_params: Vec::new(),
     };
-    Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params: saved.classifier_params()? })
+    Ok(CommandReport {
+        skipped: all.len() - windows.len(),
+        windows,
+        cv,
+        latency_us,
+        x,
+        y,
+        final_params: saved.classifier_params()?,
+        thin_classes: Vec::new(),
+    })
 }

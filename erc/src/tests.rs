@@ -67,13 +67,15 @@ fn group_folds_keep_segments_whole_and_classes_in_proportion() {
         let (lo, hi) = (per_fold.iter().min().copied().unwrap_or(0), per_fold.iter().max().copied().unwrap_or(0));
         assert!(hi - lo <= 7, "class {c}: {per_fold:?} differ by more than one segment");
     }
+    assert!((0..5).all(|f| folds.contains(&f)), "every fold holds windows");
     assert_ne!(folds, stratified_group_folds(&y, &groups, 5, 2), "seeded shuffle");
     // Three segments cannot fill five folds; groups must match the records.
     let (y3, g3) = ([0, 0, 0, 1, 1, 1, 0, 0, 0, 1], [0, 0, 0, 1, 1, 1, 2, 2, 2, 2]);
     let x = Array2::from_shape_fn((10, 1), |(i, _)| y3[i] as f64);
     let e = cross_validate(&ClassifierParams::default(), &x, &y3, Some(&g3), 2, 5, 1).expect_err("3 segments").to_string();
     assert!(e.contains("3 groups (segments) in 5 folds"), "{e}");
-    assert!(cross_validate(&ClassifierParams::default(), &x, &y3, Some(&g3[..9]), 2, 2, 1).is_err(), "9 groups for 10 records");
+    let e = cross_validate(&ClassifierParams::default(), &x, &y3, Some(&g3[..9]), 2, 2, 1).expect_err("9 groups").to_string();
+    assert!(e.contains("9 groups for 10 records"), "{e}");
 }
 
 #[test]

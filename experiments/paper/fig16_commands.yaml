@@ -19,9 +19,10 @@
 # Moderate ramp, picked on seed 1 at 20 m from 1, 2, 3, 1+2+3, 1.5+3 and 2+4 s), 1 s windows
 # every 0.5 s (500 ms windows hold 2-3 estimates per rotor at 50 m, where they fell short;
 # 67 episodes give 201 windows per translating motion), and folds that deal whole episodes
-# (folds_by: segment), so no window's own episode, nor any window overlapping it, is in its
-# training folds. body_history_class_<c>: those at 20 m per Table 1 speed class (Fig. 16c's
-# second line). See docs/decisions.md (2026-12-18).
+# (folds_by: segment), so no window of a test window's own episode is in its training folds
+# (its lagged window may reach into the previous episode's speeds, never its labels).
+# body_history_class_<c>: those at 20 m per Table 1 speed class (Fig. 16c's second line).
+# See docs/decisions.md (2026-12-18).
 name: fig16_commands
 seed: 1
 pace: max

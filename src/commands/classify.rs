@@ -177,8 +177,12 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
         CommandSetup { features: fp.clone(), hop_us: window_us, classifier: params, classes: 6, folds: a.folds, fold_unit, seed: a.seed };
     let report = cross_validate_commands(&speeds, &segments, &setup)?;
     let names = eventpro_operators::erc::commands::motion_names();
+    for &(c, n) in &report.thin_classes {
+        let name = names.get(c).copied().unwrap_or("?");
+        println!("warning: {name}: {n} segments for {} folds: some training folds lack it (--folds-by segment)", a.folds);
+    }
     println!(
-        "{} propellers, {} windows of {:.0} ms in {} segments ({} without {} speed samples of every propeller left out)",
+        "{} propellers, {} windows of {:.0} ms in {} segments ({} without {} speed samples of every propeller, in the window or a lagged one, left out)",
         speeds.len(),
         report.windows.len(),
         a.window_ms,
@@ -206,7 +210,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     );
     write_tables(a, &report)?;
     if let Some(path) = a.save_model {
-        let saved = eventpro_erc::SavedModel::new(&report.final_params, &fp, speeds.len(), &names, &report.x, &report.y);
+        let saved = eventpro_erc::SavedModel::new(&report.final_params, &fp, window_us, speeds.len(), &names, &report.x, &report.y);
         std::fs::write(path, serde_json::to_string(&saved)?).with_context(|| format!("cannot write {}", path.display()))?;
         println!("model (trained on all {} windows) saved to {}", report.y.len(), path.display());
     }

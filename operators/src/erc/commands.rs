@@ -136,8 +136,8 @@ pub struct CommandParams {
     pub tree_max_depth: u32,
     #[param(default = ClassifierParams::default().knn_k as u32)]
     pub knn_k: u32,
-    /// Predict with a model saved by `eventpro classify --save-model` (relative to the graph
-    /// file) instead of cross-validating a new one: the windows of the `motions` segments
+    /// Predict with a model saved by `eventpro classify --save-model` or `sink.model` (relative
+    /// to the graph file) instead of cross-validating a new one: the windows of the `motions` segments
     /// are predicted and scored; the model's own window and classifier settings apply.
     #[serde(default)]
     pub model_file: Option<std::path::PathBuf>,
@@ -340,8 +340,15 @@ impl Operator for Commands {
         .map_err(|e| OpError::msg(e.to_string()))?;
         if report.skipped > 0 {
             out.warn(format!(
-                "{} windows left out: a propeller had fewer than {} speed samples",
+                "{} windows left out: a propeller had fewer than {} speed samples in the window or a lagged one",
                 report.skipped, self.p.setup.features.min_samples
+            ));
+        }
+        for &(c, n) in &report.thin_classes {
+            out.warn(format!(
+                "{}: {n} segments for {} folds: some training folds lack it (folds_by: segment)",
+                motion_names().get(c).copied().unwrap_or("?"),
+                self.p.setup.folds
             ));
         }
         // End to end: a window's prediction waits for its last speed estimate, which itself
@@ -357,8 +364,15 @@ impl Operator for Commands {
         out.emit(OUT_CONFUSION, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
         if self.p.saved.is_none() {
             let names = motion_names();
-            let saved =
-                eventpro_erc::SavedModel::new(&report.final_params, &self.p.setup.features, series.len(), &names, &report.x, &report.y);
+            let saved = eventpro_erc::SavedModel::new(
+                &report.final_params,
+                &self.p.setup.features,
+                self.p.setup.hop_us,
+                series.len(),
+                &names,
+                &report.x,
+                &report.y,
+            );
             let json = serde_json::to_string(&saved).map_err(|e| OpError::msg(format!("model: {e}")))?;
             out.emit(OUT_MODEL, Message::Model(Arc::new(ModelMsg { format: saved.format.clone(), json, t_us })));
         }

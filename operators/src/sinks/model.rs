@@ -32,13 +32,7 @@ impl Params for ModelSinkParams {
     type Checked = ModelSinkParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
-        let ok = !self.name.is_empty() && self.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-        let problems = if ok {
-            Vec::new()
-        } else {
-            vec![ParamProblem::field("name", format!("`{}`: expected lowercase letters, digits and `_`", self.name))]
-        };
-        checked(problems, self)
+        checked(super::file_stem_problem(&self.name).into_iter().collect(), self)
     }
 }
 

@@ -37,11 +37,7 @@ impl Params for TableSinkParams {
     type Checked = TableSinkParams;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Self, Vec<ParamProblem>> {
-        let mut problems = Vec::new();
-        let ok = !self.name.is_empty() && self.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-        if !ok {
-            problems.push(ParamProblem::field("name", format!("`{}`: expected lowercase letters, digits and `_`", self.name)));
-        }
+        let mut problems: Vec<ParamProblem> = super::file_stem_problem(&self.name).into_iter().collect();
         if self.name == "metrics" {
             problems.push(ParamProblem::field("name", "`metrics` is the runtime's own table; choose another name"));
         }
