@@ -126,6 +126,10 @@ pub struct AxisSearch {
     /// grid only has to land near the hub.
     pub coarse_events: usize,
     pub fine_events: usize,
+    /// The speed (rad/s) each candidate's batches are searched about, instead of the whole
+    /// range: a local refinement, where the speed is already known about a nearby centre,
+    /// costs each candidate a tracked estimate rather than a global scan.
+    pub prior_omega: Option<f64>,
 }
 
 /// The centre about which `batches` (time-sorted events of one object, sensor frame, each
@@ -169,20 +173,20 @@ pub fn search_axis(
     for i in -n..=n {
         for j in -n..=n {
             let c = (seed.0 + i as f64 * step, seed.1 + j as f64 * step);
-            let score = axis_score(&coarse_set, c.0, c.1, radius, &p, img);
+            let score = axis_score(&coarse_set, c.0, c.1, radius, &p, s.prior_omega, img);
             if score > best.0 {
                 best = (score, c);
             }
         }
     }
     let mut centre = best.1;
-    let mut best_score = axis_score(&fine_set, centre.0, centre.1, radius, &p, img);
+    let mut best_score = axis_score(&fine_set, centre.0, centre.1, radius, &p, s.prior_omega, img);
     let mut step = step / 2.0;
     while step >= 0.5 {
         let mut moved = false;
         for (di, dj) in [(-1.0, -1.0), (-1.0, 0.0), (-1.0, 1.0), (0.0, -1.0), (0.0, 1.0), (1.0, -1.0), (1.0, 0.0), (1.0, 1.0)] {
             let c = (centre.0 + di * step, centre.1 + dj * step);
-            let score = axis_score(&fine_set, c.0, c.1, radius, &p, img);
+            let score = axis_score(&fine_set, c.0, c.1, radius, &p, s.prior_omega, img);
             if score > best_score {
                 (best_score, centre, moved) = (score, c, true);
             }
@@ -197,11 +201,20 @@ pub fn search_axis(
 
 /// [`search_axis`]'s score of one centre: the batches' best objectives about it, each batch
 /// searched over the whole speed range (a speed tracked from the last batch can lose a
-/// spinning-up or slowing object, and score the right centre low), in images of `radius`.
-pub fn axis_score(batches: &[crate::Coords], cx: f64, cy: f64, radius: f64, p: &crate::CmaxParams, img: &mut crate::WarpImage) -> f64 {
+/// spinning-up or slowing object, and score the right centre low) or, with `prior`, about
+/// that speed, in images of `radius`.
+pub fn axis_score(
+    batches: &[crate::Coords],
+    cx: f64,
+    cy: f64,
+    radius: f64,
+    p: &crate::CmaxParams,
+    prior: Option<f64>,
+    img: &mut crate::WarpImage,
+) -> f64 {
     batches
         .iter()
-        .filter_map(|c| crate::estimate(&c.batch(&eventpro_events::Disc::circle(cx, cy, radius)), p, None, img))
+        .filter_map(|c| crate::estimate(&c.batch(&eventpro_events::Disc::circle(cx, cy, radius)), p, prior, img))
         .map(|e| e.objective)
         .sum()
 }
@@ -339,6 +352,19 @@ mod tests {
     }
 
     #[test]
+    fn a_refinement_at_a_known_speed_finds_a_nearby_hub() {
+        let omega = 6.0 * std::f64::consts::TAU;
+        let batches = cropped_bar(omega, 4);
+        let p = crate::CmaxParams { rpm_min: 30.0, rpm_max: 3000.0, ..crate::CmaxParams::default() };
+        // 3 px off the hub, searched within 4 px at about the speed (5 % off): each candidate
+        // a tracked estimate, not a scan of the whole range.
+        let s =
+            AxisSearch { half_width_px: 4.0, coarse_step_px: 2.0, coarse_events: 400, fine_events: 2000, prior_omega: Some(omega * 1.05) };
+        let (cx, cy) = search_axis(&batches, (57.5, 51.5), 45.0, &s, &p, &mut crate::WarpImage::default()).expect("batches");
+        assert!((cx - 60.0).abs() <= 1.0 && (cy - 50.0).abs() <= 1.0, "found ({cx}, {cy}) for (60, 50)");
+    }
+
+    #[test]
     fn a_search_finds_the_hub_of_a_bar_seen_in_part() {
         let omega = 6.0 * std::f64::consts::TAU;
         // Each batch turns the bar by 1.5 rad: a centre error of δ smears the warped bar by
@@ -349,7 +375,7 @@ mod tests {
         assert!(60.0 - mx > 8.0, "the events' centroid ({mx}) is not the hub");
         let my = batches.iter().flat_map(|b| &b.y).map(|&v| v as f64).sum::<f64>() / n;
         let p = crate::CmaxParams { rpm_min: 30.0, rpm_max: 3000.0, ..crate::CmaxParams::default() };
-        let s = AxisSearch { half_width_px: 24.0, coarse_step_px: 4.0, coarse_events: 400, fine_events: 2000 };
+        let s = AxisSearch { half_width_px: 24.0, coarse_step_px: 4.0, coarse_events: 400, fine_events: 2000, prior_omega: None };
         let (cx, cy) = search_axis(&batches, (mx, my), 45.0, &s, &p, &mut crate::WarpImage::default()).expect("batches");
         assert!((cx - 60.0).abs() <= 1.0 && (cy - 50.0).abs() <= 1.0, "found ({cx}, {cy}) for (60, 50)");
         // About the hub the speed comes out, about the centroid not (by the variance objective

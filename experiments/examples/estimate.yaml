@@ -31,7 +31,7 @@ nodes:
     op: segment.kmeans
     params: { propellers: 1 }
     inputs: { events: filter.events }
-  # An axis of our own (`eventpro estimate --blades 1`, `--centre fit|search`): fixed 5 ms
+  # An axis of our own (`eventpro estimate --blades 1`, `--centre fit|search|refine`): fixed 5 ms
   # batches of every event. The adaptive consistency test and the batcher's own speed warp
   # about the segmentation's centre, which is not an orbiting object's axis nor a hub the
   # events do not centre on, and density sampling favours the pixels an object lingers on:

@@ -220,6 +220,13 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let t = text(&o);
     let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03 && t.contains("direction unknown"), "{t}");
+    // The hub refined near the segmentation's centre: the same speed, scored, and the
+    // refinement's cost in the first estimate.
+    let o = estimate(&rec, &["--centre", "refine"], &dir.join("refine"));
+    let t = text(&o);
+    assert!(o.status.success() && (median_rpm(&t) - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
+    let graph = std::fs::read_to_string(dir.join("refine/estimate.yaml")).expect("graph");
+    assert!(graph.contains("speed.centre=refine"), "{graph}");
     // One blade is accepted (the axis is then fitted, `centre: fit`).
     let o = estimate(&rec, &["--blades", "1"], &dir.join("one"));
     assert!(o.status.success(), "{}", text(&o));

@@ -1,5 +1,6 @@
 //! Where `cmax.rotation` warps a batch about: the segmentation's disc, an orbiting object's
-//! fitted axis (`centre: fit`) or a searched hub (`centre: search`), the kernels of
+//! fitted axis (`centre: fit`) or a searched hub (`centre: search`, or `refine` near the
+//! segmentation's centre), the kernels of
 //! `eventpro_cer::centre` behind them.
 
 use std::sync::Arc;
@@ -70,9 +71,28 @@ impl CmaxRotation {
         }
         let seed = (last.disc.cx, last.disc.cy);
         let radius = last.disc.radius;
-        let search =
-            AxisSearch { half_width_px: 0.5 * radius, coarse_step_px: (radius / 5.0).max(1.0), coarse_events: 1000, fine_events: 2000 };
-        eventpro_cer::centre::search_axis(&windows, seed, radius, &search, &self.c.p, &mut self.img).unwrap_or(seed)
+        let search = if self.c.centre == CentreName::Refine {
+            // The speed about the segmentation's centre, from the last window: near the hub
+            // it is close, and each candidate then searches only about it.
+            let mut sample = windows.last().cloned().unwrap_or_default();
+            sample.keep_every(sample.x.len().div_ceil(2000).max(1));
+            let about_seed = sample.batch(&Disc::circle(seed.0, seed.1, radius));
+            let omega = eventpro_cer::estimate(&about_seed, &self.c.p, None, &mut self.img).map(|e| e.omega);
+            let step = self.c.refine_px.min(2.0);
+            AxisSearch { half_width_px: self.c.refine_px, coarse_step_px: step, coarse_events: 1000, fine_events: 2000, prior_omega: omega }
+        } else {
+            AxisSearch {
+                half_width_px: 0.5 * radius,
+                coarse_step_px: (radius / 5.0).max(1.0),
+                coarse_events: 1000,
+                fine_events: 2000,
+                prior_omega: None,
+            }
+        };
+        // A refinement needs fewer windows than a search: the last REFINE_WINDOWS.
+        let used =
+            if self.c.centre == CentreName::Refine { &windows[windows.len().saturating_sub(REFINE_WINDOWS)..] } else { &windows[..] };
+        eventpro_cer::centre::search_axis(used, seed, radius, &search, &self.c.p, &mut self.img).unwrap_or(seed)
     }
 
     /// The batch's events (in the disc's rectified frame) and the disc about whose centre
@@ -140,6 +160,9 @@ pub(super) struct Frame {
     pub(super) disc: Disc,
     pub(super) own_axis: bool,
 }
+
+/// `centre: refine`: search windows the candidates are scored on.
+const REFINE_WINDOWS: usize = 4;
 
 /// `centre: fit`: time slices per batch, the smallest centroid orbit that is not a hub (a
 /// fraction of the disc radius) and the centroids kept per propeller.
