@@ -6,7 +6,9 @@
 # would, with its truth table beside it. Prints the RMAE with and without each rotor's first
 # estimate. Usage: benches/scene_matrix.sh [ROWS] [SEED]
 # (`just scene-matrix`); EVENTPRO names the binary (default: the release build), and
-# ESTIMATE_ARGS adds flags to `eventpro estimate` (e.g. `--min-rim-travel-px 0`).
+# ESTIMATE_ARGS adds flags to `eventpro estimate` (e.g. `--min-rim-travel-px 0`, or
+# `--truth-at batch_mean` to score each estimate against the truth's mean over its batch
+# rather than the truth at its end: on rippled rows the two differ by half a batch's lag).
 set -euo pipefail
 rows="${1:-12}"
 seed="${2:-1}"

@@ -335,6 +335,9 @@ enum Command {
         /// cmax, `--centre disc`: the most bundles (500 µs each) a batch takes once its rim travel is reached (the paper's β; 40 while the tracked speed is steady). With 40 throughout, a rotor whose speed ripples by 2 % at 7 Hz was 4.3 % off, 0.12 % with 8 (docs/decisions.md).
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
         max_bundles: u32,
+        /// With a truth table: score each estimate against the truth at its batch's end (`batch_end`: what a reader of the stream has then, half a batch's lag included) or the truth's mean over its batch (`batch_mean`: the estimator's own error under a changing speed). See `metrics.speed_error`.
+        #[arg(long, default_value = "batch_end", value_parser = ["batch_end", "batch_mean"])]
+        truth_at: String,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -461,6 +464,7 @@ fn main() -> ExitCode {
             min_events,
             min_rim_travel_px,
             max_bundles,
+            truth_at,
             out,
             seed,
         } => commands::estimate::estimate(&commands::estimate::EstimateArgs {
@@ -474,6 +478,7 @@ fn main() -> ExitCode {
             min_events,
             min_rim_travel_px,
             max_bundles,
+            truth_at: &truth_at,
             out: out.as_deref(),
             seed,
         }),

@@ -142,6 +142,9 @@ pub struct SpeedEstimate {
     pub propeller: u32,
     /// End of the batch, us.
     pub t_us: i64,
+    /// Start of the data the speed describes (the batch's first bundle, an EEPPR read, the
+    /// earlier of Ev-Tach's two slices), us; `t_us` for a speed known at an instant.
+    pub t_start_us: i64,
     pub rpm: f64,
     /// +1 when atan2(y - cy, x - cx) grows with time (rows down).
     pub direction: i8,
@@ -164,6 +167,7 @@ impl SpeedEstimate {
         SpeedEstimate {
             propeller,
             t_us,
+            t_start_us: t_us,
             rpm,
             direction: 0,
             cx: f64::NAN,
@@ -196,8 +200,9 @@ pub type TruthColumns = (Vec<Option<f64>>, Vec<Option<f64>>);
 
 /// The `speed_estimates` table: `propeller`, `cx`, `cy` (px), `t_us` (µs, batch end), `rpm`,
 /// `direction` (+1/-1, 0 unknown), [`rpm_truth`], `method`, `batch_events`, `latency_us`,
-/// `compute_us` (µs), `objective`, [`rel_error`]; the bracketed columns come with `truth`
-/// (per estimate: the truth speed and the relative error, when known).
+/// `compute_us` (µs), `objective`, [`rel_error`], `t_start_us` (µs, what the speed describes
+/// starts); the bracketed columns come with `truth` (per estimate: the truth speed and the
+/// relative error, when known).
 pub fn estimates_table(s: &[SpeedEstimate], truth: Option<TruthColumns>) -> Table {
     use crate::table::ColumnData as C;
     let (rpm_truth, rel_error) = truth.unzip();
@@ -217,10 +222,10 @@ pub fn estimates_table(s: &[SpeedEstimate], truth: Option<TruthColumns>) -> Tabl
         .with("latency_us", "us", C::F64(s.iter().map(|x| x.latency_us).collect()))
         .with("compute_us", "us", C::F64(s.iter().map(|x| x.compute_us).collect()))
         .with("objective", "", C::F64(s.iter().map(|x| x.objective).collect()));
-    match rel_error {
-        Some(v) => t.with("rel_error", "", C::OptF64(v)),
-        None => t,
+    if let Some(v) = rel_error {
+        t = t.with("rel_error", "", C::OptF64(v));
     }
+    t.with("t_start_us", "us", C::I64(s.iter().map(|x| x.t_start_us).collect()))
 }
 
 /// The image of a batch's events warped at the estimated speed, next to the same events

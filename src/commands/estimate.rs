@@ -17,13 +17,15 @@ pub struct EstimateArgs<'a> {
     /// RPM, checked: 0 < min < max.
     pub rpm_range: (f64, f64),
     pub min_interval_ms: f64,
-    /// `disc`, `fit` or `search`; `None`: `fit` for one blade, else `disc`.
+    /// `disc`, `fit`, `search` or `refine`; `None`: `fit` for one blade, else `disc`.
     pub centre: Option<&'a str>,
     pub min_events: u32,
     /// The batcher's `min_rim_travel_px` about the segmentation's centre.
     pub min_rim_travel_px: f64,
     /// The batcher's `max_bundles` (β) with a rim travel.
     pub max_bundles: u32,
+    /// `metrics.speed_error`'s `truth_at`: `batch_end` or `batch_mean`.
+    pub truth_at: &'a str,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -51,6 +53,9 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     ];
     if let Some(t) = &truth {
         sets.push(("truth.path".into(), quoted(t)));
+        if a.truth_at != "batch_end" {
+            sets.push(("score.truth_at".into(), a.truth_at.into()));
+        }
     }
     // The estimator: ours on adaptive, sampled batches; the baselines on every event in
     // fixed slices (0.5 ms for Ev-Tach's registration), without the warped-image port.

@@ -227,6 +227,13 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(o.status.success() && (median_rpm(&t) - 4200.0).abs() / 4200.0 < 5e-3, "{t}");
     let graph = std::fs::read_to_string(dir.join("refine/estimate.yaml")).expect("graph");
     assert!(graph.contains("speed.centre=refine"), "{graph}");
+    // Scored against the truth's mean over each batch instead of its end: a constant speed
+    // scores the same.
+    let o = estimate(&rec, &["--truth-at", "batch_mean"], &dir.join("mean"));
+    let t2 = text(&o);
+    assert!(o.status.success() && t2.contains(&format!("RMAE {rmae:.3}")), "{t2}");
+    let graph = std::fs::read_to_string(dir.join("mean/estimate.yaml")).expect("graph");
+    assert!(graph.contains("score.truth_at=batch_mean"), "{graph}");
     // One blade is accepted (the axis is then fitted, `centre: fit`).
     let o = estimate(&rec, &["--blades", "1"], &dir.join("one"));
     assert!(o.status.success(), "{}", text(&o));

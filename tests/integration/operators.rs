@@ -384,6 +384,7 @@ fn speed_error_interpolates_truth_and_matches_the_nearest_propeller() {
     let est = |propeller: u32, t_us: i64, rpm: f64, cx: f64| eventpro_graph::SpeedEstimate {
         propeller,
         t_us,
+        t_start_us: t_us - 400,
         rpm,
         direction: 1,
         cx,
@@ -399,12 +400,20 @@ fn speed_error_interpolates_truth_and_matches_the_nearest_propeller() {
         estimates: vec![est(1, 500, 1515.0, 11.0), est(0, 500, 4950.0, 79.0)],
         t_us: 500,
     }));
-    let out = drive(op.as_mut(), vec![(1, t), (0, e)]);
+    let out = drive(op.as_mut(), vec![(1, t.clone()), (0, e.clone())]);
     let rows = out[0].1.rows().expect("rows");
     let Some(ColumnData::OptF64(truth)) = rows.table.column("rpm_truth") else { panic!("rpm_truth") };
     assert_eq!(truth, &vec![Some(1500.0), Some(5000.0)]);
     let Some(ColumnData::OptF64(rel)) = rows.table.column("rel_error") else { panic!("rel_error") };
     assert!((rel[0].unwrap_or(0.0) - 0.01).abs() < 1e-12 && (rel[1].unwrap_or(0.0) - 0.01).abs() < 1e-12, "{rel:?}");
+    // Against the truth's mean over the batch (100-500 us of a 1000 -> 2000 RPM ramp: 1300).
+    let mut op = build("metrics.speed_error", "{ truth_at: batch_mean }");
+    let out = drive(op.as_mut(), vec![(1, t.clone()), (0, e.clone())]);
+    let rows = out[0].1.rows().expect("rows");
+    let Some(ColumnData::OptF64(truth)) = rows.table.column("rpm_truth") else { panic!("rpm_truth") };
+    assert!((truth[0].unwrap_or(0.0) - 1300.0).abs() < 1e-9 && truth[1] == Some(5000.0), "{truth:?}");
+    let Some(ColumnData::I64(starts)) = rows.table.column("t_start_us") else { panic!("t_start_us") };
+    assert_eq!(starts, &vec![100, 100]);
 }
 
 #[test]

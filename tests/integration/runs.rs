@@ -364,7 +364,8 @@ fn cer_pipeline_on_the_indoor_testbed_is_accurate() {
             "latency_us",
             "compute_us",
             "objective",
-            "rel_error"
+            "rel_error",
+            "t_start_us"
         ]
     );
     let rel = df.column("rel_error").expect("rel_error").as_materialized_series().f64().expect("f64").clone();

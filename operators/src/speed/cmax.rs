@@ -299,6 +299,7 @@ impl CmaxRotation {
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
+            t_start_us: b.t_start_us,
             rpm: e.rpm,
             direction: e.direction,
             cx: disc.cx,

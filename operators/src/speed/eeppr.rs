@@ -113,6 +113,7 @@ fn read(method: &EepprParams, blades: u32, propeller: u32, r: &mut Reading, read
     let estimate = SpeedEstimate {
         propeller,
         t_us: r.t_end_us,
+        t_start_us: r.t_end_us - read_us,
         rpm: 60.0 * f / blades as f64,
         direction: 0,
         cx: disc.cx,

@@ -135,6 +135,7 @@ impl Operator for Evtach {
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
+            t_start_us: b.t_end_us - (dt * 1e6).round() as i64,
             rpm: omega.abs() * 60.0 / std::f64::consts::TAU,
             direction: if omega >= 0.0 { 1 } else { -1 },
             cx: b.disc.cx,

@@ -141,6 +141,7 @@ impl Operator for Measured {
                 let n: f64 = StandardNormal.sample(&mut self.rng);
                 estimates.push(SpeedEstimate {
                     t_us: next.round() as i64,
+                    t_start_us: next.round() as i64,
                     rpm: truth * (1.0 + sigma * n),
                     method: "measured".into(),
                     latency_us: self.p.latency_us,
