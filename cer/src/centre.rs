@@ -128,7 +128,8 @@ pub struct AxisSearch {
     pub fine_events: usize,
     /// The speed (rad/s) each candidate's batches are searched about, instead of the whole
     /// range: a local refinement, where the speed is already known about a nearby centre,
-    /// costs each candidate a tracked estimate rather than a global scan.
+    /// costs each candidate a tracked estimate rather than a global scan. Its pattern search
+    /// then also stays within `half_width_px` of the seed.
     pub prior_omega: Option<f64>,
 }
 
@@ -186,6 +187,10 @@ pub fn search_axis(
         let mut moved = false;
         for (di, dj) in [(-1.0, -1.0), (-1.0, 0.0), (-1.0, 1.0), (0.0, -1.0), (0.0, 1.0), (1.0, -1.0), (1.0, 0.0), (1.0, 1.0)] {
             let c = (centre.0 + di * step, centre.1 + dj * step);
+            // A refinement about a known speed stays within its box (its image is sized so).
+            if s.prior_omega.is_some() && ((c.0 - seed.0).abs() > s.half_width_px || (c.1 - seed.1).abs() > s.half_width_px) {
+                continue;
+            }
             let score = axis_score(&fine_set, c.0, c.1, radius, &p, s.prior_omega, img);
             if score > best_score {
                 (best_score, centre, moved) = (score, c, true);

@@ -142,8 +142,9 @@ pub struct SpeedEstimate {
     pub propeller: u32,
     /// End of the batch, us.
     pub t_us: i64,
-    /// Start of the data the speed describes (the batch's first bundle, an EEPPR read, the
-    /// earlier of Ev-Tach's two slices), us; `t_us` for a speed known at an instant.
+    /// Start of the data the speed describes (the batch's first bundle, an EEPPR read's first
+    /// batch, the start of the earlier of Ev-Tach's two slices), us; `t_us` for a speed
+    /// known at an instant.
     pub t_start_us: i64,
     pub rpm: f64,
     /// +1 when atan2(y - cy, x - cx) grows with time (rows down).

@@ -215,13 +215,29 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let t = text(&o);
     let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
+    // Each Ev-Tach speed describes its two 0.5 ms slices: from the earlier one's start.
+    let spans = |run: &str| -> Vec<i64> {
+        let rows = crate::support::read_lines(&dir.join(format!("{run}/estimate/default/tables/speed_estimates.csv")));
+        let col = |name: &str| rows[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("no {name}: {}", rows[0]));
+        let (end, start) = (col("t_us"), col("t_start_us"));
+        rows[1..]
+            .iter()
+            .map(|r| {
+                let f: Vec<&str> = r.split(',').collect();
+                f[end].parse::<i64>().expect("t_us") - f[start].parse::<i64>().expect("t_start_us")
+            })
+            .collect()
+    };
+    let evtach = spans("evtach");
+    assert!(!evtach.is_empty() && evtach.iter().all(|&s| s == 1000), "{evtach:?}");
     // EEPPR on a recording shorter than its 0.5 s read window: one read over what there is.
     let o = estimate(&rec, &["--method", "eeppr"], &dir.join("eeppr"));
     let t = text(&o);
     let median = median_rpm(&t);
     assert!((median - 4200.0).abs() / 4200.0 < 0.03 && t.contains("direction unknown"), "{t}");
-    // The hub refined near the segmentation's centre: the same speed, scored, and the
-    // refinement's cost in the first estimate.
+    let eeppr = spans("eeppr");
+    assert!(eeppr.len() == 1 && eeppr[0] > 90_000 && eeppr[0] <= 100_000, "the read spans the recording: {eeppr:?}");
+    // The hub refined near the segmentation's centre: the same speed.
     let o = estimate(&rec, &["--centre", "refine"], &dir.join("refine"));
     let t = text(&o);
     assert!(o.status.success() && (median_rpm(&t) - 4200.0).abs() / 4200.0 < 5e-3, "{t}");

@@ -29,7 +29,8 @@ pub const SPEC: OpSpec = OpSpec {
     name: "metrics.speed_error",
     role: Role::Transform,
     doc: "Joins speed estimates with ground truth (optional) into `speed_estimates` rows: propeller, cx, cy, t_us, rpm, \
-          direction, rpm_truth, method, batch_events, latency_us, compute_us, objective, rel_error.",
+          direction, rpm_truth, method, batch_events, latency_us, compute_us, objective, rel_error, t_start_us; the truth at \
+          each batch's end or its mean over the batch (truth_at).",
     inputs: &[
         PortSpec::new("estimates", PortType::SpeedEstimate, "speed estimates"),
         PortSpec::optional("truth", PortType::PropellerTruth, "ground truth"),
@@ -102,7 +103,8 @@ fn mean_truth(s: &[(i64, f64, f64, f64)], t0: i64, t1: i64) -> Option<f64> {
     if t1 <= t0 {
         return truth_at(s, t1).map(|t| t.0);
     }
-    let inside = s.iter().map(|x| x.0).filter(|&t| t > t0 && t < t1);
+    let (a, b) = (s.partition_point(|x| x.0 <= t0), s.partition_point(|x| x.0 < t1));
+    let inside = s[a..b.max(a)].iter().map(|x| x.0);
     let knots: Vec<i64> = std::iter::once(t0).chain(inside).chain(std::iter::once(t1)).collect();
     let mut area = 0.0;
     for w in knots.windows(2) {
@@ -147,5 +149,23 @@ impl Operator for SpeedError {
         let table = eventpro_graph::message::estimates_table(&e, Some((truth, rel)));
         out.emit(OUT_ROWS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_batch_mean_integrates_between_truth_samples_and_holds_beyond_them() {
+        // 1000 RPM at 0 us rising to 2000 at 200, then held: over 100..300, (1500 + 2000) / 2
+        // for 100 us and 2000 for 100 us.
+        let s = [(0, 1000.0, 0.0, 0.0), (200, 2000.0, 0.0, 0.0), (400, 2000.0, 0.0, 0.0)];
+        assert!((mean_truth(&s, 100, 300).unwrap_or(0.0) - 1875.0).abs() < 1e-9);
+        // Before the first sample the truth is held: -200..0 is 1000 throughout.
+        assert!((mean_truth(&s, -200, 0).unwrap_or(0.0) - 1000.0).abs() < 1e-9);
+        // An empty span is the truth at its end.
+        assert_eq!(mean_truth(&s, 300, 300), Some(2000.0));
+        assert_eq!(mean_truth(&[], 0, 10), None);
     }
 }

@@ -62,9 +62,10 @@ pub enum CentreName {
     /// held and estimated once the hub is found (their latency shows the wait); the sensor's
     /// frame, no batcher prior, as for `fit`.
     Search,
-    /// Refined: as `search`, but only within `refine_px` of the segmentation's centre and
-    /// at the speed found about that centre (each candidate a tracked estimate, not a global
-    /// scan: about a hundredth of `search`'s cost). For a symmetric rotor whose segmentation
+    /// Refined: as `search`, but only within `refine_px` of the segmentation's centre, on
+    /// the first four `search_window_us` windows, at the (alias-checked) speed found about
+    /// that centre (each candidate a tracked estimate, not a global scan: a thirtieth of
+    /// `search`'s cost on the close-up). For a symmetric rotor whose segmentation
     /// centre wanders because the sensor's edge cuts its disc (a close-up), on a rotor that
     /// stays where it is; ours, not the paper's.
     Refine,

@@ -106,14 +106,15 @@ fn roi_of(d: &Disc) -> Roi {
 /// Estimates one read window of `r` spanning `read_us` (with `method`, for `blades`) and emits it.
 fn read(method: &EepprParams, blades: u32, propeller: u32, r: &mut Reading, read_us: i64, out: &mut Outputs) {
     let events = std::mem::take(&mut r.events);
-    r.start = None;
+    // The grid bins `read_us` from the read's first batch.
+    let t_start_us = r.start.take().unwrap_or(r.t_end_us - read_us);
     let disc = r.disc;
     let (result, compute_us) = cpu_timed(|| eventpro_cer::eeppr::estimate(&events, roi_of(&disc), read_us, method));
     let Some(f) = result.frequency_hz else { return };
     let estimate = SpeedEstimate {
         propeller,
         t_us: r.t_end_us,
-        t_start_us: r.t_end_us - read_us,
+        t_start_us,
         rpm: 60.0 * f / blades as f64,
         direction: 0,
         cx: disc.cx,

@@ -75,6 +75,7 @@ struct Slice {
     points: Vec<[f64; 2]>,
     weights: Vec<f64>,
     mid_us: f64,
+    t_start_us: i64,
 }
 
 pub struct Evtach {
@@ -109,7 +110,7 @@ impl Evtach {
             points.push([b.events.x[i] as f64 - b.disc.cx, b.events.y[i] as f64 - b.disc.cy]);
             weights.push(if self.p.time_weighted { ((b.events.t[i] - b.t_start_us) as f64 / span).clamp(0.0, 1.0) + 1e-3 } else { 1.0 });
         }
-        Slice { points, weights, mid_us: (b.t_start_us + b.t_end_us) as f64 / 2.0 }
+        Slice { points, weights, mid_us: (b.t_start_us + b.t_end_us) as f64 / 2.0, t_start_us: b.t_start_us }
     }
 }
 
@@ -126,16 +127,16 @@ impl Operator for Evtach {
             }
             let expected = self.omega.get(&b.propeller).map_or(0.0, |w| w * dt);
             let tree = KdTree::new(&current.points);
-            icp(&previous.points, &previous.weights, &tree, expected, &self.icp).map(|r| (r, dt, expected))
+            icp(&previous.points, &previous.weights, &tree, expected, &self.icp).map(|r| (r, dt, expected, previous.t_start_us))
         });
-        let Some((rigid, dt, expected)) = found else { return Ok(()) };
+        let Some((rigid, dt, expected, previous_start_us)) = found else { return Ok(()) };
         let angle = unalias(rigid.angle, self.p.blades, expected);
         let omega = angle / dt;
         self.omega.insert(b.propeller, omega);
         let estimate = SpeedEstimate {
             propeller: b.propeller,
             t_us: b.t_end_us,
-            t_start_us: b.t_end_us - (dt * 1e6).round() as i64,
+            t_start_us: previous_start_us,
             rpm: omega.abs() * 60.0 / std::f64::consts::TAU,
             direction: if omega >= 0.0 { 1 } else { -1 },
             cx: b.disc.cx,

@@ -23,7 +23,13 @@ impl CmaxRotation {
             None => {
                 state.searching.push(Arc::clone(b));
                 let first = state.searching[0].t_start_us;
-                if b.t_end_us - first < self.c.search_span_us {
+                // A refinement scores only the last REFINE_WINDOWS windows: it need not wait for more.
+                let span = if self.c.centre == CentreName::Refine {
+                    self.c.search_span_us.min(REFINE_WINDOWS as i64 * self.c.search_window_us)
+                } else {
+                    self.c.search_span_us
+                };
+                if b.t_end_us - first < span {
                     return Ok(());
                 }
                 self.search_and_release(b.propeller, out);
@@ -77,7 +83,8 @@ impl CmaxRotation {
             let mut sample = windows.last().cloned().unwrap_or_default();
             sample.keep_every(sample.x.len().div_ceil(2000).max(1));
             let about_seed = sample.batch(&Disc::circle(seed.0, seed.1, radius));
-            let omega = eventpro_cer::estimate(&about_seed, &self.c.p, None, &mut self.img).map(|e| e.omega);
+            let omega =
+                eventpro_cer::cmax::estimate_checking_aliases(&about_seed, &self.c.p, None, self.c.blades, &mut self.img).map(|e| e.omega);
             let step = self.c.refine_px.min(2.0);
             AxisSearch { half_width_px: self.c.refine_px, coarse_step_px: step, coarse_events: 1000, fine_events: 2000, prior_omega: omega }
         } else {
