@@ -143,6 +143,11 @@ pub fn stratified_group_folds(y: &[usize], groups: &[u32], k: usize, seed: u64) 
     fold
 }
 
+/// How many distinct groups `groups` holds.
+pub fn distinct_groups(groups: &[u32]) -> usize {
+    groups.iter().collect::<std::collections::HashSet<_>>().len()
+}
+
 /// What cross-validation found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CvResult {
@@ -171,9 +176,9 @@ pub fn cross_validate(
     let folds = match groups {
         Some(g) if g.len() != y.len() => return Err(ClassifyError::Data(format!("{} groups for {} records", g.len(), y.len()))),
         Some(g) => {
-            let distinct: std::collections::HashSet<&u32> = g.iter().collect();
-            if distinct.len() < k {
-                return Err(ClassifyError::Data(format!("{} groups (segments) in {k} folds", distinct.len())));
+            let distinct = distinct_groups(g);
+            if distinct < k {
+                return Err(ClassifyError::Data(format!("{distinct} groups (segments) in {k} folds")));
             }
             stratified_group_folds(y, g, k, seed)
         }
@@ -220,10 +225,10 @@ pub fn tune_svm(
     seed: u64,
 ) -> Result<ClassifierParams, ClassifyError> {
     let mut best: Option<(f64, ClassifierParams)> = None;
+    let units = groups.map_or(y.len(), distinct_groups);
     for c in SVM_C_GRID {
         for e in SVM_EPS_GRID {
             let candidate = ClassifierParams { svm_c: c, svm_eps: Some(e * x.ncols() as f64), tune_svm: false, ..p.clone() };
-            let units = groups.map_or(y.len(), |g| g.iter().collect::<std::collections::HashSet<_>>().len());
             let acc = cross_validate(&candidate, x, y, groups, classes, 3.min(units), seed ^ 0x5eed)
                 .map_err(|e| ClassifyError::Data(format!("tuning the SVM inside a training fold: {e}")))?
                 .pooled

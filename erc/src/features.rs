@@ -49,6 +49,11 @@ use realfft::RealFftPlanner;
 /// The longest history lag, µs (10 min, as long as a window may be).
 pub const MAX_HISTORY_US: i64 = 600_000_000;
 
+/// History lags given in ms (`history_ms`, `--history-ms`), as `history_us`.
+pub fn lags_from_ms(ms: &[f64]) -> Vec<i64> {
+    ms.iter().map(|ms| (ms * 1e3).round() as i64).collect()
+}
+
 /// Names of the five features of one signal, in order.
 pub const FEATURE_NAMES: [&str; 5] = ["mean", "std", "dominant_hz", "energy", "entropy"];
 

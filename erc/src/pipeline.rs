@@ -98,17 +98,15 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     let params = &s.classifier;
     let segments_of: Vec<u32> = windows.iter().map(|w| w.segment).collect();
     let groups = (s.fold_unit == crate::FoldUnit::Segment).then_some(segments_of.as_slice());
-    let thin_classes: Vec<(usize, usize)> = if groups.is_some() {
-        (0..s.classes)
+    let thin_classes: Vec<(usize, usize)> = match groups {
+        Some(g) => (0..s.classes)
             .filter_map(|c| {
-                let mut of_class: Vec<u32> = windows.iter().filter(|w| w.class == c).map(|w| w.segment).collect();
-                of_class.sort_unstable();
-                of_class.dedup();
-                (!of_class.is_empty() && of_class.len() < s.folds).then_some((c, of_class.len()))
+                let of_class: Vec<u32> = y.iter().zip(g).filter(|(k, _)| **k == c).map(|(_, &seg)| seg).collect();
+                let n = crate::cv::distinct_groups(&of_class);
+                (n > 0 && n < s.folds).then_some((c, n))
             })
-            .collect()
-    } else {
-        Vec::new()
+            .collect(),
+        None => Vec::new(),
     };
     let cv = cross_validate(params, &x, &y, groups, s.classes, s.folds, s.seed)?;
     let final_params = if params.tune_svm && params.model == crate::ModelKind::Svm {
@@ -119,6 +117,14 @@ pub fn cross_validate_commands(series: &[Vec<(i64, f64)>], segments: &[Segment],
     let model = fit(&final_params, &x, &y)?;
     let (_, latency_us) = timed_predictions(&model, &x, &feature_us);
     Ok(CommandReport { skipped: all.len() - windows.len(), windows, cv, latency_us, x, y, final_params, thin_classes })
+}
+
+impl CommandReport {
+    /// The model trained on every window, to save: `features` and `hop_us` as the windows
+    /// were cut, `classes` the class names.
+    pub fn saved_model(&self, features: &FeatureParams, hop_us: i64, propellers: usize, classes: &[&str]) -> crate::SavedModel {
+        crate::SavedModel::new(&self.final_params, features, hop_us, propellers, classes, &self.x, &self.y)
+    }
 }
 
 /// Windows predicted by a saved model.

@@ -104,6 +104,11 @@ fn read_confusion(dir: &Path, model: &str) -> Result<Option<Matrix>, ReportError
     Ok(Some(out))
 }
 
+/// A line's points: (category index, value) where there is a value.
+fn present(values: &[Option<f64>]) -> Vec<(usize, f64)> {
+    values.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect()
+}
+
 fn accuracy(m: &Matrix) -> Option<f64> {
     let total: u64 = m.iter().flatten().sum();
     (total > 0).then(|| 100.0 * (0..6).map(|i| m[i][i]).sum::<u64>() as f64 / total as f64)
@@ -285,7 +290,7 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         let panels = root.split_evenly((2, 2));
         confusion_panel(&panels[0], &format!("(a) SVM confusion ({reference}), % of true"), &confusion).map_err(&err)?;
         let names: Vec<String> = distances.iter().map(|d| format!("{d}")).collect();
-        let lat: Vec<(usize, f64)> = latency_ms.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect();
+        let lat = present(&latency_ms);
         let mut lines: Vec<Line> = vec![("SVM, measured speeds", MODELS[0].2, lat)];
         // The events point sits at the distance category nearest its median distance.
         let events_label = events_point.map(|(_, d)| format!("SVM on Count Every Rotation from events (median {d:.1} m)"));
@@ -298,18 +303,13 @@ pub fn build(trials: &[TrialData], events: &[TrialData], out: &Path) -> Result<F
         linear_panel(&panels[1], "(b) Latency per window (speed + features + SVM), median", "distance (m)", "latency (ms)", &names, &lines)
             .map_err(&err)?;
         let cnames: Vec<String> = classes.iter().map(|c| c.to_string()).collect();
-        let points = |a: &[Option<f64>]| a.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect::<Vec<_>>();
-        let mut by_class: Vec<Line> = vec![("SVM", MODELS[0].2, points(&accuracy_by_class))];
+        let mut by_class: Vec<Line> = vec![("SVM", MODELS[0].2, present(&accuracy_by_class))];
         if history_by_class.iter().any(Option::is_some) {
-            by_class.push((HISTORY_LINE, HISTORY_COLOUR, points(&history_by_class)));
+            by_class.push((HISTORY_LINE, HISTORY_COLOUR, present(&history_by_class)));
         }
         linear_panel(&panels[2], "(c) SVM accuracy by speed class (20 m)", "Table 1 speed class", "accuracy (%)", &cnames, &by_class)
             .map_err(&err)?;
-        let mut series: Vec<Line> = MODELS
-            .iter()
-            .zip(&precision)
-            .map(|((_, label, colour), p)| (*label, *colour, p.iter().enumerate().filter_map(|(i, v)| v.map(|v| (i, v))).collect()))
-            .collect();
+        let mut series: Vec<Line> = MODELS.iter().zip(&precision).map(|((_, label, colour), p)| (*label, *colour, present(p))).collect();
         for ((v, _), p) in variants.iter().zip(&variant_precision) {
             series.push((v.line, v.colour, p.clone()));
         }

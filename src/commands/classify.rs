@@ -144,7 +144,7 @@ fn feature_choice(a: &ClassifyArgs) -> anyhow::Result<FeatureParams> {
                 .ok_or_else(|| anyhow::anyhow!("--statistics: `{s}`: expected some of mean, std, dominant_hz, energy, entropy"))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let history_us = a.history_ms.iter().map(|ms| (ms * 1e3).round() as i64).collect();
+    let history_us = eventpro_erc::features::lags_from_ms(a.history_ms);
     let fp = FeatureParams { signals, layout, statistics, history_us, ..FeatureParams::default() };
     fp.check_statistics().map_err(|e| anyhow::anyhow!("--statistics: {e}"))?;
     fp.check_history().map_err(|e| anyhow::anyhow!("--history-ms: {e}"))?;
@@ -210,7 +210,7 @@ pub fn classify(a: &ClassifyArgs) -> anyhow::Result<ExitCode> {
     );
     write_tables(a, &report)?;
     if let Some(path) = a.save_model {
-        let saved = eventpro_erc::SavedModel::new(&report.final_params, &fp, window_us, speeds.len(), &names, &report.x, &report.y);
+        let saved = report.saved_model(&fp, window_us, speeds.len(), &names);
         std::fs::write(path, serde_json::to_string(&saved)?).with_context(|| format!("cannot write {}", path.display()))?;
         println!("model (trained on all {} windows) saved to {}", report.y.len(), path.display());
     }

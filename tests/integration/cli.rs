@@ -1,6 +1,6 @@
 //! The command line: exit codes, messages, file commands, generated schema.
 
-use crate::support::{eventpro, fixtures, repo, shared_data, temp_dir, text};
+use crate::support::{column, eventpro, fixtures, repo, shared_data, temp_dir, text};
 
 #[test]
 fn validate_reports_every_problem_and_exits_2() {
@@ -218,8 +218,7 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     // Each Ev-Tach speed describes its two 0.5 ms slices: from the earlier one's start.
     let spans = |run: &str| -> Vec<i64> {
         let rows = crate::support::read_lines(&dir.join(format!("{run}/estimate/default/tables/speed_estimates.csv")));
-        let col = |name: &str| rows[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("no {name}: {}", rows[0]));
-        let (end, start) = (col("t_us"), col("t_start_us"));
+        let (end, start) = (column(&rows[0], "t_us"), column(&rows[0], "t_start_us"));
         rows[1..]
             .iter()
             .map(|r| {
@@ -355,8 +354,7 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
         .unwrap_or_else(|| panic!("{metrics}"));
     assert!(kept > 100_000, "the filter kept {kept} of 137,177 events");
     let rows = crate::support::read_lines(&dir.join("speed_estimates.csv"));
-    let col = |name: &str| rows[0].split(',').position(|c| c == name).expect(name);
-    let (t_col, rpm_col) = (col("t_us"), col("rpm"));
+    let (t_col, rpm_col) = (column(&rows[0], "t_us"), column(&rows[0], "rpm"));
     let first_event = 1_732_617_259_261_877;
     let estimates: Vec<(i64, f64)> = rows[1..]
         .iter()
@@ -402,7 +400,7 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
         let o = estimate(&rec, &["--min-interval-ms", interval, "--min-rim-travel-px", "0"], &out);
         assert!(o.status.success(), "{}", text(&o));
         let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
-        let col = rows[0].split(',').position(|c| c == "t_us").expect("t_us");
+        let col = column(&rows[0], "t_us");
         rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse().ok()).expect("t_us")).collect()
     };
     let (every, spaced) = (times("0"), times("10"));

@@ -414,7 +414,7 @@ fn classify_infers_commands_from_a_simulated_flight() {
     let o = classify(&["--span", "steady", "--signals", "differential"], &steady);
     assert!(o.status.success(), "{}", text(&o));
     let motions = read_lines(&tables.join("motions.csv"));
-    let col = |name: &str| motions[0].split(',').position(|c| c == name).unwrap_or_else(|| panic!("motions has no {name}"));
+    let col = |name: &str| crate::support::column(&motions[0], name);
     let (seg_col, a_col, b_col) = (col("segment"), col("steady_start_us"), col("steady_end_us"));
     let span_of = |segment: &str| {
         let row = motions[1..].iter().map(|l| l.split(',').collect::<Vec<_>>()).find(|f| f[seg_col] == segment).expect("segment");

@@ -36,6 +36,11 @@ pub fn read_lines(path: &Path) -> Vec<String> {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).lines().map(String::from).collect()
 }
 
+/// The index of column `name` in a CSV `header` line (panics naming the header).
+pub fn column(header: &str, name: &str) -> usize {
+    header.split(',').position(|c| c == name).unwrap_or_else(|| panic!("no column `{name}` in {header}"))
+}
+
 /// Runs `rerun rrd verify` when the Rerun CLI is installed; says so when it is not.
 pub fn verify_rrd(path: &Path) {
     match Command::new("rerun").args(["rrd", "verify"]).arg(path).output() {

@@ -223,7 +223,7 @@ impl Params for CommandParams {
             signals: self.signals,
             layout,
             statistics: self.statistics.clone(),
-            history_us: self.history_ms.iter().map(|ms| (ms * 1e3).round() as i64).collect(),
+            history_us: eventpro_erc::features::lags_from_ms(&self.history_ms),
         };
         // The layout against the propeller count waits for the data.
         if let Err(e) = features.check_statistics() {
@@ -363,16 +363,7 @@ impl Operator for Commands {
         out.emit(OUT_PREDICTIONS, Message::Rows(Arc::new(RowsMsg { table: predictions, t_us })));
         out.emit(OUT_CONFUSION, Message::Rows(Arc::new(RowsMsg { table: confusion, t_us })));
         if self.p.saved.is_none() {
-            let names = motion_names();
-            let saved = eventpro_erc::SavedModel::new(
-                &report.final_params,
-                &self.p.setup.features,
-                self.p.setup.hop_us,
-                series.len(),
-                &names,
-                &report.x,
-                &report.y,
-            );
+            let saved = report.saved_model(&self.p.setup.features, self.p.setup.hop_us, series.len(), &motion_names());
             let json = serde_json::to_string(&saved).map_err(|e| OpError::msg(format!("model: {e}")))?;
             out.emit(OUT_MODEL, Message::Model(Arc::new(ModelMsg { format: saved.format.clone(), json, t_us })));
         }
