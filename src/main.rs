@@ -295,6 +295,11 @@ enum Command {
         /// fixes instead of the true track.
         #[arg(long)]
         filtered_history: bool,
+        /// Where the steps' commands come from: `inferred` (as the localization graphs infer
+        /// them from the measured speeds: a cross-validated SVM's out-of-fold predictions, each
+        /// known at its window's end) or `plan` (the flight plan's segments, exact).
+        #[arg(long = "commands", value_enum, default_value_t = commands::train_lstm::CommandSource::Inferred)]
+        command_source: commands::train_lstm::CommandSource,
         /// Use every N-th training window.
         #[arg(long, default_value_t = 1)]
         stride: usize,
@@ -571,6 +576,7 @@ fn main() -> ExitCode {
             learning_rate,
             history_noise,
             filtered_history,
+            command_source,
             stride,
             seed,
             out,
@@ -602,6 +608,7 @@ fn main() -> ExitCode {
             },
             seed,
             filtered_history,
+            commands: command_source,
             out: &out,
             code_key: None,
             quiet: false,

@@ -2,7 +2,8 @@
 # Localization on one simulated vertical flight (paper section 4.2): the delivery hexacopter
 # climbs to 30 m at 4 m/s, hovers, lands, in 1 m/s wind with consumer GPS. Rotor speeds as
 # Count Every Rotation measures them from the pad (30 m), commands inferred from them, then
-# GPS alone, a constant-velocity KF, the LSTM alone and ours (EKF) scored against the truth.
+# GPS alone, a constant-velocity KF, the LSTM alone and ours (EKF) scored against the truth;
+# and both filters also modelling the GPS bias from the known take-off point (our extension).
 # Needs a trained model: `eventpro train-lstm --out models/delivery_hex` (or `just models`).
 # Tables: positions_ekf, position_errors, position_summary; logs/flight.rrd shows every
 # track in 3-D with its error over time.
@@ -25,6 +26,12 @@ nodes:
     op: fuse.ekf
     params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer }
     inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
+  # Ours, also modelling the receiver's slowly varying bias and starting on the pad the drone
+  # takes off from (the camera's; the missions start at the origin): our extension.
+  - id: ekf_takeoff
+    op: fuse.ekf
+    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], source: ekf_lstm_takeoff }
+    inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
   - id: lstm
     op: predict.lstm
     params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer }
@@ -33,9 +40,21 @@ nodes:
     op: fuse.kf_const_velocity
     params: { gps: consumer }
     inputs: { gps: flight.gps }
+  # The same pad and bias model without propeller information: what they give on their own.
+  - id: kf_takeoff
+    op: fuse.kf_const_velocity
+    params: { gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], source: kf_const_velocity_takeoff }
+    inputs: { gps: flight.gps }
   - id: error
     op: metrics.position_error
-    inputs: { reference: flight.truth, a: flight.gps, b: kf.positions, c: ekf.positions, d: lstm.positions }
+    inputs:
+      reference: flight.truth
+      a: flight.gps
+      b: kf.positions
+      c: ekf.positions
+      d: lstm.positions
+      e: kf_takeoff.positions
+      f: ekf_takeoff.positions
   - { id: errors, op: sink.table, params: { name: position_errors }, inputs: { rows: error.errors } }
   - { id: summary, op: sink.table, params: { name: position_summary }, inputs: { rows: error.summary } }
   - { id: fused, op: sink.table, params: { name: positions_ekf }, inputs: { rows: ekf.positions } }

@@ -34,7 +34,7 @@ cases:
   spiral_accel_1: { flight.mission: spiral, flight.accel_mps2: 1 }
   spiral_accel_3: { flight.mission: spiral, flight.accel_mps2: 3 }
   spiral_accel_4: { flight.mission: spiral, flight.accel_mps2: 4 }
-  vertical_50_rtk: { flight.gps: rtk, ekf.gps: rtk, lstm.gps: rtk, kf.gps: rtk }
-  spiral_50_rtk: { flight.mission: spiral, flight.gps: rtk, ekf.gps: rtk, lstm.gps: rtk, kf.gps: rtk }
-  vertical_50_white: { flight.gps: consumer_white, ekf.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white }
-  spiral_50_white: { flight.mission: spiral, flight.gps: consumer_white, ekf.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white }
+  vertical_50_rtk: { flight.gps: rtk, ekf.gps: rtk, ekf_takeoff.gps: rtk, lstm.gps: rtk, kf.gps: rtk, kf_takeoff.gps: rtk }
+  spiral_50_rtk: { flight.mission: spiral, flight.gps: rtk, ekf.gps: rtk, ekf_takeoff.gps: rtk, lstm.gps: rtk, kf.gps: rtk, kf_takeoff.gps: rtk }
+  vertical_50_white: { flight.gps: consumer_white, ekf.gps: consumer_white, ekf_takeoff.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white, kf_takeoff.gps: consumer_white }
+  spiral_50_white: { flight.mission: spiral, flight.gps: consumer_white, ekf.gps: consumer_white, ekf_takeoff.gps: consumer_white, lstm.gps: consumer_white, kf.gps: consumer_white, kf_takeoff.gps: consumer_white }

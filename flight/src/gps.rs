@@ -51,6 +51,16 @@ impl GpsModel {
         [h, h, self.bias_sigma_v_m.powi(2) + self.white_sigma_v_m.powi(2)]
     }
 
+    /// Per-axis variance of the white part alone, m².
+    pub fn white_variance(&self) -> [f64; 3] {
+        [self.white_sigma_h_m, self.white_sigma_h_m, self.white_sigma_v_m].map(|s| s * s)
+    }
+
+    /// Per-axis bias standard deviation, m.
+    pub fn bias_sigma(&self) -> [f64; 3] {
+        [self.bias_sigma_h_m, self.bias_sigma_h_m, self.bias_sigma_v_m]
+    }
+
     /// The same total error per axis ([`Self::variance`]) as white noise alone, no bias.
     pub fn white_only(&self) -> GpsModel {
         let [h, _, v] = self.variance();

@@ -27,6 +27,12 @@
 //!   Mehra 1970): the model's error is not stationary (a descent starting is mispredicted far
 //!   more than level flight), and a fixed variance either ignores the model or trusts it too
 //!   long.
+//! - Our extension, off by default: the GPS bias as a state ([`FusionParams::gps_bias`],
+//!   `R` then the white part) and a known take-off point ([`Takeoff`]) the belief starts from
+//!   when the first fix arrives, at rest. Consumer GPS error is mostly a bias correlated over
+//!   tens of seconds, which no filter started at a fix can remove; the pad the drone takes off
+//!   from (the camera's) makes it observable at the start. Without a motion model that tells
+//!   motion from drift, that knowledge fades within the bias's correlation time.
 //! - Those two knobs and where the model enters ([`ModelUse`]) are chosen per model on its
 //!   validation flights by [`tune_fusion`] (lowest mean-over-axes error of the fused track
 //!   against their truth), since the closed-loop residual variance treats the model's error
@@ -35,7 +41,7 @@
 use nalgebra::Vector3;
 
 use crate::LocalizeError;
-use crate::kf::PositionFilter;
+use crate::kf::{GpsBias, PositionFilter};
 use crate::model::{StepInput, TrajectoryModel};
 use crate::series::Grid;
 
@@ -82,13 +88,39 @@ pub struct FusionParams {
     /// Fixes over which the normalised innovation is averaged to inflate the learned model's
     /// process noise where it errs more than validated (0: fixed noise).
     pub adaptive_window: f64,
+    /// The GPS bias as a state of the filter (then `gps_variance` is the white part only).
+    pub gps_bias: Option<GpsBias>,
+    /// A known take-off point the belief starts from instead of the first fix.
+    pub takeoff: Option<Takeoff>,
 }
+
+/// Where the drone stands when the estimate starts: the pad it takes off from, which the
+/// camera on that pad sees it on. Anchoring the belief there is what lets a filter that
+/// models the GPS bias learn it; without a bias model it only replaces the first fix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Takeoff {
+    pub position: [f64; 3],
+    /// Standard deviation of that position per axis, m (the velocity starts at zero with
+    /// [`TAKEOFF_SIGMA_V`]).
+    pub sigma_m: f64,
+}
+
+/// The velocity's standard deviation of a drone standing on its pad, m/s.
+pub const TAKEOFF_SIGMA_V: f64 = 0.1;
 
 impl FusionParams {
     /// For GPS of `gps_variance`: white acceleration 2 m/s² for the constant-velocity model,
     /// the model's validated process noise as the paper's prediction step, no adaptation.
     pub fn new(gps_variance: [f64; 3]) -> FusionParams {
-        FusionParams { gps_variance, sigma_accel: 2.0, process_scale: 1.0, model_use: ModelUse::Prediction, adaptive_window: 0.0 }
+        FusionParams {
+            gps_variance,
+            sigma_accel: 2.0,
+            process_scale: 1.0,
+            model_use: ModelUse::Prediction,
+            adaptive_window: 0.0,
+            gps_bias: None,
+            takeoff: None,
+        }
     }
 }
 
@@ -112,8 +144,11 @@ impl TunedFusion {
     }
 }
 
-/// The grid [`tune_fusion`] searches.
+/// The grid [`tune_fusion`] searches: process scales of the displacement uses, of
+/// [`ModelUse::Acceleration`] (where the scale multiplies the constant-velocity model's
+/// acceleration variance), adaptation windows.
 pub const TUNING_SCALES: [f64; 8] = [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
+pub const TUNING_ACCELERATION_SCALES: [f64; 5] = [0.05, 0.1, 0.2, 0.5, 1.0];
 pub const TUNING_WINDOWS: [f64; 3] = [0.0, 5.0, 20.0];
 
 /// The paper's mean-over-axes error of [`Estimator::Fused`], pooled over `flights`' steps.
@@ -130,9 +165,9 @@ fn fused_error(model: &TrajectoryModel, flights: &[(FlightInputs, Vec<[f64; 3]>)
 }
 
 /// Chooses `process_scale`, `adaptive_window` and `model_use` on validation flights (each
-/// with its truth on the grid and its GPS fixes): the grid of [`TUNING_SCALES`] x
-/// [`TUNING_WINDOWS`] x both model uses, lowest fused error first, ties to the earlier
-/// (smaller) setting. The truth is read here, in training, never by the estimator.
+/// with its truth on the grid and its GPS fixes): the grid of every model use x its scales
+/// ([`TUNING_SCALES`], [`TUNING_ACCELERATION_SCALES`]) x [`TUNING_WINDOWS`], lowest fused
+/// error first, ties to the earlier setting. The truth is read here, in training, never by the estimator.
 pub fn tune_fusion(
     model: &TrajectoryModel,
     flights: &[(FlightInputs, Vec<[f64; 3]>)],
@@ -147,9 +182,10 @@ pub fn tune_fusion(
         validation_error_m: untuned_error_m,
         untuned_error_m,
     };
-    for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement] {
+    for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement, ModelUse::Acceleration] {
+        let scales: &[f64] = if model_use == ModelUse::Acceleration { &TUNING_ACCELERATION_SCALES } else { &TUNING_SCALES };
         for adaptive_window in TUNING_WINDOWS {
-            for process_scale in TUNING_SCALES {
+            for &process_scale in scales {
                 let candidate = FusionParams { process_scale, adaptive_window, model_use, ..base.clone() };
                 if candidate == untuned {
                     continue; // measured above
@@ -179,6 +215,11 @@ pub enum ModelUse {
     /// variance `process variance / Δt²`: the filter keeps its own velocity memory and weighs
     /// the model against it (our variant, for when the model's closed-loop error is large).
     VelocityMeasurement,
+    /// The constant-velocity prediction driven by the acceleration the model predicts, the
+    /// change between its next two displacements, with white acceleration noise of
+    /// `sigma_accel · √(process_scale)`: the model's absolute velocity, which inherits the
+    /// noise of the filter's own history, is not used (our variant).
+    Acceleration,
 }
 
 /// What the estimator sees of a flight on the step grid.
@@ -251,14 +292,10 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             }
             continue;
         }
-        let mut fixes = fixes.iter();
-        let f = match filter.as_mut() {
-            Some(f) => f,
-            None => match fixes.next() {
-                Some(fix) => {
-                    let s = r.map(f64::sqrt);
-                    filter.insert(PositionFilter::new(Vector3::from(fix.position), s, 1.0))
-                }
+        let (f, fixes) = match filter.as_mut() {
+            Some(f) => (f, fixes),
+            None => match start_filter(params, fixes) {
+                Some((started, used)) => (filter.insert(started), &fixes[used..]),
                 None => continue,
             },
         };
@@ -266,7 +303,9 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         let mut model_displacement = [f64::NAN; 3];
         match (model, &inference) {
             (Some(m), Some(fast)) if warm => {
-                let d = fast.next(&history[history.len() - m.config.history..])?;
+                let recent = &history[history.len() - m.config.history..];
+                let ahead = if params.model_use == ModelUse::Acceleration { fast.next_steps(recent, 2)? } else { vec![fast.next(recent)?] };
+                let d = ahead[0];
                 model_displacement = d;
                 let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {
@@ -274,6 +313,11 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                     ModelUse::VelocityMeasurement => {
                         f.predict_constant_velocity(dt, params.sigma_accel);
                         f.update_velocity(Vector3::from(d) / dt, q / (dt * dt));
+                    }
+                    ModelUse::Acceleration => {
+                        let accel = ahead.get(1).map_or(Vector3::zeros(), |d2| (Vector3::from(*d2) - Vector3::from(d)) / (dt * dt));
+                        let sigma = adapt.map(|a| (a * params.process_scale).sqrt() * params.sigma_accel);
+                        f.predict_accelerating(dt, accel, sigma);
                     }
                 }
             }
@@ -289,8 +333,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                     position_at(&out[out.len().saturating_sub(DELAY_STEPS)..], (end, now), fix.t_measured_us)
                 };
                 let then = Vector3::from(then);
-                let s = Vector3::new(f.p[(0, 0)], f.p[(1, 1)], f.p[(2, 2)]) + r;
-                let innovation = f.update_position(Vector3::from(fix.position), then, r);
+                let (innovation, s) = f.update_position(Vector3::from(fix.position), then, r);
                 if params.adaptive_window > 0.0 {
                     // Innovation-based adaptation: where the normalised innovation runs above
                     // its expected 1, the model errs more than validated; inflate its noise.
@@ -312,6 +355,31 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         out.push(Estimate { t_us: end, position, model_displacement, sigma: arr(f.position_sigma()) });
     }
     Ok(out)
+}
+
+/// The belief at the step the first fix is delivered in, with how many of that step's
+/// `fixes` it used: at the take-off point when one is known (every fix then updates it), else
+/// at the first fix. `None` before any fix.
+fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilter, usize)> {
+    let first = fixes.first()?;
+    let white = Vector3::from(params.gps_variance);
+    if let Some(t) = params.takeoff {
+        let f = PositionFilter::new(Vector3::from(t.position), Vector3::repeat(t.sigma_m), TAKEOFF_SIGMA_V);
+        let f = match params.gps_bias {
+            Some(b) => f.with_gps_bias(b, false),
+            None => f,
+        };
+        return Some((f, 0));
+    }
+    let f = match params.gps_bias {
+        // The fix's error is bias plus white: σ_p² = σ_b² + σ_w², and p = z − b − w.
+        Some(b) => {
+            let total = white + Vector3::from(b.sigma_m.map(|s| s * s));
+            PositionFilter::new(Vector3::from(first.position), total.map(f64::sqrt), 1.0).with_gps_bias(b, true)
+        }
+        None => PositionFilter::new(Vector3::from(first.position), white.map(f64::sqrt), 1.0),
+    };
+    Some((f, 1))
 }
 
 /// How many past estimates a delayed fix is compared against (beyond: the oldest of them).

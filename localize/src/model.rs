@@ -124,6 +124,8 @@ pub struct TrajectoryModel {
     pub process_variance: [f64; 3],
     /// The EKF settings chosen for this model on its validation flights, if any.
     pub fusion: Option<crate::fusion::TunedFusion>,
+    /// The same, tuned for a filter that models the GPS bias and starts at the take-off point.
+    pub fusion_takeoff: Option<crate::fusion::TunedFusion>,
     pub(crate) varmap: VarMap,
     encoder: Vec<LSTM>,
     decoder: Vec<LSTM>,
@@ -177,7 +179,7 @@ impl TrajectoryModel {
         let decoder = stack("decoder", 3)?;
         let head = candle_nn::linear(config.hidden, 3, vb.pp("head")).map_err(candle)?;
         let process_variance = normalisation.displacement_std.map(|s| s * s);
-        Ok(TrajectoryModel { config, normalisation, process_variance, fusion: None, varmap, encoder, decoder, head })
+        Ok(TrajectoryModel { config, normalisation, process_variance, fusion: None, fusion_takeoff: None, varmap, encoder, decoder, head })
     }
 
     /// Standardised displacements `[batch, horizon, 3]` from standardised inputs
@@ -328,6 +330,11 @@ impl Inference {
     /// [`Inference::predict`], without unrolling the rest of the horizon.
     pub fn next(&self, history: &[StepInput]) -> Result<[f64; 3], LocalizeError> {
         Ok(self.unroll(history, 1)?[0])
+    }
+
+    /// The next `steps` displacements (at most the horizon the decoder was trained on).
+    pub fn next_steps(&self, history: &[StepInput], steps: usize) -> Result<Vec<[f64; 3]>, LocalizeError> {
+        self.unroll(history, steps.clamp(1, self.config.horizon.max(1)))
     }
 
     fn unroll(&self, history: &[StepInput], steps: usize) -> Result<Vec<[f64; 3]>, LocalizeError> {

@@ -20,6 +20,10 @@ pub struct SavedModel {
     /// The EKF settings tuned on the validation flights (absent in older files).
     #[serde(default)]
     pub fusion: Option<crate::fusion::TunedFusion>,
+    /// The same for a filter that models the GPS bias and starts at the take-off point
+    /// (`fuse.ekf` with `takeoff_m`; absent in older files).
+    #[serde(default)]
+    pub fusion_takeoff: Option<crate::fusion::TunedFusion>,
     pub train: TrainParams,
     pub report: TrainReport,
     /// Where the training flights came from (free text, e.g. simulator settings and seeds).
@@ -52,6 +56,7 @@ impl SavedModel {
             normalisation: model.normalisation.clone(),
             process_variance: model.process_variance,
             fusion: model.fusion,
+            fusion_takeoff: model.fusion_takeoff,
             train: train.clone(),
             report: report.clone(),
             data,
@@ -74,6 +79,7 @@ impl SavedModel {
         let mut model = TrajectoryModel::load(saved.config.clone(), saved.normalisation.clone(), &weights)?;
         model.process_variance = saved.process_variance;
         model.fusion = saved.fusion;
+        model.fusion_takeoff = saved.fusion_takeoff;
         Ok((saved, model))
     }
 }

@@ -3,8 +3,9 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
+use crate::fusion::Takeoff;
 use crate::fusion::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, run, tune_fusion};
-use crate::kf::PositionFilter;
+use crate::kf::{GpsBias, PositionFilter};
 use crate::metrics::{cdf, position_errors, summarise};
 use crate::model::{ModelConfig, StepInput};
 use crate::saved::SavedModel;
@@ -245,4 +246,100 @@ fn estimators_never_see_the_truth_and_fuse_better_than_gps() {
     let gps_error = summarise(&position_errors(&run(Estimator::Gps, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     let kf_error = summarise(&position_errors(&run(Estimator::ConstantVelocity, &inputs, &params).unwrap(), &truth)).mean_axis_m;
     assert!(kf_error < 0.6 * gps_error, "kf {kf_error} gps {gps_error}");
+}
+
+/// A Gauss-Markov GPS bias of σ 2 m (τ 30 s) under white noise of 0.5 m on a climbing,
+/// circling track, fix per step; the filter is given the exact displacements.
+fn biased_fixes(seed: u64) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let n = Normal::new(0.0, 1.0).unwrap();
+    let (decay, sigma_b, white) = ((-0.1f64 / 30.0).exp(), 2.0, 0.5);
+    let mut b = Vector3::new(n.sample(&mut rng), n.sample(&mut rng), n.sample(&mut rng)) * sigma_b;
+    let truth: Vec<Vector3<f64>> =
+        (0..600).map(|k| Vector3::new((k as f64 * 0.02).sin() * 15.0, (k as f64 * 0.02).cos() * 15.0, k as f64 * 0.05)).collect();
+    let fixes = truth
+        .iter()
+        .map(|p| {
+            let step = Vector3::new(n.sample(&mut rng), n.sample(&mut rng), n.sample(&mut rng)) * sigma_b * (1.0 - decay * decay).sqrt();
+            b = b * decay + step;
+            p + b + Vector3::new(n.sample(&mut rng), n.sample(&mut rng), n.sample(&mut rng)) * white
+        })
+        .collect();
+    (truth, fixes)
+}
+
+/// With the bias modelled and the start known, an exact motion model tells the bias from the
+/// motion: the error falls well below the bias. Started at the first fix instead, the same
+/// filter keeps that fix's bias; without the bias model, the start alone helps little.
+#[test]
+fn a_known_start_and_a_bias_model_learn_the_gps_bias() {
+    let bias = GpsBias { sigma_m: [2.0; 3], tau_s: 30.0 };
+    let error = |anchored: bool, modelled: bool, seed: u64| {
+        let (truth, fixes) = biased_fixes(seed);
+        let (start, sigma) = if anchored { (truth[0], 0.1) } else { (fixes[0], (4.0f64 + 0.25).sqrt()) };
+        let mut f = PositionFilter::new(start, Vector3::repeat(sigma), 0.1);
+        if modelled {
+            f = f.with_gps_bias(bias, !anchored);
+        }
+        let r = if modelled { 0.25 } else { 4.25 };
+        let mut total = 0.0;
+        for k in 1..truth.len() {
+            f.predict_displacement(truth[k] - truth[k - 1], 0.1, Vector3::repeat(1e-6));
+            let predicted = f.position();
+            f.update_position(fixes[k], predicted, Vector3::repeat(r));
+            total += (f.position() - truth[k]).abs().sum() / 3.0;
+        }
+        total / (truth.len() - 1) as f64
+    };
+    let mean = |anchored, modelled| (1..=8).map(|s| error(anchored, modelled, s)).sum::<f64>() / 8.0;
+    let (both, start_only, bias_only, neither) = (mean(true, true), mean(true, false), mean(false, true), mean(false, false));
+    assert!(both < 0.5 * neither, "anchored + bias {both:.3} m, neither {neither:.3} m");
+    assert!(both < 0.6 * start_only && both < 0.6 * bias_only, "{both:.3} vs start only {start_only:.3}, bias only {bias_only:.3}");
+}
+
+/// A take-off point changes where the belief starts, not when: the anchored filter emits on
+/// the same steps as the one started at the first fix (so their errors pool the same steps),
+/// and its first estimate is near the pad, not near the (biased) first fix.
+#[test]
+fn an_anchored_estimate_starts_at_the_first_fix_on_the_pad() {
+    let grid = Grid::covering(0, 5_000_000, 10.0);
+    let gps: Vec<GpsFix> = (0..25)
+        .map(|k| {
+            let t = k * 200_000 + 300_000;
+            GpsFix { t_measured_us: t, t_delivered_us: t + 120_000, position: [3.0, -2.0, 4.0] }
+        })
+        .collect();
+    let rpm = vec![vec![5000.0; 2]; grid.n];
+    let command = vec![None; grid.n];
+    let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
+    let plain = FusionParams::new([0.25, 0.25, 1.0]);
+    let anchored = FusionParams {
+        gps_bias: Some(GpsBias { sigma_m: [1.0, 1.0, 2.0], tau_s: 30.0 }),
+        takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }),
+        ..plain.clone()
+    };
+    let a = run(Estimator::ConstantVelocity, &inputs, &plain).unwrap();
+    let b = run(Estimator::ConstantVelocity, &inputs, &anchored).unwrap();
+    assert_eq!(a.iter().map(|e| e.t_us).collect::<Vec<_>>(), b.iter().map(|e| e.t_us).collect::<Vec<_>>());
+    assert!(b[0].position.iter().all(|p| p.abs() < 0.3), "first anchored estimate {:?}", b[0].position);
+    assert!((a[0].position[0] - 3.0).abs() < 0.3, "first plain estimate {:?}", a[0].position);
+    // A receiver that keeps saying (3, -2, 4) while the drone is still: the anchored filter
+    // puts most of it into the bias, so it stays nearer the pad than the fixes.
+    let last = b.last().unwrap().position;
+    assert!(last[0] < 2.0 && last[2] < 3.0, "last anchored estimate {last:?}");
+}
+
+/// Known answer: from rest, 1 m/s² on z for ten 0.1 s steps moves 0.5 m at 1 m/s, and the
+/// covariance grows as the constant-velocity model's (the input adds no uncertainty).
+#[test]
+fn an_acceleration_input_moves_the_belief_exactly() {
+    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.1), 0.1);
+    let mut cv = f.clone();
+    for _ in 0..10 {
+        f.predict_accelerating(0.1, Vector3::new(0.0, 0.0, 1.0), Vector3::repeat(0.5));
+        cv.predict_constant_velocity(0.1, 0.5);
+    }
+    assert!((f.position().z - 0.5).abs() < 1e-12 && (f.velocity().z - 1.0).abs() < 1e-12, "{:?}", f.x);
+    assert_eq!(f.position().xy(), Vector3::<f64>::zeros().xy());
+    assert!((f.p - cv.p).abs().max() < 1e-15);
 }

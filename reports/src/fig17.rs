@@ -17,12 +17,21 @@ use crate::plot::{FONT, labelled_line, plot_err, series_legend};
 use crate::{FigureOutput, ReportError};
 
 /// Estimators: source name, label, colour.
-const SOURCES: [(&str, &str, RGBColor); 4] = [
+const SOURCES: [(&str, &str, RGBColor); 6] = [
     ("ekf_lstm", "Ours (EKF: LSTM + GPS)", RGBColor(31, 119, 180)),
     ("gps", "GPS", RGBColor(214, 39, 40)),
     ("kf_const_velocity", "Const.-velocity KF", RGBColor(255, 127, 14)),
+    ("ekf_lstm_takeoff", "Ours + GPS bias, take-off", RGBColor(23, 190, 207)),
+    ("kf_const_velocity_takeoff", "KF + GPS bias, take-off", RGBColor(148, 103, 189)),
     ("lstm_only", "LSTM only", RGBColor(44, 160, 44)),
 ];
+
+/// How many of [`SOURCES`] the panels draw (LSTM-only drifts off their axes).
+const DRAWN: usize = 5;
+
+/// The columns of the figures' CSV files.
+const CSV_COLUMNS: [&str; 7] =
+    ["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "ekf_lstm_takeoff_m", "kf_const_velocity_takeoff_m", "lstm_only_m"];
 
 const PAPER17: &str = "**paper**: (a) 0.15 m vertical, 0.87 m spiral at 50 m, GPS worse; MicNest and mmE-Loc (published, not run here) \
                        also worse; (b) 0.93 m average over altitudes, error growing with altitude; (c) error rising slightly with \
@@ -81,14 +90,13 @@ fn table(
     for c in cases {
         let m = case_means(trials, c)?;
         let g = |s: &str| m.get(s).copied();
+        let cells: Vec<String> = SOURCES.iter().map(|s| cell(g(s.0))).collect();
         md.push_str(&format!(
-            "| {c} | {} | {} | {} | {} | {} | {} |\n",
-            cell(g("ekf_lstm")),
-            cell(g("gps")),
-            cell(g("kf_const_velocity")),
-            cell(g("lstm_only")),
+            "| {c} | {} | {} | {} | {} |\n",
+            cells.join(" | "),
             gain(g("ekf_lstm"), g("gps")),
-            gain(g("ekf_lstm"), g("kf_const_velocity"))
+            gain(g("ekf_lstm"), g("kf_const_velocity")),
+            gain(g("ekf_lstm_takeoff"), g("kf_const_velocity"))
         ));
         let mut row = vec![c.clone()];
         row.extend(SOURCES.iter().map(|s| g(s.0).map_or(String::new(), |v| format!("{v:.4}"))));
@@ -98,7 +106,8 @@ fn table(
     Ok(all)
 }
 
-const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | LSTM only (m) | ours vs GPS | ours vs KF |\n|---|---:|---:|---:|---:|---:|---:|\n";
+const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + bias, take-off (m) | KF + bias, take-off (m) | LSTM only (m) \
+                      | ours vs GPS | ours vs KF | ours + bias, take-off vs KF |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// Cases flown with a receiver other than the consumer preset (`_rtk`, `_white`).
 fn is_other_gps(case: &str) -> bool {
@@ -120,7 +129,11 @@ fn gps_structure_text(with_white_cases: bool) -> String {
          (σ {} / {} m). A fix is expected to be off by {fix:.2} m (mean over axes); its bias alone by {bias:.2} m. A filter anchored to GPS \
          removes the white part; the bias, which drifts over {} s like the drone's own slow motion, it could only average over as long as its \
          motion model holds without GPS, and ours (the LSTM alone) drifts by metres within seconds. So it gains at most about {:.0} % over GPS \
-         alone: the paper's 22 % is out of reach with this receiver, for ours and for the constant-velocity KF alike.",
+         alone: the paper's 22 % is out of reach with this receiver, for ours and for the constant-velocity KF alike. \
+         A known take-off point changes that only in part (the `take-off` columns, our extension): a filter that also models the bias knows \
+         it at take-off, from the fixes on the pad, and keeps that knowledge only as long as its motion model tells the drone's motion from \
+         the bias's drift. A white-acceleration model cannot tell them apart; a motion model from the propellers could if it were accurate \
+         enough (docs/decisions.md, 2026-12-18, session 9), and the learned one is not: its errors pass into the bias and persist.",
         m.bias_sigma_h_m,
         m.bias_sigma_v_m,
         m.bias_tau_s,
@@ -194,7 +207,18 @@ fn model_text(trials: &[TrialData]) -> String {
             ),
             None => "EKF settings not tuned (a model from before tuning)".into(),
         },
-    )
+    ) + &match m.get("fusion_takeoff").filter(|f| !f.is_null()) {
+        Some(f) => format!(
+            "With the GPS bias modelled from the take-off point (`ekf_lstm_takeoff`), tuned the same way: process_scale {}, adaptive_window {}, \
+             model_use {} (validation error {:.3} m, untuned {:.3} m).\n\n",
+            f["process_scale"],
+            f["adaptive_window"],
+            f["model_use"].as_str().unwrap_or("?"),
+            f["validation_error_m"].as_f64().unwrap_or(f64::NAN),
+            f["untuned_error_m"].as_f64().unwrap_or(f64::NAN)
+        ),
+        None => String::new(),
+    }
 }
 
 pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportError> {
@@ -220,14 +244,19 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     let by_accel = table(trials, &accels, &mut rows, &mut md)?;
     // The mean improvement over every case of this figure, consumer GPS.
     let consumer: Vec<&BTreeMap<String, f64>> = a.iter().chain(&b).chain(&by_accel).collect();
-    let improvement = |other: &str| {
-        let g: Vec<f64> = consumer.iter().filter_map(|m| Some(1.0 - m.get("ekf_lstm")? / m.get(other)?)).collect();
+    let improvement = |ours: &str, other: &str| {
+        let g: Vec<f64> = consumer.iter().filter_map(|m| Some(1.0 - m.get(ours)? / m.get(other)?)).collect();
         (!g.is_empty()).then(|| 100.0 * g.iter().sum::<f64>() / g.len() as f64)
     };
+    let percent = |ours: &str, other: &str| improvement(ours, other).map_or("—".into(), |v| format!("{v:+.1} %"));
     md.push_str(&format!(
-        "\nOurs against GPS alone, mean over the consumer-GPS cases: {}; against the constant-velocity KF: {}.\n",
-        improvement("gps").map_or("—".into(), |v| format!("{v:+.1} %")),
-        improvement("kf_const_velocity").map_or("—".into(), |v| format!("{v:+.1} %"))
+        "\nMean over the consumer-GPS cases: ours against GPS alone {}, against the constant-velocity KF {}. With the GPS bias modelled from \
+         the take-off point: ours against GPS {}, against the KF {}, against the KF given the same bias model and take-off point {}.\n",
+        percent("ekf_lstm", "gps"),
+        percent("ekf_lstm", "kf_const_velocity"),
+        percent("ekf_lstm_takeoff", "gps"),
+        percent("ekf_lstm_takeoff", "kf_const_velocity"),
+        percent("ekf_lstm_takeoff", "kf_const_velocity_takeoff"),
     ));
     md.push_str(&gps_structure_text(!white.is_empty()));
 
@@ -242,7 +271,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         }
     }
     let mut cdfs: Vec<Cdf> = Vec::new();
-    for (source, label, colour) in SOURCES.iter().take(3) {
+    for (source, label, colour) in SOURCES.iter().take(DRAWN) {
         let v = pooled.get(*source).map_or(&[][..], Vec::as_slice);
         cdfs.push((label, *colour, eventpro_localize::cdf(v)));
         if *source == "ekf_lstm" && !v.is_empty() {
@@ -252,7 +281,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
             ));
         }
     }
-    write_csv(&csv, &["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"], &rows)?;
+    write_csv(&csv, &CSV_COLUMNS, &rows)?;
     {
         let root = BitMapBackend::new(&png, (1800, 560)).into_drawing_area();
         let err = plot_err(name);
@@ -260,14 +289,14 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         let panels = root.split_evenly((1, 3));
         let names: Vec<String> = at50.clone();
         // LSTM-only drifts by tens of metres: its numbers are in the table, not on this axis.
-        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
+        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
         linear_panel(&panels[0], "(a) Mean error at 50 m", "flight", "mean error (m)", &names, &lines).map_err(&err)?;
         cdf_panel(&panels[1], "(b) CDF of the error, altitudes 10-50 m", &cdfs).map_err(&err)?;
         // Acceleration 1-4 m/s² per mission; 2 m/s² is the mission's `_50` case.
         let names: Vec<String> = ["1", "2", "3", "4"].iter().map(|s| s.to_string()).collect();
         let mut lines: Vec<OwnedLine> = Vec::new();
         for (mission, shade) in [("vertical", 0u8), ("spiral", 1)] {
-            for (source, label, colour) in SOURCES.iter().take(3) {
+            for (source, label, colour) in SOURCES.iter().take(DRAWN) {
                 let mut pts = Vec::new();
                 for (i, a) in names.iter().enumerate() {
                     let c = if a == "2" { format!("{mission}_50") } else { format!("{mission}_accel_{a}") };
@@ -306,15 +335,15 @@ pub fn build_conditions(trials: &[TrialData], rain: &[TrialData], out: &Path) ->
         .filter(|c| rain.iter().any(|t| case(t) == *c))
         .collect();
     let r = table(rain, &levels, &mut rows, &mut md)?;
-    write_csv(&csv, &["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"], &rows)?;
+    write_csv(&csv, &CSV_COLUMNS, &rows)?;
     {
         let root = BitMapBackend::new(&png, (1400, 560)).into_drawing_area();
         let err = plot_err(name);
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let panels = root.split_evenly((1, 2));
-        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
+        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
         linear_panel(&panels[0], "(a) Mean error against wind", "case", "mean error (m)", &winds, &lines).map_err(&err)?;
-        let lines: Vec<Line> = SOURCES.iter().take(3).map(|(s, l, c)| (*l, *c, series(&r, s))).collect();
+        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&r, s))).collect();
         linear_panel(&panels[1], "(b) Mean error in rain (speeds from events)", "rain", "mean error (m)", &levels, &lines).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }

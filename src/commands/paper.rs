@@ -109,6 +109,7 @@ fn models(profile: Profile) -> Vec<(&'static str, super::train_lstm::TrainArgs<'
         train: TrainParams { epochs, ..TrainParams::default() },
         seed: 1,
         filtered_history: false,
+        commands: super::train_lstm::CommandSource::Inferred,
         out: Path::new(""),
         code_key: None,
         quiet: true,

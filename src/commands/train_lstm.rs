@@ -21,6 +21,10 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 
+/// The take-off point's standard deviation the bias-modelling filter is tuned with, m
+/// (`fuse.ekf`'s default `takeoff_sigma_m`).
+const TAKEOFF_SIGMA_M: f64 = 0.1;
+
 pub struct TrainArgs<'a> {
     pub script: Option<&'a Path>,
     pub flights: usize,
@@ -35,12 +39,58 @@ pub struct TrainArgs<'a> {
     pub seed: u64,
     /// Train on a constant-velocity GPS filter's track as the history instead of the truth.
     pub filtered_history: bool,
+    /// Where the steps' commands come from (the model's input and the EKF tuning's).
+    pub commands: CommandSource,
     pub out: &'a Path,
     /// Recorded in the model's JSON (`data.code_key`): `paper-figures` retrains a model made
     /// by another executable.
     pub code_key: Option<u64>,
     /// No progress bars or per-epoch lines.
     pub quiet: bool,
+}
+
+/// Where a simulated flight's per-step command comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandSource {
+    /// The flight plan's segment: exact, known from the segment's first instant.
+    Plan,
+    /// As the localization graphs infer them (`classify.commands { model: svm, window_ms: 500 }`):
+    /// out-of-fold predictions of an SVM cross-validated on the flight's own windows of
+    /// measured speeds, each known from its window's end, so that the model and the EKF's
+    /// tuning meet the commands' lag and errors they will meet at inference.
+    Inferred,
+}
+
+/// The graphs' command inference (see [`CommandSource::Inferred`]) for a flight seeded `seed`.
+fn inference_setup(seed: u64) -> anyhow::Result<eventpro_erc::CommandSetup> {
+    use eventpro_graph::Params;
+    const PARAMS: &str = r#"{ "model": "svm", "window_ms": 500 }"#;
+    let params: eventpro_operators::erc::commands::CommandParams = serde_json::from_str(PARAMS).context("command inference params")?;
+    let yaml = eventpro_graph::yaml::Yaml::parse(PARAMS, "train-lstm").map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let ctx = eventpro_graph::PrepareContext { base_dir: ".".into(), params: yaml };
+    let checked = params.check(&ctx).map_err(|p| anyhow::anyhow!("command inference params: {p:?}"))?;
+    Ok(eventpro_erc::CommandSetup { seed, ..checked.setup().clone() })
+}
+
+/// `(t_us known, class)` of every window the graphs' command inference predicts on a flight's
+/// measured speeds, in time order.
+fn inferred_commands(speeds: &[Vec<(i64, f64)>], plan: &eventpro_flight::Plan, seed: u64) -> anyhow::Result<Vec<(i64, usize)>> {
+    let us = |s: f64| (s * 1e6).round() as i64;
+    let segments: Vec<eventpro_erc::Segment> = plan
+        .segments
+        .iter()
+        .map(|s| eventpro_erc::Segment {
+            id: s.id,
+            t_start_us: us(s.t_start_s),
+            t_end_us: us(s.t_end_s),
+            class: Motion::ALL.iter().position(|m| *m == s.motion).unwrap_or(0),
+        })
+        .collect();
+    let report = eventpro_erc::cross_validate_commands(speeds, &segments, &inference_setup(seed)?)?;
+    let mut known: Vec<(i64, usize)> = report.windows.iter().zip(&report.cv.predictions).map(|(w, p)| (w.t_end_us, p.1)).collect();
+    known.sort_by_key(|k| k.0);
+    Ok(known)
 }
 
 /// The flight settings of training flight `i`: missions alternate vertical and spiral,
@@ -64,6 +114,8 @@ pub struct Simulated {
     pub gps: Vec<GpsFix>,
     /// The receiver's per-axis total error variance, m².
     pub gps_variance: [f64; 3],
+    /// The receiver's error model.
+    pub gps_model: eventpro_flight::GpsModel,
 }
 
 /// Simulates `params` and samples it on the model's step grid.
@@ -75,10 +127,12 @@ pub fn simulate_series(
     (rel_error, update_hz): (f64, f64),
     noise_seed: u64,
     filtered_history: bool,
+    commands: CommandSource,
 ) -> anyhow::Result<Simulated> {
     let config = params.clone().check().map_err(|p| anyhow::anyhow!("invalid flight: {p:?}"))?;
     let seed = params.seed.unwrap_or(0);
-    let gps_variance = config.gps.variance();
+    let gps_model = config.gps;
+    let gps_variance = gps_model.variance();
     let (sim, chunk): (FlightSim, FlightChunk) = FlightSim::run(config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let rotors = sim.vehicle().rotor_count();
     let (Some(first), Some(last)) = (chunk.truth.first(), chunk.truth.last()) else { anyhow::bail!("empty flight") };
@@ -88,7 +142,7 @@ pub fn simulate_series(
     // As speed.measured reports them: the truth every 1/update_hz, times 1 + σ n; then
     // sampled and held on the step grid as the estimators do.
     let period_us = (1e6 / update_hz).round().max(1.0) as i64;
-    let per_rotor: Vec<Vec<f64>> = (0..rotors)
+    let samples: Vec<Vec<(i64, f64)>> = (0..rotors)
         .map(|k| {
             let mut samples = Vec::new();
             let mut t = first.t_us + period_us;
@@ -98,9 +152,10 @@ pub fn simulate_series(
                 samples.push((t, rpm(row.state.rotor[k]) * (1.0 + sigma * n)));
                 t += period_us;
             }
-            step_means(&samples, &grid)
+            samples
         })
         .collect();
+    let per_rotor: Vec<Vec<f64>> = samples.iter().map(|s| step_means(s, &grid)).collect();
     let track: Vec<(i64, [f64; 3])> = chunk.truth.iter().map(|r| (r.t_us, [r.state.p.x, r.state.p.y, r.state.p.z])).collect();
     let gps: Vec<GpsFix> = chunk
         .gps
@@ -111,10 +166,18 @@ pub fn simulate_series(
             position: [f.position.x, f.position.y, f.position.z],
         })
         .collect();
-    let command_at = |t: i64| {
-        let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
-        let motion = sim.plan.segments[row].motion;
-        Motion::ALL.iter().position(|m| *m == motion)
+    let inferred = match commands {
+        CommandSource::Plan => None,
+        CommandSource::Inferred => Some(inferred_commands(&samples, &sim.plan, seed)?),
+    };
+    let command_at = |t: i64| match &inferred {
+        // The latest prediction known by `t`, as `fuse.ekf` takes them.
+        Some(known) => known[..known.partition_point(|k| k.0 <= t)].last().map(|k| k.1),
+        None => {
+            let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
+            let motion = sim.plan.segments[row].motion;
+            Motion::ALL.iter().position(|m| *m == motion)
+        }
     };
     let mut s = Series::on_grid(&grid, &per_rotor, command_at, &track);
     // With `filtered_history`, the history the model learns from is what a constant-velocity
@@ -128,7 +191,7 @@ pub fn simulate_series(
         let first = estimates.first().map_or([0.0; 3], |e| e.position);
         s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
     }
-    Ok(Simulated { series: s, grid, gps, gps_variance })
+    Ok(Simulated { series: s, grid, gps, gps_variance, gps_model })
 }
 
 pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
@@ -149,7 +212,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         // The camera is on the pad: the distance is the cruise altitude unless fixed.
         let distance = a.measured_distance.unwrap_or(p.altitude_m).clamp(10.0, 60.0);
         let measured = eventpro_operators::speed::measured::measured_at(distance);
-        let sim = simulate_series(&p, a.config.rate_hz, measured, a.seed ^ (i as u64) << 20, a.filtered_history)?;
+        let sim = simulate_series(&p, a.config.rate_hz, measured, a.seed ^ (i as u64) << 20, a.filtered_history, a.commands)?;
         described.push(serde_json::json!({
             "mission": p.mission, "altitude_m": p.altitude_m, "accel_mps2": p.accel_mps2,
             "wind_mps": p.wind.speed_mps, "seed": p.seed, "steps": sim.series.len(),
@@ -160,7 +223,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let gps_variance = all[a.flights].gps_variance;
+    let (gps_variance, gps_model) = (all[a.flights].gps_variance, all[a.flights].gps_model);
     let (simulated, all): (Vec<(Grid, Vec<GpsFix>)>, Vec<Series>) = all.into_iter().map(|s| ((s.grid, s.gps), s.series)).unzip();
     let rotors = all[0].rpm.first().map_or(0, Vec::len);
     let config = ModelConfig { rotors, ..a.config.clone() };
@@ -213,11 +276,23 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         tuned.process_scale, tuned.adaptive_window, tuned.model_use, tuned.validation_error_m, tuned.untuned_error_m
     ));
     model.fusion = Some(tuned);
+    // The filter that models the GPS bias and starts on the pad (the missions take off from
+    // the origin), tuned separately: it weighs the model differently.
+    let takeoff = FusionParams {
+        takeoff: Some(eventpro_localize::Takeoff { position: [0.0; 3], sigma_m: TAKEOFF_SIGMA_M }),
+        ..eventpro_operators::localize::fusion_for(&gps_model, eventpro_operators::localize::GpsBiasUse::Model)
+    };
+    let tuned = eventpro_localize::tune_fusion(&model, &validation_inputs, &takeoff)?;
+    say(format!(
+        "EKF with GPS bias and take-off point, tuned: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
+        tuned.process_scale, tuned.adaptive_window, tuned.model_use, tuned.validation_error_m, tuned.untuned_error_m
+    ));
+    model.fusion_takeoff = Some(tuned);
     let seconds = started.elapsed().as_secs_f64();
     let build = super::build_info();
     let data = serde_json::json!({
         "simulator": "eventpro-flight", "base_params": base, "flights": described,
-        "speeds": "speed.measured's model at measured_distance_m (per flight)",
+        "speeds": "speed.measured's model at measured_distance_m (per flight)", "commands": a.commands,
         "process_variance_teacher_forced": teacher_forced, "calibration_gps_variance": fusion.gps_variance,
         "training_seconds": seconds, "git_revision": build.git_revision, "version": build.version,
         "code_key": a.code_key.map(|k| format!("{k:016x}")),

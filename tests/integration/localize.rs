@@ -53,8 +53,13 @@ fn train_lstm_then_localize_a_vertical_flight_with_every_estimator() {
     assert_eq!(saved["config"]["rotors"], 6, "delivery hexacopter");
     assert_eq!(saved["data"]["flights"].as_array().unwrap().len(), 3);
     let m = model.to_str().unwrap();
-    let sets =
-        [format!("ekf.model_file={m}"), format!("lstm.model_file={m}"), "flight.altitude_m=10".into(), "measured.distance_m=10".into()];
+    let sets = [
+        format!("ekf.model_file={m}"),
+        format!("ekf_takeoff.model_file={m}"),
+        format!("lstm.model_file={m}"),
+        "flight.altitude_m=10".into(),
+        "measured.distance_m=10".into(),
+    ];
     let mut args = vec!["run", "experiments/erc/localize_vertical.yaml", "--quiet", "--out", out.to_str().unwrap()];
     for s in &sets {
         args.extend(["--set", s]);
@@ -63,7 +68,8 @@ fn train_lstm_then_localize_a_vertical_flight_with_every_estimator() {
     assert!(o.status.success(), "{}", text(&o));
     let run = out.join("localize_vertical/default");
     let s = summary(&run.join("tables/position_summary.csv"));
-    for source in ["gps", "kf_const_velocity", "ekf_lstm", "lstm_only"] {
+    assert!(saved["fusion_takeoff"]["process_scale"].is_number(), "the take-off filter is tuned too: {}", saved["fusion_takeoff"]);
+    for source in ["gps", "kf_const_velocity", "ekf_lstm", "lstm_only", "ekf_lstm_takeoff", "kf_const_velocity_takeoff"] {
         let e = s.get(source).unwrap_or_else(|| panic!("no {source} in {s:?}"));
         assert!(e.is_finite() && *e > 0.0, "{source}: {e}");
     }
@@ -86,7 +92,7 @@ fn a_model_for_another_airframe_is_refused_with_the_propeller_counts() {
     std::fs::write(&script, "airframe: quad_10in\n").unwrap();
     let model = tiny_model(&out.join("model"), &[script.to_str().unwrap()]);
     let m = model.to_str().unwrap();
-    let (a, b) = (format!("ekf.model_file={m}"), format!("lstm.model_file={m}"));
+    let (a, b, c) = (format!("ekf.model_file={m}"), format!("lstm.model_file={m}"), format!("ekf_takeoff.model_file={m}"));
     let o = eventpro(&[
         "run",
         "experiments/erc/localize_vertical.yaml",
@@ -97,6 +103,8 @@ fn a_model_for_another_airframe_is_refused_with_the_propeller_counts() {
         &a,
         "--set",
         &b,
+        "--set",
+        &c,
         "--set",
         "flight.altitude_m=10",
     ]);

@@ -432,11 +432,19 @@ fn paper_figures_quick_profile_writes_figures_and_report_and_skips_unchanged_tri
         assert!(rows.iter().any(|r| r.starts_with(&format!("{case},svm,"))), "fig16: no {case} row: {rows:?}");
     }
     // Fig. 18b: localization on Count Every Rotation speeds from events, with and without rain.
+    // The rain flight does not start on the pad: no take-off columns there.
     let rows = crate::support::read_lines(&out.join("data/fig18_conditions.csv"));
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let scored: Vec<usize> = ["ekf_lstm_m", "gps_m", "kf_const_velocity_m", "lstm_only_m"]
+        .iter()
+        .map(|c| header.iter().position(|h| h == c).unwrap_or_else(|| panic!("fig18: no {c} column: {header:?}")))
+        .collect();
     for level in ["rain_none", "rain_severe"] {
         assert!(
-            rows.iter()
-                .any(|r| r.starts_with(&format!("{level},")) && r.split(',').skip(1).all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))),
+            rows.iter().any(|r| {
+                let v: Vec<&str> = r.split(',').collect();
+                r.starts_with(&format!("{level},")) && scored.iter().all(|&i| v[i].parse::<f64>().is_ok_and(f64::is_finite))
+            }),
             "fig18: no {level} errors: {rows:?}"
         );
     }

@@ -3,4 +3,4 @@
 # Model paths are relative to this file, one level deeper than the base's.
 extends: ../fig17_localization.yaml
 repeats: 100
-set: { ekf.model_file: ../../../models/delivery_hex/lstm.json, lstm.model_file: ../../../models/delivery_hex/lstm.json }
+set: { ekf.model_file: ../../../models/delivery_hex/lstm.json, ekf_takeoff.model_file: ../../../models/delivery_hex/lstm.json, lstm.model_file: ../../../models/delivery_hex/lstm.json }

@@ -255,6 +255,13 @@ impl Params for CommandParams {
     }
 }
 
+impl Checked {
+    /// The windows, features and classifier the node runs (its seed set at build).
+    pub fn setup(&self) -> &CommandSetup {
+        &self.setup
+    }
+}
+
 pub struct Commands {
     p: Checked,
     /// Per propeller: (t_us, rpm, the estimator's own latency µs) of every speed sample.

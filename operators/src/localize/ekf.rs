@@ -3,7 +3,9 @@
 //! the inferred commands, the propeller speeds and the filter's own past estimates, and whose
 //! update step takes every GPS fix (latency compensated). Choices are documented in
 //! `eventpro_localize::fusion`; without a `commands` input a model trained with commands sees
-//! an all-zero one-hot (train it with `--no-commands` for that case).
+//! an all-zero one-hot (train it with `--no-commands` for that case). With `gps_bias: model`
+//! and `takeoff_m` (our extension) the filter also tracks the receiver's bias from the pad the
+//! drone takes off from, with the settings `train-lstm` tuned for that filter.
 
 use std::sync::Arc;
 
@@ -14,7 +16,7 @@ use eventpro_graph::{
 use eventpro_localize::{Estimator, FusionParams, TrajectoryModel};
 use serde::{Deserialize, Serialize};
 
-use super::{Collected, GpsNoise, InputTiming, MODEL_INPUTS, emit_positions, load_model, take};
+use super::{Collected, GpsNoise, InputTiming, MODEL_INPUTS, TrackStart, emit_positions, load_model, take};
 
 pub const SPEC: OpSpec = OpSpec {
     name: "fuse.ekf",
@@ -39,8 +41,13 @@ pub struct EkfParams {
     #[serde(flatten)]
     #[param(nested)]
     pub timing: InputTiming,
+    #[serde(flatten)]
+    #[param(nested)]
+    pub start: TrackStart,
     /// Multiplies the model's validated process variance. Unset: the value
-    /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one).
+    /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one),
+    /// for this filter: with `takeoff_m` set, the tuning of the bias-modelling, take-off
+    /// anchored filter (the plain one for models without it, e.g. fine-tuned ones).
     #[serde(default)]
     #[param(range = 1e-3..=1e3)]
     pub process_scale: Option<f64>,
@@ -61,6 +68,8 @@ pub struct Checked {
     pub model: Option<Arc<TrajectoryModel>>,
     pub params: FusionParams,
     pub input_delay_us: Option<i64>,
+    /// The track's `source` name (else the estimator's).
+    pub source: Option<String>,
 }
 
 impl Params for EkfParams {
@@ -72,9 +81,10 @@ impl Params for EkfParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        let mut c = load_model(&self.model_file, &self.noise, &self.timing, ctx, &mut pr);
-        // The model's tuned settings, then what the graph sets explicitly.
-        let tuned = c.model.as_ref().and_then(|m| m.fusion).map_or(c.params.clone(), |f| f.apply(&c.params));
+        let mut c = load_model(&self.model_file, &self.noise, &self.timing, &self.start, ctx, &mut pr);
+        // The model's tuned settings for this filter, then what the graph sets explicitly.
+        let tuning = |m: &TrajectoryModel| if c.params.takeoff.is_some() { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
+        let tuned = c.model.as_deref().and_then(tuning).map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
             process_scale: self.process_scale.unwrap_or(tuned.process_scale),
             model_use: self.model_use.unwrap_or(tuned.model_use),
@@ -118,7 +128,7 @@ impl Operator for ModelEstimator {
         let model = self.p.model.as_ref().ok_or_else(|| OpError::msg("no trajectory model loaded"))?;
         let estimator = if self.open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
         let estimates = self.collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), &self.p.params)?;
-        emit_positions(out, 0, estimator.name(), &estimates);
+        emit_positions(out, 0, self.p.source.as_deref().unwrap_or(estimator.name()), &estimates);
         Ok(())
     }
 }

@@ -10,7 +10,7 @@ use eventpro_graph::{
 use eventpro_localize::{Estimator, FusionParams};
 use serde::{Deserialize, Serialize};
 
-use super::{Collected, GpsNoise, emit_positions};
+use super::{Collected, GpsNoise, TrackStart, emit_positions};
 
 /// Port indices, in the order of `SPEC`'s lists.
 const IN_GPS: usize = 0;
@@ -39,21 +39,25 @@ pub struct CvParams {
     #[serde(flatten)]
     #[param(nested)]
     pub noise: GpsNoise,
+    #[serde(flatten)]
+    #[param(nested)]
+    pub start: TrackStart,
 }
 
 pub struct Checked {
     rate_hz: f64,
     params: FusionParams,
+    source: Option<String>,
 }
 
 impl Params for CvParams {
     type Checked = Checked;
 
     fn check(self, _ctx: &PrepareContext) -> Result<Checked, Vec<ParamProblem>> {
-        let gps_variance = self.noise.variance();
         Ok(Checked {
             rate_hz: self.rate_hz,
-            params: FusionParams { sigma_accel: self.sigma_accel_mps2, ..FusionParams::new(gps_variance) },
+            params: FusionParams { sigma_accel: self.sigma_accel_mps2, takeoff: self.start.takeoff(), ..self.noise.fusion() },
+            source: self.start.source,
         })
     }
 }
@@ -82,7 +86,7 @@ impl Operator for Cv {
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let estimator = Estimator::ConstantVelocity;
         let estimates = self.collected.run(estimator, self.p.rate_hz, None, &self.p.params)?;
-        emit_positions(out, 0, estimator.name(), &estimates);
+        emit_positions(out, 0, self.p.source.as_deref().unwrap_or(estimator.name()), &estimates);
         Ok(())
     }
 }

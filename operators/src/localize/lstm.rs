@@ -35,6 +35,9 @@ pub struct LstmParams {
     #[serde(flatten)]
     #[param(nested)]
     pub timing: super::InputTiming,
+    #[serde(flatten)]
+    #[param(nested)]
+    pub start: super::TrackStart,
 }
 
 impl Params for LstmParams {
@@ -46,7 +49,7 @@ impl Params for LstmParams {
 
     fn check(self, ctx: &PrepareContext) -> Result<ekf::Checked, Vec<ParamProblem>> {
         let mut pr = Vec::new();
-        let c = load_model(&self.model_file, &self.noise, &self.timing, ctx, &mut pr);
+        let c = load_model(&self.model_file, &self.noise, &self.timing, &self.start, ctx, &mut pr);
         checked(pr, c)
     }
 }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use eventpro_flight::{GpsPreset, Motion};
 use eventpro_graph::{ColumnData as C, Message, OpError, Outputs, ParamProblem, PrepareContext, RowsMsg, Table};
-use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsFix, Grid, step_means};
+use eventpro_localize::{Estimate, Estimator, FlightInputs, FusionParams, GpsBias, GpsFix, Grid, Takeoff, step_means};
 use serde::{Deserialize, Serialize};
 
 /// Inputs of the model-based estimators (`fuse.ekf`, `predict.lstm`): port 0 speeds, 1 GPS
@@ -35,7 +35,7 @@ pub const MODEL_INPUTS: &[eventpro_graph::PortSpec] = &[
     eventpro_graph::PortSpec::optional(
         "commands",
         eventpro_graph::PortType::Rows,
-        "command_predictions rows: t_us, predicted (classify.commands)",
+        "command_predictions rows: t_us, predicted (classify.commands); or motions rows (sim.flight): the plan's commands, an ablation",
     ),
 ];
 
@@ -49,7 +49,11 @@ pub struct GpsNoise {
     /// node's `gps`.
     #[serde(default)]
     pub gps: Option<GpsPreset>,
-    /// Replaces the preset: horizontal and vertical standard deviation per axis, m.
+    /// `ignore` (default) or `model`: see [`GpsBiasUse`].
+    #[serde(default)]
+    pub gps_bias: GpsBiasUse,
+    /// Replaces the preset: horizontal and vertical standard deviation per axis, m (of the
+    /// white part when `gps_bias: model`).
     #[serde(default)]
     #[param(range = 1e-4..=100.0)]
     pub gps_sigma_h_m: Option<f64>,
@@ -59,12 +63,69 @@ pub struct GpsNoise {
 }
 
 impl GpsNoise {
-    /// The per-axis measurement variance: the preset's total error, or the given sigmas.
-    pub fn variance(&self) -> [f64; 3] {
-        let preset = self.gps.unwrap_or(GpsPreset::Consumer).model().variance();
-        let h = self.gps_sigma_h_m.unwrap_or(preset[0].sqrt());
-        let v = self.gps_sigma_v_m.unwrap_or(preset[2].sqrt());
-        [h * h, h * h, v * v]
+    /// Filter settings for this noise: [`fusion_for`] the preset, with the given sigmas
+    /// replacing its measurement variance.
+    pub fn fusion(&self) -> FusionParams {
+        let mut f = fusion_for(&self.gps.unwrap_or(GpsPreset::Consumer).model(), self.gps_bias);
+        let h = self.gps_sigma_h_m.unwrap_or(f.gps_variance[0].sqrt());
+        let v = self.gps_sigma_v_m.unwrap_or(f.gps_variance[2].sqrt());
+        f.gps_variance = [h * h, h * h, v * v];
+        f
+    }
+}
+
+/// The defaults of [`FusionParams::new`] for a receiver: its total error per axis as the
+/// measurement variance, or with `Model` its white part, the bias a state of the filter
+/// (`None` for a receiver without one).
+pub fn fusion_for(gps: &eventpro_flight::GpsModel, bias: GpsBiasUse) -> FusionParams {
+    let modelled = (bias == GpsBiasUse::Model && gps.bias_sigma().iter().any(|s| *s > 0.0))
+        .then_some(GpsBias { sigma_m: gps.bias_sigma(), tau_s: gps.bias_tau_s });
+    let variance = if modelled.is_some() { gps.white_variance() } else { gps.variance() };
+    FusionParams { gps_bias: modelled, ..FusionParams::new(variance) }
+}
+
+/// Whether a filter models the receiver's slowly varying bias.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GpsBiasUse {
+    /// A fix's whole error is white noise of the receiver's total variance (the paper's EKF
+    /// over position and velocity).
+    #[default]
+    Ignore,
+    /// The bias is a Gauss-Markov state of the filter (the preset's σ and τ), fixes carry only
+    /// the white part: our extension, which pays only with a known take-off point
+    /// (`takeoff_m`), since without one the first fix's bias is indistinguishable from
+    /// the position.
+    Model,
+}
+
+/// Where an estimator's belief starts, and what its track is called.
+#[eventpro_params::params]
+#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrackStart {
+    /// The pad the drone takes off from, world [x, y, z] m (the simulator's missions start at
+    /// the origin; on a PX4 log, its local frame's origin). The belief starts there, at rest,
+    /// when the first fix arrives. Unset: it starts at the first fix.
+    #[serde(default)]
+    pub takeoff_m: Option<[f64; 3]>,
+    /// Standard deviation of the take-off point per axis, m.
+    #[param(default = 0.1, range = 1e-3..=100.0)]
+    pub takeoff_sigma_m: f64,
+    /// The track's `source` name in `positions` tables. Unset: the estimator's own
+    /// (ekf_lstm, kf_const_velocity, lstm_only).
+    #[serde(default)]
+    pub source: Option<String>,
+}
+
+impl TrackStart {
+    pub fn takeoff(&self) -> Option<Takeoff> {
+        self.takeoff_m.map(|position| Takeoff { position, sigma_m: self.takeoff_sigma_m })
+    }
+
+    /// `source`, else `default`.
+    pub fn source_or<'a>(&'a self, default: &'a str) -> &'a str {
+        self.source.as_deref().unwrap_or(default)
     }
 }
 
@@ -143,6 +204,9 @@ impl Collected {
     /// `command_predictions` rows: `t_us` (window end), `predicted`, and `latency_us` when
     /// present (the prediction is usable that much later).
     pub fn commands(&mut self, t: &Table) -> Result<(), OpError> {
+        if t.column("t_start_us").is_some() && t.column("motion").is_some() {
+            return self.planned_commands(t);
+        }
         let err = rows_err("command_predictions");
         let (ts, predicted) = (t.i64s("t_us").map_err(&err)?, t.strs("predicted").map_err(&err)?);
         let latency = match t.column("latency_us") {
@@ -155,6 +219,22 @@ impl Collected {
             })?;
             let delay = self.input_delay_us.unwrap_or_else(|| latency.map_or(0, |l| l[i].round() as i64));
             self.commands.push((ts[i] + delay, c));
+        }
+        Ok(())
+    }
+
+    /// `motions` rows (`segment, t_start_us, t_end_us, motion`): the flight plan's commands,
+    /// each known from its segment's start (an ablation: what the estimator does with the
+    /// commands a ground station sent, instead of those inferred from the speeds).
+    fn planned_commands(&mut self, t: &Table) -> Result<(), OpError> {
+        let err = rows_err("motions");
+        let (ts, motion) = (t.i64s("t_start_us").map_err(&err)?, t.strs("motion").map_err(&err)?);
+        for i in 0..t.rows() {
+            let c = Motion::NAMES
+                .iter()
+                .position(|n| *n == motion[i])
+                .ok_or_else(|| OpError::msg(format!("motions row {i}: `{}`: expected one of {}", motion[i], Motion::NAMES.join(", "))))?;
+            self.commands.push((ts[i], c));
         }
         Ok(())
     }
@@ -223,10 +303,11 @@ pub fn load_model(
     model_file: &std::path::Path,
     noise: &GpsNoise,
     timing: &InputTiming,
+    start: &TrackStart,
     ctx: &PrepareContext,
     pr: &mut Vec<ParamProblem>,
 ) -> ekf::Checked {
-    let params = FusionParams::new(noise.variance());
+    let params = FusionParams { takeoff: start.takeoff(), ..noise.fusion() };
     let input_delay_us = timing.delay_us();
     let model = match eventpro_localize::SavedModel::load(&ctx.resolve("model_file", model_file)) {
         Ok((_, m)) => Some(Arc::new(m)),
@@ -235,7 +316,7 @@ pub fn load_model(
             None
         }
     };
-    ekf::Checked { model, params, input_delay_us }
+    ekf::Checked { model, params, input_delay_us, source: start.source.clone() }
 }
 
 /// Shared input handling of the estimator nodes ([`MODEL_INPUTS`]).

@@ -1,4 +1,4 @@
-//! `metrics.position_error`: scores up to four position tracks against a reference (paper
+//! `metrics.position_error`: scores up to six position tracks against a reference (paper
 //! section 5.4). Every estimate row is compared with the reference interpolated at its time; the
 //! paper's metric, "the average positioning error across latitude, longitude, and altitude",
 //! is read as `(|e_x| + |e_y| + |e_z|) / 3` (`mean_axis_m`), the Euclidean error beside it.
@@ -25,6 +25,8 @@ use crate::localize::track;
 const OUT_ERRORS: usize = 0;
 const OUT_SUMMARY: usize = 1;
 const IN_REFERENCE: usize = 0;
+/// The track ports after the reference, and a track's name when its rows carry none.
+const TRACK_PORTS: [&str; 6] = ["a", "b", "c", "d", "e", "f"];
 
 pub const SPEC: OpSpec = OpSpec {
     name: "metrics.position_error",
@@ -37,6 +39,8 @@ pub const SPEC: OpSpec = OpSpec {
         PortSpec::optional("b", PortType::Rows, "another track"),
         PortSpec::optional("c", PortType::Rows, "another track"),
         PortSpec::optional("d", PortType::Rows, "another track"),
+        PortSpec::optional("e", PortType::Rows, "another track"),
+        PortSpec::optional("f", PortType::Rows, "another track"),
     ],
     outputs: &[
         PortSpec::new("errors", PortType::Rows, "position_errors: t_us, source, ex, ey, ez, mean_axis_m, euclidean_m"),
@@ -71,7 +75,7 @@ impl Params for ErrorParams {
 /// Tracks per input port: (source name, estimates).
 pub struct PositionError {
     p: ErrorParams,
-    tracks: [(Option<String>, Vec<Estimate>); 4],
+    tracks: [(Option<String>, Vec<Estimate>); TRACK_PORTS.len()],
     reference: Vec<(i64, [f64; 3])>,
 }
 
@@ -95,7 +99,7 @@ impl Operator for PositionError {
             *name = match r.table.column("source") {
                 Some(C::Str(s)) => s.first().cloned(),
                 _ if r.table.column("t_measured_us").is_some() || r.table.column("fix_type").is_some() => Some("gps".into()),
-                _ => Some(["a", "b", "c", "d"][port - 1].into()),
+                _ => Some(TRACK_PORTS[port - 1].into()),
             };
         }
         estimates.extend(track(&r.table, "estimates")?.into_iter().map(|(t_us, position)| Estimate {
