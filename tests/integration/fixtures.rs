@@ -116,13 +116,17 @@ fn every_experiment_validates() {
     ]);
     assert!(o.status.success(), "{}", crate::support::text(&o));
     let model = models.join("lstm.json");
-    let model_sets: Vec<(String, eventpro_graph::yaml::Yaml)> = ["ekf", "lstm"]
-        .iter()
-        .map(|node| {
-            let value = eventpro_graph::yaml::Yaml::parse_value(&format!("\"{}\"", model.display()), "test").expect("yaml");
-            (format!("{node}.model_file"), value)
-        })
-        .collect();
+    // The model-based nodes of the localization graphs: with or without the take-off filter.
+    let sets_for = |nodes: &[&str]| -> Vec<(String, eventpro_graph::yaml::Yaml)> {
+        nodes
+            .iter()
+            .map(|node| {
+                let value = eventpro_graph::yaml::Yaml::parse_value(&format!("\"{}\"", model.display()), "test").expect("yaml");
+                (format!("{node}.model_file"), value)
+            })
+            .collect()
+    };
+    let model_sets = [sets_for(&["ekf", "lstm"]), sets_for(&["ekf", "ekf_takeoff", "lstm"])];
     let root = crate::support::repo().join("experiments");
     let mut stack = vec![root];
     let mut n = 0;
@@ -136,7 +140,12 @@ fn every_experiment_validates() {
             } else if p.extension().is_some_and(|x| x == "yaml") {
                 n += 1;
                 let loaded = load(&p, &[], eventpro_operators::registry()).or_else(|d| {
-                    if d.to_string().contains("model_file") { load(&p, &model_sets, eventpro_operators::registry()) } else { Err(d) }
+                    if !d.to_string().contains("model_file") {
+                        return Err(d);
+                    }
+                    let mut tried = model_sets.iter().map(|sets| load(&p, sets, eventpro_operators::registry()));
+                    let first = tried.next().expect("a set");
+                    first.or_else(|d| tried.find(Result::is_ok).unwrap_or(Err(d)))
                 });
                 if let Err(d) = loaded {
                     panic!("{}:\n{d}", p.display());
