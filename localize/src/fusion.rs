@@ -11,7 +11,8 @@
 //! - [`Estimator::Gps`]: the latest delivered fix.
 //!
 //! Choices (ours; the paper does not specify them):
-//! - Every estimator starts at the first delivered fix; until the model has `history` steps of
+//! - Every estimator starts when the first fix is delivered (at that fix, or at the take-off
+//!   point when one is given); until the model has `history` steps of
 //!   the filter's own estimates, [`Estimator::Fused`] and [`Estimator::ModelOnly`] predict
 //!   with the constant-velocity model and take GPS updates.
 //! - GPS latency: a fix measured at `t_m` and delivered later is compared with the filter's
@@ -20,23 +21,23 @@
 //!   transition is the identity, so this is the standard delayed-measurement approximation;
 //!   ignoring latency would bias every estimator along the track by speed × latency.
 //! - Measurement variance `R`: the receiver's total per-axis variance (bias and white) from
-//!   the GPS model, or set by the caller.
+//!   the GPS model, or set by the caller; its white part alone when the bias is a state.
 //! - The learned model's process noise is its closed-loop validation residual, inflated per
 //!   axis by the running mean of the normalised innovation squared `ν²/S` over
 //!   `adaptive_window` fixes when that exceeds 1 (innovation-based adaptive estimation,
 //!   Mehra 1970): the model's error is not stationary (a descent starting is mispredicted far
 //!   more than level flight), and a fixed variance either ignores the model or trusts it too
 //!   long.
+//! - Those two knobs and where the model enters ([`ModelUse`]) are chosen per model on its
+//!   validation flights by [`tune_fusion`] (lowest mean-over-axes error of the fused track
+//!   against their truth), since the closed-loop residual variance treats the model's error
+//!   as white while it persists over the steps of a manoeuvre.
 //! - Our extension, off by default: the GPS bias as a state ([`FusionParams::gps_bias`],
 //!   `R` then the white part) and a known take-off point ([`Takeoff`]) the belief starts from
 //!   when the first fix arrives, at rest. Consumer GPS error is mostly a bias correlated over
 //!   tens of seconds, which no filter started at a fix can remove; the pad the drone takes off
 //!   from (the camera's) makes it observable at the start. Without a motion model that tells
 //!   motion from drift, that knowledge fades within the bias's correlation time.
-//! - Those two knobs and where the model enters ([`ModelUse`]) are chosen per model on its
-//!   validation flights by [`tune_fusion`] (lowest mean-over-axes error of the fused track
-//!   against their truth), since the closed-loop residual variance treats the model's error
-//!   as white while it persists over the steps of a manoeuvre.
 
 use nalgebra::Vector3;
 
@@ -107,6 +108,8 @@ pub struct Takeoff {
 
 /// The velocity's standard deviation of a drone standing on its pad, m/s.
 pub const TAKEOFF_SIGMA_V: f64 = 0.1;
+/// The default standard deviation of a take-off point per axis, m.
+pub const TAKEOFF_SIGMA_M: f64 = 0.1;
 
 impl FusionParams {
     /// For GPS of `gps_variance`: white acceleration 2 m/s² for the constant-velocity model,
@@ -183,6 +186,9 @@ pub fn tune_fusion(
         untuned_error_m,
     };
     for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement, ModelUse::Acceleration] {
+        if model_use == ModelUse::Acceleration && model.config.horizon < 2 {
+            continue; // no predicted acceleration
+        }
         let scales: &[f64] = if model_use == ModelUse::Acceleration { &TUNING_ACCELERATION_SCALES } else { &TUNING_SCALES };
         for adaptive_window in TUNING_WINDOWS {
             for &process_scale in scales {
@@ -218,7 +224,9 @@ pub enum ModelUse {
     /// The constant-velocity prediction driven by the acceleration the model predicts, the
     /// change between its next two displacements, with white acceleration noise of
     /// `sigma_accel · √(process_scale)`: the model's absolute velocity, which inherits the
-    /// noise of the filter's own history, is not used (our variant).
+    /// noise of the filter's own history, is not used (our variant). That change is centred at
+    /// the end of the step it drives, half a step early; a model of horizon 1 has none (zero
+    /// acceleration: the constant-velocity model), and tuning skips this use for it.
     Acceleration,
 }
 
@@ -305,14 +313,16 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             (Some(m), Some(fast)) if warm => {
                 let recent = &history[history.len() - m.config.history..];
                 let ahead = if params.model_use == ModelUse::Acceleration { fast.next_steps(recent, 2)? } else { vec![fast.next(recent)?] };
-                let d = ahead[0];
+                let Some(&d) = ahead.first() else {
+                    return Err(LocalizeError::Data("the model predicted no displacement".into()));
+                };
                 model_displacement = d;
-                let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
+                let q = || Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {
-                    ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q),
+                    ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q()),
                     ModelUse::VelocityMeasurement => {
                         f.predict_constant_velocity(dt, params.sigma_accel);
-                        f.update_velocity(Vector3::from(d) / dt, q / (dt * dt));
+                        f.update_velocity(Vector3::from(d) / dt, q() / (dt * dt));
                     }
                     ModelUse::Acceleration => {
                         let accel = ahead.get(1).map_or(Vector3::zeros(), |d2| (Vector3::from(*d2) - Vector3::from(d)) / (dt * dt));

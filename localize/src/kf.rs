@@ -1,16 +1,19 @@
 //! The position filter of the paper's multi-modal fusion (section 4.2, after Thrun et al.,
 //! *Probabilistic Robotics*): a Gaussian belief over position and velocity, `x = [p, v]` in
-//! world metres, with two prediction models and one measurement model; optionally also over
-//! the GPS receiver's slowly varying bias `b` (our extension, [`GpsBias`]).
+//! world metres, with three prediction models and two measurement models; optionally also
+//! over the GPS receiver's slowly varying bias `b` (our extension, [`GpsBias`]).
 //!
 //! - [`PositionFilter::predict_displacement`]: the learned model's next-step displacement `d`
 //!   is the process model, `p ← p + d`, `v ← d / Δt`. The network sees only relative inputs
 //!   (displacements, speeds, commands), so its output does not depend on the absolute
 //!   position: the Jacobian of the transition with respect to `p` is the identity and with
-//!   respect to `v` zero, `F = [[I, 0], [0, 0]]`. This is the EKF linearisation of that model.
+//!   respect to `v` zero, `F = [[I, 0], [0, 0]]` (and the bias block's decay, below). This is
+//!   the EKF linearisation of that model.
 //! - [`PositionFilter::predict_constant_velocity`]: the classical baseline, `p ← p + v Δt`,
 //!   white-noise acceleration of standard deviation `σ_a` (`Q` of the discretised
-//!   continuous white-noise acceleration model).
+//!   continuous white-noise acceleration model); [`PositionFilter::predict_accelerating`]
+//!   adds a known mean acceleration as its control input.
+//! - [`PositionFilter::update_velocity`]: a velocity pseudo-measurement, `H = [0 I]`.
 //! - [`PositionFilter::update_position`]: a GPS fix, `H = [I 0]`, diagonal `R`; with the bias
 //!   modelled, `H = [I 0 I]` and `R` the receiver's white part only.
 //!

@@ -14,8 +14,8 @@ pub mod series;
 pub mod train;
 
 pub use fusion::{
-    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, TAKEOFF_SIGMA_V, TUNING_ACCELERATION_SCALES, TUNING_SCALES,
-    TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run, tune_fusion,
+    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V, TUNING_ACCELERATION_SCALES,
+    TUNING_SCALES, TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run, tune_fusion,
 };
 pub use kf::{GpsBias, PositionFilter};
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};

@@ -343,3 +343,37 @@ fn an_acceleration_input_moves_the_belief_exactly() {
     assert_eq!(f.position().xy(), Vector3::<f64>::zeros().xy());
     assert!((f.p - cv.p).abs().max() < 1e-15);
 }
+
+/// Two fixes delivered in the first step: started at the first fix, the filter takes only the
+/// second as an update; started on the pad, it takes both. Each matches the filter driven by
+/// hand, so no fix is dropped or counted twice.
+#[test]
+fn the_first_steps_fixes_are_each_used_once() {
+    let grid = Grid::covering(0, 1_000_000, 10.0);
+    let fix = |t: i64, x: f64| GpsFix { t_measured_us: t, t_delivered_us: t, position: [x, 0.0, 0.0] };
+    let gps = vec![fix(20_000, 1.0), fix(60_000, 3.0)];
+    let rpm = vec![vec![5000.0; 2]; grid.n];
+    let command = vec![None; grid.n];
+    let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
+    let r = Vector3::new(0.25, 0.25, 1.0);
+    let plain = FusionParams::new([r.x, r.y, r.z]);
+    let anchored = FusionParams { takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }), ..plain.clone() };
+    let dt = 0.1;
+    let at = |x: f64| Vector3::new(x, 0.0, 0.0);
+
+    let mut by_hand = PositionFilter::new(at(1.0), r.map(f64::sqrt), 1.0);
+    by_hand.predict_constant_velocity(dt, plain.sigma_accel);
+    let now = by_hand.position();
+    by_hand.update_position(at(3.0), now, r);
+    let first = run(Estimator::ConstantVelocity, &inputs, &plain).unwrap()[0];
+    assert!((first.position[0] - by_hand.position().x).abs() < 1e-12, "{:?} vs {:?}", first.position, by_hand.position());
+
+    let mut by_hand = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.1), crate::fusion::TAKEOFF_SIGMA_V);
+    by_hand.predict_constant_velocity(dt, plain.sigma_accel);
+    for x in [1.0, 3.0] {
+        let now = by_hand.position();
+        by_hand.update_position(at(x), now, r);
+    }
+    let first = run(Estimator::ConstantVelocity, &inputs, &anchored).unwrap()[0];
+    assert!((first.position[0] - by_hand.position().x).abs() < 1e-12, "{:?} vs {:?}", first.position, by_hand.position());
+}

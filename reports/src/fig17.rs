@@ -26,12 +26,17 @@ const SOURCES: [(&str, &str, RGBColor); 6] = [
     ("lstm_only", "LSTM only", RGBColor(44, 160, 44)),
 ];
 
-/// How many of [`SOURCES`] the panels draw (LSTM-only drifts off their axes).
-const DRAWN: usize = 5;
+/// The estimators the panels draw: all but the LSTM alone, which drifts off their axes.
+fn drawn() -> impl Iterator<Item = &'static (&'static str, &'static str, RGBColor)> {
+    SOURCES.iter().filter(|s| s.0 != "lstm_only")
+}
 
-/// The columns of the figures' CSV files.
-const CSV_COLUMNS: [&str; 7] =
-    ["case", "ekf_lstm_m", "gps_m", "kf_const_velocity_m", "ekf_lstm_takeoff_m", "kf_const_velocity_takeoff_m", "lstm_only_m"];
+/// The figures' CSV header: the case, then each of [`SOURCES`]' error in metres.
+fn write_table(csv: &Path, rows: &[Vec<String>]) -> Result<(), ReportError> {
+    let names: Vec<String> = SOURCES.iter().map(|s| format!("{}_m", s.0)).collect();
+    let header: Vec<&str> = std::iter::once("case").chain(names.iter().map(String::as_str)).collect();
+    write_csv(csv, &header, rows)
+}
 
 const PAPER17: &str = "**paper**: (a) 0.15 m vertical, 0.87 m spiral at 50 m, GPS worse; MicNest and mmE-Loc (published, not run here) \
                        also worse; (b) 0.93 m average over altitudes, error growing with altitude; (c) error rising slightly with \
@@ -96,7 +101,7 @@ fn table(
             cells.join(" | "),
             gain(g("ekf_lstm"), g("gps")),
             gain(g("ekf_lstm"), g("kf_const_velocity")),
-            gain(g("ekf_lstm_takeoff"), g("kf_const_velocity"))
+            gain(g("ekf_lstm_takeoff"), g("kf_const_velocity_takeoff"))
         ));
         let mut row = vec![c.clone()];
         row.extend(SOURCES.iter().map(|s| g(s.0).map_or(String::new(), |v| format!("{v:.4}"))));
@@ -107,7 +112,7 @@ fn table(
 }
 
 const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + bias, take-off (m) | KF + bias, take-off (m) | LSTM only (m) \
-                      | ours vs GPS | ours vs KF | ours + bias, take-off vs KF |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+                      | ours vs GPS | ours vs KF | ours + bias, take-off vs KF + bias, take-off |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// Cases flown with a receiver other than the consumer preset (`_rtk`, `_white`).
 fn is_other_gps(case: &str) -> bool {
@@ -271,7 +276,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         }
     }
     let mut cdfs: Vec<Cdf> = Vec::new();
-    for (source, label, colour) in SOURCES.iter().take(DRAWN) {
+    for (source, label, colour) in drawn() {
         let v = pooled.get(*source).map_or(&[][..], Vec::as_slice);
         cdfs.push((label, *colour, eventpro_localize::cdf(v)));
         if *source == "ekf_lstm" && !v.is_empty() {
@@ -281,7 +286,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
             ));
         }
     }
-    write_csv(&csv, &CSV_COLUMNS, &rows)?;
+    write_table(&csv, &rows)?;
     {
         let root = BitMapBackend::new(&png, (1800, 560)).into_drawing_area();
         let err = plot_err(name);
@@ -289,14 +294,14 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         let panels = root.split_evenly((1, 3));
         let names: Vec<String> = at50.clone();
         // LSTM-only drifts by tens of metres: its numbers are in the table, not on this axis.
-        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
+        let lines: Vec<Line> = drawn().map(|(s, l, c)| (*l, *c, series(&a, s))).collect();
         linear_panel(&panels[0], "(a) Mean error at 50 m", "flight", "mean error (m)", &names, &lines).map_err(&err)?;
         cdf_panel(&panels[1], "(b) CDF of the error, altitudes 10-50 m", &cdfs).map_err(&err)?;
         // Acceleration 1-4 m/s² per mission; 2 m/s² is the mission's `_50` case.
         let names: Vec<String> = ["1", "2", "3", "4"].iter().map(|s| s.to_string()).collect();
         let mut lines: Vec<OwnedLine> = Vec::new();
         for (mission, shade) in [("vertical", 0u8), ("spiral", 1)] {
-            for (source, label, colour) in SOURCES.iter().take(DRAWN) {
+            for (source, label, colour) in drawn() {
                 let mut pts = Vec::new();
                 for (i, a) in names.iter().enumerate() {
                     let c = if a == "2" { format!("{mission}_50") } else { format!("{mission}_accel_{a}") };
@@ -335,15 +340,15 @@ pub fn build_conditions(trials: &[TrialData], rain: &[TrialData], out: &Path) ->
         .filter(|c| rain.iter().any(|t| case(t) == *c))
         .collect();
     let r = table(rain, &levels, &mut rows, &mut md)?;
-    write_csv(&csv, &CSV_COLUMNS, &rows)?;
+    write_table(&csv, &rows)?;
     {
         let root = BitMapBackend::new(&png, (1400, 560)).into_drawing_area();
         let err = plot_err(name);
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let panels = root.split_evenly((1, 2));
-        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
+        let lines: Vec<Line> = drawn().map(|(s, l, c)| (*l, *c, series(&w, s))).collect();
         linear_panel(&panels[0], "(a) Mean error against wind", "case", "mean error (m)", &winds, &lines).map_err(&err)?;
-        let lines: Vec<Line> = SOURCES.iter().take(DRAWN).map(|(s, l, c)| (*l, *c, series(&r, s))).collect();
+        let lines: Vec<Line> = drawn().map(|(s, l, c)| (*l, *c, series(&r, s))).collect();
         linear_panel(&panels[1], "(b) Mean error in rain (speeds from events)", "rain", "mean error (m)", &levels, &lines).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
     }

@@ -21,10 +21,6 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 
-/// The take-off point's standard deviation the bias-modelling filter is tuned with, m
-/// (`fuse.ekf`'s default `takeoff_sigma_m`).
-const TAKEOFF_SIGMA_M: f64 = 0.1;
-
 pub struct TrainArgs<'a> {
     pub script: Option<&'a Path>,
     pub flights: usize,
@@ -58,7 +54,8 @@ pub enum CommandSource {
     /// As the localization graphs infer them (`classify.commands { model: svm, window_ms: 500 }`):
     /// out-of-fold predictions of an SVM cross-validated on the flight's own windows of
     /// measured speeds, each known from its window's end, so that the model and the EKF's
-    /// tuning meet the commands' lag and errors they will meet at inference.
+    /// tuning meet the commands' lag and errors they will meet at inference. (The graphs also
+    /// add the classifier's own latency, about 0.1-0.2 ms, which this leaves out.)
     Inferred,
 }
 
@@ -279,7 +276,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     // The filter that models the GPS bias and starts on the pad (the missions take off from
     // the origin), tuned separately: it weighs the model differently.
     let takeoff = FusionParams {
-        takeoff: Some(eventpro_localize::Takeoff { position: [0.0; 3], sigma_m: TAKEOFF_SIGMA_M }),
+        takeoff: Some(eventpro_localize::Takeoff { position: [0.0; 3], sigma_m: eventpro_localize::TAKEOFF_SIGMA_M }),
         ..eventpro_operators::localize::fusion_for(&gps_model, eventpro_operators::localize::GpsBiasUse::Model)
     };
     let tuned = eventpro_localize::tune_fusion(&model, &validation_inputs, &takeoff)?;

@@ -22,7 +22,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "fuse.ekf",
     role: Role::Transform,
     doc: "Paper section 4.2: EKF fusing a trained LSTM encoder-decoder's next-step prediction (inferred command one-hot, \
-          propeller speeds, the filter's own past track) with GPS fixes; emits the fused track (positions, source ekf_lstm).",
+          propeller speeds, the filter's own past track) with GPS fixes; emits the fused track (positions, source ekf_lstm unless `source` is set).",
     inputs: MODEL_INPUTS,
     outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
     params_schema: params_schema::<EkfParams>,
@@ -46,14 +46,15 @@ pub struct EkfParams {
     pub start: TrackStart,
     /// Multiplies the model's validated process variance. Unset: the value
     /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one),
-    /// for this filter: with `takeoff_m` set, the tuning of the bias-modelling, take-off
-    /// anchored filter (the plain one for models without it, e.g. fine-tuned ones).
+    /// for this filter: with `takeoff_m` set and a bias modelled, the tuning of that filter (the
+    /// plain one for models without it, e.g. fine-tuned ones).
     #[serde(default)]
     #[param(range = 1e-3..=1e3)]
     pub process_scale: Option<f64>,
-    /// `prediction` (the paper: the model's displacement is the EKF's prediction step) or
+    /// `prediction` (the paper: the model's displacement is the EKF's prediction step),
     /// `velocity_measurement` (constant-velocity prediction, the model's displacement a
-    /// velocity measurement). Unset: the model's tuned choice (else prediction).
+    /// velocity measurement) or `acceleration` (constant-velocity prediction driven by the
+    /// model's predicted acceleration). Unset: the model's tuned choice (else prediction).
     #[serde(default)]
     pub model_use: Option<eventpro_localize::ModelUse>,
     /// GPS fixes over which the normalised innovation is averaged to inflate the model's
@@ -83,7 +84,8 @@ impl Params for EkfParams {
         let mut pr = Vec::new();
         let mut c = load_model(&self.model_file, &self.noise, &self.timing, &self.start, ctx, &mut pr);
         // The model's tuned settings for this filter, then what the graph sets explicitly.
-        let tuning = |m: &TrajectoryModel| if c.params.takeoff.is_some() { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
+        let anchored = c.params.takeoff.is_some() && c.params.gps_bias.is_some();
+        let tuning = |m: &TrajectoryModel| if anchored { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
         let tuned = c.model.as_deref().and_then(tuning).map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
             process_scale: self.process_scale.unwrap_or(tuned.process_scale),
@@ -128,7 +130,7 @@ impl Operator for ModelEstimator {
         let model = self.p.model.as_ref().ok_or_else(|| OpError::msg("no trajectory model loaded"))?;
         let estimator = if self.open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
         let estimates = self.collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), &self.p.params)?;
-        emit_positions(out, 0, self.p.source.as_deref().unwrap_or(estimator.name()), &estimates);
+        emit_positions(out, 0, super::source_or(&self.p.source, estimator.name()), &estimates);
         Ok(())
     }
 }

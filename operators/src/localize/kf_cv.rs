@@ -19,7 +19,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "fuse.kf_const_velocity",
     role: Role::Transform,
     doc: "Constant-velocity Kalman filter on GPS fixes (the baseline without propeller information); emits positions, \
-          source kf_const_velocity.",
+          source kf_const_velocity unless `source` is set.",
     inputs: &[PortSpec::new("gps", PortType::Rows, "gps rows: t_us (delivered), t_measured_us, x, y, z")],
     outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
     params_schema: params_schema::<CvParams>,
@@ -86,7 +86,7 @@ impl Operator for Cv {
     fn finish(&mut self, out: &mut Outputs) -> Result<(), OpError> {
         let estimator = Estimator::ConstantVelocity;
         let estimates = self.collected.run(estimator, self.p.rate_hz, None, &self.p.params)?;
-        emit_positions(out, 0, self.p.source.as_deref().unwrap_or(estimator.name()), &estimates);
+        emit_positions(out, 0, super::source_or(&self.p.source, estimator.name()), &estimates);
         Ok(())
     }
 }

@@ -16,7 +16,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "predict.lstm",
     role: Role::Transform,
     doc: "Paper section 4.2: a trained LSTM encoder-decoder's next-step predictions integrated open-loop after a GPS \
-          warm-up of one history (the LSTM-only baseline); emits positions, source lstm_only.",
+          warm-up of one history (the LSTM-only baseline); emits positions, source lstm_only unless `source` is set.",
     inputs: MODEL_INPUTS,
     outputs: &[PortSpec::new("positions", PortType::Rows, "positions: t_us, source, x, y, z, sigma_x, sigma_y, sigma_z")],
     params_schema: params_schema::<LstmParams>,

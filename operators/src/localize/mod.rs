@@ -101,16 +101,18 @@ pub enum GpsBiasUse {
 
 /// Where an estimator's belief starts, and what its track is called.
 #[eventpro_params::params]
-#[derive(Clone, Debug, Default, Deserialize, Serialize, schemars::JsonSchema)]
+#[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrackStart {
     /// The pad the drone takes off from, world [x, y, z] m (the simulator's missions start at
     /// the origin; on a PX4 log, its local frame's origin). The belief starts there, at rest,
-    /// when the first fix arrives. Unset: it starts at the first fix.
+    /// when the first fix arrives. Unset: it starts at the first fix. A wrong point costs
+    /// metres for tens of seconds (a real PX4 log that starts 12 m up, scored with the origin:
+    /// 2.8 m against 0.9 m), so set it only for flights that start on a known pad.
     #[serde(default)]
     pub takeoff_m: Option<[f64; 3]>,
     /// Standard deviation of the take-off point per axis, m.
-    #[param(default = 0.1, range = 1e-3..=100.0)]
+    #[param(default = eventpro_localize::TAKEOFF_SIGMA_M, range = 1e-3..=100.0)]
     pub takeoff_sigma_m: f64,
     /// The track's `source` name in `positions` tables. Unset: the estimator's own
     /// (ekf_lstm, kf_const_velocity, lstm_only).
@@ -122,11 +124,19 @@ impl TrackStart {
     pub fn takeoff(&self) -> Option<Takeoff> {
         self.takeoff_m.map(|position| Takeoff { position, sigma_m: self.takeoff_sigma_m })
     }
+}
 
-    /// `source`, else `default`.
-    pub fn source_or<'a>(&'a self, default: &'a str) -> &'a str {
-        self.source.as_deref().unwrap_or(default)
-    }
+/// An estimator's track name: `source` when set, else the estimator's own.
+pub fn source_or<'a>(source: &'a Option<String>, estimator: &'a str) -> &'a str {
+    source.as_deref().unwrap_or(estimator)
+}
+
+/// The class index of a motion name in `row` of a `what` table.
+fn motion_class(what: &str, row: usize, name: &str) -> Result<usize, OpError> {
+    Motion::NAMES
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| OpError::msg(format!("{what} row {row}: `{name}`: expected one of {}", Motion::NAMES.join(", "))))
 }
 
 /// When a speed estimate or a predicted command reaches the estimator.
@@ -214,9 +224,7 @@ impl Collected {
             _ => None,
         };
         for i in 0..t.rows() {
-            let c = Motion::NAMES.iter().position(|n| *n == predicted[i]).ok_or_else(|| {
-                OpError::msg(format!("command_predictions row {i}: `{}`: expected one of {}", predicted[i], Motion::NAMES.join(", ")))
-            })?;
+            let c = motion_class("command_predictions", i, &predicted[i])?;
             let delay = self.input_delay_us.unwrap_or_else(|| latency.map_or(0, |l| l[i].round() as i64));
             self.commands.push((ts[i] + delay, c));
         }
@@ -230,11 +238,7 @@ impl Collected {
         let err = rows_err("motions");
         let (ts, motion) = (t.i64s("t_start_us").map_err(&err)?, t.strs("motion").map_err(&err)?);
         for i in 0..t.rows() {
-            let c = Motion::NAMES
-                .iter()
-                .position(|n| *n == motion[i])
-                .ok_or_else(|| OpError::msg(format!("motions row {i}: `{}`: expected one of {}", motion[i], Motion::NAMES.join(", "))))?;
-            self.commands.push((ts[i], c));
+            self.commands.push((ts[i], motion_class("motions", i, &motion[i])?));
         }
         Ok(())
     }
@@ -249,7 +253,7 @@ impl Collected {
         params: &FusionParams,
     ) -> Result<Vec<Estimate>, OpError> {
         if self.gps.is_empty() {
-            return Err(OpError::msg("no GPS fixes arrived: every estimator starts from the first fix"));
+            return Err(OpError::msg("no GPS fixes arrived: every estimator starts when the first fix arrives"));
         }
         self.gps.sort_by_key(|f| f.t_delivered_us);
         self.commands.sort_by_key(|c| c.0);

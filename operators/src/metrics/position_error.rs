@@ -116,8 +116,12 @@ impl Operator for PositionError {
         let start = self.reference.first().map_or(0, |r| r.0) + (self.p.skip_s * 1e6).round() as i64;
         let mut table = Table::new();
         let mut summary = Table::new();
+        let mut seen = std::collections::BTreeSet::new();
         for (name, estimates) in &mut self.tracks {
             let Some(source) = name.clone() else { continue };
+            if !seen.insert(source.clone()) {
+                out.warn(format!("two tracks are named {source}: their summary rows cannot be told apart (set a `source` on one)"));
+            }
             estimates.sort_by_key(|e| e.t_us);
             let kept: Vec<Estimate> = estimates.iter().copied().filter(|e| e.t_us >= start).collect();
             let errors = position_errors(&kept, &self.reference);
