@@ -3,7 +3,8 @@
 # climbs to 30 m at 4 m/s, hovers, lands, in 1 m/s wind with consumer GPS. Rotor speeds as
 # Count Every Rotation measures them from the pad (30 m), commands inferred from them, then
 # GPS alone, a constant-velocity KF, the LSTM alone and ours (EKF) scored against the truth;
-# and both filters also modelling the GPS bias from the known take-off point (our extension).
+# and both filters also modelling the GPS bias from the known take-off point, ours with the
+# rotors' thrust driving its vertical axis (our extensions).
 # Needs a trained model: `eventpro train-lstm --out models/delivery_hex` (or `just models`).
 # Tables: positions_ekf, position_errors, position_summary; logs/flight.rrd shows every
 # track in 3-D with its error over time.
@@ -26,11 +27,12 @@ nodes:
     op: fuse.ekf
     params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer }
     inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
-  # Ours, also modelling the receiver's slowly varying bias and starting on the pad the drone
-  # takes off from (the camera's; the missions start at the origin): our extension.
+  # Ours extended: the vertical axis driven by the acceleration the rotors' thrust gives (the
+  # model's fit), the receiver's slowly varying bias a state, the start on the pad the drone
+  # takes off from (the camera's; the missions start at the origin).
   - id: ekf_takeoff
     op: fuse.ekf
-    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], source: ekf_lstm_takeoff }
+    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], thrust: true, source: ekf_lstm_takeoff }
     inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
   - id: lstm
     op: predict.lstm

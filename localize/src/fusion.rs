@@ -93,6 +93,9 @@ pub struct FusionParams {
     pub gps_bias: Option<GpsBias>,
     /// A known take-off point the belief starts from instead of the first fix.
     pub takeoff: Option<Takeoff>,
+    /// The vertical acceleration from the propellers' thrust as the constant-velocity step's
+    /// input on `z` (with the fit's residual as its noise), in every use but `prediction`.
+    pub thrust: Option<crate::thrust::ThrustModel>,
 }
 
 /// Where the drone stands when the estimate starts: the pad it takes off from, which the
@@ -123,6 +126,7 @@ impl FusionParams {
             adaptive_window: 0.0,
             gps_bias: None,
             takeoff: None,
+            thrust: None,
         }
     }
 }
@@ -321,17 +325,23 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                 match params.model_use {
                     ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q()),
                     ModelUse::VelocityMeasurement => {
-                        f.predict_constant_velocity(dt, params.sigma_accel);
+                        let (accel, sigma) =
+                            with_thrust(params, f, &flight.rpm[i], Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
+                        f.predict_accelerating(dt, accel, sigma);
                         f.update_velocity(Vector3::from(d) / dt, q() / (dt * dt));
                     }
                     ModelUse::Acceleration => {
                         let accel = ahead.get(1).map_or(Vector3::zeros(), |d2| (Vector3::from(*d2) - Vector3::from(d)) / (dt * dt));
                         let sigma = adapt.map(|a| (a * params.process_scale).sqrt() * params.sigma_accel);
+                        let (accel, sigma) = with_thrust(params, f, &flight.rpm[i], accel, sigma, dt);
                         f.predict_accelerating(dt, accel, sigma);
                     }
                 }
             }
-            _ => f.predict_constant_velocity(dt, params.sigma_accel),
+            _ => {
+                let (accel, sigma) = with_thrust(params, f, &flight.rpm[i], Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
+                f.predict_accelerating(dt, accel, sigma);
+            }
         }
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
@@ -391,6 +401,37 @@ fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilt
     };
     Some((f, 1))
 }
+
+/// `accel` and `sigma` (per axis) with their `z` replaced by the thrust model's, when
+/// `params` has one and the step's speeds are known. Thrust under half the weight means the
+/// drone rests on something (the pad, before take-off or after landing): then the vertical
+/// velocity is brought to rest instead; so it is within `GROUND_CLEARANCE_M` of a known
+/// take-off point's height while the thrust says down.
+fn with_thrust(
+    params: &FusionParams,
+    f: &PositionFilter,
+    rpm: &[f64],
+    mut accel: Vector3<f64>,
+    mut sigma: Vector3<f64>,
+    dt: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let Some(thrust) = &params.thrust else { return (accel, sigma) };
+    let a = thrust.accel(rpm, f.velocity().z);
+    if !a.is_finite() {
+        return (accel, sigma);
+    }
+    let near_ground = params.takeoff.is_some_and(|t| f.position().z - t.position[2] < GROUND_CLEARANCE_M);
+    let resting = a < -0.5 * GRAVITY || (near_ground && a < 0.0);
+    accel.z = if resting { -f.velocity().z / dt } else { a };
+    sigma.z = thrust.residual_sigma_mps2;
+    (accel, sigma)
+}
+
+/// Standard gravity, m/s².
+const GRAVITY: f64 = 9.806_65;
+/// Height above the take-off point within which a downward thrust means the ground holds the
+/// drone, m.
+const GROUND_CLEARANCE_M: f64 = 0.1;
 
 /// How many past estimates a delayed fix is compared against (beyond: the oldest of them).
 const DELAY_STEPS: usize = 64;

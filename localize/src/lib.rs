@@ -11,6 +11,7 @@ pub mod metrics;
 pub mod model;
 pub mod saved;
 pub mod series;
+pub mod thrust;
 pub mod train;
 
 pub use fusion::{
@@ -22,6 +23,7 @@ pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
 pub use model::{COMMANDS, Inference, ModelConfig, Normalisation, StepInput, TrajectoryModel};
 pub use saved::SavedModel;
 pub use series::{Grid, Series, interpolate, step_means, step_of};
+pub use thrust::ThrustModel;
 pub use train::{EpochReport, TrainParams, TrainReport, fine_tune, train};
 
 #[derive(Debug, thiserror::Error)]

@@ -124,8 +124,11 @@ pub struct TrajectoryModel {
     pub process_variance: [f64; 3],
     /// The EKF settings chosen for this model on its validation flights, if any.
     pub fusion: Option<crate::fusion::TunedFusion>,
-    /// The same, tuned for a filter that models the GPS bias and starts at the take-off point.
+    /// The same, tuned for a filter that models the GPS bias, starts at the take-off point and
+    /// takes the thrust model's vertical acceleration.
     pub fusion_takeoff: Option<crate::fusion::TunedFusion>,
+    /// The vertical acceleration from the speeds, fitted on the training flights.
+    pub thrust: Option<crate::thrust::ThrustModel>,
     pub(crate) varmap: VarMap,
     encoder: Vec<LSTM>,
     decoder: Vec<LSTM>,
@@ -179,7 +182,18 @@ impl TrajectoryModel {
         let decoder = stack("decoder", 3)?;
         let head = candle_nn::linear(config.hidden, 3, vb.pp("head")).map_err(candle)?;
         let process_variance = normalisation.displacement_std.map(|s| s * s);
-        Ok(TrajectoryModel { config, normalisation, process_variance, fusion: None, fusion_takeoff: None, varmap, encoder, decoder, head })
+        Ok(TrajectoryModel {
+            config,
+            normalisation,
+            process_variance,
+            fusion: None,
+            fusion_takeoff: None,
+            thrust: None,
+            varmap,
+            encoder,
+            decoder,
+            head,
+        })
     }
 
     /// Standardised displacements `[batch, horizon, 3]` from standardised inputs

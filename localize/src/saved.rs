@@ -20,10 +20,14 @@ pub struct SavedModel {
     /// The EKF settings tuned on the validation flights (absent in older files).
     #[serde(default)]
     pub fusion: Option<crate::fusion::TunedFusion>,
-    /// The same for a filter that models the GPS bias and starts at the take-off point
-    /// (`fuse.ekf` with `takeoff_m`; absent in older files).
+    /// The same for a filter that models the GPS bias, starts at the take-off point and takes
+    /// the thrust model (`fuse.ekf` with `gps_bias: model`, `takeoff_m`, `thrust: true`;
+    /// absent in older files).
     #[serde(default)]
     pub fusion_takeoff: Option<crate::fusion::TunedFusion>,
+    /// The thrust model fitted on the training flights (absent in older files).
+    #[serde(default)]
+    pub thrust: Option<crate::thrust::ThrustModel>,
     pub train: TrainParams,
     pub report: TrainReport,
     /// Where the training flights came from (free text, e.g. simulator settings and seeds).
@@ -57,6 +61,7 @@ impl SavedModel {
             process_variance: model.process_variance,
             fusion: model.fusion,
             fusion_takeoff: model.fusion_takeoff,
+            thrust: model.thrust,
             train: train.clone(),
             report: report.clone(),
             data,
@@ -80,6 +85,7 @@ impl SavedModel {
         model.process_variance = saved.process_variance;
         model.fusion = saved.fusion;
         model.fusion_takeoff = saved.fusion_takeoff;
+        model.thrust = saved.thrust;
         Ok((saved, model))
     }
 }

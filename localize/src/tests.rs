@@ -377,3 +377,61 @@ fn the_first_steps_fixes_are_each_used_once() {
     let first = run(Estimator::ConstantVelocity, &inputs, &anchored).unwrap()[0];
     assert!((first.position[0] - by_hand.position().x).abs() < 1e-12, "{:?} vs {:?}", first.position, by_hand.position());
 }
+
+/// Known answer: a flight whose vertical acceleration is exactly `1e-8 Σ rpm² − g` (speeds
+/// varying smoothly) gives that law back, with a residual far below the fit's scale; the
+/// ground before take-off is left out.
+#[test]
+fn the_thrust_fit_recovers_the_law_that_flew_the_flight() {
+    let (dt, g) = (0.1f64, 9.806_65);
+    let rpm_at = |t: f64| 16_000.0 + 300.0 * (0.5 * t).sin();
+    let accel_at = |t: f64| 1e-8 * 4.0 * rpm_at(t).powi(2) - g;
+    let mut s = Series::default();
+    let (mut z, mut v, sub) = (0.0f64, 0.0f64, 100);
+    for i in 0..400 {
+        let t0 = i as f64 * dt;
+        let flying = i >= 20;
+        for k in 0..sub {
+            let t = t0 + (k as f64 + 0.5) * dt / sub as f64;
+            let a = if flying { accel_at(t) } else { 0.0 };
+            z += v * dt / sub as f64 + 0.5 * a * (dt / sub as f64).powi(2);
+            v += a * dt / sub as f64;
+        }
+        s.t_us.push(((t0 + dt) * 1e6) as i64);
+        s.rpm.push(vec![if flying { rpm_at(t0 + dt / 2.0) } else { 1_000.0 }; 4]);
+        s.command.push(None);
+        s.position.push([0.0, 0.0, z]);
+    }
+    let fit = crate::thrust::ThrustModel::fit(&[s], dt, 1.0).unwrap();
+    assert!((fit.coef[0] / 1e-8 - 1.0).abs() < 0.01, "{fit:?}");
+    assert!((fit.coef[2] + g).abs() < 0.1, "{fit:?}");
+    assert!(fit.residual_sigma_mps2 < 0.02, "{fit:?}");
+    assert!((fit.accel(&[rpm_at(3.0); 4], 0.0) - accel_at(3.0)).abs() < 0.05);
+}
+
+/// On the pad, rotors idling, the thrust model says "falling at nearly g": the ground holds
+/// the drone instead, so the estimate stays on the pad rather than sinking through it.
+#[test]
+fn idling_rotors_on_the_pad_do_not_sink_the_estimate() {
+    let grid = Grid::covering(0, 5_000_000, 10.0);
+    let gps: Vec<GpsFix> = (0..25)
+        .map(|k| {
+            let t = k * 200_000 + 100_000;
+            GpsFix { t_measured_us: t, t_delivered_us: t, position: [0.0, 0.0, 0.3] }
+        })
+        .collect();
+    let rpm = vec![vec![1_000.0; 4]; grid.n];
+    let command = vec![None; grid.n];
+    let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
+    let thrust = crate::thrust::ThrustModel { coef: [1e-8, 0.0, -9.8], residual_sigma_mps2: 0.1, steps: 100 };
+    let params = FusionParams {
+        thrust: Some(thrust),
+        takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }),
+        gps_bias: Some(GpsBias { sigma_m: [1.0, 1.0, 2.0], tau_s: 30.0 }),
+        ..FusionParams::new([0.25, 0.25, 1.0])
+    };
+    let lowest = run(Estimator::ConstantVelocity, &inputs, &params).unwrap().iter().map(|e| e.position[2]).fold(f64::INFINITY, f64::min);
+    assert!(lowest > -0.3, "the estimate sank to {lowest} m");
+    // Without the ground, the same thrust would have it fall metres in 5 s.
+    assert!(thrust.accel(&rpm[0], 0.0) < -9.0);
+}

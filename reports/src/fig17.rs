@@ -21,7 +21,7 @@ const SOURCES: [(&str, &str, RGBColor); 6] = [
     ("ekf_lstm", "Ours (EKF: LSTM + GPS)", RGBColor(31, 119, 180)),
     ("gps", "GPS", RGBColor(214, 39, 40)),
     ("kf_const_velocity", "Const.-velocity KF", RGBColor(255, 127, 14)),
-    ("ekf_lstm_takeoff", "Ours + GPS bias, take-off", RGBColor(23, 190, 207)),
+    ("ekf_lstm_takeoff", "Ours + thrust, GPS bias, take-off", RGBColor(23, 190, 207)),
     ("kf_const_velocity_takeoff", "KF + GPS bias, take-off", RGBColor(148, 103, 189)),
     ("lstm_only", "LSTM only", RGBColor(44, 160, 44)),
 ];
@@ -111,8 +111,8 @@ fn table(
     Ok(all)
 }
 
-const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + bias, take-off (m) | KF + bias, take-off (m) | LSTM only (m) \
-                      | ours vs GPS | ours vs KF | ours + bias, take-off vs KF + bias, take-off |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + thrust, bias, take-off (m) | KF + bias, take-off (m) \
+                      | LSTM only (m) | ours vs GPS | ours vs KF | ours + thrust, bias, take-off vs KF + bias, take-off |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// Cases flown with a receiver other than the consumer preset (`_rtk`, `_white`).
 fn is_other_gps(case: &str) -> bool {
@@ -214,13 +214,24 @@ fn model_text(trials: &[TrialData]) -> String {
         },
     ) + &match m.get("fusion_takeoff").filter(|f| !f.is_null()) {
         Some(f) => format!(
-            "With the GPS bias modelled from the take-off point (`ekf_lstm_takeoff`), tuned the same way: process_scale {}, adaptive_window {}, \
+            "With the thrust model, the GPS bias and the take-off point (`ekf_lstm_takeoff`), tuned the same way: process_scale {}, adaptive_window {}, \
              model_use {} (validation error {:.3} m, untuned {:.3} m).\n\n",
             f["process_scale"],
             f["adaptive_window"],
             f["model_use"].as_str().unwrap_or("?"),
             f["validation_error_m"].as_f64().unwrap_or(f64::NAN),
             f["untuned_error_m"].as_f64().unwrap_or(f64::NAN)
+        ),
+        None => String::new(),
+    } + &match m.get("thrust").filter(|t| !t.is_null()) {
+        Some(t) => format!(
+            "Thrust model (fitted on the training flights' airborne steps): a_z = {:.4e} Σrpm² {:+.4e} |v_z| v_z {:+.3} m/s², residual σ {:.3} m/s² \
+             over {} steps.\n\n",
+            t["coef"][0].as_f64().unwrap_or(f64::NAN),
+            t["coef"][1].as_f64().unwrap_or(f64::NAN),
+            t["coef"][2].as_f64().unwrap_or(f64::NAN),
+            t["residual_sigma_mps2"].as_f64().unwrap_or(f64::NAN),
+            t["steps"]
         ),
         None => String::new(),
     }
@@ -255,8 +266,9 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     };
     let percent = |ours: &str, other: &str| improvement(ours, other).map_or("—".into(), |v| format!("{v:+.1} %"));
     md.push_str(&format!(
-        "\nMean over the consumer-GPS cases: ours against GPS alone {}, against the constant-velocity KF {}. With the GPS bias modelled from \
-         the take-off point: ours against GPS {}, against the KF {}, against the KF given the same bias model and take-off point {}.\n",
+        "\nMean over the consumer-GPS cases: ours against GPS alone {}, against the constant-velocity KF {}. With the rotors' thrust driving \
+         the vertical axis and the GPS bias modelled from the take-off point: ours against GPS {}, against the KF {}, against the KF given the \
+         same bias model and take-off point {}.\n",
         percent("ekf_lstm", "gps"),
         percent("ekf_lstm", "kf_const_velocity"),
         percent("ekf_lstm_takeoff", "gps"),

@@ -129,7 +129,7 @@ pub fn fine_tune_lstm(a: &FineTuneArgs) -> anyhow::Result<ExitCode> {
     report.process_variance = eventpro_localize::calibrate_process_variance(&mut tuned, &validation, &fusion, 3)?;
     tuned.fusion = Some(eventpro_localize::tune_fusion(&tuned, &validation, &fusion)?);
     // The validation stretch does not start on the pad: no take-off tuning (fuse.ekf with
-    // `takeoff_m` then uses the one above).
+    // `takeoff_m` then uses the one above). The thrust fit stays the base model's.
     tuned.fusion_takeoff = None;
     let build = super::build_info();
     let data = serde_json::json!({

@@ -249,6 +249,13 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.inc(1);
     })?;
     bar.finish_and_clear();
+    // The vertical acceleration from the speeds, on the training flights' airborne steps.
+    let thrust = eventpro_localize::ThrustModel::fit(train_set, model.config.dt_s(), eventpro_localize::thrust::GROUND_M)?;
+    say(format!(
+        "thrust model: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",
+        thrust.coef[0], thrust.coef[1], thrust.coef[2], thrust.residual_sigma_mps2, thrust.steps
+    ));
+    model.thrust = Some(thrust);
     // The EKF's process noise from closed-loop residuals on the validation flights.
     let teacher_forced = report.process_variance;
     let fusion = FusionParams::new(gps_variance);
@@ -277,11 +284,12 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     // the origin), tuned separately: it weighs the model differently.
     let takeoff = FusionParams {
         takeoff: Some(eventpro_localize::Takeoff { position: [0.0; 3], sigma_m: eventpro_localize::TAKEOFF_SIGMA_M }),
+        thrust: model.thrust,
         ..eventpro_operators::localize::fusion_for(&gps_model, eventpro_operators::localize::GpsBiasUse::Model)
     };
     let tuned = eventpro_localize::tune_fusion(&model, &validation_inputs, &takeoff)?;
     say(format!(
-        "EKF with GPS bias and take-off point, tuned: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
+        "EKF with GPS bias, take-off point and thrust, tuned: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
         tuned.process_scale, tuned.adaptive_window, tuned.model_use, tuned.validation_error_m, tuned.untuned_error_m
     ));
     model.fusion_takeoff = Some(tuned);

@@ -46,8 +46,8 @@ pub struct EkfParams {
     pub start: TrackStart,
     /// Multiplies the model's validated process variance. Unset: the value
     /// `eventpro train-lstm` tuned on the model's validation flights (1 for models without one),
-    /// for this filter: with `takeoff_m` set and a bias modelled, the tuning of that filter (the
-    /// plain one for models without it, e.g. fine-tuned ones).
+    /// for this filter: with `takeoff_m`, a bias modelled and `thrust`, the tuning of that
+    /// filter (the plain one for models without it, e.g. fine-tuned ones).
     #[serde(default)]
     #[param(range = 1e-3..=1e3)]
     pub process_scale: Option<f64>,
@@ -57,6 +57,10 @@ pub struct EkfParams {
     /// model's predicted acceleration). Unset: the model's tuned choice (else prediction).
     #[serde(default)]
     pub model_use: Option<eventpro_localize::ModelUse>,
+    /// Drive the vertical axis with the acceleration the model's thrust fit (`train-lstm`)
+    /// gives for the measured speeds (our extension; not with `model_use: prediction`).
+    #[serde(default)]
+    pub thrust: bool,
     /// GPS fixes over which the normalised innovation is averaged to inflate the model's
     /// process noise where it errs more than validated (0: the validated noise alone).
     /// Unset: the model's tuned value (else 0).
@@ -84,7 +88,14 @@ impl Params for EkfParams {
         let mut pr = Vec::new();
         let mut c = load_model(&self.model_file, &self.noise, &self.timing, &self.start, ctx, &mut pr);
         // The model's tuned settings for this filter, then what the graph sets explicitly.
-        let anchored = c.params.takeoff.is_some() && c.params.gps_bias.is_some();
+        if self.thrust {
+            match c.model.as_ref().map(|m| m.thrust) {
+                Some(Some(t)) => c.params.thrust = Some(t),
+                Some(None) => pr.push(ParamProblem::field("thrust", "its model_file has no thrust fit: retrain it with this eventpro")),
+                None => {} // the model file's problem is reported
+            }
+        }
+        let anchored = c.params.takeoff.is_some() && c.params.gps_bias.is_some() && c.params.thrust.is_some();
         let tuning = |m: &TrajectoryModel| if anchored { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
         let tuned = c.model.as_deref().and_then(tuning).map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
