@@ -403,10 +403,10 @@ fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilt
 }
 
 /// `accel` and `sigma` (per axis) with their `z` replaced by the thrust model's, when
-/// `params` has one and the step's speeds are known. Thrust under half the weight means the
-/// drone rests on something (the pad, before take-off or after landing): then the vertical
-/// velocity is brought to rest instead; so it is within `GROUND_CLEARANCE_M` of a known
-/// take-off point's height while the thrust says down.
+/// `params` has one and the step's speeds are known. The drone rests on something (the pad,
+/// before take-off or after landing) when its thrust is under half its weight, or when the
+/// thrust says down within `GROUND_CLEARANCE_M` of a known take-off point's height: then its
+/// vertical velocity is brought to rest instead.
 fn with_thrust(
     params: &FusionParams,
     f: &PositionFilter,

@@ -250,12 +250,18 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     })?;
     bar.finish_and_clear();
     // The vertical acceleration from the speeds, on the training flights' airborne steps.
-    let thrust = eventpro_localize::ThrustModel::fit(train_set, model.config.dt_s(), eventpro_localize::thrust::GROUND_M)?;
-    say(format!(
-        "thrust model: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",
-        thrust.coef[0], thrust.coef[1], thrust.coef[2], thrust.residual_sigma_mps2, thrust.steps
-    ));
-    model.thrust = Some(thrust);
+    // Flights that never leave the ground's metre give no fit; the model is still usable
+    // without `thrust`.
+    match eventpro_localize::ThrustModel::fit(train_set, model.config.dt_s(), eventpro_localize::thrust::GROUND_M) {
+        Ok(thrust) => {
+            say(format!(
+                "thrust model: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",
+                thrust.coef[0], thrust.coef[1], thrust.coef[2], thrust.residual_sigma_mps2, thrust.steps
+            ));
+            model.thrust = Some(thrust);
+        }
+        Err(e) => eprintln!("warning: no thrust model ({e}): fuse.ekf's `thrust` will refuse this model"),
+    }
     // The EKF's process noise from closed-loop residuals on the validation flights.
     let teacher_forced = report.process_variance;
     let fusion = FusionParams::new(gps_variance);
