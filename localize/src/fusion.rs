@@ -316,32 +316,33 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
         match (model, &inference) {
             (Some(m), Some(fast)) if warm => {
                 let recent = &history[history.len() - m.config.history..];
-                let ahead = if params.model_use == ModelUse::Acceleration { fast.next_steps(recent, 2)? } else { vec![fast.next(recent)?] };
-                let Some(&d) = ahead.first() else {
-                    return Err(LocalizeError::Data("the model predicted no displacement".into()));
+                // Acceleration needs the next two displacements; the other uses one.
+                let (d, then) = if params.model_use == ModelUse::Acceleration {
+                    let ahead = fast.next_steps(recent, 2)?;
+                    let Some(&d) = ahead.first() else {
+                        return Err(LocalizeError::Data("the model predicted no displacement".into()));
+                    };
+                    (d, ahead.get(1).copied())
+                } else {
+                    (fast.next(recent)?, None)
                 };
                 model_displacement = d;
                 let q = || Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
                 match params.model_use {
                     ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q()),
                     ModelUse::VelocityMeasurement => {
-                        let (accel, sigma) =
-                            with_thrust(params, f, &flight.rpm[i], Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
-                        f.predict_accelerating(dt, accel, sigma);
+                        predict_constant_velocity(params, f, &flight.rpm[i], dt);
                         f.update_velocity(Vector3::from(d) / dt, q() / (dt * dt));
                     }
                     ModelUse::Acceleration => {
-                        let accel = ahead.get(1).map_or(Vector3::zeros(), |d2| (Vector3::from(*d2) - Vector3::from(d)) / (dt * dt));
+                        let accel = then.map_or(Vector3::zeros(), |d2| (Vector3::from(d2) - Vector3::from(d)) / (dt * dt));
                         let sigma = adapt.map(|a| (a * params.process_scale).sqrt() * params.sigma_accel);
                         let (accel, sigma) = with_thrust(params, f, &flight.rpm[i], accel, sigma, dt);
                         f.predict_accelerating(dt, accel, sigma);
                     }
                 }
             }
-            _ => {
-                let (accel, sigma) = with_thrust(params, f, &flight.rpm[i], Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
-                f.predict_accelerating(dt, accel, sigma);
-            }
+            _ => predict_constant_velocity(params, f, &flight.rpm[i], dt),
         }
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
@@ -400,6 +401,12 @@ fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilt
         None => PositionFilter::new(Vector3::from(first.position), white.map(f64::sqrt), 1.0),
     };
     Some((f, 1))
+}
+
+/// The constant-velocity step, its vertical axis driven by the thrust model when there is one.
+fn predict_constant_velocity(params: &FusionParams, f: &mut PositionFilter, rpm: &[f64], dt: f64) {
+    let (accel, sigma) = with_thrust(params, f, rpm, Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
+    f.predict_accelerating(dt, accel, sigma);
 }
 
 /// `accel` and `sigma` (per axis) with their `z` replaced by the thrust model's, when

@@ -22,7 +22,7 @@ pub use kf::{GpsBias, PositionFilter};
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};
 pub use model::{COMMANDS, Inference, ModelConfig, Normalisation, StepInput, TrajectoryModel};
 pub use saved::SavedModel;
-pub use series::{Grid, Series, interpolate, step_means, step_of};
+pub use series::{Grid, Series, held_at, interpolate, step_means, step_of};
 pub use thrust::ThrustModel;
 pub use train::{EpochReport, TrainParams, TrainReport, fine_tune, train};
 

@@ -107,6 +107,12 @@ pub fn step_means(samples: &[(i64, f64)], grid: &Grid) -> Vec<f64> {
     out
 }
 
+/// The value of the latest of `known` (sorted `(t_us it is known from, value)`) at `t_us`,
+/// `None` before the first: how a step sees the commands predicted so far.
+pub fn held_at<T: Copy>(known: &[(i64, T)], t_us: i64) -> Option<T> {
+    known[..known.partition_point(|k| k.0 <= t_us)].last().map(|k| k.1)
+}
+
 /// Linear interpolation of `(t_us, value)` (sorted) at `t_us`, clamped at the ends.
 pub fn interpolate(samples: &[(i64, [f64; 3])], t_us: i64) -> Option<[f64; 3]> {
     let first = samples.first()?;

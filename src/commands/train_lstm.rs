@@ -61,13 +61,10 @@ pub enum CommandSource {
 
 /// The graphs' command inference (see [`CommandSource::Inferred`]) for a flight seeded `seed`.
 fn inference_setup(seed: u64) -> anyhow::Result<eventpro_erc::CommandSetup> {
-    use eventpro_graph::Params;
-    const PARAMS: &str = r#"{ "model": "svm", "window_ms": 500 }"#;
-    let params: eventpro_operators::erc::commands::CommandParams = serde_json::from_str(PARAMS).context("command inference params")?;
-    let yaml = eventpro_graph::yaml::Yaml::parse(PARAMS, "train-lstm").map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let ctx = eventpro_graph::PrepareContext { base_dir: ".".into(), params: yaml };
-    let checked = params.check(&ctx).map_err(|p| anyhow::anyhow!("command inference params: {p:?}"))?;
-    Ok(eventpro_erc::CommandSetup { seed, ..checked.setup().clone() })
+    let params: eventpro_operators::erc::commands::CommandParams =
+        serde_json::from_str(r#"{ "model": "svm", "window_ms": 500 }"#).context("command inference params")?;
+    let setup = params.setup().map_err(|p| anyhow::anyhow!("command inference params: {p:?}"))?;
+    Ok(eventpro_erc::CommandSetup { seed, ..setup })
 }
 
 /// `(t_us known, class)` of every window the graphs' command inference predicts on a flight's
@@ -109,8 +106,6 @@ pub struct Simulated {
     pub series: Series,
     pub grid: Grid,
     pub gps: Vec<GpsFix>,
-    /// The receiver's per-axis total error variance, m².
-    pub gps_variance: [f64; 3],
     /// The receiver's error model.
     pub gps_model: eventpro_flight::GpsModel,
 }
@@ -129,7 +124,6 @@ pub fn simulate_series(
     let config = params.clone().check().map_err(|p| anyhow::anyhow!("invalid flight: {p:?}"))?;
     let seed = params.seed.unwrap_or(0);
     let gps_model = config.gps;
-    let gps_variance = gps_model.variance();
     let (sim, chunk): (FlightSim, FlightChunk) = FlightSim::run(config, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let rotors = sim.vehicle().rotor_count();
     let (Some(first), Some(last)) = (chunk.truth.first(), chunk.truth.last()) else { anyhow::bail!("empty flight") };
@@ -169,7 +163,7 @@ pub fn simulate_series(
     };
     let command_at = |t: i64| match &inferred {
         // The latest prediction known by `t`, as `fuse.ekf` takes them.
-        Some(known) => known[..known.partition_point(|k| k.0 <= t)].last().map(|k| k.1),
+        Some(known) => eventpro_localize::held_at(known, t),
         None => {
             let row = chunk.truth[chunk.truth.partition_point(|r| r.t_us <= t).saturating_sub(1)].segment as usize;
             let motion = sim.plan.segments[row].motion;
@@ -180,7 +174,7 @@ pub fn simulate_series(
     // With `filtered_history`, the history the model learns from is what a constant-velocity
     // filter makes of the GPS fixes (held before the first fix), the kind of estimated track
     // the EKF feeds it; otherwise the truth (plus `history_noise_m`).
-    let fusion = FusionParams::new(gps_variance);
+    let fusion = FusionParams::new(gps_model.variance());
     if filtered_history {
         let inputs = FlightInputs { grid, rpm: &s.rpm, command: &s.command, gps: &gps };
         let estimates = eventpro_localize::run(eventpro_localize::Estimator::ConstantVelocity, &inputs, &fusion)?;
@@ -188,7 +182,7 @@ pub fn simulate_series(
         let first = estimates.first().map_or([0.0; 3], |e| e.position);
         s.history = std::iter::repeat_n(first, missing).chain(estimates.iter().map(|e| e.position)).collect();
     }
-    Ok(Simulated { series: s, grid, gps, gps_variance, gps_model })
+    Ok(Simulated { series: s, grid, gps, gps_model })
 }
 
 pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
@@ -220,7 +214,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let (gps_variance, gps_model) = (all[a.flights].gps_variance, all[a.flights].gps_model);
+    let gps_model = all[a.flights].gps_model;
     let (simulated, all): (Vec<(Grid, Vec<GpsFix>)>, Vec<Series>) = all.into_iter().map(|s| ((s.grid, s.gps), s.series)).unzip();
     let rotors = all[0].rpm.first().map_or(0, Vec::len);
     let config = ModelConfig { rotors, ..a.config.clone() };
@@ -264,7 +258,7 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     // The EKF's process noise from closed-loop residuals on the validation flights.
     let teacher_forced = report.process_variance;
-    let fusion = FusionParams::new(gps_variance);
+    let fusion = FusionParams::new(gps_model.variance());
     let validation_inputs: Vec<(FlightInputs, Vec<[f64; 3]>)> = simulated[a.flights..]
         .iter()
         .zip(validation_set)

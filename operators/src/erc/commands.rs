@@ -176,8 +176,17 @@ impl Params for CommandParams {
                 }
             }
         });
+        let setup = self.command_setup(&mut pr);
+        checked(pr, Checked { setup, span: self.span, saved })
+    }
+}
+
+impl CommandParams {
+    /// The windows, features and classifier these params describe (seed 0: the node sets
+    /// its trial's at build), their problems added to `pr`.
+    fn command_setup(&self, pr: &mut Vec<ParamProblem>) -> CommandSetup {
         if let Some(c) = self.cutoff_hz {
-            check_range(&mut pr, "cutoff_hz", c, 1e-3, self.resample_hz / 2.0 * 0.999);
+            check_range(pr, "cutoff_hz", c, 1e-3, self.resample_hz / 2.0 * 0.999);
         }
         let model = self.model;
         let classifier = ClassifierParams {
@@ -236,29 +245,15 @@ impl Params for CommandParams {
             pr.push(ParamProblem::field("rotor_layout", e.to_string()));
         }
         let hop_us = self.hop_ms.map_or(window_us, |h| (h * 1e3).round() as i64);
-        checked(
-            pr,
-            Checked {
-                setup: CommandSetup {
-                    features,
-                    hop_us,
-                    classifier,
-                    classes: 6,
-                    folds: self.folds as usize,
-                    fold_unit: self.folds_by,
-                    seed: 0,
-                },
-                span: self.span,
-                saved,
-            },
-        )
+        CommandSetup { features, hop_us, classifier, classes: 6, folds: self.folds as usize, fold_unit: self.folds_by, seed: 0 }
     }
-}
 
-impl Checked {
-    /// The windows, features and classifier the node runs (its seed set at build).
-    pub fn setup(&self) -> &CommandSetup {
-        &self.setup
+    /// [`Self::command_setup`] outside a graph (no `model_file`): what `train-lstm` infers its
+    /// flights' commands with.
+    pub fn setup(&self) -> Result<CommandSetup, Vec<ParamProblem>> {
+        let mut pr = Vec::new();
+        let setup = self.command_setup(&mut pr);
+        if pr.is_empty() { Ok(setup) } else { Err(pr) }
     }
 }
 

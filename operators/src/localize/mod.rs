@@ -275,8 +275,7 @@ impl Collected {
         let grid = Grid::covering(t_start, t_end, rate_hz);
         let per_rotor: Vec<Vec<f64>> = speeds.iter().map(|s| step_means(s, &grid)).collect();
         let rpm: Vec<Vec<f64>> = (0..grid.n).map(|i| per_rotor.iter().map(|r| r[i]).collect()).collect();
-        let command: Vec<Option<usize>> =
-            grid.times().iter().map(|&t| self.commands[..self.commands.partition_point(|c| c.0 <= t)].last().map(|c| c.1)).collect();
+        let command: Vec<Option<usize>> = grid.times().iter().map(|&t| eventpro_localize::held_at(&self.commands, t)).collect();
         let flight = FlightInputs { grid, rpm: &rpm, command: &command, gps: &self.gps };
         eventpro_localize::run(estimator, &flight, params).map_err(|e| OpError::msg(e.to_string()))
     }
