@@ -675,3 +675,14 @@ pub fn estimate_checking_aliases(batch: &Batch, p: &CmaxParams, prior: Option<f6
     }
     Some(e)
 }
+
+/// A first estimate (made without a prior: a global scan) checked against a later batch's
+/// speed `omega`: its batch searched again about `omega`, the better of the two by this
+/// batch's objective. A global scan's coarse images can rank a neighbouring peak first,
+/// which a search about the right speed, on the same events, shows up.
+pub fn verified_first(batch: &Batch, first: Estimate, omega: f64, p: &CmaxParams, blades: u32, img: &mut WarpImage) -> Estimate {
+    match estimate_checking_aliases(batch, p, Some(omega), blades, img) {
+        Some(again) if again.objective > first.objective => again,
+        _ => first,
+    }
+}

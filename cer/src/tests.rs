@@ -307,3 +307,23 @@ fn a_search_started_at_an_n_blade_alias_is_brought_back() {
     assert!((checked.rpm - rpm).abs() < 3.0, "{} RPM (stuck at {} RPM, span {} s)", checked.rpm, stuck.rpm, b.half_span() * 2.0);
     assert!(checked.objective > stuck.objective);
 }
+
+#[test]
+fn a_first_estimate_is_replaced_only_by_a_speed_its_batch_prefers() {
+    let rpm = 4000.0;
+    let (ev, truth) = simulate(|p| p.rpm = rpm, 3);
+    let o = batch_of(&ev, &truth[0], 10_000, 4_000);
+    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
+    let p = CmaxParams { track_window: 0.02, track_window_min: 0.01, ..CmaxParams::default() };
+    let mut img = WarpImage::default();
+    let omega = rpm * std::f64::consts::TAU / 60.0;
+    // A first estimate stuck 7 % low (a neighbouring peak), searched there with narrow windows.
+    let wrong = estimate(&b, &p, Some(0.93 * omega), &mut img).expect("estimate");
+    assert!((wrong.rpm - rpm).abs() > 100.0, "the narrow search stays low: {} RPM", wrong.rpm);
+    let fixed = crate::cmax::verified_first(&b, wrong, omega * 1.003, &p, 2, &mut img);
+    assert!((fixed.rpm - rpm).abs() < 4.0, "{} RPM", fixed.rpm);
+    // A right first estimate stays when the later speed is the wrong one.
+    let right = estimate(&b, &p, Some(omega), &mut img).expect("estimate");
+    let kept = crate::cmax::verified_first(&b, right, 0.93 * omega, &p, 2, &mut img);
+    assert_eq!(kept.omega, right.omega);
+}

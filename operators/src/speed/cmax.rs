@@ -153,6 +153,14 @@ pub struct CmaxOpParams {
     #[serde(default)]
     #[param(range = 0..=1_000_000)]
     pub min_interval_us: i64,
+    /// Hold each propeller's first estimate until its second batch is estimated, then search
+    /// the first batch again about the second's speed and keep whichever speed that batch's
+    /// objective prefers. Ours, for the cold start: the first batch has no prior,
+    /// and its global scan can settle on a neighbouring peak (a 5-blade rotor at 41°: 7.4 %
+    /// off, the next batch, searched about it, right: docs/decisions.md). The cost is one batch's delay of the
+    /// first estimate (its `latency_us` shows it) and one tracked search, once per rotor.
+    #[param(default = true)]
+    pub verify_first: bool,
 }
 
 pub struct Checked {
@@ -167,6 +175,7 @@ pub struct Checked {
     min_events: usize,
     hold_until_shape_known: bool,
     image_every: u32,
+    verify_first: bool,
 }
 
 impl Params for CmaxOpParams {
@@ -203,6 +212,7 @@ impl Params for CmaxOpParams {
                 min_events: self.min_events as usize,
                 hold_until_shape_known: self.hold_until_shape_known,
                 image_every: self.image_every,
+                verify_first: self.verify_first,
             },
         )
     }
@@ -232,6 +242,32 @@ struct PropellerState {
     last_estimate_us: Option<i64>,
     /// Batches estimated (`image_every`).
     estimated: u32,
+    /// `verify_first`: the first estimate, until the second batch's checks it.
+    unverified: Option<Estimated>,
+}
+
+/// An estimate not emitted yet, with what its emission and a second search need.
+struct Estimated {
+    meta: BatchMeta,
+    estimate: eventpro_cer::Estimate,
+    coords: Coords,
+    disc: Disc,
+    compute_us: f64,
+}
+
+/// What an estimate's row takes from its batch.
+#[derive(Clone, Copy)]
+struct BatchMeta {
+    propeller: u32,
+    t_start_us: i64,
+    t_end_us: i64,
+    ready_at: std::time::Instant,
+}
+
+impl BatchMeta {
+    fn of(b: &EventBatch) -> BatchMeta {
+        BatchMeta { propeller: b.propeller, t_start_us: b.t_start_us, t_end_us: b.t_end_us, ready_at: b.ready_at }
+    }
 }
 
 /// Batches held back: how many, and the first and last batch end.
@@ -289,12 +325,41 @@ impl CmaxRotation {
             self.estimate(b, frame)
         });
         let compute_us = compute_us + fit_us;
-        let Some((e, coords, disc)) = found else { return };
+        let Some((estimate, coords, disc)) = found else { return };
+        let state = self.propellers.entry(b.propeller).or_default();
+        state.tracked_omega = Some(estimate.omega);
+        state.last_estimate_us = Some(b.t_end_us);
+        let current = Estimated { meta: BatchMeta::of(b), estimate, coords, disc, compute_us };
+        if !self.c.verify_first {
+            self.emit(current, out);
+            return;
+        }
+        let state = self.propellers.entry(b.propeller).or_default();
+        match state.unverified.take() {
+            None if state.estimated == 0 => state.unverified = Some(current),
+            None => self.emit(current, out),
+            Some(first) => {
+                let first = self.verified(first, current.estimate.omega);
+                self.emit(first, out);
+                self.emit(current, out);
+            }
+        }
+    }
 
+    /// The first estimate checked against the second batch's speed `omega`.
+    fn verified(&mut self, mut first: Estimated, omega: f64) -> Estimated {
+        let batch = first.coords.batch(&first.disc);
+        let (e, us) =
+            cpu_timed(|| eventpro_cer::cmax::verified_first(&batch, first.estimate, omega, &self.c.p, self.c.blades, &mut self.img));
+        (first.estimate, first.compute_us) = (e, first.compute_us + us);
+        first
+    }
+
+    /// Emits an estimate, and every `image_every`-th time its images.
+    fn emit(&mut self, done: Estimated, out: &mut Outputs) {
+        let Estimated { meta: b, estimate: e, coords, disc, compute_us } = done;
         let batch = coords.batch(&disc);
         let state = self.propellers.entry(b.propeller).or_default();
-        state.tracked_omega = Some(e.omega);
-        state.last_estimate_us = Some(b.t_end_us);
         state.estimated += 1;
         let seen = state.estimated;
         let estimate = SpeedEstimate {
@@ -352,6 +417,11 @@ impl Operator for CmaxRotation {
             self.propellers.iter().filter(|(_, s)| s.axis.is_none() && !s.searching.is_empty()).map(|(k, _)| *k).collect();
         for k in waiting {
             self.search_and_release(k, out);
+        }
+        // A propeller with a single estimate: nothing to check it against.
+        let unverified: Vec<Estimated> = self.propellers.values_mut().filter_map(|s| s.unverified.take()).collect();
+        for first in unverified {
+            self.emit(first, out);
         }
         for (propeller, state) in &self.propellers {
             for (held, why) in [
