@@ -153,12 +153,16 @@ pub struct CmaxOpParams {
     #[serde(default)]
     #[param(range = 0..=1_000_000)]
     pub min_interval_us: i64,
-    /// Hold each propeller's first estimate until its second batch is estimated, then search
-    /// the first batch again about the second's speed and keep whichever speed that batch's
-    /// objective prefers. Ours, for the cold start: the first batch has no prior,
-    /// and its global scan can settle on a neighbouring peak (a 5-blade rotor at 41°: 7.4 %
-    /// off, the next batch, searched about it, right: docs/decisions.md). The cost is one batch's delay of the
-    /// first estimate (its `latency_us` shows it) and one tracked search, once per rotor.
+    /// Check each propeller's first estimate before it is emitted (ours, for the cold start;
+    /// docs/decisions.md). A first batch estimated about the batcher's prior (its coarse
+    /// tracking speed, when earlier batches were held back) is also scanned globally; the
+    /// estimate is then held until the second batch is estimated, its batch searched again
+    /// about the second's speed, and whichever speed the first batch's objective prefers is
+    /// kept. Both failures were seen on randomized scenes: a global scan settling on a
+    /// neighbouring peak (5 blades at 41°: 7.4 % off) and a batcher prior 48 % off that a
+    /// ±10 % tracking window never left. The cost: the first estimate waits one batch (its
+    /// `latency_us` shows it), and one tracked search and at most one global scan, once per
+    /// rotor.
     #[param(default = true)]
     pub verify_first: bool,
 }
@@ -304,6 +308,17 @@ impl CmaxRotation {
         let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
         let prior = tracked.or(b.prior_omega.filter(|_| !own_axis));
         let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
+        // A first estimate about the batcher's prior (its coarse tracking, when the batches
+        // before it were held back) is checked against a global scan too (`verify_first`).
+        let e = match (tracked, prior) {
+            (None, Some(_)) if self.c.verify_first => {
+                match eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, None, self.c.blades, &mut self.img) {
+                    Some(global) if global.objective > e.objective => global,
+                    _ => e,
+                }
+            }
+            _ => e,
+        };
         Some((e, coords, disc))
     }
 
