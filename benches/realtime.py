@@ -21,6 +21,8 @@ RUNS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 BIN = os.environ.get("EVENTPRO") or os.path.join(
     os.environ.get("CARGO_TARGET_DIR", os.path.expanduser("~/.cache/eventpro-target")), "release", "eventpro")
 DURATION_S = 0.2
+# Flags added to every `eventpro estimate` (e.g. ESTIMATE_ARGS="--events-per-radius-px 15").
+EXTRA = os.environ.get("ESTIMATE_ARGS", "").split()
 # name, sim.propeller params, propellers to estimate
 SCENES = [
     ("indoor rotor, 1 m", "scene: indoor_testbed\nrpm: 6000\n", 1),
@@ -54,7 +56,7 @@ def main():
             out = os.path.join(work, f"o{i}")
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
             started = time.perf_counter()
-            done = subprocess.run([BIN, "estimate", rec, "--propellers", str(propellers), "--out", out], capture_output=True, text=True)
+            done = subprocess.run([BIN, "estimate", rec, "--propellers", str(propellers), "--out", out] + EXTRA, capture_output=True, text=True)
             walls.append(time.perf_counter() - started)
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)

@@ -340,6 +340,9 @@ enum Command {
         /// cmax, `--centre disc`: the most bundles (500 µs each) a batch takes once its rim travel is reached (the paper's β; 40 while the tracked speed is steady). With 40 throughout, a rotor whose speed ripples by 2 % at 7 Hz was 4.3 % off, 0.12 % with 8 (docs/decisions.md).
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
         max_bundles: u32,
+        /// cmax, `--centre disc`: events sampled per batch per pixel of disc radius, when more than the batcher's 1,500 (`sample_events_per_radius_px`); CMax's CPU per estimate grows with it. Randomized scenes of 2-5 blades (`just scene-matrix`, seeds 1-4, 50 rows): 15 left 9 rows above 0.1 % RMAE against the truth's batch mean, all in low light (100 lux); 40 none, at about twice the CPU per estimate (an indoor rotor's p50 1.8 -> 6.2 ms) and with the 0.2 m close-up 0.357 -> 0.390 % (docs/decisions.md). For dim scenes, 40.
+        #[arg(long, default_value_t = 15.0, value_parser = events_per_radius_px)]
+        events_per_radius_px: f64,
         /// With a truth table: score each estimate against the truth at its batch's end (`batch_end`: what a reader of the stream has then, half a batch's lag included) or the truth's mean over its batch (`batch_mean`: the estimator's own error under a changing speed). See `metrics.speed_error`.
         #[arg(long, default_value = "batch_end", value_parser = ["batch_end", "batch_mean"])]
         truth_at: String,
@@ -469,6 +472,7 @@ fn main() -> ExitCode {
             min_events,
             min_rim_travel_px,
             max_bundles,
+            events_per_radius_px,
             truth_at,
             out,
             seed,
@@ -483,6 +487,7 @@ fn main() -> ExitCode {
             min_events,
             min_rim_travel_px,
             max_bundles,
+            events_per_radius_px,
             truth_at: &truth_at,
             out: out.as_deref(),
             seed,
@@ -649,4 +654,12 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
         return Err(format!("`{s}`: expected MIN:MAX with MIN <= MAX"));
     }
     Ok((a, b))
+}
+
+/// Events per pixel of radius: the batcher's `sample_events_per_radius_px` range.
+fn events_per_radius_px(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (0.0..=1e4).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}`: expected a number from 0 to 10000")),
+    }
 }

@@ -24,6 +24,8 @@ pub struct EstimateArgs<'a> {
     pub min_rim_travel_px: f64,
     /// The batcher's `max_bundles` (β) with a rim travel.
     pub max_bundles: u32,
+    /// The batcher's `sample_events_per_radius_px` with a rim travel.
+    pub events_per_radius_px: f64,
     /// `metrics.speed_error`'s `truth_at`: `batch_end` or `batch_mean`.
     pub truth_at: &'a str,
     pub out: Option<&'a Path>,
@@ -91,8 +93,8 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 let rim = a.min_rim_travel_px;
                 let travel = if rim > 0.0 {
                     format!(
-                        ", min_rim_travel_px: {rim}, max_bundles: {}, steady_max_bundles: 40, warm_up_bundles: 40, sample_events_per_radius_px: 15",
-                        a.max_bundles
+                        ", min_rim_travel_px: {rim}, max_bundles: {}, steady_max_bundles: 40, warm_up_bundles: 40, sample_events_per_radius_px: {}",
+                        a.max_bundles, a.events_per_radius_px
                     )
                 } else {
                     String::new()

@@ -268,6 +268,13 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(!o.status.success() && text(&o).contains("`3000:30`: expected MIN:MAX with MIN <= MAX"), "{}", text(&o));
     let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "0:3000"]);
     assert!(!o.status.success() && text(&o).contains("`0:3000`: expected MIN:MAX with 0 < MIN < MAX"), "{}", text(&o));
+    // The sample per pixel of radius reaches the batcher; a negative one is refused.
+    let o = estimate(&rec, &["--events-per-radius-px", "40"], &dir.join("dense"));
+    assert!(o.status.success() && (median_rpm(&text(&o)) - 4200.0).abs() / 4200.0 < 5e-3, "{}", text(&o));
+    let graph = std::fs::read_to_string(dir.join("dense/estimate.yaml")).expect("graph");
+    assert!(graph.contains("sample_events_per_radius_px: 40"), "{graph}");
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--events-per-radius-px=-3"]);
+    assert!(!o.status.success() && text(&o).contains("`-3`: expected a number from 0 to 10000"), "{}", text(&o));
 }
 
 #[test]
