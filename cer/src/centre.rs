@@ -23,6 +23,12 @@ pub struct CentreFit {
     pub arc_rad: f64,
     /// The farthest event from the centre: a disc of this radius holds every event.
     pub reach_px: f64,
+    /// The orbit's shape: an oblique view turns a circular orbit into an ellipse of this
+    /// minor/major ratio (1: a circle, also whenever the arc is too short to tell), its major
+    /// axis at `major_angle_rad`. Warping an orbit in the sensor's frame with a uniform
+    /// rotation would be off by up to a factor of the ratio through each turn.
+    pub axis_ratio: f64,
+    pub major_angle_rad: f64,
 }
 
 /// The event centroids of `slices` equal time slices of time-sorted events (`x`, `y`, `t_s`);
@@ -48,19 +54,115 @@ pub fn slice_centroids(x: &[f32], y: &[f32], t_s: &[f32], slices: usize) -> Vec<
 /// `min_orbit_px` (RMS distance from the mean), else their least-squares circle; points that
 /// moved along a line give an infinite orbit and no arc (the axis is not determined yet).
 /// `reach_px` is left 0 (it depends on the events). `None` for fewer than 3 points.
-pub fn fit_axis(points: &[(f64, f64)], min_orbit_px: f64) -> Option<CentreFit> {
+pub fn fit_axis(points: &[(f64, f64)], min_orbit_px: f64, ellipse: bool) -> Option<CentreFit> {
     if points.len() < 3 {
         return None;
     }
     let m = points.len() as f64;
     let (mx, my) = (points.iter().map(|p| p.0).sum::<f64>() / m, points.iter().map(|p| p.1).sum::<f64>() / m);
     let spread = (points.iter().map(|p| (p.0 - mx).powi(2) + (p.1 - my).powi(2)).sum::<f64>() / m).sqrt();
-    let still = CentreFit { cx: mx, cy: my, orbit_px: 0.0, arc_rad: 0.0, reach_px: 0.0 };
+    let still = CentreFit { cx: mx, cy: my, orbit_px: 0.0, arc_rad: 0.0, reach_px: 0.0, axis_ratio: 1.0, major_angle_rad: 0.0 };
     if spread < min_orbit_px {
         return Some(still);
     }
     let Some((cx, cy, orbit)) = kasa(points, mx, my) else { return Some(CentreFit { orbit_px: f64::INFINITY, ..still }) };
-    Some(CentreFit { cx, cy, orbit_px: orbit, arc_rad: arc_covered(points, cx, cy), reach_px: 0.0 })
+    let circle = CentreFit { cx, cy, orbit_px: orbit, arc_rad: arc_covered(points, cx, cy), ..still };
+    if !ellipse || circle.arc_rad < ELLIPSE_MIN_ARC_RAD || points.len() < ELLIPSE_MIN_POINTS {
+        return Some(circle);
+    }
+    // Most of a turn: the orbit's ellipse (an oblique view), about its own centre.
+    match fit_ellipse(points, mx, my) {
+        Some(e) if e.axis_ratio > MIN_AXIS_RATIO && e.axis_ratio < ROUND_AXIS_RATIO => Some(CentreFit {
+            cx: e.cx,
+            cy: e.cy,
+            orbit_px: e.major_px,
+            axis_ratio: e.axis_ratio,
+            major_angle_rad: e.major_angle_rad,
+            ..circle
+        }),
+        _ => Some(circle),
+    }
+}
+
+/// The arc of their orbit the centroids must cover before its ellipse is fitted (an ellipse
+/// through a short arc is poorly determined), and the fewest centroids.
+const ELLIPSE_MIN_ARC_RAD: f64 = 1.5 * std::f64::consts::PI;
+const ELLIPSE_MIN_POINTS: usize = 12;
+/// Flatter fitted orbits are taken for a failed fit (a view beyond 80°).
+const MIN_AXIS_RATIO: f64 = 0.17;
+/// Rounder fitted orbits stay circles: near a frontal view the fitted ratio is mostly the
+/// centroids' noise, and rectifying by it warped worse than not (docs/decisions.md).
+const ROUND_AXIS_RATIO: f64 = 0.95;
+
+/// An ellipse fitted to points.
+#[derive(Clone, Copy, Debug)]
+struct Ellipse {
+    cx: f64,
+    cy: f64,
+    major_px: f64,
+    axis_ratio: f64,
+    major_angle_rad: f64,
+}
+
+/// The least-squares conic `A u² + B uv + C v² + D u + E v + F = 0` with `A + C = 1` through
+/// centred points (`u = x - mx`, `v = y - my`), when it is an ellipse: its centre, semi-major
+/// axis, minor/major ratio and major-axis angle. `None` for a singular system or another conic.
+fn fit_ellipse(points: &[(f64, f64)], mx: f64, my: f64) -> Option<Ellipse> {
+    // With A = 1 - C the conic is linear in (C, B, D, E, F): rows [v² - u², uv, u, v, 1], target -u².
+    let mut m = [[0.0f64; 6]; 5];
+    for &(x, y) in points {
+        let (u, v) = (x - mx, y - my);
+        let row = [v * v - u * u, u * v, u, v, 1.0];
+        for i in 0..5 {
+            for j in 0..5 {
+                m[i][j] += row[i] * row[j];
+            }
+            m[i][5] -= row[i] * u * u;
+        }
+    }
+    let [c, b, d, e, f] = solve5(m)?;
+    let a = 1.0 - c;
+    // An ellipse: 4AC - B² > 0.
+    let disc = 4.0 * a * c - b * b;
+    if disc <= 0.0 {
+        return None;
+    }
+    let (uc, vc) = ((b * e - 2.0 * c * d) / disc, (b * d - 2.0 * a * e) / disc);
+    // The conic about its centre: A u² + B uv + C v² = -F' with F' the value at the centre.
+    let f0 = a * uc * uc + b * uc * vc + c * vc * vc + d * uc + e * vc + f;
+    let mean = (a + c) / 2.0;
+    let half = (((a - c) / 2.0).powi(2) + (b / 2.0).powi(2)).sqrt();
+    let (small, large) = (mean - half, mean + half);
+    if small <= 0.0 || -f0 <= 0.0 {
+        return None;
+    }
+    // The major axis lies along the smaller eigenvalue's eigenvector of [[A, B/2], [B/2, C]].
+    let major_angle_rad = 0.5 * b.atan2(a - c) + std::f64::consts::FRAC_PI_2;
+    Some(Ellipse { cx: mx + uc, cy: my + vc, major_px: (-f0 / small).sqrt(), axis_ratio: (small / large).sqrt(), major_angle_rad })
+}
+
+/// Gaussian elimination with partial pivoting of a 5x5 system (augmented column 5).
+fn solve5(mut m: [[f64; 6]; 5]) -> Option<[f64; 5]> {
+    let scale = (0..5).map(|i| m[i][i].abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    for col in 0..5 {
+        let pivot = (col..5).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if m[pivot][col].abs() < 1e-12 * scale {
+            return None;
+        }
+        m.swap(col, pivot);
+        for row in col + 1..5 {
+            let k = m[row][col] / m[col][col];
+            for j in col..6 {
+                m[row][j] -= k * m[col][j];
+            }
+        }
+    }
+    let mut x = [0.0; 5];
+    for i in (0..5).rev() {
+        let rest: f64 = (i + 1..5).map(|j| m[i][j] * x[j]).sum();
+        x[i] = (m[i][5] - rest) / m[i][i];
+    }
+    Some(x)
 }
 
 /// The angle `points` cover about (cx, cy): a full turn less the largest empty gap.
@@ -91,14 +193,22 @@ pub struct OrbitTracker {
     slices: usize,
     capacity: usize,
     min_arc_rad: f64,
+    /// Whether most of a turn's centroids get their ellipse fitted (else always a circle).
+    ellipse: bool,
     points: std::collections::VecDeque<(f64, f64)>,
 }
 
 impl OrbitTracker {
     /// `slices` per batch, at most `capacity` centroids kept, and the arc
-    /// (rad) they must cover before a moving axis counts as known.
+    /// (rad) they must cover before a moving axis counts as known; an orbit's ellipse is
+    /// fitted once they cover most of a turn.
     pub fn new(slices: usize, capacity: usize, min_arc_rad: f64) -> OrbitTracker {
-        OrbitTracker { slices, capacity, min_arc_rad, points: Default::default() }
+        OrbitTracker { slices, capacity, min_arc_rad, ellipse: true, points: Default::default() }
+    }
+
+    /// Circles only, however much of the orbit the centroids cover.
+    pub fn circles_only(self) -> OrbitTracker {
+        OrbitTracker { ellipse: false, ..self }
     }
 
     /// Adds a batch of time-sorted events and fits the axis ([`fit_axis`], `min_orbit_px`)
@@ -108,7 +218,7 @@ impl OrbitTracker {
         while self.points.len() > self.capacity {
             self.points.pop_front();
         }
-        let Some(mut fit) = fit_axis(self.points.make_contiguous(), min_orbit_px) else { return AxisState::NoData };
+        let Some(mut fit) = fit_axis(self.points.make_contiguous(), min_orbit_px, self.ellipse) else { return AxisState::NoData };
         fit.reach_px = reach(x, y, fit.cx, fit.cy);
         if fit.orbit_px > 0.0 && fit.arc_rad < self.min_arc_rad { AxisState::Undetermined(fit) } else { AxisState::Known(fit) }
     }
@@ -291,6 +401,44 @@ mod tests {
             t.push(ts as f32);
         }
         (x, y, t)
+    }
+
+    #[test]
+    fn an_oblique_orbit_gives_its_ellipse_and_a_short_arc_a_circle() {
+        let (ratio, angle) = (0.75f64, 0.3f64);
+        let orbit = |turns: f64, n: usize| -> Vec<(f64, f64)> {
+            (0..n)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * turns * i as f64 / n as f64;
+                    let (u, v) = (40.0 * a.cos(), 40.0 * ratio * a.sin());
+                    (100.0 + u * angle.cos() - v * angle.sin(), 80.0 + u * angle.sin() + v * angle.cos())
+                })
+                .collect()
+        };
+        let c = fit_axis(&orbit(0.9, 48), 2.0, true).expect("fit");
+        let circle_only = fit_axis(&orbit(0.9, 48), 2.0, false).expect("fit");
+        assert_eq!(circle_only.axis_ratio, 1.0);
+        assert!((c.cx - 100.0).abs() < 1e-6 && (c.cy - 80.0).abs() < 1e-6, "{c:?}");
+        assert!((c.axis_ratio - ratio).abs() < 1e-6 && (c.major_angle_rad - angle).abs() < 1e-6, "{c:?}");
+        assert!((c.orbit_px - 40.0).abs() < 1e-6, "{c:?}");
+        // The same ellipse's centre is where the rectified orbit is a circle again.
+        let disc = eventpro_events::Disc { cx: c.cx, cy: c.cy, radius: 40.0, axis_ratio: c.axis_ratio, major_angle_rad: c.major_angle_rad };
+        for p in orbit(0.9, 48) {
+            let (x, y) = disc.rectify(p.0, p.1);
+            assert!(((x - 100.0).hypot(y - 80.0) - 40.0).abs() < 1e-6);
+        }
+        // A third of a turn: a circle, as before.
+        let short = fit_axis(&orbit(0.33, 24), 2.0, true).expect("fit");
+        assert_eq!(short.axis_ratio, 1.0);
+        // A circular orbit keeps a ratio of 1 to within the fit's precision.
+        let circle: Vec<(f64, f64)> = (0..48)
+            .map(|i| {
+                let a = std::f64::consts::TAU * 0.9 * i as f64 / 48.0;
+                (100.0 + 40.0 * a.cos(), 80.0 + 40.0 * a.sin())
+            })
+            .collect();
+        let round = fit_axis(&circle, 2.0, true).expect("fit");
+        assert!((round.axis_ratio - 1.0).abs() < 1e-6, "{round:?}");
     }
 
     #[test]

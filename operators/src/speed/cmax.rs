@@ -107,6 +107,14 @@ pub struct CmaxOpParams {
     /// a third of a turn.
     #[param(default = 120.0, range = 10.0..=360.0)]
     pub fit_min_arc_deg: f64,
+    /// `centre: fit`: once the centroids cover 270° of their orbit, fit its ellipse (an
+    /// oblique view of a circular orbit) and warp where it is a circle again; `false`: a
+    /// circle in the sensor's frame always. Ours: in the sensor's frame an oblique orbit's
+    /// angle advances unevenly (between `k ω` and `ω / k` for a view of cosine `k`), and
+    /// one-blade rotors at 34-39° were 2-14 % off. Fitted ratios above 0.95 are kept circles
+    /// (near a frontal view the fitted ratio is mostly noise; docs/decisions.md).
+    #[param(default = true)]
+    pub fit_ellipse: bool,
     /// `centre: search`: sensor time of batches the hub is searched on, µs, in windows of
     /// `search_window_us` (the centre shows in how much a window turns: a few degrees
     /// leave it loose).
@@ -173,6 +181,7 @@ pub struct Checked {
     min_interval_us: i64,
     centre: CentreName,
     fit_min_arc_rad: f64,
+    fit_ellipse: bool,
     search_span_us: i64,
     search_window_us: i64,
     refine_px: f64,
@@ -210,6 +219,7 @@ impl Params for CmaxOpParams {
                 min_interval_us: self.min_interval_us,
                 centre: self.centre,
                 fit_min_arc_rad: self.fit_min_arc_deg.to_radians(),
+                fit_ellipse: self.fit_ellipse,
                 search_span_us: self.search_span_us,
                 search_window_us: self.search_window_us,
                 refine_px: self.refine_px,

@@ -116,7 +116,10 @@ impl CmaxRotation {
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
         let raw = sensor_frame(b, (b.t_start_us + b.t_end_us) / 2);
         let state = self.propellers.entry(b.propeller).or_default();
-        let orbit = state.orbit.get_or_insert_with(|| OrbitTracker::new(FIT_SLICES, FIT_TRACK, self.c.fit_min_arc_rad));
+        let orbit = state.orbit.get_or_insert_with(|| {
+            let tracker = OrbitTracker::new(FIT_SLICES, FIT_TRACK, self.c.fit_min_arc_rad);
+            if self.c.fit_ellipse { tracker } else { tracker.circles_only() }
+        });
         let min_orbit = (FIT_MIN_ORBIT * b.disc.radius).max(0.5);
         let f = match orbit.update(&raw.x, &raw.y, &raw.t_s, min_orbit) {
             // Too few centroids to tell a hub from an orbit (a sparse first batch): about
@@ -133,7 +136,18 @@ impl CmaxRotation {
             state.tracked_omega = None;
         }
         if f.orbit_px > 0.0 {
-            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, f.reach_px), own_axis: true });
+            // An oblique orbit is warped where it is a circle: its ellipse stretched round.
+            let shape = Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, axis_ratio: f.axis_ratio, major_angle_rad: f.major_angle_rad };
+            let mut coords = raw;
+            if f.axis_ratio < 1.0 {
+                let rectify = shape.rectifier();
+                for (x, y) in coords.x.iter_mut().zip(coords.y.iter_mut()) {
+                    let (u, v) = rectify.apply(*x as f64, *y as f64);
+                    (*x, *y) = (u as f32, v as f32);
+                }
+            }
+            let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, f.cx, f.cy);
+            return Some(Frame { coords, disc: Disc::circle(f.cx, f.cy, reach.max(1.0)), own_axis: true });
         }
         // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
         let coords = rectified(b);
