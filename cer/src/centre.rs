@@ -9,7 +9,9 @@
 //! centre: the same function serves both, without being told which it sees. A batch may hold
 //! only a short arc (a few degrees of a slow marker), through which a circle is poorly
 //! determined, so a caller keeps the centroids of successive batches (the axis stays put) and
-//! reports how much of a turn they cover.
+//! reports how much of a turn they cover. Seen obliquely the orbit is an ellipse: once the
+//! centroids cover most of a turn, a conic through them gives its centre and shape, and the
+//! caller warps where it is a circle again.
 
 /// A fitted rotation centre (in the coordinates the events were given in).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -150,10 +152,11 @@ fn solve5(mut m: [[f64; 6]; 5]) -> Option<[f64; 5]> {
             return None;
         }
         m.swap(col, pivot);
-        for row in col + 1..5 {
-            let k = m[row][col] / m[col][col];
-            for j in col..6 {
-                m[row][j] -= k * m[col][j];
+        let pivot_row = m[col];
+        for row in m.iter_mut().skip(col + 1) {
+            let k = row[col] / pivot_row[col];
+            for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                *x -= k * p;
             }
         }
     }
