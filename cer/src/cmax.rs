@@ -676,13 +676,13 @@ pub fn estimate_checking_aliases(batch: &Batch, p: &CmaxParams, prior: Option<f6
     Some(e)
 }
 
-/// A first estimate (made without a prior: a global scan) checked against a later batch's
-/// speed `omega`: its batch searched again about `omega`, the better of the two by this
-/// batch's objective. A global scan's coarse images can rank a neighbouring peak first,
-/// which a search about the right speed, on the same events, shows up.
-pub fn verified_first(batch: &Batch, first: Estimate, omega: f64, p: &CmaxParams, blades: u32, img: &mut WarpImage) -> Estimate {
-    match estimate_checking_aliases(batch, p, Some(omega), blades, img) {
-        Some(again) if again.objective > first.objective => again,
-        _ => first,
+/// An estimate checked against another start: its batch searched again about `prior` (a
+/// later batch's speed; `None`: a global scan), the better of the two by this batch's
+/// objective. A first estimate has no tracked speed to trust: a global scan's coarse images
+/// can rank a neighbouring peak first, and a coarse prior can hold a narrow search far off.
+pub fn rechecked(batch: &Batch, e: Estimate, prior: Option<f64>, p: &CmaxParams, blades: u32, img: &mut WarpImage) -> Estimate {
+    match estimate_checking_aliases(batch, p, prior, blades, img) {
+        Some(again) if again.objective > e.objective => again,
+        _ => e,
     }
 }

@@ -320,10 +320,10 @@ fn a_first_estimate_is_replaced_only_by_a_speed_its_batch_prefers() {
     // A first estimate stuck 7 % low (a neighbouring peak), searched there with narrow windows.
     let wrong = estimate(&b, &p, Some(0.93 * omega), &mut img).expect("estimate");
     assert!((wrong.rpm - rpm).abs() > 100.0, "the narrow search stays low: {} RPM", wrong.rpm);
-    let fixed = crate::cmax::verified_first(&b, wrong, omega * 1.003, &p, 2, &mut img);
+    let fixed = crate::cmax::rechecked(&b, wrong, Some(omega * 1.003), &p, 2, &mut img);
     assert!((fixed.rpm - rpm).abs() < 4.0, "{} RPM", fixed.rpm);
     // A right first estimate stays when the later speed is the wrong one.
     let right = estimate(&b, &p, Some(omega), &mut img).expect("estimate");
-    let kept = crate::cmax::verified_first(&b, right, 0.93 * omega, &p, 2, &mut img);
+    let kept = crate::cmax::rechecked(&b, right, Some(0.93 * omega), &p, 2, &mut img);
     assert_eq!(kept.omega, right.omega);
 }

@@ -320,14 +320,10 @@ impl CmaxRotation {
         let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
         // before it were held back) is checked against a global scan too (`verify_first`).
-        let e = match (tracked, prior) {
-            (None, Some(_)) if self.c.verify_first => {
-                match eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, None, self.c.blades, &mut self.img) {
-                    Some(global) if global.objective > e.objective => global,
-                    _ => e,
-                }
-            }
-            _ => e,
+        let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
+            eventpro_cer::cmax::rechecked(&batch, e, None, &self.c.p, self.c.blades, &mut self.img)
+        } else {
+            e
         };
         Some((e, coords, disc))
     }
@@ -375,7 +371,7 @@ impl CmaxRotation {
     fn verified(&mut self, mut first: Estimated, omega: f64) -> Estimated {
         let batch = first.coords.batch(&first.disc);
         let (e, us) =
-            cpu_timed(|| eventpro_cer::cmax::verified_first(&batch, first.estimate, omega, &self.c.p, self.c.blades, &mut self.img));
+            cpu_timed(|| eventpro_cer::cmax::rechecked(&batch, first.estimate, Some(omega), &self.c.p, self.c.blades, &mut self.img));
         (first.estimate, first.compute_us) = (e, first.compute_us + us);
         first
     }
