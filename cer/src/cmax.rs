@@ -202,6 +202,8 @@ pub struct WarpImage {
     /// Per event: cos and sin of its warp angle at the speed being evaluated.
     cos: Vec<f64>,
     sin: Vec<f64>,
+    /// Per event: the cell its warp votes into (nearest voting).
+    index: Vec<u32>,
     /// `cell_score(c / scale)` for integer counts `c` below its length (nearest voting puts
     /// whole votes in cells), for the `(scale, epsilon, objective)` of `score_key`.
     score_table: Vec<f64>,
@@ -276,7 +278,7 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     // Locals, not fields: the compiler cannot keep `img`'s vectors in registers across
     // stores into them. `add` is branch-free (whether a cell was empty is unpredictable):
     // it always writes the index and advances only for a cell's first positive vote.
-    let WarpImage { cells, touched, touched_len, cos, sin, .. } = img;
+    let WarpImage { cells, touched, touched_len, cos, sin, index, .. } = img;
     let (cells, touched, cos, sin) = (&mut cells[..], &mut touched[..], &cos[..], &sin[..]);
     let mut len = 0usize;
     let mut add = |i: usize, w: f32| {
@@ -287,21 +289,26 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
         len += first as usize;
     };
     let (cx, cy) = (batch.cx, batch.cy);
-    for k in 0..batch.len() {
-        let (c, s) = (cos[k], sin[k]);
-        let (dx, dy) = (batch.x[k] as f64 - cx, batch.y[k] as f64 - cy);
-        let u = (cx + dx * c - dy * s - ox) * inv;
-        let v = (cy + dx * s + dy * c - oy) * inv;
-        // Truncation is floor for the non-negative coordinates kept (and avoids a libm
-        // call on targets without SSE4.1).
-        match p.voting {
-            Voting::Nearest => {
-                let (u, v) = (u + 0.5, v + 0.5);
-                if u >= 0.0 && v >= 0.0 && u < lim + 1.0 && v < lim + 1.0 {
-                    add(v as usize * side + u as usize, 1.0);
+    match p.voting {
+        Voting::Nearest => {
+            // Two passes: the warp of every event to its cell (branch-free, so it vectorises),
+            // then the votes (a scatter). A warp off the image points at the spare cell past
+            // the end, which is never scored.
+            let outside = (side * side) as u32;
+            let frame = CellFrame { cx, cy, ox, oy, inv, bound: lim + 1.0, side: side as u32 };
+            nearest_cells(batch.x, batch.y, cos, sin, &frame, index);
+            for &i in index.iter() {
+                if i != outside {
+                    add(i as usize, 1.0);
                 }
             }
-            Voting::Bilinear => {
+        }
+        Voting::Bilinear => {
+            for k in 0..batch.len() {
+                let (c, s) = (cos[k], sin[k]);
+                let (dx, dy) = (batch.x[k] as f64 - cx, batch.y[k] as f64 - cy);
+                let u = (cx + dx * c - dy * s - ox) * inv;
+                let v = (cy + dx * s + dy * c - oy) * inv;
                 if u >= 0.0 && v >= 0.0 && u < lim && v < lim {
                     let (iu, iv) = (u as usize, v as usize);
                     let (a, b) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
@@ -356,6 +363,60 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
             sum_sq / cells as f64 - mean * mean
         }
         Objective::SumOfSquares => sum_sq,
+    }
+}
+
+/// Where warped events land: the rotor centre, the image's origin and cell size, and its side.
+struct CellFrame {
+    cx: f64,
+    cy: f64,
+    ox: f64,
+    oy: f64,
+    inv: f64,
+    bound: f64,
+    side: u32,
+}
+
+/// Each event rotated by its `(cos, sin)` about the centre, as the index of its nearest cell
+/// (`side * side`, one past the image, when it falls outside). Runs with AVX2 where the CPU
+/// has it: the same operations in the same order (no fused multiply-add), so the same cells.
+fn nearest_cells(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        unsafe { nearest_cells_avx2(x, y, cos, sin, f, out) };
+        return;
+    }
+    nearest_cells_portable(x, y, cos, sin, f, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn nearest_cells_avx2(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) {
+    nearest_cells_portable(x, y, cos, sin, f, out);
+}
+
+#[inline(always)]
+fn nearest_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) {
+    let outside = f.side * f.side;
+    let n = x.len();
+    out.resize(n, 0);
+    // Equal lengths up front: no bounds checks in the loop, which then vectorises.
+    let (y, cos, sin, cells) = (&y[..n], &cos[..n], &sin[..n], &mut out[..n]);
+    for k in 0..n {
+        let (dx, dy) = (x[k] as f64 - f.cx, y[k] as f64 - f.cy);
+        let (c, s) = (cos[k], sin[k]);
+        let u = (f.cx + dx * c - dy * s - f.ox) * f.inv + 0.5;
+        let v = (f.cy + dx * s + dy * c - f.oy) * f.inv + 0.5;
+        // Truncation is floor for the non-negative coordinates kept.
+        let inside = (u >= 0.0) & (v >= 0.0) & (u < f.bound) & (v < f.bound);
+        // Clamped first (a NaN becomes 0), so the conversions cannot overflow and need no
+        // saturation code; where the event was outside, the cell is replaced anyway.
+        let (u, v) = (u.max(0.0).min(f.bound), v.max(0.0).min(f.bound));
+        // SAFETY: u and v are finite, in [0, bound], and bound is far below i32::MAX.
+        let (iu, iv) = unsafe { (u.to_int_unchecked::<i32>() as u32, v.to_int_unchecked::<i32>() as u32) };
+        let i = iv.wrapping_mul(f.side).wrapping_add(iu);
+        cells[k] = if inside { i } else { outside };
     }
 }
 
@@ -483,6 +544,36 @@ const GLOBAL_COARSE_EVENTS: usize = 600;
 /// A coarse scan's cells are at most `radius / this`.
 const MIN_COARSE_CELLS_PER_RADIUS: f64 = 6.0;
 
+/// Each event's rotation `(cos, sin)` turned on by its step `(step_cos, step_sin)`: one
+/// complex multiplication, with AVX2 where the CPU has it (the same operations, so the
+/// same values).
+fn advance(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        unsafe { advance_avx2(cos, sin, step_cos, step_sin) };
+        return;
+    }
+    advance_portable(cos, sin, step_cos, step_sin);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn advance_avx2(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) {
+    advance_portable(cos, sin, step_cos, step_sin);
+}
+
+#[inline(always)]
+fn advance_portable(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) {
+    let n = cos.len();
+    let (sin, step_cos, step_sin) = (&mut sin[..n], &step_cos[..n], &step_sin[..n]);
+    for k in 0..n {
+        let (c, s, cs, ss) = (cos[k], sin[k], step_cos[k], step_sin[k]);
+        cos[k] = c * cs - s * ss;
+        sin[k] = s * cs + c * ss;
+    }
+}
+
 /// Scores `n` (at least 2) evenly spaced speeds from `a` to `b` on an image of `bin` px cells.
 fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: &mut WarpImage) -> Scan {
     let n = n.max(2);
@@ -491,22 +582,20 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
     // so the scan needs one complex multiplication per event and speed, not a sin_cos.
     img.cos.clear();
     img.sin.clear();
-    let mut step = Vec::with_capacity(batch.len());
+    let (mut step_cos, mut step_sin) = (Vec::with_capacity(batch.len()), Vec::with_capacity(batch.len()));
     for &t in batch.t_s {
         let (s, c) = sin_cos(-a * t as f64);
         img.cos.push(c);
         img.sin.push(s);
-        step.push(sin_cos(-dw * t as f64));
+        let (s, c) = sin_cos(-dw * t as f64);
+        step_cos.push(c);
+        step_sin.push(s);
     }
     let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, at_edge: false, peaks: Vec::new() };
     let mut scores = Vec::with_capacity(n);
     for i in 0..n {
         if i > 0 {
-            for (k, &(ss, cs)) in step.iter().enumerate() {
-                let (c, s) = (img.cos[k], img.sin[k]);
-                img.cos[k] = c * cs - s * ss;
-                img.sin[k] = s * cs + c * ss;
-            }
+            advance(&mut img.cos, &mut img.sin, &step_cos, &step_sin);
         }
         let r = score_rotated(batch, p, bin, img);
         scores.push(r);
