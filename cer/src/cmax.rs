@@ -256,13 +256,7 @@ pub fn objective(batch: &Batch, omega: f64, p: &CmaxParams, img: &mut WarpImage)
 }
 
 fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &mut WarpImage) -> f64 {
-    img.cos.clear();
-    img.sin.clear();
-    for &t in batch.t_s {
-        let (s, c) = sin_cos(-omega * t as f64);
-        img.cos.push(c);
-        img.sin.push(s);
-    }
+    rotations(batch.t_s, omega, &mut img.cos, &mut img.sin);
     score_rotated(batch, p, bin, img)
 }
 
@@ -512,11 +506,42 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     let c = 1.0
         + r2 * (-0.5
             + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40_320.0 + r2 * (-1.0 / 3_628_800.0 + r2 * (1.0 / 479_001_600.0))))));
-    match (q as i64).rem_euclid(4) {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    // The quarter turn by selects and sign flips, not a branch, so that loops of it
+    // vectorise: q mod 4 = 0, 1, 2, 3 gives (s, c), (c, -s), (-s, -c), (-c, s).
+    let q = q as i64;
+    let odd = q & 1 != 0;
+    let (sin, cos) = if odd { (c, s) } else { (s, c) };
+    let sin = if q & 2 != 0 { -sin } else { sin };
+    let cos = if (q + 1) & 2 != 0 { -cos } else { cos };
+    (sin, cos)
+}
+
+/// `(cos, sin)` of `-omega * t` for each time `t` of `t_s` into `cos` and `sin`, with AVX2
+/// where the CPU has it (the same operations as [`sin_cos`], so the same values).
+fn rotations(t_s: &[f32], omega: f64, cos: &mut Vec<f64>, sin: &mut Vec<f64>) {
+    cos.resize(t_s.len(), 0.0);
+    sin.resize(t_s.len(), 0.0);
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        unsafe { rotations_avx2(t_s, omega, cos, sin) };
+        return;
+    }
+    rotations_portable(t_s, omega, cos, sin);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rotations_avx2(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) {
+    rotations_portable(t_s, omega, cos, sin);
+}
+
+#[inline(always)]
+fn rotations_portable(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) {
+    let n = t_s.len();
+    let (cos, sin) = (&mut cos[..n], &mut sin[..n]);
+    for k in 0..n {
+        (sin[k], cos[k]) = sin_cos(-omega * t_s[k] as f64);
     }
 }
 
@@ -580,17 +605,9 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
     let dw = (b - a) / (n - 1) as f64;
     // Equally spaced speeds: each event's rotation advances by a fixed per-event step,
     // so the scan needs one complex multiplication per event and speed, not a sin_cos.
-    img.cos.clear();
-    img.sin.clear();
-    let (mut step_cos, mut step_sin) = (Vec::with_capacity(batch.len()), Vec::with_capacity(batch.len()));
-    for &t in batch.t_s {
-        let (s, c) = sin_cos(-a * t as f64);
-        img.cos.push(c);
-        img.sin.push(s);
-        let (s, c) = sin_cos(-dw * t as f64);
-        step_cos.push(c);
-        step_sin.push(s);
-    }
+    rotations(batch.t_s, a, &mut img.cos, &mut img.sin);
+    let (mut step_cos, mut step_sin) = (Vec::new(), Vec::new());
+    rotations(batch.t_s, dw, &mut step_cos, &mut step_sin);
     let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, at_edge: false, peaks: Vec::new() };
     let mut scores = Vec::with_capacity(n);
     for i in 0..n {
