@@ -158,21 +158,48 @@ impl Coords {
     /// times relative to `t_ref_us`; with `clip`, only the events within the disc.
     pub fn from_packet(e: &eventpro_events::EventPacket, range: std::ops::Range<usize>, t_ref_us: i64, disc: &Disc, clip: bool) -> Coords {
         let mut c = Coords::default();
-        let r2 = disc.radius * disc.radius;
+        c.fill(e, range, t_ref_us, disc, clip);
+        c
+    }
+
+    /// [`Coords::from_packet`] into these buffers (kept, so that a caller scoring many
+    /// spans allocates once).
+    pub fn fill(&mut self, e: &eventpro_events::EventPacket, range: std::ops::Range<usize>, t_ref_us: i64, disc: &Disc, clip: bool) {
         let rectify = disc.rectifier();
-        c.x.reserve(range.len());
-        c.y.reserve(range.len());
-        c.t_s.reserve(range.len());
-        for i in range {
-            let (x, y) = rectify.apply(e.x[i] as f64, e.y[i] as f64);
-            if clip && (x - disc.cx).powi(2) + (y - disc.cy).powi(2) > r2 {
+        let seconds = |t: i64| ((t - t_ref_us) as f64 * 1e-6) as f32;
+        let (ex, ey, et) = (&e.x[range.clone()], &e.y[range.clone()], &e.t[range]);
+        if !clip {
+            // Every event kept: column by column, in loops that vectorise.
+            if rectify.is_identity() {
+                self.x.clear();
+                self.x.extend(ex.iter().map(|&x| x as f32));
+                self.y.clear();
+                self.y.extend(ey.iter().map(|&y| y as f32));
+            } else {
+                self.x.resize(ex.len(), 0.0);
+                self.y.resize(ex.len(), 0.0);
+                for (k, (&x, &y)) in ex.iter().zip(ey).enumerate() {
+                    let (u, v) = rectify.apply(x as f64, y as f64);
+                    (self.x[k], self.y[k]) = (u as f32, v as f32);
+                }
+            }
+            self.t_s.clear();
+            self.t_s.extend(et.iter().map(|&t| seconds(t)));
+            return;
+        }
+        let r2 = disc.radius * disc.radius;
+        self.x.clear();
+        self.y.clear();
+        self.t_s.clear();
+        for ((&x, &y), &t) in ex.iter().zip(ey).zip(et) {
+            let (x, y) = rectify.apply(x as f64, y as f64);
+            if (x - disc.cx).powi(2) + (y - disc.cy).powi(2) > r2 {
                 continue;
             }
-            c.x.push(x as f32);
-            c.y.push(y as f32);
-            c.t_s.push(((e.t[i] - t_ref_us) as f64 * 1e-6) as f32);
+            self.x.push(x as f32);
+            self.y.push(y as f32);
+            self.t_s.push(seconds(t));
         }
-        c
     }
 
     /// Keeps every `stride`-th event (the first, then each `stride` on).

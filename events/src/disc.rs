@@ -31,6 +31,11 @@ pub struct MinorScale {
 }
 
 impl MinorScale {
+    /// Whether [`MinorScale::apply`] returns its point unchanged (a circle's rectifier).
+    pub fn is_identity(&self) -> bool {
+        self.identity
+    }
+
     #[inline]
     pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
         if self.identity {

@@ -197,6 +197,8 @@ pub struct AdaptiveBatcher {
     seed: u64,
     tracks: BTreeMap<u32, Track>,
     img: WarpImage,
+    /// Scratch for the bundles' consistency scores.
+    coords: Coords,
     cmax: CmaxParams,
 }
 
@@ -205,26 +207,31 @@ impl OperatorFactory for AdaptiveBatcher {
 
     fn build(p: BatchParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         let cmax = CmaxParams { rpm_min: p.rpm_range[0], rpm_max: p.rpm_range[1], tol_rpm: 0.5, ..CmaxParams::default() };
-        Ok(Box::new(AdaptiveBatcher { p, seed: ctx.seed, tracks: BTreeMap::new(), img: WarpImage::default(), cmax }))
+        Ok(Box::new(AdaptiveBatcher {
+            p,
+            seed: ctx.seed,
+            tracks: BTreeMap::new(),
+            img: WarpImage::default(),
+            coords: Coords::default(),
+            cmax,
+        }))
     }
 }
 
-/// `R` of `events[range]` warped to `t_ref` at `omega`.
+/// `R` of the track's events `range` warped to `t_ref` at `omega`.
 fn score(
-    events: &EventPacket,
     range: std::ops::Range<usize>,
     t_ref: i64,
     tr: &Track,
     omega: f64,
     p: &CmaxParams,
     img: &mut WarpImage,
+    coords: &mut Coords,
 ) -> f64 {
-    let c = Coords::from_packet(events, range, t_ref, &tr.disc, false);
-    eventpro_cer::objective(&c.batch(&tr.disc), omega, p, img)
+    coords.fill(&tr.events, range, t_ref, &tr.disc, false);
+    eventpro_cer::objective(&coords.batch(&tr.disc), omega, p, img)
 }
 
-/// The batcher's own speed estimate on `c` (an evenly strided subset of `tracking_events`
-/// of it), searched near `prior` when there is one.
 fn track_speed(
     mut c: Coords,
     disc: &Disc,
@@ -340,9 +347,9 @@ impl AdaptiveBatcher {
             (_, Some(w)) => {
                 let rk = match tr.scored {
                     Some(s) if s.batch_start_us == start && s.bundle_start_us == cand_start - d && s.omega.to_bits() == w.to_bits() => s.r,
-                    _ => score(&tr.events, k0..k1, start, tr, w, &self.cmax, &mut self.img),
+                    _ => score(k0..k1, start, tr, w, &self.cmax, &mut self.img, &mut self.coords),
                 };
-                let rm = score(&tr.events, k1..k2, start, tr, w, &self.cmax, &mut self.img);
+                let rm = score(k1..k2, start, tr, w, &self.cmax, &mut self.img, &mut self.coords);
                 self.tracks.entry(id).or_default().scored =
                     Some(BundleScore { batch_start_us: start, bundle_start_us: cand_start, omega: w, r: rm });
                 consistency_rate(rk, rm).is_some_and(|lambda| lambda < delta)
