@@ -232,21 +232,29 @@ pub struct WarpImage {
     /// Per event: the cell its warp votes into (nearest voting).
     index: Vec<u32>,
     /// `cell_score(c / scale)` for integer counts `c` below its length (nearest voting puts
-    /// whole votes in cells), for the `(scale, epsilon, objective)` of `score_key`.
+    /// whole votes in cells; NaN: not looked up yet), for the `(scale, epsilon, objective)`
+    /// of `score_key`.
     score_table: Vec<f64>,
     score_key: Option<(u64, u64, Objective)>,
 }
 
-/// Integer cell counts whose score [`WarpImage::score_table`] holds (higher ones are computed).
-const SCORE_TABLE_COUNTS: usize = 256;
+/// Integer cell counts whose score [`WarpImage::score_table`] can hold (higher ones are
+/// computed each time).
+const MAX_SCORE_TABLE_COUNTS: usize = 1 << 16;
 
 impl WarpImage {
-    /// Fills the score table for this scale and objective unless it holds them already.
-    fn prepare_scores(&mut self, scale: f64, p: &CmaxParams) {
+    /// Makes the score table span the counts up to `max_count` (within its cap) for this
+    /// scale and objective; entries are filled when first looked up (NaN until then): coarse
+    /// cells of a long batch hold hundreds of votes, whose scores cost an `exp` each.
+    fn prepare_scores(&mut self, scale: f64, p: &CmaxParams, max_count: usize) {
         let key = (scale.to_bits(), p.epsilon.to_bits(), p.objective);
         if self.score_key != Some(key) {
-            self.score_table = (0..SCORE_TABLE_COUNTS).map(|c| cell_score(c as f64 / scale, p)).collect();
+            self.score_table.clear();
             self.score_key = Some(key);
+        }
+        let len = (max_count + 1).min(MAX_SCORE_TABLE_COUNTS);
+        if self.score_table.len() < len {
+            self.score_table.resize(len, f64::NAN);
         }
     }
 
@@ -357,13 +365,19 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     let mut sum_sq = 0.0;
     if p.voting == Voting::Nearest {
         // Whole votes: each cell's score is a table lookup, not an exponential.
-        img.prepare_scores(scale, p);
-        let (table, cells) = (&img.score_table, &img.cells);
+        let touched = &img.touched[..img.touched_len];
+        let max_count = touched.iter().fold(0.0f32, |m, &i| m.max(img.cells[i as usize]));
+        img.prepare_scores(scale, p, max_count as usize);
+        let (table, cells) = (&mut img.score_table, &img.cells);
         for &i in &img.touched[..img.touched_len] {
             let h = cells[i as usize];
             sum_sq += h as f64 * h as f64;
-            sum += match table.get(h as usize) {
-                Some(&v) => v,
+            sum += match table.get_mut(h as usize) {
+                Some(v) if !v.is_nan() => *v,
+                Some(v) => {
+                    *v = cell_score(h as f64 / scale, p);
+                    *v
+                }
                 None => cell_score(h as f64 / scale, p),
             };
         }
