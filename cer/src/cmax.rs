@@ -229,8 +229,11 @@ pub struct WarpImage {
     /// Per event: cos and sin of its warp angle at the speed being evaluated.
     cos: Vec<f64>,
     sin: Vec<f64>,
-    /// Per event: the cell its warp votes into (nearest voting).
+    /// Per event: the cell its warp votes into (nearest voting), or the top-left cell of
+    /// its four and its offsets from it (bilinear voting).
     index: Vec<u32>,
+    frac_u: Vec<f32>,
+    frac_v: Vec<f32>,
     /// `cell_score(c / scale)` for integer counts `c` below its length (nearest voting puts
     /// whole votes in cells; NaN: not looked up yet), for the `(scale, epsilon, objective)`
     /// of `score_key`.
@@ -307,7 +310,7 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     // Locals, not fields: the compiler cannot keep `img`'s vectors in registers across
     // stores into them. `add` is branch-free (whether a cell was empty is unpredictable):
     // it always writes the index and advances only for a cell's first positive vote.
-    let WarpImage { cells, touched, touched_len, cos, sin, index, .. } = img;
+    let WarpImage { cells, touched, touched_len, cos, sin, index, frac_u, frac_v, .. } = img;
     let (cells, touched, cos, sin) = (&mut cells[..], &mut touched[..], &cos[..], &sin[..]);
     let mut len = 0usize;
     let mut add = |i: usize, w: f32| {
@@ -333,15 +336,13 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
             }
         }
         Voting::Bilinear => {
-            for k in 0..batch.len() {
-                let (c, s) = (cos[k], sin[k]);
-                let (dx, dy) = (batch.x[k] as f64 - cx, batch.y[k] as f64 - cy);
-                let u = (cx + dx * c - dy * s - ox) * inv;
-                let v = (cy + dx * s + dy * c - oy) * inv;
-                if u >= 0.0 && v >= 0.0 && u < lim && v < lim {
-                    let (iu, iv) = (u as usize, v as usize);
-                    let (a, b) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
-                    let i = iv * side + iu;
+            // As for nearest voting: the warps in a vectorised pass, then the votes.
+            let outside = (side * side) as u32;
+            let frame = CellFrame { cx, cy, ox, oy, inv, bound: lim, side: side as u32 };
+            bilinear_cells(batch.x, batch.y, cos, sin, &frame, index, frac_u, frac_v);
+            for ((&i, &a), &b) in index.iter().zip(frac_u.iter()).zip(frac_v.iter()) {
+                if i != outside {
+                    let i = i as usize;
                     add(i, (1.0 - a) * (1.0 - b));
                     add(i + 1, a * (1.0 - b));
                     add(i + side, (1.0 - a) * b);
@@ -452,6 +453,80 @@ fn nearest_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &Ce
         let (iu, iv) = unsafe { (u.to_int_unchecked::<i32>() as u32, v.to_int_unchecked::<i32>() as u32) };
         let i = iv.wrapping_mul(f.side).wrapping_add(iu);
         cells[k] = if inside { i } else { outside };
+    }
+}
+
+/// Each event rotated by its `(cos, sin)` about the centre, as its bilinear footprint: the
+/// top-left cell of the four it votes into (`side * side` when it falls outside) and its
+/// offsets in `[0, 1)` from that cell. AVX2 where the CPU has it (the same operations).
+#[allow(clippy::too_many_arguments)]
+fn bilinear_cells(
+    x: &[f32],
+    y: &[f32],
+    cos: &[f64],
+    sin: &[f64],
+    f: &CellFrame,
+    out: &mut Vec<u32>,
+    frac_u: &mut Vec<f32>,
+    frac_v: &mut Vec<f32>,
+) {
+    out.resize(x.len(), 0);
+    frac_u.resize(x.len(), 0.0);
+    frac_v.resize(x.len(), 0.0);
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        unsafe { bilinear_cells_avx2(x, y, cos, sin, f, out, frac_u, frac_v) };
+        return;
+    }
+    bilinear_cells_portable(x, y, cos, sin, f, out, frac_u, frac_v);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn bilinear_cells_avx2(
+    x: &[f32],
+    y: &[f32],
+    cos: &[f64],
+    sin: &[f64],
+    f: &CellFrame,
+    out: &mut [u32],
+    frac_u: &mut [f32],
+    frac_v: &mut [f32],
+) {
+    bilinear_cells_portable(x, y, cos, sin, f, out, frac_u, frac_v);
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn bilinear_cells_portable(
+    x: &[f32],
+    y: &[f32],
+    cos: &[f64],
+    sin: &[f64],
+    f: &CellFrame,
+    out: &mut [u32],
+    frac_u: &mut [f32],
+    frac_v: &mut [f32],
+) {
+    let outside = f.side * f.side;
+    let n = x.len();
+    let (y, cos, sin, out, frac_u, frac_v) = (&y[..n], &cos[..n], &sin[..n], &mut out[..n], &mut frac_u[..n], &mut frac_v[..n]);
+    for k in 0..n {
+        let (dx, dy) = (x[k] as f64 - f.cx, y[k] as f64 - f.cy);
+        let (c, s) = (cos[k], sin[k]);
+        let u = (f.cx + dx * c - dy * s - f.ox) * f.inv;
+        let v = (f.cy + dx * s + dy * c - f.oy) * f.inv;
+        let inside = (u >= 0.0) & (v >= 0.0) & (u < f.bound) & (v < f.bound);
+        // Clamped as in `nearest_cells_portable`; truncation is floor for these.
+        let (u, v) = (u.max(0.0).min(f.bound), v.max(0.0).min(f.bound));
+        // SAFETY: u and v are finite, in [0, bound], and bound is far below i32::MAX.
+        let (iu, iv) = unsafe { (u.to_int_unchecked::<i32>(), v.to_int_unchecked::<i32>()) };
+        frac_u[k] = (u - iu as f64) as f32;
+        frac_v[k] = (v - iv as f64) as f32;
+        let i = (iv as u32).wrapping_mul(f.side).wrapping_add(iu as u32);
+        out[k] = if inside { i } else { outside };
     }
 }
 
