@@ -39,9 +39,14 @@ impl FiringMemory {
         let (x0, x1) = (((c[0] - radius).floor() as i64).max(0), ((c[0] + radius).ceil() as i64).min(w - 1));
         let (y0, y1) = (((c[1] - radius).floor() as i64).max(0), ((c[1] + radius).ceil() as i64).min(h - 1));
         let (mut m, mut n) = ([0.0; 3], 0usize);
+        let r2 = radius * radius;
         for y in y0..=y1 {
             let dy = y as f64 - c[1];
-            for x in x0..=x1 {
+            // Only the row's span of the disc, a pixel wider each side than its chord (the
+            // test below stays exact): the square around the disc is 27 % more pixels.
+            let Some(half) = (r2 - dy * dy >= 0.0).then(|| (r2 - dy * dy).sqrt()) else { continue };
+            let (xa, xb) = (((c[0] - half).floor() as i64 - 1).max(x0), ((c[0] + half).ceil() as i64 + 1).min(x1));
+            for x in xa..=xb {
                 let dx = x as f64 - c[0];
                 if dx * dx + dy * dy <= radius * radius && self.last_fired[(y * w + x) as usize] >= since {
                     m[0] += dx * dx;

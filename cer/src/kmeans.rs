@@ -147,14 +147,40 @@ fn nearest(x: f64, y: f64, centres: &[[f64; 2]]) -> (f64, u32) {
 }
 
 /// Index of the nearest centre to each pixel `(x[i], y[i])` and the squared distance to it,
-/// into `labels` and `dist2` (cleared first).
+/// into `labels` and `dist2` (the first of equals, as [`nearest`] picks).
 pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
     labels.clear();
+    labels.resize(x.len(), 0);
     dist2.clear();
-    for (&px, &py) in x.iter().zip(y) {
-        let best = nearest(px as f64, py as f64, centres);
-        labels.push(best.1);
-        dist2.push(best.0);
+    dist2.resize(x.len(), f64::INFINITY);
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        unsafe { assign_nearest_avx2(x, y, centres, labels, dist2) };
+        return;
+    }
+    assign_nearest_portable(x, y, centres, labels, dist2);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn assign_nearest_avx2(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) {
+    assign_nearest_portable(x, y, centres, labels, dist2);
+}
+
+/// One centre at a time over all pixels (a loop that vectorises), keeping the nearest so
+/// far: the same distances and the same first-of-equals choice as [`nearest`].
+#[inline(always)]
+fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) {
+    let n = x.len();
+    let (y, labels, dist2) = (&y[..n], &mut labels[..n], &mut dist2[..n]);
+    for (j, c) in centres.iter().enumerate() {
+        for i in 0..n {
+            let d = (x[i] as f64 - c[0]).powi(2) + (y[i] as f64 - c[1]).powi(2);
+            let closer = d < dist2[i];
+            dist2[i] = if closer { d } else { dist2[i] };
+            labels[i] = if closer { j as u32 } else { labels[i] };
+        }
     }
 }
 
