@@ -91,9 +91,26 @@ pub(crate) fn decode(
 ) -> (usize, Option<(usize, u32, u32)>) {
     let (w_lim, h_lim) = sensor.unwrap_or((u32::MAX, u32::MAX));
     let n_words = bytes.len() / 2;
+    // Events are written by index into columns sized for the most a call can add (a vector
+    // word past `target` adds at most `MAX_READ_OVERSHOOT`), then cut to what was written:
+    // four pushes an event each checked the capacity.
+    let mut n = out.len();
+    let room = target.max(n) + MAX_READ_OVERSHOOT;
+    out.t.resize(room, 0);
+    out.x.resize(room, 0);
+    out.y.resize(room, 0);
+    out.p.resize(room, 0);
+    let (ts, xs, ys, ps) = (&mut out.t[..room], &mut out.x[..room], &mut out.y[..room], &mut out.p[..room]);
+    macro_rules! push {
+        ($t:expr, $x:expr, $y:expr, $p:expr) => {{
+            (ts[n], xs[n], ys[n], ps[n]) = ($t, $x, $y, $p);
+            n += 1;
+        }};
+    }
     let mut i = 0;
+    let mut bad = None;
     while i < n_words {
-        if out.len() >= target {
+        if n >= target {
             break;
         }
         let w = u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]);
@@ -103,9 +120,10 @@ pub(crate) fn decode(
                 let x = w & 0x7FF;
                 if s.seen_time_high {
                     if x as u32 >= w_lim || s.y as u32 >= h_lim {
-                        return (2 * i, Some((i, x as u32, s.y as u32)));
+                        bad = Some((i, x as u32, s.y as u32));
+                        break;
                     }
-                    out.push(s.t(), x, s.y, ((w >> 11) & 1) as u8);
+                    push!(s.t(), x, s.y, ((w >> 11) & 1) as u8);
                 }
             }
             VECT_BASE_X => {
@@ -121,10 +139,14 @@ pub(crate) fn decode(
                         let bit = m.trailing_zeros() as u16;
                         let x = s.base_x + bit;
                         if x as u32 >= w_lim || s.y as u32 >= h_lim {
-                            return (2 * i, Some((i, x as u32, s.y as u32)));
+                            bad = Some((i, x as u32, s.y as u32));
+                            break;
                         }
-                        out.push(t, x, s.y, s.pol);
+                        push!(t, x, s.y, s.pol);
                         m &= m - 1;
+                    }
+                    if bad.is_some() {
+                        break;
                     }
                 }
                 s.base_x += width;
@@ -143,5 +165,9 @@ pub(crate) fn decode(
         }
         i += 1;
     }
-    (2 * i, None)
+    out.t.truncate(n);
+    out.x.truncate(n);
+    out.y.truncate(n);
+    out.p.truncate(n);
+    (2 * i, bad)
 }
