@@ -163,7 +163,8 @@ pub struct CmaxOpParams {
     pub min_interval_us: i64,
     /// Check each propeller's first estimate before it is emitted (ours, for the cold start;
     /// docs/decisions.md). A first batch estimated about the batcher's prior (its coarse
-    /// tracking speed, when earlier batches were held back) is also scanned globally; the
+    /// tracking speed, when earlier batches were held back) is also scanned globally (in the
+    /// estimate's spin direction); the
     /// estimate is then held until the second batch is estimated, its batch searched again
     /// about the second's speed, and whichever speed the first batch's objective prefers is
     /// kept. Both failures were seen on randomized scenes: a global scan settling on a
@@ -320,8 +321,16 @@ impl CmaxRotation {
         let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
         // before it were held back) is checked against a global scan too (`verify_first`).
+        // The scan keeps the estimate's spin direction (with `direction: auto`): the prior's
+        // failure is a speed far off, and the mirrored direction would double the scan.
         let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
-            eventpro_cer::cmax::rechecked(&batch, e, None, &self.c.p, self.c.blades, &mut self.img)
+            let direction = match self.c.p.direction {
+                Direction::Auto if e.omega > 0.0 => Direction::Positive,
+                Direction::Auto => Direction::Negative,
+                fixed => fixed,
+            };
+            let p = CmaxParams { direction, ..self.c.p.clone() };
+            eventpro_cer::cmax::rechecked(&batch, e, None, &p, self.c.blades, &mut self.img)
         } else {
             e
         };
