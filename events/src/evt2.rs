@@ -40,8 +40,10 @@ impl EventReader for Evt2Reader {
         loop {
             let bytes = self.io.available();
             let mut consumed = 0;
+            let room = target.saturating_sub(out.len()).min(bytes.len() / 4);
+            let mut columns = out.columns_with_room(room);
             for word in bytes.chunks_exact(4) {
-                if out.len() >= target {
+                if columns.len() >= target {
                     break;
                 }
                 let w = u32::from_le_bytes([word[0], word[1], word[2], word[3]]);
@@ -51,10 +53,14 @@ impl EventReader for Evt2Reader {
                         let y = w & 0x7FF;
                         if x >= w_lim || y >= h_lim {
                             let offset = self.io.offset() + consumed as u64;
-                            check_bounds(self.info.sensor, x, y, &self.info.path, offset)?;
+                            if let Err(e) = check_bounds(self.info.sensor, x, y, &self.info.path, offset) {
+                                let len = columns.len();
+                                out.truncate(len);
+                                return Err(e);
+                            }
                         }
                         let t = ((((self.wraps << 28) + self.time_high) << 6) | ((w >> 22) & 0x3F) as u64) as i64;
-                        out.push(t, x as u16, y as u16, (w >> 28) as u8);
+                        columns.push(t, x as u16, y as u16, (w >> 28) as u8);
                     }
                     TIME_HIGH => {
                         let th = (w & 0x0FFF_FFFF) as u64;
@@ -68,6 +74,8 @@ impl EventReader for Evt2Reader {
                 }
                 consumed += 4;
             }
+            let len = columns.len();
+            out.truncate(len);
             self.io.pos += consumed;
             if out.len() >= target || !self.io.refill("EVT2 word")? {
                 break;

@@ -85,32 +85,20 @@ impl EventReader for Evt3Reader {
 pub(crate) fn decode(
     s: &mut Evt3State,
     bytes: &[u8],
-    out: &mut EventPacket,
+    packet: &mut EventPacket,
     target: usize,
     sensor: Option<(u32, u32)>,
 ) -> (usize, Option<(usize, u32, u32)>) {
     let (w_lim, h_lim) = sensor.unwrap_or((u32::MAX, u32::MAX));
     let n_words = bytes.len() / 2;
-    // Events are written by index into columns sized for the most a call can add (a vector
-    // word past `target` adds at most `MAX_READ_OVERSHOOT`), then cut to what was written:
-    // four pushes an event each checked the capacity.
-    let mut n = out.len();
-    let room = target.max(n) + MAX_READ_OVERSHOOT;
-    out.t.resize(room, 0);
-    out.x.resize(room, 0);
-    out.y.resize(room, 0);
-    out.p.resize(room, 0);
-    let (ts, xs, ys, ps) = (&mut out.t[..room], &mut out.x[..room], &mut out.y[..room], &mut out.p[..room]);
-    macro_rules! push {
-        ($t:expr, $x:expr, $y:expr, $p:expr) => {{
-            (ts[n], xs[n], ys[n], ps[n]) = ($t, $x, $y, $p);
-            n += 1;
-        }};
-    }
+    // Room for the most a call can add: a vector word past `target` adds at most
+    // `MAX_READ_OVERSHOOT` events.
+    let room = target.saturating_sub(packet.len()) + MAX_READ_OVERSHOOT;
+    let mut out = packet.columns_with_room(room);
     let mut i = 0;
     let mut bad = None;
     while i < n_words {
-        if n >= target {
+        if out.len() >= target {
             break;
         }
         let w = u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]);
@@ -123,7 +111,7 @@ pub(crate) fn decode(
                         bad = Some((i, x as u32, s.y as u32));
                         break;
                     }
-                    push!(s.t(), x, s.y, ((w >> 11) & 1) as u8);
+                    out.push(s.t(), x, s.y, ((w >> 11) & 1) as u8);
                 }
             }
             VECT_BASE_X => {
@@ -142,7 +130,7 @@ pub(crate) fn decode(
                             bad = Some((i, x as u32, s.y as u32));
                             break;
                         }
-                        push!(t, x, s.y, s.pol);
+                        out.push(t, x, s.y, s.pol);
                         m &= m - 1;
                     }
                     if bad.is_some() {
@@ -165,9 +153,7 @@ pub(crate) fn decode(
         }
         i += 1;
     }
-    out.t.truncate(n);
-    out.x.truncate(n);
-    out.y.truncate(n);
-    out.p.truncate(n);
+    let len = out.len();
+    packet.truncate(len);
     (2 * i, bad)
 }

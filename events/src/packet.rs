@@ -21,7 +21,57 @@ pub struct EventPacket {
     pub p: Vec<u8>,
 }
 
+/// A packet's columns opened for writing by index ([`EventPacket::columns_with_room`]).
+pub struct Columns<'a> {
+    t: &'a mut [i64],
+    x: &'a mut [u16],
+    y: &'a mut [u16],
+    p: &'a mut [u8],
+    len: usize,
+}
+
+impl Columns<'_> {
+    /// Writes an event after the last one; panics past the room asked for.
+    #[inline(always)]
+    pub fn push(&mut self, t: i64, x: u16, y: u16, p: u8) {
+        let i = self.len;
+        (self.t[i], self.x[i], self.y[i], self.p[i]) = (t, x, y, p);
+        self.len += 1;
+    }
+
+    /// Events in the packet, those written included.
+    #[inline(always)]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
 impl EventPacket {
+    /// Room for `room` more events, written by index through the columns returned (one
+    /// bounds check an event, where [`EventPacket::push`] checks four capacities: a decoder's
+    /// inner loop); then [`EventPacket::truncate`] to their `len()` drops the room not used.
+    pub fn columns_with_room(&mut self, room: usize) -> Columns<'_> {
+        let (start, end) = (self.len(), self.len() + room);
+        self.t.resize(end, 0);
+        self.x.resize(end, 0);
+        self.y.resize(end, 0);
+        self.p.resize(end, 0);
+        Columns { t: &mut self.t, x: &mut self.x, y: &mut self.y, p: &mut self.p, len: start }
+    }
+
+    /// Keeps the first `n` events.
+    pub fn truncate(&mut self, n: usize) {
+        self.t.truncate(n);
+        self.x.truncate(n);
+        self.y.truncate(n);
+        self.p.truncate(n);
+    }
+
     pub fn with_capacity(n: usize) -> Self {
         Self { t: Vec::with_capacity(n), x: Vec::with_capacity(n), y: Vec::with_capacity(n), p: Vec::with_capacity(n) }
     }
@@ -77,10 +127,20 @@ impl EventPacket {
 
     /// The events at `indices`, in that order.
     pub fn gather(&self, indices: &[u32]) -> EventPacket {
-        fn column<T: Copy>(c: &[T], indices: &[u32]) -> Vec<T> {
-            indices.iter().map(|&i| c[i as usize]).collect()
+        let mut e = EventPacket::with_capacity(indices.len());
+        e.extend_gathered(self, indices);
+        e
+    }
+
+    /// Appends the events of `src` at `indices`, in their order.
+    pub fn extend_gathered(&mut self, src: &EventPacket, indices: &[u32]) {
+        fn column<T: Copy>(to: &mut Vec<T>, c: &[T], indices: &[u32]) {
+            to.extend(indices.iter().map(|&i| c[i as usize]));
         }
-        EventPacket { t: column(&self.t, indices), x: column(&self.x, indices), y: column(&self.y, indices), p: column(&self.p, indices) }
+        column(&mut self.t, &src.t, indices);
+        column(&mut self.x, &src.x, indices);
+        column(&mut self.y, &src.y, indices);
+        column(&mut self.p, &src.p, indices);
     }
 
     /// Drops the first `n` events, keeping the columns' capacity.

@@ -97,13 +97,15 @@ impl Params for HeatmapParams {
 pub struct Heatmap {
     p: HeatmapParams,
     window: Windows,
-    pending: EventPacket,
+    /// The open window's events: the runs of the packets they came in (held, not copied).
+    held: Vec<(Arc<EventMsg>, std::ops::Range<usize>)>,
     sensor: Option<SensorSize>,
+    /// The open window's counts per cell, counted as its events arrive.
     counts: Vec<u32>,
     on: Vec<u32>,
     touched: Vec<usize>,
-    /// The pending window's cell of each event, each cell's verdict and the kept events'
-    /// indices (kept between windows: no allocation).
+    /// The open window's cell of each event (in arrival order), each cell's verdict and the
+    /// kept events' indices (kept between windows: no allocation).
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
     kept_idx: Vec<u32>,
@@ -121,7 +123,7 @@ impl OperatorFactory for Heatmap {
         Ok(Box::new(Heatmap {
             window: Windows::new(p.window_us),
             p,
-            pending: EventPacket::default(),
+            held: Vec::new(),
             sensor: None,
             counts: Vec::new(),
             on: Vec::new(),
@@ -142,11 +144,9 @@ impl Heatmap {
         s.width.div_ceil(self.p.bin_px) as usize
     }
 
-    /// Filters the pending window and emits what it keeps.
-    fn close(&mut self, start: i64, out: &mut Outputs) {
-        let Some(sensor) = self.sensor else { return };
+    /// Counts events `run` of a packet into the open window's cells.
+    fn count(&mut self, e: &EventPacket, run: std::ops::Range<usize>, sensor: SensorSize) {
         let (bin, cols) = (self.p.bin_px as usize, self.cols(sensor));
-        let mut e = std::mem::take(&mut self.pending);
         // Cell of every event, by table lookups (an integer division per event costs more).
         if self.col_of.len() != sensor.width as usize || self.row_of.len() != sensor.height as usize {
             self.col_of = (0..sensor.width as usize).map(|x| (x / bin) as u32).collect();
@@ -155,34 +155,41 @@ impl Heatmap {
         // Coordinates beyond the sensor (a reader's business to reject) count in the edge cell.
         let (last_col, last_row) = (self.col_of.last().copied().unwrap_or(0), self.row_of.last().copied().unwrap_or(0));
         let (row_of, col_of) = (&self.row_of, &self.col_of);
-        self.cell_of_event.clear();
+        let first = self.cell_of_event.len();
         self.cell_of_event.extend(
-            e.x.iter()
-                .zip(&e.y)
+            e.x[run.clone()]
+                .iter()
+                .zip(&e.y[run.clone()])
                 .map(|(&x, &y)| row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)),
         );
-        for (i, &c) in self.cell_of_event.iter().enumerate() {
+        for (&c, &p) in self.cell_of_event[first..].iter().zip(&e.p[run]) {
             let c = c as usize;
             if self.counts[c] == 0 {
                 self.touched.push(c);
             }
             self.counts[c] += 1;
-            self.on[c] += u32::from(e.p[i] != 0);
+            self.on[c] += u32::from(p != 0);
         }
+    }
+
+    /// Filters the open window (its events counted as they came) and emits what it keeps.
+    fn close(&mut self, start: i64, out: &mut Outputs) {
+        let Some(sensor) = self.sensor else { return };
+        let events = self.cell_of_event.len();
         let reference = match self.p.count_reference {
             _ if self.touched.is_empty() => 0.0,
-            CountReference::Cells => e.len() as f64 / self.touched.len() as f64,
+            CountReference::Cells => events as f64 / self.touched.len() as f64,
             CountReference::Events => {
                 let squares: f64 = self.touched.iter().map(|&c| (self.counts[c] as f64).powi(2)).sum();
-                squares / e.len() as f64
+                squares / events as f64
             }
         };
-        let background = e.len() as f64 / self.counts.len().max(1) as f64;
+        let background = events as f64 / self.counts.len().max(1) as f64;
         // A uniform background's count plus k standard deviations (-1 when off: drops nothing).
         let background_max = if self.p.background_sigmas > 0.0 { background + self.p.background_sigmas * background.sqrt() } else { -1.0 };
         let min_count = reference * self.p.count_ratio;
         // The verdict is the cell's: taken once per touched cell, then each event looks it up.
-        let (mut by_count, mut by_polarity) = (0u64, 0u64);
+        let (mut by_count, mut by_polarity, mut kept_total) = (0u64, 0u64, 0usize);
         for &c in &self.touched {
             let n = self.counts[c] as f64;
             self.keep_cell[c] = if n < min_count || n <= background_max {
@@ -192,13 +199,22 @@ impl Heatmap {
                 by_polarity += self.counts[c] as u64;
                 false
             } else {
+                kept_total += self.counts[c] as usize;
                 true
             };
         }
-        let keep_cell = &self.keep_cell;
-        self.kept_idx.clear();
-        self.kept_idx.extend(self.cell_of_event.iter().enumerate().filter(|&(_, &c)| keep_cell[c as usize]).map(|(i, _)| i as u32));
-        let kept = e.gather(&self.kept_idx);
+        // The kept events gathered from each held run, in arrival (time) order.
+        let mut kept = EventPacket::with_capacity(kept_total);
+        let mut cells = &self.cell_of_event[..];
+        for (m, run) in self.held.drain(..) {
+            let (of_run, rest) = cells.split_at(run.len());
+            cells = rest;
+            let keep_cell = &self.keep_cell;
+            self.kept_idx.clear();
+            self.kept_idx.extend(of_run.iter().enumerate().filter(|&(_, &c)| keep_cell[c as usize]).map(|(i, _)| (run.start + i) as u32));
+            kept.extend_gathered(&m.events, &self.kept_idx);
+        }
+        self.cell_of_event.clear();
         for &c in &self.touched {
             self.counts[c] = 0;
             self.on[c] = 0;
@@ -206,14 +222,11 @@ impl Heatmap {
         }
         self.touched.clear();
         self.starts.push(start);
-        for (col, v) in self.stats.iter_mut().zip([e.len() as u64, kept.len() as u64, by_count, by_polarity]) {
+        for (col, v) in self.stats.iter_mut().zip([events as u64, kept.len() as u64, by_count, by_polarity]) {
             col.push(v);
         }
         let t_end_us = start + self.p.window_us - 1;
         out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor, events: kept, t_end_us })));
-        // The next window fills the same buffers.
-        e.clear();
-        self.pending = e;
     }
 
     fn flush_stats(&mut self, out: &mut Outputs) {
@@ -237,6 +250,12 @@ impl Operator for Heatmap {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
+            // The open window was counted in the old sensor's cells: it closes with them.
+            if let Some(s) = self.window.finish()
+                && self.sensor.is_some()
+            {
+                self.close(s, out);
+            }
             self.sensor = Some(m.sensor);
             let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
             self.counts = vec![0; cells];
@@ -247,7 +266,8 @@ impl Operator for Heatmap {
             if let Some(closed) = closed {
                 self.close(closed, out);
             }
-            self.pending.extend_from_range(&m.events, run);
+            self.count(&m.events, run.clone(), m.sensor);
+            self.held.push((Arc::clone(m), run));
         }
         self.flush_stats(out);
         Ok(())
