@@ -766,6 +766,10 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     // its peak unresolved, 50 m, 6.5 px discs) and only the batch's middle in time — and the
     // best few peaks of both are refined: neither alone found the first speed of every rotor
     // at 10-50 m.
+    // A global coarse scan only nominates peaks, which the full-resolution pass then scores
+    // with `p`'s own voting: nearest votes (a table lookup per cell) nominate as well as
+    // bilinear ones (four votes an event and an exp per cell) at a fraction of the cost.
+    let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
     let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage| {
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut candidates = Vec::new();
@@ -796,7 +800,7 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
                         sub.y.push(batch.y[k]);
                         sub.t_s.push(batch.t_s[k]);
                     }
-                    scan(&Batch { x: &sub.x, y: &sub.y, t_s: &sub.t_s, ..*batch }, p, a, b, max_scan, bin, img)
+                    scan(&Batch { x: &sub.x, y: &sub.y, t_s: &sub.t_s, ..*batch }, &nominating, a, b, max_scan, bin, img)
                 } else {
                     scan(batch, p, a, b, max_scan, bin, img)
                 };
