@@ -93,6 +93,12 @@ pub fn quantile_radius(e: &EventPacket, disc: &Disc, q: f64, keys: &mut Vec<u64>
         let (u, v) = rectify.apply(x as f64, y as f64);
         ((u - disc.cx).powi(2) + (v - disc.cy).powi(2)).to_bits()
     }));
+    quantile_of_squares(keys, q)
+}
+
+/// The `q` quantile of the distances whose squares' bits `keys` holds (reordered), `None`
+/// when empty.
+pub fn quantile_of_squares(keys: &mut [u64], q: f64) -> Option<f64> {
     let rank = ((keys.len().checked_sub(1)?) as f64 * q).round() as usize;
     Some(f64::from_bits(*keys.select_nth_unstable(rank).1).sqrt())
 }

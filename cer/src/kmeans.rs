@@ -42,25 +42,49 @@ pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &m
 }
 
 /// Mean shift with a flat disc kernel: `iters` times, `c` becomes the mean of the points
-/// `(x[i], y[i])` within `radius` of it (unchanged when none are).
+/// `(x[i], y[i])` within `radius` of it (unchanged when none are). The points are integer
+/// pixels, so their sums are kept exact in integers: the loop has no float chain to wait on
+/// and vectorises (AVX2 where the CPU has it).
 pub fn disc_mean(x: &[u16], y: &[u16], mut c: [f64; 2], radius: f64, iters: usize) -> [f64; 2] {
     let r2 = radius * radius;
     for _ in 0..iters {
-        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
-        for (&px, &py) in x.iter().zip(y) {
-            let (dx, dy) = (px as f64 - c[0], py as f64 - c[1]);
-            if dx * dx + dy * dy <= r2 {
-                sx += dx;
-                sy += dy;
-                n += 1;
-            }
-        }
+        let (sx, sy, n) = pixels_within(x, y, c, r2);
         if n == 0 {
             break;
         }
-        c = [c[0] + sx / n as f64, c[1] + sy / n as f64];
+        c = [sx as f64 / n as f64, sy as f64 / n as f64];
     }
     c
+}
+
+/// Sums of x and y, and the count, of the pixels within `sqrt(r2)` of `c`.
+fn pixels_within(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        return unsafe { pixels_within_avx2(x, y, c, r2) };
+    }
+    pixels_within_portable(x, y, c, r2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pixels_within_avx2(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) {
+    pixels_within_portable(x, y, c, r2)
+}
+
+#[inline(always)]
+fn pixels_within_portable(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) {
+    let y = &y[..x.len()];
+    let (mut sx, mut sy, mut n) = (0u64, 0u64, 0u64);
+    for i in 0..x.len() {
+        let (dx, dy) = (x[i] as f64 - c[0], y[i] as f64 - c[1]);
+        let inside = u64::from(dx * dx + dy * dy <= r2);
+        sx += inside * x[i] as u64;
+        sy += inside * y[i] as u64;
+        n += inside;
+    }
+    (sx, sy, n)
 }
 
 /// The grid behind [`DenseGrid::mask`], kept between windows so a window allocates nothing.

@@ -6,7 +6,7 @@
 
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
-use crate::disc_fit::{EllipseShape, FiringMemory, quantile_distance, quantile_radius};
+use crate::disc_fit::{EllipseShape, FiringMemory, quantile_distance, quantile_of_squares, quantile_radius};
 use crate::kmeans::{self, DenseGrid};
 
 /// Grid cell (`2^DENSE_CELL_SHIFT` px) and density share that gate the first window's
@@ -71,8 +71,10 @@ struct Scratch {
     dist2: Vec<f64>,
     /// Per cluster: its dense members' squared distances (as ordered bits).
     dense_dist2: Vec<Vec<u64>>,
-    /// Per cluster: its kept events' indices.
+    /// Per cluster: its kept events' indices, and their squared distances to its centre
+    /// (as ordered bits: the refining radius is their quantile).
     members: Vec<Vec<u32>>,
+    member_dist2: Vec<Vec<u64>>,
     /// Squared distances a quantile is selected from.
     keys: Vec<u64>,
 }
@@ -192,9 +194,12 @@ impl Segmenter {
         // Each cluster's kept events by index, then their columns gathered.
         s.members.resize_with(k, Vec::new);
         s.members.iter_mut().for_each(Vec::clear);
+        s.member_dist2.resize_with(k, Vec::new);
+        s.member_dist2.iter_mut().for_each(Vec::clear);
         for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
             if d <= reach2[l as usize] {
                 s.members[l as usize].push(i as u32);
+                s.member_dist2[l as usize].push(d.to_bits());
             }
         }
         s.members[..k].iter().map(|idx| e.gather(idx)).collect()
@@ -214,11 +219,13 @@ impl Segmenter {
     /// exponentially over windows.
     fn refine_and_smooth(&mut self, members: &[EventPacket]) {
         let q = self.p.radius_quantile;
+        // The members' distances to these centres are the ones `assign` measured.
         let refined: Vec<[f64; 2]> = self
             .centres
             .iter()
             .zip(members)
-            .map(|(&c, m)| match quantile_distance(m, c, q, &mut self.scratch.keys) {
+            .zip(&mut self.scratch.member_dist2)
+            .map(|((&c, m), dist2)| match quantile_of_squares(dist2, q) {
                 Some(r) => kmeans::disc_mean(&m.x, &m.y, c, REFINE_MARGIN * r, self.p.centre_refine_iters),
                 None => c,
             })
