@@ -53,11 +53,7 @@ impl EventReader for Evt2Reader {
                         let y = w & 0x7FF;
                         if x >= w_lim || y >= h_lim {
                             let offset = self.io.offset() + consumed as u64;
-                            if let Err(e) = check_bounds(self.info.sensor, x, y, &self.info.path, offset) {
-                                let len = columns.len();
-                                out.truncate(len);
-                                return Err(e);
-                            }
+                            check_bounds(self.info.sensor, x, y, &self.info.path, offset)?;
                         }
                         let t = ((((self.wraps << 28) + self.time_high) << 6) | ((w >> 22) & 0x3F) as u64) as i64;
                         columns.push(t, x as u16, y as u16, (w >> 28) as u8);
@@ -74,8 +70,7 @@ impl EventReader for Evt2Reader {
                 }
                 consumed += 4;
             }
-            let len = columns.len();
-            out.truncate(len);
+            drop(columns);
             self.io.pos += consumed;
             if out.len() >= target || !self.io.refill("EVT2 word")? {
                 break;

@@ -153,7 +153,5 @@ pub(crate) fn decode(
         }
         i += 1;
     }
-    let len = out.len();
-    packet.truncate(len);
     (2 * i, bad)
 }

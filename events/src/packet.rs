@@ -21,55 +21,81 @@ pub struct EventPacket {
     pub p: Vec<u8>,
 }
 
-/// A packet's columns opened for writing by index ([`EventPacket::columns_with_room`]).
+/// Room in a packet's columns for events appended one bounds check each
+/// ([`EventPacket::columns_with_room`]); the packet takes them in when this is dropped.
 pub struct Columns<'a> {
-    t: &'a mut [i64],
-    x: &'a mut [u16],
-    y: &'a mut [u16],
-    p: &'a mut [u8],
-    len: usize,
+    packet: &'a mut EventPacket,
+    t: *mut i64,
+    x: *mut u16,
+    y: *mut u16,
+    p: *mut u8,
+    start: usize,
+    written: usize,
+    room: usize,
 }
 
 impl Columns<'_> {
-    /// Writes an event after the last one; panics past the room asked for.
+    /// Appends an event; panics past the room asked for.
     #[inline(always)]
     pub fn push(&mut self, t: i64, x: u16, y: u16, p: u8) {
-        let i = self.len;
-        (self.t[i], self.x[i], self.y[i], self.p[i]) = (t, x, y, p);
-        self.len += 1;
+        assert!(self.written < self.room, "Columns::push past the room asked for");
+        // SAFETY: `written < room`, and each column has capacity for `start + room`
+        // elements (reserved in `columns_with_room`), so the slots are inside the buffers;
+        // no other reference to the buffers exists while `self` lives.
+        unsafe {
+            self.t.add(self.written).write(t);
+            self.x.add(self.written).write(x);
+            self.y.add(self.written).write(y);
+            self.p.add(self.written).write(p);
+        }
+        self.written += 1;
     }
 
     /// Events in the packet, those written included.
     #[inline(always)]
     pub fn len(&self) -> usize {
-        self.len
+        self.start + self.written
     }
 
     #[inline(always)]
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
+    }
+}
+
+impl Drop for Columns<'_> {
+    fn drop(&mut self) {
+        let len = self.start + self.written;
+        // SAFETY: the first `start` elements were there, and `push` initialised the next
+        // `written` ones, in order, within the reserved capacity.
+        unsafe {
+            self.packet.t.set_len(len);
+            self.packet.x.set_len(len);
+            self.packet.y.set_len(len);
+            self.packet.p.set_len(len);
+        }
     }
 }
 
 impl EventPacket {
-    /// Room for `room` more events, written by index through the columns returned (one
-    /// bounds check an event, where [`EventPacket::push`] checks four capacities: a decoder's
-    /// inner loop); then [`EventPacket::truncate`] to their `len()` drops the room not used.
+    /// Room for `room` more events, appended through the columns returned (one bounds check
+    /// an event, where [`EventPacket::push`] checks four capacities, and no zeroing: a
+    /// decoder's inner loop); the packet holds them once the columns are dropped.
     pub fn columns_with_room(&mut self, room: usize) -> Columns<'_> {
-        let (start, end) = (self.len(), self.len() + room);
-        self.t.resize(end, 0);
-        self.x.resize(end, 0);
-        self.y.resize(end, 0);
-        self.p.resize(end, 0);
-        Columns { t: &mut self.t, x: &mut self.x, y: &mut self.y, p: &mut self.p, len: start }
-    }
-
-    /// Keeps the first `n` events.
-    pub fn truncate(&mut self, n: usize) {
-        self.t.truncate(n);
-        self.x.truncate(n);
-        self.y.truncate(n);
-        self.p.truncate(n);
+        let start = self.len();
+        self.t.reserve(room);
+        self.x.reserve(room);
+        self.y.reserve(room);
+        self.p.reserve(room);
+        // Raw pointers into the spare capacity: the buffers are not touched through `self`
+        // until the columns are dropped, which only sets the lengths.
+        let (t, x, y, p) = (
+            self.t.spare_capacity_mut().as_mut_ptr().cast::<i64>(),
+            self.x.spare_capacity_mut().as_mut_ptr().cast::<u16>(),
+            self.y.spare_capacity_mut().as_mut_ptr().cast::<u16>(),
+            self.p.spare_capacity_mut().as_mut_ptr().cast::<u8>(),
+        );
+        Columns { packet: self, t, x, y, p, start, written: 0, room }
     }
 
     pub fn with_capacity(n: usize) -> Self {
@@ -168,5 +194,32 @@ impl EventPacket {
     /// Number of ON events.
     pub fn on_count(&self) -> usize {
         self.p.iter().filter(|&&p| p != 0).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_append_after_the_packets_events_and_keep_only_what_was_written() {
+        let mut e = EventPacket::default();
+        e.push(1, 2, 3, 1);
+        {
+            let mut c = e.columns_with_room(3);
+            c.push(4, 5, 6, 0);
+            c.push(7, 8, 9, 1);
+            assert_eq!(c.len(), 3);
+        }
+        assert_eq!(e, EventPacket { t: vec![1, 4, 7], x: vec![2, 5, 8], y: vec![3, 6, 9], p: vec![1, 0, 1] });
+    }
+
+    #[test]
+    #[should_panic(expected = "past the room")]
+    fn columns_refuse_an_event_past_their_room() {
+        let mut e = EventPacket::default();
+        let mut c = e.columns_with_room(1);
+        c.push(0, 0, 0, 0);
+        c.push(1, 1, 1, 1);
     }
 }
