@@ -253,10 +253,14 @@ impl Segmenter {
         if !self.p.fit_ellipse {
             return Some(disc);
         }
+        // Until the shape is settled the disc is a circle: no moments to take.
+        if !settled {
+            return Some(disc);
+        }
         let since = start + self.p.window_us - self.p.shape_memory_us;
         let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else { return Some(disc) };
         let shape = EllipseShape::of_moments(moments);
-        if !settled || shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
+        if shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
