@@ -29,6 +29,7 @@
 //!   [`Disc`]), where the rotation is a rotation again.
 
 use crate::brent;
+use crate::simd::with_avx2;
 use eventpro_events::Disc;
 
 /// What `H` is scored by (section 3.2.3; the last two for ablations).
@@ -413,23 +414,11 @@ struct CellFrame {
     side: u32,
 }
 
-/// Each event rotated by its `(cos, sin)` about the centre, as the index of its nearest cell
-/// (`side * side`, one past the image, when it falls outside). Runs with AVX2 where the CPU
-/// has it: the same operations in the same order (no fused multiply-add), so the same cells.
-fn nearest_cells(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        unsafe { nearest_cells_avx2(x, y, cos, sin, f, out) };
-        return;
-    }
-    nearest_cells_portable(x, y, cos, sin, f, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn nearest_cells_avx2(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) {
-    nearest_cells_portable(x, y, cos, sin, f, out);
+with_avx2! {
+    /// Each event rotated by its `(cos, sin)` about the centre, as the index of its nearest cell
+    /// (`side * side`, one past the image, when it falls outside). Runs with AVX2 where the CPU
+    /// has it: the same operations in the same order (no fused multiply-add), so the same cells.
+    fn nearest_cells(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Vec<u32>) = nearest_cells_portable;
 }
 
 #[inline(always)]
@@ -473,29 +462,21 @@ fn bilinear_cells(
     out.resize(x.len(), 0);
     frac_u.resize(x.len(), 0.0);
     frac_v.resize(x.len(), 0.0);
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        unsafe { bilinear_cells_avx2(x, y, cos, sin, f, out, frac_u, frac_v) };
-        return;
-    }
-    bilinear_cells_portable(x, y, cos, sin, f, out, frac_u, frac_v);
+    bilinear_cells_dispatched(x, y, cos, sin, f, out, frac_u, frac_v);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn bilinear_cells_avx2(
-    x: &[f32],
-    y: &[f32],
-    cos: &[f64],
-    sin: &[f64],
-    f: &CellFrame,
-    out: &mut [u32],
-    frac_u: &mut [f32],
-    frac_v: &mut [f32],
-) {
-    bilinear_cells_portable(x, y, cos, sin, f, out, frac_u, frac_v);
+with_avx2! {
+    #[allow(clippy::too_many_arguments)]
+    fn bilinear_cells_dispatched(
+        x: &[f32],
+        y: &[f32],
+        cos: &[f64],
+        sin: &[f64],
+        f: &CellFrame,
+        out: &mut [u32],
+        frac_u: &mut [f32],
+        frac_v: &mut [f32],
+    ) = bilinear_cells_portable;
 }
 
 #[inline(always)]
@@ -637,19 +618,11 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
 fn rotations(t_s: &[f32], omega: f64, cos: &mut Vec<f64>, sin: &mut Vec<f64>) {
     cos.resize(t_s.len(), 0.0);
     sin.resize(t_s.len(), 0.0);
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        unsafe { rotations_avx2(t_s, omega, cos, sin) };
-        return;
-    }
-    rotations_portable(t_s, omega, cos, sin);
+    rotations_dispatched(t_s, omega, cos, sin);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn rotations_avx2(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) {
-    rotations_portable(t_s, omega, cos, sin);
+with_avx2! {
+    fn rotations_dispatched(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) = rotations_portable;
 }
 
 #[inline(always)]
@@ -685,23 +658,11 @@ const GLOBAL_COARSE_EVENTS: usize = 600;
 /// A coarse scan's cells are at most `radius / this`.
 const MIN_COARSE_CELLS_PER_RADIUS: f64 = 6.0;
 
-/// Each event's rotation `(cos, sin)` turned on by its step `(step_cos, step_sin)`: one
-/// complex multiplication, with AVX2 where the CPU has it (the same operations, so the
-/// same values).
-fn advance(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        unsafe { advance_avx2(cos, sin, step_cos, step_sin) };
-        return;
-    }
-    advance_portable(cos, sin, step_cos, step_sin);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn advance_avx2(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) {
-    advance_portable(cos, sin, step_cos, step_sin);
+with_avx2! {
+    /// Each event's rotation `(cos, sin)` turned on by its step `(step_cos, step_sin)`: one
+    /// complex multiplication, with AVX2 where the CPU has it (the same operations, so the
+    /// same values).
+    fn advance(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin: &[f64]) = advance_portable;
 }
 
 #[inline(always)]

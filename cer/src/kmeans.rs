@@ -4,6 +4,8 @@
 //! repeatedly the point farthest from the chosen centres), which separates distinct rotors
 //! without randomness.
 
+use crate::simd::with_avx2;
+
 /// Centroids after at most `max_iter` Lloyd iterations from `init`; `labels[i]` is the
 /// centroid of point `i`. Points are `(x, y)`.
 pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &mut Vec<u32>) -> Vec<[f64; 2]> {
@@ -57,20 +59,9 @@ pub fn disc_mean(x: &[u16], y: &[u16], mut c: [f64; 2], radius: f64, iters: usiz
     c
 }
 
-/// Sums of x and y, and the count, of the pixels within `sqrt(r2)` of `c`.
-fn pixels_within(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        return unsafe { pixels_within_avx2(x, y, c, r2) };
-    }
-    pixels_within_portable(x, y, c, r2)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn pixels_within_avx2(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) {
-    pixels_within_portable(x, y, c, r2)
+with_avx2! {
+    /// Sums of x and y, and the count, of the pixels within `sqrt(r2)` of `c`.
+    fn pixels_within(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u64, u64) = pixels_within_portable;
 }
 
 #[inline(always)]
@@ -177,19 +168,11 @@ pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut V
     labels.resize(x.len(), 0);
     dist2.clear();
     dist2.resize(x.len(), f64::INFINITY);
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, just checked.
-        unsafe { assign_nearest_avx2(x, y, centres, labels, dist2) };
-        return;
-    }
-    assign_nearest_portable(x, y, centres, labels, dist2);
+    assign_nearest_dispatched(x, y, centres, labels, dist2);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn assign_nearest_avx2(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) {
-    assign_nearest_portable(x, y, centres, labels, dist2);
+with_avx2! {
+    fn assign_nearest_dispatched(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) = assign_nearest_portable;
 }
 
 /// One centre at a time over all pixels (a loop that vectorises), keeping the nearest so

@@ -14,6 +14,7 @@ pub mod evtach;
 pub mod kmeans;
 pub mod sample;
 pub mod segmenter;
+mod simd;
 
 pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
 
