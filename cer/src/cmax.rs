@@ -18,7 +18,8 @@
 //!   `[rpm_min, rpm_max]` (both spin directions when `direction` is auto) at a step that
 //!   moves rim events by half a pixel picks the bracket (when the step count would exceed
 //!   `max_scan`: first coarser — cells up to a sixth of the radius, then only the batch's
-//!   middle in time — and at full resolution within the best few coarse peaks);
+//!   middle in time, both voting nearest whatever `voting` says, as they only nominate —
+//!   and at full resolution, with `voting`, within the best few coarse peaks);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
 //!   track_window_min)`, widened to `track_window` when the best lies on its edge. Brent then
 //!   refines within one step of the best scan point. Aliases at `omega + 2 pi k / (n T)`
@@ -242,6 +243,9 @@ pub struct WarpImage {
     score_key: Option<(u64, u64, Objective)>,
 }
 
+/// The widest image of warped events, cells a side.
+const MAX_IMAGE_SIDE: usize = 1 << 15;
+
 /// Integer cell counts whose score [`WarpImage::score_table`] can hold (higher ones are
 /// computed each time).
 const MAX_SCORE_TABLE_COUNTS: usize = 1 << 16;
@@ -303,6 +307,11 @@ fn objective_binned(batch: &Batch, omega: f64, p: &CmaxParams, bin: f64, img: &m
 fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -> f64 {
     let half = batch.radius + 2.0;
     let side = ((2.0 * half) / bin).ceil() as usize + 1;
+    // A disc no sensor has (or a radius that is not a number) scores nothing: the cell
+    // indices are u32 and the warp's conversions assume an image side far below i32::MAX.
+    if !half.is_finite() || side > MAX_IMAGE_SIDE {
+        return f64::NEG_INFINITY;
+    }
     // One spare slot: `add` writes before it knows whether the cell was new.
     img.reset(side, 4 * batch.len() + 1);
     let (ox, oy) = (batch.cx - half, batch.cy - half);
@@ -325,8 +334,8 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     match p.voting {
         Voting::Nearest => {
             // Two passes: the warp of every event to its cell (branch-free, so it vectorises),
-            // then the votes (a scatter). A warp off the image points at the spare cell past
-            // the end, which is never scored.
+            // then the votes (a scatter). A warp off the image gets the index `side * side`,
+            // which the votes skip.
             let outside = (side * side) as u32;
             let frame = CellFrame { cx, cy, ox, oy, inv, bound: lim + 1.0, side: side as u32 };
             nearest_cells(batch.x, batch.y, cos, sin, &frame, index);
@@ -438,7 +447,8 @@ fn nearest_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &Ce
         // Clamped first (a NaN becomes 0), so the conversions cannot overflow and need no
         // saturation code; where the event was outside, the cell is replaced anyway.
         let (u, v) = (u.max(0.0).min(f.bound), v.max(0.0).min(f.bound));
-        // SAFETY: u and v are finite, in [0, bound], and bound is far below i32::MAX.
+        // SAFETY: u and v are finite, in [0, bound], and bound (an image side, at most
+        // MAX_IMAGE_SIDE: `score_rotated` checks) is far below i32::MAX.
         let (iu, iv) = unsafe { (u.to_int_unchecked::<i32>() as u32, v.to_int_unchecked::<i32>() as u32) };
         let i = iv.wrapping_mul(f.side).wrapping_add(iu);
         cells[k] = if inside { i } else { outside };
@@ -502,7 +512,8 @@ fn bilinear_cells_portable(
         let inside = (u >= 0.0) & (v >= 0.0) & (u < f.bound) & (v < f.bound);
         // Clamped as in `nearest_cells_portable`; truncation is floor for these.
         let (u, v) = (u.max(0.0).min(f.bound), v.max(0.0).min(f.bound));
-        // SAFETY: u and v are finite, in [0, bound], and bound is far below i32::MAX.
+        // SAFETY: u and v are finite, in [0, bound], and bound (an image side, at most
+        // MAX_IMAGE_SIDE: `score_rotated` checks) is far below i32::MAX.
         let (iu, iv) = unsafe { (u.to_int_unchecked::<i32>(), v.to_int_unchecked::<i32>()) };
         frac_u[k] = (u - iu as f64) as f32;
         frac_v[k] = (v - iv as f64) as f32;
@@ -609,7 +620,7 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     let odd = q & 1 != 0;
     let (sin, cos) = if odd { (c, s) } else { (s, c) };
     let sin = if q & 2 != 0 { -sin } else { sin };
-    let cos = if (q + 1) & 2 != 0 { -cos } else { cos };
+    let cos = if q.wrapping_add(1) & 2 != 0 { -cos } else { cos };
     (sin, cos)
 }
 

@@ -258,8 +258,8 @@ fn nearest_voting_score_table_equals_the_exponentials() {
     let o = batch_of(&ev, t, 10_000, 2_000);
     let mut x = o.x.clone();
     let (mut y, mut ts) = (o.y.clone(), o.t.clone());
-    // 300 copies of one event push a cell beyond the table.
-    for _ in 0..300 {
+    // 70,000 copies of one event push a cell beyond the table's cap (65,536 counts).
+    for _ in 0..70_000 {
         x.push(o.x[0]);
         y.push(o.y[0]);
         ts.push(o.t[0]);

@@ -59,6 +59,7 @@ impl EventReader for Evt3Reader {
     fn read_into(&mut self, out: &mut EventPacket, max_events: usize) -> Result<usize, ReadError> {
         let start_len = out.len();
         let target = start_len + max_events.max(1);
+        // The whole read's room at once (each call of `decode` reserves what it may add).
         out.t.reserve(max_events + MAX_READ_OVERSHOOT);
         out.x.reserve(max_events + MAX_READ_OVERSHOOT);
         out.y.reserve(max_events + MAX_READ_OVERSHOOT);
@@ -79,7 +80,7 @@ impl EventReader for Evt3Reader {
     }
 }
 
-/// Decodes words until `out` reaches `target` events. Returns the bytes consumed and, when an
+/// Decodes words until `packet` holds `target` events. Returns the bytes consumed and, when an
 /// event fell outside `sensor`, the index of its word and its coordinates.
 #[inline(never)]
 pub(crate) fn decode(

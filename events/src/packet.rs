@@ -23,7 +23,7 @@ pub struct EventPacket {
 
 /// Room in a packet's columns for events appended one bounds check each
 /// ([`EventPacket::columns_with_room`]); the packet takes them in when this is dropped.
-pub struct Columns<'a> {
+pub(crate) struct Columns<'a> {
     packet: &'a mut EventPacket,
     t: *mut i64,
     x: *mut u16,
@@ -37,7 +37,7 @@ pub struct Columns<'a> {
 impl Columns<'_> {
     /// Appends an event; panics past the room asked for.
     #[inline(always)]
-    pub fn push(&mut self, t: i64, x: u16, y: u16, p: u8) {
+    pub(crate) fn push(&mut self, t: i64, x: u16, y: u16, p: u8) {
         assert!(self.written < self.room, "Columns::push past the room asked for");
         // SAFETY: `written < room`, and each column has capacity for `start + room`
         // elements (reserved in `columns_with_room`), so the slots are inside the buffers;
@@ -53,13 +53,8 @@ impl Columns<'_> {
 
     /// Events in the packet, those written included.
     #[inline(always)]
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.start + self.written
-    }
-
-    #[inline(always)]
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 }
 
@@ -81,8 +76,17 @@ impl EventPacket {
     /// Room for `room` more events, appended through the columns returned (one bounds check
     /// an event, where [`EventPacket::push`] checks four capacities, and no zeroing: a
     /// decoder's inner loop); the packet holds them once the columns are dropped.
-    pub fn columns_with_room(&mut self, room: usize) -> Columns<'_> {
+    pub(crate) fn columns_with_room(&mut self, room: usize) -> Columns<'_> {
         let start = self.len();
+        // The lengths `Drop` sets assume columns of one length (they are public fields).
+        assert!(
+            self.x.len() == start && self.y.len() == start && self.p.len() == start,
+            "EventPacket columns of different lengths: t {}, x {}, y {}, p {}",
+            start,
+            self.x.len(),
+            self.y.len(),
+            self.p.len()
+        );
         self.t.reserve(room);
         self.x.reserve(room);
         self.y.reserve(room);
@@ -212,6 +216,13 @@ mod tests {
             assert_eq!(c.len(), 3);
         }
         assert_eq!(e, EventPacket { t: vec![1, 4, 7], x: vec![2, 5, 8], y: vec![3, 6, 9], p: vec![1, 0, 1] });
+    }
+
+    #[test]
+    #[should_panic(expected = "different lengths")]
+    fn columns_refuse_a_packet_whose_columns_differ_in_length() {
+        let mut e = EventPacket { t: vec![0; 3], ..EventPacket::default() };
+        let _ = e.columns_with_room(1);
     }
 
     #[test]

@@ -143,6 +143,37 @@ fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
 }
 
 #[test]
+fn heatmap_filters_a_window_arriving_in_many_packets_as_in_one() {
+    // A bipolar blob (kept) and lone unipolar events (dropped) over 12 ms: three 5 ms windows,
+    // fed whole and then cut into packets of 7 events that straddle the windows' edges. The
+    // filter counts each run as it arrives and gathers the kept events from the packets it
+    // holds: the same events must come out, in the same order, and the same stats.
+    let mut all = Vec::new();
+    for t in (0..12_000i64).step_by(10) {
+        let k = (t / 10) as u16;
+        all.push((t, 20 + k % 5, 20 + (k / 5) % 5, (k % 2) as u8));
+        if k.is_multiple_of(37) {
+            all.push((t, 50 + k % 7, 5, 1));
+        }
+    }
+    let run = |packets: Vec<(usize, Message)>| {
+        let mut op = build("filter.heatmap", "{}");
+        let out = drive(op.as_mut(), packets);
+        let mut kept = EventPacket::default();
+        for (_, m) in out.iter().filter(|(port, _)| *port == 0) {
+            let e = &m.events().expect("events").events;
+            kept.extend_from_range(e, 0..e.len());
+        }
+        (kept, u64_col(&out, "events_in"), u64_col(&out, "kept"))
+    };
+    let whole = run(vec![(0, events(&all))]);
+    assert_eq!(whole.1.len(), 3, "three windows");
+    assert!(!whole.0.is_empty() && whole.0.len() < all.len(), "the blob is kept, the lone events go: {} of {}", whole.0.len(), all.len());
+    let pieces = all.chunks(7).map(|c| (0, events(c))).collect();
+    assert_eq!(run(pieces), whole);
+}
+
+#[test]
 fn heatmap_count_reference_events_resists_dense_background_noise() {
     // One cell with 30 balanced events and 20 cells with one noise event each. Mean over
     // non-empty cells: 50/21 = 2.4, a third is 0.79, so `cells` keeps everything; the

@@ -232,6 +232,8 @@ fn score(
     eventpro_cer::objective(&coords.batch(&tr.disc), omega, p, img)
 }
 
+/// The batcher's own speed estimate on `c` (an evenly strided subset of `tracking_events`
+/// of it), searched near `prior` when there is one.
 fn track_speed(
     mut c: Coords,
     disc: &Disc,

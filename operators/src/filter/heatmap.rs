@@ -250,17 +250,19 @@ impl Operator for Heatmap {
     fn process(&mut self, _port: usize, msg: &Message, out: &mut Outputs) -> Result<(), OpError> {
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
-            // The open window was counted in the old sensor's cells: it closes with them.
-            if let Some(s) = self.window.finish()
-                && self.sensor.is_some()
-            {
-                self.close(s, out);
-            }
             self.sensor = Some(m.sensor);
             let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
             self.counts = vec![0; cells];
             self.on = vec![0; cells];
             self.keep_cell = vec![false; cells];
+            // The open window's events so far are counted again, in the new sensor's cells.
+            self.touched.clear();
+            self.cell_of_event.clear();
+            let held = std::mem::take(&mut self.held);
+            for (msg, run) in &held {
+                self.count(&msg.events, run.clone(), m.sensor);
+            }
+            self.held = held;
         }
         for (closed, run) in self.window.segments(&m.events.t) {
             if let Some(closed) = closed {

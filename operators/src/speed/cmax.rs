@@ -78,7 +78,8 @@ pub enum CentreName {
 pub struct CmaxOpParams {
     #[param(default = CmaxParams::default().objective)]
     pub objective: Objective,
-    /// Bilinear, not the kernel's nearest-pixel default (see the module docs).
+    /// Bilinear, not the kernel's nearest-pixel default (see the module docs). A global
+    /// scan's coarse pass, which only nominates peaks, votes nearest whatever this says.
     #[param(default = Voting::Bilinear)]
     pub voting: Voting,
     /// Gaussian blur of the warped image, px (0: none).
