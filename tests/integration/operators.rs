@@ -461,3 +461,34 @@ fn adaptive_with_an_infinite_budget_is_one_fixed_batch() {
     assert_eq!(a[0].events, f[0].events);
     assert_eq!(a[0].events.len(), 400);
 }
+
+// Moved from `#[cfg(test)]` modules of eventpro-operators, which has no lib test target
+// (one integration binary), so they never ran there.
+
+#[test]
+fn propeller_counts_and_auto_parse_and_zero_says_what_to_write() {
+    use eventpro_operators::segment::count::PropellerCount;
+    assert_eq!("auto".parse(), Ok(PropellerCount::Auto));
+    assert_eq!("6".parse(), Ok(PropellerCount::Fixed(6)));
+    assert!("0".parse::<PropellerCount>().is_err_and(|e| e.contains("write `auto`")));
+    assert!("17".parse::<PropellerCount>().is_err_and(|e| e.contains("1 to 16")));
+    assert!("six".parse::<PropellerCount>().is_err_and(|e| e.contains("`six`")));
+    assert_eq!(serde_json::from_str::<PropellerCount>("4").ok(), Some(PropellerCount::Fixed(4)));
+    assert_eq!(serde_json::from_str::<PropellerCount>("\"auto\"").ok(), Some(PropellerCount::Auto));
+    assert_eq!(serde_json::to_string(&PropellerCount::Auto).ok().as_deref(), Some("\"auto\""));
+    assert_eq!(PropellerCount::Fixed(3).to_string(), "3");
+}
+
+#[test]
+fn the_batch_mean_integrates_between_truth_samples_and_holds_beyond_them() {
+    use eventpro_operators::metrics::speed_error::mean_truth;
+    // 1000 RPM at 0 us rising to 2000 at 200, then held: over 100..300, (1500 + 2000) / 2
+    // for 100 us and 2000 for 100 us.
+    let s = [(0, 1000.0, 0.0, 0.0), (200, 2000.0, 0.0, 0.0), (400, 2000.0, 0.0, 0.0)];
+    assert!((mean_truth(&s, 100, 300).unwrap_or(0.0) - 1875.0).abs() < 1e-9);
+    // Before the first sample the truth is held: -200..0 is 1000 throughout.
+    assert!((mean_truth(&s, -200, 0).unwrap_or(0.0) - 1000.0).abs() < 1e-9);
+    // An empty span is the truth at its end.
+    assert_eq!(mean_truth(&s, 300, 300), Some(2000.0));
+    assert_eq!(mean_truth(&[], 0, 10), None);
+}

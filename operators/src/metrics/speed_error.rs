@@ -99,7 +99,8 @@ fn truth_at(s: &[(i64, f64, f64, f64)], t: i64) -> Option<(f64, f64, f64)> {
 
 /// The mean over `t0..t1` of the truth speed as [`truth_at`] interpolates it (exact: the
 /// trapezoids between the truth's own samples); the truth at `t1` when the span is empty.
-fn mean_truth(s: &[(i64, f64, f64, f64)], t0: i64, t1: i64) -> Option<f64> {
+/// Samples are `(t_us, rpm, cx, cy)`. Public for its known-answer test.
+pub fn mean_truth(s: &[(i64, f64, f64, f64)], t0: i64, t1: i64) -> Option<f64> {
     if t1 <= t0 {
         return truth_at(s, t1).map(|t| t.0);
     }
@@ -149,23 +150,5 @@ impl Operator for SpeedError {
         let table = eventpro_graph::message::estimates_table(&e, Some((truth, rel)));
         out.emit(OUT_ROWS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_batch_mean_integrates_between_truth_samples_and_holds_beyond_them() {
-        // 1000 RPM at 0 us rising to 2000 at 200, then held: over 100..300, (1500 + 2000) / 2
-        // for 100 us and 2000 for 100 us.
-        let s = [(0, 1000.0, 0.0, 0.0), (200, 2000.0, 0.0, 0.0), (400, 2000.0, 0.0, 0.0)];
-        assert!((mean_truth(&s, 100, 300).unwrap_or(0.0) - 1875.0).abs() < 1e-9);
-        // Before the first sample the truth is held: -200..0 is 1000 throughout.
-        assert!((mean_truth(&s, -200, 0).unwrap_or(0.0) - 1000.0).abs() < 1e-9);
-        // An empty span is the truth at its end.
-        assert_eq!(mean_truth(&s, 300, 300), Some(2000.0));
-        assert_eq!(mean_truth(&[], 0, 10), None);
     }
 }

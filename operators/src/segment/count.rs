@@ -100,21 +100,3 @@ impl schemars::JsonSchema for PropellerCount {
         })
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn counts_and_auto_parse_and_zero_says_what_to_write() {
-        assert_eq!("auto".parse(), Ok(PropellerCount::Auto));
-        assert_eq!("6".parse(), Ok(PropellerCount::Fixed(6)));
-        assert!("0".parse::<PropellerCount>().is_err_and(|e| e.contains("write `auto`")));
-        assert!("17".parse::<PropellerCount>().is_err_and(|e| e.contains("1 to 16")));
-        assert!("six".parse::<PropellerCount>().is_err_and(|e| e.contains("`six`")));
-        assert_eq!(serde_json::from_str::<PropellerCount>("4").ok(), Some(PropellerCount::Fixed(4)));
-        assert_eq!(serde_json::from_str::<PropellerCount>("\"auto\"").ok(), Some(PropellerCount::Auto));
-        assert_eq!(serde_json::to_string(&PropellerCount::Auto).ok().as_deref(), Some("\"auto\""));
-        assert_eq!(PropellerCount::Fixed(3).to_string(), "3");
-    }
-}
