@@ -14,9 +14,56 @@ pub fn consistency_rate(last: f64, candidate: f64) -> Option<f64> {
     (last != 0.0).then(|| ((candidate - last) / last).abs())
 }
 
+/// The tracked speeds at the ends of recent batches, oldest first, and whether they are
+/// steady: the batcher's cue for longer batches (`steady_max_bundles`, ours).
+#[derive(Clone, Debug, Default)]
+pub struct SpeedHistory {
+    recent: std::collections::VecDeque<(i64, f64)>,
+    steady: bool,
+}
+
+impl SpeedHistory {
+    /// Records the tracked speed `omega` at batch end `t_us`: steady when the speeds over the
+    /// last `window_us` (and one before, so the window is covered) stay within `tolerance`
+    /// of it. Returns whether it is.
+    pub fn note(&mut self, t_us: i64, omega: f64, window_us: i64, tolerance: f64) -> bool {
+        self.recent.push_back((t_us, omega));
+        while self.recent.len() > 2 && self.recent[1].0 <= t_us - window_us {
+            self.recent.pop_front();
+        }
+        let covered = self.recent.front().is_some_and(|&(t, _)| t <= t_us - window_us);
+        self.steady = covered && self.recent.iter().all(|&(_, w)| (w - omega).abs() <= tolerance * omega.abs());
+        self.steady
+    }
+
+    /// Whether the speeds noted last were steady.
+    pub fn is_steady(&self) -> bool {
+        self.steady
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_speed_is_steady_once_the_window_is_covered_within_the_tolerance() {
+        let mut h = SpeedHistory::default();
+        // Batches every 4 ms at 1000 rad/s, a 20 ms window, 0.5 %.
+        for (i, t) in (4_000..=16_000).step_by(4_000).enumerate() {
+            assert!(!h.note(t, 1000.0 + i as f64, 20_000, 0.005), "{t}: the window is not covered yet");
+        }
+        h.note(20_000, 1001.0, 20_000, 0.005);
+        assert!(h.note(24_000, 1002.0, 20_000, 0.005), "within 0.5 % over 20 ms");
+        // A ripple: 1 % within the window is not steady, and stays so until it leaves it.
+        assert!(!h.note(28_000, 1012.0, 20_000, 0.005));
+        for t in (32_000..=44_000).step_by(4_000) {
+            assert!(!h.note(t, 1012.0, 20_000, 0.005), "{t}: 1002 is still within the window");
+        }
+        assert!(h.note(52_000, 1012.0, 20_000, 0.005));
+        assert!(h.is_steady());
+        assert!(h.recent.len() <= 7, "memory is bounded by the window: {}", h.recent.len());
+    }
 
     #[test]
     fn rim_travel_is_angle_times_radius_and_zero_without_a_speed() {

@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use eventpro_cer::batching::{consistency_rate, rim_travel_px};
+use eventpro_cer::batching::{SpeedHistory, consistency_rate, rim_travel_px};
 use eventpro_cer::{CmaxParams, Coords, WarpImage};
 use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
@@ -163,24 +163,9 @@ struct Track {
     warm_up_only: bool,
     /// The last candidate's score: the reference bundle of the next consistency test.
     scored: Option<BundleScore>,
-    /// Tracked speeds at the ends of recent batches (`steady_max_bundles`), oldest first.
-    recent: std::collections::VecDeque<(i64, f64)>,
-    /// Whether `recent` spans the steady window and stays within the tolerance.
-    steady: bool,
-}
-
-impl Track {
-    /// Records the tracked speed `omega` at batch end `t_us`: steady when the speeds over the
-    /// last `window_us` (and one before, so the window is covered) stay within `tolerance`
-    /// of it.
-    fn note_speed(&mut self, t_us: i64, omega: f64, window_us: i64, tolerance: f64) {
-        self.recent.push_back((t_us, omega));
-        while self.recent.len() > 2 && self.recent[1].0 <= t_us - window_us {
-            self.recent.pop_front();
-        }
-        let covered = self.recent.front().is_some_and(|&(t, _)| t <= t_us - window_us);
-        self.steady = covered && self.recent.iter().all(|&(_, w)| (w - omega).abs() <= tolerance * omega.abs());
-    }
+    /// Tracked speeds at the ends of recent batches (`steady_max_bundles`) and whether
+    /// they are steady.
+    speeds: SpeedHistory,
 }
 
 /// R of one bundle, and what it was computed for.
@@ -307,7 +292,7 @@ impl AdaptiveBatcher {
             if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img) {
                 tr.omega = Some(w);
                 if self.p.steady_max_bundles > 0 {
-                    tr.note_speed(t_end, w, self.p.steady_max_bundles as i64 * self.p.bundle_us, self.p.steady_tolerance);
+                    tr.speeds.note(t_end, w, self.p.steady_max_bundles as i64 * self.p.bundle_us, self.p.steady_tolerance);
                 }
             }
         }
@@ -330,7 +315,7 @@ impl AdaptiveBatcher {
     fn bundle_complete(&mut self, id: u32, out: &mut Outputs) {
         let (d, delta) = (self.p.bundle_us, self.p.delta);
         let Some(tr) = self.tracks.get(&id) else { return };
-        let beta = if tr.steady { self.p.steady_max_bundles.max(self.p.max_bundles) } else { self.p.max_bundles };
+        let beta = if tr.speeds.is_steady() { self.p.steady_max_bundles.max(self.p.max_bundles) } else { self.p.max_bundles };
         let Some(start) = tr.start else { return };
         let cand_start = start + tr.complete as i64 * d;
         let cand_end = cand_start + d;
@@ -462,33 +447,5 @@ impl Operator for AdaptiveBatcher {
             }
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Track;
-
-    #[test]
-    fn a_speed_is_steady_once_the_window_is_covered_within_the_tolerance() {
-        let mut tr = Track::default();
-        // Batches every 4 ms at 1000 rad/s, a 20 ms window, 0.5 %.
-        for (i, t) in (4_000..=16_000).step_by(4_000).enumerate() {
-            tr.note_speed(t, 1000.0 + i as f64, 20_000, 0.005);
-            assert!(!tr.steady, "{t}: the window is not covered yet");
-        }
-        tr.note_speed(20_000, 1001.0, 20_000, 0.005);
-        tr.note_speed(24_000, 1002.0, 20_000, 0.005);
-        assert!(tr.steady, "within 0.5 % over 20 ms");
-        // A ripple: 1 % within the window is not steady, and stays so until it leaves it.
-        tr.note_speed(28_000, 1012.0, 20_000, 0.005);
-        assert!(!tr.steady);
-        for t in (32_000..=44_000).step_by(4_000) {
-            tr.note_speed(t, 1012.0, 20_000, 0.005);
-            assert!(!tr.steady, "{t}: 1002 is still within the window");
-        }
-        tr.note_speed(52_000, 1012.0, 20_000, 0.005);
-        assert!(tr.steady);
-        assert!(tr.recent.len() <= 7, "memory is bounded by the window: {}", tr.recent.len());
     }
 }
