@@ -231,16 +231,25 @@ pub struct WarpImage {
     /// Per event: cos and sin of its warp angle at the speed being evaluated.
     cos: Vec<f64>,
     sin: Vec<f64>,
-    /// Per event: the cell its warp votes into (nearest voting), or the top-left cell of
-    /// its four and its offsets from it (bilinear voting).
-    index: Vec<u32>,
-    frac_u: Vec<f32>,
-    frac_v: Vec<f32>,
+    /// Per event: the rotation step of a scan's next speed.
+    step_cos: Vec<f64>,
+    step_sin: Vec<f64>,
+    /// Per event: where its warp votes.
+    footprint: Footprint,
     /// `cell_score(c / scale)` for integer counts `c` below its length (nearest voting puts
     /// whole votes in cells; NaN: not looked up yet), for the `(scale, epsilon, objective)`
     /// of `score_key`.
     score_table: Vec<f64>,
     score_key: Option<(u64, u64, Objective)>,
+}
+
+/// Per event: the cell its warp votes into (nearest voting), or the top-left cell of its
+/// four and its offsets from that cell (bilinear voting); `side * side` when it falls outside.
+#[derive(Clone, Debug, Default)]
+struct Footprint {
+    cell: Vec<u32>,
+    frac_u: Vec<f32>,
+    frac_v: Vec<f32>,
 }
 
 /// The widest image of warped events, cells a side.
@@ -320,7 +329,7 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     // Locals, not fields: the compiler cannot keep `img`'s vectors in registers across
     // stores into them. `add` is branch-free (whether a cell was empty is unpredictable):
     // it always writes the index and advances only for a cell's first positive vote.
-    let WarpImage { cells, touched, touched_len, cos, sin, index, frac_u, frac_v, .. } = img;
+    let WarpImage { cells, touched, touched_len, cos, sin, footprint, .. } = img;
     let (cells, touched, cos, sin) = (&mut cells[..], &mut touched[..], &cos[..], &sin[..]);
     let mut len = 0usize;
     let mut add = |i: usize, w: f32| {
@@ -338,8 +347,8 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
             // which the votes skip.
             let outside = (side * side) as u32;
             let frame = CellFrame { cx, cy, ox, oy, inv, bound: lim + 1.0, side: side as u32 };
-            nearest_cells(batch.x, batch.y, cos, sin, &frame, index);
-            for &i in index.iter() {
+            nearest_cells(batch.x, batch.y, cos, sin, &frame, &mut footprint.cell);
+            for &i in &footprint.cell {
                 if i != outside {
                     add(i as usize, 1.0);
                 }
@@ -349,8 +358,9 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
             // As for nearest voting: the warps in a vectorised pass, then the votes.
             let outside = (side * side) as u32;
             let frame = CellFrame { cx, cy, ox, oy, inv, bound: lim, side: side as u32 };
-            bilinear_cells(batch.x, batch.y, cos, sin, &frame, index, frac_u, frac_v);
-            for ((&i, &a), &b) in index.iter().zip(frac_u.iter()).zip(frac_v.iter()) {
+            bilinear_cells(batch.x, batch.y, cos, sin, &frame, footprint);
+            let Footprint { cell, frac_u, frac_v } = &*footprint;
+            for ((&i, &a), &b) in cell.iter().zip(frac_u).zip(frac_v) {
                 if i != outside {
                     let i = i as usize;
                     add(i, (1.0 - a) * (1.0 - b));
@@ -455,55 +465,22 @@ fn nearest_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &Ce
     }
 }
 
-/// Each event rotated by its `(cos, sin)` about the centre, as its bilinear footprint: the
-/// top-left cell of the four it votes into (`side * side` when it falls outside) and its
-/// offsets in `[0, 1)` from that cell. AVX2 where the CPU has it (the same operations).
-#[allow(clippy::too_many_arguments)]
-fn bilinear_cells(
-    x: &[f32],
-    y: &[f32],
-    cos: &[f64],
-    sin: &[f64],
-    f: &CellFrame,
-    out: &mut Vec<u32>,
-    frac_u: &mut Vec<f32>,
-    frac_v: &mut Vec<f32>,
-) {
-    out.resize(x.len(), 0);
-    frac_u.resize(x.len(), 0.0);
-    frac_v.resize(x.len(), 0.0);
-    bilinear_cells_dispatched(x, y, cos, sin, f, out, frac_u, frac_v);
-}
-
 with_avx2! {
-    #[allow(clippy::too_many_arguments)]
-    fn bilinear_cells_dispatched(
-        x: &[f32],
-        y: &[f32],
-        cos: &[f64],
-        sin: &[f64],
-        f: &CellFrame,
-        out: &mut [u32],
-        frac_u: &mut [f32],
-        frac_v: &mut [f32],
-    ) = bilinear_cells_portable;
+    /// Each event rotated by its `(cos, sin)` about the centre, as its bilinear footprint: the
+    /// top-left cell of the four it votes into (`side * side` when it falls outside) and its
+    /// offsets in `[0, 1)` from that cell. AVX2 where the CPU has it (the same operations).
+    fn bilinear_cells(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Footprint) = bilinear_cells_portable;
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn bilinear_cells_portable(
-    x: &[f32],
-    y: &[f32],
-    cos: &[f64],
-    sin: &[f64],
-    f: &CellFrame,
-    out: &mut [u32],
-    frac_u: &mut [f32],
-    frac_v: &mut [f32],
-) {
+fn bilinear_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &CellFrame, out: &mut Footprint) {
     let outside = f.side * f.side;
     let n = x.len();
-    let (y, cos, sin, out, frac_u, frac_v) = (&y[..n], &cos[..n], &sin[..n], &mut out[..n], &mut frac_u[..n], &mut frac_v[..n]);
+    out.cell.resize(n, 0);
+    out.frac_u.resize(n, 0.0);
+    out.frac_v.resize(n, 0.0);
+    let (y, cos, sin) = (&y[..n], &cos[..n], &sin[..n]);
+    let (cells, frac_u, frac_v) = (&mut out.cell[..n], &mut out.frac_u[..n], &mut out.frac_v[..n]);
     for k in 0..n {
         let (dx, dy) = (x[k] as f64 - f.cx, y[k] as f64 - f.cy);
         let (c, s) = (cos[k], sin[k]);
@@ -518,7 +495,7 @@ fn bilinear_cells_portable(
         frac_u[k] = (u - iu as f64) as f32;
         frac_v[k] = (v - iv as f64) as f32;
         let i = (iv as u32).wrapping_mul(f.side).wrapping_add(iu as u32);
-        out[k] = if inside { i } else { outside };
+        cells[k] = if inside { i } else { outside };
     }
 }
 
@@ -624,20 +601,16 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     (sin, cos)
 }
 
-/// `(cos, sin)` of `-omega * t` for each time `t` of `t_s` into `cos` and `sin`, with AVX2
-/// where the CPU has it (the same operations as [`sin_cos`], so the same values).
-fn rotations(t_s: &[f32], omega: f64, cos: &mut Vec<f64>, sin: &mut Vec<f64>) {
-    cos.resize(t_s.len(), 0.0);
-    sin.resize(t_s.len(), 0.0);
-    rotations_dispatched(t_s, omega, cos, sin);
-}
-
 with_avx2! {
-    fn rotations_dispatched(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) = rotations_portable;
+    /// `(cos, sin)` of `-omega * t` for each time `t` of `t_s` into `cos` and `sin`, with AVX2
+    /// where the CPU has it (the same operations as [`sin_cos`], so the same values).
+    fn rotations(t_s: &[f32], omega: f64, cos: &mut Vec<f64>, sin: &mut Vec<f64>) = rotations_portable;
 }
 
 #[inline(always)]
-fn rotations_portable(t_s: &[f32], omega: f64, cos: &mut [f64], sin: &mut [f64]) {
+fn rotations_portable(t_s: &[f32], omega: f64, cos: &mut Vec<f64>, sin: &mut Vec<f64>) {
+    cos.resize(t_s.len(), 0.0);
+    sin.resize(t_s.len(), 0.0);
     let n = t_s.len();
     let (cos, sin) = (&mut cos[..n], &mut sin[..n]);
     for k in 0..n {
@@ -694,13 +667,12 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
     // Equally spaced speeds: each event's rotation advances by a fixed per-event step,
     // so the scan needs one complex multiplication per event and speed, not a sin_cos.
     rotations(batch.t_s, a, &mut img.cos, &mut img.sin);
-    let (mut step_cos, mut step_sin) = (Vec::new(), Vec::new());
-    rotations(batch.t_s, dw, &mut step_cos, &mut step_sin);
+    rotations(batch.t_s, dw, &mut img.step_cos, &mut img.step_sin);
     let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step: dw, at_edge: false, peaks: Vec::new() };
     let mut scores = Vec::with_capacity(n);
     for i in 0..n {
         if i > 0 {
-            advance(&mut img.cos, &mut img.sin, &step_cos, &step_sin);
+            advance(&mut img.cos, &mut img.sin, &img.step_cos, &img.step_sin);
         }
         let r = score_rotated(batch, p, bin, img);
         scores.push(r);

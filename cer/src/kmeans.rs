@@ -161,25 +161,21 @@ fn nearest(x: f64, y: f64, centres: &[[f64; 2]]) -> (f64, u32) {
     best
 }
 
-/// Index of the nearest centre to each pixel `(x[i], y[i])` and the squared distance to it,
-/// into `labels` and `dist2` (the first of equals, as [`nearest`] picks).
-pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
-    labels.clear();
-    labels.resize(x.len(), 0);
-    dist2.clear();
-    dist2.resize(x.len(), f64::INFINITY);
-    assign_nearest_dispatched(x, y, centres, labels, dist2);
-}
-
 with_avx2! {
-    fn assign_nearest_dispatched(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) = assign_nearest_portable;
+    /// Index of the nearest centre to each pixel `(x[i], y[i])` and the squared distance to it,
+    /// into `labels` and `dist2` (the first of equals, as [`nearest`] picks).
+    pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) = assign_nearest_portable;
 }
 
 /// One centre at a time over all pixels (a loop that vectorises), keeping the nearest so
 /// far: the same distances and the same first-of-equals choice as [`nearest`].
 #[inline(always)]
-fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) {
+fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
     let n = x.len();
+    labels.clear();
+    labels.resize(n, 0);
+    dist2.clear();
+    dist2.resize(n, f64::INFINITY);
     let (y, labels, dist2) = (&y[..n], &mut labels[..n], &mut dist2[..n]);
     for (j, c) in centres.iter().enumerate() {
         for i in 0..n {
