@@ -3,9 +3,9 @@
 decoding, tables and .rrd included) on four simulated scenes, median wall time of RUNS runs.
 Prints one table: scene, events/s of the scene, wall, real-time factor (sensor time / wall),
 the process's CPU (user + system, median), CPU per node, the front end's rate (the scene's
-events over the CPU of decode, filter and segmentation: M events/s per core), the share of
-the process's CPU not spent in the pipeline's nodes but the sink's (Rerun's encoder threads,
-start-up), CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
+events over the CPU of decode, filter and segmentation: M events/s per core), the sink's
+share of the process's CPU (its node with Rerun's threads), the share no node accounts for
+(start-up, the main thread), CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
   benches/realtime.py [RUNS]        EVENTPRO names the binary (default: the release build)
 """
 import csv
@@ -51,7 +51,7 @@ def main():
             f.write(scene + f"duration_s: {DURATION_S}\n")
         rec = os.path.join(work, f"r{i}.raw")
         subprocess.run([BIN, "sim", scene_file, "--seed", "1", "--out", rec], check=True, capture_output=True)
-        walls, cpus = [], []
+        walls, cpus, sink_shares, outside_shares = [], [], [], []
         for _ in range(RUNS):
             out = os.path.join(work, f"o{i}")
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -62,29 +62,32 @@ def main():
             cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
             if done.returncode != 0:
                 sys.exit(f"{name}: eventpro estimate failed:\n{done.stdout}{done.stderr}")
-        tables = os.path.join(out, "estimate", "default", "tables")
-        metrics = {m["node"]: m for m in read_csv(os.path.join(tables, "metrics.csv"))}
+            # Shares of this run's own CPU. The sink's node counts Rerun's threads
+            # (`helper_cpu`); what no node accounts for is start-up and the main thread.
+            tables = os.path.join(out, "estimate", "default", "tables")
+            metrics = {m["node"]: m for m in read_csv(os.path.join(tables, "metrics.csv"))}
+            node_ms = {n: float(m["cpu_ms"]) for n, m in metrics.items() if m["cpu_ms"]}
+            run_ms = 1e3 * cpus[-1]
+            sink_shares.append(100 * node_ms.get("viz", 0.0) / run_ms)
+            outside_shares.append(100 * (run_ms - sum(node_ms.values())) / run_ms)
         estimates = read_csv(os.path.join(tables, "speed_estimates.csv"))
         events = int(metrics["cam"]["items_out"])
         errors = [float(e["rel_error"]) for e in estimates if e["rel_error"]]
         compute = [float(e["compute_us"]) / 1e3 for e in estimates if e["compute_us"]]
         wall = statistics.median(walls)
         cpu = ", ".join(f"{n} {float(m['cpu_ms']):.0f}" for n, m in metrics.items() if m["cpu_ms"] and float(m["cpu_ms"]) >= 1)
-        node_ms = {n: float(m["cpu_ms"]) for n, m in metrics.items() if m["cpu_ms"]}
         front_ms = sum(node_ms.get(n, 0.0) for n in ("cam", "filter", "seg"))
         process_ms = 1e3 * statistics.median(cpus)
-        # The sink's node, plus what no node accounts for (Rerun's own threads, start-up).
-        outside = process_ms - sum(v for n, v in node_ms.items() if n != "viz")
         rows.append((name, events / DURATION_S / 1e6, wall, DURATION_S / wall, process_ms, cpu, events / front_ms / 1e3,
-                     100 * outside / process_ms, quantile(compute, 0.5), quantile(compute, 0.99),
-                     len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
+                     statistics.median(sink_shares), statistics.median(outside_shares), quantile(compute, 0.5),
+                     quantile(compute, 0.99), len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
     print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene ({BIN})")
     print("| scene | M events/s | wall s | real-time factor | process CPU ms | CPU ms per node | front end M events/s/core "
-          "| sink + Rerun threads + start-up % CPU | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
-    print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+          "| sink (viz, Rerun's threads) % CPU | start-up and main thread % CPU | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
+    print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]:.0f} | {r[5]} | {r[6]:.1f} | {r[7]:.0f} | {r[8]:.2f} / {r[9]:.2f} "
-              f"| {r[10]} | {r[11]:.3f} |")
+        print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]:.0f} | {r[5]} | {r[6]:.1f} | {r[7]:.1f} | {r[8]:.0f} "
+              f"| {r[9]:.2f} / {r[10]:.2f} | {r[11]} | {r[12]:.3f} |")
 
 
 if __name__ == "__main__":

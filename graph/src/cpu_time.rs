@@ -1,5 +1,6 @@
-//! CPU time of the calling thread. Wall time inside an operator overstates its cost
-//! whenever a graph has more busy nodes than the machine has cores.
+//! CPU time of the calling thread, and of threads an operator started. Wall time inside an
+//! operator overstates its cost whenever a graph has more busy nodes than the machine has
+//! cores.
 
 use std::time::Duration;
 
@@ -29,8 +30,69 @@ pub fn cpu_timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     (r, us)
 }
 
+/// Threads an operator started (a library's encoder or writer), whose CPU its own thread's
+/// clock does not see: [`Helpers::cpu_time`] reads them from `/proc/self/task/<id>/schedstat`
+/// (Linux; elsewhere there are none to read).
+#[derive(Clone, Debug, Default)]
+pub struct Helpers {
+    ids: Vec<u64>,
+}
+
+impl Helpers {
+    /// `f()` and the threads it left running. Calls are serialised, so that operators built
+    /// in parallel (trials of one process) do not take each other's threads for theirs.
+    pub fn spawned_by<T>(f: impl FnOnce() -> T) -> (T, Helpers) {
+        static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let before = task_ids();
+        let r = f();
+        let ids = task_ids().into_iter().filter(|id| !before.contains(id)).collect();
+        (r, Helpers { ids })
+    }
+
+    /// CPU time the threads have consumed so far (`None` when none can be read: not Linux,
+    /// or they have ended).
+    pub fn cpu_time(&self) -> Option<Duration> {
+        let times: Vec<Duration> = self.ids.iter().filter_map(|&id| task_cpu_time(id)).collect();
+        (!times.is_empty()).then(|| times.iter().sum())
+    }
+}
+
+fn task_ids() -> Vec<u64> {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else { return Vec::new() };
+    dir.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok()).collect()
+}
+
+/// The first field of schedstat: nanoseconds on a CPU.
+fn task_cpu_time(id: u64) -> Option<Duration> {
+    let text = std::fs::read_to_string(format!("/proc/self/task/{id}/schedstat")).ok()?;
+    Some(Duration::from_nanos(text.split_whitespace().next()?.parse().ok()?))
+}
+
 #[cfg(test)]
 mod tests {
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_helper_threads_cpu_is_read_while_it_runs() {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let (handle, helpers) = super::Helpers::spawned_by(|| {
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_add(1));
+                }
+            })
+        });
+        std::thread::sleep(std::time::Duration::from_millis(60));
+        let cpu = helpers.cpu_time();
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        handle.join().expect("spinner");
+        let cpu = cpu.expect("a running helper's CPU");
+        assert!(cpu > std::time::Duration::from_millis(10), "{cpu:?}");
+        assert!(super::Helpers::default().cpu_time().is_none());
+    }
+
     #[test]
     fn spinning_consumes_cpu_time_sleeping_does_not() {
         let Some(t0) = super::thread_cpu_time() else { return };

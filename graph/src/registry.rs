@@ -317,6 +317,12 @@ pub trait Operator: Send {
     fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
         Ok(())
     }
+
+    /// CPU spent for this node by threads it started (a logger's encoder and writer), read
+    /// after `finish`; the node's `cpu_ms` adds it to its own thread's.
+    fn helper_cpu(&self) -> Option<std::time::Duration> {
+        None
+    }
 }
 
 /// A range that depends on another field (a declared one belongs on the field, `#[param(range)]`):

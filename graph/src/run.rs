@@ -173,9 +173,10 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
 
 /// The `metrics` table: one row per node. Columns: `trial`, `node`, `op`, `role`,
 /// `messages_in`, `items_in`, `messages_out`, `items_out` (counts; items are events or rows),
-/// `busy_ms` (wall ms inside the operator), `cpu_ms` (CPU ms of its thread), `queue_high_water`
-/// (messages), `latency_p50_us`, `latency_p99_us` (wall µs per call), `cpu_p50_us`,
-/// `cpu_p99_us` (CPU µs per call).
+/// `busy_ms` (wall ms inside the operator), `cpu_ms` (CPU ms of its thread, and of the threads
+/// it started: [`crate::registry::Operator::helper_cpu`]), `queue_high_water` (messages),
+/// `latency_p50_us`, `latency_p99_us` (wall µs per call), `cpu_p50_us`,
+/// `cpu_p99_us` (CPU µs per call, from a sample of the calls past the first 256: [`crate::runtime::CPU_SAMPLE_EVERY`]).
 pub fn metrics_table(outcome: &RunOutcome, trial: &str) -> Table {
     let m = &outcome.metrics;
     let col_u64 = |f: fn(&crate::runtime::NodeMetrics) -> u64| ColumnData::U64(m.iter().map(f).collect());

@@ -64,8 +64,12 @@ pub struct NodeMetrics {
     pub queue_high_water: u64,
     /// Durations of the `process`/`produce` calls, ns.
     pub latencies_ns: Histogram,
-    /// CPU times of the calls, ns (empty without a per-thread clock).
+    /// CPU times of the calls, ns (empty without a per-thread clock): every call of the first
+    /// [`CPU_SAMPLE_ALL`], then one in [`CPU_SAMPLE_EVERY`] at random ([`timed`]).
     pub cpu_ns: Histogram,
+    /// Calls timed so far, and the state of the sampling of their CPU times.
+    calls: u64,
+    sampler: u64,
     /// What the operator warned about ([`crate::Outputs::warn`]).
     pub warnings: Vec<String>,
 }
@@ -194,6 +198,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
             node: id.clone(),
             op: op.name.to_string(),
             role: format!("{:?}", op.role).to_lowercase(),
+            sampler: 0x9E37_79B9_7F4A_7C15, // any state but 0, xorshift's fixed point
             ..Default::default()
         });
         match catch_unwind(AssertUnwindSafe(|| (prepared.build)(&ctx))) {
@@ -240,14 +245,17 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
             let node_aborted = aborted.clone();
             let failures = &failures;
             let handle = std::thread::Builder::new().name(m.node.clone()).spawn_scoped(scope, move || {
+                let mut helpers = None;
                 let result = catch_unwind(AssertUnwindSafe(|| {
                     let mut op = op;
-                    match role {
+                    let r = match role {
                         Role::Source => run_source(op.as_mut(), node_io, m, &node_aborted, pace, duration_limit_us, progress),
                         _ => run_consumer(op.as_mut(), node_io, m, &node_aborted),
-                    }
+                    };
+                    helpers = op.helper_cpu();
+                    r
                 }));
-                m.cpu = crate::cpu_time::thread_cpu_time();
+                m.cpu = crate::cpu_time::thread_cpu_time().map(|own| own + helpers.unwrap_or_default());
                 let message = match result {
                     Ok(Ok(())) => return,
                     Ok(Err(e)) => e.to_string(),
@@ -299,14 +307,32 @@ fn send_all(outputs: &mut [Vec<Sender<Message>>], msgs: Vec<(usize, Message)>, m
     }
 }
 
+/// Calls whose CPU time is always measured, per node.
+pub const CPU_SAMPLE_ALL: u64 = 256;
+/// After those, one call in this many is measured.
+pub const CPU_SAMPLE_EVERY: u64 = 8;
+
+/// `f()`, its wall time recorded, and its CPU time for a sample of the calls. A thread's CPU
+/// clock is a system call (1.5 µs here), twice per call: on a close-up's 6,800 event packets
+/// per 0.2 s, through three nodes, that was 3 % of the run's CPU. The node's total CPU is
+/// its thread's clock at its end, whatever the sample.
 fn timed<T>(m: &mut NodeMetrics, f: impl FnOnce() -> T) -> T {
-    let cpu0 = crate::cpu_time::thread_cpu_time();
+    m.calls += 1;
+    // xorshift64: the sample is picked at random, so that no period in the messages (a
+    // sink's ports taking turns) aligns with it.
+    m.sampler ^= m.sampler << 13;
+    m.sampler ^= m.sampler >> 7;
+    m.sampler ^= m.sampler << 17;
+    let measure_cpu = m.calls <= CPU_SAMPLE_ALL || m.sampler.is_multiple_of(CPU_SAMPLE_EVERY);
+    let cpu0 = if measure_cpu { crate::cpu_time::thread_cpu_time() } else { None };
     let t = Instant::now();
     let r = f();
     let dt = t.elapsed();
     m.busy += dt;
     m.latencies_ns.record(dt.as_nanos() as u64);
-    if let (Some(a), Some(b)) = (cpu0, crate::cpu_time::thread_cpu_time()) {
+    if let Some(a) = cpu0
+        && let Some(b) = crate::cpu_time::thread_cpu_time()
+    {
         m.cpu_ns.record(b.saturating_sub(a).as_nanos() as u64);
     }
     r
@@ -391,6 +417,20 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
         // Wait until every open input has a head message (arrival order: any one), draining
         // all inputs meanwhile.
         while (0..k).any(|i| open[i] && queues[i].is_empty()) && !(arrival && queues.iter().any(|q| !q.is_empty())) {
+            // What has already arrived is taken without a `Select` (its registration per
+            // message cost a sink with five inputs a tenth of its CPU).
+            let mut took = false;
+            for i in (0..k).filter(|&i| open[i]) {
+                while let Ok(msg) = io.inputs[i].try_recv() {
+                    queues[i].push_back(msg);
+                    took = true;
+                }
+                let waiting = (io.inputs[i].len() + queues[i].len()) as u64;
+                m.queue_high_water = m.queue_high_water.max(waiting);
+            }
+            if took {
+                continue;
+            }
             let ready: Vec<usize> = (0..k).filter(|&i| open[i]).collect();
             let mut sel = Select::new();
             for &i in &ready {
