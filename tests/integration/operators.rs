@@ -492,3 +492,41 @@ fn the_batch_mean_integrates_between_truth_samples_and_holds_beyond_them() {
     assert_eq!(mean_truth(&s, 300, 300), Some(2000.0));
     assert_eq!(mean_truth(&[], 0, 10), None);
 }
+
+#[test]
+fn event_frame_draws_last_events_and_encodes_them_as_the_palettes_colours() {
+    use eventpro_operators::sinks::event_frame::{EventFrame, NO_EVENT, OFF_CLASS, ON_CLASS, PALETTE};
+    // 7 columns: a row is one whole byte of four pixels and a partial one of three.
+    let mut frame = EventFrame::new(7, 3).expect("a non-empty frame");
+    assert!(EventFrame::new(0, 3).is_none());
+    // (x, y, p): (6, 2) goes ON then OFF (the last event wins), two events fall outside.
+    let events = [(0u16, 0u16, 1u8), (3, 0, 0), (6, 2, 1), (6, 2, 0), (4, 1, 1), (7, 0, 1), (0, 3, 1)];
+    let (x, y, p): (Vec<u16>, Vec<u16>, Vec<u8>) =
+        (events.iter().map(|e| e.0).collect(), events.iter().map(|e| e.1).collect(), events.iter().map(|e| e.2).collect());
+    frame.draw(&x, &y, &p);
+    let mut expected = [[NO_EVENT; 7]; 3];
+    expected[0][0] = ON_CLASS;
+    expected[0][3] = OFF_CLASS;
+    expected[2][6] = OFF_CLASS;
+    expected[1][4] = ON_CLASS;
+    for (row, classes) in expected.iter().enumerate() {
+        for (col, &class) in classes.iter().enumerate() {
+            assert_eq!(frame.class_at(col as u32, row as u32), class, "pixel ({col}, {row})");
+        }
+    }
+    let png_bytes = frame.encode_png_and_clear().expect("encodes");
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().expect("a PNG");
+    let mut rgb = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut rgb).expect("a frame");
+    assert_eq!((info.width, info.height, info.color_type), (7, 3, png::ColorType::Rgb));
+    for (row, classes) in expected.iter().enumerate() {
+        for (col, &class) in classes.iter().enumerate() {
+            let at = (row * 7 + col) * 3;
+            assert_eq!(rgb[at..at + 3], PALETTE[class as usize], "pixel ({col}, {row})");
+        }
+    }
+    // Encoding leaves the frame empty for the next window.
+    assert!((0..3).all(|row| (0..7).all(|col| frame.class_at(col, row) == NO_EVENT)));
+}

@@ -1,4 +1,5 @@
 //! Sinks: the only operators that write files.
+pub mod event_frame;
 pub mod model;
 pub mod rerun;
 pub mod rerun_flight;

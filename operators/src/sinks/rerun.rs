@@ -1,17 +1,23 @@
 //! `sink.rerun`: the only module that knows Rerun. Saves `logs/<name>.rrd` on the
 //! `sensor_time` timeline (seconds of sensor time): per window of `frame_us`, an image of the
-//! accumulated events (ON blue, OFF red on black; a pixel takes the colour of its last event)
-//! at `camera/events`, as a segmentation image (one byte per pixel, its three classes coloured
-//! by an annotation context: a third of an RGB frame to copy, compress and store), and the
-//! window's event count at `camera/event_count`. With `truth` connected (a simulator), the
-//! ground-truth rotor outlines and blades at the frame's end (the latest sample at or before
-//! it) are drawn over the frame at `camera/truth` (green), and each propeller's speed is logged
-//! at `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
-//! segmentation (`camera/segments`: each propeller's events, up to `max_segment_points` of
-//! them, in its colour, its centre and disc, at most once per frame), estimated speeds
+//! events of its last `exposure_us` (ON blue, OFF red on black; a pixel takes the colour of its
+//! last event) at `camera/events`, as an indexed PNG of two bits per pixel
+//! ([`super::event_frame`]), and the window's event count (all of its events) at
+//! `camera/event_count`. With `truth` connected (a simulator), the ground-truth rotor outlines
+//! and blades at the frame's end (the latest sample at or before it) are drawn over the frame
+//! at `camera/truth` (green), and each propeller's speed is logged at
+//! `truth/propeller_<k>/rpm`. Optional inputs add the Count Every Rotation views: the
+//! segmentation (`camera/segments/events`, `/discs`, `/centres`: each propeller's events, up
+//! to `max_segment_points` of them, in its colour (class `propeller k`), its disc and centre,
+//! once per frame), estimated speeds
 //! (`speed/propeller_<k>/rpm`, beside the truth series) and the estimator's image of warped
 //! events next to the unwarped one (`cmax/propeller_<k>/warped` and `/unwarped`, the
 //! paper's Fig. 9 picture).
+//!
+//! The defaults keep the log at about 5 % of a run's CPU (issue 17; docs/decisions.md has the
+//! measurements): 50 frames per second of sensor time, a 2.5 ms exposure (drawing is the cost
+//! per event), a thousand points per segmentation, time series sent as columns, and Rerun's
+//! chunks batched for a file rather than for a live viewer.
 //!
 //! Inputs are taken as they arrive ([`FanIn::Arrival`]): everything is logged at its own
 //! sensor time, so their interleaving changes only the order of the log, and waiting for the
@@ -19,10 +25,11 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
+use eventpro_graph::cpu_time::Helpers;
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
     BuildContext, FanIn, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
-    PrepareContext, PropellerTruth, Role, Windows, checked, params_schema, prepare,
+    PrepareContext, PropellerEvents, PropellerTruth, Role, Windows, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
 
@@ -43,12 +50,7 @@ pub const SPEC: OpSpec = OpSpec {
     prepare: prepare::<RerunSink>,
 };
 
-/// The event frame's classes: no event, last event ON, last event OFF.
-const NO_EVENT: u8 = 0;
-const ON_CLASS: u8 = 1;
-const OFF_CLASS: u8 = 2;
-const ON_RGB: [u8; 3] = [64, 160, 255];
-const OFF_RGB: [u8; 3] = [255, 80, 48];
+use super::event_frame::EventFrame;
 
 #[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
@@ -57,16 +59,23 @@ pub struct RerunSinkParams {
     /// File stem of the recording under logs/ (default: the graph's name).
     #[serde(default)]
     pub name: Option<String>,
-    /// Sensor time per frame, µs.
-    #[param(default = 10_000.0, range = 100.0..=1e7)]
+    /// Sensor time per frame, µs: the rate of the event frames, segmentations and event
+    /// counts on the timeline.
+    #[param(default = 20_000.0, range = 100.0..=1e7)]
     pub frame_us: f64,
+    /// Sensor time of the events a frame draws, ending at the frame's end, µs (at most the
+    /// frame; 0: the whole frame). Drawing is the sink's cost per event, and a 2.5 ms
+    /// exposure shows a rotor's blades where a whole 20 ms frame shows a disc (at 4,000 RPM
+    /// a blade sweeps 60° in 2.5 ms).
+    #[param(default = 2_500.0, range = 0.0..=1e7)]
+    pub exposure_us: f64,
     /// Stop logging frames after this many (the counts keep going), to bound file size.
     #[param(default = 2000)]
     pub max_frames: u32,
     /// Points drawn per propeller's segmentation log, at most (an even subset; 0: all): a
-    /// close rotor's window holds ~10^5 events, which look the same as a few thousand and
+    /// close rotor's window holds ~10^5 events, which look the same as a thousand and
     /// cost the log most of its CPU (docs/decisions.md).
-    #[param(default = 4000)]
+    #[param(default = 1000)]
     pub max_segment_points: u32,
 }
 
@@ -86,18 +95,24 @@ impl Params for RerunSinkParams {
 
 pub struct RerunSink {
     rec: rerun::RecordingStream,
+    rerun_threads: Helpers,
     frame_us: i64,
+    /// Events drawn per frame: the last `exposure_us` of it.
+    exposure_us: i64,
     max_frames: u32,
     max_segment_points: u32,
     frames: u32,
     sensor: Option<SensorSize>,
-    image: Vec<u8>,
+    /// The frame being drawn (`None` until the sensor's size is known).
+    frame: Option<EventFrame>,
     frames_clock: Windows,
     count: u64,
     /// Truth samples per propeller not yet behind the frames, in time order.
     truth: BTreeMap<u32, VecDeque<PropellerTruth>>,
-    /// Frame start of the last segmentation logged, per propeller.
-    segments_logged: BTreeMap<u32, i64>,
+    /// The segmentation of the frame being gathered: logged when a later frame's arrives.
+    segments: Option<SegmentFrame>,
+    /// Propellers the segmentation's annotation context names.
+    segment_classes_logged: std::collections::BTreeSet<u32>,
 }
 
 const PALETTE: [[u8; 3]; 6] = [[255, 200, 40], [40, 220, 255], [255, 90, 200], [120, 255, 80], [255, 140, 40], [160, 120, 255]];
@@ -120,40 +135,73 @@ impl OperatorFactory for RerunSink {
         let dir = ctx.run_dir.join("logs");
         std::fs::create_dir_all(&dir)?;
         let path = dir.join(format!("{name}.rrd"));
-        let rec = rerun::RecordingStreamBuilder::new("eventpro")
-            .recording_id(format!("{}-{}", ctx.graph_name, ctx.trial))
-            .save(&path)
-            .map_err(rerun_err)?;
+        // A file has no viewer waiting on it: chunks of up to 2 s or 8 MiB instead of Rerun's
+        // 200 ms / 2 MiB, which made a chunk per entity every 200 ms and a file write each
+        // (the `RERUN_FLUSH_*` variables still override it).
+        let batching = rerun::log::ChunkBatcherConfig {
+            flush_tick: std::time::Duration::from_secs(2),
+            flush_num_bytes: 8 << 20,
+            ..rerun::log::ChunkBatcherConfig::DEFAULT
+        };
+        let batching = batching.apply_env().map_err(rerun_err)?;
+        // Rerun batches, encodes and writes on threads of its own: their CPU is the log's too.
+        let (rec, rerun_threads) = Helpers::spawned_by(|| {
+            rerun::RecordingStreamBuilder::new("eventpro")
+                .recording_id(format!("{}-{}", ctx.graph_name, ctx.trial))
+                .batcher_config(batching)
+                .save(&path)
+        });
+        let rec = rec.map_err(rerun_err)?;
         Ok(Box::new(RerunSink {
             rec,
+            rerun_threads,
             frame_us: p.frame_us.round() as i64,
+            exposure_us: if p.exposure_us > 0.0 { p.exposure_us.min(p.frame_us).round() as i64 } else { p.frame_us.round() as i64 },
             max_frames: p.max_frames,
             max_segment_points: p.max_segment_points,
             frames: 0,
             sensor: None,
-            image: Vec::new(),
+            frame: None,
             frames_clock: Windows::new(p.frame_us.round() as i64),
             count: 0,
             truth: BTreeMap::new(),
-            segments_logged: BTreeMap::new(),
+            segments: None,
+            segment_classes_logged: Default::default(),
         }))
     }
 }
 
 impl RerunSink {
+    fn log_segments(&mut self) -> Result<(), OpError> {
+        let Some(f) = self.segments.take() else { return Ok(()) };
+        self.rec.set_duration_secs("sensor_time", f.t_us as f64 * 1e-6);
+        let classes: Vec<u16> = f.propellers.iter().map(|&p| segment_class(p)).collect();
+        let fresh: Vec<u32> = f.propellers.iter().copied().filter(|p| !self.segment_classes_logged.contains(p)).collect();
+        if !fresh.is_empty() {
+            self.segment_classes_logged.extend(fresh);
+            let labels: Vec<(u32, String)> = self.segment_classes_logged.iter().map(|&p| (p, format!("propeller {p}"))).collect();
+            let context = rerun::AnnotationContext::new(labels.iter().map(|(p, label)| {
+                let c = PALETTE[*p as usize % PALETTE.len()];
+                (segment_class(*p), label.as_str(), rerun::Rgba32::from_rgb(c[0], c[1], c[2]))
+            }));
+            self.rec.log_static("camera/segments", &context).map_err(rerun_err)?;
+        }
+        let events = rerun::Points2D::new(f.points).with_class_ids(f.point_classes).with_radii([0.5f32]);
+        self.rec.log("camera/segments/events", &events).map_err(rerun_err)?;
+        self.rec.log("camera/segments/discs", &rerun::LineStrips2D::new(f.discs).with_class_ids(classes)).map_err(rerun_err)?;
+        let centres = rerun::Points2D::new(f.centres).with_radii([3.0f32]).with_colors([rerun::Color::from_rgb(255, 255, 255)]);
+        self.rec.log("camera/segments/centres", &centres).map_err(rerun_err)?;
+        Ok(())
+    }
+
     fn log_window(&mut self, start: i64) -> Result<(), OpError> {
-        let Some(sensor) = self.sensor else { return Ok(()) };
+        let Some(frame) = &mut self.frame else { return Ok(()) };
         self.rec.set_duration_secs("sensor_time", (start + self.frame_us) as f64 * 1e-6);
         if self.frames < self.max_frames {
-            // The frame's buffer goes to the log (no copy) and a zeroed one takes its place.
-            let zeroed = vec![NO_EVENT; self.image.len()];
-            let frame = std::mem::replace(&mut self.image, zeroed);
-            let format = rerun::datatypes::ImageFormat::segmentation([sensor.width, sensor.height], rerun::datatypes::ChannelDatatype::U8);
-            let image = rerun::SegmentationImage::new(frame, format).with_opacity(1.0);
+            let png = frame.encode_png_and_clear().map_err(rerun_err)?;
+            let image = rerun::EncodedImage::new(png).with_media_type(rerun::MediaType::png()).with_opacity(1.0);
             self.rec.log("camera/events", &image).map_err(rerun_err)?;
             self.frames += 1;
-        } else {
-            self.image.fill(NO_EVENT);
         }
         self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
         if !self.truth.is_empty() {
@@ -171,6 +219,41 @@ impl RerunSink {
         self.count = 0;
         Ok(())
     }
+}
+
+/// One frame's segmentation, every propeller's first of the frame: logged as three entities
+/// for all propellers (their events, discs and centres; colours by class id, one class per
+/// propeller), not three per propeller. A log call costs Rerun a row to batch and encode, and
+/// six rotors' 18 calls per frame were a third of the sink's CPU on a hexacopter.
+#[derive(Default)]
+struct SegmentFrame {
+    frame: i64,
+    t_us: i64,
+    propellers: Vec<u32>,
+    points: Vec<[f32; 2]>,
+    point_classes: Vec<u16>,
+    discs: Vec<Vec<[f32; 2]>>,
+    centres: Vec<[f32; 2]>,
+}
+
+impl SegmentFrame {
+    fn add(&mut self, m: &PropellerEvents, max_points: usize) {
+        if self.propellers.contains(&m.propeller) {
+            return;
+        }
+        self.propellers.push(m.propeller);
+        self.t_us = self.t_us.max(m.t_end_us);
+        let stride = if max_points > 0 { m.events.len().div_ceil(max_points).max(1) } else { 1 };
+        self.points.extend(m.events.x.iter().zip(&m.events.y).step_by(stride).map(|(&x, &y)| [x as f32, y as f32]));
+        self.point_classes.resize(self.points.len(), segment_class(m.propeller));
+        self.discs.push(m.disc.outline(64).iter().map(|p| [p[0] as f32, p[1] as f32]).collect());
+        self.centres.push([m.disc.cx as f32, m.disc.cy as f32]);
+    }
+}
+
+/// A propeller's class in the segmentation's annotation context (0 is no propeller).
+fn segment_class(propeller: u32) -> u16 {
+    (propeller.min(u32::from(u16::MAX) - 1) + 1) as u16
 }
 
 /// A rotor's disc outline (ellipse) and one line per blade, in pixels.
@@ -208,65 +291,50 @@ impl Operator for RerunSink {
             }
             Message::Propeller(m) => {
                 let frame = m.t_end_us.div_euclid(self.frame_us) * self.frame_us;
-                if self.segments_logged.get(&m.propeller) == Some(&frame) {
-                    return Ok(());
+                if self.segments.as_ref().is_some_and(|s| s.frame != frame) {
+                    self.log_segments()?;
                 }
-                self.segments_logged.insert(m.propeller, frame);
-                self.rec.set_duration_secs("sensor_time", m.t_end_us as f64 * 1e-6);
-                let colour = PALETTE[m.propeller as usize % PALETTE.len()];
-                let stride = if self.max_segment_points > 0 { m.events.len().div_ceil(self.max_segment_points as usize).max(1) } else { 1 };
-                let points: Vec<[f32; 2]> =
-                    m.events.x.iter().zip(&m.events.y).step_by(stride).map(|(&x, &y)| [x as f32, y as f32]).collect();
-                let base = format!("camera/segments/propeller_{}", m.propeller);
-                let pts = rerun::Points2D::new(points)
-                    .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
-                    .with_radii([0.5f32]);
-                self.rec.log(format!("{base}/events"), &pts).map_err(rerun_err)?;
-                let disc: Vec<[f32; 2]> = m.disc.outline(64).iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
-                self.rec
-                    .log(
-                        format!("{base}/disc"),
-                        &rerun::LineStrips2D::new([disc]).with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])]),
-                    )
-                    .map_err(rerun_err)?;
-                let centre = rerun::Points2D::new([[m.disc.cx as f32, m.disc.cy as f32]])
-                    .with_radii([3.0f32])
-                    .with_colors([rerun::Color::from_rgb(255, 255, 255)]);
-                self.rec.log(format!("{base}/centre"), &centre).map_err(rerun_err)?;
+                let pending = self.segments.get_or_insert_with(|| SegmentFrame { frame, ..SegmentFrame::default() });
+                pending.add(m, self.max_segment_points as usize);
                 return Ok(());
             }
             _ => {}
         }
         if let Some(t) = msg.truth() {
+            // One chunk per propeller and message: a truth table holds thousands of samples,
+            // and a log call per sample cost the sink a tenth of its CPU.
+            let mut series: BTreeMap<u32, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
             for s in &t.samples {
-                self.rec.set_duration_secs("sensor_time", s.t_us as f64 * 1e-6);
-                self.rec.log(format!("truth/propeller_{}/rpm", s.propeller), &rerun::Scalars::single(s.rpm)).map_err(rerun_err)?;
+                let (times, rpms) = series.entry(s.propeller).or_default();
+                times.push(s.t_us as f64 * 1e-6);
+                rpms.push(s.rpm);
                 self.truth.entry(s.propeller).or_default().push_back(s.clone());
+            }
+            for (propeller, (times, rpms)) in series {
+                let time = rerun::TimeColumn::new_duration_secs("sensor_time", times);
+                let rpm = rerun::Scalars::new(rpms).columns_of_unit_batches().map_err(rerun_err)?;
+                self.rec.send_columns(format!("truth/propeller_{propeller}/rpm"), [time], rpm).map_err(rerun_err)?;
             }
             return Ok(());
         }
         let Some(m) = msg.events() else { return Ok(()) };
         if self.sensor != Some(m.sensor) {
             self.sensor = Some(m.sensor);
-            self.image = vec![NO_EVENT; m.sensor.width as usize * m.sensor.height as usize];
-            let classes = rerun::AnnotationContext::new([
-                (NO_EVENT as u16, "no event", rerun::Rgba32::from_rgb(0, 0, 0)),
-                (ON_CLASS as u16, "ON", rerun::Rgba32::from_rgb(ON_RGB[0], ON_RGB[1], ON_RGB[2])),
-                (OFF_CLASS as u16, "OFF", rerun::Rgba32::from_rgb(OFF_RGB[0], OFF_RGB[1], OFF_RGB[2])),
-            ]);
-            self.rec.log_static("camera/events", &classes).map_err(rerun_err)?;
+            self.frame = EventFrame::new(m.sensor.width, m.sensor.height);
         }
-        let w = m.sensor.width as usize;
         let e = &m.events;
         for (closed, run) in self.frames_clock.segments(&e.t) {
             if let Some(closed) = closed {
                 self.log_window(closed)?;
             }
             self.count += run.len() as u64;
-            for ((&x, &y), &p) in e.x[run.clone()].iter().zip(&e.y[run.clone()]).zip(&e.p[run]) {
-                if let Some(dst) = self.image.get_mut(y as usize * w + x as usize) {
-                    *dst = if p != 0 { ON_CLASS } else { OFF_CLASS };
-                }
+            if self.frames >= self.max_frames {
+                continue;
+            }
+            let frame_end = (e.t[run.start].div_euclid(self.frame_us) + 1) * self.frame_us;
+            let from = run.start + e.t[run.clone()].partition_point(|&t| t < frame_end - self.exposure_us);
+            if let Some(frame) = &mut self.frame {
+                frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
             }
         }
         Ok(())
@@ -276,7 +344,12 @@ impl Operator for RerunSink {
         if let Some(s) = self.frames_clock.finish() {
             self.log_window(s)?;
         }
+        self.log_segments()?;
         self.rec.flush_blocking().map_err(rerun_err)?;
         Ok(())
+    }
+
+    fn helper_cpu(&self) -> Option<std::time::Duration> {
+        self.rerun_threads.cpu_time()
     }
 }
