@@ -214,8 +214,6 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Train the trajectory model of paper section 4.2 (LSTM encoder-decoder) on simulated
-    /// vertical and spiral missions; saves lstm.json + lstm.safetensors for fuse.ekf.
     /// Fine-tune a trained trajectory model on the start of a real flight (the tables of
     /// `eventpro flight --from-ulog`), leaving the rest of the flight for evaluation.
     #[command(
@@ -243,6 +241,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Train the trajectory model of paper section 4.2 (LSTM encoder-decoder) on simulated
+    /// vertical and spiral missions; saves lstm.json + lstm.safetensors for fuse.ekf.
     #[command(
         name = "train-lstm",
         after_help = "Examples:\n  eventpro train-lstm --out models/hex\n  eventpro train-lstm --flights 8 --validation 2 --epochs 5 --out /tmp/m\n  eventpro train-lstm quad.yaml --no-commands --out models/quad   # quad.yaml: sim.flight params, e.g. `airframe: quad_10in`"

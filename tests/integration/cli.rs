@@ -430,3 +430,18 @@ fn estimate(rec: &std::path::Path, flags: &[&str], out: &std::path::Path) -> std
 fn median_rpm(t: &str) -> f64 {
     t.lines().find_map(|l| l.split("median ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or_else(|| panic!("no median in:\n{t}"))
 }
+
+#[test]
+fn every_command_says_what_it_does_in_the_help() {
+    let o = eventpro(&["--help"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let help = text(&o);
+    let commands: Vec<&str> =
+        help.lines().skip_while(|l| !l.starts_with("Commands:")).skip(1).take_while(|l| l.starts_with("  ")).collect();
+    assert!(commands.len() > 10, "{help}");
+    for line in commands {
+        let mut words = line.split_whitespace();
+        let name = words.next().unwrap_or_default();
+        assert!(words.next().is_some(), "`{name}` has no description in `eventpro --help`:\n{help}");
+    }
+}
