@@ -223,8 +223,9 @@ impl RerunSink {
 
 /// One frame's segmentation, every propeller's first of the frame: logged as three entities
 /// for all propellers (their events, discs and centres; colours by class id, one class per
-/// propeller), not three per propeller. A log call costs Rerun a row to batch and encode, and
-/// six rotors' 18 calls per frame were a third of the sink's CPU on a hexacopter.
+/// propeller), not three per propeller: each call costs Rerun a row to batch and encode. On
+/// a hexacopter the segmentation was a third of the sink's CPU; one call per entity instead
+/// of six took about 0.6 % of the run's CPU off (docs/decisions.md).
 #[derive(Default)]
 struct SegmentFrame {
     frame: i64,
