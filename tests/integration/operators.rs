@@ -530,3 +530,45 @@ fn event_frame_draws_last_events_and_encodes_them_as_the_palettes_colours() {
     // Encoding leaves the frame empty for the next window.
     assert!((0..3).all(|row| (0..7).all(|col| frame.class_at(col, row) == NO_EVENT)));
 }
+
+#[test]
+fn file_source_lengthens_packets_to_min_packet_us_and_loses_no_event() {
+    let dir = crate::support::temp_dir("file_source_packets");
+    let csv = dir.join("ramp.csv");
+    // 40 events 1 µs apart, then 10 events 100 µs apart.
+    let times: Vec<i64> = (0..40).chain((1..=10).map(|k| 39 + 100 * k)).collect();
+    let body: String = times.iter().map(|t| format!("{t},1,2,1\n")).collect();
+    std::fs::write(&csv, format!("t,x,y,p\n{body}")).expect("write csv");
+    let packets = |params: &str| -> Vec<Vec<i64>> {
+        let mut op = build("source.file", &format!("{{ path: {}, sensor: [4, 4], {params} }}", csv.display()));
+        let mut out = Outputs::new(Arc::new(AtomicBool::new(false)));
+        let mut packets = Vec::new();
+        while op.produce(&mut out).expect("produce") {
+            packets.extend(out.take().into_iter().map(|(_, m)| m.events().expect("events").events.t.clone()));
+        }
+        packets
+    };
+    // Reads of 4 until a packet spans 10 µs: 12 events (0-11), three times, then 4 (36-39)
+    // reach the sparse tail, whose every read spans 100 µs or more.
+    let lengthened = packets("packet_events: 4, min_packet_us: 10, max_packet_events: 64");
+    let sizes: Vec<usize> = lengthened.iter().map(Vec::len).collect();
+    assert_eq!(sizes[..3], [12, 12, 12], "{lengthened:?}");
+    assert!(lengthened[3..].iter().all(|p| p.len() <= 8), "{lengthened:?}");
+    assert_eq!(lengthened.concat(), times);
+    // max_packet_events caps it; min_packet_us 0 keeps packets of packet_events.
+    let capped = packets("packet_events: 4, min_packet_us: 10, max_packet_events: 8");
+    assert!(capped.iter().all(|p| p.len() <= 8) && capped.concat() == times, "{capped:?}");
+    let plain = packets("packet_events: 4, min_packet_us: 0");
+    assert!(plain.iter().all(|p| p.len() == 4 || p.len() == times.len() % 4), "{plain:?}");
+    assert_eq!(plain.concat(), times);
+}
+
+#[test]
+fn file_source_refuses_a_packet_cap_below_the_packet_size() {
+    let spec = eventpro_operators::registry().get("source.file").expect("op");
+    let yaml = Yaml::parse("{ path: Cargo.toml, format: csv, packet_events: 100, max_packet_events: 10 }", "test").expect("yaml");
+    let ctx = PrepareContext { base_dir: ".".into(), params: yaml.clone() };
+    let problems = (spec.prepare)(&yaml, &ctx).err().expect("refused");
+    let said = format!("{problems:?}");
+    assert!(said.contains("max_packet_events") && said.contains("10") && said.contains("packet_events (100)"), "{said}");
+}

@@ -39,9 +39,18 @@ pub struct FileSourceParams {
     /// Sensor `[width, height]`, overriding the header (needed when it has none).
     #[serde(default)]
     pub sensor: Option<[u32; 2]>,
-    /// Events per packet.
+    /// Events per packet, at least (the last read may add a few).
     #[param(default = 8192, range = 1..=10_000_000)]
     pub packet_events: u32,
+    /// Sensor time a packet spans, at least, µs, up to `max_packet_events` (0: packets of
+    /// `packet_events`). Every packet is a message to each node that reads the events, and a
+    /// dense recording's 8,192 events span a few tens of µs: a 0.2 m close-up (280 M events/s)
+    /// sent 6,800 packets per 0.2 s. A packet holds its first event back by at most this.
+    #[param(default = 1000.0, range = 0.0..=1e6)]
+    pub min_packet_us: f64,
+    /// Events per packet, at most, when `min_packet_us` lengthens it.
+    #[param(default = 131_072, range = 1..=10_000_000)]
+    pub max_packet_events: u32,
 }
 
 pub struct CheckedFileSource {
@@ -49,6 +58,8 @@ pub struct CheckedFileSource {
     format: Option<Format>,
     sensor: Option<SensorSize>,
     packet_events: usize,
+    min_packet_us: i64,
+    max_packet_events: usize,
 }
 
 impl Params for FileSourceParams {
@@ -86,7 +97,23 @@ impl Params for FileSourceParams {
             }
             None => None,
         };
-        checked(problems, CheckedFileSource { path, format, sensor, packet_events: self.packet_events as usize })
+        if self.max_packet_events < self.packet_events {
+            problems.push(ParamProblem::field(
+                "max_packet_events",
+                format!("{}: expected at least packet_events ({})", self.max_packet_events, self.packet_events),
+            ));
+        }
+        checked(
+            problems,
+            CheckedFileSource {
+                path,
+                format,
+                sensor,
+                packet_events: self.packet_events as usize,
+                min_packet_us: self.min_packet_us.round() as i64,
+                max_packet_events: self.max_packet_events as usize,
+            },
+        )
     }
 }
 
@@ -94,6 +121,8 @@ pub struct FileSource {
     reader: Box<dyn EventReader>,
     sensor: SensorSize,
     packet_events: usize,
+    min_packet_us: i64,
+    max_packet_events: usize,
     last_t: Option<i64>,
 }
 
@@ -106,7 +135,14 @@ impl OperatorFactory for FileSource {
             Some(s) => s,
             None => scan_sensor_size(&p.path, p.format)?,
         };
-        Ok(Box::new(FileSource { reader, sensor, packet_events: p.packet_events, last_t: None }))
+        Ok(Box::new(FileSource {
+            reader,
+            sensor,
+            packet_events: p.packet_events,
+            min_packet_us: p.min_packet_us,
+            max_packet_events: p.max_packet_events,
+            last_t: None,
+        }))
     }
 }
 
@@ -129,9 +165,15 @@ fn scan_sensor_size(path: &std::path::Path, format: Option<Format>) -> Result<Se
 impl Operator for FileSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
         let mut events = EventPacket::with_capacity(self.packet_events + events::MAX_READ_OVERSHOOT);
-        let n = self.reader.read_into(&mut events, self.packet_events)?;
-        if n == 0 {
+        if self.reader.read_into(&mut events, self.packet_events)? == 0 {
             return Ok(false);
+        }
+        // Lengthen a packet that spans less than min_packet_us, in reads of packet_events.
+        while let (Some(&first), Some(last)) = (events.t.first(), events.last_t()) {
+            let room = self.max_packet_events.saturating_sub(events.len()).min(self.packet_events);
+            if last - first >= self.min_packet_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
+                break;
+            }
         }
         for (i, &t) in events.t.iter().enumerate() {
             if let Some(last) = self.last_t.filter(|&last| t < last) {
