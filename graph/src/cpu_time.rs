@@ -40,14 +40,22 @@ pub struct Helpers {
 
 impl Helpers {
     /// `f()` and the threads it left running. Calls are serialised, so that operators built
-    /// in parallel (trials of one process) do not take each other's threads for theirs.
+    /// in parallel (trials of one process) do not take each other's threads for theirs; a
+    /// thread other code starts meanwhile (a parallel trial's nodes, a library's pool) would
+    /// be counted too, and the runtime starts its node threads under the same lock
+    /// ([`Helpers::exclusive`]).
     pub fn spawned_by<T>(f: impl FnOnce() -> T) -> (T, Helpers) {
-        static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let _guard = Helpers::exclusive();
         let before = task_ids();
         let r = f();
         let ids = task_ids().into_iter().filter(|id| !before.contains(id)).collect();
         (r, Helpers { ids })
+    }
+
+    /// Holds other `spawned_by` calls off while the guard lives: for code that starts threads.
+    pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+        static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        ONE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
     /// CPU time the threads have consumed so far (`None` when none can be read: not Linux,

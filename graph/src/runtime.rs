@@ -241,6 +241,8 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
     let pace = settings.pace;
     std::thread::scope(|scope| {
         let mut handles = Vec::new();
+        // Not while another trial's operator counts the threads its build starts.
+        let spawning = crate::cpu_time::Helpers::exclusive();
         for (((op, node_io), m), role) in ops.into_iter().zip(io).zip(metrics.iter_mut()).zip(roles) {
             let node_aborted = aborted.clone();
             let failures = &failures;
@@ -276,6 +278,7 @@ pub fn execute(plan: Plan, run: &RunContext, progress: &Progress) -> RunOutcome 
                 }
             }
         }
+        drop(spawning);
         for h in handles {
             let _ = h.join();
         }
@@ -407,6 +410,9 @@ fn run_source(
     Ok(())
 }
 
+/// Messages a consumer takes from one input without blocking before it looks again.
+const DRAIN_AT_ONCE: usize = 64;
+
 fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, aborted: &Arc<AtomicBool>) -> Result<(), OpError> {
     let mut out = Outputs::new(aborted.clone());
     let k = io.inputs.len();
@@ -420,10 +426,25 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
             // What has already arrived is taken without a `Select` (its registration per
             // message cost a sink with five inputs a tenth of its CPU).
             let mut took = false;
-            for i in (0..k).filter(|&i| open[i]) {
-                while let Ok(msg) = io.inputs[i].try_recv() {
-                    queues[i].push_back(msg);
-                    took = true;
+            for i in 0..k {
+                if !open[i] {
+                    continue;
+                }
+                // A bounded take per input and pass; a closed input is closed here, not only
+                // by the `Select` below, which a pass that took something does not reach.
+                for _ in 0..DRAIN_AT_ONCE {
+                    match io.inputs[i].try_recv() {
+                        Ok(msg) => {
+                            queues[i].push_back(msg);
+                            took = true;
+                        }
+                        Err(crossbeam_channel::TryRecvError::Disconnected) => {
+                            open[i] = false;
+                            took = true;
+                            break;
+                        }
+                        Err(crossbeam_channel::TryRecvError::Empty) => break,
+                    }
                 }
                 let waiting = (io.inputs[i].len() + queues[i].len()) as u64;
                 m.queue_high_water = m.queue_high_water.max(waiting);

@@ -548,12 +548,11 @@ fn file_source_lengthens_packets_to_min_packet_us_and_loses_no_event() {
         }
         packets
     };
-    // Reads of 4 until a packet spans 10 µs: 12 events (0-11), three times, then 4 (36-39)
-    // reach the sparse tail, whose every read spans 100 µs or more.
+    // Reads of 4 until a packet spans 10 µs: 12 events (0-11), three times; then 36-39 span
+    // 3 µs and take the sparse tail's first read (8 events); then 4 and the last 2.
     let lengthened = packets("packet_events: 4, min_packet_us: 10, max_packet_events: 64");
     let sizes: Vec<usize> = lengthened.iter().map(Vec::len).collect();
-    assert_eq!(sizes[..3], [12, 12, 12], "{lengthened:?}");
-    assert!(lengthened[3..].iter().all(|p| p.len() <= 8), "{lengthened:?}");
+    assert_eq!(sizes, [12, 12, 12, 8, 4, 2], "{lengthened:?}");
     assert_eq!(lengthened.concat(), times);
     // max_packet_events caps it; min_packet_us 0 keeps packets of packet_events.
     let capped = packets("packet_events: 4, min_packet_us: 10, max_packet_events: 8");

@@ -24,11 +24,12 @@
 //! estimates (a batch behind the events) would hold the whole event stream in memory.
 
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
 
 use eventpro_graph::cpu_time::Helpers;
 use eventpro_graph::events::SensorSize;
 use eventpro_graph::{
-    BuildContext, FanIn, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
+    BuildContext, EventMsg, FanIn, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
     PrepareContext, PropellerEvents, PropellerTruth, Role, Windows, checked, params_schema, prepare,
 };
 use serde::{Deserialize, Serialize};
@@ -105,6 +106,8 @@ pub struct RerunSink {
     sensor: Option<SensorSize>,
     /// The frame being drawn (`None` until the sensor's size is known).
     frame: Option<EventFrame>,
+    /// The open window's runs of events that end within `exposure_us` of its latest event.
+    tail: VecDeque<(Arc<EventMsg>, std::ops::Range<usize>)>,
     frames_clock: Windows,
     count: u64,
     /// Truth samples per propeller not yet behind the frames, in time order.
@@ -162,6 +165,7 @@ impl OperatorFactory for RerunSink {
             frames: 0,
             sensor: None,
             frame: None,
+            tail: VecDeque::new(),
             frames_clock: Windows::new(p.frame_us.round() as i64),
             count: 0,
             truth: BTreeMap::new(),
@@ -172,6 +176,27 @@ impl OperatorFactory for RerunSink {
 }
 
 impl RerunSink {
+    /// Logs the window starting at `start`. A window whose events stop before its exposure
+    /// begins (the stream's last, a gap) would show none: it draws the exposure before its
+    /// last event instead.
+    fn close_window(&mut self, start: i64) -> Result<(), OpError> {
+        let exposure_start = start.saturating_add(self.frame_us).saturating_sub(self.exposure_us);
+        let tail = std::mem::take(&mut self.tail);
+        let last_t = tail.back().map(|(m, r)| m.events.t[r.end - 1]);
+        if let (Some(last_t), Some(frame)) = (last_t, &mut self.frame)
+            && last_t < exposure_start
+            && self.frames < self.max_frames
+        {
+            let from_t = last_t.saturating_sub(self.exposure_us);
+            for (m, run) in &tail {
+                let e = &m.events;
+                let from = run.start + e.t[run.clone()].partition_point(|&t| t < from_t);
+                frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
+            }
+        }
+        self.log_window(start)
+    }
+
     fn log_segments(&mut self) -> Result<(), OpError> {
         let Some(f) = self.segments.take() else { return Ok(()) };
         self.rec.set_duration_secs("sensor_time", f.t_us as f64 * 1e-6);
@@ -195,9 +220,10 @@ impl RerunSink {
     }
 
     fn log_window(&mut self, start: i64) -> Result<(), OpError> {
-        let Some(frame) = &mut self.frame else { return Ok(()) };
-        self.rec.set_duration_secs("sensor_time", (start + self.frame_us) as f64 * 1e-6);
-        if self.frames < self.max_frames {
+        self.rec.set_duration_secs("sensor_time", start.saturating_add(self.frame_us) as f64 * 1e-6);
+        if let Some(frame) = &mut self.frame
+            && self.frames < self.max_frames
+        {
             let png = frame.encode_png_and_clear().map_err(rerun_err)?;
             let image = rerun::EncodedImage::new(png).with_media_type(rerun::MediaType::png()).with_opacity(1.0);
             self.rec.log("camera/events", &image).map_err(rerun_err)?;
@@ -205,7 +231,7 @@ impl RerunSink {
         }
         self.rec.log("camera/event_count", &rerun::Scalars::single(self.count as f64)).map_err(rerun_err)?;
         if !self.truth.is_empty() {
-            let frame_end = start + self.frame_us;
+            let frame_end = start.saturating_add(self.frame_us);
             for samples in self.truth.values_mut() {
                 // Keep the latest sample at or before the frame's end, and the later ones.
                 while samples.len() > 1 && samples[1].t_us <= frame_end {
@@ -295,7 +321,7 @@ impl Operator for RerunSink {
                 if self.segments.as_ref().is_some_and(|s| s.frame != frame) {
                     self.log_segments()?;
                 }
-                let pending = self.segments.get_or_insert_with(|| SegmentFrame { frame, ..SegmentFrame::default() });
+                let pending = self.segments.get_or_insert_with(|| SegmentFrame { frame, t_us: i64::MIN, ..SegmentFrame::default() });
                 pending.add(m, self.max_segment_points as usize);
                 return Ok(());
             }
@@ -326,24 +352,28 @@ impl Operator for RerunSink {
         let e = &m.events;
         for (closed, run) in self.frames_clock.segments(&e.t) {
             if let Some(closed) = closed {
-                self.log_window(closed)?;
+                self.close_window(closed)?;
             }
             self.count += run.len() as u64;
             if self.frames >= self.max_frames {
                 continue;
             }
-            let frame_end = (e.t[run.start].div_euclid(self.frame_us) + 1) * self.frame_us;
-            let from = run.start + e.t[run.clone()].partition_point(|&t| t < frame_end - self.exposure_us);
+            let frame_end = e.t[run.start].div_euclid(self.frame_us).saturating_add(1).saturating_mul(self.frame_us);
+            let from = run.start + e.t[run.clone()].partition_point(|&t| t < frame_end.saturating_sub(self.exposure_us));
             if let Some(frame) = &mut self.frame {
                 frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
             }
+            // The window's latest runs, in case its events stop before its exposure begins.
+            let last_t = e.t[run.end - 1];
+            self.tail.retain(|(m, r)| m.events.t[r.end - 1] >= last_t.saturating_sub(self.exposure_us));
+            self.tail.push_back((m.clone(), run));
         }
         Ok(())
     }
 
     fn finish(&mut self, _out: &mut Outputs) -> Result<(), OpError> {
         if let Some(s) = self.frames_clock.finish() {
-            self.log_window(s)?;
+            self.close_window(s)?;
         }
         self.log_segments()?;
         self.rec.flush_blocking().map_err(rerun_err)?;

@@ -45,10 +45,12 @@ pub struct FileSourceParams {
     /// Sensor time a packet spans, at least, µs, up to `max_packet_events` (0: packets of
     /// `packet_events`). Every packet is a message to each node that reads the events, and a
     /// dense recording's 8,192 events span a few tens of µs: a 0.2 m close-up (280 M events/s)
-    /// sent 6,800 packets per 0.2 s. A packet holds its first event back by at most this.
+    /// sent 6,800 packets per 0.2 s. A packet is lengthened in reads of `packet_events`, so
+    /// in sparse data its last read may span more.
     #[param(default = 1000.0, range = 0.0..=1e6)]
     pub min_packet_us: f64,
-    /// Events per packet, at most, when `min_packet_us` lengthens it.
+    /// Events per packet, at most (and a decoder's few of overshoot), when `min_packet_us`
+    /// lengthens it.
     #[param(default = 131_072, range = 1..=10_000_000)]
     pub max_packet_events: u32,
 }
@@ -171,7 +173,7 @@ impl Operator for FileSource {
         // Lengthen a packet that spans less than min_packet_us, in reads of packet_events.
         while let (Some(&first), Some(last)) = (events.t.first(), events.last_t()) {
             let room = self.max_packet_events.saturating_sub(events.len()).min(self.packet_events);
-            if last - first >= self.min_packet_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
+            if last.saturating_sub(first) >= self.min_packet_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
                 break;
             }
         }
