@@ -413,6 +413,22 @@ fn run_source(
 /// Messages a consumer takes from one input without blocking before it looks again.
 const DRAIN_AT_ONCE: usize = 64;
 
+/// Takes up to [`DRAIN_AT_ONCE`] messages that have arrived on `input` into `queue`, and
+/// marks the input closed when it is, without blocking. Returns whether anything changed.
+fn take_arrived(input: &Receiver<Message>, queue: &mut VecDeque<Message>, open: &mut bool) -> bool {
+    for taken in 0..DRAIN_AT_ONCE {
+        match input.try_recv() {
+            Ok(msg) => queue.push_back(msg),
+            Err(crossbeam_channel::TryRecvError::Disconnected) => {
+                *open = false;
+                return true;
+            }
+            Err(crossbeam_channel::TryRecvError::Empty) => return taken > 0,
+        }
+    }
+    true
+}
+
 fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, aborted: &Arc<AtomicBool>) -> Result<(), OpError> {
     let mut out = Outputs::new(aborted.clone());
     let k = io.inputs.len();
@@ -430,42 +446,19 @@ fn run_consumer(op: &mut dyn Operator, mut io: NodeIo, m: &mut NodeMetrics, abor
                 if !open[i] {
                     continue;
                 }
-                // A bounded take per input and pass; a closed input is closed here, not only
-                // by the `Select` below, which a pass that took something does not reach.
-                for _ in 0..DRAIN_AT_ONCE {
-                    match io.inputs[i].try_recv() {
-                        Ok(msg) => {
-                            queues[i].push_back(msg);
-                            took = true;
-                        }
-                        Err(crossbeam_channel::TryRecvError::Disconnected) => {
-                            open[i] = false;
-                            took = true;
-                            break;
-                        }
-                        Err(crossbeam_channel::TryRecvError::Empty) => break,
-                    }
-                }
+                took |= take_arrived(&io.inputs[i], &mut queues[i], &mut open[i]);
                 let waiting = (io.inputs[i].len() + queues[i].len()) as u64;
                 m.queue_high_water = m.queue_high_water.max(waiting);
             }
-            if took {
-                continue;
-            }
-            let ready: Vec<usize> = (0..k).filter(|&i| open[i]).collect();
-            let mut sel = Select::new();
-            for &i in &ready {
-                sel.recv(&io.inputs[i]);
-            }
-            let oper = sel.select();
-            let i = ready[oper.index()];
-            match oper.recv(&io.inputs[i]) {
-                Ok(msg) => {
-                    queues[i].push_back(msg);
-                    let waiting = (io.inputs[i].len() + queues[i].len()) as u64;
-                    m.queue_high_water = m.queue_high_water.max(waiting);
+            if !took {
+                // Nothing had: wait until an open input has a message or closes; the next
+                // pass takes it.
+                let ready: Vec<usize> = (0..k).filter(|&i| open[i]).collect();
+                let mut sel = Select::new();
+                for &i in &ready {
+                    sel.recv(&io.inputs[i]);
                 }
-                Err(_) => open[i] = false,
+                sel.ready();
             }
         }
         let next = (0..k).filter(|&i| !queues[i].is_empty()).min_by_key(|&i| (queues[i][0].time_key(), i));
