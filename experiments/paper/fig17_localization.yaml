@@ -9,14 +9,16 @@
 # experiments/erc/localize_vertical.yaml at 50 m.
 # The model is trained by `eventpro train-lstm --out models/delivery_hex` (`just models`;
 # `just paper-figures` trains it when missing or built by another executable).
-# Three seeds per case (repeats). Cases: <mission>_<altitude> (Fig. 17a at 50 m, 17b over 10-50 m), <mission>_accel_<a>
+# Ten seeds per case (repeats; the cases share them, so a seed's GPS realisation moves every
+# case alike: with three, the take-off filters' gain over the KF read -1 % where 20 seeds give
+# +10 %). Cases: <mission>_<altitude> (Fig. 17a at 50 m, 17b over 10-50 m), <mission>_accel_<a>
 # (Fig. 17c, 50 m), <mission>_50_rtk (both GPS presets), <mission>_50_white (preset
 # consumer_white: consumer GPS's total error per axis as white noise alone, no bias, the
 # filters told so): what the GPS error structure does to every estimator.
 name: fig17_localization
 extends: ../erc/localize_vertical.yaml
 set: { flight.altitude_m: 50, measured.distance_m: 50 }
-repeats: 3
+repeats: 10
 cases:
   vertical_10: { flight.altitude_m: 10, measured.distance_m: 10 }
   vertical_20: { flight.altitude_m: 20, measured.distance_m: 20 }

@@ -38,13 +38,21 @@
 //!   tens of seconds, which no filter started at a fix can remove; the pad the drone takes off
 //!   from (the camera's) makes it observable at the start. Without a motion model that tells
 //!   motion from drift, that knowledge fades within the bias's correlation time.
+//! - Our extension, off by default: the rotors' thrust ([`FusionParams::thrust`], the fit of
+//!   [`crate::thrust`]) drives the vertical axis in every model use, the learned model then
+//!   moving the horizontal axes only: the thrust law is physics the network would have to
+//!   learn, and its error is what the bias filter above needs small. The flight's own thrust
+//!   scale is a state ([`FusionParams::thrust_scale`]): a drone 1 % heavier than the fit's
+//!   mean accelerates 0.1 m/s² less at hover, for the whole flight.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::LocalizeError;
-use crate::kf::{GpsBias, PositionFilter};
+use crate::kf::{AxisMotion, GpsBias, PositionFilter, ThrustScale};
 use crate::model::{StepInput, TrajectoryModel};
 use crate::series::Grid;
+use crate::thrust::GRAVITY;
 
 /// One GPS fix as the receiver delivers it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,7 +104,17 @@ pub struct FusionParams {
     /// The vertical acceleration from the propellers' thrust as the constant-velocity step's
     /// input on `z` (with the fit's residual as its noise), in every use but `prediction`.
     pub thrust: Option<crate::thrust::ThrustModel>,
+    /// With `thrust`, the flight's own thrust scale as a state of the filter (prior: the
+    /// fit's spread of flights' scales; [`THRUST_SCALE_DRIFT`] per √s), so a heavier or
+    /// lighter drone than the training flights' mean does not carry a constant acceleration
+    /// error. Off: the fit's mean scale, as fitted models without a spread have.
+    pub thrust_scale: bool,
 }
+
+/// How fast a flight's thrust scale may drift, per √s: mass and rotor constant do not change
+/// in flight, so only slowly (air density, a warming motor); small enough that it is learned,
+/// not chased.
+pub const THRUST_SCALE_DRIFT: f64 = 3e-4;
 
 /// Where the drone stands when the estimate starts: the pad it takes off from, which the
 /// camera on that pad sees it on. Anchoring the belief there is what lets a filter that
@@ -127,6 +145,7 @@ impl FusionParams {
             gps_bias: None,
             takeoff: None,
             thrust: None,
+            thrust_scale: true,
         }
     }
 }
@@ -189,6 +208,7 @@ pub fn tune_fusion(
         validation_error_m: untuned_error_m,
         untuned_error_m,
     };
+    let mut candidates = Vec::new();
     for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement, ModelUse::Acceleration] {
         if model_use == ModelUse::Acceleration && model.config.horizon < 2 {
             continue; // no predicted acceleration
@@ -197,14 +217,23 @@ pub fn tune_fusion(
         for adaptive_window in TUNING_WINDOWS {
             for &process_scale in scales {
                 let candidate = FusionParams { process_scale, adaptive_window, model_use, ..base.clone() };
-                if candidate == untuned {
-                    continue; // measured above
-                }
-                let error = fused_error(model, flights, &candidate)?;
-                if error < best.validation_error_m {
-                    best = TunedFusion { process_scale, adaptive_window, model_use, validation_error_m: error, untuned_error_m };
+                if candidate != untuned {
+                    candidates.push(candidate); // the untuned one is measured above
                 }
             }
+        }
+    }
+    // Each candidate's run is independent: measured in parallel, chosen in grid order.
+    let errors: Vec<f64> = candidates.par_iter().map(|c| fused_error(model, flights, c)).collect::<Result<_, _>>()?;
+    for (c, error) in candidates.iter().zip(errors) {
+        if error < best.validation_error_m {
+            best = TunedFusion {
+                process_scale: c.process_scale,
+                adaptive_window: c.adaptive_window,
+                model_use: c.model_use,
+                validation_error_m: error,
+                untuned_error_m,
+            };
         }
     }
     Ok(best)
@@ -327,18 +356,35 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                     (fast.next(recent)?, None)
                 };
                 model_displacement = d;
-                let q = || Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
+                let q = Vector3::from(m.process_variance).component_mul(&adapt) * params.process_scale;
+                // With thrust, the vertical axis is the thrust's; the model moves the others.
+                let vertical = thrust_motion(params, f, &flight.rpm[i], dt);
                 match params.model_use {
-                    ModelUse::Prediction => f.predict_displacement(Vector3::from(d), dt, q()),
+                    ModelUse::Prediction => {
+                        let mut motion: [AxisMotion; 3] = std::array::from_fn(|a| AxisMotion::Displacement { d: d[a], variance: q[a] });
+                        if let Some(v) = vertical {
+                            motion[2] = v;
+                        }
+                        f.predict(dt, motion);
+                    }
                     ModelUse::VelocityMeasurement => {
                         predict_constant_velocity(params, f, &flight.rpm[i], dt);
-                        f.update_velocity(Vector3::from(d) / dt, q() / (dt * dt));
+                        let velocity = Vector3::from(d) / dt;
+                        if vertical.is_some() {
+                            f.update_horizontal_velocity(velocity.xy(), q.xy() / (dt * dt));
+                        } else {
+                            f.update_velocity(velocity, q / (dt * dt));
+                        }
                     }
                     ModelUse::Acceleration => {
                         let accel = then.map_or(Vector3::zeros(), |d2| (Vector3::from(d2) - Vector3::from(d)) / (dt * dt));
                         let sigma = adapt.map(|a| (a * params.process_scale).sqrt() * params.sigma_accel);
-                        let (accel, sigma) = with_thrust(params, f, &flight.rpm[i], accel, sigma, dt);
-                        f.predict_accelerating(dt, accel, sigma);
+                        let mut motion: [AxisMotion; 3] =
+                            std::array::from_fn(|a| AxisMotion::Accelerating { accel: accel[a], sigma: sigma[a], thrust: 0.0 });
+                        if let Some(v) = vertical {
+                            motion[2] = v;
+                        }
+                        f.predict(dt, motion);
                     }
                 }
             }
@@ -382,6 +428,15 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
 /// `fixes` it used: at the take-off point when one is known (every fix then updates it), else
 /// at the first fix. `None` before any fix.
 fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilter, usize)> {
+    let (f, used) = start_position_filter(params, fixes)?;
+    let scale = params.thrust.filter(|t| params.thrust_scale && t.scale_sigma > 0.0);
+    Some(match scale {
+        Some(t) => (f.with_thrust_scale(ThrustScale { sigma: t.scale_sigma, drift_per_sqrt_s: THRUST_SCALE_DRIFT }), used),
+        None => (f, used),
+    })
+}
+
+fn start_position_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilter, usize)> {
     let first = fixes.first()?;
     let white = Vector3::from(params.gps_variance);
     if let Some(t) = params.takeoff {
@@ -405,37 +460,35 @@ fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilt
 
 /// The constant-velocity step, its vertical axis driven by the thrust model when there is one.
 fn predict_constant_velocity(params: &FusionParams, f: &mut PositionFilter, rpm: &[f64], dt: f64) {
-    let (accel, sigma) = with_thrust(params, f, rpm, Vector3::zeros(), Vector3::repeat(params.sigma_accel), dt);
-    f.predict_accelerating(dt, accel, sigma);
+    let mut motion = [AxisMotion::Accelerating { accel: 0.0, sigma: params.sigma_accel, thrust: 0.0 }; 3];
+    if let Some(v) = thrust_motion(params, f, rpm, dt) {
+        motion[2] = v;
+    }
+    f.predict(dt, motion);
 }
 
-/// `accel` and `sigma` (per axis) with their `z` replaced by the thrust model's, when
-/// `params` has one and the step's speeds are known. The drone rests on something (the pad,
-/// before take-off or after landing) when its thrust is under half its weight, or when the
-/// thrust says down within `GROUND_CLEARANCE_M` of a known take-off point's height: then its
-/// vertical velocity is brought to rest instead.
-fn with_thrust(
-    params: &FusionParams,
-    f: &PositionFilter,
-    rpm: &[f64],
-    mut accel: Vector3<f64>,
-    mut sigma: Vector3<f64>,
-    dt: f64,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let Some(thrust) = &params.thrust else { return (accel, sigma) };
-    let a = thrust.accel(rpm, f.velocity().z);
+/// The vertical axis's motion under the thrust model, when `params` has one and the step's
+/// speeds are known: the model's acceleration (its thrust term scaled by the flight's thrust
+/// scale when the filter models it) with the fit's residual as noise. The drone rests on
+/// something (the pad, before take-off or after landing) when its thrust is under half its
+/// weight, or when the thrust says down within `GROUND_CLEARANCE_M` of a known take-off
+/// point's height: then its vertical velocity is brought to rest instead.
+fn thrust_motion(params: &FusionParams, f: &PositionFilter, rpm: &[f64], dt: f64) -> Option<AxisMotion> {
+    let model = params.thrust.as_ref()?;
+    let vz = f.velocity().z;
+    let (a, thrust) = (model.accel(rpm, vz), model.thrust(rpm));
     if !a.is_finite() {
-        return (accel, sigma);
+        return None;
     }
     let near_ground = params.takeoff.is_some_and(|t| f.position().z - t.position[2] < GROUND_CLEARANCE_M);
-    let resting = a < -0.5 * GRAVITY || (near_ground && a < 0.0);
-    accel.z = if resting { -f.velocity().z / dt } else { a };
-    sigma.z = thrust.residual_sigma_mps2;
-    (accel, sigma)
+    let sigma = model.residual_sigma_mps2;
+    if a < -0.5 * GRAVITY || (near_ground && a < 0.0) {
+        return Some(AxisMotion::Accelerating { accel: -vz / dt, sigma, thrust: 0.0 });
+    }
+    // The filter's transition adds the scale's share, `s · thrust`, itself.
+    Some(AxisMotion::Accelerating { accel: a, sigma, thrust })
 }
 
-/// Standard gravity, m/s².
-const GRAVITY: f64 = 9.806_65;
 /// Height above the take-off point within which a downward thrust means the ground holds the
 /// drone, m.
 const GROUND_CLEARANCE_M: f64 = 0.1;

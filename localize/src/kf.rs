@@ -1,7 +1,8 @@
 //! The position filter of the paper's multi-modal fusion (section 4.2, after Thrun et al.,
 //! *Probabilistic Robotics*): a Gaussian belief over position and velocity, `x = [p, v]` in
 //! world metres, with three prediction models and two measurement models; optionally also
-//! over the GPS receiver's slowly varying bias `b` (our extension, [`GpsBias`]).
+//! over the GPS receiver's slowly varying bias `b` (our extension, [`GpsBias`]) and over the
+//! flight's own thrust scale `s` (our extension, [`ThrustScale`]).
 //!
 //! - [`PositionFilter::predict_displacement`]: the learned model's next-step displacement `d`
 //!   is the process model, `p ← p + d`, `v ← d / Δt`. The network sees only relative inputs
@@ -21,16 +22,25 @@
 //! `eventpro_flight::GpsModel`): `b ← e^{−Δt/τ} b` with process variance
 //! `σ_b² (1 − e^{−2Δt/τ})` per axis. Without [`GpsBias`] its states stay at zero with zero
 //! variance, and the filter is exactly the `[p, v]` one.
+//!
+//! The thrust scale is the relative error `s` of the thrust fit for this flight (its mass and
+//! rotor constant differ from the training flights' mean by a few per cent, which at hover is
+//! a constant ±0.1-0.3 m/s² error that integrates without bound): an axis driven by thrust
+//! `T` m/s² accelerates by `a + s T`, so `F_vs = T Δt` and `F_ps = T Δt²/2`; `s` is a slow
+//! random walk. Without [`ThrustScale`] it stays at zero with zero variance.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
-pub type Vector9 = SVector<f64, 9>;
-pub type Matrix9 = SMatrix<f64, 9, 9>;
+/// The state's size: position, velocity, GPS bias (three each), thrust scale.
+pub const STATES: usize = 10;
+pub type StateVector = SVector<f64, STATES>;
+pub type StateMatrix = SMatrix<f64, STATES, STATES>;
 
-/// Where the blocks of the state sit: position, velocity, GPS bias.
+/// Where the blocks of the state sit: position, velocity, GPS bias, thrust scale.
 const P: usize = 0;
 const V: usize = 3;
 const B: usize = 6;
+const S: usize = 9;
 
 /// The receiver's bias as the filter models it: per-axis stationary standard deviation and
 /// correlation time.
@@ -48,26 +58,45 @@ impl GpsBias {
     }
 }
 
-/// Belief `N(x, P)` over `[p, v, b]` (`b` zero without a bias model).
+/// The flight's thrust scale as the filter models it: its prior standard deviation (the
+/// spread of the training flights' scales) and how fast it may drift, per √s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrustScale {
+    pub sigma: f64,
+    pub drift_per_sqrt_s: f64,
+}
+
+/// How one axis moves over a prediction step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxisMotion {
+    /// The learned model's displacement `d`, m, with its one-step error variance, m².
+    Displacement { d: f64, variance: f64 },
+    /// A known mean acceleration `accel` (m/s²) with white acceleration noise `sigma` around
+    /// it; `thrust` (m/s²) is the part of it the thrust scale multiplies (0: none).
+    Accelerating { accel: f64, sigma: f64, thrust: f64 },
+}
+
+/// Belief `N(x, P)` over `[p, v, b, s]` (`b` and `s` zero without their models).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PositionFilter {
-    pub x: Vector9,
-    pub p: Matrix9,
+    pub x: StateVector,
+    pub p: StateMatrix,
     bias: Option<GpsBias>,
+    thrust_scale: Option<ThrustScale>,
 }
 
 impl PositionFilter {
     /// Starts at `position` (velocity zero) with standard deviations `sigma_p` and `sigma_v`,
     /// without a bias model.
     pub fn new(position: Vector3<f64>, sigma_p: Vector3<f64>, sigma_v: f64) -> PositionFilter {
-        let mut x = Vector9::zeros();
+        let mut x = StateVector::zeros();
         x.fixed_rows_mut::<3>(P).copy_from(&position);
-        let mut p = Matrix9::zeros();
+        let mut p = StateMatrix::zeros();
         for i in 0..3 {
             p[(P + i, P + i)] = sigma_p[i] * sigma_p[i];
             p[(V + i, V + i)] = sigma_v * sigma_v;
         }
-        PositionFilter { x, p, bias: None }
+        PositionFilter { x, p, bias: None, thrust_scale: None }
     }
 
     /// Also models the GPS bias, starting from its stationary prior `N(0, σ_b²)`. With
@@ -84,6 +113,19 @@ impl PositionFilter {
         }
         self.bias = Some(bias);
         self
+    }
+
+    /// Also models the flight's thrust scale, starting from `N(0, σ_s²)`.
+    pub fn with_thrust_scale(mut self, scale: ThrustScale) -> PositionFilter {
+        self.p[(S, S)] = scale.sigma * scale.sigma;
+        self.thrust_scale = Some(scale);
+        self
+    }
+
+    /// The thrust scale the filter believes in (zero without its model): the thrust fit's
+    /// relative error for this flight.
+    pub fn thrust_scale(&self) -> f64 {
+        self.x[S]
     }
 
     pub fn position(&self) -> Vector3<f64> {
@@ -105,7 +147,7 @@ impl PositionFilter {
     }
 
     /// The bias block of a transition over `dt`: `F_bb` and `Q_bb` (zero without a model).
-    fn bias_step(&self, f: &mut Matrix9, q: &mut Matrix9, dt: f64) {
+    fn bias_step(&self, f: &mut StateMatrix, q: &mut StateMatrix, dt: f64) {
         if let Some(bias) = self.bias {
             let (decay, variance) = bias.step(dt);
             for i in 0..3 {
@@ -115,7 +157,7 @@ impl PositionFilter {
         }
     }
 
-    fn propagate(&mut self, f: &Matrix9, q: &Matrix9) {
+    fn propagate(&mut self, f: &StateMatrix, q: &StateMatrix) {
         self.x = f * self.x;
         self.p = f * self.p * f.transpose() + q;
     }
@@ -123,20 +165,7 @@ impl PositionFilter {
     /// Learned-model prediction: moves by `displacement` over `dt` seconds; `variance` is the
     /// model's one-step displacement error variance per axis (from validation residuals).
     pub fn predict_displacement(&mut self, displacement: Vector3<f64>, dt: f64, variance: Vector3<f64>) {
-        let mut f = Matrix9::zeros();
-        let mut q = Matrix9::zeros();
-        for i in 0..3 {
-            f[(P + i, P + i)] = 1.0;
-            q[(P + i, P + i)] = variance[i];
-            q[(V + i, V + i)] = variance[i] / (dt * dt);
-            q[(P + i, V + i)] = variance[i] / dt;
-            q[(V + i, P + i)] = variance[i] / dt;
-        }
-        self.bias_step(&mut f, &mut q, dt);
-        self.propagate(&f, &q);
-        let p = self.position() + displacement;
-        self.x.fixed_rows_mut::<3>(P).copy_from(&p);
-        self.x.fixed_rows_mut::<3>(V).copy_from(&(displacement / dt));
+        self.predict(dt, std::array::from_fn(|i| AxisMotion::Displacement { d: displacement[i], variance: variance[i] }));
     }
 
     /// Constant-velocity prediction over `dt` with white acceleration noise `sigma_accel`.
@@ -148,43 +177,90 @@ impl PositionFilter {
     /// `p ← p + v Δt + a Δt²/2`, `v ← v + a Δt`) with white acceleration noise `sigma_accel`
     /// per axis around it.
     pub fn predict_accelerating(&mut self, dt: f64, accel: Vector3<f64>, sigma_accel: Vector3<f64>) {
-        let mut f = Matrix9::zeros();
-        let mut q = Matrix9::zeros();
-        for i in 0..3 {
-            let s2 = sigma_accel[i] * sigma_accel[i];
+        self.predict(dt, std::array::from_fn(|i| AxisMotion::Accelerating { accel: accel[i], sigma: sigma_accel[i], thrust: 0.0 }));
+    }
+
+    /// Prediction over `dt`, each axis by its own motion model. A displacement axis is the
+    /// learned model's: `F = [[1, 0], [0, 0]]` on `[p, v]`, then `p += d`, `v = d / Δt`, with
+    /// the model's variance in `Q`. An accelerating axis is the constant-velocity model with
+    /// its input (and the thrust scale's share of it when that is modelled).
+    pub fn predict(&mut self, dt: f64, motion: [AxisMotion; 3]) {
+        let mut f = StateMatrix::zeros();
+        let mut q = StateMatrix::zeros();
+        for (i, m) in motion.iter().enumerate() {
             f[(P + i, P + i)] = 1.0;
-            f[(V + i, V + i)] = 1.0;
-            f[(P + i, V + i)] = dt;
-            q[(P + i, P + i)] = s2 * dt.powi(3) / 3.0;
-            q[(P + i, V + i)] = s2 * dt * dt / 2.0;
-            q[(V + i, P + i)] = s2 * dt * dt / 2.0;
-            q[(V + i, V + i)] = s2 * dt;
+            match *m {
+                AxisMotion::Displacement { variance, .. } => {
+                    q[(P + i, P + i)] = variance;
+                    q[(V + i, V + i)] = variance / (dt * dt);
+                    q[(P + i, V + i)] = variance / dt;
+                    q[(V + i, P + i)] = variance / dt;
+                }
+                AxisMotion::Accelerating { sigma, thrust, .. } => {
+                    let s2 = sigma * sigma;
+                    f[(V + i, V + i)] = 1.0;
+                    f[(P + i, V + i)] = dt;
+                    q[(P + i, P + i)] = s2 * dt.powi(3) / 3.0;
+                    q[(P + i, V + i)] = s2 * dt * dt / 2.0;
+                    q[(V + i, P + i)] = s2 * dt * dt / 2.0;
+                    q[(V + i, V + i)] = s2 * dt;
+                    if self.thrust_scale.is_some() {
+                        f[(P + i, S)] = thrust * dt * dt / 2.0;
+                        f[(V + i, S)] = thrust * dt;
+                    }
+                }
+            }
         }
         self.bias_step(&mut f, &mut q, dt);
+        f[(S, S)] = 1.0;
+        if let Some(scale) = self.thrust_scale {
+            q[(S, S)] = scale.drift_per_sqrt_s * scale.drift_per_sqrt_s * dt;
+        }
         self.propagate(&f, &q);
-        for i in 0..3 {
-            self.x[P + i] += accel[i] * dt * dt / 2.0;
-            self.x[V + i] += accel[i] * dt;
+        for (i, m) in motion.iter().enumerate() {
+            match *m {
+                AxisMotion::Displacement { d, .. } => {
+                    self.x[P + i] += d;
+                    self.x[V + i] = d / dt;
+                }
+                AxisMotion::Accelerating { accel, .. } => {
+                    self.x[P + i] += accel * dt * dt / 2.0;
+                    self.x[V + i] += accel * dt;
+                }
+            }
         }
     }
 
     /// Velocity pseudo-measurement `z` (m/s) with variance `variance` per axis, `H = [0 I 0]`.
     pub fn update_velocity(&mut self, z: Vector3<f64>, variance: Vector3<f64>) {
-        let h = SMatrix::<f64, 3, 9>::from_fn(|r, c| if c == V + r { 1.0 } else { 0.0 });
+        let h = SMatrix::<f64, 3, STATES>::from_fn(|r, c| if c == V + r { 1.0 } else { 0.0 });
         let innovation = z - self.velocity();
         self.correct(&h, innovation, variance);
     }
 
+    /// Horizontal velocity pseudo-measurement `z` (m/s, x and y) with variance `variance`
+    /// per axis, `H = [0 I₂ₓ₃ 0]`: for when the vertical axis has a model of its own.
+    pub fn update_horizontal_velocity(&mut self, z: Vector2<f64>, variance: Vector2<f64>) {
+        let h = SMatrix::<f64, 2, STATES>::from_fn(|r, c| if c == V + r { 1.0 } else { 0.0 });
+        let innovation = z - self.velocity().xy();
+        self.correct(&h, innovation, variance);
+    }
+
     /// Returns the innovation covariance's diagonal `H P Hᵀ + R`.
-    fn correct(&mut self, h: &SMatrix<f64, 3, 9>, innovation: Vector3<f64>, variance: Vector3<f64>) -> Vector3<f64> {
-        let r = Matrix3::from_diagonal(&variance);
+    fn correct<const M: usize>(
+        &mut self,
+        h: &SMatrix<f64, M, STATES>,
+        innovation: SVector<f64, M>,
+        variance: SVector<f64, M>,
+    ) -> SVector<f64, M> {
+        let r = SMatrix::<f64, M, M>::from_diagonal(&variance);
         let s = h * self.p * h.transpose() + r;
         // S is symmetric positive definite (P is, R > 0): its inverse exists.
-        let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let s_inv = s.try_inverse().unwrap_or_else(SMatrix::<f64, M, M>::zeros);
         let k = self.p * h.transpose() * s_inv;
         self.x += k * innovation;
         // Joseph form keeps P symmetric positive semi-definite.
-        let i_kh = Matrix9::identity() - k * h;
+        let i_kh = StateMatrix::identity() - k * h;
         self.p = i_kh * self.p * i_kh.transpose() + k * r * k.transpose();
         s.diagonal()
     }
@@ -196,7 +272,7 @@ impl PositionFilter {
     pub fn update_position(&mut self, z: Vector3<f64>, predicted: Vector3<f64>, variance: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         let innovation = z - predicted - self.gps_bias();
         let with_bias = self.bias.is_some();
-        let h = SMatrix::<f64, 3, 9>::from_fn(|r, c| if c == P + r || (with_bias && c == B + r) { 1.0 } else { 0.0 });
+        let h = SMatrix::<f64, 3, STATES>::from_fn(|r, c| if c == P + r || (with_bias && c == B + r) { 1.0 } else { 0.0 });
         let s = self.correct(&h, innovation, variance);
         (innovation, s)
     }

@@ -378,35 +378,99 @@ fn the_first_steps_fixes_are_each_used_once() {
     assert!((first.position[0] - by_hand.position().x).abs() < 1e-12, "{:?} vs {:?}", first.position, by_hand.position());
 }
 
-/// Known answer: a flight whose vertical acceleration is exactly `1e-8 Σ rpm² − g` (speeds
-/// varying smoothly) gives that law back, with a residual far below the fit's scale; the
-/// ground before take-off is left out.
-#[test]
-fn the_thrust_fit_recovers_the_law_that_flew_the_flight() {
-    let (dt, g) = (0.1f64, 9.806_65);
-    let rpm_at = |t: f64| 16_000.0 + 300.0 * (0.5 * t).sin();
-    let accel_at = |t: f64| 1e-8 * 4.0 * rpm_at(t).powi(2) - g;
+/// A vertical flight stepping `dt`: four rotors at `rpm_at(t)`, accelerating by
+/// `k Σ rpm² − g` from `z0` at rest once `flying(step)`, and idling on the ground before.
+fn thrust_flight(k: f64, rpm_at: impl Fn(f64) -> f64, z0: f64, steps: usize, flying: impl Fn(usize) -> bool) -> Series {
+    let (dt, sub) = (0.1f64, 100);
     let mut s = Series::default();
-    let (mut z, mut v, sub) = (0.0f64, 0.0f64, 100);
-    for i in 0..400 {
+    let (mut z, mut v) = (z0, 0.0f64);
+    for i in 0..steps {
         let t0 = i as f64 * dt;
-        let flying = i >= 20;
-        for k in 0..sub {
-            let t = t0 + (k as f64 + 0.5) * dt / sub as f64;
-            let a = if flying { accel_at(t) } else { 0.0 };
+        for j in 0..sub {
+            let t = t0 + (j as f64 + 0.5) * dt / sub as f64;
+            let a = if flying(i) { k * 4.0 * rpm_at(t).powi(2) - crate::thrust::GRAVITY } else { 0.0 };
             z += v * dt / sub as f64 + 0.5 * a * (dt / sub as f64).powi(2);
             v += a * dt / sub as f64;
         }
         s.t_us.push(((t0 + dt) * 1e6) as i64);
-        s.rpm.push(vec![if flying { rpm_at(t0 + dt / 2.0) } else { 1_000.0 }; 4]);
+        s.rpm.push(vec![if flying(i) { rpm_at(t0 + dt / 2.0) } else { 1_000.0 }; 4]);
         s.command.push(None);
         s.position.push([0.0, 0.0, z]);
     }
-    let fit = crate::thrust::ThrustModel::fit(&[s], dt, 1.0).unwrap();
+    s
+}
+
+/// Known answer: a flight whose vertical acceleration is exactly `1e-8 Σ rpm² − g` (speeds
+/// varying smoothly) gives that law back, with a residual far below the fit's scale; the
+/// ground before take-off is left out. Two flights 4 % heavier and lighter give the mean law,
+/// a ±4 % spread of scales and, about their own scales, the same small residual.
+#[test]
+fn the_thrust_fit_recovers_the_law_that_flew_the_flight() {
+    let (dt, g) = (0.1f64, crate::thrust::GRAVITY);
+    let rpm_at = |t: f64| 16_000.0 + 300.0 * (0.5 * t).sin();
+    let accel_at = |t: f64| 1e-8 * 4.0 * rpm_at(t).powi(2) - g;
+    let fit = crate::thrust::ThrustModel::fit(&[thrust_flight(1e-8, rpm_at, 0.0, 400, |i| i >= 20)], dt, 1.0).unwrap();
     assert!((fit.coef[0] / 1e-8 - 1.0).abs() < 0.01, "{fit:?}");
     assert!((fit.coef[2] + g).abs() < 0.1, "{fit:?}");
     assert!(fit.residual_sigma_mps2 < 0.02, "{fit:?}");
     assert!((fit.accel(&[rpm_at(3.0); 4], 0.0) - accel_at(3.0)).abs() < 0.05);
+    // 1.04 and 0.96 of the law, the lighter one hovering (its speeds hold it up).
+    let hover = (g / (4.0 * 0.96e-8)).sqrt();
+    let flights = [
+        thrust_flight(1.04e-8, rpm_at, 0.0, 400, |i| i >= 20),
+        thrust_flight(0.96e-8, |t| hover * (1.0 + 0.01 * (0.7 * t).sin()), 10.0, 400, |_| true),
+    ];
+    let fit = crate::thrust::ThrustModel::fit(&flights, dt, 1.0).unwrap();
+    assert!((fit.coef[0] / 1e-8 - 1.0).abs() < 0.01, "{fit:?}");
+    assert!((fit.scale_sigma - 0.04).abs() < 0.004, "{fit:?}");
+    assert!(fit.residual_sigma_mps2 < 0.02, "{fit:?}");
+    assert!(fit.common_scale_residual_mps2 > 0.3, "one scale for both should miss by ~0.4 m/s²: {fit:?}");
+}
+
+/// A drone 5 % stronger (or lighter) than the thrust fit's mean hovers where the fit says it
+/// sinks at 0.47 m/s²: with its thrust scale a state the filter learns that from the fixes
+/// and follows the rotors again; without it the wrong acceleration fights every fix. With
+/// the fit's own scale, modelling it costs little.
+#[test]
+fn the_filter_learns_a_flights_thrust_scale() {
+    let error_with = |k_true: f64, thrust_scale: bool| {
+        let hover = (crate::thrust::GRAVITY / (4.0 * k_true)).sqrt();
+        let flight = thrust_flight(k_true, |t| hover * (1.0 + 0.01 * (0.7 * t).sin()), 10.0, 600, |_| true);
+        let mut rng = Pcg64Mcg::seed_from_u64(17);
+        let noise = Normal::new(0.0, 1.0).unwrap();
+        let gps: Vec<GpsFix> = (0..flight.len())
+            .step_by(2)
+            .map(|i| {
+                let z = flight.position[i][2] + noise.sample(&mut rng);
+                GpsFix { t_measured_us: flight.t_us[i], t_delivered_us: flight.t_us[i], position: [0.0, 0.0, z] }
+            })
+            .collect();
+        let grid = Grid::covering(0, 60_000_000, 10.0);
+        let inputs = FlightInputs { grid, rpm: &flight.rpm, command: &flight.command, gps: &gps };
+        let model = crate::thrust::ThrustModel {
+            coef: [1e-8, 0.0, -crate::thrust::GRAVITY],
+            residual_sigma_mps2: 0.05,
+            steps: 1000,
+            scale_sigma: 0.05,
+            common_scale_residual_mps2: 0.3,
+        };
+        let params = FusionParams { thrust: Some(model), thrust_scale, ..FusionParams::new([1.0, 1.0, 1.0]) };
+        let estimates = run(Estimator::ConstantVelocity, &inputs, &params).unwrap();
+        let late: Vec<f64> = estimates
+            .iter()
+            .filter(|e| e.t_us > 30_000_000)
+            .map(|e| {
+                let i = flight.t_us.iter().position(|t| *t == e.t_us).unwrap();
+                (e.position[2] - flight.position[i][2]).abs()
+            })
+            .collect();
+        late.iter().sum::<f64>() / late.len() as f64
+    };
+    let (learned, fixed) = (error_with(1.05e-8, true), error_with(1.05e-8, false));
+    assert!(learned < 0.5 * fixed, "a 5 % stronger drone: {learned:.3} m with the scale learned, {fixed:.3} m without");
+    assert!(learned < 0.4, "{learned:.3} m against 0.8 m for the fixes alone");
+    let (learned, fixed) = (error_with(1e-8, true), error_with(1e-8, false));
+    assert!(learned < 1.3 * fixed + 0.02, "the fit's own scale: {learned:.3} m learned, {fixed:.3} m without");
 }
 
 /// On the pad, rotors idling, the thrust model says "falling at nearly g": the ground holds
@@ -423,7 +487,13 @@ fn idling_rotors_on_the_pad_do_not_sink_the_estimate() {
     let rpm = vec![vec![1_000.0; 4]; grid.n];
     let command = vec![None; grid.n];
     let inputs = FlightInputs { grid, rpm: &rpm, command: &command, gps: &gps };
-    let thrust = crate::thrust::ThrustModel { coef: [1e-8, 0.0, -9.8], residual_sigma_mps2: 0.1, steps: 100 };
+    let thrust = crate::thrust::ThrustModel {
+        coef: [1e-8, 0.0, -9.8],
+        residual_sigma_mps2: 0.1,
+        steps: 100,
+        scale_sigma: 0.02,
+        common_scale_residual_mps2: 0.1,
+    };
     let params = FusionParams {
         thrust: Some(thrust),
         takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }),

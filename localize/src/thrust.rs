@@ -3,10 +3,14 @@
 //!
 //! A rotor's thrust is `k_f ω²`, so a level multirotor accelerates upward by
 //! `a_z = (k_f / m) Σ ω² − g − drag`. [`ThrustModel`] is that law fitted by least squares on
-//! training flights: `a_z = c₀ Σ rpm² + c₁ |v_z| v_z + c₂` (the constant absorbs `g`, the
-//! quadratic term the vertical drag). It leaves out tilt (a 10° bank changes `cos` by 1.5 %)
-//! and a flight's own mass and `k_f` (the simulator draws them ±5 % / ±3 %), which the fit
-//! averages over; both show in its residual, which is the EKF's acceleration noise for it.
+//! training flights: `a_z = c₀ Σ rpm² + c₁ |v_z| v_z + c₂`, the quadratic term the vertical
+//! drag and `c₂ = −g` (known, not fitted). Each flight's mass and rotor constant differ (the
+//! simulator draws them ±5 % / ±3 %), so each training flight gets its own `c₀` and the model
+//! keeps their mean and relative spread (`scale_sigma`, the prior of the EKF's thrust-scale
+//! state, [`crate::kf::ThrustScale`]): pooling flights into one `c₀` would leave each flight a
+//! constant acceleration error of a few tenths of m/s², which integrates without bound, and a
+//! free `c₂` would absorb it as a wrong gravity. The residual about each flight's own fit is
+//! the EKF's acceleration noise; tilt (a 10° bank changes `cos` by 1.5 %) is left in it.
 //! Steps below `min_height_m` are left out of the fit: on the ground, contact forces, not
 //! thrust, decide the acceleration.
 
@@ -18,64 +22,122 @@ use crate::series::Series;
 #[serde(deny_unknown_fields)]
 pub struct ThrustModel {
     pub coef: [f64; 3],
-    /// Standard deviation of the fit's residual, m/s².
+    /// Standard deviation of the fit's residual, m/s² (about each flight's own `coef[0]`).
     pub residual_sigma_mps2: f64,
     /// Steps the fit used.
     pub steps: usize,
+    /// Relative standard deviation of the flights' own `coef[0]` about `coef[0]` (0 in models
+    /// fitted before it was: then the EKF does not model the scale).
+    #[serde(default)]
+    pub scale_sigma: f64,
+    /// Standard deviation of the residual with every flight at `coef[0]`, m/s².
+    #[serde(default)]
+    pub common_scale_residual_mps2: f64,
 }
 
 /// Height above the take-off point below which a step is on (or at) the ground, m.
 pub const GROUND_M: f64 = 1.0;
 
-fn features(rpm: &[f64], vz: f64) -> Option<[f64; 3]> {
-    let w: f64 = rpm.iter().map(|r| r * r).sum();
-    (w.is_finite() && vz.is_finite() && !rpm.is_empty()).then_some([w, vz.abs() * vz, 1.0])
+/// Standard gravity, m/s².
+pub const GRAVITY: f64 = 9.806_65;
+
+/// The smallest prior spread of a flight's thrust scale the model records: a fit on one or two
+/// flights cannot measure the spread, and a zero prior would switch the scale state off.
+pub const MIN_SCALE_SIGMA: f64 = 0.01;
+
+/// Flights with fewer airborne steps do not get a scale of their own in the fit.
+const MIN_FLIGHT_STEPS: usize = 10;
+
+fn sum_rpm_squared(rpm: &[f64]) -> f64 {
+    rpm.iter().map(|r| r * r).sum()
 }
 
 impl ThrustModel {
     /// The vertical acceleration over a step whose mean speeds are `rpm`, at vertical speed
     /// `vz` (NaN when a speed is missing).
     pub fn accel(&self, rpm: &[f64], vz: f64) -> f64 {
-        features(rpm, vz).map_or(f64::NAN, |f| f.iter().zip(&self.coef).map(|(a, b)| a * b).sum())
+        self.thrust(rpm) + self.coef[1] * vz.abs() * vz + self.coef[2]
+    }
+
+    /// The thrust term `coef[0] Σ rpm²`, m/s²: the part a flight's thrust scale multiplies
+    /// (NaN when a speed is missing or there is none).
+    pub fn thrust(&self, rpm: &[f64]) -> f64 {
+        let w = sum_rpm_squared(rpm);
+        if rpm.is_empty() || !w.is_finite() { f64::NAN } else { self.coef[0] * w }
     }
 
     /// Fits on flights stepping `dt` seconds: each step's mean acceleration (from the true
-    /// positions around it) against its speeds and its true vertical speed, airborne steps
-    /// only (`z` at least `min_height_m` above the flight's first position).
+    /// positions around it) plus `g` against its speeds' `Σ rpm²`, a slope per flight, and
+    /// its true vertical speed's `|v_z| v_z`, one coefficient for all; airborne steps only (`z`
+    /// at least `min_height_m` above the flight's first position).
     pub fn fit(flights: &[Series], dt: f64, min_height_m: f64) -> Result<ThrustModel, LocalizeError> {
-        // Normal equations on features scaled to one, so Σ rpm² (~10⁸) does not swamp them.
-        let mut rows: Vec<([f64; 3], f64)> = Vec::new();
+        // Per flight, rows (Σ rpm², |v_z| v_z, a_z + g).
+        let mut per_flight: Vec<Vec<[f64; 3]>> = Vec::new();
         for s in flights {
             let z: Vec<f64> = s.position.iter().map(|p| p[2]).collect();
             let Some(&ground) = z.first() else { continue };
+            let mut rows = Vec::new();
             for i in 2..z.len().saturating_sub(1) {
                 // Mean acceleration over step i (t_{i-1} .. t_i) from central velocities.
                 let (v_end, v_start) = ((z[i + 1] - z[i - 1]) / (2.0 * dt), (z[i] - z[i - 2]) / (2.0 * dt));
                 let accel = (v_end - v_start) / dt;
                 let vz = (z[i] - z[i - 1]) / dt;
-                if z[i - 1].min(z[i]) - ground < min_height_m {
+                let w = sum_rpm_squared(&s.rpm[i]);
+                if z[i - 1].min(z[i]) - ground < min_height_m || s.rpm[i].is_empty() || !w.is_finite() || !vz.is_finite() {
                     continue;
                 }
-                if let Some(f) = features(&s.rpm[i], vz) {
-                    rows.push((f, accel));
-                }
+                rows.push([w, vz.abs() * vz, accel + GRAVITY]);
+            }
+            if rows.len() >= MIN_FLIGHT_STEPS {
+                per_flight.push(rows);
             }
         }
-        if rows.len() < 10 {
-            return Err(LocalizeError::Data(format!("{} airborne steps to fit the thrust model on; at least 10 needed", rows.len())));
+        let steps: usize = per_flight.iter().map(Vec::len).sum();
+        if per_flight.is_empty() {
+            return Err(LocalizeError::Data(format!(
+                "no flight with {MIN_FLIGHT_STEPS} airborne steps to fit the thrust model on ({steps} steps)"
+            )));
         }
-        let scale: [f64; 3] = std::array::from_fn(|k| rows.iter().map(|r| r.0[k].abs()).fold(0.0, f64::max).max(1e-12));
-        let mut ata = nalgebra::Matrix3::<f64>::zeros();
-        let mut atb = nalgebra::Vector3::<f64>::zeros();
-        for (f, y) in &rows {
-            let x = nalgebra::Vector3::from_fn(|k, _| f[k] / scale[k]);
-            ata += x * x.transpose();
-            atb += x * *y;
+        // With a slope per flight, the drag coefficient comes from what Σ rpm² leaves of the
+        // drag feature and of the target in each flight (the Frisch-Waugh projection).
+        let projection = |rows: &[[f64; 3]], k: usize| {
+            let ww: f64 = rows.iter().map(|r| r[0] * r[0]).sum();
+            rows.iter().map(|r| r[0] * r[k]).sum::<f64>() / ww
+        };
+        let (mut uy, mut uu) = (0.0, 0.0);
+        for rows in &per_flight {
+            let (pu, py) = (projection(rows, 1), projection(rows, 2));
+            for r in rows {
+                let (u, y) = (r[1] - pu * r[0], r[2] - py * r[0]);
+                uy += u * y;
+                uu += u * u;
+            }
         }
-        let solved = ata.lu().solve(&atb).ok_or_else(|| LocalizeError::Data("the thrust fit is singular (speeds never change?)".into()))?;
-        let coef: [f64; 3] = std::array::from_fn(|k| solved[k] / scale[k]);
-        let model = ThrustModel { coef, residual_sigma_mps2: 0.0, steps: rows.len() };
-        let sq: f64 = rows.iter().map(|(f, y)| (f.iter().zip(&coef).map(|(a, b)| a * b).sum::<f64>() - y).powi(2)).sum();
-        Ok(ThrustModel { residual_sigma_mps2: (sq / rows.len() as f64).sqrt(), ..model })
+        let drag = if uu > 0.0 { uy / uu } else { 0.0 };
+        let slopes: Vec<f64> = per_flight
+            .iter()
+            .map(|rows| rows.iter().map(|r| r[0] * (r[2] - drag * r[1])).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>())
+            .collect();
+        if slopes.iter().any(|k| !k.is_finite() || *k <= 0.0) {
+            return Err(LocalizeError::Data("the thrust fit gave no positive slope (speeds never change?)".into()));
+        }
+        let mean = slopes.iter().sum::<f64>() / slopes.len() as f64;
+        let spread = (slopes.iter().map(|k| (k / mean - 1.0).powi(2)).sum::<f64>() / slopes.len() as f64).sqrt();
+        let rms = |slope_of: &dyn Fn(usize) -> f64| {
+            let sq: f64 = per_flight
+                .iter()
+                .enumerate()
+                .flat_map(|(f, rows)| rows.iter().map(move |r| (f, r)))
+                .map(|(f, r)| (r[2] - slope_of(f) * r[0] - drag * r[1]).powi(2))
+                .sum();
+            (sq / steps as f64).sqrt()
+        };
+        Ok(ThrustModel {
+            coef: [mean, drag, -GRAVITY],
+            residual_sigma_mps2: rms(&|f| slopes[f]),
+            steps,
+            scale_sigma: spread.max(MIN_SCALE_SIGMA),
+            common_scale_residual_mps2: rms(&|_| mean),
+        })
     }
 }

@@ -135,10 +135,11 @@ fn gps_structure_text(with_white_cases: bool) -> String {
          removes the white part; the bias, which drifts over {} s like the drone's own slow motion, it could only average over as long as its \
          motion model holds without GPS, and ours (the LSTM alone) drifts by metres within seconds. So it gains at most about {:.0} % over GPS \
          alone: the paper's 22 % is out of reach with this receiver, for ours and for the constant-velocity KF alike. \
-         A known take-off point changes that only in part (the `take-off` columns, our extension): a filter that also models the bias knows \
+         A known take-off point changes that in part (the `take-off` columns, our extension): a filter that also models the bias knows \
          it at take-off, from the fixes on the pad, and keeps that knowledge only as long as its motion model tells the drone's motion from \
-         the bias's drift. A white-acceleration model cannot tell them apart; a motion model from the propellers could if it were accurate \
-         enough (docs/decisions.md, 2026-12-18, session 9), and the learned one is not: its errors pass into the bias and persist.",
+         the bias's drift. A white-acceleration model cannot tell them apart, nor can the learned model (its errors pass into the bias and \
+         persist); the rotors' thrust can on the vertical axis, where the bias is largest, for as long as the thrust law's error takes to \
+         integrate into metres: seconds on a short vertical flight, not the spiral's minutes (docs/decisions.md, 2026-12-21, session 13).",
         m.bias_sigma_h_m,
         m.bias_sigma_v_m,
         m.bias_tau_s,
@@ -225,12 +226,15 @@ fn model_text(trials: &[TrialData]) -> String {
         None => String::new(),
     } + &match m.get("thrust").filter(|t| !t.is_null()) {
         Some(t) => format!(
-            "Thrust model (fitted on the training flights' airborne steps): a_z = {:.4e} Σrpm² {:+.4e} |v_z| v_z {:+.3} m/s², residual σ {:.3} m/s² \
-             over {} steps.\n\n",
+            "Thrust model (fitted on the training flights' airborne steps, a slope per flight, g fixed): a_z = {:.4e} Σrpm² {:+.4e} |v_z| v_z \
+             {:+.3} m/s²; flights' thrust scales ±{:.2} % (the EKF's prior for a flight's own); residual σ {:.3} m/s² about each flight's scale, \
+             {:.3} m/s² with all at the mean; over {} steps.\n\n",
             t["coef"][0].as_f64().unwrap_or(f64::NAN),
             t["coef"][1].as_f64().unwrap_or(f64::NAN),
             t["coef"][2].as_f64().unwrap_or(f64::NAN),
+            100.0 * t["scale_sigma"].as_f64().unwrap_or(f64::NAN),
             t["residual_sigma_mps2"].as_f64().unwrap_or(f64::NAN),
+            t["common_scale_residual_mps2"].as_f64().unwrap_or(f64::NAN),
             t["steps"]
         ),
         None => String::new(),

@@ -249,8 +249,15 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     match eventpro_localize::ThrustModel::fit(train_set, model.config.dt_s(), eventpro_localize::thrust::GROUND_M) {
         Ok(thrust) => {
             say(format!(
-                "thrust model: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",
-                thrust.coef[0], thrust.coef[1], thrust.coef[2], thrust.residual_sigma_mps2, thrust.steps
+                "thrust model: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², flights' scales ±{:.2} %, residual σ {:.3} m/s² \
+                 (all at the mean scale {:.3}) over {} steps",
+                thrust.coef[0],
+                thrust.coef[1],
+                thrust.coef[2],
+                100.0 * thrust.scale_sigma,
+                thrust.residual_sigma_mps2,
+                thrust.common_scale_residual_mps2,
+                thrust.steps
             ));
             model.thrust = Some(thrust);
         }

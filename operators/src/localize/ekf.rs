@@ -58,9 +58,14 @@ pub struct EkfParams {
     #[serde(default)]
     pub model_use: Option<eventpro_localize::ModelUse>,
     /// Drive the vertical axis with the acceleration the model's thrust fit (`train-lstm`)
-    /// gives for the measured speeds (our extension; not with `model_use: prediction`).
+    /// gives for the measured speeds (our extension): the learned model then moves the
+    /// horizontal axes only.
     #[serde(default)]
     pub thrust: bool,
+    /// With `thrust`, estimate the flight's own thrust scale (its mass and rotor constant
+    /// against the training flights' mean) as a state of the filter; off: the fit's mean.
+    #[param(default = true)]
+    pub thrust_scale: bool,
     /// GPS fixes over which the normalised innovation is averaged to inflate the model's
     /// process noise where it errs more than validated (0: the validated noise alone).
     /// Unset: the model's tuned value (else 0).
@@ -95,6 +100,7 @@ impl Params for EkfParams {
                 None => {} // the model file's problem is reported
             }
         }
+        c.params.thrust_scale = self.thrust_scale;
         let anchored = c.params.takeoff.is_some() && c.params.gps_bias.is_some() && c.params.thrust.is_some();
         let tuning = |m: &TrajectoryModel| if anchored { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
         let tuned = c.model.as_deref().and_then(tuning).map_or(c.params.clone(), |f| f.apply(&c.params));
