@@ -102,7 +102,8 @@ pub struct FusionParams {
     /// A known take-off point the belief starts from instead of the first fix.
     pub takeoff: Option<Takeoff>,
     /// The vertical acceleration from the propellers' thrust as the constant-velocity step's
-    /// input on `z` (with the fit's residual as its noise), in every use but `prediction`.
+    /// input on `z` (with the fit's residual as its noise), in every model use: the learned
+    /// model then moves `x` and `y` only.
     pub thrust: Option<crate::thrust::ThrustModel>,
     /// With `thrust`, the flight's own thrust scale as a state of the filter (prior: the
     /// fit's spread of flights' scales; [`THRUST_SCALE_DRIFT`] per √s), so a heavier or

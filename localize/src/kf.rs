@@ -239,7 +239,7 @@ impl PositionFilter {
     }
 
     /// Horizontal velocity pseudo-measurement `z` (m/s, x and y) with variance `variance`
-    /// per axis, `H = [0 I₂ₓ₃ 0]`: for when the vertical axis has a model of its own.
+    /// per axis (`H` picks `v_x` and `v_y`): for when the vertical axis has a model of its own.
     pub fn update_horizontal_velocity(&mut self, z: Vector2<f64>, variance: Vector2<f64>) {
         let h = SMatrix::<f64, 2, STATES>::from_fn(|r, c| if c == V + r { 1.0 } else { 0.0 });
         let innovation = z - self.velocity().xy();

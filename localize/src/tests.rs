@@ -344,6 +344,30 @@ fn an_acceleration_input_moves_the_belief_exactly() {
     assert!((f.p - cv.p).abs().max() < 1e-15);
 }
 
+/// Known answer: a thrust-scale belief of +0.1 on a 10 m/s² thrust adds 1 m/s² to the axis's
+/// input: from rest, ten 0.1 s steps under `accel` -9 move the belief as under -8 (and as
+/// under -9 without the scale modelled); the scale's uncertainty reaches the position.
+#[test]
+fn the_thrust_scale_state_scales_the_thrust_input() {
+    use crate::kf::{AxisMotion, ThrustScale};
+    let start = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.1), 0.1);
+    let mut f = start.clone().with_thrust_scale(ThrustScale { sigma: 0.05, drift_per_sqrt_s: 0.0 });
+    f.x[9] = 0.1;
+    let mut plain = start.clone();
+    let level = AxisMotion::Accelerating { accel: 0.0, sigma: 0.5, thrust: 0.0 };
+    let vertical = AxisMotion::Accelerating { accel: -9.0, sigma: 0.5, thrust: 10.0 };
+    for _ in 0..10 {
+        f.predict(0.1, [level, level, vertical]);
+        plain.predict(0.1, [level, level, vertical]);
+    }
+    assert!((f.velocity().z + 8.0).abs() < 1e-12 && (f.position().z + 4.0).abs() < 1e-12, "{:?}", f.x);
+    assert!((plain.velocity().z + 9.0).abs() < 1e-12, "{:?}", plain.x);
+    assert!((f.thrust_scale() - 0.1).abs() < 1e-15);
+    // After 1 s, z moves by T t² / 2 = 5 m per unit of scale: var(z) grows by 5² · 0.05².
+    let extra = f.p[(2, 2)] - plain.p[(2, 2)];
+    assert!((extra - 0.0625).abs() < 1e-9, "{extra}");
+}
+
 /// Two fixes delivered in the first step: started at the first fix, the filter takes only the
 /// second as an update; started on the pad, it takes both. Each matches the filter driven by
 /// hand, so no fix is dropped or counted twice.
@@ -425,6 +449,27 @@ fn the_thrust_fit_recovers_the_law_that_flew_the_flight() {
     assert!((fit.scale_sigma - 0.04).abs() < 0.004, "{fit:?}");
     assert!(fit.residual_sigma_mps2 < 0.02, "{fit:?}");
     assert!(fit.common_scale_residual_mps2 > 0.3, "one scale for both should miss by ~0.4 m/s²: {fit:?}");
+}
+
+/// A flight whose speeds say the drone accelerates *with* its vertical speed (what a real
+/// log's inflow effects fitted to) gets no drag term rather than one that would feed the
+/// filter's vertical speed back into itself.
+#[test]
+fn the_thrust_fit_never_fits_a_drag_that_pushes() {
+    let dt = 0.1f64;
+    let mut s = Series::default();
+    for i in 0..400 {
+        let t = (i as f64 + 1.0) * dt;
+        // z = 20 + 5 sin(0.5 t): v = 2.5 cos, a = -1.25 sin; the rotors give a + g - 0.3 |v| v.
+        let (z, v, a) = (20.0 + 5.0 * (0.5 * t).sin(), 2.5 * (0.5 * t).cos(), -1.25 * (0.5 * t).sin());
+        let w = (a + crate::thrust::GRAVITY - 0.3 * v.abs() * v) / 1e-8;
+        s.t_us.push((t * 1e6) as i64);
+        s.rpm.push(vec![(w / 4.0).sqrt(); 4]);
+        s.command.push(None);
+        s.position.push([0.0, 0.0, z]);
+    }
+    let fit = crate::thrust::ThrustModel::fit(&[s], dt, 1.0).unwrap();
+    assert_eq!(fit.coef[1], 0.0, "{fit:?}");
 }
 
 /// A drone 5 % stronger (or lighter) than the thrust fit's mean hovers where the fit says it

@@ -11,8 +11,8 @@
 //! constant acceleration error of a few tenths of m/s², which integrates without bound, and a
 //! free `c₂` would absorb it as a wrong gravity. The residual about each flight's own fit is
 //! the EKF's acceleration noise; tilt (a 10° bank changes `cos` by 1.5 %) is left in it.
-//! Steps below `min_height_m` are left out of the fit: on the ground, contact forces, not
-//! thrust, decide the acceleration.
+//! Steps within `min_height_m` of a flight's lowest point are left out of the fit: on the
+//! ground, contact forces, not thrust, decide the acceleration.
 
 use crate::LocalizeError;
 use crate::series::Series;
@@ -69,13 +69,17 @@ impl ThrustModel {
     /// Fits on flights stepping `dt` seconds: each step's mean acceleration (from the true
     /// positions around it) plus `g` against its speeds' `Σ rpm²`, a slope per flight, and
     /// its true vertical speed's `|v_z| v_z`, one coefficient for all; airborne steps only (`z`
-    /// at least `min_height_m` above the flight's first position).
+    /// at least `min_height_m` above the flight's lowest position: its pad, or for a stretch of
+    /// a real log that starts in the air, the lowest it went).
     pub fn fit(flights: &[Series], dt: f64, min_height_m: f64) -> Result<ThrustModel, LocalizeError> {
         // Per flight, rows (Σ rpm², |v_z| v_z, a_z + g).
         let mut per_flight: Vec<Vec<[f64; 3]>> = Vec::new();
         for s in flights {
             let z: Vec<f64> = s.position.iter().map(|p| p[2]).collect();
-            let Some(&ground) = z.first() else { continue };
+            let ground = z.iter().copied().fold(f64::INFINITY, f64::min);
+            if !ground.is_finite() {
+                continue;
+            }
             let mut rows = Vec::new();
             for i in 2..z.len().saturating_sub(1) {
                 // Mean acceleration over step i (t_{i-1} .. t_i) from central velocities.
@@ -113,7 +117,9 @@ impl ThrustModel {
                 uu += u * u;
             }
         }
-        let drag = if uu > 0.0 { uy / uu } else { 0.0 };
+        // Drag opposes the motion: a fit that says otherwise (a real log's inflow effects did)
+        // would make the filter's vertical speed feed itself; it gets none instead.
+        let drag = if uu > 0.0 { (uy / uu).min(0.0) } else { 0.0 };
         let slopes: Vec<f64> = per_flight
             .iter()
             .map(|rows| rows.iter().map(|r| r[0] * (r[2] - drag * r[1])).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>())

@@ -96,6 +96,7 @@ pub fn fine_tune_lstm(a: &FineTuneArgs) -> anyhow::Result<ExitCode> {
     );
     let split = first.0 + (until - first.0) * 3 / 4;
     let rate = model.config.rate_hz;
+    let model_dt = model.config.dt_s();
     let (train_series, _, _) = flight.series(first.0, split, rate);
     let (validation_series, grid, gps) = flight.series(split, until, rate);
     let needed = model.config.history + model.config.horizon + 1;
@@ -129,8 +130,24 @@ pub fn fine_tune_lstm(a: &FineTuneArgs) -> anyhow::Result<ExitCode> {
     report.process_variance = eventpro_localize::calibrate_process_variance(&mut tuned, &validation, &fusion, 3)?;
     tuned.fusion = Some(eventpro_localize::tune_fusion(&tuned, &validation, &fusion)?);
     // The validation stretch does not start on the pad: no take-off tuning (fuse.ekf with
-    // `takeoff_m` then uses the one above). The thrust fit stays the base model's.
+    // `takeoff_m` then uses the one above).
     tuned.fusion_takeoff = None;
+    // The base model's thrust law is another airframe's: refitted on this flight's start
+    // against its reference track, its two stretches as two flights, or none.
+    let stretches = [train_series.clone(), validation_series.clone()];
+    tuned.thrust = match eventpro_localize::ThrustModel::fit(&stretches, model_dt, eventpro_localize::thrust::GROUND_M) {
+        Ok(t) => {
+            println!(
+                "thrust model refitted on the flight's start: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",
+                t.coef[0], t.coef[1], t.coef[2], t.residual_sigma_mps2, t.steps
+            );
+            Some(t)
+        }
+        Err(e) => {
+            eprintln!("warning: no thrust model for this flight ({e}): fuse.ekf's `thrust` will refuse the fine-tuned model");
+            None
+        }
+    };
     let build = super::build_info();
     let data = serde_json::json!({
         "fine_tuned_from": a.model.display().to_string(), "base_data": base.data,
