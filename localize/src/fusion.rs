@@ -482,7 +482,10 @@ fn thrust_motion(params: &FusionParams, f: &PositionFilter, rpm: &[f64], dt: f64
         return None;
     }
     let near_ground = params.takeoff.is_some_and(|t| f.position().z - t.position[2] < GROUND_CLEARANCE_M);
-    let sigma = model.residual_sigma_mps2;
+    // About each flight's own scale when the filter estimates it; else the fit's mean scale's
+    // error (older fits recorded only the first).
+    let sigma =
+        if f.models_thrust_scale() { model.residual_sigma_mps2 } else { model.residual_sigma_mps2.max(model.common_scale_residual_mps2) };
     if a < -0.5 * GRAVITY || (near_ground && a < 0.0) {
         return Some(AxisMotion::Accelerating { accel: -vz / dt, sigma, thrust: 0.0 });
     }

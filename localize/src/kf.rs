@@ -1,6 +1,6 @@
 //! The position filter of the paper's multi-modal fusion (section 4.2, after Thrun et al.,
 //! *Probabilistic Robotics*): a Gaussian belief over position and velocity, `x = [p, v]` in
-//! world metres, with three prediction models and two measurement models; optionally also
+//! world metres, with two prediction models (per axis) and two measurement models; optionally also
 //! over the GPS receiver's slowly varying bias `b` (our extension, [`GpsBias`]) and over the
 //! flight's own thrust scale `s` (our extension, [`ThrustScale`]).
 //!
@@ -14,7 +14,11 @@
 //!   white-noise acceleration of standard deviation `σ_a` (`Q` of the discretised
 //!   continuous white-noise acceleration model); [`PositionFilter::predict_accelerating`]
 //!   adds a known mean acceleration as its control input.
-//! - [`PositionFilter::update_velocity`]: a velocity pseudo-measurement, `H = [0 I]`.
+//! - [`PositionFilter::predict`]: each axis by one of those two models ([`AxisMotion`]), e.g.
+//!   the vertical by thrust and the horizontal by the learned model; the other three are it
+//!   with the same model on every axis.
+//! - [`PositionFilter::update_velocity`]: a velocity pseudo-measurement, `H = [0 I]`;
+//!   [`PositionFilter::update_horizontal_velocity`] the same on `x` and `y` only.
 //! - [`PositionFilter::update_position`]: a GPS fix, `H = [I 0]`, diagonal `R`; with the bias
 //!   modelled, `H = [I 0 I]` and `R` the receiver's white part only.
 //!
@@ -120,6 +124,11 @@ impl PositionFilter {
         self.p[(S, S)] = scale.sigma * scale.sigma;
         self.thrust_scale = Some(scale);
         self
+    }
+
+    /// Whether the filter estimates the flight's thrust scale.
+    pub fn models_thrust_scale(&self) -> bool {
+        self.thrust_scale.is_some()
     }
 
     /// The thrust scale the filter believes in (zero without its model): the thrust fit's

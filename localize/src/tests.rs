@@ -368,6 +368,18 @@ fn the_thrust_scale_state_scales_the_thrust_input() {
     assert!((extra - 0.0625).abs() < 1e-9, "{extra}");
 }
 
+/// Known answer: a horizontal velocity measurement of (1, 2) m/s with variance 1 on a belief
+/// at rest with variance 1 moves `v_x`, `v_y` halfway and leaves the vertical axis as it was.
+#[test]
+fn a_horizontal_velocity_measurement_leaves_the_vertical_axis_alone() {
+    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.5), 1.0);
+    let before = f.clone();
+    f.update_horizontal_velocity(nalgebra::Vector2::new(1.0, 2.0), nalgebra::Vector2::new(1.0, 1.0));
+    assert!((f.velocity() - Vector3::new(0.5, 1.0, 0.0)).abs().max() < 1e-12, "{:?}", f.velocity());
+    assert!((f.p[(3, 3)] - 0.5).abs() < 1e-12 && (f.p[(4, 4)] - 0.5).abs() < 1e-12);
+    assert_eq!((f.p[(5, 5)], f.p[(2, 2)], f.x[5]), (before.p[(5, 5)], before.p[(2, 2)], before.x[5]));
+}
+
 /// Two fixes delivered in the first step: started at the first fix, the filter takes only the
 /// second as an update; started on the pad, it takes both. Each matches the filter driven by
 /// hand, so no fix is dropped or counted twice.
@@ -438,7 +450,7 @@ fn the_thrust_fit_recovers_the_law_that_flew_the_flight() {
     assert!((fit.coef[2] + g).abs() < 0.1, "{fit:?}");
     assert!(fit.residual_sigma_mps2 < 0.02, "{fit:?}");
     assert!((fit.accel(&[rpm_at(3.0); 4], 0.0) - accel_at(3.0)).abs() < 0.05);
-    // 1.04 and 0.96 of the law, the lighter one hovering (its speeds hold it up).
+    // 1.04 and 0.96 of the law, the weaker one hovering (its speeds hold it up).
     let hover = (g / (4.0 * 0.96e-8)).sqrt();
     let flights = [
         thrust_flight(1.04e-8, rpm_at, 0.0, 400, |i| i >= 20),

@@ -26,16 +26,18 @@ pub struct ThrustModel {
     pub residual_sigma_mps2: f64,
     /// Steps the fit used.
     pub steps: usize,
-    /// Relative standard deviation of the flights' own `coef[0]` about `coef[0]` (0 in models
-    /// fitted before it was: then the EKF does not model the scale).
+    /// Relative standard deviation of the flights' own `coef[0]` about `coef[0]`, at least
+    /// [`MIN_SCALE_SIGMA`] (0 in models fitted before it was: then the EKF does not model the
+    /// scale).
     #[serde(default)]
     pub scale_sigma: f64,
-    /// Standard deviation of the residual with every flight at `coef[0]`, m/s².
+    /// Standard deviation of the residual with every flight at `coef[0]`, m/s²: the noise of a
+    /// filter that does not estimate its flight's scale (0 in models fitted before it was).
     #[serde(default)]
     pub common_scale_residual_mps2: f64,
 }
 
-/// Height above the take-off point below which a step is on (or at) the ground, m.
+/// Height above a flight's lowest point below which a step is on (or at) the ground, m.
 pub const GROUND_M: f64 = 1.0;
 
 /// Standard gravity, m/s².
@@ -74,6 +76,7 @@ impl ThrustModel {
     pub fn fit(flights: &[Series], dt: f64, min_height_m: f64) -> Result<ThrustModel, LocalizeError> {
         // Per flight, rows (Σ rpm², |v_z| v_z, a_z + g).
         let mut per_flight: Vec<Vec<[f64; 3]>> = Vec::new();
+        let mut airborne = 0usize;
         for s in flights {
             let z: Vec<f64> = s.position.iter().map(|p| p[2]).collect();
             let ground = z.iter().copied().fold(f64::INFINITY, f64::min);
@@ -92,14 +95,15 @@ impl ThrustModel {
                 }
                 rows.push([w, vz.abs() * vz, accel + GRAVITY]);
             }
-            if rows.len() >= MIN_FLIGHT_STEPS {
+            airborne += rows.len();
+            // A flight whose rotors never turn has no slope to fit.
+            if rows.len() >= MIN_FLIGHT_STEPS && rows.iter().any(|r| r[0] > 0.0) {
                 per_flight.push(rows);
             }
         }
-        let steps: usize = per_flight.iter().map(Vec::len).sum();
         if per_flight.is_empty() {
             return Err(LocalizeError::Data(format!(
-                "no flight with {MIN_FLIGHT_STEPS} airborne steps to fit the thrust model on ({steps} steps)"
+                "no flight with {MIN_FLIGHT_STEPS} airborne steps and turning rotors to fit the thrust model on ({airborne} airborne steps in all)"
             )));
         }
         // With a slope per flight, the drag coefficient comes from what Σ rpm² leaves of the
@@ -120,13 +124,18 @@ impl ThrustModel {
         // Drag opposes the motion: a fit that says otherwise (a real log's inflow effects did)
         // would make the filter's vertical speed feed itself; it gets none instead.
         let drag = if uu > 0.0 { (uy / uu).min(0.0) } else { 0.0 };
-        let slopes: Vec<f64> = per_flight
-            .iter()
-            .map(|rows| rows.iter().map(|r| r[0] * (r[2] - drag * r[1])).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>())
-            .collect();
-        if slopes.iter().any(|k| !k.is_finite() || *k <= 0.0) {
-            return Err(LocalizeError::Data("the thrust fit gave no positive slope (speeds never change?)".into()));
+        // A flight whose speeds say more thrust means less lift is left out, not the fit.
+        let (per_flight, slopes): (Vec<Vec<[f64; 3]>>, Vec<f64>) = per_flight
+            .into_iter()
+            .filter_map(|rows| {
+                let k = rows.iter().map(|r| r[0] * (r[2] - drag * r[1])).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>();
+                (k.is_finite() && k > 0.0).then_some((rows, k))
+            })
+            .unzip();
+        if slopes.is_empty() {
+            return Err(LocalizeError::Data("the thrust fit gave no flight a positive slope (speeds never change?)".into()));
         }
+        let steps: usize = per_flight.iter().map(Vec::len).sum();
         let mean = slopes.iter().sum::<f64>() / slopes.len() as f64;
         let spread = (slopes.iter().map(|k| (k / mean - 1.0).powi(2)).sum::<f64>() / slopes.len() as f64).sqrt();
         let rms = |slope_of: &dyn Fn(usize) -> f64| {

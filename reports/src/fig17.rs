@@ -225,18 +225,33 @@ fn model_text(trials: &[TrialData]) -> String {
         ),
         None => String::new(),
     } + &match m.get("thrust").filter(|t| !t.is_null()) {
-        Some(t) => format!(
-            "Thrust model (fitted on the training flights' airborne steps, a slope per flight, g fixed): a_z = {:.4e} Σrpm² {:+.4e} |v_z| v_z \
-             {:+.3} m/s²; flights' thrust scales ±{:.2} % (the EKF's prior for a flight's own); residual σ {:.3} m/s² about each flight's scale, \
-             {:.3} m/s² with all at the mean; over {} steps.\n\n",
-            t["coef"][0].as_f64().unwrap_or(f64::NAN),
-            t["coef"][1].as_f64().unwrap_or(f64::NAN),
-            t["coef"][2].as_f64().unwrap_or(f64::NAN),
-            100.0 * t["scale_sigma"].as_f64().unwrap_or(f64::NAN),
-            t["residual_sigma_mps2"].as_f64().unwrap_or(f64::NAN),
-            t["common_scale_residual_mps2"].as_f64().unwrap_or(f64::NAN),
-            t["steps"]
-        ),
+        Some(t) => {
+            let c = |k: usize| t["coef"][k].as_f64().unwrap_or(f64::NAN);
+            let residual = t["residual_sigma_mps2"].as_f64().unwrap_or(f64::NAN);
+            match t.get("scale_sigma").and_then(serde_json::Value::as_f64) {
+                Some(spread) => format!(
+                    "Thrust model (fitted on the training flights' airborne steps, a slope per flight, g fixed): a_z = {:.4e} Σrpm² {:+.4e} \
+                     |v_z| v_z {:+.3} m/s²; flights' thrust scales ±{:.2} % (the EKF's prior for a flight's own, at least {:.0} %); residual σ \
+                     {residual:.3} m/s² about each flight's scale, {:.3} m/s² with all at the mean; over {} steps.\n\n",
+                    c(0),
+                    c(1),
+                    c(2),
+                    100.0 * spread,
+                    100.0 * eventpro_localize::thrust::MIN_SCALE_SIGMA,
+                    t["common_scale_residual_mps2"].as_f64().unwrap_or(f64::NAN),
+                    t["steps"]
+                ),
+                // A model fitted before flights had their own slopes: one slope, a free constant.
+                None => format!(
+                    "Thrust model (fitted on the training flights' airborne steps, one slope for all): a_z = {:.4e} Σrpm² {:+.4e} |v_z| v_z \
+                     {:+.3} m/s², residual σ {residual:.3} m/s² over {} steps.\n\n",
+                    c(0),
+                    c(1),
+                    c(2),
+                    t["steps"]
+                ),
+            }
+        }
         None => String::new(),
     }
 }

@@ -133,9 +133,9 @@ pub fn fine_tune_lstm(a: &FineTuneArgs) -> anyhow::Result<ExitCode> {
     // `takeoff_m` then uses the one above).
     tuned.fusion_takeoff = None;
     // The base model's thrust law is another airframe's: refitted on this flight's start
-    // against its reference track, its two stretches as two flights, or none.
-    let stretches = [train_series.clone(), validation_series.clone()];
-    tuned.thrust = match eventpro_localize::ThrustModel::fit(&stretches, model_dt, eventpro_localize::thrust::GROUND_M) {
+    // against its reference track (one flight: its scale's prior is the fit's floor), or none.
+    let (start, _, _) = flight.series(first.0, until, rate);
+    tuned.thrust = match eventpro_localize::ThrustModel::fit(std::slice::from_ref(&start), model_dt, eventpro_localize::thrust::GROUND_M) {
         Ok(t) => {
             println!(
                 "thrust model refitted on the flight's start: a_z = {:.4e} Σrpm² {:+.4e} |v_z|v_z {:+.3} m/s², residual σ {:.3} m/s² over {} steps",

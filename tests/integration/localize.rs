@@ -128,8 +128,9 @@ fn a_model_for_another_airframe_is_refused_with_the_propeller_counts() {
     assert!(saved["data"]["fine_tuned_from"].is_string() && saved["fusion"]["process_scale"].is_number(), "{saved}");
     assert_eq!(saved["data"]["train_until_s"], 20.0);
     // The thrust law is refitted on the flight's first 20 s (200 steps at 10 Hz), not the base's.
+    let base: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
     let steps = saved["thrust"]["steps"].as_u64().unwrap_or(0);
-    assert!(steps > 50 && steps <= 200, "{}", saved["thrust"]);
+    assert!(steps > 50 && steps <= 200 && saved["thrust"] != base["thrust"], "{} against the base's {}", saved["thrust"], base["thrust"]);
     let (o, _) = tune("1000000", "too-late");
     assert!(!o.status.success() && text(&o).contains("expected more than 0 and less than the flight's"), "{}", text(&o));
 }
