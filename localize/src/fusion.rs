@@ -362,14 +362,13 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                 let vertical = thrust_motion(params, f, &flight.rpm[i], dt);
                 match params.model_use {
                     ModelUse::Prediction => {
-                        let mut motion: [AxisMotion; 3] = std::array::from_fn(|a| AxisMotion::Displacement { d: d[a], variance: q[a] });
-                        if let Some(v) = vertical {
-                            motion[2] = v;
-                        }
-                        f.predict(dt, motion);
+                        f.predict(
+                            dt,
+                            with_vertical(std::array::from_fn(|a| AxisMotion::Displacement { d: d[a], variance: q[a] }), vertical),
+                        );
                     }
                     ModelUse::VelocityMeasurement => {
-                        predict_constant_velocity(params, f, &flight.rpm[i], dt);
+                        f.predict(dt, with_vertical(constant_velocity(params), vertical));
                         let velocity = Vector3::from(d) / dt;
                         if vertical.is_some() {
                             f.update_horizontal_velocity(velocity.xy(), q.xy() / (dt * dt));
@@ -380,12 +379,8 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                     ModelUse::Acceleration => {
                         let accel = then.map_or(Vector3::zeros(), |d2| (Vector3::from(d2) - Vector3::from(d)) / (dt * dt));
                         let sigma = adapt.map(|a| (a * params.process_scale).sqrt() * params.sigma_accel);
-                        let mut motion: [AxisMotion; 3] =
-                            std::array::from_fn(|a| AxisMotion::Accelerating { accel: accel[a], sigma: sigma[a], thrust: 0.0 });
-                        if let Some(v) = vertical {
-                            motion[2] = v;
-                        }
-                        f.predict(dt, motion);
+                        let motion = std::array::from_fn(|a| AxisMotion::Accelerating { accel: accel[a], sigma: sigma[a], thrust: 0.0 });
+                        f.predict(dt, with_vertical(motion, vertical));
                     }
                 }
             }
@@ -461,11 +456,21 @@ fn start_position_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(Pos
 
 /// The constant-velocity step, its vertical axis driven by the thrust model when there is one.
 fn predict_constant_velocity(params: &FusionParams, f: &mut PositionFilter, rpm: &[f64], dt: f64) {
-    let mut motion = [AxisMotion::Accelerating { accel: 0.0, sigma: params.sigma_accel, thrust: 0.0 }; 3];
-    if let Some(v) = thrust_motion(params, f, rpm, dt) {
+    let vertical = thrust_motion(params, f, rpm, dt);
+    f.predict(dt, with_vertical(constant_velocity(params), vertical));
+}
+
+/// The constant-velocity model on every axis.
+fn constant_velocity(params: &FusionParams) -> [AxisMotion; 3] {
+    [AxisMotion::Accelerating { accel: 0.0, sigma: params.sigma_accel, thrust: 0.0 }; 3]
+}
+
+/// `motion` with its vertical axis the thrust's, when there is one.
+fn with_vertical(mut motion: [AxisMotion; 3], vertical: Option<AxisMotion>) -> [AxisMotion; 3] {
+    if let Some(v) = vertical {
         motion[2] = v;
     }
-    f.predict(dt, motion);
+    motion
 }
 
 /// The vertical axis's motion under the thrust model, when `params` has one and the step's

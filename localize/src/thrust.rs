@@ -50,8 +50,15 @@ pub const MIN_SCALE_SIGMA: f64 = 0.01;
 /// Flights with fewer airborne steps do not get a scale of their own in the fit.
 const MIN_FLIGHT_STEPS: usize = 10;
 
-fn sum_rpm_squared(rpm: &[f64]) -> f64 {
-    rpm.iter().map(|r| r * r).sum()
+/// `Σ rpm²` of a step's speeds, when there are some and all are known.
+fn sum_rpm_squared(rpm: &[f64]) -> Option<f64> {
+    let w: f64 = rpm.iter().map(|r| r * r).sum();
+    (!rpm.is_empty() && w.is_finite()).then_some(w)
+}
+
+/// `Σ x·w / Σ w²` over a flight's rows: the part of column `k` that `Σ rpm²` explains.
+fn projection(rows: &[[f64; 3]], k: usize) -> f64 {
+    rows.iter().map(|r| r[0] * r[k]).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>()
 }
 
 impl ThrustModel {
@@ -64,8 +71,7 @@ impl ThrustModel {
     /// The thrust term `coef[0] Σ rpm²`, m/s²: the part a flight's thrust scale multiplies
     /// (NaN when a speed is missing or there is none).
     pub fn thrust(&self, rpm: &[f64]) -> f64 {
-        let w = sum_rpm_squared(rpm);
-        if rpm.is_empty() || !w.is_finite() { f64::NAN } else { self.coef[0] * w }
+        sum_rpm_squared(rpm).map_or(f64::NAN, |w| self.coef[0] * w)
     }
 
     /// Fits on flights stepping `dt` seconds: each step's mean acceleration (from the true
@@ -89,11 +95,12 @@ impl ThrustModel {
                 let (v_end, v_start) = ((z[i + 1] - z[i - 1]) / (2.0 * dt), (z[i] - z[i - 2]) / (2.0 * dt));
                 let accel = (v_end - v_start) / dt;
                 let vz = (z[i] - z[i - 1]) / dt;
-                let w = sum_rpm_squared(&s.rpm[i]);
-                if z[i - 1].min(z[i]) - ground < min_height_m || s.rpm[i].is_empty() || !w.is_finite() || !vz.is_finite() {
-                    continue;
+                if let Some(w) = sum_rpm_squared(&s.rpm[i])
+                    && z[i - 1].min(z[i]) - ground >= min_height_m
+                    && vz.is_finite()
+                {
+                    rows.push([w, vz.abs() * vz, accel + GRAVITY]);
                 }
-                rows.push([w, vz.abs() * vz, accel + GRAVITY]);
             }
             airborne += rows.len();
             // A flight whose rotors never turn has no slope to fit.
@@ -108,13 +115,9 @@ impl ThrustModel {
         }
         // With a slope per flight, the drag coefficient comes from what Σ rpm² leaves of the
         // drag feature and of the target in each flight (the Frisch-Waugh projection).
-        let projection = |rows: &[[f64; 3]], k: usize| {
-            let ww: f64 = rows.iter().map(|r| r[0] * r[0]).sum();
-            rows.iter().map(|r| r[0] * r[k]).sum::<f64>() / ww
-        };
+        let projected: Vec<(f64, f64)> = per_flight.iter().map(|rows| (projection(rows, 1), projection(rows, 2))).collect();
         let (mut uy, mut uu) = (0.0, 0.0);
-        for rows in &per_flight {
-            let (pu, py) = (projection(rows, 1), projection(rows, 2));
+        for (rows, &(pu, py)) in per_flight.iter().zip(&projected) {
             for r in rows {
                 let (u, y) = (r[1] - pu * r[0], r[2] - py * r[0]);
                 uy += u * y;
@@ -125,10 +128,12 @@ impl ThrustModel {
         // would make the filter's vertical speed feed itself; it gets none instead.
         let drag = if uu > 0.0 { (uy / uu).min(0.0) } else { 0.0 };
         // A flight whose speeds say more thrust means less lift is left out, not the fit.
+        // A flight's slope given the drag: the projection of `a_z + g − drag·u`.
         let (per_flight, slopes): (Vec<Vec<[f64; 3]>>, Vec<f64>) = per_flight
             .into_iter()
-            .filter_map(|rows| {
-                let k = rows.iter().map(|r| r[0] * (r[2] - drag * r[1])).sum::<f64>() / rows.iter().map(|r| r[0] * r[0]).sum::<f64>();
+            .zip(projected)
+            .filter_map(|(rows, (pu, py))| {
+                let k = py - drag * pu;
                 (k.is_finite() && k > 0.0).then_some((rows, k))
             })
             .unzip();

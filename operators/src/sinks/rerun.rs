@@ -155,18 +155,19 @@ impl OperatorFactory for RerunSink {
                 .save(&path)
         });
         let rec = rec.map_err(rerun_err)?;
+        let frame_us = p.frame_us.round() as i64;
         Ok(Box::new(RerunSink {
             rec,
             rerun_threads,
-            frame_us: p.frame_us.round() as i64,
-            exposure_us: if p.exposure_us > 0.0 { p.exposure_us.min(p.frame_us).round() as i64 } else { p.frame_us.round() as i64 },
+            frame_us,
+            exposure_us: if p.exposure_us > 0.0 { (p.exposure_us.round() as i64).min(frame_us) } else { frame_us },
             max_frames: p.max_frames,
             max_segment_points: p.max_segment_points,
             frames: 0,
             sensor: None,
             frame: None,
             tail: VecDeque::new(),
-            frames_clock: Windows::new(p.frame_us.round() as i64),
+            frames_clock: Windows::new(frame_us),
             count: 0,
             truth: BTreeMap::new(),
             segments: None,
@@ -189,9 +190,7 @@ impl RerunSink {
         {
             let from_t = last_t.saturating_sub(self.exposure_us);
             for (m, run) in &tail {
-                let e = &m.events;
-                let from = run.start + e.t[run.clone()].partition_point(|&t| t < from_t);
-                frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
+                draw_since(frame, &m.events, run.clone(), from_t);
             }
         }
         self.log_window(start)
@@ -278,6 +277,12 @@ impl SegmentFrame {
     }
 }
 
+/// Draws the events of `run` from sensor time `from_t` on.
+fn draw_since(frame: &mut EventFrame, e: &eventpro_graph::events::EventPacket, run: std::ops::Range<usize>, from_t: i64) {
+    let from = run.start + e.t[run.clone()].partition_point(|&t| t < from_t);
+    frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
+}
+
 /// A propeller's class in the segmentation's annotation context (0 is no propeller).
 fn segment_class(propeller: u32) -> u16 {
     (propeller.min(u32::from(u16::MAX) - 1) + 1) as u16
@@ -359,13 +364,15 @@ impl Operator for RerunSink {
                 continue;
             }
             let frame_end = e.t[run.start].div_euclid(self.frame_us).saturating_add(1).saturating_mul(self.frame_us);
-            let from = run.start + e.t[run.clone()].partition_point(|&t| t < frame_end.saturating_sub(self.exposure_us));
             if let Some(frame) = &mut self.frame {
-                frame.draw(&e.x[from..run.end], &e.y[from..run.end], &e.p[from..run.end]);
+                draw_since(frame, e, run.clone(), frame_end.saturating_sub(self.exposure_us));
             }
-            // The window's latest runs, in case its events stop before its exposure begins.
-            let last_t = e.t[run.end - 1];
-            self.tail.retain(|(m, r)| m.events.t[r.end - 1] >= last_t.saturating_sub(self.exposure_us));
+            // The window's latest runs, in case its events stop before its exposure begins
+            // (runs come in time order: the stale ones are at the front).
+            let keep_from = e.t[run.end - 1].saturating_sub(self.exposure_us);
+            while self.tail.front().is_some_and(|(m, r)| m.events.t[r.end - 1] < keep_from) {
+                self.tail.pop_front();
+            }
             self.tail.push_back((m.clone(), run));
         }
         Ok(())

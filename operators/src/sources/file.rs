@@ -19,7 +19,7 @@ pub const SPEC: OpSpec = OpSpec {
     name: "source.file",
     role: Role::Source,
     doc: "Reads an event recording (EVT 2.0, EVT 3.0, DAT, AEDAT 4, CSV t,x,y,p) and streams it in time order as packets of \
-          at most `packet_events` events. Truncated or corrupt input stops the run with the file and byte offset.",
+          `packet_events` events, lengthened to span `min_packet_us` up to `max_packet_events`. Truncated or corrupt input stops the run with the file and byte offset.",
     inputs: &[],
     outputs: &[PortSpec::new("events", PortType::EventPacket, "the recording's events")],
     params_schema: params_schema::<FileSourceParams>,
@@ -59,9 +59,18 @@ pub struct CheckedFileSource {
     path: PathBuf,
     format: Option<Format>,
     sensor: Option<SensorSize>,
-    packet_events: usize,
-    min_packet_us: i64,
-    max_packet_events: usize,
+    packets: Packets,
+}
+
+/// How events are cut into packets.
+#[derive(Clone, Copy, Debug)]
+struct Packets {
+    /// Events per read (and per packet, at least).
+    events: usize,
+    /// Sensor time a packet spans, at least, µs.
+    min_us: i64,
+    /// Events per packet, at most (before a decoder's overshoot).
+    max_events: usize,
 }
 
 impl Params for FileSourceParams {
@@ -111,9 +120,11 @@ impl Params for FileSourceParams {
                 path,
                 format,
                 sensor,
-                packet_events: self.packet_events as usize,
-                min_packet_us: self.min_packet_us.round() as i64,
-                max_packet_events: self.max_packet_events as usize,
+                packets: Packets {
+                    events: self.packet_events as usize,
+                    min_us: self.min_packet_us.round() as i64,
+                    max_events: self.max_packet_events as usize,
+                },
             },
         )
     }
@@ -122,9 +133,7 @@ impl Params for FileSourceParams {
 pub struct FileSource {
     reader: Box<dyn EventReader>,
     sensor: SensorSize,
-    packet_events: usize,
-    min_packet_us: i64,
-    max_packet_events: usize,
+    packets: Packets,
     last_t: Option<i64>,
 }
 
@@ -137,14 +146,7 @@ impl OperatorFactory for FileSource {
             Some(s) => s,
             None => scan_sensor_size(&p.path, p.format)?,
         };
-        Ok(Box::new(FileSource {
-            reader,
-            sensor,
-            packet_events: p.packet_events,
-            min_packet_us: p.min_packet_us,
-            max_packet_events: p.max_packet_events,
-            last_t: None,
-        }))
+        Ok(Box::new(FileSource { reader, sensor, packets: p.packets, last_t: None }))
     }
 }
 
@@ -166,14 +168,15 @@ fn scan_sensor_size(path: &std::path::Path, format: Option<Format>) -> Result<Se
 
 impl Operator for FileSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
-        let mut events = EventPacket::with_capacity(self.packet_events + events::MAX_READ_OVERSHOOT);
-        if self.reader.read_into(&mut events, self.packet_events)? == 0 {
+        let Packets { events: per_read, min_us, max_events } = self.packets;
+        let mut events = EventPacket::with_capacity(per_read + events::MAX_READ_OVERSHOOT);
+        if self.reader.read_into(&mut events, per_read)? == 0 {
             return Ok(false);
         }
         // Lengthen a packet that spans less than min_packet_us, in reads of packet_events.
         while let (Some(&first), Some(last)) = (events.t.first(), events.last_t()) {
-            let room = self.max_packet_events.saturating_sub(events.len()).min(self.packet_events);
-            if last.saturating_sub(first) >= self.min_packet_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
+            let room = max_events.saturating_sub(events.len()).min(per_read);
+            if last.saturating_sub(first) >= min_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
                 break;
             }
         }
