@@ -346,6 +346,9 @@ enum Command {
         /// With a truth table: score each estimate against the truth at its batch's end (`batch_end`: what a reader of the stream has then, half a batch's lag included) or the truth's mean over its batch (`batch_mean`: the estimator's own error under a changing speed). See `metrics.speed_error`.
         #[arg(long, default_value = "batch_end", value_parser = ["batch_end", "batch_mean"])]
         truth_at: String,
+        /// The event rate controller, M events/s (0: every event): a window whose filtered events exceed that rate passes on that many, chosen by a hash (`filter.heatmap`'s `max_rate_mev_s`). CMax samples a few thousand events per batch, so a dense stream's excess costs CPU without informing the estimate; the run's warnings say what was dropped.
+        #[arg(long, default_value_t = 0.0, value_parser = max_rate_mev_s)]
+        max_rate_mev_s: f64,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -474,6 +477,7 @@ fn main() -> ExitCode {
             max_bundles,
             events_per_radius_px,
             truth_at,
+            max_rate_mev_s,
             out,
             seed,
         } => commands::estimate::estimate(&commands::estimate::EstimateArgs {
@@ -489,6 +493,7 @@ fn main() -> ExitCode {
             max_bundles,
             events_per_radius_px,
             truth_at: &truth_at,
+            max_rate_mev_s,
             out: out.as_deref(),
             seed,
         }),
@@ -661,5 +666,12 @@ fn events_per_radius_px(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if (0.0..=1e4).contains(&v) => Ok(v),
         _ => Err(format!("`{s}`: expected a number from 0 to 10000")),
+    }
+}
+
+fn max_rate_mev_s(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (0.0..=1e5).contains(&v) => Ok(v),
+        _ => Err(format!("`{s}`: expected M events/s from 0 (every event) to 100000")),
     }
 }

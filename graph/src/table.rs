@@ -233,29 +233,34 @@ impl Table {
         let mut written = Vec::new();
         if parquet {
             let path = dir.join(format!("{name}.parquet"));
-            write_atomic(&path, |file| ParquetWriter::new(file).finish(&mut df).map(|_| ()))?;
+            write_atomic(&path, |out| ParquetWriter::new(out).finish(&mut df).map(|_| ()))?;
             written.push(path);
         }
         if csv {
             let path = dir.join(format!("{name}.csv"));
-            write_atomic(&path, |file| CsvWriter::new(file).include_header(true).finish(&mut df))?;
+            write_atomic(&path, |out| CsvWriter::new(out).include_header(true).finish(&mut df))?;
             written.push(path);
         }
         Ok(written)
     }
 }
 
-fn write_atomic(path: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<(), PolarsError>) -> Result<(), TableError> {
+/// Polars' writers issue a `write` per column chunk and per CSV row: buffered, a small
+/// table is a few system calls instead of thousands (a run's metrics table took 2,398).
+fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), PolarsError>,
+) -> Result<(), TableError> {
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
     let io = |source| TableError::Io { path: path.to_path_buf(), source };
-    let mut file = std::fs::File::create(&tmp).map_err(io)?;
-    write(&mut file).map_err(|source| TableError::Polars { path: path.to_path_buf(), source })?;
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&tmp).map_err(io)?);
+    write(&mut out).map_err(|source| TableError::Polars { path: path.to_path_buf(), source })?;
+    let file = out.into_inner().map_err(|e| io(e.into_error()))?;
     file.sync_all().map_err(io)?;
     drop(file);
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Reads a Parquet table back (tests, reports).
 /// Reads a `.parquet` or a `.csv` (with a header) table, by extension.
 pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
     if path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("csv")) {

@@ -28,6 +28,8 @@ pub struct EstimateArgs<'a> {
     pub events_per_radius_px: f64,
     /// `metrics.speed_error`'s `truth_at`: `batch_end` or `batch_mean`.
     pub truth_at: &'a str,
+    /// `filter.heatmap`'s `max_rate_mev_s` (0: every event).
+    pub max_rate_mev_s: f64,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -52,6 +54,7 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         ("seed".into(), a.seed.to_string()),
         ("seg.propellers".into(), a.propellers.to_string()),
         ("batch.rpm_range".into(), range.clone()),
+        ("filter.max_rate_mev_s".into(), a.max_rate_mev_s.to_string()),
     ];
     if let Some(t) = &truth {
         sets.push(("truth.path".into(), quoted(t)));

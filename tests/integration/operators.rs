@@ -174,6 +174,42 @@ fn heatmap_filters_a_window_arriving_in_many_packets_as_in_one() {
 }
 
 #[test]
+fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_one() {
+    // Window 1 (0-999 us): a 5x5 px blob of 20,000 balanced events, 20 events/us; window 2
+    // (1000-1999 us): 400 events, 0.4/us. A 4 M events/s cap passes about 4,000 of the first
+    // (each by its own hash: binomial, sd 57) and all of the second.
+    let mut ev = Vec::new();
+    for i in 0..20_000i64 {
+        ev.push((i / 20, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8));
+    }
+    for i in 0..400i64 {
+        ev.push((1000 + 2 * i, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8));
+    }
+    ev.push((2500, 1, 1, 1)); // closes the second window
+    let run = |params: &str| {
+        let mut op = build("filter.heatmap", params);
+        let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+        let kept: Vec<EventPacket> =
+            out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
+        (kept, u64_col(&out, "kept"), u64_col(&out, "dropped_rate"))
+    };
+    let (all, kept_all, by_rate_off) = run("{ window_us: 1000, bin_px: 5 }");
+    assert_eq!(kept_all[..2], [20_000, 400]);
+    assert_eq!(by_rate_off[..2], [0, 0], "off by default");
+    let (thin, kept, by_rate) = run("{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }");
+    assert!((3800..4200).contains(&kept[0]), "{kept:?}");
+    assert_eq!(kept[0] + by_rate[0], 20_000, "every event kept or counted as dropped");
+    assert_eq!((kept[1], by_rate[1]), (400, 0), "a window under the cap passes whole");
+    assert_eq!(thin[1], all[1]);
+    // The kept events are a subset of the window's, in time order, spread over its cells.
+    assert!(thin[0].t.windows(2).all(|w| w[0] <= w[1]));
+    let cells: std::collections::BTreeSet<(u16, u16)> = thin[0].x.iter().zip(&thin[0].y).map(|(&x, &y)| (x, y)).collect();
+    assert_eq!(cells.len(), 25, "no pixel of the blob left out");
+    // The same events on every run.
+    assert_eq!(run("{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }").0, thin);
+}
+
+#[test]
 fn heatmap_count_reference_events_resists_dense_background_noise() {
     // One cell with 30 balanced events and 20 cells with one noise event each. Mean over
     // non-empty cells: 50/21 = 2.4, a third is 0.79, so `cells` keeps everything; the

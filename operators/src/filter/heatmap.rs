@@ -35,8 +35,8 @@ pub const SPEC: OpSpec = OpSpec {
     name: "filter.heatmap",
     role: Role::Transform,
     doc: "Paper section 3.1.1: drops events of heatmap cells (bin_px x bin_px, per window_us) whose count is far below the \
-          window's mean or whose ON/OFF balance is off. Rows on `stats`: t_start_us, events_in, kept, dropped_count, \
-          dropped_polarity (counts per window).",
+          window's mean or whose ON/OFF balance is off; optionally thins what it keeps to `max_rate_mev_s`. Rows on `stats`: \
+          t_start_us, events_in, kept, dropped_count, dropped_polarity, dropped_rate (counts per window).",
     inputs: &[PortSpec::new("events", PortType::EventPacket, "events to filter")],
     outputs: &[
         PortSpec::new("events", PortType::EventPacket, "kept events"),
@@ -73,6 +73,17 @@ pub struct HeatmapParams {
     #[serde(default)]
     #[param(range = 0.0..=10.0)]
     pub background_sigmas: f64,
+    /// Event rate controller on what the filter keeps, M events/s (0: off; ours, not the
+    /// paper's): a window keeping more than this rate passes on that many of its kept events,
+    /// each by a hash of its index in the stream (the same events on every run, no pattern in
+    /// space), as a Prophesee sensor's ERC drops events above its threshold. CMax samples a
+    /// few thousand events per batch however dense the stream, so a dense stream's excess
+    /// costs the segmentation and the batcher without informing the estimate. After the cell
+    /// tests, which thinning would change: the background test's `m + k√m` does not scale
+    /// with the events. Counted in `stats` as `dropped_rate`.
+    #[serde(default)]
+    #[param(range = 0.0..=100_000.0)]
+    pub max_rate_mev_s: f64,
 }
 
 /// The reference count of the count test (see the module docs).
@@ -112,8 +123,12 @@ pub struct Heatmap {
     /// Cell column of each pixel column, and first cell of each pixel row.
     col_of: Vec<u32>,
     row_of: Vec<u32>,
-    stats: [Vec<u64>; 4],
+    stats: [Vec<u64>; 5],
     starts: Vec<i64>,
+    /// Events of the windows closed so far (the stream index of the next window's first),
+    /// and those the rate controller dropped.
+    closed_events: u64,
+    dropped_by_rate: u64,
 }
 
 impl OperatorFactory for Heatmap {
@@ -135,6 +150,8 @@ impl OperatorFactory for Heatmap {
             row_of: Vec::new(),
             stats: Default::default(),
             starts: Vec::new(),
+            closed_events: 0,
+            dropped_by_rate: 0,
         }))
     }
 }
@@ -203,17 +220,24 @@ impl Heatmap {
                 true
             };
         }
+        let rate_share = self.p.max_rate_mev_s * self.p.window_us as f64 / kept_total.max(1) as f64;
+        let thinning = (self.p.max_rate_mev_s > 0.0 && rate_share < 1.0).then(|| Thinning::new(rate_share));
         // The kept events gathered from each held run, in arrival (time) order.
         let mut kept = EventPacket::with_capacity(kept_total);
         let mut cells = &self.cell_of_event[..];
+        let mut index = self.closed_events;
         for (m, run) in self.held.drain(..) {
             let (of_run, rest) = cells.split_at(run.len());
             cells = rest;
             let keep_cell = &self.keep_cell;
             self.kept_idx.clear();
-            self.kept_idx.extend(of_run.iter().enumerate().filter(|&(_, &c)| keep_cell[c as usize]).map(|(i, _)| (run.start + i) as u32));
+            let first = index;
+            let keeps = |&(i, &c): &(usize, &u32)| keep_cell[c as usize] && thinning.as_ref().is_none_or(|t| t.keeps(first + i as u64));
+            self.kept_idx.extend(of_run.iter().enumerate().filter(keeps).map(|(i, _)| (run.start + i) as u32));
             kept.extend_gathered(&m.events, &self.kept_idx);
+            index += run.len() as u64;
         }
+        self.closed_events = index;
         self.cell_of_event.clear();
         for &c in &self.touched {
             self.counts[c] = 0;
@@ -222,7 +246,9 @@ impl Heatmap {
         }
         self.touched.clear();
         self.starts.push(start);
-        for (col, v) in self.stats.iter_mut().zip([events as u64, kept.len() as u64, by_count, by_polarity]) {
+        let by_rate = (kept_total - kept.len()) as u64;
+        self.dropped_by_rate += by_rate;
+        for (col, v) in self.stats.iter_mut().zip([events as u64, kept.len() as u64, by_count, by_polarity, by_rate]) {
             col.push(v);
         }
         let t_end_us = start + self.p.window_us - 1;
@@ -233,7 +259,7 @@ impl Heatmap {
         if self.starts.is_empty() {
             return;
         }
-        let [a, b, c, d] = std::mem::take(&mut self.stats);
+        let [a, b, c, d, r] = std::mem::take(&mut self.stats);
         let starts = std::mem::take(&mut self.starts);
         let t_us = starts.last().copied().unwrap_or(0) + self.p.window_us;
         let table = Table::new()
@@ -241,8 +267,25 @@ impl Heatmap {
             .with("events_in", "events", ColumnData::U64(a))
             .with("kept", "events", ColumnData::U64(b))
             .with("dropped_count", "events", ColumnData::U64(c))
-            .with("dropped_polarity", "events", ColumnData::U64(d));
+            .with("dropped_polarity", "events", ColumnData::U64(d))
+            .with("dropped_rate", "events", ColumnData::U64(r));
         out.emit(OUT_STATS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
+    }
+}
+
+/// Keeps a share of events by a hash of their stream index: below `share · 2^64` keeps.
+struct Thinning {
+    below: u64,
+}
+
+impl Thinning {
+    fn new(share: f64) -> Thinning {
+        Thinning { below: (share.clamp(0.0, 1.0) * 18_446_744_073_709_551_616.0) as u64 }
+    }
+
+    fn keeps(&self, index: u64) -> bool {
+        // SplitMix64 (the simulator's seed mixer): consecutive indices, unrelated hashes.
+        eventpro_sim::simulator::mix(index, 1) < self.below
     }
 }
 
@@ -280,6 +323,15 @@ impl Operator for Heatmap {
             self.close(s, out);
         }
         self.flush_stats(out);
+        if self.dropped_by_rate > 0 {
+            out.warn(format!(
+                "the rate controller (max_rate_mev_s {}) dropped {} of {} events ({:.1} %)",
+                self.p.max_rate_mev_s,
+                self.dropped_by_rate,
+                self.closed_events,
+                100.0 * self.dropped_by_rate as f64 / self.closed_events.max(1) as f64
+            ));
+        }
         Ok(())
     }
 }
