@@ -12,8 +12,17 @@ use eventpro_events::{Disc, EventPacket, SensorSize};
 /// When each pixel last fired, µs (row-major), for the ellipse fit.
 #[derive(Clone, Debug, Default)]
 pub struct FiringMemory {
-    last_fired: Vec<i64>,
+    /// [`ordered`] times; 0 is `i64::MIN`, never. A zeroed allocation is the kernel's zero
+    /// pages until written, so a sensor's grid costs only the pixels that fire: filled with
+    /// `i64::MIN`, 1280 x 720 pixels were 7.4 MB written up front, a fifth of a short run's
+    /// CPU (page faults and the fill).
+    last_fired: Vec<u64>,
     sensor: Option<SensorSize>,
+}
+
+/// `t` as a `u64` in the same order (`i64::MIN` is 0).
+fn ordered(t: i64) -> u64 {
+    (t as u64) ^ (1 << 63)
 }
 
 impl FiringMemory {
@@ -21,12 +30,12 @@ impl FiringMemory {
     pub fn record(&mut self, e: &EventPacket, sensor: SensorSize) {
         let w = sensor.width as usize;
         if self.sensor != Some(sensor) {
-            self.last_fired = vec![i64::MIN; w * sensor.height as usize];
+            self.last_fired = vec![0; w * sensor.height as usize];
             self.sensor = Some(sensor);
         }
         for ((&t, &x), &y) in e.t.iter().zip(&e.x).zip(&e.y) {
             if let Some(p) = self.last_fired.get_mut(y as usize * w + x as usize) {
-                *p = t;
+                *p = ordered(t);
             }
         }
     }
@@ -40,6 +49,7 @@ impl FiringMemory {
         let (y0, y1) = (((c[1] - radius).floor() as i64).max(0), ((c[1] + radius).ceil() as i64).min(h - 1));
         let (mut m, mut n) = ([0.0; 3], 0usize);
         let r2 = radius * radius;
+        let since = ordered(since);
         for y in y0..=y1 {
             let dy = y as f64 - c[1];
             // Only the row's span of the disc, a pixel wider each side than its chord (the
@@ -144,8 +154,13 @@ mod tests {
         let shape = EllipseShape::of_moments(memory.area_moments(c, 70.0, 0).expect("fired"));
         assert!((shape.axis_ratio - 0.5).abs() < 0.01, "{shape:?}");
         assert!((shape.major_angle_rad - 0.5).abs() < 0.01, "{shape:?}");
-        // Pixels that fired before `since` are forgotten.
+        // Pixels that fired before `since` are forgotten; a pixel that never fired is older
+        // than any time, negative ones included.
         assert!(memory.area_moments(c, 70.0, 1001).is_none());
+        assert!(memory.area_moments([180.0, 180.0], 5.0, i64::MIN + 1).is_none());
+        memory.record(&packet(&[(180, 180)], -5), SensorSize { width: 200, height: 200 });
+        assert!(memory.area_moments([180.0, 180.0], 0.5, -6).is_some());
+        assert!(memory.area_moments([180.0, 180.0], 0.5, -4).is_none());
     }
 
     #[test]
