@@ -83,6 +83,28 @@ fn train_lstm_then_localize_a_vertical_flight_with_every_estimator() {
     let resolved = std::fs::read_to_string(run.join("graph.resolved.yaml")).unwrap_or_default();
     assert!(resolved.contains("lstm.json"), "{resolved}");
     verify_rrd(&run.join("logs/flight.rrd"));
+    // A model whose thrust fit predates the per-flight fit (no spread recorded) still runs,
+    // with a warning to retrain it; the model trained here gets none.
+    let retrain = "retrain it with `eventpro train-lstm`";
+    let provenance = |run: &Path| std::fs::read_to_string(run.join("provenance.json")).unwrap_or_default();
+    assert!(!provenance(&run).contains(retrain), "{}", provenance(&run));
+    let mut old = saved.clone();
+    for field in ["scale_sigma", "common_scale_residual_mps2"] {
+        old["thrust"].as_object_mut().expect("a thrust fit").remove(field);
+    }
+    let old_model = out.join("model/old.json");
+    std::fs::write(&old_model, serde_json::to_string(&old).unwrap()).unwrap();
+    std::fs::copy(out.join("model/lstm.safetensors"), out.join("model/old.safetensors")).unwrap();
+    let old_out = out.join("old");
+    let takeoff = format!("ekf_takeoff.model_file={}", old_model.display());
+    let mut args = vec!["run", "experiments/erc/localize_vertical.yaml", "--quiet", "--out", old_out.to_str().unwrap()];
+    for s in sets.iter().filter(|s| !s.starts_with("ekf_takeoff.")).chain([&takeoff]) {
+        args.extend(["--set", s]);
+    }
+    let o = eventpro(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let warned = provenance(&old_out.join("localize_vertical/default"));
+    assert!(warned.contains(retrain), "{warned}");
 }
 
 #[test]

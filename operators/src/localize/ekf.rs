@@ -148,6 +148,15 @@ impl Operator for ModelEstimator {
         let estimator = if self.open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
         let estimates = self.collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), &self.p.params)?;
         emit_positions(out, 0, super::source_or(&self.p.source, estimator.name()), &estimates);
+        if let Some(t) = self.p.params.thrust.filter(|t| t.scale_sigma == 0.0) {
+            out.warn(format!(
+                "the model file's thrust fit records no spread over its flights (an eventpro before the per-flight fit pooled \
+                 them with a free constant, here {:.2} m/s² against gravity's -{:.2}): the flight's thrust scale is not modelled, \
+                 and the model's tuning was chosen when the thrust did not drive every model use; retrain it with `eventpro train-lstm`",
+                t.coef[2],
+                eventpro_localize::thrust::GRAVITY
+            ));
+        }
         Ok(())
     }
 }
