@@ -340,15 +340,15 @@ enum Command {
         /// cmax, `--centre disc`: the most bundles (500 µs each) a batch takes once its rim travel is reached (the paper's β; 40 while the tracked speed is steady). With 40 throughout, a rotor whose speed ripples by 2 % at 7 Hz was 4.3 % off, 0.12 % with 8 (docs/decisions.md).
         #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=1000))]
         max_bundles: u32,
-        /// cmax, `--centre disc`: events sampled per batch per pixel of disc radius, when more than the batcher's 1,500 (`sample_events_per_radius_px`); CMax's CPU per estimate grows with it. Randomized scenes of 2-5 blades (`just scene-matrix`, seeds 1-4, 50 rows): 15 left 9 rows above 0.1 % RMAE against the truth's batch mean, all in low light (100 lux); 40 none, at about twice the CPU per estimate (an indoor rotor's p50 1.8 -> 6.2 ms) and with the 0.2 m close-up 0.357 -> 0.390 % (docs/decisions.md). For dim scenes, 40.
-        #[arg(long, default_value_t = 15.0, value_parser = events_per_radius_px)]
+        /// cmax, `--centre disc`: events sampled per batch per pixel of disc radius, when more than the batcher's 1,500 (`sample_events_per_radius_px`); CMax's CPU per estimate grows with it. Randomized scenes of 2-5 blades (`just scene-matrix`, seeds 1-6, 78 rows, scored against the truth's batch mean): 15 without the rate controller left 17 rows above 0.1 % RMAE, all in low light (100 lux); 40 with it at 8 M events/s none (mean 0.055 -> 0.031 %), at about twice the CPU per estimate (docs/decisions.md).
+        #[arg(long, default_value_t = 40.0, value_parser = events_per_radius_px)]
         events_per_radius_px: f64,
         /// With a truth table: score each estimate against the truth at its batch's end (`batch_end`: what a reader of the stream has then, half a batch's lag included) or the truth's mean over its batch (`batch_mean`: the estimator's own error under a changing speed). See `metrics.speed_error`.
         #[arg(long, default_value = "batch_end", value_parser = ["batch_end", "batch_mean"])]
         truth_at: String,
-        /// The event rate controller, M events/s (0: every event): a window whose filtered events exceed that rate passes on that many, chosen by a hash (`filter.heatmap`'s `max_rate_mev_s`). CMax samples a few thousand events per batch, so a dense stream's excess costs CPU without informing the estimate; the run's warnings say what was dropped.
-        #[arg(long, default_value_t = 0.0, value_parser = max_rate_mev_s)]
-        max_rate_mev_s: f64,
+        /// The event rate controller, M events/s (0: every event; default 8 with cmax, 0 with the baselines, which read every event): a window whose filtered events exceed that rate passes on that many, chosen by a hash (`filter.heatmap`'s `max_rate_mev_s`). CMax samples a few thousand events per batch, so a dense stream's excess costs CPU without informing the estimate; the run's warnings say what was dropped. With 40 events per pixel of radius it costs less CPU than 15 without it on the four `just realtime` scenes, at RMAE within 0.01 points (docs/decisions.md).
+        #[arg(long, value_parser = max_rate_mev_s)]
+        max_rate_mev_s: Option<f64>,
         /// Run directory root (default: runs/estimate-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,

@@ -6,6 +6,10 @@ use eventpro_graph::run::{load, plan, run_trial};
 use eventpro_graph::runtime::Progress;
 use eventpro_graph::yaml::Yaml;
 
+/// The rate controller's default with cmax, M events/s (docs/decisions.md, 2026-12-23): the
+/// baselines read every event, as their papers do.
+pub const CMAX_MAX_RATE_MEV_S: f64 = 8.0;
+
 /// The graph `eventpro estimate` runs, committed where users can copy and edit it.
 const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
 
@@ -28,8 +32,9 @@ pub struct EstimateArgs<'a> {
     pub events_per_radius_px: f64,
     /// `metrics.speed_error`'s `truth_at`: `batch_end` or `batch_mean`.
     pub truth_at: &'a str,
-    /// `filter.heatmap`'s `max_rate_mev_s` (0: every event).
-    pub max_rate_mev_s: f64,
+    /// `filter.heatmap`'s `max_rate_mev_s` (0: every event); `None`: [`CMAX_MAX_RATE_MEV_S`]
+    /// with cmax, 0 with the baselines.
+    pub max_rate_mev_s: Option<f64>,
     pub out: Option<&'a Path>,
     pub seed: u64,
 }
@@ -54,7 +59,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         ("seed".into(), a.seed.to_string()),
         ("seg.propellers".into(), a.propellers.to_string()),
         ("batch.rpm_range".into(), range.clone()),
-        ("filter.max_rate_mev_s".into(), a.max_rate_mev_s.to_string()),
+        (
+            "filter.max_rate_mev_s".into(),
+            a.max_rate_mev_s.unwrap_or(if a.method == "cmax" { CMAX_MAX_RATE_MEV_S } else { 0.0 }).to_string(),
+        ),
     ];
     if let Some(t) = &truth {
         sets.push(("truth.path".into(), quoted(t)));

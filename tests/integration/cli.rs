@@ -268,13 +268,20 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!(!o.status.success() && text(&o).contains("`3000:30`: expected MIN:MAX with MIN <= MAX"), "{}", text(&o));
     let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "0:3000"]);
     assert!(!o.status.success() && text(&o).contains("`0:3000`: expected MIN:MAX with 0 < MIN < MAX"), "{}", text(&o));
-    // The sample per pixel of radius reaches the batcher; a negative one is refused.
-    let o = estimate(&rec, &["--events-per-radius-px", "40"], &dir.join("dense"));
+    // The sample per pixel of radius (40 by default) and the rate controller (8 M events/s
+    // with cmax, off with the baselines) reach the graph; bad values are refused.
+    let defaults = std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph");
+    assert!(defaults.contains("sample_events_per_radius_px: 40") && defaults.contains("filter.max_rate_mev_s=8 "), "{defaults}");
+    let baseline = std::fs::read_to_string(dir.join("evtach/estimate.yaml")).expect("graph");
+    assert!(baseline.contains("filter.max_rate_mev_s=0 "), "{baseline}");
+    let o = estimate(&rec, &["--events-per-radius-px", "15", "--max-rate-mev-s", "0"], &dir.join("sparse"));
     assert!(o.status.success() && (median_rpm(&text(&o)) - 4200.0).abs() / 4200.0 < 5e-3, "{}", text(&o));
-    let graph = std::fs::read_to_string(dir.join("dense/estimate.yaml")).expect("graph");
-    assert!(graph.contains("sample_events_per_radius_px: 40"), "{graph}");
+    let graph = std::fs::read_to_string(dir.join("sparse/estimate.yaml")).expect("graph");
+    assert!(graph.contains("sample_events_per_radius_px: 15") && graph.contains("filter.max_rate_mev_s=0 "), "{graph}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--events-per-radius-px=-3"]);
     assert!(!o.status.success() && text(&o).contains("`-3`: expected a number from 0 to 10000"), "{}", text(&o));
+    let o = eventpro(&["estimate", &rec.display().to_string(), "--max-rate-mev-s=-1"]);
+    assert!(!o.status.success() && text(&o).contains("`-1`: expected M events/s from 0"), "{}", text(&o));
 }
 
 #[test]
