@@ -6,8 +6,10 @@ use eventpro_graph::run::{load, plan, run_trial};
 use eventpro_graph::runtime::Progress;
 use eventpro_graph::yaml::Yaml;
 
-/// The rate controller's default with cmax, M events/s (docs/decisions.md, 2026-12-23): the
-/// baselines read every event, as their papers do.
+/// The rate controller's default with cmax about the disc's centre, M events/s
+/// (docs/decisions.md, 2026-12-23): its batches are density-sampled to a few thousand events
+/// anyway. The baselines read every event, as their papers do, and an axis of our own
+/// (`fit`, `search`, `refine`) is found on fixed batches of every event.
 pub const CMAX_MAX_RATE_MEV_S: f64 = 8.0;
 
 /// The graph `eventpro estimate` runs, committed where users can copy and edit it.
@@ -33,7 +35,7 @@ pub struct EstimateArgs<'a> {
     /// `metrics.speed_error`'s `truth_at`: `batch_end` or `batch_mean`.
     pub truth_at: &'a str,
     /// `filter.heatmap`'s `max_rate_mev_s` (0: every event); `None`: [`CMAX_MAX_RATE_MEV_S`]
-    /// with cmax, 0 with the baselines.
+    /// with cmax about the disc's centre, else 0.
     pub max_rate_mev_s: Option<f64>,
     pub out: Option<&'a Path>,
     pub seed: u64,
@@ -59,10 +61,6 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         ("seed".into(), a.seed.to_string()),
         ("seg.propellers".into(), a.propellers.to_string()),
         ("batch.rpm_range".into(), range.clone()),
-        (
-            "filter.max_rate_mev_s".into(),
-            a.max_rate_mev_s.unwrap_or(if a.method == "cmax" { CMAX_MAX_RATE_MEV_S } else { 0.0 }).to_string(),
-        ),
     ];
     if let Some(t) = &truth {
         sets.push(("truth.path".into(), quoted(t)));
@@ -89,6 +87,9 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
         "cmax" => {
             // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
             let centre = a.centre.unwrap_or(if a.blades == 1 { "fit" } else { "disc" });
+            // Thinned only where CMax samples its batches anyway: about the disc's centre.
+            let cap = a.max_rate_mev_s.unwrap_or(if centre == "disc" { CMAX_MAX_RATE_MEV_S } else { 0.0 });
+            sets.push(("filter.max_rate_mev_s".into(), cap.to_string()));
             sets.extend([
                 ("speed.blades".to_string(), a.blades.to_string()),
                 ("speed.centre".into(), centre.into()),
@@ -113,8 +114,11 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 sets.push(("batch.params".into(), format!("{{ rpm_range: {range}{travel} }}")));
             }
         }
-        "evtach" => sets.extend(baseline("baseline.evtach", 500)),
-        "eeppr" => sets.extend(baseline("baseline.eeppr", 1000)),
+        "evtach" | "eeppr" => {
+            sets.push(("filter.max_rate_mev_s".into(), a.max_rate_mev_s.unwrap_or(0.0).to_string()));
+            let (op, slice_us) = if a.method == "evtach" { ("baseline.evtach", 500) } else { ("baseline.eeppr", 1000) };
+            sets.extend(baseline(op, slice_us));
+        }
         other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
     }
     // The committed template (experiments/examples/estimate.yaml), its sets applied on load

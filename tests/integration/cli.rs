@@ -269,15 +269,19 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let o = eventpro(&["estimate", &rec.display().to_string(), "--rpm-range", "0:3000"]);
     assert!(!o.status.success() && text(&o).contains("`0:3000`: expected MIN:MAX with 0 < MIN < MAX"), "{}", text(&o));
     // The sample per pixel of radius (40 by default) and the rate controller (8 M events/s
-    // with cmax, off with the baselines) reach the graph; bad values are refused.
-    let defaults = std::fs::read_to_string(dir.join("run/estimate.yaml")).expect("graph");
-    assert!(defaults.contains("sample_events_per_radius_px: 40") && defaults.contains("filter.max_rate_mev_s=8 "), "{defaults}");
-    let baseline = std::fs::read_to_string(dir.join("evtach/estimate.yaml")).expect("graph");
-    assert!(baseline.contains("filter.max_rate_mev_s=0 "), "{baseline}");
+    // with cmax about the disc, off with the baselines and an axis of our own) reach the
+    // resolved graph; bad values are refused.
+    let resolved = |run: &str| std::fs::read_to_string(dir.join(format!("{run}/estimate/default/graph.resolved.yaml"))).expect("graph");
+    let defaults = resolved("run");
+    assert!(defaults.contains("sample_events_per_radius_px: 40") && defaults.contains("max_rate_mev_s: 8.0"), "{defaults}");
+    for uncapped in ["evtach", "refine", "one"] {
+        let g = resolved(uncapped);
+        assert!(g.contains("max_rate_mev_s: 0.0"), "{uncapped}: {g}");
+    }
     let o = estimate(&rec, &["--events-per-radius-px", "15", "--max-rate-mev-s", "0"], &dir.join("sparse"));
     assert!(o.status.success() && (median_rpm(&text(&o)) - 4200.0).abs() / 4200.0 < 5e-3, "{}", text(&o));
-    let graph = std::fs::read_to_string(dir.join("sparse/estimate.yaml")).expect("graph");
-    assert!(graph.contains("sample_events_per_radius_px: 15") && graph.contains("filter.max_rate_mev_s=0 "), "{graph}");
+    let graph = resolved("sparse");
+    assert!(graph.contains("sample_events_per_radius_px: 15") && graph.contains("max_rate_mev_s: 0.0"), "{graph}");
     let o = eventpro(&["estimate", &rec.display().to_string(), "--events-per-radius-px=-3"]);
     assert!(!o.status.success() && text(&o).contains("`-3`: expected a number from 0 to 10000"), "{}", text(&o));
     let o = eventpro(&["estimate", &rec.display().to_string(), "--max-rate-mev-s=-1"]);

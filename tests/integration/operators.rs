@@ -201,11 +201,30 @@ fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_
     assert_eq!(kept[0] + by_rate[0], 20_000, "every event kept or counted as dropped");
     assert_eq!((kept[1], by_rate[1]), (400, 0), "a window under the cap passes whole");
     assert_eq!(thin[1], all[1]);
-    // The kept events are a subset of the window's, in time order, spread over its cells.
-    assert!(thin[0].t.windows(2).all(|w| w[0] <= w[1]));
-    let cells: std::collections::BTreeSet<(u16, u16)> = thin[0].x.iter().zip(&thin[0].y).map(|(&x, &y)| (x, y)).collect();
-    assert_eq!(cells.len(), 25, "no pixel of the blob left out");
-    // The same events on every run.
+    // The kept events are a subsequence of the window's, and no pixel of the blob is left out.
+    let mut rest = (0..all[0].len()).map(|i| (all[0].t[i], all[0].x[i], all[0].y[i], all[0].p[i]));
+    assert!((0..thin[0].len()).all(|i| rest.any(|e| e == (thin[0].t[i], thin[0].x[i], thin[0].y[i], thin[0].p[i]))));
+    let pixels: std::collections::BTreeSet<(u16, u16)> = thin[0].x.iter().zip(&thin[0].y).map(|(&x, &y)| (x, y)).collect();
+    assert_eq!(pixels.len(), 25, "no pixel of the blob left out");
+    // The same events on every run, and however the stream is cut into packets: the hash is
+    // of each event's index in the stream, carried across packets and windows (a second dense
+    // window, thinned too).
+    let mut two = ev.clone();
+    two.pop();
+    two.extend((0..20_000i64).map(|i| (3000 + i / 20, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8)));
+    two.push((4500, 1, 1, 1));
+    let thinned = |packets: Vec<(usize, Message)>| {
+        let mut op = build("filter.heatmap", "{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }");
+        let out = drive(op.as_mut(), packets);
+        let mut kept = EventPacket::default();
+        for (_, m) in out.iter().filter(|(port, _)| *port == 0) {
+            kept.extend_from(&m.events().expect("events").events);
+        }
+        (kept, u64_col(&out, "dropped_rate"))
+    };
+    let whole = thinned(vec![(0, events(&two))]);
+    assert!(whole.1[0] > 15_000 && whole.1[1] == 0 && whole.1[2] > 15_000, "the second dense window is thinned too: {:?}", whole.1);
+    assert_eq!(thinned(two.chunks(777).map(|c| (0, events(c))).collect()), whole);
     assert_eq!(run("{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }").0, thin);
 }
 

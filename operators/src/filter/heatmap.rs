@@ -74,9 +74,11 @@ pub struct HeatmapParams {
     #[param(range = 0.0..=10.0)]
     pub background_sigmas: f64,
     /// Event rate controller on what the filter keeps, M events/s (0: off; ours, not the
-    /// paper's): a window keeping more than this rate passes on that many of its kept events,
-    /// each by a hash of its index in the stream (the same events on every run, no pattern in
-    /// space), as a Prophesee sensor's ERC drops events above its threshold. CMax samples a
+    /// paper's): a window keeping more than this rate passes on about that many of its kept
+    /// events, each with the share's probability by a hash of its index in the stream (the
+    /// same events on every run, no pattern in space), as a Prophesee sensor's ERC drops
+    /// events above its threshold. A partial window (the stream's first or last) gets a whole
+    /// window's allowance. CMax samples a
     /// few thousand events per batch however dense the stream, so a dense stream's excess
     /// costs the segmentation and the batcher without informing the estimate. After the cell
     /// tests, which thinning would change: the background test's `m + k√m` does not scale
