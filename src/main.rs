@@ -663,15 +663,17 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
 
 /// Events per pixel of radius: the batcher's `sample_events_per_radius_px` range.
 fn events_per_radius_px(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if (0.0..=1e4).contains(&v) => Ok(v),
-        _ => Err(format!("`{s}`: expected a number from 0 to 10000")),
-    }
+    number_within(s, 0.0..=1e4, "a number from 0 to 10000")
 }
 
 fn max_rate_mev_s(s: &str) -> Result<f64, String> {
+    number_within(s, 0.0..=1e5, "M events/s from 0 (every event) to 100000")
+}
+
+/// A flag's number, refused outside `range` with what was `expected`.
+fn number_within(s: &str, range: std::ops::RangeInclusive<f64>, expected: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(v) if (0.0..=1e5).contains(&v) => Ok(v),
-        _ => Err(format!("`{s}`: expected M events/s from 0 (every event) to 100000")),
+        Ok(v) if range.contains(&v) => Ok(v),
+        _ => Err(format!("`{s}`: expected {expected}")),
     }
 }

@@ -83,13 +83,14 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
             ),
         ]
     };
+    // One blade (a marker, a single blade) is not a symmetric disc: cmax fits its axis.
+    let centre = a.centre.unwrap_or(if a.blades == 1 { "fit" } else { "disc" });
+    // Thinned only where CMax samples its batches anyway: about the disc's centre.
+    let sampled = a.method == "cmax" && centre == "disc";
+    let cap = a.max_rate_mev_s.unwrap_or(if sampled { CMAX_MAX_RATE_MEV_S } else { 0.0 });
+    sets.push(("filter.max_rate_mev_s".into(), cap.to_string()));
     match a.method {
         "cmax" => {
-            // One blade (a marker, a single blade) is not a symmetric disc: its axis is fitted.
-            let centre = a.centre.unwrap_or(if a.blades == 1 { "fit" } else { "disc" });
-            // Thinned only where CMax samples its batches anyway: about the disc's centre.
-            let cap = a.max_rate_mev_s.unwrap_or(if centre == "disc" { CMAX_MAX_RATE_MEV_S } else { 0.0 });
-            sets.push(("filter.max_rate_mev_s".into(), cap.to_string()));
             sets.extend([
                 ("speed.blades".to_string(), a.blades.to_string()),
                 ("speed.centre".into(), centre.into()),
@@ -114,11 +115,8 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 sets.push(("batch.params".into(), format!("{{ rpm_range: {range}{travel} }}")));
             }
         }
-        "evtach" | "eeppr" => {
-            sets.push(("filter.max_rate_mev_s".into(), a.max_rate_mev_s.unwrap_or(0.0).to_string()));
-            let (op, slice_us) = if a.method == "evtach" { ("baseline.evtach", 500) } else { ("baseline.eeppr", 1000) };
-            sets.extend(baseline(op, slice_us));
-        }
+        "evtach" => sets.extend(baseline("baseline.evtach", 500)),
+        "eeppr" => sets.extend(baseline("baseline.eeppr", 1000)),
         other => anyhow::bail!("--method `{other}`: expected cmax, evtach or eeppr"),
     }
     // The committed template (experiments/examples/estimate.yaml), its sets applied on load

@@ -178,25 +178,22 @@ fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_
     // Window 1 (0-999 us): a 5x5 px blob of 20,000 balanced events, 20 events/us; window 2
     // (1000-1999 us): 400 events, 0.4/us. A 4 M events/s cap passes about 4,000 of the first
     // (each by its own hash: binomial, sd 57) and all of the second.
-    let mut ev = Vec::new();
-    for i in 0..20_000i64 {
-        ev.push((i / 20, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8));
-    }
-    for i in 0..400i64 {
-        ev.push((1000 + 2 * i, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8));
-    }
+    let blob = |t0: i64, n: i64, per_us: i64| (0..n).map(move |i| (t0 + i / per_us, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8));
+    let mut ev: Vec<_> = blob(0, 20_000, 20).collect();
+    ev.extend((0..400i64).map(|i| (1000 + 2 * i, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8)));
     ev.push((2500, 1, 1, 1)); // closes the second window
-    let run = |params: &str| {
+    const CAPPED: &str = "{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }";
+    let run = |params: &str, packets: Vec<(usize, Message)>| {
         let mut op = build("filter.heatmap", params);
-        let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+        let out = drive(op.as_mut(), packets);
         let kept: Vec<EventPacket> =
             out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
         (kept, u64_col(&out, "kept"), u64_col(&out, "dropped_rate"))
     };
-    let (all, kept_all, by_rate_off) = run("{ window_us: 1000, bin_px: 5 }");
+    let (all, kept_all, by_rate_off) = run("{ window_us: 1000, bin_px: 5 }", vec![(0, events(&ev))]);
     assert_eq!(kept_all[..2], [20_000, 400]);
     assert_eq!(by_rate_off[..2], [0, 0], "off by default");
-    let (thin, kept, by_rate) = run("{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }");
+    let (thin, kept, by_rate) = run(CAPPED, vec![(0, events(&ev))]);
     assert!((3800..4200).contains(&kept[0]), "{kept:?}");
     assert_eq!(kept[0] + by_rate[0], 20_000, "every event kept or counted as dropped");
     assert_eq!((kept[1], by_rate[1]), (400, 0), "a window under the cap passes whole");
@@ -211,21 +208,12 @@ fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_
     // window, thinned too).
     let mut two = ev.clone();
     two.pop();
-    two.extend((0..20_000i64).map(|i| (3000 + i / 20, (i % 5) as u16, ((i / 5) % 5) as u16, (i % 2) as u8)));
+    two.extend(blob(3000, 20_000, 20));
     two.push((4500, 1, 1, 1));
-    let thinned = |packets: Vec<(usize, Message)>| {
-        let mut op = build("filter.heatmap", "{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }");
-        let out = drive(op.as_mut(), packets);
-        let mut kept = EventPacket::default();
-        for (_, m) in out.iter().filter(|(port, _)| *port == 0) {
-            kept.extend_from(&m.events().expect("events").events);
-        }
-        (kept, u64_col(&out, "dropped_rate"))
-    };
-    let whole = thinned(vec![(0, events(&two))]);
-    assert!(whole.1[0] > 15_000 && whole.1[1] == 0 && whole.1[2] > 15_000, "the second dense window is thinned too: {:?}", whole.1);
-    assert_eq!(thinned(two.chunks(777).map(|c| (0, events(c))).collect()), whole);
-    assert_eq!(run("{ window_us: 1000, bin_px: 5, max_rate_mev_s: 4 }").0, thin);
+    let whole = run(CAPPED, vec![(0, events(&two))]);
+    assert!(whole.2[0] > 15_000 && whole.2[1] == 0 && whole.2[2] > 15_000, "the second dense window is thinned too: {:?}", whole.2);
+    assert_eq!(run(CAPPED, two.chunks(777).map(|c| (0, events(c))).collect()), whole);
+    assert_eq!(run(CAPPED, vec![(0, events(&ev))]).0, thin);
 }
 
 #[test]

@@ -222,8 +222,7 @@ impl Heatmap {
                 true
             };
         }
-        let rate_share = self.p.max_rate_mev_s * self.p.window_us as f64 / kept_total.max(1) as f64;
-        let thinning = (self.p.max_rate_mev_s > 0.0 && rate_share < 1.0).then(|| Thinning::new(rate_share));
+        let thinning = Thinning::for_window(self.p.max_rate_mev_s, self.p.window_us, kept_total);
         // The kept events gathered from each held run, in arrival (time) order.
         let mut kept = EventPacket::with_capacity(kept_total);
         let mut cells = &self.cell_of_event[..];
@@ -281,8 +280,11 @@ struct Thinning {
 }
 
 impl Thinning {
-    fn new(share: f64) -> Thinning {
-        Thinning { below: (share.clamp(0.0, 1.0) * 18_446_744_073_709_551_616.0) as u64 }
+    /// The thinning of a window of `window_us` that kept `kept` events, under a cap of
+    /// `max_rate` events per µs (M events/s); `None` when off or under the cap.
+    fn for_window(max_rate: f64, window_us: i64, kept: usize) -> Option<Thinning> {
+        let share = max_rate * window_us as f64 / kept.max(1) as f64;
+        (max_rate > 0.0 && share < 1.0).then_some(Thinning { below: (share * 18_446_744_073_709_551_616.0) as u64 })
     }
 
     fn keeps(&self, index: u64) -> bool {
