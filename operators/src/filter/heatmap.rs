@@ -230,11 +230,7 @@ impl Heatmap {
         for (m, run) in self.held.drain(..) {
             let (of_run, rest) = cells.split_at(run.len());
             cells = rest;
-            let keep_cell = &self.keep_cell;
-            self.kept_idx.clear();
-            let first = index;
-            let keeps = |&(i, &c): &(usize, &u32)| keep_cell[c as usize] && thinning.as_ref().is_none_or(|t| t.keeps(first + i as u64));
-            self.kept_idx.extend(of_run.iter().enumerate().filter(keeps).map(|(i, _)| (run.start + i) as u32));
+            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.kept_idx);
             kept.extend_gathered(&m.events, &self.kept_idx);
             index += run.len() as u64;
         }
@@ -272,6 +268,25 @@ impl Heatmap {
             .with("dropped_rate", "events", ColumnData::U64(r));
         out.emit(OUT_STATS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
     }
+}
+
+/// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
+/// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free: whether
+/// an event stays is a coin toss when a window is thinned, and a mispredicted branch per
+/// event cost more than the hash (perf: the filter's largest cost on the indoor rotor).
+fn kept_indices(of_run: &[u32], start: usize, first: u64, keep_cell: &[bool], thinning: Option<&Thinning>, out: &mut Vec<u32>) {
+    out.clear();
+    out.resize(of_run.len(), 0);
+    let mut len = 0;
+    let mut put = |i: usize, keep: bool| {
+        out[len] = (start + i) as u32;
+        len += keep as usize;
+    };
+    match thinning {
+        None => of_run.iter().enumerate().for_each(|(i, &c)| put(i, keep_cell[c as usize])),
+        Some(t) => of_run.iter().enumerate().for_each(|(i, &c)| put(i, keep_cell[c as usize] & t.keeps(first + i as u64))),
+    }
+    out.truncate(len);
 }
 
 /// Keeps a share of events by a hash of their stream index: below `share · 2^64` keeps.
@@ -337,5 +352,26 @@ impl Operator for Heatmap {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kept_indices_are_the_kept_cells_events_thinned_by_their_stream_index() {
+        let keep_cell = [true, false, true];
+        let of_run: Vec<u32> = (0..1000).map(|i| (i * 7 % 3) as u32).collect();
+        let mut out = vec![99; 5];
+        kept_indices(&of_run[..6], 10, 0, &keep_cell, None, &mut out);
+        // Cells 0, 1, 2, 0, 1, 2: the cells 0 and 2 keep theirs.
+        assert_eq!(out, [10, 12, 13, 15]);
+        let thinning = Thinning::for_window(0.1, 5000, 1000).expect("thinned");
+        kept_indices(&of_run, 0, 12_345, &keep_cell, Some(&thinning), &mut out);
+        let expected: Vec<u32> =
+            (0..of_run.len()).filter(|&i| keep_cell[of_run[i] as usize] && thinning.keeps(12_345 + i as u64)).map(|i| i as u32).collect();
+        assert_eq!(out, expected);
+        assert!(!out.is_empty() && out.len() < 600, "{} kept", out.len());
     }
 }
