@@ -384,15 +384,14 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
     let empty = (cells - img.touched().len()) as f64;
     let mut sum = 0.0;
     let mut sum_sq = 0.0;
-    if p.voting == Voting::Nearest {
-        // Whole votes: each cell's score is a table lookup, not an exponential.
-        let touched = &img.touched[..img.touched_len];
-        let max_count = touched.iter().fold(0.0f32, |m, &i| m.max(img.cells[i as usize]));
-        img.prepare_scores(scale, p, max_count as usize);
+    let squares = matches!(p.objective, Objective::Variance | Objective::SumOfSquares);
+    if p.voting == Voting::Nearest && !squares {
+        // Whole votes: each cell's score is a table lookup, not an exponential. No cell
+        // holds more votes than the batch has events, so that sizes the table.
+        img.prepare_scores(scale, p, batch.len());
         let (table, cells) = (&mut img.score_table, &img.cells);
         for &i in &img.touched[..img.touched_len] {
             let h = cells[i as usize];
-            sum_sq += h as f64 * h as f64;
             sum += match table.get_mut(h as usize) {
                 Some(v) if !v.is_nan() => *v,
                 Some(v) => {
@@ -402,6 +401,8 @@ fn score_rotated(batch: &Batch, p: &CmaxParams, bin: f64, img: &mut WarpImage) -
                 None => cell_score(h as f64 / scale, p),
             };
         }
+    } else if p.objective == Objective::AccSpa {
+        sum = crate::score::acc_spa_sum(&img.cells, img.touched(), scale, p.epsilon);
     } else {
         for &i in img.touched() {
             let h = img.cells[i as usize] as f64;

@@ -13,6 +13,7 @@ pub mod eeppr;
 pub mod evtach;
 pub mod kmeans;
 pub mod sample;
+mod score;
 pub mod segmenter;
 mod simd;
 
