@@ -7,6 +7,7 @@
 //! within a memory fill the projected disc whatever the event density, while the moments of
 //! the events themselves carry the anisotropy of the few sectors the blades swept lately.
 
+use crate::simd::with_avx2;
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
 /// When each pixel last fired, µs (row-major), for the ellipse fit.
@@ -47,27 +48,90 @@ impl FiringMemory {
         let (w, h) = (sensor.width as i64, sensor.height as i64);
         let (x0, x1) = (((c[0] - radius).floor() as i64).max(0), ((c[0] + radius).ceil() as i64).min(w - 1));
         let (y0, y1) = (((c[1] - radius).floor() as i64).max(0), ((c[1] + radius).ceil() as i64).min(h - 1));
-        let (mut m, mut n) = ([0.0; 3], 0usize);
         let r2 = radius * radius;
         let since = ordered(since);
+        // Integer sums of the offsets from the pixel nearest the centre (exact, in any order,
+        // so a row's pixels are counted branch-free), turned into moments about `c` at the
+        // end: a test per pixel that fired or not mispredicted about as often as not.
+        let (xr, yr) = (c[0].round() as i64, c[1].round() as i64);
+        let mut sums = OffsetSums::default();
         for y in y0..=y1 {
             let dy = y as f64 - c[1];
-            // Only the row's span of the disc, a pixel wider each side than its chord (the
-            // test below stays exact): the square around the disc is 27 % more pixels.
+            let inside = |x: i64| (x as f64 - c[0]).powi(2) + dy * dy <= r2;
+            // The row's chord, from a guess a pixel wider each side moved in to the exact
+            // test (its pixels are an interval: the squared distance grows away from c).
             let Some(half) = (r2 - dy * dy >= 0.0).then(|| (r2 - dy * dy).sqrt()) else { continue };
-            let (xa, xb) = (((c[0] - half).floor() as i64 - 1).max(x0), ((c[0] + half).ceil() as i64 + 1).min(x1));
-            for x in xa..=xb {
-                let dx = x as f64 - c[0];
-                if dx * dx + dy * dy <= radius * radius && self.last_fired[(y * w + x) as usize] >= since {
-                    m[0] += dx * dx;
-                    m[1] += dy * dy;
-                    m[2] += dx * dy;
-                    n += 1;
-                }
+            let (mut xa, mut xb) = (((c[0] - half).floor() as i64 - 1).max(x0), ((c[0] + half).ceil() as i64 + 1).min(x1));
+            while xa <= xb && !inside(xa) {
+                xa += 1;
             }
+            while xb >= xa && !inside(xb) {
+                xb -= 1;
+            }
+            if xa > xb {
+                continue;
+            }
+            let row = &self.last_fired[(y * w + xa) as usize..=(y * w + xb) as usize];
+            let (n, sk, skk) = fired_sums(row, since);
+            // Offsets x - xr = (xa - xr) + k for the row's k-th pixel.
+            let (base, iy) = (xa - xr, y - yr);
+            let (n, sk, skk) = (n as i64, sk as i64, skk as i64);
+            let sx = n * base + sk;
+            sums.n += n;
+            sums.sx += sx;
+            sums.sxx += n * base * base + 2 * base * sk + skk;
+            sums.sy += n * iy;
+            sums.syy += n * iy * iy;
+            sums.sxy += sx * iy;
         }
-        (n > 0).then(|| m.map(|v| v / n as f64))
+        sums.moments_about([c[0] - xr as f64, c[1] - yr as f64])
     }
+}
+
+/// Sums over pixels of their integer offsets `(ix, iy)` from a reference pixel: count, `Σix`,
+/// `Σix²`, `Σiy`, `Σiy²`, `Σix iy`.
+#[derive(Default)]
+struct OffsetSums {
+    n: i64,
+    sx: i64,
+    sxx: i64,
+    sy: i64,
+    syy: i64,
+    sxy: i64,
+}
+
+impl OffsetSums {
+    /// Mean of (dx², dy², dx dy) with `dx = ix - f[0]`, `dy = iy - f[1]`.
+    fn moments_about(&self, f: [f64; 2]) -> Option<[f64; 3]> {
+        let OffsetSums { n, sx, sxx, sy, syy, sxy } = *self;
+        let (n, sx, sxx, sy, syy, sxy) = (n as f64, sx as f64, sxx as f64, sy as f64, syy as f64, sxy as f64);
+        (n > 0.0).then(|| {
+            [
+                (sxx - 2.0 * f[0] * sx + n * f[0] * f[0]) / n,
+                (syy - 2.0 * f[1] * sy + n * f[1] * f[1]) / n,
+                (sxy - f[1] * sx - f[0] * sy + n * f[0] * f[1]) / n,
+            ]
+        })
+    }
+}
+
+with_avx2! {
+    /// Over the pixels of `row` that fired at or after `since`: their count, `Σk` and `Σk²`
+    /// of their indices `k` in the row (AVX2 where the CPU has it; integers, so the same sums).
+    fn fired_sums(row: &[u64], since: u64) -> (u64, u64, u64) = fired_sums_portable;
+}
+
+#[inline(always)]
+fn fired_sums_portable(row: &[u64], since: u64) -> (u64, u64, u64) {
+    let (mut n, mut sk, mut skk) = (0u64, 0u64, 0u64);
+    for (k, &t) in row.iter().enumerate() {
+        let fired = (t >= since) as u64;
+        let k = k as u64;
+        n += fired;
+        sk += fired * k;
+        skk += fired * k * k;
+    }
+    (n, sk, skk)
 }
 
 /// The ellipse of a set of second moments (dx², dy², dx dy).
@@ -144,6 +208,46 @@ mod tests {
             }
         }
         v
+    }
+
+    /// `area_moments` as a float sum over every pixel of the square about the disc.
+    fn moments_by_pixel(m: &FiringMemory, c: [f64; 2], radius: f64, since: i64) -> Option<[f64; 3]> {
+        let s = m.sensor?;
+        let (mut sum, mut n) = ([0.0; 3], 0);
+        for y in 0..s.height as i64 {
+            for x in 0..s.width as i64 {
+                let (dx, dy) = (x as f64 - c[0], y as f64 - c[1]);
+                if dx * dx + dy * dy <= radius * radius && m.last_fired[(y * s.width as i64 + x) as usize] >= ordered(since) {
+                    (sum[0], sum[1], sum[2], n) = (sum[0] + dx * dx, sum[1] + dy * dy, sum[2] + dx * dy, n + 1);
+                }
+            }
+        }
+        (n > 0).then(|| sum.map(|v| v / n as f64))
+    }
+
+    #[test]
+    fn area_moments_are_the_pixelwise_moments_about_off_grid_centres_and_cut_discs() {
+        let sensor = SensorSize { width: 97, height: 61 };
+        let mut memory = FiringMemory::default();
+        // Pixels fire at scattered times: 0..1000 µs by a hash of the pixel.
+        let mut e = EventPacket::default();
+        for y in 0..61u16 {
+            for x in 0..97u16 {
+                let h = (x as u64 * 2_654_435_761 ^ y as u64 * 40_503) % 1400;
+                if h < 1000 {
+                    e.push(h as i64, x, y, 1);
+                }
+            }
+        }
+        memory.record(&e, sensor);
+        for (c, radius, since) in [([48.3, 30.7], 20.0, 500), ([3.2, 57.9], 15.5, 0), ([96.5, 0.5], 40.0, 900), ([50.0, 30.0], 0.7, 0)] {
+            let (got, want) = (memory.area_moments(c, radius, since), moments_by_pixel(&memory, c, radius, since));
+            let (got, want) = (got.expect("fired"), want.expect("fired"));
+            for k in 0..3 {
+                assert!((got[k] - want[k]).abs() <= 1e-9 * want[0].max(1.0), "{c:?} r {radius}: {got:?} vs {want:?}");
+            }
+        }
+        assert!(memory.area_moments([48.3, 30.7], 20.0, 2000).is_none());
     }
 
     #[test]
