@@ -102,6 +102,26 @@ pub(crate) fn decode(
         if out.len() >= target {
             break;
         }
+        // An ADDR_Y word then an ADDR_X word is one event: a sparse sensor's commonest pair,
+        // and all our writer emits. Taken as one 32-bit word, it skips the dispatch on each
+        // word's type (an indirect jump: perf put over a quarter of the decode's time there).
+        if s.seen_time_high
+            && let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)
+        {
+            let pair = u32::from_le_bytes([a, b, c, d]);
+            if pair & 0xF000_F000 == (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12 {
+                let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
+                let x = x_word & 0x7FF;
+                s.y = y;
+                if x as u32 >= w_lim || y as u32 >= h_lim {
+                    bad = Some((i + 1, x as u32, y as u32));
+                    break;
+                }
+                out.push(s.t(), x, y, ((x_word >> 11) & 1) as u8);
+                i += 2;
+                continue;
+            }
+        }
         let w = u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]);
         match w >> 12 {
             ADDR_Y => s.y = w & 0x7FF,

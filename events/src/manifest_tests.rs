@@ -56,6 +56,27 @@ fn truncated_evt3_names_offset() {
 }
 
 #[test]
+fn evt3_event_outside_the_sensor_names_its_word() {
+    let path = temp("outside.raw");
+    let mut w = Evt3Writer::create(&path, SensorSize { width: 64, height: 64 }).unwrap();
+    let mut p = EventPacket::default();
+    p.push(5, 1, 2, 1);
+    p.push(6, 3, 5, 1);
+    w.write(&p).unwrap();
+    w.finish().unwrap();
+    let clean = std::fs::read(&path).unwrap();
+    // The second event's words: ADDR_Y y=5, then ADDR_X x=3 with polarity 1.
+    let at = clean.windows(4).rposition(|b| b == [0x05, 0x00, 0x03, 0x28]).expect("the Y/X pair");
+    for (word, patch, what) in [(at + 2, [0x64, 0x28], "x=100, y=5"), (at, [0x64, 0x00], "x=3, y=100")] {
+        let mut bytes = clean.clone();
+        bytes[word..word + 2].copy_from_slice(&patch);
+        std::fs::write(&path, &bytes).unwrap();
+        let msg = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+        assert!(msg.contains(what) && msg.contains(&format!("byte {}", at + 2)), "{msg}");
+    }
+}
+
+#[test]
 fn csv_with_header_in_any_order() {
     let path = temp("ev.csv");
     std::fs::write(&path, "%geometry:32,24\nx,y,p,t\n1,2,1,100\n3,4,0,200\n").unwrap();
