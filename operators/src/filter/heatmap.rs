@@ -113,10 +113,13 @@ pub struct Heatmap {
     /// The open window's events: the runs of the packets they came in (held, not copied).
     held: Vec<(Arc<EventMsg>, std::ops::Range<usize>)>,
     sensor: Option<SensorSize>,
-    /// The open window's counts per cell, counted as its events arrive.
-    counts: Vec<u32>,
-    on: Vec<u32>,
-    touched: Vec<usize>,
+    /// The open window's tally per cell, counted as its events arrive: its events in the
+    /// low 32 bits, its ON events in the high 32 (one update an event, not two).
+    tally: Vec<u64>,
+    /// The cells holding events, in the order they were first hit, are the first
+    /// `touched_len`; the buffer has a slot per cell and one spare (`count` writes first).
+    touched: Vec<u32>,
+    touched_len: usize,
     /// The open window's cell of each event (in arrival order), each cell's verdict and the
     /// kept events' indices (kept between windows: no allocation).
     cell_of_event: Vec<u32>,
@@ -142,9 +145,9 @@ impl OperatorFactory for Heatmap {
             p,
             held: Vec::new(),
             sensor: None,
-            counts: Vec::new(),
-            on: Vec::new(),
+            tally: Vec::new(),
             touched: Vec::new(),
+            touched_len: 0,
             cell_of_event: Vec::new(),
             keep_cell: Vec::new(),
             kept_idx: Vec::new(),
@@ -181,44 +184,50 @@ impl Heatmap {
                 .zip(&e.y[run.clone()])
                 .map(|(&x, &y)| row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)),
         );
+        // Branch-free (whether a cell is new is unpredictable early in a window): every
+        // event writes its cell to the touched list, which advances only for a cell's first.
+        let (tally, touched) = (&mut self.tally[..], &mut self.touched[..]);
+        let mut len = self.touched_len;
         for (&c, &p) in self.cell_of_event[first..].iter().zip(&e.p[run]) {
-            let c = c as usize;
-            if self.counts[c] == 0 {
-                self.touched.push(c);
-            }
-            self.counts[c] += 1;
-            self.on[c] += u32::from(p != 0);
+            let v = tally[c as usize];
+            touched[len] = c;
+            len += usize::from(v == 0);
+            tally[c as usize] = v + (1 | u64::from(p != 0) << 32);
         }
+        self.touched_len = len;
     }
 
     /// Filters the open window (its events counted as they came) and emits what it keeps.
     fn close(&mut self, start: i64, out: &mut Outputs) {
         let Some(sensor) = self.sensor else { return };
         let events = self.cell_of_event.len();
+        let touched = &self.touched[..self.touched_len];
+        let count = |c: u32| self.tally[c as usize] as u32;
         let reference = match self.p.count_reference {
-            _ if self.touched.is_empty() => 0.0,
-            CountReference::Cells => events as f64 / self.touched.len() as f64,
+            _ if touched.is_empty() => 0.0,
+            CountReference::Cells => events as f64 / touched.len() as f64,
             CountReference::Events => {
-                let squares: f64 = self.touched.iter().map(|&c| (self.counts[c] as f64).powi(2)).sum();
+                let squares: f64 = touched.iter().map(|&c| (count(c) as f64).powi(2)).sum();
                 squares / events as f64
             }
         };
-        let background = events as f64 / self.counts.len().max(1) as f64;
+        let background = events as f64 / self.tally.len().max(1) as f64;
         // A uniform background's count plus k standard deviations (-1 when off: drops nothing).
         let background_max = if self.p.background_sigmas > 0.0 { background + self.p.background_sigmas * background.sqrt() } else { -1.0 };
         let min_count = reference * self.p.count_ratio;
         // The verdict is the cell's: taken once per touched cell, then each event looks it up.
         let (mut by_count, mut by_polarity, mut kept_total) = (0u64, 0u64, 0usize);
-        for &c in &self.touched {
-            let n = self.counts[c] as f64;
-            self.keep_cell[c] = if n < min_count || n <= background_max {
-                by_count += self.counts[c] as u64;
+        for &c in touched {
+            let (events, on) = (count(c), (self.tally[c as usize] >> 32) as u32);
+            let n = events as f64;
+            self.keep_cell[c as usize] = if n < min_count || n <= background_max {
+                by_count += events as u64;
                 false
-            } else if (self.on[c] as f64 / n - 0.5).abs() > self.p.polarity_balance {
-                by_polarity += self.counts[c] as u64;
+            } else if (on as f64 / n - 0.5).abs() > self.p.polarity_balance {
+                by_polarity += events as u64;
                 false
             } else {
-                kept_total += self.counts[c] as usize;
+                kept_total += events as usize;
                 true
             };
         }
@@ -236,12 +245,11 @@ impl Heatmap {
         }
         self.closed_events = index;
         self.cell_of_event.clear();
-        for &c in &self.touched {
-            self.counts[c] = 0;
-            self.on[c] = 0;
-            self.keep_cell[c] = false;
+        for &c in &self.touched[..self.touched_len] {
+            self.tally[c as usize] = 0;
+            self.keep_cell[c as usize] = false;
         }
-        self.touched.clear();
+        self.touched_len = 0;
         self.starts.push(start);
         let by_rate = (kept_total - kept.len()) as u64;
         self.dropped_by_rate += by_rate;
@@ -314,11 +322,11 @@ impl Operator for Heatmap {
         if self.sensor != Some(m.sensor) {
             self.sensor = Some(m.sensor);
             let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
-            self.counts = vec![0; cells];
-            self.on = vec![0; cells];
+            self.tally = vec![0; cells];
+            self.touched = vec![0; cells + 1];
             self.keep_cell = vec![false; cells];
             // The open window's events so far are counted again, in the new sensor's cells.
-            self.touched.clear();
+            self.touched_len = 0;
             self.cell_of_event.clear();
             let held = std::mem::take(&mut self.held);
             for (msg, run) in &held {
