@@ -233,7 +233,7 @@ mod tests {
         let mut e = EventPacket::default();
         for y in 0..61u16 {
             for x in 0..97u16 {
-                let h = (x as u64 * 2_654_435_761 ^ y as u64 * 40_503) % 1400;
+                let h = ((x as u64 * 2_654_435_761) ^ (y as u64 * 40_503)) % 1400;
                 if h < 1000 {
                     e.push(h as i64, x, y, 1);
                 }

@@ -14,8 +14,8 @@ use crate::simd::with_avx2;
 const ROUNDING_SHIFT: f64 = 6_755_399_441_055_744.0;
 
 /// `ln 2` in two parts (fdlibm's): `k * LN2_HI` is exact for the exponents used.
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
 /// `1 / n!` for n = 0..=13: the Taylor series of `e^r` to `r^13`, whose truncation error on
 /// `|r| <= ln 2 / 2` is below 5e-18 relative.
@@ -30,10 +30,10 @@ const INV_FACTORIALS: [f64; 14] = {
 };
 
 /// `e^x` for `x` in `[-708, 709]` (clamped there: below, the result is `e^-708`, not a
-/// subnormal; above, `e^709`, not infinity; NaN gives `e^-708`), to within a few ulp.
+/// subnormal; above, `e^709`, not infinity), to within a few ulp; NaN for NaN.
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
-    let x = x.max(-708.0).min(709.0);
+    let x = x.clamp(-708.0, 709.0);
     // x = k ln 2 + r with k the nearest integer to x / ln 2, so |r| <= ln 2 / 2.
     let shifted = x * std::f64::consts::LOG2_E + ROUNDING_SHIFT;
     let k = shifted - ROUNDING_SHIFT;
@@ -109,6 +109,7 @@ mod tests {
         assert!(exp(709.0).is_finite());
         assert_eq!(exp(-1e6), exp(-708.0));
         assert!(exp(-708.0) > 0.0);
+        assert!(exp(f64::NAN).is_nan());
     }
 
     #[test]
