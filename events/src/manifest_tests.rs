@@ -38,15 +38,23 @@ fn evt3_writer_rejects_time_going_back() {
     assert!(w.write(&p).is_err());
 }
 
-#[test]
-fn truncated_evt3_names_offset() {
-    let path = temp("trunc.raw");
+/// A 64 x 64 EVT3 recording of `events` (t, x, y, p) by our writer: its path and bytes.
+fn small_evt3(name: &str, events: &[(i64, u16, u16, u8)]) -> (std::path::PathBuf, Vec<u8>) {
+    let path = temp(name);
     let mut w = Evt3Writer::create(&path, SensorSize { width: 64, height: 64 }).unwrap();
     let mut p = EventPacket::default();
-    p.push(5, 1, 2, 1);
+    for &(t, x, y, pol) in events {
+        p.push(t, x, y, pol);
+    }
     w.write(&p).unwrap();
     w.finish().unwrap();
-    let mut bytes = std::fs::read(&path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    (path, bytes)
+}
+
+#[test]
+fn truncated_evt3_names_offset() {
+    let (path, mut bytes) = small_evt3("trunc.raw", &[(5, 1, 2, 1)]);
     bytes.push(0x20);
     std::fs::write(&path, &bytes).unwrap();
     let err = read_all(open(&path).unwrap().as_mut()).unwrap_err();
@@ -57,14 +65,7 @@ fn truncated_evt3_names_offset() {
 
 #[test]
 fn evt3_event_outside_the_sensor_names_its_word() {
-    let path = temp("outside.raw");
-    let mut w = Evt3Writer::create(&path, SensorSize { width: 64, height: 64 }).unwrap();
-    let mut p = EventPacket::default();
-    p.push(5, 1, 2, 1);
-    p.push(6, 3, 5, 1);
-    w.write(&p).unwrap();
-    w.finish().unwrap();
-    let clean = std::fs::read(&path).unwrap();
+    let (path, clean) = small_evt3("outside.raw", &[(5, 1, 2, 1), (6, 3, 5, 1)]);
     // The second event's words: ADDR_Y y=5, then ADDR_X x=3 with polarity 1.
     let at = clean.windows(4).rposition(|b| b == [0x05, 0x00, 0x03, 0x28]).expect("the Y/X pair");
     for (word, patch, what) in [(at + 2, [0x64, 0x28], "x=100, y=5"), (at, [0x64, 0x00], "x=3, y=100")] {
