@@ -1,7 +1,7 @@
 //! Latency of one CMax estimate on one core: `cargo bench -p eventpro-cer --bench cmax`.
 //! Simulated indoor testbed and drone rotor batches; cold (global scan) and tracked (with the
 //! previous estimate as prior), with nearest voting (the kernel's default) and bilinear
-//! voting (`speed.cmax`'s default). Prints a table of median and p99 latency per estimate.
+//! voting (`speed.cmax`'s default). Prints a table of median and worst latency per estimate.
 
 use std::time::Instant;
 
@@ -10,7 +10,7 @@ use eventpro_events::EventPacket;
 use eventpro_sim::{SceneKind, SimParams, Simulator};
 
 fn main() {
-    println!("| scene | batch | events | voting | mode | median latency (us) | p99 (us) | evaluations | RPM (truth 3000) |");
+    println!("| scene | batch | events | voting | mode | median latency (us) | max of 40 (us) | evaluations | RPM (truth 3000) |");
     println!("|---|---|---:|---|---|---:|---:|---:|---:|");
     // Batch lengths and sizes as the CER graphs use them: experiments/cer/indoor.yaml (4 ms,
     // 1500 sampled events), drone.yaml (a half turn at 3000 RPM, 1500 sampled events);
@@ -65,9 +65,9 @@ fn main() {
                     (evals, rpm, n) = (e.evaluations, e.rpm, x.len());
                 }
                 times.sort_by(f64::total_cmp);
-                let p99 = times[(times.len() * 99).div_ceil(100) - 1];
+                let worst = times[times.len() - 1];
                 println!(
-                    "| {scene:?} | {} ms | {n} | {voting:?} | {mode} | {:.0} | {p99:.0} | {evals} | {rpm:.2} |",
+                    "| {scene:?} | {} ms | {n} | {voting:?} | {mode} | {:.0} | {worst:.0} | {evals} | {rpm:.2} |",
                     len_us / 1000,
                     times[times.len() / 2]
                 );

@@ -503,12 +503,7 @@ fn bilinear_cells_portable(x: &[f32], y: &[f32], cos: &[f64], sin: &[f64], f: &C
 #[inline]
 pub(crate) fn cell_score(h: f64, p: &CmaxParams) -> f64 {
     match p.objective {
-        Objective::AccSpa => {
-            // One exponential for both terms: exp(h) - 1 loses only absolute precision
-            // ~1e-16, far below what separates candidate speeds.
-            let e = h.exp();
-            e + 1.0 / (e - 1.0 + p.epsilon)
-        }
+        Objective::AccSpa => crate::score::acc_spa_of_exp(h.exp(), p.epsilon),
         Objective::Acc => h.exp(),
         Objective::Spa => 1.0 / (h.exp_m1() + p.epsilon),
         Objective::Variance | Objective::SumOfSquares => 0.0,

@@ -53,7 +53,9 @@ impl FiringMemory {
         // Integer sums of the offsets from the pixel nearest the centre (exact, in any order,
         // so a row's pixels are counted branch-free), turned into moments about `c` at the
         // end: a test per pixel that fired or not mispredicted about as often as not.
-        let (xr, yr) = (c[0].round() as i64, c[1].round() as i64);
+        // The reference pixel is on the sensor whatever `c` is, so the offsets stay within the
+        // sensor's size and the products within i128 (i64 could overflow on a huge sensor).
+        let (xr, yr) = ((c[0].round() as i64).clamp(0, w - 1), (c[1].round() as i64).clamp(0, h - 1));
         let mut sums = OffsetSums::default();
         for y in y0..=y1 {
             let dy = y as f64 - c[1];
@@ -73,9 +75,10 @@ impl FiringMemory {
             }
             let row = &self.last_fired[(y * w + xa) as usize..=(y * w + xb) as usize];
             let (n, sk, skk) = fired_sums(row, since);
-            // Offsets x - xr = (xa - xr) + k for the row's k-th pixel.
-            let (base, iy) = (xa - xr, y - yr);
-            let (n, sk, skk) = (n as i64, sk as i64, skk as i64);
+            // `fired_sums` counts from the chord's start, so its sums are shifted by the
+            // chord's offset: x - xr = (xa - xr) + k for the row's k-th pixel.
+            let (base, iy) = ((xa - xr) as i128, (y - yr) as i128);
+            let (n, sk, skk) = (n as i128, sk as i128, skk as i128);
             let sx = n * base + sk;
             sums.n += n;
             sums.sx += sx;
@@ -92,12 +95,12 @@ impl FiringMemory {
 /// `Σix²`, `Σiy`, `Σiy²`, `Σix iy`.
 #[derive(Default)]
 struct OffsetSums {
-    n: i64,
-    sx: i64,
-    sxx: i64,
-    sy: i64,
-    syy: i64,
-    sxy: i64,
+    n: i128,
+    sx: i128,
+    sxx: i128,
+    sy: i128,
+    syy: i128,
+    sxy: i128,
 }
 
 impl OffsetSums {

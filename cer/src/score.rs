@@ -3,9 +3,10 @@
 //! and the C library's scalar `exp` is a call per cell.
 //!
 //! [`exp`] is a polynomial, not the C library's: within a few units in the last place of it
-//! (`tests`), the same bits on every CPU (no fused multiply-add: `simd`), which is what keeps
-//! the estimates machine-independent. The speeds it selects differ from the libm version's
-//! only where two candidates' objectives tie to 1e-15.
+//! (`tests`), and the same bits with and without AVX2 (no fused multiply-add: `simd`). Brent's
+//! iterates follow the objective's last bits, so estimates move against the libm version,
+//! within Brent's tolerance (up to 0.1 RPM on the `just realtime` scenes). Only this sum
+//! leaves libm: the nearest-voting table, the blur path and the other objectives call it.
 
 use crate::simd::with_avx2;
 
@@ -18,7 +19,7 @@ const LN2_HI: f64 = 0.693_147_180_369_123_8;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
 /// `1 / n!` for n = 0..=13: the Taylor series of `e^r` to `r^13`, whose truncation error on
-/// `|r| <= ln 2 / 2` is below 5e-18 relative.
+/// `|r| <= ln 2 / 2` is below 6e-18 relative.
 const INV_FACTORIALS: [f64; 14] = {
     let mut c = [1.0f64; 14];
     let mut n = 1;
@@ -42,16 +43,22 @@ pub(crate) fn exp(x: f64) -> f64 {
     for &c in INV_FACTORIALS[..13].iter().rev() {
         p = p * r + c;
     }
-    // 2^k from its exponent bits: k is in [-1022, 1023] for the clamped x.
+    // 2^k from its exponent bits: k is in [-1021, 1023] for the clamped x, a normal exponent.
     let k_int = (shifted.to_bits() as i64).wrapping_sub(ROUNDING_SHIFT.to_bits() as i64);
     p * f64::from_bits(((k_int + 1023) as u64) << 52)
 }
 
-/// One touched cell's `exp(h) + 1 / (exp(h) - 1 + epsilon)` for its count `h * scale`.
+/// `r_acc + r_spa` of a cell from `e = exp(h)`: one exponential for both terms (`exp(h) - 1`
+/// loses only absolute precision ~1e-16, far below what separates candidate speeds).
+#[inline(always)]
+pub(crate) fn acc_spa_of_exp(e: f64, epsilon: f64) -> f64 {
+    e + 1.0 / (e - 1.0 + epsilon)
+}
+
+/// One touched cell's `r_acc + r_spa` for its votes `h * scale`.
 #[inline(always)]
 fn acc_spa(value: f32, scale: f64, epsilon: f64) -> f64 {
-    let e = exp(value as f64 / scale);
-    e + 1.0 / (e - 1.0 + epsilon)
+    acc_spa_of_exp(exp(value as f64 / scale), epsilon)
 }
 
 with_avx2! {

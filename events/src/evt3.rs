@@ -81,7 +81,8 @@ impl EventReader for Evt3Reader {
 }
 
 /// Decodes words until `packet` holds `target` events. Returns the bytes consumed and, when an
-/// event fell outside `sensor`, the index of its word and its coordinates.
+/// event fell outside `sensor`, the index of its word and its coordinates (then the count
+/// consumed is only a place to stop: the caller reports the error).
 #[inline(never)]
 pub(crate) fn decode(
     s: &mut Evt3State,
@@ -103,7 +104,7 @@ pub(crate) fn decode(
             break;
         }
         // An ADDR_Y word then an ADDR_X word is one event: a sparse sensor's commonest pair,
-        // and all our writer emits. Taken as one 32-bit word, it skips the dispatch on each
+        // and our writer's for every event that changes row. Taken as one 32-bit word, it skips the dispatch on each
         // word's type (an indirect jump: perf put over a quarter of the decode's time there).
         if s.seen_time_high
             && let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)

@@ -143,6 +143,33 @@ fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
 }
 
 #[test]
+fn heatmap_with_one_cell_and_a_sensor_change_mid_window_keeps_every_event() {
+    // bin_px 64 on the 64 x 48 sensor: one cell, which every event hits (the touched list's
+    // spare slot is written by each). A packet of a larger sensor within the same window
+    // makes the filter count the window's events again in the new grid: none is lost.
+    let mut op = build("filter.heatmap", "{ window_us: 1000, bin_px: 64, polarity_balance: 0.5 }");
+    let first: Vec<_> = (0..4).map(|i| (10 * i as i64, 3 * i as u16, 2, (i % 2) as u8)).collect();
+    let mut larger = EventPacket::default();
+    for i in 0..4u16 {
+        larger.push(100 + i as i64, 60 + i, 40, (i % 2) as u8);
+    }
+    let larger = Message::Events(Arc::new(EventMsg { sensor: SensorSize { width: 128, height: 96 }, events: larger, t_end_us: 103 }));
+    let closing = Message::Events(Arc::new(EventMsg {
+        sensor: SensorSize { width: 128, height: 96 },
+        events: {
+            let mut p = EventPacket::default();
+            p.push(1500, 1, 1, 1);
+            p
+        },
+        t_end_us: 1500,
+    }));
+    let out = drive(op.as_mut(), vec![(0, events(&first)), (0, larger), (0, closing)]);
+    let kept: Vec<_> = out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
+    assert_eq!(kept[0].t, vec![0, 10, 20, 30, 100, 101, 102, 103]);
+    assert_eq!(u64_col(&out, "events_in"), vec![8, 1]);
+}
+
+#[test]
 fn heatmap_filters_a_window_arriving_in_many_packets_as_in_one() {
     // A bipolar blob (kept) and lone unipolar events (dropped) over 12 ms: three 5 ms windows,
     // fed whole and then cut into packets of 7 events that straddle the windows' edges. The

@@ -218,16 +218,16 @@ impl Heatmap {
         // The verdict is the cell's: taken once per touched cell, then each event looks it up.
         let (mut by_count, mut by_polarity, mut kept_total) = (0u64, 0u64, 0usize);
         for &c in touched {
-            let (events, on) = (count(c), (self.tally[c as usize] >> 32) as u32);
-            let n = events as f64;
+            let (in_cell, on) = (count(c), (self.tally[c as usize] >> 32) as u32);
+            let n = in_cell as f64;
             self.keep_cell[c as usize] = if n < min_count || n <= background_max {
-                by_count += events as u64;
+                by_count += in_cell as u64;
                 false
             } else if (on as f64 / n - 0.5).abs() > self.p.polarity_balance {
-                by_polarity += events as u64;
+                by_polarity += in_cell as u64;
                 false
             } else {
-                kept_total += events as usize;
+                kept_total += in_cell as usize;
                 true
             };
         }
