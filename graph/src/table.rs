@@ -233,16 +233,44 @@ impl Table {
         let mut written = Vec::new();
         if parquet {
             let path = dir.join(format!("{name}.parquet"));
-            write_atomic(&path, |out| ParquetWriter::new(out).finish(&mut df).map(|_| ()))?;
+            // One batch of the frame's aligned chunks (ours are one chunk a column): polars'
+            // `finish` first re-chunks a small frame for writing, through empty series whose
+            // first use fills an 8 MiB zero buffer (see `csv_header`).
+            write_atomic(&path, |out| {
+                df.align_chunks_par();
+                let mut writer = ParquetWriter::new(out).batched(df.schema())?;
+                writer.write_batch(&df)?;
+                writer.finish().map(|_| ())
+            })?;
             written.push(path);
         }
         if csv {
             let path = dir.join(format!("{name}.csv"));
-            write_atomic(&path, |out| CsvWriter::new(out).include_header(true).finish(&mut df))?;
+            // The header is ours: polars' header writer builds an empty null array, whose first
+            // use fills an 8 MiB zero buffer (perf: a quarter of a 1 ms recording's CPU went to
+            // that fill and its page faults).
+            write_atomic(&path, |out| {
+                std::io::Write::write_all(out, csv_header(&df).as_bytes()).map_err(PolarsError::from)?;
+                CsvWriter::new(out).include_header(false).finish(&mut df)
+            })?;
             written.push(path);
         }
         Ok(written)
     }
+}
+
+/// The CSV header line polars writes by default: the column names, each quoted when empty or
+/// holding a comma, a quote or a line break (inner quotes doubled).
+fn csv_header(df: &DataFrame) -> String {
+    let field = |name: &str| {
+        if name.is_empty() || name.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", name.replace('"', "\"\""))
+        } else {
+            name.to_string()
+        }
+    };
+    let names: Vec<String> = df.get_column_names().into_iter().map(|n| field(n.as_str())).collect();
+    names.join(",") + "\n"
 }
 
 /// Polars' writers issue a `write` per column chunk and per CSV row: buffered, a small
@@ -299,4 +327,32 @@ pub fn f64_columns(df: &DataFrame, path: &Path, names: &[&str]) -> Result<Vec<Ve
 pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
     let file = std::fs::File::open(path).map_err(|source| TableError::Io { path: path.to_path_buf(), source })?;
     ParquetReader::new(file).finish().map_err(|source| TableError::Polars { path: path.to_path_buf(), source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn written_tables_are_polars_own_format_and_read_back() {
+        let names = ["t_us", "a,b", "say \"hi\"", "line\nbreak", "plain"];
+        let mut table = Table::new();
+        for (k, name) in names.iter().enumerate() {
+            table = table.with(name, "", ColumnData::I64(vec![k as i64, 10 + k as i64]));
+        }
+        let mut df = table.to_dataframe().expect("frame");
+        let mut polars_csv = Vec::new();
+        CsvWriter::new(&mut polars_csv).include_header(true).finish(&mut df).expect("polars csv");
+        let dir = std::env::temp_dir().join(format!("eventpro-table-{}", std::process::id()));
+        let written = table.write(&dir, "t", true, true).expect("write");
+        let ours = std::fs::read(&written[1]).expect("csv");
+        assert_eq!(String::from_utf8_lossy(&ours), String::from_utf8_lossy(&polars_csv));
+        // Parquet keeps the names as they are (polars' CSV reader keeps a header's doubled
+        // quotes doubled, as it did before our header).
+        let back = read_table(&written[0]).expect("read back");
+        assert_eq!(back.get_column_names().iter().map(|n| n.as_str()).collect::<Vec<_>>(), names);
+        assert_eq!(back.column("plain").expect("column").as_materialized_series().i64().expect("i64").get(1), Some(14));
+        assert_eq!(read_table(&written[1]).expect("read back").height(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
