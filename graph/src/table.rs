@@ -233,10 +233,14 @@ impl Table {
         let mut written = Vec::new();
         if parquet {
             let path = dir.join(format!("{name}.parquet"));
-            // One batch of the frame's aligned chunks (ours are one chunk a column): polars'
-            // `finish` first re-chunks a small frame for writing, through empty series whose
-            // first use fills an 8 MiB zero buffer (see `csv_header`).
+            // A frame under one row group is written as one batch of its chunks (ours are one
+            // a column): the row group `finish` would make of it, without re-chunking it through
+            // empty series, whose first use fills an 8 MiB zero buffer (see `csv_header`).
+            // A larger frame is split into row groups by `finish`, as before.
             write_atomic(&path, |out| {
+                if df.height() >= POLARS_ROW_GROUP_ROWS {
+                    return ParquetWriter::new(out).finish(&mut df).map(|_| ());
+                }
                 df.align_chunks_par();
                 let mut writer = ParquetWriter::new(out).batched(df.schema())?;
                 writer.write_batch(&df)?;
@@ -258,6 +262,9 @@ impl Table {
         Ok(written)
     }
 }
+
+/// `ParquetWriter`'s default row group, rows.
+const POLARS_ROW_GROUP_ROWS: usize = 512 * 512;
 
 /// The CSV header line polars writes by default: the column names, each quoted when empty or
 /// holding a comma, a quote or a line break (inner quotes doubled).
@@ -353,6 +360,13 @@ mod tests {
         assert_eq!(back.get_column_names().iter().map(|n| n.as_str()).collect::<Vec<_>>(), names);
         assert_eq!(back.column("plain").expect("column").as_materialized_series().i64().expect("i64").get(1), Some(14));
         assert_eq!(read_table(&written[1]).expect("read back").height(), 2);
+        // A frame of more than one row group goes through polars' own splitting.
+        let rows = POLARS_ROW_GROUP_ROWS + 7;
+        let big = Table::new().with("k", "", ColumnData::U64((0..rows as u64).collect()));
+        let written = big.write(&dir, "big", true, false).expect("write");
+        let back = read_table(&written[0]).expect("read back");
+        assert_eq!(back.height(), rows);
+        assert_eq!(back.column("k").expect("column").as_materialized_series().u64().expect("u64").get(rows - 1), Some(rows as u64 - 1));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
