@@ -213,7 +213,7 @@ mod tests {
         v
     }
 
-    /// `area_moments` as a float sum over every pixel of the square about the disc.
+    /// `area_moments` as a float sum over every pixel of the sensor.
     fn moments_by_pixel(m: &FiringMemory, c: [f64; 2], radius: f64, since: i64) -> Option<[f64; 3]> {
         let s = m.sensor?;
         let (mut sum, mut n) = ([0.0; 3], 0);

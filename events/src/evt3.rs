@@ -104,8 +104,9 @@ pub(crate) fn decode(
             break;
         }
         // An ADDR_Y word then an ADDR_X word is one event: a sparse sensor's commonest pair,
-        // and our writer's for every event that changes row. Taken as one 32-bit word, it skips the dispatch on each
-        // word's type (an indirect jump: perf put over a quarter of the decode's time there).
+        // and our writer's for every event that changes row. Taken as one 32-bit word, it
+        // skips the dispatch on each word's type (an indirect jump: perf put over a quarter
+        // of the decode's time there).
         if s.seen_time_high
             && let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)
         {

@@ -26,12 +26,22 @@ fn build(op: &str, params: &str) -> Box<dyn Operator> {
 }
 
 fn events(ts: &[(i64, u16, u16, u8)]) -> Message {
+    events_on(SENSOR, ts)
+}
+
+/// A packet of events (t, x, y, p) from a sensor of that size.
+fn events_on(sensor: SensorSize, ts: &[(i64, u16, u16, u8)]) -> Message {
     let mut p = EventPacket::default();
     for &(t, x, y, pol) in ts {
         p.push(t, x, y, pol);
     }
     let t_end_us = p.last_t().unwrap_or(0);
-    Message::Events(Arc::new(EventMsg { sensor: SENSOR, events: p, t_end_us }))
+    Message::Events(Arc::new(EventMsg { sensor, events: p, t_end_us }))
+}
+
+/// The event packets an operator emitted on port 0.
+fn emitted_events(out: &[(usize, Message)]) -> Vec<EventPacket> {
+    out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect()
 }
 
 /// Feeds messages (port, msg), then finishes; returns everything emitted.
@@ -135,7 +145,7 @@ fn heatmap_drops_sparse_and_unipolar_cells_exactly() {
     ev.sort();
     ev.push((1500, 1, 1, 1)); // opens the next window, closing the first
     let out = drive(op.as_mut(), vec![(0, events(&ev))]);
-    let kept: Vec<_> = out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
+    let kept = emitted_events(&out);
     assert_eq!(kept[0].len(), 6, "cell A only");
     assert!(kept[0].x.iter().all(|&x| x == 1));
     assert_eq!(u64_col(&out, "dropped_count"), vec![1, 0]);
@@ -149,22 +159,10 @@ fn heatmap_with_one_cell_and_a_sensor_change_mid_window_keeps_every_event() {
     // makes the filter count the window's events again in the new grid: none is lost.
     let mut op = build("filter.heatmap", "{ window_us: 1000, bin_px: 64, polarity_balance: 0.5 }");
     let first: Vec<_> = (0..4).map(|i| (10 * i as i64, 3 * i as u16, 2, (i % 2) as u8)).collect();
-    let mut larger = EventPacket::default();
-    for i in 0..4u16 {
-        larger.push(100 + i as i64, 60 + i, 40, (i % 2) as u8);
-    }
-    let larger = Message::Events(Arc::new(EventMsg { sensor: SensorSize { width: 128, height: 96 }, events: larger, t_end_us: 103 }));
-    let closing = Message::Events(Arc::new(EventMsg {
-        sensor: SensorSize { width: 128, height: 96 },
-        events: {
-            let mut p = EventPacket::default();
-            p.push(1500, 1, 1, 1);
-            p
-        },
-        t_end_us: 1500,
-    }));
-    let out = drive(op.as_mut(), vec![(0, events(&first)), (0, larger), (0, closing)]);
-    let kept: Vec<_> = out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
+    let larger: Vec<_> = (0..4u16).map(|i| (100 + i as i64, 60 + i, 40, (i % 2) as u8)).collect();
+    let wider = SensorSize { width: 128, height: 96 };
+    let out = drive(op.as_mut(), vec![(0, events(&first)), (0, events_on(wider, &larger)), (0, events_on(wider, &[(1500, 1, 1, 1)]))]);
+    let kept = emitted_events(&out);
     assert_eq!(kept[0].t, vec![0, 10, 20, 30, 100, 101, 102, 103]);
     assert_eq!(u64_col(&out, "events_in"), vec![8, 1]);
 }
@@ -213,9 +211,7 @@ fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_
     let run = |params: &str, packets: Vec<(usize, Message)>| {
         let mut op = build("filter.heatmap", params);
         let out = drive(op.as_mut(), packets);
-        let kept: Vec<EventPacket> =
-            out.iter().filter(|(port, _)| *port == 0).map(|(_, m)| m.events().expect("events").events.clone()).collect();
-        (kept, u64_col(&out, "kept"), u64_col(&out, "dropped_rate"))
+        (emitted_events(&out), u64_col(&out, "kept"), u64_col(&out, "dropped_rate"))
     };
     let (all, kept_all, by_rate_off) = run("{ window_us: 1000, bin_px: 5 }", vec![(0, events(&ev))]);
     assert_eq!(kept_all[..2], [20_000, 400]);

@@ -192,7 +192,7 @@ impl Heatmap {
             let v = tally[c as usize];
             touched[len] = c;
             len += usize::from(v == 0);
-            tally[c as usize] = v + (1 | u64::from(p != 0) << 32);
+            tally[c as usize] = v + vote(p != 0);
         }
         self.touched_len = len;
     }
@@ -202,12 +202,12 @@ impl Heatmap {
         let Some(sensor) = self.sensor else { return };
         let events = self.cell_of_event.len();
         let touched = &self.touched[..self.touched_len];
-        let count = |c: u32| self.tally[c as usize] as u32;
+        let tally = |c: u32| split_tally(self.tally[c as usize]);
         let reference = match self.p.count_reference {
             _ if touched.is_empty() => 0.0,
             CountReference::Cells => events as f64 / touched.len() as f64,
             CountReference::Events => {
-                let squares: f64 = touched.iter().map(|&c| (count(c) as f64).powi(2)).sum();
+                let squares: f64 = touched.iter().map(|&c| (tally(c).0 as f64).powi(2)).sum();
                 squares / events as f64
             }
         };
@@ -218,7 +218,7 @@ impl Heatmap {
         // The verdict is the cell's: taken once per touched cell, then each event looks it up.
         let (mut by_count, mut by_polarity, mut kept_total) = (0u64, 0u64, 0usize);
         for &c in touched {
-            let (in_cell, on) = (count(c), (self.tally[c as usize] >> 32) as u32);
+            let (in_cell, on) = tally(c);
             let n = in_cell as f64;
             self.keep_cell[c as usize] = if n < min_count || n <= background_max {
                 by_count += in_cell as u64;
@@ -276,6 +276,16 @@ impl Heatmap {
             .with("dropped_rate", "events", ColumnData::U64(r));
         out.emit(OUT_STATS, Message::Rows(Arc::new(RowsMsg { table, t_us })));
     }
+}
+
+/// One event's addition to its cell's tally (events in the low 32 bits, ON events in the high).
+fn vote(on: bool) -> u64 {
+    1 | u64::from(on) << 32
+}
+
+/// A cell's tally as (events, ON events).
+fn split_tally(v: u64) -> (u32, u32) {
+    (v as u32, (v >> 32) as u32)
 }
 
 /// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
