@@ -24,6 +24,8 @@ const LOST_CLUSTER_SHARE: f64 = 0.05;
 /// The refining disc is this much wider than the quantile radius: cut at the rim, a
 /// window's few blade sectors make the mean wander by pixels; a margin keeps the whole disc.
 const REFINE_MARGIN: f64 = 1.25;
+/// Weight of the past in a disc's smoothed rim change ([`RimSteadiness`]): about ten windows.
+const RIM_SMOOTHING: f64 = 0.9;
 
 /// The segmenter's settings (`segment.kmeans` declares their defaults and ranges).
 #[derive(Clone, Copy, Debug)]
@@ -36,6 +38,8 @@ pub struct SegmenterParams {
     pub fit_ellipse: bool,
     pub shape_memory_us: i64,
     pub min_tilt_deg: f64,
+    pub shape_noise_px: f64,
+    pub max_rim_change: f64,
 }
 
 /// One propeller's events of a window.
@@ -57,6 +61,8 @@ pub struct Segmenter {
     smoothed: Vec<[f64; 2]>,
     /// Per cluster: the disc last fitted (kept through a partial window).
     discs: Vec<Disc>,
+    /// Per cluster: how steady its rim is.
+    rims: Vec<RimSteadiness>,
     memory: FiringMemory,
     first_window: Option<i64>,
     scratch: Scratch,
@@ -87,6 +93,7 @@ impl Segmenter {
             centres: Vec::new(),
             smoothed: Vec::new(),
             discs: Vec::new(),
+            rims: Vec::new(),
             memory: FiringMemory::default(),
             first_window: None,
             scratch: Scratch::default(),
@@ -123,6 +130,7 @@ impl Segmenter {
             self.memory.record(e, sensor);
         }
         self.discs.resize(self.smoothed.len(), Disc::default());
+        self.rims.resize(self.smoothed.len(), RimSteadiness::default());
         let shape_settled = self.shape_settled(start);
         let mut segments = Vec::new();
         for (j, events) in members.into_iter().enumerate() {
@@ -131,7 +139,7 @@ impl Segmenter {
                 continue;
             }
             if !keep_centres || self.discs[j].radius == 0.0 {
-                let Some(disc) = self.fit_disc(c, &events, start) else { continue };
+                let Some(disc) = self.fit_disc(j, c, &events, start) else { continue };
                 self.discs[j] = disc;
             }
             segments.push(Segment { propeller: j as u32, disc: self.discs[j], shape_settled, events });
@@ -212,6 +220,7 @@ impl Segmenter {
             self.centres.clear();
             self.smoothed.clear();
             self.discs.clear();
+            self.rims.clear();
         }
     }
 
@@ -240,15 +249,16 @@ impl Segmenter {
         }
     }
 
-    /// The disc about centre `c` of a cluster's events: radius the `radius_quantile` of
+    /// The disc about centre `c` of cluster `j`'s events: radius the `radius_quantile` of
     /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels
-    /// (a circle until the shape is settled, or when the view is nearer fronto-parallel
-    /// than `min_tilt_deg`).
-    fn fit_disc(&mut self, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
+    /// (a circle until the shape is settled, or when the view is nearer fronto-parallel than
+    /// [`SegmenterParams::is_tilted`] can tell).
+    fn fit_disc(&mut self, j: usize, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
         let q = self.p.radius_quantile;
         let settled = self.shape_settled(start);
         let keys = &mut self.scratch.keys;
         let radius = quantile_distance(members, c, q, keys)?;
+        let rim_steady = self.rims[j].observe(radius) <= self.p.max_rim_change;
         let disc = Disc::circle(c[0], c[1], radius.max(1.0));
         if !self.p.fit_ellipse {
             return Some(disc);
@@ -260,11 +270,56 @@ impl Segmenter {
         let since = start + self.p.window_us - self.p.shape_memory_us;
         let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else { return Some(disc) };
         let shape = EllipseShape::of_moments(moments);
-        if shape.axis_ratio >= self.p.min_tilt_deg.to_radians().cos() {
+        // A slight tilt is a fine measurement: it waits until the memory holds every pixel
+        // the blades fired over `shape_memory_us`. Until then the fired area is still filling,
+        // and its shape follows the blades (a 165 px frontal rotor at 2,959 RPM fits 0.980,
+        // then 0.988-0.997, and settles at 0.999 after about 60 ms).
+        let memory_full = start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us;
+        if !self.p.is_tilted(shape.axis_ratio, radius, rim_steady && memory_full) {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
         Some(Disc { radius: quantile_radius(members, &ellipse, q, keys).unwrap_or(radius).max(1.0), ..ellipse })
+    }
+}
+
+impl SegmenterParams {
+    /// Whether a disc of `radius` px is seen obliquely, from its fitted `axis_ratio`. A view
+    /// nearer fronto-parallel than `min_tilt_deg` is taken as oblique only where the fit can
+    /// tell it from noise: a frontal disc's fitted ratio falls short of 1 by up to about
+    /// `(s / radius)^1.5`, s ≈ 2.6 px (the heatmap filter's 5 px cells draw the fired area's
+    /// rim; docs/decisions.md), with `shape_noise_px` in place of s; and only where the fit
+    /// is `trusted` (the shape memory full, the rim steady: [`RimSteadiness`]). So large
+    /// discs tell smaller tilts, and no disc ignores more tilt than `min_tilt_deg`.
+    fn is_tilted(&self, axis_ratio: f64, radius: f64, trusted: bool) -> bool {
+        if 1.0 - axis_ratio > 1.0 - self.min_tilt_deg.to_radians().cos() {
+            return true;
+        }
+        self.shape_noise_px > 0.0 && trusted && 1.0 - axis_ratio > (self.shape_noise_px / radius.max(1.0)).powf(1.5)
+    }
+}
+
+/// How much a disc's radius moves from window to window: the relative change, smoothed over
+/// about ten windows ([`RIM_SMOOTHING`]). A rotor's rim is where its blade tips pass, the
+/// same every window (0.1-0.5 % on the simulated scenes; a view within `min_tilt_deg` of
+/// frontal moves it by less than 1 - cos `min_tilt_deg` as the blades turn). On a rotor
+/// larger than the view (the 0.2 m close-up), whose outer disc the filter cuts, it moves
+/// by several per cent, and the fired area's shape there looks as tilted as a 5-10° view.
+#[derive(Clone, Copy, Debug, Default)]
+struct RimSteadiness {
+    last_radius: f64,
+    change: f64,
+}
+
+impl RimSteadiness {
+    /// Takes this window's radius and returns the smoothed change (0 on the first window).
+    fn observe(&mut self, radius: f64) -> f64 {
+        if self.last_radius > 0.0 {
+            let change = (radius - self.last_radius).abs() / self.last_radius;
+            self.change = RIM_SMOOTHING * self.change + (1.0 - RIM_SMOOTHING) * change;
+        }
+        self.last_radius = radius;
+        self.change
     }
 }
 
@@ -284,6 +339,8 @@ mod tests {
             fit_ellipse: false,
             shape_memory_us: 100_000,
             min_tilt_deg: 10.0,
+            shape_noise_px: 0.0,
+            max_rim_change: 1.0,
         }
     }
 
@@ -375,5 +432,75 @@ mod tests {
         assert!((settled[0].disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled[0].disc);
         assert!(settled[0].disc.major_angle_rad.abs() < 0.02, "{:?}", settled[0].disc);
         assert!((settled[0].disc.radius - 40.0).abs() < 1.0, "{:?}", settled[0].disc);
+    }
+
+    /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about `c`, at `t`.
+    fn filled_ellipse(c: [f64; 2], a: f64, b: f64, t: i64) -> EventPacket {
+        let mut e = EventPacket::default();
+        for y in 0..SENSOR.height as u16 {
+            for x in 0..SENSOR.width as u16 {
+                if ((x as f64 - c[0]) / a).powi(2) + ((y as f64 - c[1]) / b).powi(2) <= 1.0 {
+                    e.push(t, x, y, 1);
+                }
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn a_tilt_below_min_tilt_counts_where_the_disc_is_large_enough_to_tell_it() {
+        let p = SegmenterParams { min_tilt_deg: 10.0, shape_noise_px: 4.0, ..params() };
+        let (nine_deg, eleven_deg) = (9f64.to_radians().cos(), 11f64.to_radians().cos());
+        // (4 / 150)^1.5 = 0.0044 (a 5.4° view) is below 1 - cos 10° = 0.0152.
+        assert!(p.is_tilted(nine_deg, 150.0, true));
+        assert!(!p.is_tilted(0.996, 150.0, true));
+        // Not from a fit that is not trusted (a rim that moves, a memory still filling).
+        assert!(!p.is_tilted(nine_deg, 150.0, false));
+        assert!(p.is_tilted(eleven_deg, 150.0, false));
+        // (4 / 30)^1.5 = 0.049: min_tilt_deg decides.
+        assert!(!p.is_tilted(nine_deg, 30.0, true));
+        assert!(p.is_tilted(eleven_deg, 30.0, true));
+        let alone = SegmenterParams { shape_noise_px: 0.0, ..p };
+        assert!(!alone.is_tilted(nine_deg, 150.0, true));
+        assert!(alone.is_tilted(eleven_deg, 150.0, true));
+
+        // The whole segmenter: a 100 px disc seen at 9°, a window every 2 ms, with an 8 ms
+        // shape memory. Its shape is settled from 2 ms on, but a slight tilt waits for the
+        // memory to be full (8 ms).
+        let fitted = |shape_noise_px: f64| {
+            let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, shape_noise_px, ..params() };
+            let mut s = Segmenter::new(p, 1);
+            let discs: Vec<Disc> = (0..6)
+                .map(|k| s.segment(&filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 2000 * k), SENSOR, 2000 * k, false)[0].disc)
+                .collect();
+            assert!(discs[1..4].iter().all(|d| d.axis_ratio == 1.0), "{discs:?}");
+            discs[4]
+        };
+        let disc = fitted(4.0);
+        assert!((disc.axis_ratio - nine_deg).abs() < 0.002, "{disc:?}");
+        assert_eq!(fitted(0.0).axis_ratio, 1.0);
+    }
+
+    #[test]
+    fn a_slight_tilt_is_not_taken_from_a_rim_that_moves_from_window_to_window() {
+        // A 2 ms shape memory, full from the second window on.
+        let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 2000, shape_noise_px: 4.0, max_rim_change: 0.015, ..params() };
+        let nine_deg = 9f64.to_radians().cos();
+        let fit = |scales: &[f64]| {
+            let mut s = Segmenter::new(p, 1);
+            let mut ratios = Vec::new();
+            for (k, scale) in scales.iter().enumerate() {
+                let t = 2000 * k as i64;
+                let e = filled_ellipse([160.0, 120.0], 100.0 * scale, 100.0 * nine_deg * scale, t);
+                ratios.push(s.segment(&e, SENSOR, t, false)[0].disc.axis_ratio);
+            }
+            ratios
+        };
+        // Its radius moving by 10 % every window: from the third window on the smoothed
+        // change (0.018, 0.025, ...) is above 1.5 %.
+        let moving = fit(&[1.0, 1.1, 1.0, 1.1, 1.0, 1.1]);
+        assert!(moving[2..].iter().all(|&r| r == 1.0), "{moving:?}");
+        let steady = fit(&[1.0; 6]);
+        assert!(steady[1..].iter().all(|&r| (r - nine_deg).abs() < 0.002), "{steady:?}");
     }
 }

@@ -93,9 +93,26 @@ pub struct KmeansParams {
     /// quarter of it, so it must span a few rotations.
     #[param(default = 100_000, range = 1..=100_000_000)]
     pub shape_memory_us: i64,
-    /// Views closer to fronto-parallel than this are taken as circles (deg).
+    /// Views closer to fronto-parallel than this are taken as circles (deg), unless the
+    /// disc is large enough for `shape_noise_px` to tell a smaller tilt.
     #[param(default = 10.0, range = 0.0..=80.0)]
     pub min_tilt_deg: f64,
+    /// Our addition: how well the fired area's rim is drawn, px. A frontal disc of radius R
+    /// fits an axis ratio short of 1 by up to about (2.6 px / R)^1.5 (the heatmap filter's
+    /// 5 px cells draw its rim; docs/decisions.md). A view nearer fronto-parallel than
+    /// `min_tilt_deg` is taken as oblique when 1 - ratio exceeds (`shape_noise_px` / R)^1.5,
+    /// once the disc's first `shape_memory_us` have passed (before, the fired area is still
+    /// filling) and while its rim is steady (`max_rim_change`): with 4, a 150 px disc tells
+    /// a 5.4° view, a 40 px one only `min_tilt_deg`. 0: `min_tilt_deg` alone.
+    #[param(default = 4.0, range = 0.0..=1000.0)]
+    pub shape_noise_px: f64,
+    /// Our addition: a tilt below `min_tilt_deg` is taken only while the disc's radius moves
+    /// by less than this share from window to window (smoothed over about ten windows). A
+    /// rotor's rim is where its blade tips pass (0.1-0.5 % on simulated scenes); a rotor
+    /// larger than the view, whose outer disc the filter cuts, moves it by several per
+    /// cent, and the fired area's shape then says little about the view.
+    #[param(default = 0.015, range = 0.0..=1.0)]
+    pub max_rim_change: f64,
 }
 
 impl KmeansParams {
@@ -109,6 +126,8 @@ impl KmeansParams {
             fit_ellipse: self.fit_ellipse,
             shape_memory_us: self.shape_memory_us,
             min_tilt_deg: self.min_tilt_deg,
+            shape_noise_px: self.shape_noise_px,
+            max_rim_change: self.max_rim_change,
         }
     }
 }
