@@ -40,6 +40,7 @@ pub struct SegmenterParams {
     pub min_tilt_deg: f64,
     pub shape_noise_px: f64,
     pub max_rim_change: f64,
+    pub shape_agreement_windows: u32,
 }
 
 /// One propeller's events of a window.
@@ -47,7 +48,7 @@ pub struct SegmenterParams {
 pub struct Segment {
     pub propeller: u32,
     pub disc: Disc,
-    /// Whether the disc's shape is known yet ([`Segmenter::shape_settled`]).
+    /// Whether the disc's shape is known yet ([`ShapeTrack::settled`]).
     pub shape_settled: bool,
     pub events: EventPacket,
 }
@@ -61,8 +62,8 @@ pub struct Segmenter {
     smoothed: Vec<[f64; 2]>,
     /// Per cluster: the disc last fitted (kept through a partial window).
     discs: Vec<Disc>,
-    /// Per cluster: how steady its rim is.
-    rims: Vec<RimSteadiness>,
+    /// Per cluster: what is known of its disc's shape.
+    shapes: Vec<ShapeTrack>,
     memory: FiringMemory,
     first_window: Option<i64>,
     scratch: Scratch,
@@ -93,18 +94,16 @@ impl Segmenter {
             centres: Vec::new(),
             smoothed: Vec::new(),
             discs: Vec::new(),
-            rims: Vec::new(),
+            shapes: Vec::new(),
             memory: FiringMemory::default(),
             first_window: None,
             scratch: Scratch::default(),
         }
     }
 
-    /// Whether the window starting at `start` knows the discs' shapes: without `fit_ellipse`
-    /// a circle is all there is to know; with it, a quarter memory must have passed, before
-    /// which the blades may not have covered the disc.
-    pub fn shape_settled(&self, start: i64) -> bool {
-        !self.p.fit_ellipse || start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us / 4
+    /// How long the window starting at `start` comes after the first, µs.
+    fn elapsed(&self, start: i64) -> i64 {
+        start - self.first_window.unwrap_or(start)
     }
 
     /// Segments the window of events starting at `start`. A `partial` window (the stream's
@@ -130,8 +129,7 @@ impl Segmenter {
             self.memory.record(e, sensor);
         }
         self.discs.resize(self.smoothed.len(), Disc::default());
-        self.rims.resize(self.smoothed.len(), RimSteadiness::default());
-        let shape_settled = self.shape_settled(start);
+        self.shapes.resize(self.smoothed.len(), ShapeTrack::default());
         let mut segments = Vec::new();
         for (j, events) in members.into_iter().enumerate() {
             let Some(&c) = self.smoothed.get(j) else { break };
@@ -142,6 +140,7 @@ impl Segmenter {
                 let Some(disc) = self.fit_disc(j, c, &events, start) else { continue };
                 self.discs[j] = disc;
             }
+            let shape_settled = self.shapes[j].settled;
             segments.push(Segment { propeller: j as u32, disc: self.discs[j], shape_settled, events });
         }
         segments
@@ -220,7 +219,7 @@ impl Segmenter {
             self.centres.clear();
             self.smoothed.clear();
             self.discs.clear();
-            self.rims.clear();
+            self.shapes.clear();
         }
     }
 
@@ -251,31 +250,40 @@ impl Segmenter {
 
     /// The disc about centre `c` of cluster `j`'s events: radius the `radius_quantile` of
     /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels
-    /// (a circle until the shape is settled, or when the view is nearer fronto-parallel than
-    /// [`SegmenterParams::is_tilted`] can tell).
+    /// (a circle until a quarter memory has passed, before which the blades may not have
+    /// covered the disc, or when the view is nearer fronto-parallel than
+    /// [`SegmenterParams::is_tilted`] can tell). Also settles the cluster's shape
+    /// ([`ShapeTrack::settled`]).
     fn fit_disc(&mut self, j: usize, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
         let q = self.p.radius_quantile;
-        let settled = self.shape_settled(start);
+        let elapsed = self.elapsed(start);
         let keys = &mut self.scratch.keys;
         let radius = quantile_distance(members, c, q, keys)?;
-        let rim_steady = self.rims[j].observe(radius) <= self.p.max_rim_change;
+        let track = &mut self.shapes[j];
+        let rim_steady = track.rim.observe(radius) <= self.p.max_rim_change;
         let disc = Disc::circle(c[0], c[1], radius.max(1.0));
         if !self.p.fit_ellipse {
+            track.settled = true;
             return Some(disc);
         }
-        // Until the shape is settled the disc is a circle: no moments to take.
-        if !settled {
+        if elapsed < self.p.shape_memory_us / 4 {
             return Some(disc);
         }
         let since = start + self.p.window_us - self.p.shape_memory_us;
-        let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else { return Some(disc) };
+        let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else {
+            track.settled = true;
+            return Some(disc);
+        };
         let shape = EllipseShape::of_moments(moments);
         // A slight tilt is a fine measurement: it waits until the memory holds every pixel
         // the blades fired over `shape_memory_us`. Until then the fired area is still filling,
         // and its shape follows the blades (a 165 px frontal rotor at 2,959 RPM fits 0.980,
         // then 0.988-0.997, and settles at 0.999 after about 60 ms).
-        let memory_full = start - self.first_window.unwrap_or(start) >= self.p.shape_memory_us;
-        if !self.p.is_tilted(shape.axis_ratio, radius, rim_steady && memory_full) {
+        let memory_full = elapsed >= self.p.shape_memory_us;
+        let tilted = self.p.is_tilted(shape.axis_ratio, radius, rim_steady && memory_full);
+        let agreement = (self.p.shape_noise_px / radius.max(1.0)).powf(1.5);
+        track.settle(shape, tilted, memory_full, agreement, self.p.shape_agreement_windows);
+        if !tilted {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
@@ -296,6 +304,36 @@ impl SegmenterParams {
             return true;
         }
         self.shape_noise_px > 0.0 && trusted && 1.0 - axis_ratio > (self.shape_noise_px / radius.max(1.0)).powf(1.5)
+    }
+}
+
+/// What is known of one cluster's disc shape, window after window.
+#[derive(Clone, Copy, Debug, Default)]
+struct ShapeTrack {
+    rim: RimSteadiness,
+    /// The last fit's tilt, `(1 - axis ratio) (cos 2φ, sin 2φ)` with φ the major axis's
+    /// direction.
+    last_tilt: Option<[f64; 2]>,
+    /// Consecutive fits that agreed with the one before.
+    agreeing: u32,
+    /// Whether the disc's shape is known: a circle from the first fit that says so (as on
+    /// frontal views); an ellipse once `agreement_windows` consecutive fits agree within
+    /// the fit's noise, or once the shape memory is full. A 178 px rotor seen at 21°, 2
+    /// blades at 3,562 RPM, fits 0.947 at the quarter memory, 2 % off its 0.934, and
+    /// its first estimate, warped by that ellipse, came out 0.93 % off. It stays settled.
+    settled: bool,
+}
+
+impl ShapeTrack {
+    /// Takes a window's fitted `shape` (`tilted`: taken as an ellipse); `agreement` is the
+    /// largest change in tilt between two fits that agree.
+    fn settle(&mut self, shape: EllipseShape, tilted: bool, memory_full: bool, agreement: f64, agreement_windows: u32) {
+        let (sin, cos) = (2.0 * shape.major_angle_rad).sin_cos();
+        let tilt = [(1.0 - shape.axis_ratio) * cos, (1.0 - shape.axis_ratio) * sin];
+        let agrees = self.last_tilt.is_some_and(|t| (tilt[0] - t[0]).hypot(tilt[1] - t[1]) <= agreement);
+        self.agreeing = if agrees { self.agreeing + 1 } else { 0 };
+        self.last_tilt = Some(tilt);
+        self.settled |= !tilted || memory_full || self.agreeing >= agreement_windows;
     }
 }
 
@@ -341,6 +379,7 @@ mod tests {
             min_tilt_deg: 10.0,
             shape_noise_px: 0.0,
             max_rim_change: 1.0,
+            shape_agreement_windows: 0,
         }
     }
 
@@ -432,6 +471,41 @@ mod tests {
         assert!((settled[0].disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled[0].disc);
         assert!(settled[0].disc.major_angle_rad.abs() < 0.02, "{:?}", settled[0].disc);
         assert!((settled[0].disc.radius - 40.0).abs() < 1.0, "{:?}", settled[0].disc);
+    }
+
+    #[test]
+    fn an_oblique_shape_is_known_once_consecutive_fits_agree() {
+        let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 40_000, shape_noise_px: 4.0, shape_agreement_windows: 3, ..params() };
+        let mut s = Segmenter::new(p, 1);
+        let e = filled_ellipse([160.0, 120.0], 40.0, 20.0, 0);
+        let settled: Vec<bool> = (0..10)
+            .map(|k| {
+                let mut e = e.clone();
+                e.t.iter_mut().for_each(|t| *t = 2000 * k);
+                s.segment(&e, SENSOR, 2000 * k, false)[0].shape_settled
+            })
+            .collect();
+        // First fit at the quarter memory (window 5), then three that agree with it.
+        assert_eq!(settled, [false, false, false, false, false, false, false, false, true, true]);
+
+        let ellipse = |ratio: f64| EllipseShape { axis_ratio: ratio, major_angle_rad: 0.3 };
+        let mut track = ShapeTrack::default();
+        for _ in 0..10 {
+            track.settle(ellipse(0.5), true, false, 0.01, 3);
+        }
+        assert!(track.settled);
+        // Fits that keep changing wait for the full memory.
+        let mut track = ShapeTrack::default();
+        for k in 0..10 {
+            track.settle(ellipse(if k % 2 == 0 { 0.5 } else { 0.52 }), true, false, 0.01, 3);
+        }
+        assert!(!track.settled);
+        track.settle(ellipse(0.5), true, true, 0.01, 3);
+        assert!(track.settled);
+        // A circle is known from the first fit.
+        let mut track = ShapeTrack::default();
+        track.settle(ellipse(0.999), false, false, 0.01, 3);
+        assert!(track.settled);
     }
 
     /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about `c`, at `t`.

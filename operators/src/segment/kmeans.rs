@@ -113,6 +113,16 @@ pub struct KmeansParams {
     /// cent, and the fired area's shape then says little about the view.
     #[param(default = 0.015, range = 0.0..=1.0)]
     pub max_rim_change: f64,
+    /// Our addition: an oblique disc's shape is known (`shape_settled`, which `cmax.rotation`
+    /// waits for) once this many consecutive windows' fits agree, their tilts (1 - ratio,
+    /// with its direction) within (`shape_noise_px` / R)^1.5 of each other, or once the
+    /// shape memory is full; a frontal disc's, from its first fit, after a quarter memory.
+    /// Before it agrees, the fired area is still filling and its shape follows the blades:
+    /// a 2-blade rotor at 3,562 RPM, 178 px and 21°, fits a ratio 2 % off at the quarter
+    /// memory, and an estimate warped by it comes out 0.9 % off. 0: every disc's shape is
+    /// known after a quarter memory.
+    #[param(default = 3, range = 0..=1000)]
+    pub shape_agreement_windows: u32,
 }
 
 impl KmeansParams {
@@ -128,6 +138,7 @@ impl KmeansParams {
             min_tilt_deg: self.min_tilt_deg,
             shape_noise_px: self.shape_noise_px,
             max_rim_change: self.max_rim_change,
+            shape_agreement_windows: self.shape_agreement_windows,
         }
     }
 }
