@@ -157,6 +157,14 @@ impl EllipseShape {
         }
         EllipseShape { axis_ratio: (minor / major).sqrt().clamp(0.05, 1.0), major_angle_rad: 0.5 * (2.0 * c).atan2(a - b) }
     }
+
+    /// The tilt as a vector, `(1 - axis_ratio) (cos 2φ, sin 2φ)` with φ the major axis's
+    /// direction: two shapes are alike when these are close (a direction and its opposite
+    /// are one, and any direction of a circle is).
+    pub fn tilt(&self) -> [f64; 2] {
+        let (sin, cos) = (2.0 * self.major_angle_rad).sin_cos();
+        [(1.0 - self.axis_ratio) * cos, (1.0 - self.axis_ratio) * sin]
+    }
 }
 
 /// The `q` quantile of the events' distances to the disc's centre in its rectified frame

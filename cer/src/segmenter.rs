@@ -48,7 +48,8 @@ pub struct SegmenterParams {
 pub struct Segment {
     pub propeller: u32,
     pub disc: Disc,
-    /// Whether the disc's shape is known yet ([`ShapeTrack::settled`]).
+    /// Whether the disc's shape is known yet: a circle from its first fit after a quarter
+    /// shape memory, an ellipse once its fits agree (or the memory is full).
     pub shape_settled: bool,
     pub events: EventPacket,
 }
@@ -251,9 +252,8 @@ impl Segmenter {
     /// The disc about centre `c` of cluster `j`'s events: radius the `radius_quantile` of
     /// their distances, and with `fit_ellipse` the ellipse of the recently fired pixels
     /// (a circle until a quarter memory has passed, before which the blades may not have
-    /// covered the disc, or when the view is nearer fronto-parallel than
-    /// [`SegmenterParams::is_tilted`] can tell). Also settles the cluster's shape
-    /// ([`ShapeTrack::settled`]).
+    /// covered the disc, or when [`SegmenterParams::judge`] does not take the view as
+    /// oblique). Also settles the cluster's shape ([`ShapeTrack::settled`]).
     fn fit_disc(&mut self, j: usize, c: [f64; 2], members: &EventPacket, start: i64) -> Option<Disc> {
         let q = self.p.radius_quantile;
         let elapsed = self.elapsed(start);
@@ -275,14 +275,18 @@ impl Segmenter {
             return Some(disc);
         };
         let shape = EllipseShape::of_moments(moments);
-        // A slight tilt is a fine measurement: it waits until the memory holds every pixel
-        // the blades fired over `shape_memory_us`. Until then the fired area is still filling,
-        // and its shape follows the blades (a 165 px frontal rotor at 2,959 RPM fits 0.980,
-        // then 0.988-0.997, and settles at 0.999 after about 60 ms).
-        let memory_full = elapsed >= self.p.shape_memory_us;
-        let tilted = self.p.is_tilted(shape.axis_ratio, radius, rim_steady && memory_full);
-        let agreement = (self.p.shape_noise_px / radius.max(1.0)).powf(1.5);
-        track.settle(shape, tilted, memory_full, agreement, self.p.shape_agreement_windows);
+        // The memory holds every pixel the blades fired over `shape_memory_us` from the
+        // window in which the first one is `shape_memory_us` old.
+        let memory_full = elapsed + self.p.window_us >= self.p.shape_memory_us;
+        let agreeing = track.agree(shape, self.p.noise_tilt(radius));
+        let confirmed = memory_full || agreeing >= self.p.shape_agreement_windows;
+        let verdict = self.p.judge(shape, radius, rim_steady, confirmed);
+        track.settled |= match verdict {
+            Verdict::Circle => true,
+            Verdict::Ellipse => confirmed,
+            Verdict::Pending => false,
+        };
+        let tilted = verdict == Verdict::Ellipse;
         if !tilted {
             return Some(disc);
         }
@@ -291,19 +295,42 @@ impl Segmenter {
     }
 }
 
+/// What a window's fit says of a disc's shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Verdict {
+    Circle,
+    Ellipse,
+    /// A slight tilt (below `min_tilt_deg`) not yet confirmed: a circle until then, and not
+    /// yet known.
+    Pending,
+}
+
 impl SegmenterParams {
-    /// Whether a disc of `radius` px is seen obliquely, from its fitted `axis_ratio`. A view
-    /// nearer fronto-parallel than `min_tilt_deg` is taken as oblique only where the fit can
-    /// tell it from noise: a frontal disc's fitted ratio falls short of 1 by up to about
-    /// `(s / radius)^1.5`, s ≈ 2.6 px (the heatmap filter's 5 px cells draw the fired area's
-    /// rim; docs/decisions.md), with `shape_noise_px` in place of s; and only where the fit
-    /// is `trusted` (the shape memory full, the rim steady: [`RimSteadiness`]). So large
+    /// How far short of 1 a frontal disc of `radius` px may fit its axis ratio, as a tilt
+    /// `1 - ratio`: about `(s / radius)^1.5`, s ≈ 2.6 px (the heatmap filter's 5 px cells
+    /// draw the fired area's rim; docs/decisions.md), with `shape_noise_px` in place of s.
+    fn noise_tilt(&self, radius: f64) -> f64 {
+        (self.shape_noise_px / radius.max(1.0)).powf(1.5)
+    }
+
+    /// Whether a disc of `radius` px is seen obliquely, from its fitted `shape`. A view
+    /// nearer fronto-parallel than `min_tilt_deg` is taken as oblique only where the fit
+    /// tells it from noise ([`SegmenterParams::noise_tilt`]), the disc's rim is steady
+    /// ([`RimSteadiness`]) and the fit is `confirmed` (the fits agree, or the memory is
+    /// full): a slight tilt is a fine measurement, and while the fired area is still filling
+    /// its shape follows the blades (a 165 px frontal rotor at 2,959 RPM fits 0.980, then
+    /// 0.988-0.997 with its direction turning, and 0.999 only after about 60 ms). So large
     /// discs tell smaller tilts, and no disc ignores more tilt than `min_tilt_deg`.
-    fn is_tilted(&self, axis_ratio: f64, radius: f64, trusted: bool) -> bool {
-        if 1.0 - axis_ratio > 1.0 - self.min_tilt_deg.to_radians().cos() {
-            return true;
+    fn judge(&self, shape: EllipseShape, radius: f64, rim_steady: bool, confirmed: bool) -> Verdict {
+        if shape.axis_ratio < self.min_tilt_deg.to_radians().cos() {
+            return Verdict::Ellipse;
         }
-        self.shape_noise_px > 0.0 && trusted && 1.0 - axis_ratio > (self.shape_noise_px / radius.max(1.0)).powf(1.5)
+        let slight = self.shape_noise_px > 0.0 && rim_steady && 1.0 - shape.axis_ratio > self.noise_tilt(radius);
+        match (slight, confirmed) {
+            (false, _) => Verdict::Circle,
+            (true, true) => Verdict::Ellipse,
+            (true, false) => Verdict::Pending,
+        }
     }
 }
 
@@ -311,29 +338,28 @@ impl SegmenterParams {
 #[derive(Clone, Copy, Debug, Default)]
 struct ShapeTrack {
     rim: RimSteadiness,
-    /// The last fit's tilt, `(1 - axis ratio) (cos 2φ, sin 2φ)` with φ the major axis's
-    /// direction.
+    /// The last fit's [`EllipseShape::tilt`].
     last_tilt: Option<[f64; 2]>,
-    /// Consecutive fits that agreed with the one before.
+    /// Consecutive fits that each agreed with the one before.
     agreeing: u32,
-    /// Whether the disc's shape is known: a circle from the first fit that says so (as on
-    /// frontal views); an ellipse once `agreement_windows` consecutive fits agree within
-    /// the fit's noise, or once the shape memory is full. A 178 px rotor seen at 21°, 2
-    /// blades at 3,562 RPM, fits 0.947 at the quarter memory, 2 % off its 0.934, and
-    /// its first estimate, warped by that ellipse, came out 0.93 % off. It stays settled.
+    /// Whether the disc's shape is known, for good: a circle from the first fit that says
+    /// so (as on frontal views); an ellipse once `shape_agreement_windows` fits in a row
+    /// each agree with the one before, within the fit's noise, or once the shape memory is
+    /// full. A 178 px rotor seen at 21°, 2 blades at 3,562 RPM, fits 0.947 at the quarter
+    /// memory, 2 % off its 0.934, and its first estimate, warped by that ellipse, came out
+    /// 0.93 % off.
     settled: bool,
 }
 
 impl ShapeTrack {
-    /// Takes a window's fitted `shape` (`tilted`: taken as an ellipse); `agreement` is the
-    /// largest change in tilt between two fits that agree.
-    fn settle(&mut self, shape: EllipseShape, tilted: bool, memory_full: bool, agreement: f64, agreement_windows: u32) {
-        let (sin, cos) = (2.0 * shape.major_angle_rad).sin_cos();
-        let tilt = [(1.0 - shape.axis_ratio) * cos, (1.0 - shape.axis_ratio) * sin];
-        let agrees = self.last_tilt.is_some_and(|t| (tilt[0] - t[0]).hypot(tilt[1] - t[1]) <= agreement);
+    /// Takes a window's fitted `shape`; returns how many fits in a row have each agreed with
+    /// the one before, their tilts within `tolerance`.
+    fn agree(&mut self, shape: EllipseShape, tolerance: f64) -> u32 {
+        let tilt = shape.tilt();
+        let agrees = self.last_tilt.is_some_and(|t| (tilt[0] - t[0]).hypot(tilt[1] - t[1]) <= tolerance);
         self.agreeing = if agrees { self.agreeing + 1 } else { 0 };
         self.last_tilt = Some(tilt);
-        self.settled |= !tilted || memory_full || self.agreeing >= agreement_windows;
+        self.agreeing
     }
 }
 
@@ -346,7 +372,10 @@ impl ShapeTrack {
 #[derive(Clone, Copy, Debug, Default)]
 struct RimSteadiness {
     last_radius: f64,
+    /// The changes' exponentially weighted sum, and the sum of their weights (the mean is
+    /// their quotient, so a new track is not taken as steady for want of history).
     change: f64,
+    weight: f64,
 }
 
 impl RimSteadiness {
@@ -355,9 +384,10 @@ impl RimSteadiness {
         if self.last_radius > 0.0 {
             let change = (radius - self.last_radius).abs() / self.last_radius;
             self.change = RIM_SMOOTHING * self.change + (1.0 - RIM_SMOOTHING) * change;
+            self.weight = RIM_SMOOTHING * self.weight + (1.0 - RIM_SMOOTHING);
         }
         self.last_radius = radius;
-        self.change
+        if self.weight > 0.0 { self.change / self.weight } else { 0.0 }
     }
 }
 
@@ -487,25 +517,35 @@ mod tests {
             .collect();
         // First fit at the quarter memory (window 5), then three that agree with it.
         assert_eq!(settled, [false, false, false, false, false, false, false, false, true, true]);
+        // A slight tilt, confirmed by its agreeing fits long before the memory is full.
+        let mut s = Segmenter::new(p, 1);
+        let nine_deg = 9f64.to_radians().cos();
+        let e = filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 0);
+        let fits: Vec<(f64, bool)> = (0..10)
+            .map(|k| {
+                let mut e = e.clone();
+                e.t.iter_mut().for_each(|t| *t = 2000 * k);
+                let seg = s.segment(&e, SENSOR, 2000 * k, false).remove(0);
+                (seg.disc.axis_ratio, seg.shape_settled)
+            })
+            .collect();
+        assert!(fits[..8].iter().all(|&(r, settled)| r == 1.0 && !settled), "{fits:?}");
+        assert!(fits[8..].iter().all(|&(r, settled)| (r - nine_deg).abs() < 0.002 && settled), "{fits:?}");
 
         let ellipse = |ratio: f64| EllipseShape { axis_ratio: ratio, major_angle_rad: 0.3 };
         let mut track = ShapeTrack::default();
-        for _ in 0..10 {
-            track.settle(ellipse(0.5), true, false, 0.01, 3);
-        }
-        assert!(track.settled);
-        // Fits that keep changing wait for the full memory.
+        let agreeing: Vec<u32> = (0..4).map(|_| track.agree(ellipse(0.5), 0.01)).collect();
+        assert_eq!(agreeing, [0, 1, 2, 3]);
+        // Fits that keep changing never agree; a turned direction is a change.
         let mut track = ShapeTrack::default();
-        for k in 0..10 {
-            track.settle(ellipse(if k % 2 == 0 { 0.5 } else { 0.52 }), true, false, 0.01, 3);
-        }
-        assert!(!track.settled);
-        track.settle(ellipse(0.5), true, true, 0.01, 3);
-        assert!(track.settled);
-        // A circle is known from the first fit.
+        let agreeing: Vec<u32> = (0..6).map(|k| track.agree(ellipse(if k % 2 == 0 { 0.5 } else { 0.52 }), 0.01)).collect();
+        assert_eq!(agreeing, [0; 6]);
         let mut track = ShapeTrack::default();
-        track.settle(ellipse(0.999), false, false, 0.01, 3);
-        assert!(track.settled);
+        track.agree(ellipse(0.9), 0.01);
+        assert_eq!(track.agree(EllipseShape { axis_ratio: 0.9, major_angle_rad: 0.3 + std::f64::consts::FRAC_PI_2 }, 0.01), 0);
+        // A circle's direction does not matter.
+        assert_eq!(track.agree(EllipseShape { axis_ratio: 1.0, major_angle_rad: 0.0 }, 0.2), 1);
+        assert_eq!(track.agree(EllipseShape { axis_ratio: 1.0, major_angle_rad: 1.0 }, 0.0), 2);
     }
 
     /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about `c`, at `t`.
@@ -525,39 +565,47 @@ mod tests {
     fn a_tilt_below_min_tilt_counts_where_the_disc_is_large_enough_to_tell_it() {
         let p = SegmenterParams { min_tilt_deg: 10.0, shape_noise_px: 4.0, ..params() };
         let (nine_deg, eleven_deg) = (9f64.to_radians().cos(), 11f64.to_radians().cos());
+        let shape = |axis_ratio: f64| EllipseShape { axis_ratio, major_angle_rad: 0.0 };
         // (4 / 150)^1.5 = 0.0044 (a 5.4° view) is below 1 - cos 10° = 0.0152.
-        assert!(p.is_tilted(nine_deg, 150.0, true));
-        assert!(!p.is_tilted(0.996, 150.0, true));
-        // Not from a fit that is not trusted (a rim that moves, a memory still filling).
-        assert!(!p.is_tilted(nine_deg, 150.0, false));
-        assert!(p.is_tilted(eleven_deg, 150.0, false));
+        assert_eq!(p.judge(shape(nine_deg), 150.0, true, true), Verdict::Ellipse);
+        assert_eq!(p.judge(shape(nine_deg), 150.0, true, false), Verdict::Pending);
+        assert_eq!(p.judge(shape(0.996), 150.0, true, true), Verdict::Circle);
+        // Not on a rim that moves; min_tilt_deg holds whatever the rim and memory.
+        assert_eq!(p.judge(shape(nine_deg), 150.0, false, true), Verdict::Circle);
+        assert_eq!(p.judge(shape(eleven_deg), 150.0, false, false), Verdict::Ellipse);
         // (4 / 30)^1.5 = 0.049: min_tilt_deg decides.
-        assert!(!p.is_tilted(nine_deg, 30.0, true));
-        assert!(p.is_tilted(eleven_deg, 30.0, true));
+        assert_eq!(p.judge(shape(nine_deg), 30.0, true, true), Verdict::Circle);
+        assert_eq!(p.judge(shape(eleven_deg), 30.0, true, false), Verdict::Ellipse);
         let alone = SegmenterParams { shape_noise_px: 0.0, ..p };
-        assert!(!alone.is_tilted(nine_deg, 150.0, true));
-        assert!(alone.is_tilted(eleven_deg, 150.0, true));
+        assert_eq!(alone.judge(shape(nine_deg), 150.0, true, true), Verdict::Circle);
+        assert_eq!(alone.judge(shape(eleven_deg), 150.0, true, true), Verdict::Ellipse);
 
         // The whole segmenter: a 100 px disc seen at 9°, a window every 2 ms, with an 8 ms
-        // shape memory. Its shape is settled from 2 ms on, but a slight tilt waits for the
-        // memory to be full (8 ms).
+        // shape memory. Its first fit comes at the quarter memory (2 ms); the slight tilt
+        // waits to be confirmed, here by the full memory (the window at 6 ms holds 8 ms of
+        // pixels) one window before three agreeing fits would, and the shape is not known
+        // before.
         let fitted = |shape_noise_px: f64| {
-            let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, shape_noise_px, ..params() };
+            let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, shape_noise_px, shape_agreement_windows: 3, ..params() };
             let mut s = Segmenter::new(p, 1);
-            let discs: Vec<Disc> = (0..6)
-                .map(|k| s.segment(&filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 2000 * k), SENSOR, 2000 * k, false)[0].disc)
+            let segments: Vec<Segment> = (0..6)
+                .map(|k| s.segment(&filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 2000 * k), SENSOR, 2000 * k, false).remove(0))
                 .collect();
-            assert!(discs[1..4].iter().all(|d| d.axis_ratio == 1.0), "{discs:?}");
-            discs[4]
+            let settled: Vec<bool> = segments.iter().map(|s| s.shape_settled).collect();
+            (segments.iter().map(|s| s.disc).collect::<Vec<Disc>>(), settled)
         };
-        let disc = fitted(4.0);
-        assert!((disc.axis_ratio - nine_deg).abs() < 0.002, "{disc:?}");
-        assert_eq!(fitted(0.0).axis_ratio, 1.0);
+        let (discs, settled) = fitted(4.0);
+        assert!(discs[..3].iter().all(|d| d.axis_ratio == 1.0), "{discs:?}");
+        assert!(discs[3..].iter().all(|d| (d.axis_ratio - nine_deg).abs() < 0.002), "{discs:?}");
+        assert_eq!(settled, [false, false, false, true, true, true]);
+        let (discs, settled) = fitted(0.0);
+        assert!(discs.iter().all(|d| d.axis_ratio == 1.0), "{discs:?}");
+        assert_eq!(settled, [false, true, true, true, true, true], "a circle is known from its first fit");
     }
 
     #[test]
     fn a_slight_tilt_is_not_taken_from_a_rim_that_moves_from_window_to_window() {
-        // A 2 ms shape memory, full from the second window on.
+        // A 2 ms shape memory: full from the first fit on (the second window).
         let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 2000, shape_noise_px: 4.0, max_rim_change: 0.015, ..params() };
         let nine_deg = 9f64.to_radians().cos();
         let fit = |scales: &[f64]| {
@@ -570,10 +618,11 @@ mod tests {
             }
             ratios
         };
-        // Its radius moving by 10 % every window: from the third window on the smoothed
-        // change (0.018, 0.025, ...) is above 1.5 %.
+        // Its radius moving by 10 % every window: the smoothed change is about 10 % from
+        // the second window on (weighted by the windows seen, so a new track does not look
+        // steady for want of history).
         let moving = fit(&[1.0, 1.1, 1.0, 1.1, 1.0, 1.1]);
-        assert!(moving[2..].iter().all(|&r| r == 1.0), "{moving:?}");
+        assert!(moving[1..].iter().all(|&r| r == 1.0), "{moving:?}");
         let steady = fit(&[1.0; 6]);
         assert!(steady[1..].iter().all(|&r| (r - nine_deg).abs() < 0.002), "{steady:?}");
     }

@@ -101,26 +101,30 @@ pub struct KmeansParams {
     /// fits an axis ratio short of 1 by up to about (2.6 px / R)^1.5 (the heatmap filter's
     /// 5 px cells draw its rim; docs/decisions.md). A view nearer fronto-parallel than
     /// `min_tilt_deg` is taken as oblique when 1 - ratio exceeds (`shape_noise_px` / R)^1.5,
-    /// once the disc's first `shape_memory_us` have passed (before, the fired area is still
-    /// filling) and while its rim is steady (`max_rim_change`): with 4, a 150 px disc tells
-    /// a 5.4° view, a 40 px one only `min_tilt_deg`. 0: `min_tilt_deg` alone.
+    /// while its rim is steady (`max_rim_change`), once confirmed by agreeing fits
+    /// (`shape_agreement_windows`) or a full memory: until then the fired area may still be
+    /// filling, its shape following the blades, and the disc is a circle whose shape is not
+    /// known yet. With 4, a 150 px disc tells a 5.4° view, a 40 px one only `min_tilt_deg`.
+    /// The same bound is the tolerance of `shape_agreement_windows`. 0: `min_tilt_deg` alone
+    /// (and oblique discs wait for the full memory unless `shape_agreement_windows` is 0).
     #[param(default = 4.0, range = 0.0..=1000.0)]
     pub shape_noise_px: f64,
     /// Our addition: a tilt below `min_tilt_deg` is taken only while the disc's radius moves
-    /// by less than this share from window to window (smoothed over about ten windows). A
+    /// by at most this share from window to window (smoothed over about ten windows). A
     /// rotor's rim is where its blade tips pass (0.1-0.5 % on simulated scenes); a rotor
     /// larger than the view, whose outer disc the filter cuts, moves it by several per
     /// cent, and the fired area's shape then says little about the view.
     #[param(default = 0.015, range = 0.0..=1.0)]
     pub max_rim_change: f64,
     /// Our addition: an oblique disc's shape is known (`shape_settled`, which `cmax.rotation`
-    /// waits for) once this many consecutive windows' fits agree, their tilts (1 - ratio,
-    /// with its direction) within (`shape_noise_px` / R)^1.5 of each other, or once the
-    /// shape memory is full; a frontal disc's, from its first fit, after a quarter memory.
-    /// Before it agrees, the fired area is still filling and its shape follows the blades:
-    /// a 2-blade rotor at 3,562 RPM, 178 px and 21°, fits a ratio 2 % off at the quarter
-    /// memory, and an estimate warped by it comes out 0.9 % off. 0: every disc's shape is
-    /// known after a quarter memory.
+    /// waits for) once this many fits in a row each agree with the one before, their tilts
+    /// (1 - ratio, with its direction) within (`shape_noise_px` / R)^1.5, or once the memory
+    /// holds `shape_memory_us`; a frontal disc's from its first fit, after a quarter memory.
+    /// A tilt below `min_tilt_deg` is taken only from then on.
+    /// Before its fits agree, the fired area is still filling and its shape follows the
+    /// blades: a 2-blade rotor at 3,562 RPM, 178 px and 21°, fits a ratio 2 % off at the
+    /// quarter memory, and an estimate warped by it came out 0.9 % off. 0: an oblique
+    /// disc's shape is known from its first fit, and a slight tilt is taken at once.
     #[param(default = 3, range = 0..=1000)]
     pub shape_agreement_windows: u32,
 }

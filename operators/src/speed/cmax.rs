@@ -132,7 +132,8 @@ pub struct CmaxOpParams {
     #[param(range = 0..=10_000_000)]
     pub min_events: u32,
     /// Report nothing for batches whose disc shape the segmentation does not know yet
-    /// (`shape_settled`: for `segment.kmeans`, its first `shape_memory_us / 4`): on an oblique
+    /// (`shape_settled`: for `segment.kmeans`, at least its first `shape_memory_us / 4`, and
+    /// for an oblique disc until its fits agree, `shape_agreement_windows`): on an oblique
     /// view their speed is measured in a circle's frame instead of the ellipse's and comes
     /// out several per cent off, and the tracker then drags that error on
     /// (docs/decisions.md). The cost is that delay before a rotor's first estimate; the
