@@ -379,7 +379,8 @@ struct RimSteadiness {
 }
 
 impl RimSteadiness {
-    /// Takes this window's radius and returns the smoothed change (0 on the first window).
+    /// Takes this window's radius and returns the smoothed change (infinite on a track's
+    /// first window: a rim seen once is not known to be steady).
     fn observe(&mut self, radius: f64) -> f64 {
         if self.last_radius > 0.0 {
             let change = (radius - self.last_radius).abs() / self.last_radius;
@@ -387,7 +388,7 @@ impl RimSteadiness {
             self.weight = RIM_SMOOTHING * self.weight + (1.0 - RIM_SMOOTHING);
         }
         self.last_radius = radius;
-        if self.weight > 0.0 { self.change / self.weight } else { 0.0 }
+        if self.weight > 0.0 { self.change / self.weight } else { f64::INFINITY }
     }
 }
 
@@ -546,6 +547,18 @@ mod tests {
         // A circle's direction does not matter.
         assert_eq!(track.agree(EllipseShape { axis_ratio: 1.0, major_angle_rad: 0.0 }, 0.2), 1);
         assert_eq!(track.agree(EllipseShape { axis_ratio: 1.0, major_angle_rad: 1.0 }, 0.0), 2);
+    }
+
+    #[test]
+    fn a_rim_is_steady_only_once_seen_to_stay() {
+        let mut rim = RimSteadiness::default();
+        assert_eq!(rim.observe(100.0), f64::INFINITY, "seen once");
+        assert_eq!(rim.observe(100.0), 0.0);
+        // The mean over the windows seen, not an average that starts from 0.
+        let mut rim = RimSteadiness::default();
+        rim.observe(100.0);
+        assert!((rim.observe(110.0) - 0.1).abs() < 1e-12);
+        assert!((rim.observe(110.0) - 0.1 * 0.9 / 1.9).abs() < 1e-12);
     }
 
     /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about `c`, at `t`.
