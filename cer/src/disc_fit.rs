@@ -194,10 +194,13 @@ pub fn quantile_distance(e: &EventPacket, c: [f64; 2], q: f64, keys: &mut Vec<u6
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn packet(points: &[(u16, u16)], t: i64) -> EventPacket {
+    /// The sensor the shapes here are drawn on.
+    const SENSOR_200: SensorSize = SensorSize { width: 200, height: 200 };
+
+    pub(crate) fn packet(points: &[(u16, u16)], t: i64) -> EventPacket {
         let mut e = EventPacket::with_capacity(points.len());
         for &(x, y) in points {
             e.push(t, x, y, 1);
@@ -205,12 +208,13 @@ mod tests {
         e
     }
 
-    /// The pixels of an ellipse with semi-axes `a` (along `angle`) and `b` about `c`.
-    fn filled_ellipse(c: [f64; 2], a: f64, b: f64, angle: f64) -> Vec<(u16, u16)> {
+    /// The pixels of `sensor` in the ellipse with semi-axes `a` (along `angle`) and `b`
+    /// about `c`.
+    pub(crate) fn filled_ellipse(c: [f64; 2], a: f64, b: f64, angle: f64, sensor: SensorSize) -> Vec<(u16, u16)> {
         let (s, co) = angle.sin_cos();
         let mut v = Vec::new();
-        for y in 0..200u16 {
-            for x in 0..200u16 {
+        for y in 0..sensor.height as u16 {
+            for x in 0..sensor.width as u16 {
                 let (dx, dy) = (x as f64 - c[0], y as f64 - c[1]);
                 let (u, w) = (dx * co + dy * s, -dx * s + dy * co);
                 if (u / a).powi(2) + (w / b).powi(2) <= 1.0 {
@@ -265,7 +269,7 @@ mod tests {
     fn a_filled_tilted_ellipse_gives_its_ratio_and_direction() {
         let c = [100.0, 100.0];
         let mut memory = FiringMemory::default();
-        memory.record(&packet(&filled_ellipse(c, 60.0, 30.0, 0.5), 1000), SensorSize { width: 200, height: 200 });
+        memory.record(&packet(&filled_ellipse(c, 60.0, 30.0, 0.5, SENSOR_200), 1000), SENSOR_200);
         let shape = EllipseShape::of_moments(memory.area_moments(c, 70.0, 0).expect("fired"));
         assert!((shape.axis_ratio - 0.5).abs() < 0.01, "{shape:?}");
         assert!((shape.major_angle_rad - 0.5).abs() < 0.01, "{shape:?}");
@@ -273,7 +277,7 @@ mod tests {
         // than any time, negative ones included.
         assert!(memory.area_moments(c, 70.0, 1001).is_none());
         assert!(memory.area_moments([180.0, 180.0], 5.0, i64::MIN + 1).is_none());
-        memory.record(&packet(&[(180, 180)], -5), SensorSize { width: 200, height: 200 });
+        memory.record(&packet(&[(180, 180)], -5), SENSOR_200);
         assert!(memory.area_moments([180.0, 180.0], 0.5, -6).is_some());
         assert!(memory.area_moments([180.0, 180.0], 0.5, -4).is_none());
     }
@@ -281,9 +285,9 @@ mod tests {
     #[test]
     fn a_circle_has_ratio_one_and_its_radius_is_the_quantile() {
         let c = [100.0, 100.0];
-        let e = packet(&filled_ellipse(c, 40.0, 40.0, 0.0), 0);
+        let e = packet(&filled_ellipse(c, 40.0, 40.0, 0.0, SENSOR_200), 0);
         let mut memory = FiringMemory::default();
-        memory.record(&e, SensorSize { width: 200, height: 200 });
+        memory.record(&e, SENSOR_200);
         let shape = EllipseShape::of_moments(memory.area_moments(c, 50.0, 0).expect("fired"));
         assert!(shape.axis_ratio > 0.99, "{shape:?}");
         // A filled disc's median distance is R / sqrt(2).
@@ -295,7 +299,7 @@ mod tests {
     #[test]
     fn the_rectified_radius_of_an_ellipse_is_its_major_semi_axis() {
         let c = [100.0, 100.0];
-        let e = packet(&filled_ellipse(c, 60.0, 30.0, 0.5), 0);
+        let e = packet(&filled_ellipse(c, 60.0, 30.0, 0.5, SENSOR_200), 0);
         let disc = Disc { axis_ratio: 0.5, major_angle_rad: 0.5, ..Disc::circle(c[0], c[1], 0.0) };
         let r = quantile_radius(&e, &disc, 1.0, &mut Vec::new()).expect("events");
         assert!((r - 60.0).abs() < 1.5, "{r}");

@@ -260,12 +260,12 @@ impl Segmenter {
         let keys = &mut self.scratch.keys;
         let radius = quantile_distance(members, c, q, keys)?;
         let track = &mut self.shapes[j];
-        let rim_steady = track.rim.observe(radius) <= self.p.max_rim_change;
         let disc = Disc::circle(c[0], c[1], radius.max(1.0));
         if !self.p.fit_ellipse {
             track.settled = true;
             return Some(disc);
         }
+        let rim_steady = track.rim.observe(radius) <= self.p.max_rim_change;
         if elapsed < self.p.shape_memory_us / 4 {
             return Some(disc);
         }
@@ -278,16 +278,16 @@ impl Segmenter {
         // The memory holds every pixel the blades fired over `shape_memory_us` from the
         // window in which the first one is `shape_memory_us` old.
         let memory_full = elapsed + self.p.window_us >= self.p.shape_memory_us;
-        let agreeing = track.agree(shape, self.p.noise_tilt(radius));
+        let noise = self.p.noise_tilt(radius);
+        let agreeing = track.agree(shape, noise);
         let confirmed = memory_full || agreeing >= self.p.shape_agreement_windows;
-        let verdict = self.p.judge(shape, radius, rim_steady, confirmed);
+        let verdict = self.p.judge(shape, noise, rim_steady, confirmed);
         track.settled |= match verdict {
             Verdict::Circle => true,
             Verdict::Ellipse => confirmed,
             Verdict::Pending => false,
         };
-        let tilted = verdict == Verdict::Ellipse;
-        if !tilted {
+        if verdict != Verdict::Ellipse {
             return Some(disc);
         }
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
@@ -313,19 +313,19 @@ impl SegmenterParams {
         (self.shape_noise_px / radius.max(1.0)).powf(1.5)
     }
 
-    /// Whether a disc of `radius` px is seen obliquely, from its fitted `shape`. A view
-    /// nearer fronto-parallel than `min_tilt_deg` is taken as oblique only where the fit
-    /// tells it from noise ([`SegmenterParams::noise_tilt`]), the disc's rim is steady
+    /// Whether a disc is seen obliquely, from its fitted `shape`. A view nearer
+    /// fronto-parallel than `min_tilt_deg` is taken as oblique only where the fit tells it
+    /// from `noise` (the disc's [`SegmenterParams::noise_tilt`]), the disc's rim is steady
     /// ([`RimSteadiness`]) and the fit is `confirmed` (the fits agree, or the memory is
     /// full): a slight tilt is a fine measurement, and while the fired area is still filling
     /// its shape follows the blades (a 165 px frontal rotor at 2,959 RPM fits 0.980, then
     /// 0.988-0.997 with its direction turning, and 0.999 only after about 60 ms). So large
     /// discs tell smaller tilts, and no disc ignores more tilt than `min_tilt_deg`.
-    fn judge(&self, shape: EllipseShape, radius: f64, rim_steady: bool, confirmed: bool) -> Verdict {
+    fn judge(&self, shape: EllipseShape, noise: f64, rim_steady: bool, confirmed: bool) -> Verdict {
         if shape.axis_ratio < self.min_tilt_deg.to_radians().cos() {
             return Verdict::Ellipse;
         }
-        let slight = self.shape_noise_px > 0.0 && rim_steady && 1.0 - shape.axis_ratio > self.noise_tilt(radius);
+        let slight = self.shape_noise_px > 0.0 && rim_steady && 1.0 - shape.axis_ratio > noise;
         match (slight, confirmed) {
             (false, _) => Verdict::Circle,
             (true, true) => Verdict::Ellipse,
@@ -395,6 +395,7 @@ impl RimSteadiness {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::disc_fit::tests::{filled_ellipse, packet};
 
     const SENSOR: SensorSize = SensorSize { width: 320, height: 240 };
 
@@ -479,57 +480,48 @@ mod tests {
         assert!(moved[0].disc.cx < 95.0, "{:?}", moved[0].disc);
     }
 
+    /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about the sensor's
+    /// centre, at `t`.
+    fn ellipse_events(a: f64, b: f64, t: i64) -> EventPacket {
+        packet(&filled_ellipse([160.0, 120.0], a, b, 0.0, SENSOR), t)
+    }
+
+    /// What the segmenter makes of `windows` windows, the k-th at `2000 k` µs holding
+    /// [`ellipse_events`] of semi-axes `axes(k)`.
+    fn segments_over(p: SegmenterParams, windows: usize, axes: impl Fn(usize) -> (f64, f64)) -> Vec<Segment> {
+        let mut s = Segmenter::new(p, 1);
+        (0..windows)
+            .map(|k| {
+                let ((a, b), t) = (axes(k), 2000 * k as i64);
+                s.segment(&ellipse_events(a, b, t), SENSOR, t, false).remove(0)
+            })
+            .collect()
+    }
+
     #[test]
     fn an_oblique_disc_is_fitted_as_an_ellipse_once_its_shape_is_settled() {
         let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, ..params() };
-        let mut s = Segmenter::new(p, 1);
         // A circle of radius 40 seen at 60°: semi-axes 40 and 20.
-        let mut e = EventPacket::default();
-        for y in 0..SENSOR.height as u16 {
-            for x in 0..SENSOR.width as u16 {
-                if ((x as f64 - 160.0) / 40.0).powi(2) + ((y as f64 - 120.0) / 20.0).powi(2) <= 1.0 {
-                    e.push(0, x, y, 1);
-                }
-            }
-        }
-        let first = s.segment(&e, SENSOR, 0, false);
-        assert!(!first[0].shape_settled);
-        assert_eq!(first[0].disc.axis_ratio, 1.0, "a circle until a quarter memory has passed");
-        let mut later = e.clone();
-        later.t.iter_mut().for_each(|t| *t = 2000);
-        let settled = s.segment(&later, SENSOR, 2000, false);
-        assert!(settled[0].shape_settled);
-        assert!((settled[0].disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled[0].disc);
-        assert!(settled[0].disc.major_angle_rad.abs() < 0.02, "{:?}", settled[0].disc);
-        assert!((settled[0].disc.radius - 40.0).abs() < 1.0, "{:?}", settled[0].disc);
+        let segments = segments_over(p, 2, |_| (40.0, 20.0));
+        let (first, settled) = (&segments[0], &segments[1]);
+        assert!(!first.shape_settled);
+        assert_eq!(first.disc.axis_ratio, 1.0, "a circle until a quarter memory has passed");
+        assert!(settled.shape_settled);
+        assert!((settled.disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled.disc);
+        assert!(settled.disc.major_angle_rad.abs() < 0.02, "{:?}", settled.disc);
+        assert!((settled.disc.radius - 40.0).abs() < 1.0, "{:?}", settled.disc);
     }
 
     #[test]
     fn an_oblique_shape_is_known_once_consecutive_fits_agree() {
         let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 40_000, shape_noise_px: 4.0, shape_agreement_windows: 3, ..params() };
-        let mut s = Segmenter::new(p, 1);
-        let e = filled_ellipse([160.0, 120.0], 40.0, 20.0, 0);
-        let settled: Vec<bool> = (0..10)
-            .map(|k| {
-                let mut e = e.clone();
-                e.t.iter_mut().for_each(|t| *t = 2000 * k);
-                s.segment(&e, SENSOR, 2000 * k, false)[0].shape_settled
-            })
-            .collect();
+        let settled: Vec<bool> = segments_over(p, 10, |_| (40.0, 20.0)).iter().map(|s| s.shape_settled).collect();
         // First fit at the quarter memory (window 5), then three that agree with it.
         assert_eq!(settled, [false, false, false, false, false, false, false, false, true, true]);
         // A slight tilt, confirmed by its agreeing fits long before the memory is full.
-        let mut s = Segmenter::new(p, 1);
         let nine_deg = 9f64.to_radians().cos();
-        let e = filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 0);
-        let fits: Vec<(f64, bool)> = (0..10)
-            .map(|k| {
-                let mut e = e.clone();
-                e.t.iter_mut().for_each(|t| *t = 2000 * k);
-                let seg = s.segment(&e, SENSOR, 2000 * k, false).remove(0);
-                (seg.disc.axis_ratio, seg.shape_settled)
-            })
-            .collect();
+        let fits: Vec<(f64, bool)> =
+            segments_over(p, 10, |_| (100.0, 100.0 * nine_deg)).iter().map(|s| (s.disc.axis_ratio, s.shape_settled)).collect();
         assert!(fits[..8].iter().all(|&(r, settled)| r == 1.0 && !settled), "{fits:?}");
         assert!(fits[8..].iter().all(|&(r, settled)| (r - nine_deg).abs() < 0.002 && settled), "{fits:?}");
 
@@ -561,37 +553,24 @@ mod tests {
         assert!((rim.observe(110.0) - 0.1 * 0.9 / 1.9).abs() < 1e-12);
     }
 
-    /// Every pixel of the ellipse with semi-axes `a` (along x) and `b` about `c`, at `t`.
-    fn filled_ellipse(c: [f64; 2], a: f64, b: f64, t: i64) -> EventPacket {
-        let mut e = EventPacket::default();
-        for y in 0..SENSOR.height as u16 {
-            for x in 0..SENSOR.width as u16 {
-                if ((x as f64 - c[0]) / a).powi(2) + ((y as f64 - c[1]) / b).powi(2) <= 1.0 {
-                    e.push(t, x, y, 1);
-                }
-            }
-        }
-        e
-    }
-
     #[test]
     fn a_tilt_below_min_tilt_counts_where_the_disc_is_large_enough_to_tell_it() {
         let p = SegmenterParams { min_tilt_deg: 10.0, shape_noise_px: 4.0, ..params() };
         let (nine_deg, eleven_deg) = (9f64.to_radians().cos(), 11f64.to_radians().cos());
         let shape = |axis_ratio: f64| EllipseShape { axis_ratio, major_angle_rad: 0.0 };
         // (4 / 150)^1.5 = 0.0044 (a 5.4° view) is below 1 - cos 10° = 0.0152.
-        assert_eq!(p.judge(shape(nine_deg), 150.0, true, true), Verdict::Ellipse);
-        assert_eq!(p.judge(shape(nine_deg), 150.0, true, false), Verdict::Pending);
-        assert_eq!(p.judge(shape(0.996), 150.0, true, true), Verdict::Circle);
+        assert_eq!(p.judge(shape(nine_deg), p.noise_tilt(150.0), true, true), Verdict::Ellipse);
+        assert_eq!(p.judge(shape(nine_deg), p.noise_tilt(150.0), true, false), Verdict::Pending);
+        assert_eq!(p.judge(shape(0.996), p.noise_tilt(150.0), true, true), Verdict::Circle);
         // Not on a rim that moves; min_tilt_deg holds whatever the rim and memory.
-        assert_eq!(p.judge(shape(nine_deg), 150.0, false, true), Verdict::Circle);
-        assert_eq!(p.judge(shape(eleven_deg), 150.0, false, false), Verdict::Ellipse);
+        assert_eq!(p.judge(shape(nine_deg), p.noise_tilt(150.0), false, true), Verdict::Circle);
+        assert_eq!(p.judge(shape(eleven_deg), p.noise_tilt(150.0), false, false), Verdict::Ellipse);
         // (4 / 30)^1.5 = 0.049: min_tilt_deg decides.
-        assert_eq!(p.judge(shape(nine_deg), 30.0, true, true), Verdict::Circle);
-        assert_eq!(p.judge(shape(eleven_deg), 30.0, true, false), Verdict::Ellipse);
+        assert_eq!(p.judge(shape(nine_deg), p.noise_tilt(30.0), true, true), Verdict::Circle);
+        assert_eq!(p.judge(shape(eleven_deg), p.noise_tilt(30.0), true, false), Verdict::Ellipse);
         let alone = SegmenterParams { shape_noise_px: 0.0, ..p };
-        assert_eq!(alone.judge(shape(nine_deg), 150.0, true, true), Verdict::Circle);
-        assert_eq!(alone.judge(shape(eleven_deg), 150.0, true, true), Verdict::Ellipse);
+        assert_eq!(alone.judge(shape(nine_deg), alone.noise_tilt(150.0), true, true), Verdict::Circle);
+        assert_eq!(alone.judge(shape(eleven_deg), alone.noise_tilt(150.0), true, true), Verdict::Ellipse);
 
         // The whole segmenter: a 100 px disc seen at 9°, a window every 2 ms, with an 8 ms
         // shape memory. Its first fit comes at the quarter memory (2 ms); the slight tilt
@@ -600,10 +579,7 @@ mod tests {
         // before.
         let fitted = |shape_noise_px: f64| {
             let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, shape_noise_px, shape_agreement_windows: 3, ..params() };
-            let mut s = Segmenter::new(p, 1);
-            let segments: Vec<Segment> = (0..6)
-                .map(|k| s.segment(&filled_ellipse([160.0, 120.0], 100.0, 100.0 * nine_deg, 2000 * k), SENSOR, 2000 * k, false).remove(0))
-                .collect();
+            let segments = segments_over(p, 6, |_| (100.0, 100.0 * nine_deg));
             let settled: Vec<bool> = segments.iter().map(|s| s.shape_settled).collect();
             (segments.iter().map(|s| s.disc).collect::<Vec<Disc>>(), settled)
         };
@@ -621,15 +597,11 @@ mod tests {
         // A 2 ms shape memory: full from the first fit on (the second window).
         let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 2000, shape_noise_px: 4.0, max_rim_change: 0.015, ..params() };
         let nine_deg = 9f64.to_radians().cos();
-        let fit = |scales: &[f64]| {
-            let mut s = Segmenter::new(p, 1);
-            let mut ratios = Vec::new();
-            for (k, scale) in scales.iter().enumerate() {
-                let t = 2000 * k as i64;
-                let e = filled_ellipse([160.0, 120.0], 100.0 * scale, 100.0 * nine_deg * scale, t);
-                ratios.push(s.segment(&e, SENSOR, t, false)[0].disc.axis_ratio);
-            }
-            ratios
+        let fit = |scales: &[f64]| -> Vec<f64> {
+            segments_over(p, scales.len(), |k| (100.0 * scales[k], 100.0 * nine_deg * scales[k]))
+                .iter()
+                .map(|s| s.disc.axis_ratio)
+                .collect()
         };
         // Its radius moving by 10 % every window: the smoothed change is about 10 % from
         // the second window on (weighted by the windows seen, so a new track does not look
