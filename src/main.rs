@@ -331,6 +331,9 @@ enum Command {
         /// cmax: the axis: `disc` (the segmentation's centre, for symmetric rotors), `fit` (an orbiting marker's; the default with --blades 1) `search` (the hub the first 0.2 s warp sharpest about: a wheel or rotor seen in part; costs seconds once) or `refine` (that hub within 4 px of the segmentation's centre, at the speed found about it: a still rotor the sensor's edge cuts, a close-up).
         #[arg(long, value_parser = ["disc", "fit", "search", "refine"])]
         centre: Option<String>,
+        /// cmax: estimate over windows of at least this many turns at the tracked speed, gathering consecutive batches (0: each batch alone). An axis a little off biases a one-blade object's speed over part of a turn, and over whole turns the bias cancels (default: 2 with --blades 1, else 0).
+        #[arg(long, value_parser = min_span_turns)]
+        min_span_turns: Option<f64>,
         /// cmax: batches with fewer events are not estimated (a scene at rest still gives noise events).
         #[arg(long, default_value_t = 0)]
         min_events: u32,
@@ -472,6 +475,7 @@ fn main() -> ExitCode {
             rpm_range,
             min_interval_ms,
             centre,
+            min_span_turns,
             min_events,
             min_rim_travel_px,
             max_bundles,
@@ -488,6 +492,7 @@ fn main() -> ExitCode {
             rpm_range,
             min_interval_ms,
             centre: centre.as_deref(),
+            min_span_turns,
             min_events,
             min_rim_travel_px,
             max_bundles,
@@ -664,6 +669,10 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
 /// Events per pixel of radius: the batcher's `sample_events_per_radius_px` range.
 fn events_per_radius_px(s: &str) -> Result<f64, String> {
     number_within(s, 0.0..=1e4, "a number from 0 to 10000")
+}
+
+fn min_span_turns(s: &str) -> Result<f64, String> {
+    number_within(s, 0.0..=100.0, "turns from 0 (each batch alone) to 100")
 }
 
 fn max_rate_mev_s(s: &str) -> Result<f64, String> {

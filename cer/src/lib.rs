@@ -16,6 +16,7 @@ pub mod sample;
 mod score;
 pub mod segmenter;
 mod simd;
+pub mod turns;
 
 pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
 

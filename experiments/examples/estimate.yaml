@@ -42,9 +42,11 @@ nodes:
     op: batch.adaptive
     params: { mode: fixed_time, batch_us: 5000, sample_events: 0, rpm_range: [300, 3000] }
     inputs: { events: seg.propeller_events }
+  # Each estimate over two turns of batches: a one-blade object's speed over part of a turn
+  # carries the fitted axis's error, which cancels over whole turns (docs/decisions.md).
   - id: speed
     op: cmax.rotation
-    params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000 }
+    params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000, min_span_turns: 2 }
     inputs: { batches: batch.batches }
   - id: score
     op: metrics.speed_error

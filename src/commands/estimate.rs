@@ -12,6 +12,12 @@ use eventpro_graph::yaml::Yaml;
 /// (`fit`, `search`, `refine`) is found on fixed batches of every event.
 pub const CMAX_MAX_RATE_MEV_S: f64 = 8.0;
 
+/// `--min-span-turns`' default with one blade (docs/decisions.md, 2026-12-23): on the 28
+/// one-blade rows of the randomized matrix (seeds 1-10) 5 ms batches alone gave 1.86 % RMAE
+/// on average, windows of two turns 0.14 % (26 rows at or below 0.1 %); three turns smear a
+/// rippling speed more (a row at 1.6 % ripple: 0.09 -> 0.27 %).
+pub const ONE_BLADE_SPAN_TURNS: f64 = 2.0;
+
 /// The graph `eventpro estimate` runs, committed where users can copy and edit it.
 const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
 
@@ -25,6 +31,8 @@ pub struct EstimateArgs<'a> {
     pub min_interval_ms: f64,
     /// `disc`, `fit`, `search` or `refine`; `None`: `fit` for one blade, else `disc`.
     pub centre: Option<&'a str>,
+    /// cmax's `min_span_turns`; `None`: [`ONE_BLADE_SPAN_TURNS`] for one blade, else 0.
+    pub min_span_turns: Option<f64>,
     pub min_events: u32,
     /// The batcher's `min_rim_travel_px` about the segmentation's centre.
     pub min_rim_travel_px: f64,
@@ -97,6 +105,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 ("speed.rpm_range".into(), range.clone()),
                 ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
                 ("speed.min_events".into(), a.min_events.to_string()),
+                (
+                    "speed.min_span_turns".into(),
+                    a.min_span_turns.unwrap_or(if a.blades == 1 { ONE_BLADE_SPAN_TURNS } else { 0.0 }).to_string(),
+                ),
             ]);
             // The template batches for an axis of our own (fixed 5 ms, every event: see its
             // comment); about the segmentation's centre, the paper's adaptive, sampled batches.

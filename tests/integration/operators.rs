@@ -275,6 +275,61 @@ fn spinning_bar(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
     ev
 }
 
+/// One blade (a bar from the hub out to 18 px) spinning at `rpm` about (32, 24), events
+/// every 20 us along it for `len_us`: not symmetric, so its events' centroid orbits the hub.
+fn spinning_blade(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
+    let omega = rpm * std::f64::consts::TAU / 60.0;
+    let mut ev = Vec::new();
+    for t in (0..len_us).step_by(20) {
+        let a = omega * t as f64 * 1e-6;
+        for r in 2..=18 {
+            let (x, y) = (32.0 + r as f64 * a.cos(), 24.0 + r as f64 * a.sin());
+            ev.push((t, x.round() as u16, y.round() as u16, (r % 2) as u8));
+        }
+    }
+    ev
+}
+
+/// (t_start_us, t_us, rpm) of each estimate `cmax.rotation` with `params` makes of `batches`.
+fn cmax_estimates(params: &str, batches: &[Arc<eventpro_graph::EventBatch>]) -> Vec<(i64, i64, f64)> {
+    let mut op = build("cmax.rotation", params);
+    let out = drive(op.as_mut(), batches.iter().map(|b| (0, Message::Batch(b.clone()))).collect());
+    out.iter()
+        .filter_map(|(_, m)| if let Message::Speed(s) = m { Some(s.estimates.clone()) } else { None })
+        .flatten()
+        .map(|e| (e.t_start_us, e.t_us, e.rpm))
+        .collect()
+}
+
+#[test]
+fn cmax_over_whole_turns_waits_for_them_and_a_short_stream_gets_one_estimate() {
+    // 1500 RPM: a turn is 40 ms, two 80 ms; 5 ms batches of every event.
+    let ev = spinning_blade(1500.0, 200_000);
+    let b = batched("{ mode: fixed_time, batch_us: 5000, sample_events: 0 }", &ev);
+    let params = "{ blades: 1, centre: fit, rpm_range: [500, 6000], min_span_turns: 2, verify_first: false, min_interval_us: 0 }";
+    let spanned = cmax_estimates(params, &b);
+    assert!(!spanned.is_empty());
+    for &(start, end, rpm) in &spanned {
+        // Every window spans two turns, to a batch (at the tracked speed, not the truth).
+        assert!((79_000..=86_000).contains(&(end - start)), "window {start}-{end} us");
+        assert!((rpm - 1500.0).abs() / 1500.0 < 2e-4, "{rpm} RPM in {start}-{end} us");
+    }
+    // Batches alone: estimates from the axis fit on, each over its own 5 ms (an eighth of a
+    // turn), biased by the fitted axis's error (0.6-0.9 % here).
+    let alone = cmax_estimates(&params.replace("min_span_turns: 2", "min_span_turns: 0"), &b);
+    assert!(alone.iter().all(|&(s, e, _)| e - s <= 5000) && alone.len() > spanned.len(), "{alone:?}");
+    let mean_error = alone.iter().map(|e| (e.2 - 1500.0).abs() / 1500.0).sum::<f64>() / alone.len() as f64;
+    assert!(mean_error > 3e-3, "{alone:?}");
+    assert!(alone[0].1 < spanned[0].1, "the windows wait for two turns: {} vs {} us", alone[0].1, spanned[0].1);
+    // The batches held until the axis was fitted join the first window.
+    assert_eq!(spanned[0].0, 0, "{spanned:?}");
+    // A stream shorter than two turns: one estimate, over all of it.
+    let short: Vec<_> = b.iter().filter(|b| b.t_end_us <= 60_000).cloned().collect();
+    let once = cmax_estimates(params, &short);
+    assert_eq!(once.len(), 1, "{once:?}");
+    assert!((once[0].0, once[0].1) == (0, 60_000) && (once[0].2 - 1500.0).abs() / 1500.0 < 5e-4, "{once:?}");
+}
+
 #[test]
 fn adaptive_first_batch_waits_for_the_rim_travel() {
     // 3000 RPM on a 20 px disc: 400 px of rim travel is 20 rad, 63.7 ms. The first 8 bundles

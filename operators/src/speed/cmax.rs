@@ -2,12 +2,15 @@
 //! estimator of crate `eventpro-cer` on each batch. Tracks each propeller's speed and uses
 //! it (else the batcher's prior) to search near it; the n-blade aliases
 //! `omega +- 2 pi / (n T)` of a batch of span T are checked explicitly and the best kept.
+//! With `min_span_turns` (ours) each estimate is made over a window of the propeller's recent
+//! batches spanning whole turns instead of one batch (`eventpro_cer::turns`).
 //! Voting defaults to bilinear, for its sub-pixel sensitivity (docs/decisions.md).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eventpro_cer::centre::OrbitTracker;
+use eventpro_cer::turns::{Span, TurnWindow};
 use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
@@ -50,7 +53,7 @@ pub enum CentreName {
     /// blade), whose events' centroid is not the axis; on a symmetric rotor it returns the hub.
     /// Until the centroids cover `fit_min_arc_deg` of their orbit the axis is unknown and the
     /// propeller's batches are held back (no estimate; the run's warnings say how many and
-    /// how long).
+    /// how long; with `min_span_turns` they join the first window).
     /// An orbiting object is warped in the sensor's frame (the segmentation's ellipse is the
     /// object's smear, not a view of the axis) and without the batcher's prior (a speed
     /// about the object's own centre).
@@ -177,6 +180,24 @@ pub struct CmaxOpParams {
     /// rotor.
     #[param(default = true)]
     pub verify_first: bool,
+    /// Estimate each batch together with the propeller's preceding batches, in a window of
+    /// at least this many turns at the tracked speed (0: each batch alone, as the paper).
+    /// Ours, for objects without rotational symmetry (one blade, a marker): an axis off by
+    /// δ px biases a speed measured over part of a turn by about δ / r, with the sign of the
+    /// part seen, and over whole turns the bias cancels (`eventpro_cer::turns`). A
+    /// propeller's first estimate is reported once its window spans that many turns (or
+    /// `max_span_us`), or at the stream's end if it never does; the estimate's
+    /// `t_start_us` is its window's start.
+    #[serde(default)]
+    #[param(range = 0.0..=100.0)]
+    pub min_span_turns: f64,
+    /// `min_span_turns`: the longest window, µs.
+    #[param(default = 250_000, range = 1000..=10_000_000)]
+    pub max_span_us: i64,
+    /// `min_span_turns`: the most events a window is estimated on (an even subset of its
+    /// batches' events; 0: all of them).
+    #[param(default = 20_000, range = 0..=10_000_000)]
+    pub span_events: u32,
 }
 
 pub struct Checked {
@@ -193,6 +214,9 @@ pub struct Checked {
     hold_until_shape_known: bool,
     image_every: u32,
     verify_first: bool,
+    min_span_turns: f64,
+    max_span_us: i64,
+    span_events: usize,
 }
 
 impl Params for CmaxOpParams {
@@ -231,6 +255,9 @@ impl Params for CmaxOpParams {
                 hold_until_shape_known: self.hold_until_shape_known,
                 image_every: self.image_every,
                 verify_first: self.verify_first,
+                min_span_turns: self.min_span_turns,
+                max_span_us: self.max_span_us,
+                span_events: self.span_events as usize,
             },
         )
     }
@@ -262,6 +289,14 @@ struct PropellerState {
     estimated: u32,
     /// `verify_first`: the first estimate, until the second batch's checks it.
     unverified: Option<Estimated>,
+    /// `min_span_turns`: the recent batches, the latest estimate while the window is still
+    /// shorter (reported if the stream ends first) and the CPU of those not reported.
+    window: TurnWindow,
+    /// `centre: fit` with `min_span_turns`: the batches held while the axis was unknown
+    /// (start, end, events in the sensor's frame about their middle), for the first window.
+    awaiting_axis: Vec<(i64, i64, Coords)>,
+    unspanned: Option<Estimated>,
+    unspanned_us: f64,
 }
 
 /// An estimate not emitted yet, with what its emission and a second search need.
@@ -315,7 +350,7 @@ impl OperatorFactory for CmaxRotation {
 impl CmaxRotation {
     /// The batch's estimate (with the n-blade aliases of its span checked), its events and axis.
     fn estimate(&mut self, b: &EventBatch, frame: Frame) -> Option<(eventpro_cer::Estimate, Coords, Disc)> {
-        let Frame { coords, disc, own_axis } = frame;
+        let Frame { coords, disc, own_axis, .. } = frame;
         let batch = coords.batch(&disc);
         // The batcher's prior is a speed about the segmentation's disc centre: about an
         // orbiting object's axis it is no prior.
@@ -355,14 +390,34 @@ impl CmaxRotation {
         }
         let (found, compute_us) = cpu_timed(|| {
             let frame = frame.or_else(|| self.coords(b))?;
-            self.estimate(b, frame)
+            let (frame, span) = self.spanned(b, frame);
+            Some((self.estimate(b, frame.ready())?, span))
         });
         let compute_us = compute_us + fit_us;
-        let Some((estimate, coords, disc)) = found else { return };
+        let Some(((estimate, coords, disc), span)) = found else { return };
+        let turns_us = self.turns_us(estimate.omega);
         let state = self.propellers.entry(b.propeller).or_default();
         state.tracked_omega = Some(estimate.omega);
         state.last_estimate_us = Some(b.t_end_us);
-        let current = Estimated { meta: BatchMeta::of(b), estimate, coords, disc, compute_us };
+        let mut meta = BatchMeta::of(b);
+        if let Some(s) = span {
+            meta.t_start_us = s.t_start_us;
+        }
+        let mut current = Estimated { meta, estimate, coords, disc, compute_us };
+        if let Some(s) = span
+            && state.estimated == 0
+            && state.unverified.is_none()
+        {
+            // A window that can still grow and is short of whole turns only tracks the speed.
+            let can_grow = s.duration_us() + (b.t_end_us - b.t_start_us) <= self.c.max_span_us;
+            if s.duration_us() < turns_us && can_grow {
+                state.unspanned_us += current.compute_us;
+                state.unspanned = Some(current);
+                return;
+            }
+            current.compute_us += std::mem::take(&mut state.unspanned_us);
+            state.unspanned = None;
+        }
         if !self.c.verify_first {
             self.emit(current, out);
             return;
@@ -377,6 +432,29 @@ impl CmaxRotation {
                 self.emit(current, out);
             }
         }
+    }
+
+    /// `min_span_turns` turns at speed `omega`, µs.
+    fn turns_us(&self, omega: f64) -> i64 {
+        let us = self.c.min_span_turns * std::f64::consts::TAU / omega.abs() * 1e6;
+        if us.is_finite() { us.min(i64::MAX as f64) as i64 } else { i64::MAX }
+    }
+
+    /// `min_span_turns`: batch `b`'s frame gathered with the propeller's preceding batches,
+    /// into a window of whole turns at the tracked speed (while none is tracked, as long as
+    /// `max_span_us` allows), with its span; else the frame as it is.
+    fn spanned(&mut self, b: &EventBatch, frame: Frame) -> (Frame, Option<Span>) {
+        if self.c.min_span_turns <= 0.0 {
+            return (frame, None);
+        }
+        let min_span_us = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega).map_or(i64::MAX, |w| self.turns_us(w));
+        let state = self.propellers.entry(b.propeller).or_default();
+        let Frame { coords, disc, own_axis, stretch } = frame;
+        state.window.push(b.t_start_us, b.t_end_us, (b.t_start_us + b.t_end_us) / 2, coords);
+        state.window.trim(min_span_us, self.c.max_span_us);
+        let mut gathered = Coords::default();
+        let span = state.window.gather(self.c.span_events, &mut gathered);
+        (Frame { coords: gathered, disc, own_axis, stretch }, span)
     }
 
     /// The first estimate checked against the second batch's speed `omega`.
@@ -451,16 +529,33 @@ impl Operator for CmaxRotation {
         for k in waiting {
             self.search_and_release(k, out);
         }
+        // A stream that ended before a propeller's window spanned `min_span_turns`: its
+        // longest window's estimate.
+        for (propeller, state) in &mut self.propellers {
+            if let Some(mut last) = state.unspanned.take() {
+                let turns = last.estimate.omega.abs() * (last.meta.t_end_us - last.meta.t_start_us) as f64 * 1e-6 / std::f64::consts::TAU;
+                out.warn(format!(
+                    "propeller {propeller}: the stream ended before a window spanned min_span_turns ({}): its one estimate spans {turns:.2} turns",
+                    self.c.min_span_turns
+                ));
+                last.compute_us = std::mem::take(&mut state.unspanned_us);
+                state.unverified = Some(last);
+            }
+        }
         // A propeller with a single estimate: nothing to check it against.
         let unverified: Vec<Estimated> = self.propellers.values_mut().filter_map(|s| s.unverified.take()).collect();
         for first in unverified {
             self.emit(first, out);
         }
+        let axis_why = if self.c.min_span_turns > 0.0 {
+            "the centroids covered fit_min_arc_deg of their orbit (centre: fit), then estimated in the first window of min_span_turns"
+        } else {
+            "the centroids covered fit_min_arc_deg of their orbit (centre: fit)"
+        };
         for (propeller, state) in &self.propellers {
-            for (held, why) in [
-                (state.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"),
-                (state.held_for_axis, "the centroids covered fit_min_arc_deg of their orbit (centre: fit)"),
-            ] {
+            for (held, why) in
+                [(state.held_for_shape, "the segmentation knew the disc's shape (hold_until_shape_known)"), (state.held_for_axis, axis_why)]
+            {
                 if let Some(h) = held {
                     out.warn(format!(
                         "propeller {propeller}: {} batches ending {:.1}-{:.1} ms held back until {why}",

@@ -110,7 +110,7 @@ impl CmaxRotation {
         // object's disc follows the object, so its events are the object's, not the axis's.
         let rectified = |b: &EventBatch| Coords::from_packet(&b.events, 0..b.events.len(), (b.t_start_us + b.t_end_us) / 2, &b.disc, true);
         if self.c.centre == CentreName::Disc {
-            return Some(Frame { coords: rectified(b), disc: b.disc, own_axis: false });
+            return Some(Frame { coords: rectified(b), disc: b.disc, own_axis: false, stretch: None });
         }
         // The orbit is fitted in the sensor's frame: an orbiting object's "disc" is its own
         // smear along the orbit, whose ellipse says nothing about the view of the axis.
@@ -127,6 +127,10 @@ impl CmaxRotation {
             // spinner's 1164), so it waits like an undetermined axis.
             AxisState::NoData | AxisState::Undetermined(_) => {
                 Held::note(&mut state.held_for_axis, b);
+                // Windows of whole turns take these batches in once the axis is known.
+                if self.c.min_span_turns > 0.0 {
+                    state.awaiting_axis.push((b.t_start_us, b.t_end_us, raw));
+                }
                 return None;
             }
             AxisState::Known(f) => f,
@@ -134,26 +138,29 @@ impl CmaxRotation {
         // A speed tracked about another axis is no prior for this one.
         if state.axis.replace((f.cx, f.cy)).is_some_and(|(x, y)| (x - f.cx).hypot(y - f.cy) > FIT_AXIS_MOVE_PX) {
             state.tracked_omega = None;
+            // So are the batches gathered while the axis was that far off: kept, with the
+            // new axis applied to them, a randomized one-blade row's first estimate was
+            // 2.9 % off (docs/decisions.md).
+            state.window.clear();
         }
         if f.orbit_px > 0.0 {
             // An oblique orbit is warped where it is a circle: its ellipse stretched round.
             let shape = Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, axis_ratio: f.axis_ratio, major_angle_rad: f.major_angle_rad };
-            let mut coords = raw;
-            if f.axis_ratio < 1.0 {
-                let rectify = shape.rectifier();
-                for (x, y) in coords.x.iter_mut().zip(coords.y.iter_mut()) {
-                    let (u, v) = rectify.apply(*x as f64, *y as f64);
-                    (*x, *y) = (u as f32, v as f32);
-                }
+            // A window keeps its batches in the sensor's frame: the latest fit of the orbit's
+            // shape stretches all of them.
+            for (start, end, held) in std::mem::take(&mut state.awaiting_axis) {
+                state.window.push(start, end, (start + end) / 2, held);
             }
-            let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, f.cx, f.cy);
-            return Some(Frame { coords, disc: Disc::circle(f.cx, f.cy, reach.max(1.0)), own_axis: true });
+            let stretch = (f.axis_ratio < 1.0).then_some(shape);
+            return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, 1.0), own_axis: true, stretch });
         }
-        // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc.
+        // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc
+        // (whose batches, each centred on the hub, a window need not reach back for).
+        state.awaiting_axis.clear();
         let coords = rectified(b);
         let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
         let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, cx, cy);
-        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, own_axis: false })
+        Some(Frame { coords, disc: Disc { cx, cy, radius: reach, ..b.disc }, own_axis: false, stretch: None })
     }
 }
 
@@ -161,8 +168,7 @@ impl CmaxRotation {
 /// disc, imaged out to the farthest of them.
 pub(super) fn searched_frame(b: &EventBatch, axis: (f64, f64)) -> Frame {
     let coords = sensor_frame(b, (b.t_start_us + b.t_end_us) / 2);
-    let reach = eventpro_cer::centre::reach(&coords.x, &coords.y, axis.0, axis.1);
-    Frame { coords, disc: Disc::circle(axis.0, axis.1, reach.max(1.0)), own_axis: true }
+    Frame { coords, disc: Disc::circle(axis.0, axis.1, 1.0), own_axis: true, stretch: None }
 }
 
 /// A batch's events in the sensor's frame (an oblique disc not rectified), those within the
@@ -176,10 +182,33 @@ fn sensor_frame(b: &EventBatch, t_ref_us: i64) -> Coords {
 /// hub) rather than the segmentation's: then the events are in the sensor's frame, the
 /// disc's shape does not matter and the batcher's prior (a speed about the segmentation's
 /// centre) is none.
+/// With an axis of our own the events stay in the sensor's frame until [`Frame::ready`]
+/// (a window gathers batches before that), and `disc`'s radius is measured then.
 pub(super) struct Frame {
     pub(super) coords: Coords,
     pub(super) disc: Disc,
     pub(super) own_axis: bool,
+    /// An oblique orbit's ellipse (`centre: fit`): the events are stretched round by it.
+    pub(super) stretch: Option<Disc>,
+}
+
+impl Frame {
+    /// The frame as it is warped: an oblique orbit stretched round, and with an axis of our
+    /// own, imaged out to the farthest event.
+    pub(super) fn ready(mut self) -> Frame {
+        if let Some(shape) = self.stretch.take() {
+            let rectify = shape.rectifier();
+            for (x, y) in self.coords.x.iter_mut().zip(self.coords.y.iter_mut()) {
+                let (u, v) = rectify.apply(*x as f64, *y as f64);
+                (*x, *y) = (u as f32, v as f32);
+            }
+        }
+        if self.own_axis {
+            let reach = eventpro_cer::centre::reach(&self.coords.x, &self.coords.y, self.disc.cx, self.disc.cy);
+            self.disc.radius = reach.max(1.0);
+        }
+        self
+    }
 }
 
 /// `centre: refine`: search windows the candidates are scored on.
