@@ -172,17 +172,19 @@ mod tests {
         assert_eq!(c.x, vec![0.0, 4.0]);
     }
 
-    /// A one-blade bar (radius 10-60 px about (100, 100), 3000 RPM: a turn in 20 ms) over
-    /// `span_us`, an event every 10 µs at each pixel of its length, times about the middle.
-    fn one_blade(span_us: i64) -> Coords {
+    /// A one-blade bar (radius 10-60 px about (100, 100), 3000 RPM: a turn in 20 ms) from
+    /// `start_us` to `end_us`, an event every 10 µs at each pixel of its length, times about
+    /// the middle.
+    fn one_blade(start_us: i64, end_us: i64) -> Coords {
         let omega = 3000.0 * std::f64::consts::TAU / 60.0;
+        let mid = start_us + (end_us - start_us) / 2;
         let mut c = Coords::default();
-        for t in (0..span_us).step_by(10) {
+        for t in (start_us..end_us).step_by(10) {
             let a = omega * t as f64 * 1e-6;
             for r in 10..=60 {
                 c.x.push((100.0 + r as f64 * a.cos()) as f32);
                 c.y.push((100.0 + r as f64 * a.sin()) as f32);
-                c.t_s.push(((t - span_us / 2) as f64 * 1e-6) as f32);
+                c.t_s.push(((t - mid) as f64 * 1e-6) as f32);
             }
         }
         c
@@ -192,14 +194,24 @@ mod tests {
     fn whole_turns_cancel_the_bias_of_an_axis_off_by_a_pixel_and_a_half() {
         let omega = 3000.0 * std::f64::consts::TAU / 60.0;
         let p = crate::CmaxParams { rpm_min: 500.0, rpm_max: 6000.0, ..crate::CmaxParams::default() };
-        let error = |span_us: i64| {
-            let c = one_blade(span_us);
+        let error = |c: &Coords| {
             let batch = crate::Batch { x: &c.x, y: &c.y, t_s: &c.t_s, cx: 101.5, cy: 100.0, radius: 65.0 };
             let e = crate::estimate(&batch, &p, Some(omega * 1.01), &mut crate::WarpImage::default()).expect("estimate");
             (e.omega - omega).abs() / omega
         };
-        let (quarter, two_turns) = (error(5000), error(40_000));
+        // A quarter turn alone.
+        let quarter = error(&one_blade(0, 5000));
         assert!(quarter > 0.01, "a quarter turn about the wrong axis: {:.4} %", 100.0 * quarter);
+        // Eight such batches gathered into a window of two turns.
+        let mut w = TurnWindow::default();
+        for k in 0..8 {
+            let (start, end) = (k * 5000, (k + 1) * 5000);
+            w.push(start, end, start + 2500, one_blade(start, end));
+        }
+        w.trim(40_000, 1_000_000);
+        let mut c = Coords::default();
+        assert_eq!(w.gather(0, &mut c).map(|s| s.duration_us()), Some(40_000));
+        let two_turns = error(&c);
         assert!(two_turns < 0.001, "two turns: {:.4} %", 100.0 * two_turns);
     }
 

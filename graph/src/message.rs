@@ -143,8 +143,8 @@ pub struct SpeedEstimate {
     /// End of the batch, us.
     pub t_us: i64,
     /// Start of the data the speed describes (the batch's first bundle, an EEPPR read's first
-    /// batch, the start of the earlier of Ev-Tach's two slices), us; `t_us` for a speed
-    /// known at an instant.
+    /// batch, the start of the earlier of Ev-Tach's two slices, the first batch of a CMax
+    /// window of turns), us; `t_us` for a speed known at an instant.
     pub t_start_us: i64,
     pub rpm: f64,
     /// +1 when atan2(y - cy, x - cx) grows with time (rows down).
@@ -152,6 +152,7 @@ pub struct SpeedEstimate {
     pub cx: f64,
     pub cy: f64,
     pub method: String,
+    /// Events the estimate was computed on (for a CMax window of turns, its subset).
     pub batch_events: u32,
     pub objective: f64,
     /// Wall-clock from the batch's last event being available to the estimate, us

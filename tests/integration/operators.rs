@@ -290,15 +290,16 @@ fn spinning_blade(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
     ev
 }
 
-/// (t_start_us, t_us, rpm) of each estimate `cmax.rotation` with `params` makes of `batches`.
-fn cmax_estimates(params: &str, batches: &[Arc<eventpro_graph::EventBatch>]) -> Vec<(i64, i64, f64)> {
+/// The estimates `cmax.rotation` with `params` makes of `batches`.
+fn cmax_speeds(params: &str, batches: &[Arc<eventpro_graph::EventBatch>]) -> Vec<eventpro_graph::SpeedEstimate> {
     let mut op = build("cmax.rotation", params);
     let out = drive(op.as_mut(), batches.iter().map(|b| (0, Message::Batch(b.clone()))).collect());
-    out.iter()
-        .filter_map(|(_, m)| if let Message::Speed(s) = m { Some(s.estimates.clone()) } else { None })
-        .flatten()
-        .map(|e| (e.t_start_us, e.t_us, e.rpm))
-        .collect()
+    out.iter().filter_map(|(_, m)| if let Message::Speed(s) = m { Some(s.estimates.clone()) } else { None }).flatten().collect()
+}
+
+/// (t_start_us, t_us, rpm) of each estimate `cmax.rotation` with `params` makes of `batches`.
+fn cmax_estimates(params: &str, batches: &[Arc<eventpro_graph::EventBatch>]) -> Vec<(i64, i64, f64)> {
+    cmax_speeds(params, batches).iter().map(|e| (e.t_start_us, e.t_us, e.rpm)).collect()
 }
 
 #[test]
@@ -321,8 +322,13 @@ fn cmax_over_whole_turns_waits_for_them_and_a_short_stream_gets_one_estimate() {
     let mean_error = alone.iter().map(|e| (e.2 - 1500.0).abs() / 1500.0).sum::<f64>() / alone.len() as f64;
     assert!(mean_error > 3e-3, "{alone:?}");
     assert!(alone[0].1 < spanned[0].1, "the windows wait for two turns: {} vs {} us", alone[0].1, spanned[0].1);
-    // The batches held until the axis was fitted join the first window.
-    assert_eq!(spanned[0].0, 0, "{spanned:?}");
+    // The batches held until the axis was fitted (the first two) join the first window.
+    assert!(alone[0].0 > 0 && spanned[0].0 == 0, "{alone:?}\n{spanned:?}");
+    // Batches skipped by `min_interval_us` (every other one here) still join the windows:
+    // all of their events, 16 batches of 4,250.
+    let sparse = cmax_speeds(&params.replace("min_interval_us: 0", "min_interval_us: 10000, span_events: 0"), &b);
+    assert!(sparse.len() < spanned.len() && sparse.iter().all(|e| e.batch_events >= 16 * 4250), "{sparse:?}");
+    assert!(sparse.iter().all(|e| (e.rpm - 1500.0).abs() / 1500.0 < 2e-4), "{sparse:?}");
     // A stream shorter than two turns: one estimate, over all of it.
     let short: Vec<_> = b.iter().filter(|b| b.t_end_us <= 60_000).cloned().collect();
     let once = cmax_estimates(params, &short);

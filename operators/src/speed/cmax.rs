@@ -3,7 +3,8 @@
 //! it (else the batcher's prior) to search near it; the n-blade aliases
 //! `omega +- 2 pi / (n T)` of a batch of span T are checked explicitly and the best kept.
 //! With `min_span_turns` (ours) each estimate is made over a window of the propeller's recent
-//! batches spanning whole turns instead of one batch (`eventpro_cer::turns`).
+//! batches spanning at least that many turns where the stream allows, instead of one batch
+//! (`eventpro_cer::turns`).
 //! Voting defaults to bilinear, for its sub-pixel sensitivity (docs/decisions.md).
 
 use std::collections::BTreeMap;
@@ -187,11 +188,17 @@ pub struct CmaxOpParams {
     /// part seen, and over whole turns the bias cancels (`eventpro_cer::turns`). A
     /// propeller's first estimate is reported once its window spans that many turns (or
     /// `max_span_us`), or at the stream's end if it never does; the estimate's
-    /// `t_start_us` is its window's start.
+    /// `t_start_us` is its window's start. With `centre: fit` a move of the fitted axis by
+    /// more than a pixel starts the window again (later estimates are reported as it regrows).
+    /// Batches skipped by `min_interval_us` still join the window. `verify_first` checks
+    /// the first window against the second, which shares most of its events: the first's
+    /// global scan is the check that matters here.
     #[serde(default)]
     #[param(range = 0.0..=100.0)]
     pub min_span_turns: f64,
-    /// `min_span_turns`: the longest window, µs.
+    /// `min_span_turns`: the longest window, µs (a batch longer than this is estimated
+    /// alone); a slower propeller's windows stop short of its turns, and the run's warnings
+    /// say so.
     #[param(default = 250_000, range = 1000..=10_000_000)]
     pub max_span_us: i64,
     /// `min_span_turns`: the most events a window is estimated on (an even subset of its
@@ -297,6 +304,11 @@ struct PropellerState {
     awaiting_axis: Vec<(i64, i64, Coords)>,
     unspanned: Option<Estimated>,
     unspanned_us: f64,
+    /// Whether the window's batches are in the sensor's frame (an axis of our own) rather
+    /// than the disc's rectified frame: a window holds one kind.
+    window_own_axis: bool,
+    /// `max_span_us` cut a window short of `min_span_turns` (warned once).
+    window_capped: bool,
 }
 
 /// An estimate not emitted yet, with what its emission and a second search need.
@@ -385,12 +397,17 @@ impl CmaxRotation {
             Held::note(&mut state.held_for_shape, b);
             return;
         }
-        if state.last_estimate_us.is_some_and(|t| b.t_end_us - t < self.c.min_interval_us) {
+        // Too soon after the last estimate: not estimated (but part of a window of turns).
+        let too_soon = state.last_estimate_us.is_some_and(|t| b.t_end_us - t < self.c.min_interval_us);
+        if too_soon && self.c.min_span_turns <= 0.0 {
             return;
         }
         let (found, compute_us) = cpu_timed(|| {
             let frame = frame.or_else(|| self.coords(b))?;
             let (frame, span) = self.spanned(b, frame);
+            if too_soon {
+                return None;
+            }
             Some((self.estimate(b, frame.ready())?, span))
         });
         let compute_us = compute_us + fit_us;
@@ -404,12 +421,26 @@ impl CmaxRotation {
             meta.t_start_us = s.t_start_us;
         }
         let mut current = Estimated { meta, estimate, coords, disc, compute_us };
+        let can_grow = span.is_some_and(|s| s.duration_us() + (b.t_end_us - b.t_start_us) <= self.c.max_span_us);
+        if let Some(s) = span
+            && s.duration_us() < turns_us
+            && !can_grow
+            && !std::mem::replace(&mut state.window_capped, true)
+        {
+            out.warn(format!(
+                "propeller {}: its windows stop at max_span_us ({} ms), {:.2} turns at {:.0} RPM, short of min_span_turns ({})",
+                b.propeller,
+                self.c.max_span_us as f64 / 1e3,
+                s.duration_us() as f64 / turns_us as f64 * self.c.min_span_turns,
+                estimate.rpm,
+                self.c.min_span_turns
+            ));
+        }
         if let Some(s) = span
             && state.estimated == 0
             && state.unverified.is_none()
         {
             // A window that can still grow and is short of whole turns only tracks the speed.
-            let can_grow = s.duration_us() + (b.t_end_us - b.t_start_us) <= self.c.max_span_us;
             if s.duration_us() < turns_us && can_grow {
                 state.unspanned_us += current.compute_us;
                 state.unspanned = Some(current);
@@ -450,6 +481,9 @@ impl CmaxRotation {
         let min_span_us = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega).map_or(i64::MAX, |w| self.turns_us(w));
         let state = self.propellers.entry(b.propeller).or_default();
         let Frame { coords, disc, own_axis, stretch } = frame;
+        if std::mem::replace(&mut state.window_own_axis, own_axis) != own_axis {
+            state.window.clear();
+        }
         state.window.push(b.t_start_us, b.t_end_us, (b.t_start_us + b.t_end_us) / 2, coords);
         state.window.trim(min_span_us, self.c.max_span_us);
         let mut gathered = Coords::default();
@@ -548,7 +582,7 @@ impl Operator for CmaxRotation {
             self.emit(first, out);
         }
         let axis_why = if self.c.min_span_turns > 0.0 {
-            "the centroids covered fit_min_arc_deg of their orbit (centre: fit), then estimated in the first window of min_span_turns"
+            "the centroids covered fit_min_arc_deg of their orbit (centre: fit); those within max_span_us joined the first window of min_span_turns"
         } else {
             "the centroids covered fit_min_arc_deg of their orbit (centre: fit)"
         };

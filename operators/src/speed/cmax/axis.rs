@@ -130,6 +130,9 @@ impl CmaxRotation {
                 // Windows of whole turns take these batches in once the axis is known.
                 if self.c.min_span_turns > 0.0 {
                     state.awaiting_axis.push((b.t_start_us, b.t_end_us, raw));
+                    // Only the last `max_span_us` can join a window.
+                    let keep_from = b.t_end_us.saturating_sub(self.c.max_span_us);
+                    state.awaiting_axis.retain(|&(start, _, _)| start >= keep_from);
                 }
                 return None;
             }
@@ -148,6 +151,10 @@ impl CmaxRotation {
             let shape = Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, axis_ratio: f.axis_ratio, major_angle_rad: f.major_angle_rad };
             // A window keeps its batches in the sensor's frame: the latest fit of the orbit's
             // shape stretches all of them.
+            if !state.awaiting_axis.is_empty() {
+                state.window.clear();
+                state.window_own_axis = true;
+            }
             for (start, end, held) in std::mem::take(&mut state.awaiting_axis) {
                 state.window.push(start, end, (start + end) / 2, held);
             }
@@ -155,7 +162,7 @@ impl CmaxRotation {
             return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, 1.0), own_axis: true, stretch });
         }
         // Still centroids: a symmetric rotor's hub, seen as the segmentation sees its disc
-        // (whose batches, each centred on the hub, a window need not reach back for).
+        // (the held batches, in the sensor's frame, are not in this one).
         state.awaiting_axis.clear();
         let coords = rectified(b);
         let (cx, cy) = b.disc.rectifier().apply(f.cx, f.cy);
