@@ -258,15 +258,15 @@ fn heatmap_count_reference_events_resists_dense_background_noise() {
     }
 }
 
-/// A two-blade bar spinning at `rpm` about (32, 24): events along both blades, radius 3-18
-/// px, every 20 us for `len_us`.
-fn spinning_bar(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
+/// Blades along `sides` (1: one way from the hub, -1: the other) from `radii` px, spinning at
+/// `rpm` about (32, 24): an event every 20 us at each pixel of their length for `len_us`.
+fn spinning(rpm: f64, len_us: i64, radii: std::ops::RangeInclusive<i32>, sides: &[f64]) -> Vec<(i64, u16, u16, u8)> {
     let omega = rpm * std::f64::consts::TAU / 60.0;
     let mut ev = Vec::new();
     for t in (0..len_us).step_by(20) {
         let a = omega * t as f64 * 1e-6;
-        for r in 3..=18 {
-            for side in [1.0, -1.0] {
+        for r in radii.clone() {
+            for side in sides {
                 let (x, y) = (32.0 + side * r as f64 * a.cos(), 24.0 + side * r as f64 * a.sin());
                 ev.push((t, x.round() as u16, y.round() as u16, (r % 2) as u8));
             }
@@ -275,19 +275,15 @@ fn spinning_bar(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
     ev
 }
 
-/// One blade (a bar from the hub out to 18 px) spinning at `rpm` about (32, 24), events
-/// every 20 us along it for `len_us`: not symmetric, so its events' centroid orbits the hub.
+/// A two-blade bar, radius 3-18 px.
+fn spinning_bar(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
+    spinning(rpm, len_us, 3..=18, &[1.0, -1.0])
+}
+
+/// One blade (a bar from the hub out to 18 px): not symmetric, so its events' centroid
+/// orbits the hub.
 fn spinning_blade(rpm: f64, len_us: i64) -> Vec<(i64, u16, u16, u8)> {
-    let omega = rpm * std::f64::consts::TAU / 60.0;
-    let mut ev = Vec::new();
-    for t in (0..len_us).step_by(20) {
-        let a = omega * t as f64 * 1e-6;
-        for r in 2..=18 {
-            let (x, y) = (32.0 + r as f64 * a.cos(), 24.0 + r as f64 * a.sin());
-            ev.push((t, x.round() as u16, y.round() as u16, (r % 2) as u8));
-        }
-    }
-    ev
+    spinning(rpm, len_us, 2..=18, &[1.0])
 }
 
 /// The estimates `cmax.rotation` with `params` makes of `batches`.
