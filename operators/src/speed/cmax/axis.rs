@@ -189,6 +189,7 @@ fn sensor_frame(b: &EventBatch, t_ref_us: i64) -> Coords {
 /// hub) rather than the segmentation's: then the events are in the sensor's frame, the
 /// disc's shape does not matter and the batcher's prior (a speed about the segmentation's
 /// centre) is none.
+///
 /// With an axis of our own the events stay in the sensor's frame until [`Frame::ready`]
 /// (a window gathers batches before that), and `disc`'s radius is measured then.
 pub(super) struct Frame {
