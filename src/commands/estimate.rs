@@ -149,9 +149,7 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
     let trial = &e.trials[0];
     let p = plan(&e.composed, trial, registry).map_err(super::InvalidGraph)?;
     let run = run_trial(&e.composed, trial, p, &root, &super::build_info(), &Progress::default())?;
-    for f in &run.outcome.failures {
-        eprintln!("error: {f}");
-    }
+    super::report_problems(&run.outcome);
     let table = run.dir.join("tables/speed_estimates.parquet");
     if !table.is_file() && !run.outcome.complete() {
         return Ok(ExitCode::FAILURE); // the failures above say why

@@ -108,14 +108,7 @@ pub fn flight(a: &FlightArgs) -> anyhow::Result<ExitCode> {
     let trial = &e.trials[0];
     let p = plan(&e.composed, trial, registry).map_err(super::InvalidGraph)?;
     let run = run_trial(&e.composed, trial, p, a.out, &super::build_info(), &Progress::default())?;
-    for f in &run.outcome.failures {
-        eprintln!("error: {f}");
-    }
-    for m in &run.outcome.metrics {
-        for w in &m.warnings {
-            eprintln!("warning: {}: {w}", m.node);
-        }
-    }
+    super::report_problems(&run.outcome);
     if run.outcome.complete() {
         summarise(&run.dir.join("tables"), a.from_ulog.is_none())?;
     }

@@ -48,6 +48,19 @@ pub fn airframe_named(name: &str) -> anyhow::Result<eventpro_flight::AirframeKin
     })
 }
 
+/// Prints a finished trial's node failures and warnings (also in its `provenance.json`) on
+/// standard error.
+pub fn report_problems(outcome: &eventpro_graph::runtime::RunOutcome) {
+    for f in &outcome.failures {
+        eprintln!("error: {f}");
+    }
+    for m in &outcome.metrics {
+        for w in &m.warnings {
+            eprintln!("warning: {}: {w}", m.node);
+        }
+    }
+}
+
 pub fn build_info() -> eventpro_graph::run::BuildInfo {
     eventpro_graph::run::BuildInfo {
         version: env!("CARGO_PKG_VERSION").to_string(),

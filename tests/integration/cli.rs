@@ -342,8 +342,10 @@ fn estimate_one_blade_on_the_real_spinner_finds_its_speed() {
     // Within 1 % of the independent fit (19.4 rev/s = 1164 RPM); the dataset's 19.6 rev/s is
     // 1 % above it, and a CMax of the whole clip about its best axis gives 1163 (docs/decisions.md).
     assert!((median - 1164.0).abs() / 1164.0 < 0.01, "median {median} RPM against 1164:\n{t}");
-    // Under a turn long, short of the two turns of a window: one estimate, over all of it.
+    // Under a turn long, short of the two turns of a window: one estimate, over all of it,
+    // and the run says so.
     assert!(t.contains("propeller 0: 1 estimates"), "{t}");
+    assert!(t.contains("warning: speed: propeller 0: the stream ended before a window spanned min_span_turns (2)"), "{t}");
     assert!(t.contains("direction +1"), "{t}");
 }
 
