@@ -296,14 +296,14 @@ struct PropellerState {
     estimated: u32,
     /// `verify_first`: the first estimate, until the second batch's checks it.
     unverified: Option<Estimated>,
-    /// `min_span_turns`: the recent batches, the latest estimate while the window is still
-    /// shorter (reported if the stream ends first) and the CPU of those not reported.
+    /// `min_span_turns`: the recent batches, and the latest estimate while the window is
+    /// still shorter (reported if the stream ends first; its CPU counts every estimate
+    /// before it).
     window: TurnWindow,
     /// `centre: fit` with `min_span_turns`: the batches held while the axis was unknown
     /// (start, end, events in the sensor's frame about their middle), for the first window.
     awaiting_axis: Vec<(i64, i64, Coords)>,
     unspanned: Option<Estimated>,
-    unspanned_us: f64,
     /// Whether the window's batches are in the sensor's frame (an axis of our own) rather
     /// than the disc's rectified frame: a window holds one kind.
     window_own_axis: bool,
@@ -441,13 +441,11 @@ impl CmaxRotation {
             && state.unverified.is_none()
         {
             // A window that can still grow and is short of whole turns only tracks the speed.
+            current.compute_us += state.unspanned.take().map_or(0.0, |u| u.compute_us);
             if s.duration_us() < turns_us && can_grow {
-                state.unspanned_us += current.compute_us;
                 state.unspanned = Some(current);
                 return;
             }
-            current.compute_us += std::mem::take(&mut state.unspanned_us);
-            state.unspanned = None;
         }
         if !self.c.verify_first {
             self.emit(current, out);
@@ -481,8 +479,13 @@ impl CmaxRotation {
         let min_span_us = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega).map_or(i64::MAX, |w| self.turns_us(w));
         let state = self.propellers.entry(b.propeller).or_default();
         let Frame { coords, disc, own_axis, stretch } = frame;
-        if std::mem::replace(&mut state.window_own_axis, own_axis) != own_axis {
+        // `centre: fit`'s batches held until this frame's axis was known start the window.
+        let held = std::mem::take(&mut state.awaiting_axis);
+        if std::mem::replace(&mut state.window_own_axis, own_axis) != own_axis || !held.is_empty() {
             state.window.clear();
+        }
+        for (start, end, coords) in held {
+            state.window.push(start, end, (start + end) / 2, coords);
         }
         state.window.push(b.t_start_us, b.t_end_us, (b.t_start_us + b.t_end_us) / 2, coords);
         state.window.trim(min_span_us, self.c.max_span_us);
@@ -566,13 +569,12 @@ impl Operator for CmaxRotation {
         // A stream that ended before a propeller's window spanned `min_span_turns`: its
         // longest window's estimate.
         for (propeller, state) in &mut self.propellers {
-            if let Some(mut last) = state.unspanned.take() {
+            if let Some(last) = state.unspanned.take() {
                 let turns = last.estimate.omega.abs() * (last.meta.t_end_us - last.meta.t_start_us) as f64 * 1e-6 / std::f64::consts::TAU;
                 out.warn(format!(
                     "propeller {propeller}: the stream ended before a window spanned min_span_turns ({}): its one estimate spans {turns:.2} turns",
                     self.c.min_span_turns
                 ));
-                last.compute_us = std::mem::take(&mut state.unspanned_us);
                 state.unverified = Some(last);
             }
         }

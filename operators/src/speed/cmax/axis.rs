@@ -149,15 +149,8 @@ impl CmaxRotation {
         if f.orbit_px > 0.0 {
             // An oblique orbit is warped where it is a circle: its ellipse stretched round.
             let shape = Disc { cx: f.cx, cy: f.cy, radius: f.reach_px, axis_ratio: f.axis_ratio, major_angle_rad: f.major_angle_rad };
-            // A window keeps its batches in the sensor's frame: the latest fit of the orbit's
-            // shape stretches all of them.
-            if !state.awaiting_axis.is_empty() {
-                state.window.clear();
-                state.window_own_axis = true;
-            }
-            for (start, end, held) in std::mem::take(&mut state.awaiting_axis) {
-                state.window.push(start, end, (start + end) / 2, held);
-            }
+            // A window keeps its batches (the held ones too) in the sensor's frame: the
+            // latest fit of the orbit's shape stretches all of them.
             let stretch = (f.axis_ratio < 1.0).then_some(shape);
             return Some(Frame { coords: raw, disc: Disc::circle(f.cx, f.cy, 1.0), own_axis: true, stretch });
         }
