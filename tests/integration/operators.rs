@@ -333,6 +333,29 @@ fn cmax_over_whole_turns_waits_for_them_and_a_short_stream_gets_one_estimate() {
 }
 
 #[test]
+fn cmax_first_estimate_recovers_from_a_batcher_prior_of_the_wrong_sign() {
+    // A two-blade bar at +3000 RPM, and over its hub a shorter, fainter one turning the other
+    // way at 700 RPM: a sharp image at -700 RPM too, a local maximum a search about it stays
+    // in. The batcher's prior says -700 RPM (a randomized row's warm-up went as wrong: 5
+    // blades at 43°, 100 lux, where the wrong sign's image scored 0.2 % below the truth's).
+    let mut ev = spinning_bar(3000.0, 40_000);
+    ev.extend(spinning(-700.0, 40_000, 4..=9, &[1.0, -1.0]));
+    ev.sort_by_key(|e| e.0);
+    let wrong = -700.0 * std::f64::consts::TAU / 60.0;
+    let b: Vec<_> = batched("{ mode: fixed_time, batch_us: 5000, sample_events: 0 }", &ev)
+        .into_iter()
+        .map(|b| Arc::new(eventpro_graph::EventBatch { prior_omega: Some(wrong), ..(*b).clone() }))
+        .collect();
+    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0 }";
+    let first = &cmax_speeds(params, &b)[0];
+    assert_eq!(first.direction, 1, "{first:?}");
+    assert!((first.rpm - 3000.0).abs() / 3000.0 < 1e-2, "{first:?}");
+    // Without the first estimate's check, the prior's sign holds.
+    let unchecked = &cmax_speeds(&params.replace("min_interval_us: 0", "min_interval_us: 0, verify_first: false"), &b)[0];
+    assert_eq!(unchecked.direction, -1, "{unchecked:?}");
+}
+
+#[test]
 fn adaptive_first_batch_waits_for_the_rim_travel() {
     // 3000 RPM on a 20 px disc: 400 px of rim travel is 20 rad, 63.7 ms. The first 8 bundles
     // (4 ms) only warm the tracked speed up; the first batch then grows to that travel.

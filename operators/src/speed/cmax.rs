@@ -170,13 +170,14 @@ pub struct CmaxOpParams {
     pub min_interval_us: i64,
     /// Check each propeller's first estimate before it is emitted (ours, for the cold start;
     /// docs/decisions.md). A first batch estimated about the batcher's prior (its coarse
-    /// tracking speed, when earlier batches were held back) is also scanned globally (in the
-    /// estimate's spin direction); the
+    /// tracking speed, when earlier batches were held back) is also scanned globally (both
+    /// directions with `direction: auto`: a prior can have the wrong sign too); the
     /// estimate is then held until the second batch is estimated, its batch searched again
     /// about the second's speed, and whichever speed the first batch's objective prefers is
     /// kept. Both failures were seen on randomized scenes: a global scan settling on a
     /// neighbouring peak (5 blades at 41°: 7.4 % off) and a batcher prior 48 % off that a
-    /// ±10 % tracking window never left. The cost: the first estimate waits one batch (its
+    /// ±10 % tracking window never left, or whose sign was wrong (5 blades at 43°, 100 lux:
+    /// 64 % off). The cost: the first estimate waits one batch (its
     /// `latency_us` shows it), and one tracked search and at most one global scan, once per
     /// rotor.
     #[param(default = true)]
@@ -370,17 +371,12 @@ impl CmaxRotation {
         let prior = tracked.or(b.prior_omega.filter(|_| !own_axis));
         let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
-        // before it were held back) is checked against a global scan too (`verify_first`).
-        // The scan keeps the estimate's spin direction (with `direction: auto`): the prior's
-        // failure is a speed far off, and the mirrored direction would double the scan.
+        // before it were held back) is checked against a global scan of both directions
+        // (`verify_first`, with `direction: auto`): the prior can be off in speed and in sign.
+        // Kept to the prior's direction, a held-out randomized row (5 blades at 43°, 100 lux,
+        // +3,973 RPM; the batcher's warm-up prior -671 RPM) was measured at -1,421 RPM.
         let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
-            let direction = match self.c.p.direction {
-                Direction::Auto if e.omega > 0.0 => Direction::Positive,
-                Direction::Auto => Direction::Negative,
-                fixed => fixed,
-            };
-            let p = CmaxParams { direction, ..self.c.p.clone() };
-            eventpro_cer::cmax::rechecked(&batch, e, None, &p, self.c.blades, &mut self.img)
+            eventpro_cer::cmax::rechecked(&batch, e, None, &self.c.p, self.c.blades, &mut self.img)
         } else {
             e
         };
