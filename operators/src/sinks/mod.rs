@@ -3,6 +3,7 @@ pub mod event_frame;
 pub mod model;
 pub mod rerun;
 pub mod rerun_flight;
+pub mod rrd_file;
 pub mod table;
 
 /// The problem with a sink's `name` (a file stem: lowercase letters, digits and `_`), if any.

@@ -52,6 +52,7 @@ pub const SPEC: OpSpec = OpSpec {
 };
 
 use super::event_frame::EventFrame;
+use super::rrd_file::RrdFile;
 
 #[eventpro_params::params]
 #[derive(Clone, Debug, Deserialize, Serialize, schemars::JsonSchema)]
@@ -96,6 +97,7 @@ impl Params for RerunSinkParams {
 
 pub struct RerunSink {
     rec: rerun::RecordingStream,
+    file: RrdFile,
     rerun_threads: Helpers,
     frame_us: i64,
     /// Events drawn per frame: the last `exposure_us` of it.
@@ -147,17 +149,20 @@ impl OperatorFactory for RerunSink {
             ..rerun::log::ChunkBatcherConfig::DEFAULT
         };
         let batching = batching.apply_env().map_err(rerun_err)?;
-        // Rerun batches, encodes and writes on threads of its own: their CPU is the log's too.
+        let file = RrdFile::create(&path).map_err(rerun_err)?;
+        // Rerun batches and encodes on threads of its own: their CPU is the log's too.
         let (rec, rerun_threads) = Helpers::spawned_by(|| {
-            rerun::RecordingStreamBuilder::new("eventpro")
-                .recording_id(format!("{}-{}", ctx.graph_name, ctx.trial))
-                .batcher_config(batching)
-                .save(&path)
+            file.recording(
+                rerun::RecordingStreamBuilder::new("eventpro")
+                    .recording_id(format!("{}-{}", ctx.graph_name, ctx.trial))
+                    .batcher_config(batching),
+            )
         });
         let rec = rec.map_err(rerun_err)?;
         let frame_us = p.frame_us.round() as i64;
         Ok(Box::new(RerunSink {
             rec,
+            file,
             rerun_threads,
             frame_us,
             exposure_us: if p.exposure_us > 0.0 { (p.exposure_us.round() as i64).min(frame_us) } else { frame_us },
@@ -383,8 +388,7 @@ impl Operator for RerunSink {
             self.close_window(s)?;
         }
         self.log_segments()?;
-        self.rec.flush_blocking().map_err(rerun_err)?;
-        Ok(())
+        self.file.finish(&self.rec).map_err(rerun_err)
     }
 
     fn helper_cpu(&self) -> Option<std::time::Duration> {

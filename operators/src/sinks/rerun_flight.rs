@@ -20,6 +20,8 @@ use eventpro_graph::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::rrd_file::RrdFile;
+
 /// Port indices, in the order of `SPEC`'s lists.
 const IN_TRUTH: usize = 0;
 const IN_GPS: usize = 1;
@@ -79,6 +81,7 @@ impl Params for RerunFlightParams {
 
 pub struct RerunFlight {
     rec: rerun::RecordingStream,
+    file: RrdFile,
     every_us: i64,
     half: f32,
     next_pose_us: i64,
@@ -100,9 +103,9 @@ impl OperatorFactory for RerunFlight {
     fn build(p: RerunFlightParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
         let dir = ctx.run_dir.join("logs");
         std::fs::create_dir_all(&dir)?;
-        let rec = rerun::RecordingStreamBuilder::new("eventpro")
-            .recording_id(format!("{}-{}-flight", ctx.graph_name, ctx.trial))
-            .save(dir.join(format!("{}.rrd", p.name)))
+        let file = RrdFile::create(&dir.join(format!("{}.rrd", p.name))).map_err(rerun_err)?;
+        let rec = file
+            .recording(rerun::RecordingStreamBuilder::new("eventpro").recording_id(format!("{}-{}-flight", ctx.graph_name, ctx.trial)))
             .map_err(rerun_err)?;
         let half = p.half_size_m as f32;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(rerun_err)?;
@@ -110,6 +113,7 @@ impl OperatorFactory for RerunFlight {
         rec.log_static("world/drone/axes", &rerun::TransformAxes3D::new(half * 1.5)).map_err(rerun_err)?;
         Ok(Box::new(RerunFlight {
             rec,
+            file,
             every_us: p.every_us.round() as i64,
             half,
             next_pose_us: i64::MIN,
@@ -269,7 +273,6 @@ impl Operator for RerunFlight {
             let line = rerun::LineStrips3D::new([track.clone()]).with_colors([rerun::Color::from_rgb(r, g, b)]);
             self.rec.log_static(format!("world/estimates/{source}/track"), &line).map_err(rerun_err)?;
         }
-        self.rec.flush_blocking().map_err(rerun_err)?;
-        Ok(())
+        self.file.finish(&self.rec).map_err(rerun_err)
     }
 }
