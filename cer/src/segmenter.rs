@@ -266,11 +266,13 @@ impl Segmenter {
             return Some(disc);
         }
         let rim_steady = track.rim.observe(radius) <= self.p.max_rim_change;
+        let since = start + self.p.window_us - self.p.shape_memory_us;
+        let widest = track.reach.observe(start, radius, since);
         if elapsed < self.p.shape_memory_us / 4 {
             return Some(disc);
         }
-        let since = start + self.p.window_us - self.p.shape_memory_us;
-        let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * radius, since) else {
+        let reach = if track.ellipse { widest } else { radius };
+        let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * reach, since) else {
             track.settled = true;
             return Some(disc);
         };
@@ -287,6 +289,7 @@ impl Segmenter {
             Verdict::Ellipse => confirmed,
             Verdict::Pending => false,
         };
+        track.ellipse = verdict == Verdict::Ellipse;
         if verdict != Verdict::Ellipse {
             return Some(disc);
         }
@@ -335,9 +338,19 @@ impl SegmenterParams {
 }
 
 /// What is known of one cluster's disc shape, window after window.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 struct ShapeTrack {
     rim: RimSteadiness,
+    /// The largest radius of the windows the shape memory holds. While the disc is fitted as
+    /// an ellipse its fired area is cut beyond 1.25 times this, not the window's radius: one
+    /// window's radius is where its blades are, along an oblique disc's minor axis the minor
+    /// semi-axis, and a cut there loses the major axis's ends (2 blades at 44°, 139 px:
+    /// ratio 0.785 for 0.719, speeds 1.7-2.9 % off). A circle's cut stays its window's (a
+    /// close-up's segmented disc, cut by the filter, moves by a few per cent a window: its
+    /// largest radius made it an ellipse).
+    reach: WindowedMax,
+    /// Whether the last fit was taken as an ellipse.
+    ellipse: bool,
     /// The last fit's [`EllipseShape::tilt`].
     last_tilt: Option<[f64; 2]>,
     /// Consecutive fits that each agreed with the one before.
@@ -360,6 +373,28 @@ impl ShapeTrack {
         self.agreeing = if agrees { self.agreeing + 1 } else { 0 };
         self.last_tilt = Some(tilt);
         self.agreeing
+    }
+}
+
+/// The largest value over the windows since a time (a monotone queue: amortised O(1)).
+#[derive(Clone, Debug, Default)]
+struct WindowedMax {
+    /// (window start, value), values decreasing from the front.
+    queue: std::collections::VecDeque<(i64, f64)>,
+}
+
+impl WindowedMax {
+    /// Takes the window starting at `start`; the largest value of the windows starting at
+    /// or after `since`, this one included.
+    fn observe(&mut self, start: i64, value: f64, since: i64) -> f64 {
+        while self.queue.back().is_some_and(|&(_, v)| v <= value) {
+            self.queue.pop_back();
+        }
+        self.queue.push_back((start, value));
+        while self.queue.front().is_some_and(|&(t, _)| t < since) {
+            self.queue.pop_front();
+        }
+        self.queue.front().map_or(value, |&(_, v)| v)
     }
 }
 
@@ -510,6 +545,26 @@ mod tests {
         assert!((settled.disc.axis_ratio - 0.5).abs() < 0.02, "{:?}", settled.disc);
         assert!(settled.disc.major_angle_rad.abs() < 0.02, "{:?}", settled.disc);
         assert!((settled.disc.radius - 40.0).abs() < 1.0, "{:?}", settled.disc);
+    }
+
+    #[test]
+    fn an_oblique_disc_seen_with_its_blades_along_the_minor_axis_keeps_its_shape() {
+        // A circle of radius 40 seen at 60° (semi-axes 40 and 20): windows of the whole
+        // disc alternate with windows whose events lie along the minor axis only (two blades
+        // there), as a two-blade rotor's do in turn. The fired area is the whole ellipse
+        // throughout; the second kind of window alone reaches 20 px from the centre.
+        let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 8000, ..params() };
+        let mut s = Segmenter::new(p, 1);
+        for k in 0..12 {
+            let t = 2000 * k as i64;
+            let e =
+                if k % 2 == 0 { ellipse_events(40.0, 20.0, t) } else { packet(&filled_ellipse([160.0, 120.0], 1.5, 20.0, 0.0, SENSOR), t) };
+            let seg = s.segment(&e, SENSOR, t, false).remove(0);
+            if k >= 2 {
+                assert!((seg.disc.axis_ratio - 0.5).abs() < 0.02, "window {k}: {:?}", seg.disc);
+                assert!((seg.disc.radius - 40.0).abs() < 1.5, "window {k}: {:?}", seg.disc);
+            }
+        }
     }
 
     #[test]
