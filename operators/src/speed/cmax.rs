@@ -162,7 +162,7 @@ pub struct CmaxOpParams {
     /// skipped unmeasured: a tracked estimate costs about 0.5-1.9 ms of CPU on the
     /// 1,500-7,900 sampled events of `eventpro estimate`'s batches (p50 of `just realtime`,
     /// release, the pipeline's threads sharing two cores, 2026-12-23; 0.4 ms on 1,500 alone,
-    /// `cargo bench --bench cmax`), a rotor's first (with its global scan) 5-11 ms, so a rotor whose
+    /// `cargo bench --bench cmax`), a rotor's first (with its global scans) 7-34 ms, so a rotor whose
     /// batches last 1.5 ms would ask for most of a core by itself, and this trades estimates
     /// per second for CPU.
     #[serde(default)]
