@@ -334,8 +334,8 @@ fn cmax_over_whole_turns_waits_for_them_and_a_short_stream_gets_one_estimate() {
 
 #[test]
 fn cmax_first_estimate_recovers_from_a_batcher_prior_of_the_wrong_sign() {
-    // A two-blade bar at +3000 RPM, and over its hub a shorter, fainter one turning the other
-    // way at 700 RPM: a sharp image at -700 RPM too, a local maximum a search about it stays
+    // A two-blade bar at +3000 RPM, and over its hub a shorter one turning the other way at
+    // 700 RPM: a sharp image at -700 RPM too, a local maximum a search about it stays
     // in. The batcher's prior says -700 RPM (a randomized row's warm-up went as wrong: 5
     // blades at 43°, 100 lux, where the wrong sign's image scored 0.2 % below the truth's).
     let mut ev = spinning_bar(3000.0, 40_000);
@@ -379,6 +379,42 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
     let b = batched("{ bundle_us: 500, max_bundles: 8, warm_up_bundles: 40, min_rim_travel_px: 100, sample_events: 0 }", &ev);
     let spans: Vec<i64> = b.iter().skip(1).map(|b| b.t_end_us - b.t_start_us).collect();
     assert!(spans.iter().all(|&s| (15_500..=17_000).contains(&s)), "100 px of rim travel is 15.9 ms: {spans:?}");
+}
+
+#[test]
+fn adaptive_speed_measured_about_a_circle_is_no_prior_once_the_disc_is_an_ellipse() {
+    // The segmentation's disc is a circle for the first 30 ms, then a known ellipse, then
+    // (its fits disagreeing) a circle again and again the ellipse: the batch that closes as
+    // the first change arrives is searched over the whole range, every other after the first
+    // near the tracked speed.
+    let ev = spinning_bar(3000.0, 90_000);
+    let part = |from: i64, to: i64| -> Vec<(i64, u16, u16, u8)> { ev.iter().filter(|e| (from..to).contains(&e.0)).copied().collect() };
+    let with_disc = |part: &[(i64, u16, u16, u8)], disc: eventpro_graph::events::Disc| {
+        let Message::Propeller(m) = propeller_events(0, part) else { unreachable!() };
+        Message::Propeller(Arc::new(eventpro_graph::PropellerEvents { disc, ..(*m).clone() }))
+    };
+    let circle = eventpro_graph::events::Disc::circle(32.0, 24.0, 20.0);
+    let ellipse = eventpro_graph::events::Disc { axis_ratio: 0.9, ..circle };
+    let batched_with = |discs: [eventpro_graph::events::Disc; 4]| {
+        let mut op = build("batch.adaptive", "{ bundle_us: 500, max_bundles: 8, sample_events: 0 }");
+        let input = [(0, 30_000), (30_000, 50_000), (50_000, 70_000), (70_000, 90_000)]
+            .iter()
+            .zip(discs)
+            .map(|(&(from, to), disc)| (0, with_disc(&part(from, to), disc)))
+            .collect();
+        let b = batches(&drive(op.as_mut(), input));
+        b.iter().map(|b| (b.t_start_us, b.t_end_us, b.prior_omega.is_some())).collect::<Vec<_>>()
+    };
+    let priors = batched_with([circle, ellipse, circle, ellipse]);
+    // Without a prior: the first batch, and the one that closed as the ellipse arrived
+    // (the bundle that its first events completed, a bundle before 30 ms).
+    let unprimed: Vec<_> = priors.iter().filter(|p| !p.2).map(|p| (p.0, p.1)).collect();
+    assert_eq!(unprimed.len(), 2, "{priors:?}");
+    assert!(unprimed[0].0 == 0 && (29_000..=31_000).contains(&unprimed[1].1), "{unprimed:?}");
+    assert!(priors.last().is_some_and(|p| p.2 && p.1 > 80_000), "{priors:?}");
+    // A disc that stays a circle keeps its tracked speed throughout.
+    let priors = batched_with([circle; 4]);
+    assert!(priors[1..].iter().all(|p| p.2), "{priors:?}");
 }
 
 #[test]

@@ -16,7 +16,9 @@
 //! `neighbourhood_px` (sensor pixels, not an oblique disc's rectified frame) and
 //! `neighbourhood_us`, on an even subset of `presample_factor` times `sample_events` events
 //! of a long batch. The batch carries the speed the batcher had before it, as a prior (none
-//! for the first: a warm-up speed is too rough to narrow the search).
+//! for the first: a warm-up speed is too rough to narrow the search; none either for the
+//! batch after an oblique disc's shape became known, when the speed was measured about the
+//! circle the segmentation showed until then).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -161,6 +163,19 @@ struct Track {
     omega: Option<f64>,
     /// `omega` comes from the warm-up bundles only: too short a span to trust as a prior.
     warm_up_only: bool,
+    /// The disc's shape became known as an ellipse after `omega` was measured about the
+    /// circle shown until then: a speed warped in that frame is no prior, once, when the
+    /// ellipse is oblique enough for it to lie beyond the tracking window (a slight tilt's
+    /// tracking finds the speed; a 0.2 m close-up's filter-cut disc, once fitted as a
+    /// slight ellipse, lost 0.04 points of RMAE to the search). A 5-blade
+    /// rotor at 43° (100 lux) tracked -671 RPM for +3,973 from its circle's first batch on,
+    /// its batches 60 ms instead of 10. (Not at every change between circle and ellipse: a
+    /// slight tilt shown as a circle while its fits disagree flips between the two, and a
+    /// global search at each flip kept a 2-blade rotor at 18° from ever counting as steady.)
+    reframed: bool,
+    /// Whether the disc has been seen as a known ellipse that far from a circle, or the speed
+    /// measured about one.
+    ellipse_known: bool,
     /// The last candidate's score: the reference bundle of the next consistency test.
     scored: Option<BundleScore>,
     /// Tracked speeds at the ends of recent batches (`steady_max_bundles`) and whether
@@ -215,6 +230,13 @@ fn score(
 ) -> f64 {
     coords.fill(&tr.events, range, t_ref, &tr.disc, false);
     eventpro_cer::objective(&coords.batch(&tr.disc), omega, p, img)
+}
+
+/// Whether `disc` is oblique enough that its speed measured about a circle lies beyond the
+/// tracking window: about the circle, a disc of axis ratio k turns at between k and 1/k
+/// times its speed as seen.
+fn far_from_circle(disc: &Disc, cmax: &CmaxParams) -> bool {
+    disc.axis_ratio * (1.0 + cmax.track_window) < 1.0
 }
 
 /// The batcher's own speed estimate on `c` (an evenly strided subset of `tracking_events`
@@ -284,13 +306,19 @@ impl AdaptiveBatcher {
         tr.events.remove_front(end);
         // A warm-up speed from one short span can sit on a false peak (1 in 6 rotors at 30 m);
         // the first full batch is searched over the whole range instead.
-        let prior = tr.omega.filter(|_| !tr.warm_up_only);
-        tr.warm_up_only = false;
+        let prior = tr.omega.filter(|_| !tr.warm_up_only && !tr.reframed);
+        if tr.reframed {
+            // Should the search fail, no speed from about the circle stays behind.
+            tr.omega = None;
+        }
+        (tr.warm_up_only, tr.reframed) = (false, false);
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
             let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
             if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img) {
                 tr.omega = Some(w);
+                // Measured about an ellipse already: the shape's settling says nothing new.
+                tr.ellipse_known |= far_from_circle(&tr.disc, &self.cmax);
                 if self.p.steady_max_bundles > 0 {
                     tr.speeds.note(t_end, w, self.p.steady_max_bundles as i64 * self.p.bundle_us, self.p.steady_tolerance);
                 }
@@ -386,6 +414,10 @@ impl Operator for AdaptiveBatcher {
         let id = m.propeller;
         {
             let tr = self.tracks.entry(id).or_default();
+            if m.shape_settled && far_from_circle(&m.disc, &self.cmax) && !tr.ellipse_known {
+                tr.ellipse_known = true;
+                tr.reframed = tr.omega.is_some();
+            }
             (tr.disc, tr.shape_settled) = (m.disc, m.shape_settled);
         }
         let mut i = 0;
