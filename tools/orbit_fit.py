@@ -35,8 +35,11 @@ def marker_track(t, x, y, slice_us, half_box, cell=5):
         cx, cy = (k // bins[1] + 0.5) * cell, (k % bins[1] + 0.5) * cell
         for _ in range(3):
             near = inside & (np.abs(x - cx) < half_box) & (np.abs(y - cy) < half_box)
+            if not near.any():
+                break
             cx, cy = x[near].mean(), y[near].mean()
-        track.append((t[near].mean() * 1e-6, cx, cy))
+        else:
+            track.append((t[near].mean() * 1e-6, cx, cy))
     return np.array(track)
 
 
@@ -67,6 +70,8 @@ def main():
     t, x, y = read_events(a.csv)
     for slice_us in a.slice_us:
         track = marker_track(t, x, y, slice_us, a.half_box_px)
+        if len(track) < 6:
+            raise SystemExit(f"slice {slice_us} us: {len(track)} centroids, too few to fit an orbit (a larger --half-box-px?)")
         ts, xs, ys = track[:, 0], track[:, 1], track[:, 2]
         tc = ts - ts.mean()
         # Start: an algebraic circle fit (Kasa), then the unwrapped angle's slope.

@@ -273,7 +273,7 @@ impl Segmenter {
         }
         let reach = if track.ellipse { widest } else { radius };
         let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * reach, since) else {
-            track.settled = true;
+            (track.settled, track.ellipse) = (true, false);
             return Some(disc);
         };
         let shape = EllipseShape::of_moments(moments);

@@ -19,15 +19,15 @@ use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
 use rerun::log::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 
-/// Writes at most this much at once: a frame's PNG is tens of kB.
+/// Buffers up to this much before writing (a frame's PNG is tens of kB; larger chunks are
+/// written through).
 const WRITE_BUFFER_BYTES: usize = 1 << 20;
 
 struct Writer {
     encoder: Option<Encoder<BufWriter<File>>>,
     /// The first error, with the file's path: later writes are skipped.
     error: Option<String>,
-    /// Messages that arrived after [`RrdFile::finish`].
-    late: u64,
+    path: PathBuf,
 }
 
 /// The sink half, handed to Rerun; [`RrdFile`] keeps the other half to finish the file.
@@ -40,8 +40,13 @@ pub struct RrdFile {
 }
 
 fn locked(w: &Mutex<Writer>) -> MutexGuard<'_, Writer> {
-    // A panic while encoding leaves the writer as it was; the error slot still says so.
-    w.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    // A panic while encoding may have left half a message in the buffer: the file is failed.
+    w.lock().unwrap_or_else(|poisoned| {
+        let mut w = poisoned.into_inner();
+        let failed = format!("{}: a panic while encoding a message", w.path.display());
+        w.error.get_or_insert(failed);
+        w
+    })
 }
 
 impl RrdFile {
@@ -51,7 +56,7 @@ impl RrdFile {
         let buffered = BufWriter::with_capacity(WRITE_BUFFER_BYTES, file);
         let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, buffered)
             .map_err(|e| format!("{}: {e}", path.display()))?;
-        let writer = Arc::new(Mutex::new(Writer { encoder: Some(encoder), error: None, late: 0 }));
+        let writer = Arc::new(Mutex::new(Writer { encoder: Some(encoder), error: None, path: path.to_path_buf() }));
         Ok(RrdFile { writer, path: path.to_path_buf() })
     }
 
@@ -64,7 +69,7 @@ impl RrdFile {
     /// Ends the file (footer, flush) once `rec` has been flushed; the first error of the whole
     /// file, if any, with its path.
     pub fn finish(&self, rec: &rerun::RecordingStream) -> Result<(), String> {
-        rec.flush_blocking().map_err(|e| format!("{}: {e}", self.path.display()))?;
+        let flushed = rec.flush_blocking();
         let mut w = locked(&self.writer);
         if let Some(mut encoder) = w.encoder.take() {
             let ended = encoder.finish().and_then(|()| encoder.flush_blocking());
@@ -72,39 +77,37 @@ impl RrdFile {
                 w.error.get_or_insert_with(|| format!("{}: {e}", self.path.display()));
             }
         }
+        // A flush that failed in our sink has said so above, with the path.
+        if let Err(e) = flushed {
+            w.error.get_or_insert_with(|| format!("{}: {e}", self.path.display()));
+        }
         match &w.error {
             Some(e) => Err(e.clone()),
             None => Ok(()),
         }
-    }
-
-    /// Messages Rerun handed over after [`RrdFile::finish`] (they are not in the file).
-    pub fn late_messages(&self) -> u64 {
-        locked(&self.writer).late
     }
 }
 
 impl LogSink for RrdSink {
     fn send(&self, msg: LogMsg) {
         let mut w = locked(&self.0);
-        let Writer { encoder, error, late } = &mut *w;
-        match encoder {
-            Some(_) if error.is_some() => {}
-            Some(encoder) => {
-                if let Err(e) = encoder.append(&msg) {
-                    *error = Some(e.to_string());
-                }
-            }
-            None => *late += 1,
+        let Writer { encoder, error, path } = &mut *w;
+        // After `finish` (nothing is logged then: the sinks finish last) or after an error,
+        // messages are dropped; the error is already the file's.
+        if let (Some(encoder), None) = (encoder, &error)
+            && let Err(e) = encoder.append(&msg)
+        {
+            *error = Some(format!("{}: {e}", path.display()));
         }
     }
 
     fn flush_blocking(&self, _timeout: std::time::Duration) -> Result<(), SinkFlushError> {
         let mut w = locked(&self.0);
-        let Writer { encoder, error, .. } = &mut *w;
-        let Some(encoder) = encoder else { return Ok(()) };
-        if let Err(e) = encoder.flush_blocking() {
-            error.get_or_insert_with(|| e.to_string());
+        let Writer { encoder, error, path } = &mut *w;
+        if let Some(encoder) = encoder
+            && let Err(e) = encoder.flush_blocking()
+        {
+            error.get_or_insert_with(|| format!("{}: {e}", path.display()));
         }
         match error {
             Some(e) => Err(SinkFlushError::failed(e.clone())),
@@ -132,7 +135,6 @@ mod tests {
         assert_eq!(&written[..4], b"RRF2", "{:?}", &written[..8.min(written.len())]);
         let tail = &written[written.len().saturating_sub(64)..];
         assert!(tail.windows(4).any(|w| w == b"RRF2"), "no stream footer in the last 64 bytes: {tail:?}");
-        assert_eq!(file.late_messages(), 0);
         drop(rec);
         assert!(RrdFile::create(&dir.join("missing/t.rrd")).is_err_and(|e| e.contains("missing")));
         std::fs::remove_dir_all(&dir).ok();
