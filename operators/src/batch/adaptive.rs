@@ -163,15 +163,11 @@ struct Track {
     omega: Option<f64>,
     /// `omega` comes from the warm-up bundles only: too short a span to trust as a prior.
     warm_up_only: bool,
-    /// The disc's shape became known as an ellipse after `omega` was measured about the
-    /// circle shown until then: a speed warped in that frame is no prior, once, when the
-    /// ellipse is oblique enough for it to lie beyond the tracking window (a slight tilt's
-    /// tracking finds the speed; a 0.2 m close-up's filter-cut disc, once fitted as a
-    /// slight ellipse, lost 0.04 points of RMAE to the search). A 5-blade
-    /// rotor at 43° (100 lux) tracked -671 RPM for +3,973 from its circle's first batch on,
-    /// its batches 60 ms instead of 10. (Not at every change between circle and ellipse: a
-    /// slight tilt shown as a circle while its fits disagree flips between the two, and a
-    /// global search at each flip kept a 2-blade rotor at 18° from ever counting as steady.)
+    /// The disc's shape became known as an ellipse ([`far_from_circle`]) after `omega` was
+    /// measured about the circle shown until then: a speed warped in that frame is no prior,
+    /// once (a 5-blade rotor at 43° tracked -671 RPM for +3,973 from its circle's first batch
+    /// on). Not at every change between circle and ellipse, nor for slight tilts, whose
+    /// tracking finds the speed (docs/decisions.md, session 18).
     reframed: bool,
     /// Whether the disc has been seen as a known ellipse that far from a circle, or the speed
     /// measured about one.
@@ -306,12 +302,12 @@ impl AdaptiveBatcher {
         tr.events.remove_front(end);
         // A warm-up speed from one short span can sit on a false peak (1 in 6 rotors at 30 m);
         // the first full batch is searched over the whole range instead.
-        let prior = tr.omega.filter(|_| !tr.warm_up_only && !tr.reframed);
-        if tr.reframed {
-            // Should the search fail, no speed from about the circle stays behind.
+        if std::mem::take(&mut tr.reframed) {
+            // No prior, and should the search fail no speed from about the circle stays.
             tr.omega = None;
         }
-        (tr.warm_up_only, tr.reframed) = (false, false);
+        let prior = tr.omega.filter(|_| !tr.warm_up_only);
+        tr.warm_up_only = false;
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
             let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);

@@ -36,14 +36,18 @@ struct RrdSink(Arc<Mutex<Writer>>);
 /// An `.rrd` file being written; [`RrdFile::recording`] starts its stream.
 pub struct RrdFile {
     writer: Arc<Mutex<Writer>>,
-    path: PathBuf,
+}
+
+/// An error of the file at `path`, as reported.
+fn at(path: &Path, e: impl std::fmt::Display) -> String {
+    format!("{}: {e}", path.display())
 }
 
 fn locked(w: &Mutex<Writer>) -> MutexGuard<'_, Writer> {
     // A panic while encoding may have left half a message in the buffer: the file is failed.
     w.lock().unwrap_or_else(|poisoned| {
         let mut w = poisoned.into_inner();
-        let failed = format!("{}: a panic while encoding a message", w.path.display());
+        let failed = at(&w.path, "a panic while encoding a message");
         w.error.get_or_insert(failed);
         w
     })
@@ -52,12 +56,11 @@ fn locked(w: &Mutex<Writer>) -> MutexGuard<'_, Writer> {
 impl RrdFile {
     /// Creates `path` and its stream header.
     pub fn create(path: &Path) -> Result<RrdFile, String> {
-        let file = File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let file = File::create(path).map_err(|e| at(path, e))?;
         let buffered = BufWriter::with_capacity(WRITE_BUFFER_BYTES, file);
-        let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, buffered)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let encoder = Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, buffered).map_err(|e| at(path, e))?;
         let writer = Arc::new(Mutex::new(Writer { encoder: Some(encoder), error: None, path: path.to_path_buf() }));
-        Ok(RrdFile { writer, path: path.to_path_buf() })
+        Ok(RrdFile { writer })
     }
 
     /// A recording stream into this file.
@@ -71,17 +74,18 @@ impl RrdFile {
     pub fn finish(&self, rec: &rerun::RecordingStream) -> Result<(), String> {
         let flushed = rec.flush_blocking();
         let mut w = locked(&self.writer);
-        if let Some(mut encoder) = w.encoder.take() {
+        let Writer { encoder, error, path } = &mut *w;
+        if let Some(mut encoder) = encoder.take() {
             let ended = encoder.finish().and_then(|()| encoder.flush_blocking());
             if let Err(e) = ended {
-                w.error.get_or_insert_with(|| format!("{}: {e}", self.path.display()));
+                error.get_or_insert_with(|| at(path, e));
             }
         }
         // A flush that failed in our sink has said so above, with the path.
         if let Err(e) = flushed {
-            w.error.get_or_insert_with(|| format!("{}: {e}", self.path.display()));
+            error.get_or_insert_with(|| at(path, e));
         }
-        match &w.error {
+        match error {
             Some(e) => Err(e.clone()),
             None => Ok(()),
         }
@@ -97,7 +101,7 @@ impl LogSink for RrdSink {
         if let (Some(encoder), None) = (encoder, &error)
             && let Err(e) = encoder.append(&msg)
         {
-            *error = Some(format!("{}: {e}", path.display()));
+            *error = Some(at(path, e));
         }
     }
 
@@ -107,7 +111,7 @@ impl LogSink for RrdSink {
         if let Some(encoder) = encoder
             && let Err(e) = encoder.flush_blocking()
         {
-            error.get_or_insert_with(|| format!("{}: {e}", path.display()));
+            error.get_or_insert_with(|| at(path, e));
         }
         match error {
             Some(e) => Err(SinkFlushError::failed(e.clone())),

@@ -373,8 +373,8 @@ impl CmaxRotation {
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
         // before it were held back) is checked against a global scan of both directions
         // (`verify_first`, with `direction: auto`): the prior can be off in speed and in sign.
-        // Kept to the estimate's direction (the prior's), a held-out randomized row (5 blades at 43°, 100 lux,
-        // +3,973 RPM; the batcher's warm-up prior -671 RPM) was measured at -1,421 RPM.
+        // Kept to the estimate's direction (the prior's), a held-out randomized row (5 blades
+        // at 43°, 100 lux, +3,973 RPM; the batcher's prior -671 RPM) measured -1,421 RPM.
         let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
             eventpro_cer::cmax::rechecked(&batch, e, None, &self.c.p, self.c.blades, &mut self.img)
         } else {
