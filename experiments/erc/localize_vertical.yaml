@@ -4,7 +4,8 @@
 # Count Every Rotation measures them from the pad (30 m), commands inferred from them, then
 # GPS alone, a constant-velocity KF, the LSTM alone and ours (EKF) scored against the truth;
 # and both filters also modelling the GPS bias from the known take-off point, ours with the
-# rotors' thrust driving its vertical axis (our extensions).
+# rotors' thrust driving its vertical axis and the inferred commands holding its horizontal
+# velocity (our extensions).
 # Needs a trained model: `eventpro train-lstm --out models/delivery_hex` (or `just models`).
 # Tables: positions_ekf, position_errors, position_summary; logs/flight.rrd shows every
 # track in 3-D with its error over time.
@@ -29,10 +30,13 @@ nodes:
     inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
   # Ours extended: the vertical axis driven by the acceleration the rotors' thrust gives (the
   # model's fit), the receiver's slowly varying bias a state, the start on the pad the drone
-  # takes off from (the camera's; the missions start at the origin).
+  # takes off from (the camera's; the missions start at the origin), and the horizontal
+  # velocity held at zero while the inferred command is hover, yaw, climb or descent (σ
+  # 0.05 m/s: the simulator's truth in those motions, seeds 1000-1002, not the evaluation's,
+  # is 0.010 m/s rms per axis at 1 m/s wind and 0.032 at 3 m/s).
   - id: ekf_takeoff
     op: fuse.ekf
-    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], thrust: true, source: ekf_lstm_takeoff }
+    params: { model_file: ../../models/delivery_hex/lstm.json, gps: consumer, gps_bias: model, takeoff_m: [0, 0, 0], thrust: true, hold_position_sigma_mps: 0.05, source: ekf_lstm_takeoff }
     inputs: { speeds: measured.estimates, gps: flight.gps, commands: commands.predictions }
   - id: lstm
     op: predict.lstm

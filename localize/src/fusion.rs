@@ -44,6 +44,13 @@
 //!   learn, and its error is what the bias filter above needs small. The flight's own thrust
 //!   scale is a state ([`FusionParams::thrust_scale`]): a drone 1 % heavier than the fit's
 //!   mean accelerates 0.1 m/s² less at hover, for the whole flight.
+//! - Our extension, off by default: zero-velocity updates from the inferred commands
+//!   ([`FusionParams::still`], [`StillCommands`]): while the classifier says the drone hovers,
+//!   yaws, climbs or descends, its horizontal velocity is measured as zero, so an anchored
+//!   filter with the bias as a state tells the receiver's drift from motion for as long as the
+//!   drone holds still. This is where the commands of section 4.1 enter the fusion beyond the
+//!   network's input: the network, fed the filter's own noisy track, does not learn to trust a
+//!   hover command over it.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -110,6 +117,39 @@ pub struct FusionParams {
     /// lighter drone than the training flights' mean does not carry a constant acceleration
     /// error. Off: the fit's mean scale, as fitted models without a spread have.
     pub thrust_scale: bool,
+    /// Zero-velocity updates from the inferred commands (our extension): while the command
+    /// says the drone does not translate, its horizontal velocity is measured as zero.
+    pub still: Option<StillCommands>,
+}
+
+/// Which inferred commands hold the drone's horizontal position, and how still it is then
+/// ([`FusionParams::still`]). A drone commanded to hover, yaw, climb or descend holds its
+/// horizontal position against the wind within centimetres (its controller does); a filter
+/// that knows it pins its horizontal velocity, and with a known take-off point and the GPS
+/// bias as a state it tells the receiver's drift from motion for as long as the drone holds
+/// still, which a motion model fed GPS alone cannot. This is a zero-velocity update (ZUPT, as
+/// in pedestrian inertial navigation) triggered by the command classifier instead of a foot
+/// contact. Its failure is the classifier's, a translating drone labelled still: the update is
+/// skipped when the filter's own velocity belief makes zero implausible (normalised innovation
+/// above [`StillCommands::gate`] on an axis).
+///
+/// Not for the vertical axis: a climb at constant speed leaves rotor speeds much like a
+/// hover's (only drag tells them apart), and the classifier confuses the two.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StillCommands {
+    /// Per command class (the classifier's index), whether it holds the horizontal position.
+    pub holds_position: Vec<bool>,
+    /// Standard deviation of the horizontal velocity of a drone holding its position, m/s.
+    pub sigma_mps: f64,
+    /// Largest normalised innovation squared, per axis, at which the update is applied.
+    pub gate: f64,
+}
+
+impl StillCommands {
+    /// Whether `command` holds the horizontal position.
+    pub fn holds(&self, command: Option<usize>) -> bool {
+        command.is_some_and(|c| self.holds_position.get(c).copied().unwrap_or(false))
+    }
 }
 
 /// How fast a flight's thrust scale may drift, per √s: mass and rotor constant do not change
@@ -147,6 +187,7 @@ impl FusionParams {
             takeoff: None,
             thrust: None,
             thrust_scale: true,
+            still: None,
         }
     }
 }
@@ -385,6 +426,9 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
                 }
             }
             _ => predict_constant_velocity(params, f, &flight.rpm[i], dt),
+        }
+        if let Some(still) = params.still.as_ref().filter(|s| s.holds(flight.command[i])) {
+            f.hold_horizontal_position(still.sigma_mps, still.gate);
         }
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {

@@ -255,6 +255,19 @@ impl PositionFilter {
         self.correct(&h, innovation, variance);
     }
 
+    /// A zero horizontal velocity measurement of standard deviation `sigma` m/s per axis,
+    /// applied unless its normalised innovation squared `v² / (P_vv + σ²)` exceeds `gate` on
+    /// an axis (the belief is then sure the drone moves). Returns whether it was applied.
+    pub fn hold_horizontal_position(&mut self, sigma: f64, gate: f64) -> bool {
+        let variance = Vector2::repeat(sigma * sigma);
+        let v = self.velocity().xy();
+        let plausible = (0..2).all(|a| v[a] * v[a] / (self.p[(V + a, V + a)] + variance[a]) <= gate);
+        if plausible {
+            self.update_horizontal_velocity(Vector2::zeros(), variance);
+        }
+        plausible
+    }
+
     /// Returns the innovation covariance's diagonal `H P Hᵀ + R`.
     fn correct<const M: usize>(
         &mut self,

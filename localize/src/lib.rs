@@ -5,6 +5,7 @@
 //! position-error metric ([`metrics`]). Pure computation on plain types: no graph, file
 //! format or viewer dependencies beyond the model's own safetensors + JSON ([`saved`]).
 
+pub mod bound;
 pub mod fusion;
 pub mod kf;
 pub mod metrics;
@@ -15,8 +16,8 @@ pub mod thrust;
 pub mod train;
 
 pub use fusion::{
-    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V, TUNING_ACCELERATION_SCALES,
-    TUNING_SCALES, TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run, tune_fusion,
+    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, StillCommands, TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V,
+    TUNING_ACCELERATION_SCALES, TUNING_SCALES, TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run, tune_fusion,
 };
 pub use kf::{GpsBias, PositionFilter};
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};

@@ -562,3 +562,119 @@ fn idling_rotors_on_the_pad_do_not_sink_the_estimate() {
     // Without the ground, the same thrust would have it fall metres in 5 s.
     assert!(thrust.accel(&rpm[0], 0.0) < -9.0);
 }
+
+/// A drone hovering at the pad while its receiver drifts 2 m east over 30 s (plus white
+/// noise): told by its commands that it holds its position, the anchored filter with the bias
+/// as a state puts the drift into the bias and stays near the pad; without that, a
+/// constant-velocity model cannot tell the drift from motion and follows the fixes.
+#[test]
+fn still_commands_let_an_anchored_filter_tell_the_receivers_drift_from_motion() {
+    use crate::fusion::StillCommands;
+    let grid = Grid::covering(0, 30_000_000, 10.0);
+    let mut rng = Pcg64Mcg::seed_from_u64(11);
+    let white = Normal::new(0.0, 0.5).unwrap();
+    let gps: Vec<GpsFix> = (0..150)
+        .map(|k| {
+            let t = k * 200_000 + 100_000;
+            let drift = 2.0 * t as f64 / 30e6;
+            GpsFix { t_measured_us: t, t_delivered_us: t, position: [drift + white.sample(&mut rng), white.sample(&mut rng), 0.0] }
+        })
+        .collect();
+    let rpm = vec![vec![5000.0; 2]; grid.n];
+    let hover = vec![Some(0); grid.n];
+    let inputs = FlightInputs { grid, rpm: &rpm, command: &hover, gps: &gps };
+    let anchored = FusionParams {
+        gps_bias: Some(GpsBias { sigma_m: [1.0, 1.0, 2.0], tau_s: 30.0 }),
+        takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }),
+        ..FusionParams::new([0.25, 0.25, 1.0])
+    };
+    let still = FusionParams { still: Some(StillCommands { holds_position: vec![true], sigma_mps: 0.05, gate: 9.0 }), ..anchored.clone() };
+    let mean_abs_x = |p: &FusionParams| {
+        let e = run(Estimator::ConstantVelocity, &inputs, p).unwrap();
+        e.iter().map(|e| e.position[0].abs()).sum::<f64>() / e.len() as f64
+    };
+    let (with, without) = (mean_abs_x(&still), mean_abs_x(&anchored));
+    assert!(with < 0.15, "with still commands: mean |x| {with:.3} m");
+    assert!(without > 3.0 * with, "without: {without:.3} m, with: {with:.3} m");
+    // A command the classes do not list as holding (index 1) changes nothing.
+    let moving = vec![Some(1); grid.n];
+    let e = run(Estimator::ConstantVelocity, &FlightInputs { command: &moving, ..inputs.clone() }, &still).unwrap();
+    let other = e.iter().map(|e| e.position[0].abs()).sum::<f64>() / e.len() as f64;
+    assert!((other - without).abs() < 1e-12, "{other} vs {without}");
+}
+
+/// Known answer: a zero-velocity measurement of σ 1 against a belief moving at (1, 0) m/s
+/// with velocity variance 1 (normalised innovation 0.5) halves `v_x`; against one sure it
+/// moves at 2 m/s (variance 0.01, σ 0.05: 4 / 0.0125 = 320 > 9) it is skipped, state unchanged.
+#[test]
+fn a_zero_velocity_update_is_gated_by_its_normalised_innovation() {
+    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.5), 1.0);
+    f.x[3] = 1.0;
+    assert!(f.hold_horizontal_position(1.0, 9.0));
+    assert!((f.velocity() - Vector3::new(0.5, 0.0, 0.0)).abs().max() < 1e-12, "{:?}", f.velocity());
+    let mut sure = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.5), 0.1);
+    sure.x[3] = 2.0;
+    let before = sure.clone();
+    assert!(!sure.hold_horizontal_position(0.05, 9.0));
+    assert_eq!(sure, before);
+    // Under a gate of 400 it is believed: gain 0.01 / 0.0125 = 0.8, so 2 m/s becomes 0.4.
+    assert!(sure.hold_horizontal_position(0.05, 400.0));
+    assert!((sure.velocity().x - 0.4).abs() < 1e-12, "{:?}", sure.velocity());
+}
+
+/// The floor is what the optimal filter achieves: on simulated one-axis flights whose
+/// acceleration errs by exactly the floor's white noise, with a Gauss-Markov bias and white
+/// fixes, the filter over `[p, v, b]` scores the floor's mean absolute error (within the
+/// Monte Carlo spread); a filter that ignores the bias scores worse; and the floor grows with
+/// the acceleration error.
+#[test]
+fn the_error_floor_is_what_the_optimal_filter_scores() {
+    use crate::bound::{MotionKnowledge, ReceiverAxis, Start, error_floor};
+    let knowing = |accel_sigma_mps2| MotionKnowledge { accel_sigma_mps2, thrust_scale_sigma: 0.0 };
+    let receiver = ReceiverAxis { bias_sigma_m: 2.0, bias_tau_s: 30.0, white_sigma_m: 1.0, rate_hz: 5.0 };
+    let (dt, duration, accel_sigma) = (0.1, 30.0, 0.2);
+    let floor = error_floor(&receiver, knowing(accel_sigma), Start::PAD, dt, duration);
+    let mut rng = Pcg64Mcg::seed_from_u64(21);
+    let n = Normal::new(0.0, 1.0).unwrap();
+    let (flights, steps) = (400, (duration / dt) as usize);
+    let bias = GpsBias { sigma_m: [receiver.bias_sigma_m; 3], tau_s: receiver.bias_tau_s };
+    let (white, total) = (Vector3::repeat(1.0), Vector3::repeat(5.0));
+    let (mut optimal, mut ignoring) = (0.0, 0.0);
+    for _ in 0..flights {
+        let start =
+            || PositionFilter::new(Vector3::zeros(), Vector3::repeat(crate::fusion::TAKEOFF_SIGMA_M), crate::fusion::TAKEOFF_SIGMA_V);
+        let (mut f, mut g) = (start().with_gps_bias(bias, false), start());
+        // Truth drawn from the filters' own priors: position and velocity at the pad.
+        let (mut p, mut v) = (crate::fusion::TAKEOFF_SIGMA_M * n.sample(&mut rng), crate::fusion::TAKEOFF_SIGMA_V * n.sample(&mut rng));
+        let mut b = receiver.bias_sigma_m * n.sample(&mut rng);
+        let decay = (-dt / receiver.bias_tau_s).exp();
+        for k in 0..steps {
+            // The discretised white-acceleration model the filter assumes (its Q), exactly.
+            let (w1, w2) = (n.sample(&mut rng), n.sample(&mut rng));
+            let (dv, dp) = (accel_sigma * dt.sqrt() * w1, accel_sigma * dt.powf(1.5) * (0.5 * w1 + w2 / 12f64.sqrt()));
+            p += v * dt + dp;
+            v += dv;
+            b = decay * b + receiver.bias_sigma_m * (1.0 - decay * decay).sqrt() * n.sample(&mut rng);
+            f.predict_constant_velocity(dt, accel_sigma);
+            g.predict_constant_velocity(dt, accel_sigma);
+            if k % 2 == 1 {
+                let z = Vector3::repeat(p + b + receiver.white_sigma_m * n.sample(&mut rng));
+                let (fp, gp) = (f.position(), g.position());
+                f.update_position(z, fp, white);
+                g.update_position(z, gp, total);
+            }
+            optimal += (f.position().x - p).abs();
+            ignoring += (g.position().x - p).abs();
+        }
+    }
+    let scored = optimal / (flights * steps) as f64;
+    let ignored = ignoring / (flights * steps) as f64;
+    assert!((scored / floor - 1.0).abs() < 0.05, "optimal filter {scored:.3} m, floor {floor:.3} m");
+    assert!(ignored > 1.1 * scored, "ignoring the bias {ignored:.3} m, modelling it {scored:.3} m");
+    assert!(error_floor(&receiver, knowing(0.05), Start::PAD, dt, duration) < floor);
+    assert!(error_floor(&receiver, knowing(1.0), Start::PAD, dt, duration) > floor);
+    // An unknown thrust scale raises it; a start at rest lowers it.
+    let scaled = MotionKnowledge { thrust_scale_sigma: 0.02, ..knowing(accel_sigma) };
+    assert!(error_floor(&receiver, scaled, Start::PAD, dt, duration) > floor);
+    assert!(error_floor(&receiver, knowing(accel_sigma), Start::AT_REST, dt, duration) < floor);
+}

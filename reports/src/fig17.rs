@@ -21,7 +21,7 @@ const SOURCES: [(&str, &str, RGBColor); 6] = [
     ("ekf_lstm", "Ours (EKF: LSTM + GPS)", RGBColor(31, 119, 180)),
     ("gps", "GPS", RGBColor(214, 39, 40)),
     ("kf_const_velocity", "Const.-velocity KF", RGBColor(255, 127, 14)),
-    ("ekf_lstm_takeoff", "Ours + thrust, GPS bias, take-off", RGBColor(23, 190, 207)),
+    ("ekf_lstm_takeoff", "Ours + thrust, GPS bias, take-off, holds", RGBColor(23, 190, 207)),
     ("kf_const_velocity_takeoff", "KF + GPS bias, take-off", RGBColor(148, 103, 189)),
     ("lstm_only", "LSTM only", RGBColor(44, 160, 44)),
 ];
@@ -111,8 +111,8 @@ fn table(
     Ok(all)
 }
 
-const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + thrust, bias, take-off (m) | KF + bias, take-off (m) \
-                      | LSTM only (m) | ours vs GPS | ours vs KF | ours + thrust, bias, take-off vs KF + bias, take-off |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+const HEADER: &str = "| case | ours (m) | GPS (m) | const.-velocity KF (m) | ours + thrust, bias, take-off, holds (m) | KF + bias, take-off (m) \
+                      | LSTM only (m) | ours vs GPS | ours vs KF | ours + thrust, bias, take-off, holds vs KF + bias, take-off |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
 
 /// Cases flown with a receiver other than the consumer preset (`_rtk`, `_white`).
 fn is_other_gps(case: &str) -> bool {
@@ -139,7 +139,10 @@ fn gps_structure_text(with_white_cases: bool) -> String {
          it at take-off, from the fixes on the pad, and keeps that knowledge only as long as its motion model tells the drone's motion from \
          the bias's drift. A white-acceleration model cannot tell them apart, nor can the learned model (its errors pass into the bias and \
          persist); the rotors' thrust can on the vertical axis, where the bias is largest, for as long as the thrust law's error takes to \
-         integrate into metres: seconds on a short vertical flight, not the spiral's minutes (docs/decisions.md, 2026-12-21, session 13).",
+         integrate into metres: seconds on a short vertical flight, not the spiral's minutes (docs/decisions.md, 2026-12-21, session 13). \
+         The commands tell it horizontally: while the classifier says the drone hovers, yaws, climbs or descends, the extended filter holds \
+         its horizontal velocity at zero (`hold_position_sigma_mps`), so the drift goes to the bias for as long as the drone holds still: \
+         the whole of a vertical flight, only its climb and descent on the spiral (docs/decisions.md, 2026-12-24, session 19).",
         m.bias_sigma_h_m,
         m.bias_sigma_v_m,
         m.bias_tau_s,
@@ -158,6 +161,123 @@ fn gps_structure_text(with_white_cases: bool) -> String {
     t
 }
 
+/// The time span of a trial's estimates, s (first to last row of `position_errors`).
+fn estimate_span_s(dir: &Path) -> Result<f64, ReportError> {
+    let path = dir.join("tables/position_errors.parquet");
+    let err = |message: String| ReportError::Table { path: path.clone(), message };
+    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+    let t = df.column("t_us").map_err(|e| err(format!("column `t_us`: {e}")))?.as_materialized_series().clone();
+    let t = t.i64().map_err(|e| err(e.to_string()))?;
+    let (first, last) = (0..t.len()).filter_map(|i| t.get(i)).fold((i64::MAX, i64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    Ok(if last >= first { (last - first) as f64 * 1e-6 } else { 0.0 })
+}
+
+/// Intensities of the acceleration error the floor table lists, m/s²/√Hz.
+const FLOOR_ACCELS: [f64; 5] = [0.001, 0.01, 0.03, 0.1, 0.3];
+
+/// Mean over a case's trials of `source`'s per-axis mean absolute error (`position_summary`'s
+/// `mean_abs_{x,y,z}_m`), m.
+fn case_axis_means(trials: &[TrialData], c: &str, source: &str) -> Result<Option<[f64; 3]>, ReportError> {
+    let (mut sum, mut n) = ([0.0; 3], 0usize);
+    for t in trials.iter().filter(|t| case(t) == c) {
+        let path = t.dir.join("tables/position_summary.parquet");
+        let err = |message: String| ReportError::Table { path: path.clone(), message };
+        let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
+        let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
+        let sources = col("source")?;
+        let sources = sources.str().map_err(|e| err(e.to_string()))?;
+        let Some(row) = (0..df.height()).find(|&i| sources.get(i) == Some(source)) else { continue };
+        for (k, name) in ["mean_abs_x_m", "mean_abs_y_m", "mean_abs_z_m"].iter().enumerate() {
+            let v = col(name)?;
+            sum[k] += v.f64().map_err(|e| err(e.to_string()))?.get(row).unwrap_or(f64::NAN);
+        }
+        n += 1;
+    }
+    Ok((n > 0).then(|| sum.map(|v| v / n as f64)))
+}
+
+/// The GPS error structure's floor (`eventpro_localize::bound`): for the vertical and spiral
+/// flights at 50 m (their measured length), the expected error per axis of the optimal filter
+/// started at rest on the pad, against the intensity of its motion model's acceleration error
+/// (the vertical axis with the flight's thrust scale learnt from the model's prior, and known);
+/// what ours scored per axis; and the intensity the paper's values would need.
+fn floor_text(trials: &[TrialData]) -> Result<String, ReportError> {
+    use eventpro_localize::bound::{MotionKnowledge, ReceiverAxis, Start, error_floor, largest_accel_sigma, receiver_error};
+    let m = eventpro_flight::GpsModel::consumer();
+    let axis = |bias_sigma_m, white_sigma_m| ReceiverAxis { bias_sigma_m, bias_tau_s: m.bias_tau_s, white_sigma_m, rate_hz: m.rate_hz };
+    let (h, v) = (axis(m.bias_sigma_h_m, m.white_sigma_h_m), axis(m.bias_sigma_v_m, m.white_sigma_v_m));
+    let thrust = model_file(trials).and_then(|(_, m)| m).map(|m| m["thrust"].clone());
+    let residual = thrust.as_ref().and_then(|t| t["residual_sigma_mps2"].as_f64());
+    let prior = thrust.as_ref().and_then(|t| t["scale_sigma"].as_f64()).unwrap_or(0.0);
+    let step = 0.1;
+    let floor = |r: &ReceiverAxis, a: f64, scale: f64, duration: f64| {
+        error_floor(r, MotionKnowledge { accel_sigma_mps2: a, thrust_scale_sigma: scale }, Start::AT_REST, step, duration)
+    };
+    let mut t = String::from(
+        "\n*The floor.* For one axis, linear and Gaussian (the acceleration known up to white noise of intensity σ_a, m/s²/√Hz; on the \
+         vertical axis also the flight's thrust scale; the consumer receiver's bias and white noise), the Kalman filter is the best causal \
+         estimator there is, and its covariance does not depend on the data: started at rest on the pad, its expected error is a floor for \
+         any estimator with a motion model that good, under those idealisations (a thrust of g throughout, Gaussian errors; \
+         `eventpro_localize::bound`, and a test checks the filter scores it on simulated flights). Expected absolute error per axis, m:\n\n\
+         | flight (length) | axis | GPS alone |",
+    );
+    for a in FLOOR_ACCELS {
+        t.push_str(&format!(" σ_a {a} |"));
+    }
+    t.push_str(" ours + thrust, bias, take-off, holds (measured) |\n|---|---|---:|");
+    t.push_str(&"---:|".repeat(FLOOR_ACCELS.len() + 1));
+    t.push('\n');
+    let mut needs = Vec::new();
+    for (c, paper) in [("vertical_50", 0.15), ("spiral_50", 0.87)] {
+        let spans: Vec<f64> = trials.iter().filter(|x| case(x) == c).map(|x| estimate_span_s(&x.dir)).collect::<Result<_, _>>()?;
+        let Some(duration) = crate::data::mean(&spans) else { continue };
+        let ours = case_axis_means(trials, c, "ekf_lstm_takeoff")?;
+        let rows: [(String, &ReceiverAxis, f64, Option<f64>); 3] = [
+            ("x/y".into(), &h, 0.0, ours.map(|e| (e[0] + e[1]) / 2.0)),
+            (format!("z, thrust scale ±{:.2} %", 100.0 * prior), &v, prior, ours.map(|e| e[2])),
+            ("z, thrust scale known".into(), &v, 0.0, None),
+        ];
+        for (name, r, scale, measured) in rows {
+            t.push_str(&format!("| {c} ({duration:.0} s) | {name} | {:.2} |", receiver_error(r)));
+            for a in FLOOR_ACCELS {
+                t.push_str(&format!(" {:.2} |", floor(r, a, scale, duration)));
+            }
+            t.push_str(&format!(" {} |\n", measured.map_or(String::new(), |e| format!("{e:.2}"))));
+        }
+        // The paper's mean over axes with x/y perfect: z alone at three times it.
+        let z_alone = |scale| largest_accel_sigma(3.0 * paper, |a| floor(&v, a, scale, duration));
+        let every_axis = largest_accel_sigma(paper, |a| (2.0 * floor(&h, a, 0.0, duration) + floor(&v, a, prior, duration)) / 3.0);
+        let show = |a: Option<f64>| match a {
+            None => "no σ_a down to 1e-4 reaches it".to_string(),
+            Some(a) if a >= 10.0 => "any σ_a does".to_string(),
+            Some(a) => format!("σ_a ≤ {a:.4}"),
+        };
+        needs.push(format!(
+            "{c}'s {paper} m, on every axis: {}; with x/y perfect (z ≤ {:.2} m): {} (thrust scale known: {})",
+            show(every_axis),
+            3.0 * paper,
+            show(z_alone(prior)),
+            show(z_alone(0.0))
+        ));
+    }
+    t.push_str(&format!("\nThe paper's values: {}.", needs.join("; ")));
+    if let Some(r) = residual {
+        t.push_str(&format!(
+            " The model's thrust law leaves the vertical acceleration a residual of {r:.3} m/s² per {step} s step about each training \
+             flight's own scale: an intensity of {:.3} if it were white (it is nearly so).",
+            r * step.sqrt()
+        ));
+    }
+    t.push_str(
+        " No filter with this receiver and this knowledge of the drone gets below the floor: the bias drifts like slow motion, and a flight's \
+         own thrust scale (its mass and rotor constant) is a constant acceleration error only the biased fixes reveal. Horizontally the \
+         commands' holds act as a motion model of nearly zero error while the drone holds still, which is why the vertical flight's x/y \
+         error is a tenth of a metre; nothing like it holds the altitude. A receiver whose error is mostly white (the `_white` cases) or \
+         RTK changes that.\n\n",
+    );
+    Ok(t)
+}
+
 fn sorted_cases(trials: &[TrialData], keep: impl Fn(&str) -> bool) -> Vec<String> {
     let mut c: Vec<String> = trials.iter().map(case).filter(|c| keep(c)).collect();
     c.sort_by(|a, b| {
@@ -174,14 +294,17 @@ fn series(maps: &[BTreeMap<String, f64>], source: &str) -> Vec<(usize, f64)> {
 
 /// What trained the model of a trial's `fuse.ekf` (the first `model_file` of its resolved
 /// graph, a path relative to where it was run, as the report is).
+fn model_file(trials: &[TrialData]) -> Option<(String, Option<serde_json::Value>)> {
+    let graph = std::fs::read_to_string(trials.first()?.dir.join("graph.resolved.yaml")).unwrap_or_default();
+    let path =
+        graph.lines().filter_map(|l| l.trim().strip_prefix("model_file: ")).find(|p| p.ends_with(".json"))?.trim_matches('"').to_string();
+    let model = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    Some((path, model))
+}
+
 fn model_text(trials: &[TrialData]) -> String {
-    let Some(t) = trials.first() else { return String::new() };
-    let graph = std::fs::read_to_string(t.dir.join("graph.resolved.yaml")).unwrap_or_default();
-    let Some(path) = graph.lines().filter_map(|l| l.trim().strip_prefix("model_file: ")).find(|p| p.ends_with(".json")) else {
-        return String::new();
-    };
-    let path = path.trim_matches('"');
-    let Some(m) = std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) else {
+    let Some((path, model)) = model_file(trials) else { return String::new() };
+    let Some(m) = model else {
         return format!("Trajectory model: `{path}` (not readable from here).\n\n");
     };
     let flights = m["data"]["flights"].as_array().map_or(0, Vec::len);
@@ -286,7 +409,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
     let percent = |ours: &str, other: &str| improvement(ours, other).map_or("—".into(), |v| format!("{v:+.1} %"));
     md.push_str(&format!(
         "\nMean over the consumer-GPS cases: ours against GPS alone {}, against the constant-velocity KF {}. With the rotors' thrust driving \
-         the vertical axis and the GPS bias modelled from the take-off point: ours against GPS {}, against the KF {}, against the KF given the \
+         the vertical axis, the GPS bias modelled from the take-off point and the commands holding the horizontal velocity: ours against GPS {}, against the KF {}, against the KF given the \
          same bias model and take-off point {}.\n",
         percent("ekf_lstm", "gps"),
         percent("ekf_lstm", "kf_const_velocity"),
@@ -295,6 +418,7 @@ pub fn build(trials: &[TrialData], out: &Path) -> Result<FigureOutput, ReportErr
         percent("ekf_lstm_takeoff", "kf_const_velocity_takeoff"),
     ));
     md.push_str(&gps_structure_text(!white.is_empty()));
+    md.push_str(&floor_text(trials)?);
 
     // (b) CDF over the altitude cases, pooled, of ours, GPS and the KF.
     let mut pooled: BTreeMap<String, Vec<f64>> = BTreeMap::new();

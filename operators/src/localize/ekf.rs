@@ -5,10 +5,12 @@
 //! `eventpro_localize::fusion`; without a `commands` input a model trained with commands sees
 //! an all-zero one-hot (train it with `--no-commands` for that case). With `gps_bias: model`
 //! and `takeoff_m` (our extension) the filter also tracks the receiver's bias from the pad the
-//! drone takes off from, with the settings `train-lstm` tuned for that filter.
+//! drone takes off from, with the settings `train-lstm` tuned for that filter (tuned without
+//! `hold_position_sigma_mps`, our zero-velocity updates from the inferred commands).
 
 use std::sync::Arc;
 
+use eventpro_flight::Motion;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
     Role, checked, params_schema, prepare,
@@ -72,6 +74,17 @@ pub struct EkfParams {
     #[serde(default)]
     #[param(range = 0.0..=1000.0)]
     pub adaptive_window: Option<f64>,
+    /// Zero-velocity updates from the inferred commands (our extension): while the predicted
+    /// command is hover, yaw, climb or descent the horizontal velocity is measured as zero
+    /// with this standard deviation, m/s (skipped where the filter's velocity makes zero
+    /// implausible, beyond `hold_gate`). Unset: no such update.
+    #[serde(default)]
+    #[param(range = 1e-4..=10.0)]
+    pub hold_position_sigma_mps: Option<f64>,
+    /// The normalised innovation squared per axis above which a zero-velocity update is
+    /// skipped (9: three standard deviations).
+    #[param(default = 9.0, range = 0.1..=1e6)]
+    pub hold_gate: f64,
 }
 
 pub struct Checked {
@@ -108,6 +121,14 @@ impl Params for EkfParams {
             process_scale: self.process_scale.unwrap_or(tuned.process_scale),
             model_use: self.model_use.unwrap_or(tuned.model_use),
             adaptive_window: self.adaptive_window.unwrap_or(tuned.adaptive_window),
+            still: self.hold_position_sigma_mps.map(|sigma_mps| eventpro_localize::StillCommands {
+                holds_position: Motion::ALL
+                    .iter()
+                    .map(|m| matches!(m, Motion::Hover | Motion::Yaw | Motion::Climb | Motion::Descent))
+                    .collect(),
+                sigma_mps,
+                gate: self.hold_gate,
+            }),
             ..tuned
         };
         checked(pr, c)
