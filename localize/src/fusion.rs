@@ -145,6 +145,14 @@ pub struct StillCommands {
     pub gate: f64,
 }
 
+/// The horizontal velocity's standard deviation while a command holds the position, m/s, as
+/// `train-lstm` tunes the anchored filter with it and the localization graphs run it: the
+/// simulator's hovering, climbing or descending drone moves 0.010 m/s rms per horizontal axis
+/// at 1 m/s wind, 0.032 at 3 m/s (docs/decisions.md, session 19).
+pub const HOLD_POSITION_SIGMA_MPS: f64 = 0.05;
+/// The default gate of a zero-velocity update: three standard deviations.
+pub const HOLD_GATE: f64 = 9.0;
+
 impl StillCommands {
     /// Whether `command` holds the horizontal position.
     pub fn holds(&self, command: Option<usize>) -> bool {

@@ -16,8 +16,9 @@ pub mod thrust;
 pub mod train;
 
 pub use fusion::{
-    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, ModelUse, StillCommands, TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V,
-    TUNING_ACCELERATION_SCALES, TUNING_SCALES, TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run, tune_fusion,
+    Estimate, Estimator, FlightInputs, FusionParams, GpsFix, HOLD_GATE, HOLD_POSITION_SIGMA_MPS, ModelUse, StillCommands, TAKEOFF_SIGMA_M,
+    TAKEOFF_SIGMA_V, TUNING_ACCELERATION_SCALES, TUNING_SCALES, TUNING_WINDOWS, Takeoff, TunedFusion, calibrate_process_variance, run,
+    tune_fusion,
 };
 pub use kf::{GpsBias, PositionFilter};
 pub use metrics::{ErrorSummary, PositionError, cdf, position_errors, summarise};

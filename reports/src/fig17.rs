@@ -338,7 +338,7 @@ fn model_text(trials: &[TrialData]) -> String {
         },
     ) + &match m.get("fusion_takeoff").filter(|f| !f.is_null()) {
         Some(f) => format!(
-            "With the thrust model, the GPS bias and the take-off point (`ekf_lstm_takeoff`), tuned the same way: process_scale {}, adaptive_window {}, \
+            "With the thrust model, the GPS bias, the take-off point and the commands' holds (`ekf_lstm_takeoff`), tuned the same way: process_scale {}, adaptive_window {}, \
              model_use {} (validation error {:.3} m, untuned {:.3} m).\n\n",
             f["process_scale"],
             f["adaptive_window"],

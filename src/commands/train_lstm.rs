@@ -288,15 +288,17 @@ pub fn train_lstm(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     ));
     model.fusion = Some(tuned);
     // The filter that models the GPS bias and starts on the pad (the missions take off from
-    // the origin), tuned separately: it weighs the model differently.
+    // the origin), with the thrust and the commands' holds, tuned separately: it weighs the
+    // model differently.
     let takeoff = FusionParams {
         takeoff: Some(eventpro_localize::Takeoff { position: [0.0; 3], sigma_m: eventpro_localize::TAKEOFF_SIGMA_M }),
         thrust: model.thrust,
+        still: Some(eventpro_operators::localize::hold_position(eventpro_localize::HOLD_POSITION_SIGMA_MPS, eventpro_localize::HOLD_GATE)),
         ..eventpro_operators::localize::fusion_for(&gps_model, eventpro_operators::localize::GpsBiasUse::Model)
     };
     let tuned = eventpro_localize::tune_fusion(&model, &validation_inputs, &takeoff)?;
     say(format!(
-        "EKF with GPS bias, take-off point and thrust, tuned: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
+        "EKF with GPS bias, take-off point, thrust and the commands' holds, tuned: process_scale {}, adaptive_window {}, model_use {:?}: error {:.3} m (untuned {:.3} m)",
         tuned.process_scale, tuned.adaptive_window, tuned.model_use, tuned.validation_error_m, tuned.untuned_error_m
     ));
     model.fusion_takeoff = Some(tuned);

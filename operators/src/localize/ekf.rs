@@ -5,12 +5,12 @@
 //! `eventpro_localize::fusion`; without a `commands` input a model trained with commands sees
 //! an all-zero one-hot (train it with `--no-commands` for that case). With `gps_bias: model`
 //! and `takeoff_m` (our extension) the filter also tracks the receiver's bias from the pad the
-//! drone takes off from, with the settings `train-lstm` tuned for that filter (tuned without
-//! `hold_position_sigma_mps`, our zero-velocity updates from the inferred commands).
+//! drone takes off from, with the settings `train-lstm` tuned for that filter (tuned with
+//! `hold_position_sigma_mps` at [`eventpro_localize::HOLD_POSITION_SIGMA_MPS`], our
+//! zero-velocity updates from the inferred commands, as the localization graphs run it).
 
 use std::sync::Arc;
 
-use eventpro_flight::Motion;
 use eventpro_graph::{
     BuildContext, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType, PrepareContext,
     Role, checked, params_schema, prepare,
@@ -83,7 +83,7 @@ pub struct EkfParams {
     pub hold_position_sigma_mps: Option<f64>,
     /// The normalised innovation squared per axis above which a zero-velocity update is
     /// skipped (9: three standard deviations).
-    #[param(default = 9.0, range = 0.1..=1e6)]
+    #[param(default = eventpro_localize::HOLD_GATE, range = 0.1..=1e6)]
     pub hold_gate: f64,
 }
 
@@ -121,14 +121,7 @@ impl Params for EkfParams {
             process_scale: self.process_scale.unwrap_or(tuned.process_scale),
             model_use: self.model_use.unwrap_or(tuned.model_use),
             adaptive_window: self.adaptive_window.unwrap_or(tuned.adaptive_window),
-            still: self.hold_position_sigma_mps.map(|sigma_mps| eventpro_localize::StillCommands {
-                holds_position: Motion::ALL
-                    .iter()
-                    .map(|m| matches!(m, Motion::Hover | Motion::Yaw | Motion::Climb | Motion::Descent))
-                    .collect(),
-                sigma_mps,
-                gate: self.hold_gate,
-            }),
+            still: self.hold_position_sigma_mps.map(|sigma| super::hold_position(sigma, self.hold_gate)),
             ..tuned
         };
         checked(pr, c)

@@ -84,6 +84,17 @@ pub fn fusion_for(gps: &eventpro_flight::GpsModel, bias: GpsBiasUse) -> FusionPa
     FusionParams { gps_bias: modelled, ..FusionParams::new(variance) }
 }
 
+/// Zero-velocity updates under the commands that hold the horizontal position (hover, yaw,
+/// climb, descent), of standard deviation `sigma_mps` and gated at `gate`
+/// ([`eventpro_localize::StillCommands`]).
+pub fn hold_position(sigma_mps: f64, gate: f64) -> eventpro_localize::StillCommands {
+    eventpro_localize::StillCommands {
+        holds_position: Motion::ALL.iter().map(|m| matches!(m, Motion::Hover | Motion::Yaw | Motion::Climb | Motion::Descent)).collect(),
+        sigma_mps,
+        gate,
+    }
+}
+
 /// Whether a filter models the receiver's slowly varying bias.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -332,5 +343,20 @@ pub fn take(collected: &mut Collected, port: usize, msg: &Message) -> Result<(),
         Message::Rows(r) if port == IN_GPS => collected.gps(&r.table),
         Message::Rows(r) if port == IN_COMMANDS => collected.commands(&r.table),
         _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The commands that hold the horizontal position are the ones that do not translate:
+    /// hover, yaw, climb and descent; roll and pitch move the drone, and no command is none.
+    #[test]
+    fn the_position_holds_under_hover_yaw_climb_and_descent_only() {
+        let hold = hold_position(0.05, 9.0);
+        let held: Vec<&str> = Motion::ALL.iter().filter(|m| hold.holds(Some(**m as usize))).map(|m| m.name()).collect();
+        assert_eq!(held, ["hover", "yaw", "climb", "descent"]);
+        assert!(!hold.holds(None) && !hold.holds(Some(Motion::ALL.len())));
     }
 }
