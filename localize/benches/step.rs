@@ -37,7 +37,7 @@ fn main() {
             lstm.push(start.elapsed().as_secs_f64() * 1e6);
             filter.predict_displacement(Vector3::from(d), 0.1, Vector3::new(0.01, 0.01, 0.003));
             // A hover command's zero-velocity update (the extended filter's every still step).
-            filter.hold_horizontal_position(eventpro_localize::HOLD_POSITION_SIGMA_MPS, eventpro_localize::HOLD_GATE);
+            filter.update_zero_horizontal_velocity(eventpro_localize::HOLD_POSITION_SIGMA_MPS, eventpro_localize::HOLD_GATE);
             let predicted = filter.position();
             filter.update_position(Vector3::new(i as f64 * 0.01, 0.0, 0.0), predicted, Vector3::new(1.25, 1.25, 5.0));
             total.push(start.elapsed().as_secs_f64() * 1e6);

@@ -19,8 +19,8 @@
 
 use nalgebra::Vector3;
 
-use crate::fusion::{TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V, THRUST_SCALE_DRIFT};
-use crate::kf::{AxisMotion, GpsBias, PositionFilter, ThrustScale};
+use crate::fusion::{TAKEOFF_SIGMA_M, TAKEOFF_SIGMA_V, flight_thrust_scale};
+use crate::kf::{AxisMotion, GpsBias, PositionFilter};
 use crate::thrust::GRAVITY;
 
 /// One axis of a receiver: its bias's stationary standard deviation and correlation time, its
@@ -33,13 +33,10 @@ pub struct ReceiverAxis {
     pub rate_hz: f64,
 }
 
-/// Where the belief starts.
+/// Where the belief starts: on a known pad, the position to `sigma_m` (the bias independent
+/// of it), the velocity to `sigma_v_mps`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Start {
-    /// At the first fix (position `σ_b² + σ_w²`, anti-correlated with the bias), velocity
-    /// `sigma_v_mps`.
-    FirstFix { sigma_v_mps: f64 },
-    /// On a known pad (position `sigma_m`, bias independent of it), velocity `sigma_v_mps`.
     Pad { sigma_m: f64, sigma_v_mps: f64 },
 }
 
@@ -68,23 +65,18 @@ pub struct MotionKnowledge {
 pub fn error_floor(receiver: &ReceiverAxis, motion: MotionKnowledge, start: Start, step_s: f64, duration_s: f64) -> f64 {
     let bias = GpsBias { sigma_m: [receiver.bias_sigma_m; 3], tau_s: receiver.bias_tau_s };
     let white = Vector3::repeat(receiver.white_sigma_m * receiver.white_sigma_m);
-    let mut f = match start {
-        Start::FirstFix { sigma_v_mps } => {
-            let total = (receiver.bias_sigma_m.powi(2) + receiver.white_sigma_m.powi(2)).sqrt();
-            PositionFilter::new(Vector3::zeros(), Vector3::repeat(total), sigma_v_mps).with_gps_bias(bias, true)
-        }
-        Start::Pad { sigma_m, sigma_v_mps } => {
-            PositionFilter::new(Vector3::zeros(), Vector3::repeat(sigma_m), sigma_v_mps).with_gps_bias(bias, false)
-        }
-    };
+    let Start::Pad { sigma_m, sigma_v_mps } = start;
+    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(sigma_m), sigma_v_mps).with_gps_bias(bias, false);
     if motion.thrust_scale_sigma > 0.0 {
-        f = f.with_thrust_scale(ThrustScale { sigma: motion.thrust_scale_sigma, drift_per_sqrt_s: THRUST_SCALE_DRIFT });
+        f = f.with_thrust_scale(flight_thrust_scale(motion.thrust_scale_sigma));
     }
     let thrust = if motion.thrust_scale_sigma > 0.0 { GRAVITY } else { 0.0 };
     let axis = AxisMotion::Accelerating { accel: 0.0, sigma: motion.accel_sigma_mps2, thrust };
     let steps = (duration_s / step_s).round().max(1.0) as usize;
+    // Fixes at one receiver period after the start and every period on (the start is the
+    // pad's knowledge, not a fix).
     let fix_every = 1.0 / receiver.rate_hz;
-    let (mut next_fix, mut sum) = (0.0, 0.0);
+    let (mut next_fix, mut sum) = (fix_every, 0.0);
     for k in 0..steps {
         let t = (k + 1) as f64 * step_s;
         f.predict(step_s, [axis; 3]);

@@ -133,8 +133,13 @@ pub struct FusionParams {
 /// skipped when the filter's own velocity belief makes zero implausible (normalised innovation
 /// above [`StillCommands::gate`] on an axis).
 ///
+/// The gate reads the filter's own velocity belief, so a filter sure it cruises refuses a real
+/// stop labelled still until the fixes (or the learned model's velocity) bring its velocity
+/// down: the updates resume then.
+///
 /// Not for the vertical axis: a climb at constant speed leaves rotor speeds much like a
-/// hover's (only drag tells them apart), and the classifier confuses the two.
+/// hover's (only drag tells them apart), and the classifier confuses the two. Not for
+/// [`Estimator::ModelOnly`], the learned model alone.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StillCommands {
     /// Per command class (the classifier's index), whether it holds the horizontal position.
@@ -164,6 +169,12 @@ impl StillCommands {
 /// in flight, so only slowly (air density, a warming motor); small enough that it is learned,
 /// not chased.
 pub const THRUST_SCALE_DRIFT: f64 = 3e-4;
+
+/// A flight's thrust scale as the filter models it: prior `sigma` (the fit's spread of
+/// flights), drifting by [`THRUST_SCALE_DRIFT`].
+pub fn flight_thrust_scale(sigma: f64) -> ThrustScale {
+    ThrustScale { sigma, drift_per_sqrt_s: THRUST_SCALE_DRIFT }
+}
 
 /// Where the drone stands when the estimate starts: the pad it takes off from, which the
 /// camera on that pad sees it on. Anchoring the belief there is what lets a filter that
@@ -211,6 +222,10 @@ pub struct TunedFusion {
     /// these settings and with the untuned ones (scale 1, no adaptation, prediction).
     pub validation_error_m: f64,
     pub untuned_error_m: f64,
+    /// Whether the filter tuned had the commands' holds ([`FusionParams::still`]); unknown
+    /// (`None`) in files from before it was recorded.
+    #[serde(default)]
+    pub holds: Option<bool>,
 }
 
 impl TunedFusion {
@@ -257,6 +272,7 @@ pub fn tune_fusion(
         model_use: ModelUse::Prediction,
         validation_error_m: untuned_error_m,
         untuned_error_m,
+        holds: Some(base.still.is_some()),
     };
     let mut candidates = Vec::new();
     for model_use in [ModelUse::Prediction, ModelUse::VelocityMeasurement, ModelUse::Acceleration] {
@@ -283,6 +299,7 @@ pub fn tune_fusion(
                 model_use: c.model_use,
                 validation_error_m: error,
                 untuned_error_m,
+                holds: Some(base.still.is_some()),
             };
         }
     }
@@ -435,8 +452,10 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             }
             _ => predict_constant_velocity(params, f, &flight.rpm[i], dt),
         }
-        if let Some(still) = params.still.as_ref().filter(|s| s.holds(flight.command[i])) {
-            f.hold_horizontal_position(still.sigma_mps, still.gate);
+        // The model alone is the model alone: no holds.
+        let model_only = matches!(estimator, Estimator::ModelOnly(_));
+        if let Some(still) = params.still.as_ref().filter(|s| !model_only && s.holds(flight.command[i])) {
+            f.update_zero_horizontal_velocity(still.sigma_mps, still.gate);
         }
         let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
         if !open_loop {
@@ -479,7 +498,7 @@ fn start_filter(params: &FusionParams, fixes: &[GpsFix]) -> Option<(PositionFilt
     let (f, used) = start_position_filter(params, fixes)?;
     let scale = params.thrust.filter(|t| params.thrust_scale && t.scale_sigma > 0.0);
     Some(match scale {
-        Some(t) => (f.with_thrust_scale(ThrustScale { sigma: t.scale_sigma, drift_per_sqrt_s: THRUST_SCALE_DRIFT }), used),
+        Some(t) => (f.with_thrust_scale(flight_thrust_scale(t.scale_sigma)), used),
         None => (f, used),
     })
 }

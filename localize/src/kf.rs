@@ -258,7 +258,7 @@ impl PositionFilter {
     /// A zero horizontal velocity measurement of standard deviation `sigma` m/s per axis,
     /// applied unless its normalised innovation squared `v² / (P_vv + σ²)` exceeds `gate` on
     /// an axis (the belief is then sure the drone moves). Returns whether it was applied.
-    pub fn hold_horizontal_position(&mut self, sigma: f64, gate: f64) -> bool {
+    pub fn update_zero_horizontal_velocity(&mut self, sigma: f64, gate: f64) -> bool {
         let variance = Vector2::repeat(sigma * sigma);
         let v = self.velocity().xy();
         let plausible = (0..2).all(|a| v[a] * v[a] / (self.p[(V + a, V + a)] + variance[a]) <= gate);

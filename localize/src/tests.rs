@@ -588,7 +588,8 @@ fn still_commands_let_an_anchored_filter_tell_the_receivers_drift_from_motion() 
         takeoff: Some(Takeoff { position: [0.0; 3], sigma_m: 0.1 }),
         ..FusionParams::new([0.25, 0.25, 1.0])
     };
-    let still = FusionParams { still: Some(StillCommands { holds_position: vec![true], sigma_mps: 0.05, gate: 9.0 }), ..anchored.clone() };
+    let still =
+        FusionParams { still: Some(StillCommands { holds_position: vec![true, false], sigma_mps: 0.05, gate: 9.0 }), ..anchored.clone() };
     let mean_abs_x = |p: &FusionParams| {
         let e = run(Estimator::ConstantVelocity, &inputs, p).unwrap();
         e.iter().map(|e| e.position[0].abs()).sum::<f64>() / e.len() as f64
@@ -596,7 +597,7 @@ fn still_commands_let_an_anchored_filter_tell_the_receivers_drift_from_motion() 
     let (with, without) = (mean_abs_x(&still), mean_abs_x(&anchored));
     assert!(with < 0.15, "with still commands: mean |x| {with:.3} m");
     assert!(without > 3.0 * with, "without: {without:.3} m, with: {with:.3} m");
-    // A command the classes do not list as holding (index 1) changes nothing.
+    // A command listed as not holding (index 1) changes nothing.
     let moving = vec![Some(1); grid.n];
     let e = run(Estimator::ConstantVelocity, &FlightInputs { command: &moving, ..inputs.clone() }, &still).unwrap();
     let other = e.iter().map(|e| e.position[0].abs()).sum::<f64>() / e.len() as f64;
@@ -610,15 +611,15 @@ fn still_commands_let_an_anchored_filter_tell_the_receivers_drift_from_motion() 
 fn a_zero_velocity_update_is_gated_by_its_normalised_innovation() {
     let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.5), 1.0);
     f.x[3] = 1.0;
-    assert!(f.hold_horizontal_position(1.0, 9.0));
+    assert!(f.update_zero_horizontal_velocity(1.0, 9.0));
     assert!((f.velocity() - Vector3::new(0.5, 0.0, 0.0)).abs().max() < 1e-12, "{:?}", f.velocity());
     let mut sure = PositionFilter::new(Vector3::zeros(), Vector3::repeat(0.5), 0.1);
     sure.x[3] = 2.0;
     let before = sure.clone();
-    assert!(!sure.hold_horizontal_position(0.05, 9.0));
+    assert!(!sure.update_zero_horizontal_velocity(0.05, 9.0));
     assert_eq!(sure, before);
     // Under a gate of 400 it is believed: gain 0.01 / 0.0125 = 0.8, so 2 m/s becomes 0.4.
-    assert!(sure.hold_horizontal_position(0.05, 400.0));
+    assert!(sure.update_zero_horizontal_velocity(0.05, 400.0));
     assert!((sure.velocity().x - 0.4).abs() < 1e-12, "{:?}", sure.velocity());
 }
 
@@ -637,6 +638,7 @@ fn the_error_floor_is_what_the_optimal_filter_scores() {
     let mut rng = Pcg64Mcg::seed_from_u64(21);
     let n = Normal::new(0.0, 1.0).unwrap();
     let (flights, steps) = (400, (duration / dt) as usize);
+    let fix_every = (1.0 / (receiver.rate_hz * dt)).round() as usize;
     let bias = GpsBias { sigma_m: [receiver.bias_sigma_m; 3], tau_s: receiver.bias_tau_s };
     let (white, total) = (Vector3::repeat(1.0), Vector3::repeat(5.0));
     let (mut optimal, mut ignoring) = (0.0, 0.0);
@@ -657,7 +659,8 @@ fn the_error_floor_is_what_the_optimal_filter_scores() {
             b = decay * b + receiver.bias_sigma_m * (1.0 - decay * decay).sqrt() * n.sample(&mut rng);
             f.predict_constant_velocity(dt, accel_sigma);
             g.predict_constant_velocity(dt, accel_sigma);
-            if k % 2 == 1 {
+            // A fix every receiver period, the first one period after the start.
+            if (k + 1) % fix_every == 0 {
                 let z = Vector3::repeat(p + b + receiver.white_sigma_m * n.sample(&mut rng));
                 let (fp, gp) = (f.position(), g.position());
                 f.update_position(z, fp, white);

@@ -232,11 +232,14 @@ fn floor_text(trials: &[TrialData]) -> Result<String, ReportError> {
         let spans: Vec<f64> = trials.iter().filter(|x| case(x) == c).map(|x| estimate_span_s(&x.dir)).collect::<Result<_, _>>()?;
         let Some(duration) = crate::data::mean(&spans) else { continue };
         let ours = case_axis_means(trials, c, "ekf_lstm_takeoff")?;
-        let rows: [(String, &ReceiverAxis, f64, Option<f64>); 3] = [
-            ("x/y".into(), &h, 0.0, ours.map(|e| (e[0] + e[1]) / 2.0)),
-            (format!("z, thrust scale ±{:.2} %", 100.0 * prior), &v, prior, ours.map(|e| e[2])),
-            ("z, thrust scale known".into(), &v, 0.0, None),
-        ];
+        let mut rows: Vec<(String, &ReceiverAxis, f64, Option<f64>)> = vec![("x/y".into(), &h, 0.0, ours.map(|e| (e[0] + e[1]) / 2.0))];
+        if prior > 0.0 {
+            rows.push((format!("z, thrust scale ±{:.2} %", 100.0 * prior), &v, prior, ours.map(|e| e[2])));
+            rows.push(("z, thrust scale known".into(), &v, 0.0, None));
+        } else {
+            // A model without a thrust fit's spread: no scale to learn.
+            rows.push(("z".into(), &v, 0.0, ours.map(|e| e[2])));
+        }
         for (name, r, scale, measured) in rows {
             t.push_str(&format!("| {c} ({duration:.0} s) | {name} | {:.2} |", receiver_error(r)));
             for a in FLOOR_ACCELS {

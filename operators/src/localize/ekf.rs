@@ -93,6 +93,8 @@ pub struct Checked {
     pub input_delay_us: Option<i64>,
     /// The track's `source` name (else the estimator's).
     pub source: Option<String>,
+    /// Why the model's tuning may not fit this filter (warned when it runs).
+    pub tuning_warning: Option<String>,
 }
 
 impl Params for EkfParams {
@@ -116,7 +118,19 @@ impl Params for EkfParams {
         c.params.thrust_scale = self.thrust_scale;
         let anchored = c.params.takeoff.is_some() && c.params.gps_bias.is_some() && c.params.thrust.is_some();
         let tuning = |m: &TrajectoryModel| if anchored { m.fusion_takeoff.or(m.fusion) } else { m.fusion };
-        let tuned = c.model.as_deref().and_then(tuning).map_or(c.params.clone(), |f| f.apply(&c.params));
+        let chosen = c.model.as_deref().and_then(tuning);
+        let holds = self.hold_position_sigma_mps.is_some();
+        let defaulted = self.process_scale.is_none() || self.model_use.is_none() || self.adaptive_window.is_none();
+        if let Some(tuned_with) = chosen.and_then(|t| t.holds).filter(|&h| anchored && defaulted && h != holds) {
+            c.tuning_warning = Some(format!(
+                "the model's tuning for an anchored filter was made {} the commands' holds and this node runs {} them: set \
+                 process_scale, model_use and adaptive_window, or {} hold_position_sigma_mps",
+                if tuned_with { "with" } else { "without" },
+                if holds { "with" } else { "without" },
+                if holds { "retrain the model, or drop" } else { "set" }
+            ));
+        }
+        let tuned = chosen.map_or(c.params.clone(), |f| f.apply(&c.params));
         c.params = FusionParams {
             process_scale: self.process_scale.unwrap_or(tuned.process_scale),
             model_use: self.model_use.unwrap_or(tuned.model_use),
@@ -162,6 +176,9 @@ impl Operator for ModelEstimator {
         let estimator = if self.open_loop { Estimator::ModelOnly(model) } else { Estimator::Fused(model) };
         let estimates = self.collected.run(estimator, model.config.rate_hz, Some(model.config.rotors), &self.p.params)?;
         emit_positions(out, 0, super::source_or(&self.p.source, estimator.name()), &estimates);
+        if let Some(w) = &self.p.tuning_warning {
+            out.warn(w.clone());
+        }
         if let Some(t) = self.p.params.thrust.filter(|t| t.scale_sigma == 0.0) {
             out.warn(format!(
                 "the model file's thrust fit records no spread over its flights (an eventpro before the per-flight fit pooled \

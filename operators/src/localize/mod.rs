@@ -330,7 +330,7 @@ pub fn load_model(
             None
         }
     };
-    ekf::Checked { model, params, input_delay_us, source: start.source.clone() }
+    ekf::Checked { model, params, input_delay_us, source: start.source.clone(), tuning_warning: None }
 }
 
 /// Shared input handling of the estimator nodes ([`MODEL_INPUTS`]).
