@@ -36,17 +36,18 @@ pub struct ReceiverAxis {
 /// Where the belief starts: on a known pad, the position to `sigma_m` (the bias independent
 /// of it), the velocity to `sigma_v_mps`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Start {
-    Pad { sigma_m: f64, sigma_v_mps: f64 },
+pub struct Start {
+    pub sigma_m: f64,
+    pub sigma_v_mps: f64,
 }
 
 impl Start {
     /// On the pad as `fuse.ekf` starts an anchored filter ([`TAKEOFF_SIGMA_M`],
     /// [`TAKEOFF_SIGMA_V`]).
-    pub const PAD: Start = Start::Pad { sigma_m: TAKEOFF_SIGMA_M, sigma_v_mps: TAKEOFF_SIGMA_V };
+    pub const PAD: Start = Start { sigma_m: TAKEOFF_SIGMA_M, sigma_v_mps: TAKEOFF_SIGMA_V };
     /// On the pad at rest: the position to [`TAKEOFF_SIGMA_M`], the velocity exactly zero
     /// (what a drone standing on its pad has; the floor's most favourable start).
-    pub const AT_REST: Start = Start::Pad { sigma_m: TAKEOFF_SIGMA_M, sigma_v_mps: 0.0 };
+    pub const AT_REST: Start = Start { sigma_m: TAKEOFF_SIGMA_M, sigma_v_mps: 0.0 };
 }
 
 /// What the motion model knows: its acceleration error's intensity, and for an axis driven
@@ -65,8 +66,7 @@ pub struct MotionKnowledge {
 pub fn error_floor(receiver: &ReceiverAxis, motion: MotionKnowledge, start: Start, step_s: f64, duration_s: f64) -> f64 {
     let bias = GpsBias { sigma_m: [receiver.bias_sigma_m; 3], tau_s: receiver.bias_tau_s };
     let white = Vector3::repeat(receiver.white_sigma_m * receiver.white_sigma_m);
-    let Start::Pad { sigma_m, sigma_v_mps } = start;
-    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(sigma_m), sigma_v_mps).with_gps_bias(bias, false);
+    let mut f = PositionFilter::new(Vector3::zeros(), Vector3::repeat(start.sigma_m), start.sigma_v_mps).with_gps_bias(bias, false);
     if motion.thrust_scale_sigma > 0.0 {
         f = f.with_thrust_scale(flight_thrust_scale(motion.thrust_scale_sigma));
     }

@@ -386,6 +386,7 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
     let mut history: Vec<StepInput> = Vec::new();
     // Per axis: running normalised innovation squared and the process-noise inflation.
     let (mut nis, mut adapt) = ([1.0; 3], Vector3::new(1.0, 1.0, 1.0));
+    let model_only = matches!(estimator, Estimator::ModelOnly(_));
     for i in 0..flight.grid.n {
         let end = flight.grid.end_us(i);
         let first_fix = next_fix;
@@ -453,11 +454,10 @@ pub fn run(estimator: Estimator, flight: &FlightInputs, params: &FusionParams) -
             _ => predict_constant_velocity(params, f, &flight.rpm[i], dt),
         }
         // The model alone is the model alone: no holds.
-        let model_only = matches!(estimator, Estimator::ModelOnly(_));
         if let Some(still) = params.still.as_ref().filter(|s| !model_only && s.holds(flight.command[i])) {
             f.update_zero_horizontal_velocity(still.sigma_mps, still.gate);
         }
-        let open_loop = matches!(estimator, Estimator::ModelOnly(_)) && warm;
+        let open_loop = model_only && warm;
         if !open_loop {
             for fix in fixes {
                 let now = arr(f.position());

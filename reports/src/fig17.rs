@@ -43,16 +43,21 @@ const PAPER17: &str = "**paper**: (a) 0.15 m vertical, 0.87 m spiral at 50 m, GP
                        acceleration, 0.63 m vertical at 4 m/s²; headline: 22 % better than the baselines (real hexacopter, RTK truth).";
 const PAPER18: &str = "**paper**: (a) error steady up to 2 m/s wind; (b) below 1.3 m in severe rain.";
 
-/// `(source, mean_axis_m)` of every row of a trial's table `name` (`position_summary`: one
-/// per source; `position_errors`: one per estimate).
-fn read_mean_axis(dir: &Path, name: &str) -> Result<Vec<(String, f64)>, ReportError> {
+/// `(source, [columns])` of every row of a trial's table `name` (`position_summary`: one per
+/// source; `position_errors`: one per estimate).
+fn source_rows(dir: &Path, name: &str, columns: &[&str]) -> Result<Vec<(String, Vec<f64>)>, ReportError> {
     let path = dir.join(format!("tables/{name}.parquet"));
     let err = |message: String| ReportError::Table { path: path.clone(), message };
     let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-    let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
-    let (s, m) = (col("source")?, col("mean_axis_m")?);
-    let (s, m) = (s.str().map_err(|e| err(e.to_string()))?, m.f64().map_err(|e| err(e.to_string()))?);
-    Ok((0..df.height()).filter_map(|i| Some((s.get(i)?.to_string(), m.get(i)?))).collect())
+    let values = eventpro_graph::table::f64_columns(&df, &path, columns).map_err(|e| err(e.to_string()))?;
+    let sources = df.column("source").map_err(|e| err(format!("column `source`: {e}")))?.as_materialized_series().clone();
+    let sources = sources.str().map_err(|e| err(e.to_string()))?;
+    Ok((0..df.height()).filter_map(|i| Some((sources.get(i)?.to_string(), values.iter().map(|c| c[i]).collect()))).collect())
+}
+
+/// `(source, mean_axis_m)` of every row of a trial's table `name` ([`source_rows`]).
+fn read_mean_axis(dir: &Path, name: &str) -> Result<Vec<(String, f64)>, ReportError> {
+    Ok(source_rows(dir, name, &["mean_axis_m"])?.into_iter().map(|(s, v)| (s, v[0])).collect())
 }
 
 fn case(t: &TrialData) -> String {
@@ -164,12 +169,10 @@ fn gps_structure_text(with_white_cases: bool) -> String {
 /// The time span of a trial's estimates, s (first to last row of `position_errors`).
 fn estimate_span_s(dir: &Path) -> Result<f64, ReportError> {
     let path = dir.join("tables/position_errors.parquet");
-    let err = |message: String| ReportError::Table { path: path.clone(), message };
-    let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-    let t = df.column("t_us").map_err(|e| err(format!("column `t_us`: {e}")))?.as_materialized_series().clone();
-    let t = t.i64().map_err(|e| err(e.to_string()))?;
-    let (first, last) = (0..t.len()).filter_map(|i| t.get(i)).fold((i64::MAX, i64::MIN), |(a, b), v| (a.min(v), b.max(v)));
-    Ok(if last >= first { (last - first) as f64 * 1e-6 } else { 0.0 })
+    let t = eventpro_graph::table::read_f64_columns(&path, &["t_us"])
+        .map_err(|e| ReportError::Table { path: path.clone(), message: e.to_string() })?;
+    let (first, last) = t[0].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    Ok(if last >= first { (last - first) * 1e-6 } else { 0.0 })
 }
 
 /// Intensities of the acceleration error the floor table lists, m/s²/√Hz.
@@ -180,16 +183,10 @@ const FLOOR_ACCELS: [f64; 5] = [0.001, 0.01, 0.03, 0.1, 0.3];
 fn case_axis_means(trials: &[TrialData], c: &str, source: &str) -> Result<Option<[f64; 3]>, ReportError> {
     let (mut sum, mut n) = ([0.0; 3], 0usize);
     for t in trials.iter().filter(|t| case(t) == c) {
-        let path = t.dir.join("tables/position_summary.parquet");
-        let err = |message: String| ReportError::Table { path: path.clone(), message };
-        let df = eventpro_graph::table::read_parquet(&path).map_err(|e| err(e.to_string()))?;
-        let col = |n: &str| df.column(n).map(|c| c.as_materialized_series().clone()).map_err(|e| err(format!("column `{n}`: {e}")));
-        let sources = col("source")?;
-        let sources = sources.str().map_err(|e| err(e.to_string()))?;
-        let Some(row) = (0..df.height()).find(|&i| sources.get(i) == Some(source)) else { continue };
-        for (k, name) in ["mean_abs_x_m", "mean_abs_y_m", "mean_abs_z_m"].iter().enumerate() {
-            let v = col(name)?;
-            sum[k] += v.f64().map_err(|e| err(e.to_string()))?.get(row).unwrap_or(f64::NAN);
+        let rows = source_rows(&t.dir, "position_summary", &["mean_abs_x_m", "mean_abs_y_m", "mean_abs_z_m"])?;
+        let Some((_, v)) = rows.into_iter().find(|(s, _)| s == source) else { continue };
+        for k in 0..3 {
+            sum[k] += v[k];
         }
         n += 1;
     }
