@@ -331,9 +331,12 @@ enum Command {
         /// cmax: the axis: `disc` (the segmentation's centre, for symmetric rotors), `fit` (an orbiting marker's; the default with --blades 1) `search` (the hub the first 0.2 s warp sharpest about: a wheel or rotor seen in part; costs seconds once) or `refine` (that hub within 4 px of the segmentation's centre, at the speed found about it: a still rotor the sensor's edge cuts, a close-up).
         #[arg(long, value_parser = ["disc", "fit", "search", "refine"])]
         centre: Option<String>,
-        /// cmax: estimate over windows of at least this many turns at the tracked speed, gathering consecutive batches (0: each batch alone). An axis a little off biases a one-blade object's speed over part of a turn, and over whole turns the bias cancels (default: 2 with --blades 1, else 0).
+        /// cmax: estimate over windows of at least this many turns at the tracked speed, gathering consecutive batches (0: each batch alone). An axis a little off biases a one-blade object's speed over part of a turn, and over whole turns the bias cancels; a two-blade disc a few degrees off frontal, taken as a circle, is biased over part of a blade period (default: 2 with --blades 1, 0.5 (a blade period) with --blades 2 about the disc's centre, else 0).
         #[arg(long, value_parser = min_span_turns)]
         min_span_turns: Option<f64>,
+        /// cmax, with --min-span-turns: the longest window, ms (a batch longer than this is estimated alone). Default: 20 with --blades 2 about the disc's centre (the batcher's longest batch: a longer window smears a speed that changes), else 250.
+        #[arg(long, value_parser = max_span_ms)]
+        max_span_ms: Option<f64>,
         /// cmax: batches with fewer events are not estimated (a scene at rest still gives noise events).
         #[arg(long, default_value_t = 0)]
         min_events: u32,
@@ -476,6 +479,7 @@ fn main() -> ExitCode {
             min_interval_ms,
             centre,
             min_span_turns,
+            max_span_ms,
             min_events,
             min_rim_travel_px,
             max_bundles,
@@ -493,6 +497,7 @@ fn main() -> ExitCode {
             min_interval_ms,
             centre: centre.as_deref(),
             min_span_turns,
+            max_span_ms,
             min_events,
             min_rim_travel_px,
             max_bundles,
@@ -673,6 +678,10 @@ fn events_per_radius_px(s: &str) -> Result<f64, String> {
 
 fn min_span_turns(s: &str) -> Result<f64, String> {
     number_within(s, 0.0..=100.0, "turns from 0 (each batch alone) to 100")
+}
+
+fn max_span_ms(s: &str) -> Result<f64, String> {
+    number_within(s, 1.0..=10_000.0, "ms from 1 to 10000")
 }
 
 fn max_rate_mev_s(s: &str) -> Result<f64, String> {

@@ -18,6 +18,21 @@ pub const CMAX_MAX_RATE_MEV_S: f64 = 8.0;
 /// rippling speed more (a row at 1.6 % ripple: 0.09 -> 0.27 %).
 pub const ONE_BLADE_SPAN_TURNS: f64 = 2.0;
 
+/// `--min-span-turns`' default with two blades: one blade period (docs/decisions.md,
+/// 2026-12-24). A disc seen a few degrees off frontal is taken as a circle (the segmentation
+/// cannot tell its axis ratio from the fired area's noise below `min_tilt_deg`), and about
+/// a circle an ellipse's angle runs fast and slow twice a turn: a batch over part of a blade
+/// period is biased by the part it saw, which two blades 180° apart share. Over a blade
+/// period each blade sweeps what the other did. With three or more blades the blades' own
+/// spacing cancels that second harmonic.
+pub const TWO_BLADE_SPAN_TURNS: f64 = 0.5;
+
+/// `--max-span-ms`' default with two blades, ms: the estimate graph's longest batch
+/// (`steady_max_bundles` 40 of 500 µs). A window longer than the batcher lets a batch grow
+/// smears a speed that changes (a 1,041 RPM rotor rippling 1.6 % at 10 Hz: 0.09 -> 0.40 %
+/// with 48 ms windows); a slower two-blade rotor's batches are estimated alone.
+pub const TWO_BLADE_MAX_SPAN_MS: f64 = 20.0;
+
 /// The graph `eventpro estimate` runs, committed where users can copy and edit it.
 const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
 
@@ -31,8 +46,12 @@ pub struct EstimateArgs<'a> {
     pub min_interval_ms: f64,
     /// `disc`, `fit`, `search` or `refine`; `None`: `fit` for one blade, else `disc`.
     pub centre: Option<&'a str>,
-    /// cmax's `min_span_turns`; `None`: [`ONE_BLADE_SPAN_TURNS`] for one blade, else 0.
+    /// cmax's `min_span_turns`; `None`: [`ONE_BLADE_SPAN_TURNS`] for one blade,
+    /// [`TWO_BLADE_SPAN_TURNS`] for two about the disc's centre, else 0.
     pub min_span_turns: Option<f64>,
+    /// cmax's `max_span_us`, in ms; `None`: [`TWO_BLADE_MAX_SPAN_MS`] for two blades about
+    /// the disc's centre, else the operator's default.
+    pub max_span_ms: Option<f64>,
     pub min_events: u32,
     /// The batcher's `min_rim_travel_px` about the segmentation's centre.
     pub min_rim_travel_px: f64,
@@ -105,11 +124,23 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 ("speed.rpm_range".into(), range.clone()),
                 ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
                 ("speed.min_events".into(), a.min_events.to_string()),
-                (
-                    "speed.min_span_turns".into(),
-                    a.min_span_turns.unwrap_or(if a.blades == 1 { ONE_BLADE_SPAN_TURNS } else { 0.0 }).to_string(),
-                ),
             ]);
+            // Two blades' windows of a blade period are for a disc about its own centre: an
+            // axis of our own is found and warped in the sensor's frame.
+            let two_blade_disc = a.blades == 2 && centre == "disc";
+            let span_turns = a.min_span_turns.unwrap_or(match a.blades {
+                1 => ONE_BLADE_SPAN_TURNS,
+                2 if two_blade_disc => TWO_BLADE_SPAN_TURNS,
+                _ => 0.0,
+            });
+            sets.push(("speed.min_span_turns".into(), span_turns.to_string()));
+            if let Some(ms) = a.max_span_ms.or(two_blade_disc.then_some(TWO_BLADE_MAX_SPAN_MS)) {
+                sets.push(("speed.max_span_us".into(), ((ms * 1e3).round() as i64).to_string()));
+            }
+            if two_blade_disc {
+                // Density-sampled batches: a window as many events as its newest batch.
+                sets.push(("speed.span_events_of_newest_batch".into(), "true".into()));
+            }
             // The template batches for an axis of our own (fixed 5 ms, every event: see its
             // comment); about the segmentation's centre, the paper's adaptive, sampled batches.
             if centre == "disc" {

@@ -333,6 +333,41 @@ fn cmax_over_whole_turns_waits_for_them_and_a_short_stream_gets_one_estimate() {
 }
 
 #[test]
+fn cmax_over_a_blade_period_cancels_a_two_blade_discs_shape_taken_as_a_circle() {
+    // A two-blade bar drawn on an ellipse of axis ratio 0.92, handed over as a circle (what
+    // the segmentation does below `min_tilt_deg`), at 3000 RPM: a blade period is 10 ms and
+    // each 8 ms batch sees 0.8 of one. About the circle the bar's angle runs fast and slow
+    // twice a turn, so a batch's speed follows the part it saw.
+    let omega = 3000.0 * std::f64::consts::TAU / 60.0;
+    let mut ev = Vec::new();
+    for t in (0..240_000i64).step_by(20) {
+        let a = omega * t as f64 * 1e-6;
+        for r in 3..=18 {
+            for side in [1.0, -1.0] {
+                let (x, y) = (32.0 + side * r as f64 * a.cos(), 24.0 + 0.92 * side * r as f64 * a.sin());
+                ev.push((t, x.round() as u16, y.round() as u16, (r % 2) as u8));
+            }
+        }
+    }
+    let b = batched("{ mode: fixed_time, batch_us: 8000, sample_events: 0 }", &ev);
+    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0, verify_first: false, min_span_turns: 0.5, max_span_us: 20000, span_events_of_newest_batch: true }";
+    let mean_error = |e: &[eventpro_graph::SpeedEstimate]| e.iter().map(|e| (e.rpm - 3000.0).abs() / 3000.0).sum::<f64>() / e.len() as f64;
+    let spanned = cmax_speeds(params, &b);
+    let alone = cmax_speeds(&params.replace("min_span_turns: 0.5", "min_span_turns: 0"), &b);
+    // (The stream's last batch ends at its last event, 20 us short.)
+    assert!(alone.iter().all(|e| (7980..=8000).contains(&(e.t_us - e.t_start_us))), "{alone:?}");
+    // Each window is two batches (16 ms, over a blade period), thinned to one batch's events.
+    for e in &spanned {
+        assert!((15_980..=16_000).contains(&(e.t_us - e.t_start_us)) && e.batch_events <= b[0].events.len() as u32, "{e:?}");
+    }
+    let (spanned_error, alone_error) = (mean_error(&spanned), mean_error(&alone));
+    assert!(alone_error > 3.0 * spanned_error, "alone {alone_error:.5}, over a blade period {spanned_error:.5}");
+    // Windows longer than max_span_us: each batch alone again.
+    let capped = cmax_speeds(&params.replace("max_span_us: 20000", "max_span_us: 10000"), &b);
+    assert!(capped.iter().all(|e| e.t_us - e.t_start_us <= 8000) && (mean_error(&capped) - alone_error).abs() < 1e-12, "{capped:?}");
+}
+
+#[test]
 fn cmax_first_estimate_recovers_from_a_batcher_prior_of_the_wrong_sign() {
     // A two-blade bar at +3000 RPM, and over its hub a shorter one turning the other way at
     // 700 RPM: a sharp image at -700 RPM too, a local maximum a search about it stays

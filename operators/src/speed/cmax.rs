@@ -206,6 +206,12 @@ pub struct CmaxOpParams {
     /// batches' events; 0: all of them).
     #[param(default = 20_000, range = 0..=10_000_000)]
     pub span_events: u32,
+    /// `min_span_turns`: thin each window to as many events as its newest batch holds, over
+    /// the whole window (instead of `span_events`): an estimate costs what a batch alone
+    /// would, over a longer span. Ours, for density-sampled batches, whose count already
+    /// scales with the disc (`eventpro estimate --blades 2`: docs/decisions.md).
+    #[param(default = false)]
+    pub span_events_of_newest_batch: bool,
 }
 
 pub struct Checked {
@@ -225,6 +231,7 @@ pub struct Checked {
     min_span_turns: f64,
     max_span_us: i64,
     span_events: usize,
+    span_events_of_newest_batch: bool,
 }
 
 impl Params for CmaxOpParams {
@@ -266,6 +273,7 @@ impl Params for CmaxOpParams {
                 min_span_turns: self.min_span_turns,
                 max_span_us: self.max_span_us,
                 span_events: self.span_events as usize,
+                span_events_of_newest_batch: self.span_events_of_newest_batch,
             },
         )
     }
@@ -483,10 +491,12 @@ impl CmaxRotation {
         for (start, end, coords) in held {
             state.window.push(start, end, (start + end) / 2, coords);
         }
+        let newest = coords.x.len();
         state.window.push(b.t_start_us, b.t_end_us, (b.t_start_us + b.t_end_us) / 2, coords);
         state.window.trim(min_span_us, self.c.max_span_us);
         let mut gathered = Coords::default();
-        let span = state.window.gather(self.c.span_events, &mut gathered);
+        let cap = if self.c.span_events_of_newest_batch { newest } else { self.c.span_events };
+        let span = state.window.gather(cap, &mut gathered);
         (Frame { coords: gathered, disc, own_axis, stretch }, span)
     }
 
