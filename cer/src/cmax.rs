@@ -96,6 +96,11 @@ pub struct CmaxParams {
     /// `track_window`, so the scan runs on a coarser image and then on the full one within
     /// the best coarse step.
     pub max_tracked_scan: usize,
+    /// Around a prior, the coarse scan's best is refined at full resolution within this many
+    /// coarse steps of it: its bigger cells can rank the step next to the true peak's best,
+    /// and within one step the refinement then climbed a side peak (4-5 blades on 22-49 px
+    /// discs: one estimate in 5-16 off by 0.65-0.77 %, docs/decisions.md).
+    pub tracked_bracket_steps: f64,
     /// Brent's tolerance, RPM.
     pub tol_rpm: f64,
 }
@@ -115,6 +120,7 @@ impl Default for CmaxParams {
             track_window_min: 0.02,
             max_scan: 400,
             max_tracked_scan: 8,
+            tracked_bracket_steps: 2.0,
             tol_rpm: 0.1,
         }
     }
@@ -632,12 +638,6 @@ struct Scan {
 /// were off: docs/decisions.md).
 const REFINED_PEAKS: usize = 3;
 
-/// Around a prior, the coarse scan's best is refined at full resolution within this many
-/// coarse steps of it: its bigger cells can rank the step next to the true peak's best, and
-/// within one step the refinement then climbs a side peak (4-5 blades on 22-49 px discs:
-/// one estimate in 5-16 off by 0.65-0.77 %, docs/decisions.md).
-const TRACKED_BRACKET_STEPS: f64 = 2.0;
-
 /// Events a global coarse scan runs on at most (an even subset).
 const GLOBAL_COARSE_EVENTS: usize = 600;
 
@@ -752,7 +752,7 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
                 };
                 evaluations += max_scan as u32;
                 best.at_edge |= s.score > best.score && s.at_edge;
-                let (refined, bracket) = if global { (REFINED_PEAKS, s.step) } else { (1, TRACKED_BRACKET_STEPS * s.step) };
+                let (refined, bracket) = if global { (REFINED_PEAKS, s.step) } else { (1, p.tracked_bracket_steps * s.step) };
                 candidates.extend(s.peaks.iter().take(refined).map(|&(w, _)| (w, bracket)));
                 if s.peaks.is_empty() && s.omega.is_finite() {
                     candidates.push((s.omega, bracket));

@@ -44,6 +44,7 @@ nodes:
     inputs: { events: seg.propeller_events }
   # Each estimate over two turns of batches: a one-blade object's speed over part of a turn
   # carries the fitted axis's error, which cancels over whole turns (docs/decisions.md).
+  # (`eventpro estimate` with `centre: fit` also sets `tracked_bracket_steps: 1`: see its doc.)
   - id: speed
     op: cmax.rotation
     params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000, min_span_turns: 2 }

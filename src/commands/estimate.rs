@@ -137,6 +137,10 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
             if let Some(ms) = a.max_span_ms.or(two_blade_disc.then_some(TWO_BLADE_MAX_SPAN_MS)) {
                 sets.push(("speed.max_span_us".into(), ((ms * 1e3).round() as i64).to_string()));
             }
+            if centre == "fit" {
+                // An orbit's fitted axis: the narrower bracket (the param's doc says why).
+                sets.push(("speed.tracked_bracket_steps".into(), "1".into()));
+            }
             if two_blade_disc {
                 // Density-sampled batches: a window as many events as its newest batch.
                 sets.push(("speed.span_events_of_newest_batch".into(), "true".into()));

@@ -432,6 +432,38 @@ fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     assert!(!o.status.success() && text(&o).contains("--min-interval-ms 5000: expected 0 to 1000"), "{}", text(&o));
 }
 
+#[test]
+fn estimate_tracks_a_small_five_blade_disc_without_a_side_peak() {
+    // A randomized matrix row (benches/scene_matrix.sh, seed 12 row 7): 5 blades, 26 px,
+    // 31°, 2,981 RPM, 50 ms batches. Around the tracked speed its batches are scanned on
+    // bigger cells first; refined within one coarse step of that scan's best, one estimate
+    // climbed a side peak 0.65 % off.
+    let dir = temp_dir("side-peak");
+    let scene = dir.join("scene.yaml");
+    let spec = "scene: indoor_testbed\nblades: 5\nradius_m: 0.0158\nview_angle_deg: 31\nrpm: 2981\nlux: 1000\nbackground_rate_hz: 4\nduration_s: 0.3\n";
+    std::fs::write(&scene, spec).expect("scene");
+    let rec = dir.join("rec.raw");
+    let o = eventpro(&["sim", &scene.display().to_string(), "--seed", "12007", "--out", &rec.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let errors = |out: &std::path::Path| -> Vec<f64> {
+        let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
+        let col = column(&rows[0], "rel_error");
+        rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse::<f64>().ok()).expect("rel_error").abs()).collect()
+    };
+    let out = dir.join("run");
+    let o = estimate(&rec, &["--blades", "5"], &out);
+    assert!(o.status.success(), "{}", text(&o));
+    let wide = errors(&out);
+    assert!(wide.len() >= 4 && wide.iter().all(|&e| e < 2e-3), "{wide:?}");
+    // The same graph with the bracket of one coarse step: the side peak again.
+    let resolved = out.join("estimate/default/graph.resolved.yaml").display().to_string();
+    let narrow_out = dir.join("narrow");
+    let o = eventpro(&["run", &resolved, "-q", "--set", "speed.tracked_bracket_steps=1", "--out", &narrow_out.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let narrow = errors(&narrow_out);
+    assert!(narrow.iter().any(|&e| e > 4e-3), "{narrow:?}");
+}
+
 /// `eventpro estimate REC FLAGS --out OUT`.
 fn estimate(rec: &std::path::Path, flags: &[&str], out: &std::path::Path) -> std::process::Output {
     let (rec, out) = (rec.display().to_string(), out.display().to_string());

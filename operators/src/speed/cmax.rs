@@ -154,6 +154,14 @@ pub struct CmaxOpParams {
     /// Brent's tolerance, RPM.
     #[param(default = CmaxParams::default().tol_rpm, range = 1e-6..=100.0)]
     pub tol_rpm: f64,
+    /// Around the tracked speed, coarse steps each side of the coarse scan's best refined at
+    /// full resolution (a long batch is scanned on bigger cells first, and those can rank the
+    /// step next to the true peak's best). `eventpro estimate --blades 1` (`centre: fit`)
+    /// uses 1: on small oblique one-blade discs, whose fitted axis is a pixel or two off,
+    /// windows of two turns then score a side peak above the truth's, which a wider bracket
+    /// reaches (seed 21 row 1: 4.16 -> 6.06 %, docs/decisions.md).
+    #[param(default = CmaxParams::default().tracked_bracket_steps, range = 1.0..=8.0)]
+    pub tracked_bracket_steps: f64,
     /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
     #[param(default = 25)]
     pub image_every: u32,
@@ -252,6 +260,7 @@ impl Params for CmaxOpParams {
             track_window: self.track_window,
             track_window_min: self.track_window_min,
             tol_rpm: self.tol_rpm,
+            tracked_bracket_steps: self.tracked_bracket_steps,
             ..CmaxParams::default()
         };
         checked(
