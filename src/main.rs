@@ -334,7 +334,7 @@ enum Command {
         /// cmax: estimate over windows of at least this many turns at the tracked speed, gathering consecutive batches (0: each batch alone). An axis a little off biases a one-blade object's speed over part of a turn, and over whole turns the bias cancels; a two-blade disc a few degrees off frontal, taken as a circle, is biased over part of a blade period (default: 2 with --blades 1, 0.5 (a blade period) with --blades 2 about the disc's centre, else 0).
         #[arg(long, value_parser = min_span_turns)]
         min_span_turns: Option<f64>,
-        /// cmax, with --min-span-turns: the longest window, ms (a batch longer than this is estimated alone). Default: 20 with --blades 2 about the disc's centre (the batcher's longest batch: a longer window smears a speed that changes), else 250.
+        /// cmax, with --min-span-turns: the longest window, ms (a batch longer than this is estimated alone). Default with --blades 2 about the disc's centre: the batcher's longest batch, 20 (4 with --min-rim-travel-px 0), since a longer window smears a speed that changes; else 250.
         #[arg(long, value_parser = max_span_ms)]
         max_span_ms: Option<f64>,
         /// cmax: batches with fewer events are not estimated (a scene at rest still gives noise events).

@@ -37,6 +37,10 @@ def main():
     a.add_argument("--noise-hz", type=float, default=2.0)
     a.add_argument("--seed", type=int, default=1)
     o = a.parse_args()
+    if o.rpm <= 0 or not 0 <= o.ripple_rpm < o.rpm or (o.ripple_rpm and o.ripple_hz <= 0):
+        a.error("expected --rpm > 0, 0 <= --ripple-rpm < --rpm and, with a ripple, --ripple-hz > 0")
+    if not 0 <= o.view_deg < 90 or not 0 < o.hub_px < o.radius_px:
+        a.error("expected 0 <= --view-deg < 90 and 0 < --hub-px < --radius-px")
     rng = np.random.default_rng(o.seed)
     size = int(2 * o.radius_px + 40)
     cx = cy = size / 2.0
@@ -52,9 +56,10 @@ def main():
     theta0 = 0.3
     theta = theta0 + w0 * t_table + (wr / fr) * (1 - np.cos(fr * t_table)) if o.ripple_rpm else theta0 + w0 * t_table
 
-    # Every pixel's place on the disc: rotate by -phi, stretch the minor axis back by 1/k.
+    # Every pixel's place on the disc (pixel centres at integer coordinates, as eventpro's):
+    # rotate by -phi, stretch the minor axis back by 1/k.
     ys, xs = np.mgrid[0:size, 0:size]
-    dx, dy = xs + 0.5 - cx, ys + 0.5 - cy
+    dx, dy = xs - cx, ys - cy
     u = dx * np.cos(phi) + dy * np.sin(phi)
     v = (-dx * np.sin(phi) + dy * np.cos(phi)) / k
     r = np.hypot(u, v)
@@ -91,7 +96,9 @@ def main():
         f.write("propeller,t_us,rpm,phase_rad,cx,cy,radius_px,radius_minor_px,blades,direction\n")
         for t_us in range(0, int(duration_us) + 1, 1000):
             rpm = o.rpm + o.ripple_rpm * np.sin(fr * t_us)
-            phase = theta[t_us] % (2 * np.pi)
+            # Blade 0's angle in the image: its direction on the disc, foreshortened, turned
+            # by the major axis's angle.
+            phase = (phi + np.arctan2(k * np.sin(theta[t_us]), np.cos(theta[t_us]))) % (2 * np.pi)
             f.write(f"0,{t_us},{rpm},{phase},{cx},{cy},{o.radius_px},{o.radius_px * k},{o.blades},1\n")
     print(f"{len(ev)} events, {size}x{size} px, disc {o.radius_px} px at {o.view_deg} deg, {o.rpm} RPM")
 

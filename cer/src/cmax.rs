@@ -94,7 +94,7 @@ pub struct CmaxParams {
     pub max_scan: usize,
     /// The same around a prior: long batches need many half-pixel steps to cover
     /// `track_window`, so the scan runs on a coarser image and then on the full one within
-    /// the best coarse step.
+    /// `tracked_bracket_steps` coarse steps of the best.
     pub max_tracked_scan: usize,
     /// Around a prior, the coarse scan's best is refined at full resolution within this many
     /// coarse steps of it: its bigger cells can rank the step next to the true peak's best,

@@ -8,7 +8,9 @@
 //! traces a closed circle and the bias cancels. Measured on a randomized one-blade rotor
 //! (85 px, 16° view, 6,500 RPM): 5 ms batches (half a turn) 2.3 % RMAE, windows of two
 //! turns 0.04 % (docs/decisions.md). A rotor with n-fold symmetry has its centroid on the
-//! axis, and its batches need no such window.
+//! axis and needs no such window for that; but a two-blade disc taken as a circle when it is
+//! a slight ellipse is biased over part of a blade period (both blades see the same part of
+//! the ellipse's second harmonic), and a window of half a turn averages that out.
 
 use std::collections::VecDeque;
 

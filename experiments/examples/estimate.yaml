@@ -6,7 +6,9 @@
 # fitted). What `eventpro estimate rec.raw --blades 2 --rpm-range 500:12000` runs is:
 #   eventpro run experiments/examples/estimate.yaml --set cam.path=rec.raw \
 #     --set speed.blades=2 --set speed.centre=disc --set 'speed.rpm_range=[500, 12000]' \
-#     --set 'batch.rpm_range=[500, 12000]'
+#     --set 'batch.rpm_range=[500, 12000]' ...
+# with the rest of its flags' sets (the batcher's rim travel, two blades' windows, the rate
+# cap): every one is listed at the end of the estimate.yaml it writes beside the run.
 name: estimate
 seed: 0
 pace: max
@@ -44,10 +46,10 @@ nodes:
     inputs: { events: seg.propeller_events }
   # Each estimate over two turns of batches: a one-blade object's speed over part of a turn
   # carries the fitted axis's error, which cancels over whole turns (docs/decisions.md).
-  # (`eventpro estimate` with `centre: fit` also sets `tracked_bracket_steps: 1`: see its doc.)
+  # The tracked search's narrower bracket (`tracked_bracket_steps: 1`): see that param's doc.
   - id: speed
     op: cmax.rotation
-    params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000, min_span_turns: 2 }
+    params: { blades: 1, centre: fit, rpm_range: [300, 3000], min_interval_us: 2000, min_span_turns: 2, tracked_bracket_steps: 1 }
     inputs: { batches: batch.batches }
   - id: score
     op: metrics.speed_error

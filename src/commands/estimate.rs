@@ -22,16 +22,24 @@ pub const ONE_BLADE_SPAN_TURNS: f64 = 2.0;
 /// 2026-12-24). A disc seen a few degrees off frontal is taken as a circle (the segmentation
 /// cannot tell its axis ratio from the fired area's noise below `min_tilt_deg`), and about
 /// a circle an ellipse's angle runs fast and slow twice a turn: a batch over part of a blade
-/// period is biased by the part it saw, which two blades 180° apart share. Over a blade
-/// period each blade sweeps what the other did. With three or more blades the blades' own
+/// period is biased by the part it saw, which two blades 180° apart share, and a window of
+/// at least a blade period averages it out. With three or more blades the blades' own
 /// spacing cancels that second harmonic.
 pub const TWO_BLADE_SPAN_TURNS: f64 = 0.5;
 
-/// `--max-span-ms`' default with two blades, ms: the estimate graph's longest batch
-/// (`steady_max_bundles` 40 of 500 µs). A window longer than the batcher lets a batch grow
-/// smears a speed that changes (a 1,041 RPM rotor rippling 1.6 % at 10 Hz: 0.09 -> 0.40 %
-/// with 48 ms windows); a slower two-blade rotor's batches are estimated alone.
-pub const TWO_BLADE_MAX_SPAN_MS: f64 = 20.0;
+/// The bundles a batch may take while the tracked speed is steady (with a rim travel).
+const STEADY_MAX_BUNDLES: u32 = 40;
+
+/// `--max-span-ms`' default with two blades: the batcher's longest batch (with a rim travel
+/// `STEADY_MAX_BUNDLES` bundles, 20 ms; without, its `max_bundles`, 4 ms). A window longer
+/// than the batcher lets a batch grow smears a speed that changes (a 1,041 RPM rotor
+/// rippling 1.6 % at 10 Hz: 0.09 -> 0.40 % with 48 ms windows); a slower two-blade rotor's
+/// windows stop short of a blade period (the run's warnings say so).
+fn two_blade_max_span_ms(a: &EstimateArgs) -> f64 {
+    let batcher = eventpro_operators::batch::adaptive::BatchParams::default();
+    let bundles = if a.min_rim_travel_px > 0.0 { a.max_bundles.max(STEADY_MAX_BUNDLES) } else { batcher.max_bundles };
+    bundles as f64 * batcher.bundle_us as f64 / 1e3
+}
 
 /// The graph `eventpro estimate` runs, committed where users can copy and edit it.
 const TEMPLATE: &str = include_str!("../../experiments/examples/estimate.yaml");
@@ -49,7 +57,7 @@ pub struct EstimateArgs<'a> {
     /// cmax's `min_span_turns`; `None`: [`ONE_BLADE_SPAN_TURNS`] for one blade,
     /// [`TWO_BLADE_SPAN_TURNS`] for two about the disc's centre, else 0.
     pub min_span_turns: Option<f64>,
-    /// cmax's `max_span_us`, in ms; `None`: [`TWO_BLADE_MAX_SPAN_MS`] for two blades about
+    /// cmax's `max_span_us`, in ms; `None`: the batcher's longest batch for two blades about
     /// the disc's centre, else the operator's default.
     pub max_span_ms: Option<f64>,
     pub min_events: u32,
@@ -125,8 +133,9 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 ("speed.min_interval_us".into(), ((a.min_interval_ms * 1e3).round() as i64).to_string()),
                 ("speed.min_events".into(), a.min_events.to_string()),
             ]);
-            // Two blades' windows of a blade period are for a disc about its own centre: an
-            // axis of our own is found and warped in the sensor's frame.
+            // Two blades' windows of a blade period: only about the disc's own centre, where
+            // its shape is taken as the segmentation fits it (an axis of our own is warped
+            // in the sensor's frame, unmeasured with these windows).
             let two_blade_disc = a.blades == 2 && centre == "disc";
             let span_turns = a.min_span_turns.unwrap_or(match a.blades {
                 1 => ONE_BLADE_SPAN_TURNS,
@@ -134,13 +143,13 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 _ => 0.0,
             });
             sets.push(("speed.min_span_turns".into(), span_turns.to_string()));
-            if let Some(ms) = a.max_span_ms.or(two_blade_disc.then_some(TWO_BLADE_MAX_SPAN_MS)) {
+            if let Some(ms) = a.max_span_ms.or(two_blade_disc.then(|| two_blade_max_span_ms(a))) {
                 sets.push(("speed.max_span_us".into(), ((ms * 1e3).round() as i64).to_string()));
             }
-            if centre == "fit" {
-                // An orbit's fitted axis: the narrower bracket (the param's doc says why).
-                sets.push(("speed.tracked_bracket_steps".into(), "1".into()));
-            }
+            // An orbit's fitted axis: the narrower bracket (the param's doc says why); set
+            // both ways, over the template's (the spinner's, `fit`).
+            let bracket = if centre == "fit" { 1.0 } else { eventpro_cer::CmaxParams::default().tracked_bracket_steps };
+            sets.push(("speed.tracked_bracket_steps".into(), bracket.to_string()));
             if two_blade_disc {
                 // Density-sampled batches: a window as many events as its newest batch.
                 sets.push(("speed.span_events_of_newest_batch".into(), "true".into()));
@@ -153,7 +162,7 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
                 let rim = a.min_rim_travel_px;
                 let travel = if rim > 0.0 {
                     format!(
-                        ", min_rim_travel_px: {rim}, max_bundles: {}, steady_max_bundles: 40, warm_up_bundles: 40, sample_events_per_radius_px: {}",
+                        ", min_rim_travel_px: {rim}, max_bundles: {}, steady_max_bundles: {STEADY_MAX_BUNDLES}, warm_up_bundles: 40, sample_events_per_radius_px: {}",
                         a.max_bundles, a.events_per_radius_px
                     )
                 } else {

@@ -455,13 +455,38 @@ fn estimate_tracks_a_small_five_blade_disc_without_a_side_peak() {
     assert!(o.status.success(), "{}", text(&o));
     let wide = errors(&out);
     assert!(wide.len() >= 4 && wide.iter().all(|&e| e < 2e-3), "{wide:?}");
-    // The same graph with the bracket of one coarse step: the side peak again.
-    let resolved = out.join("estimate/default/graph.resolved.yaml").display().to_string();
-    let narrow_out = dir.join("narrow");
-    let o = eventpro(&["run", &resolved, "-q", "--set", "speed.tracked_bracket_steps=1", "--out", &narrow_out.display().to_string()]);
+    // The wiring: five blades, about the disc: the default bracket, each batch alone.
+    let resolved = std::fs::read_to_string(out.join("estimate/default/graph.resolved.yaml")).expect("resolved graph");
+    for line in ["tracked_bracket_steps: 2.0", "min_span_turns: 0.0", "span_events_of_newest_batch: false"] {
+        assert!(resolved.contains(line), "no `{line}` in\n{resolved}");
+    }
+    // (With one coarse step, measured when this test was written, one estimate was 0.65 %
+    // off: the side peak. Not asserted: it is the old failure, not a property to keep.)
+}
+
+#[test]
+fn estimate_two_blades_about_the_disc_estimate_over_a_blade_period() {
+    // The flags' wiring into the graph (the behaviour is tested on the operator).
+    let dir = temp_dir("two-blade-windows");
+    let rec = dir.join("rec.raw");
+    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.05", "--seed", "9", "--out", &rec.display().to_string()]);
     assert!(o.status.success(), "{}", text(&o));
-    let narrow = errors(&narrow_out);
-    assert!(narrow.iter().any(|&e| e > 4e-3), "{narrow:?}");
+    let resolved = |flags: &[&str], name: &str| -> String {
+        let out = dir.join(name);
+        let o = estimate(&rec, flags, &out);
+        assert!(o.status.success(), "{}", text(&o));
+        std::fs::read_to_string(out.join("estimate/default/graph.resolved.yaml")).expect("resolved graph")
+    };
+    let disc = resolved(&["--blades", "2"], "disc");
+    for line in ["min_span_turns: 0.5", "max_span_us: 20000", "span_events_of_newest_batch: true", "tracked_bracket_steps: 2.0"] {
+        assert!(disc.contains(line), "no `{line}` in\n{disc}");
+    }
+    // The paper's λ test alone: the batcher's longest batch is its β of 8 bundles, 4 ms.
+    assert!(resolved(&["--blades", "2", "--min-rim-travel-px", "0"], "lambda").contains("max_span_us: 4000"));
+    let fit = resolved(&["--blades", "2", "--centre", "fit"], "fit");
+    assert!(fit.contains("min_span_turns: 0.0") && fit.contains("tracked_bracket_steps: 1.0"), "{fit}");
+    let explicit = resolved(&["--blades", "2", "--max-span-ms", "12", "--min-span-turns", "1"], "explicit");
+    assert!(explicit.contains("max_span_us: 12000") && explicit.contains("min_span_turns: 1.0"), "{explicit}");
 }
 
 /// `eventpro estimate REC FLAGS --out OUT`.

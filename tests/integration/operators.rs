@@ -350,16 +350,20 @@ fn cmax_over_a_blade_period_cancels_a_two_blade_discs_shape_taken_as_a_circle() 
         }
     }
     let b = batched("{ mode: fixed_time, batch_us: 8000, sample_events: 0 }", &ev);
-    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0, verify_first: false, min_span_turns: 0.5, max_span_us: 20000, span_events_of_newest_batch: true }";
+    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0, verify_first: false, min_span_turns: 0.5, max_span_us: 20000, span_events: 0, span_events_of_newest_batch: true }";
     let mean_error = |e: &[eventpro_graph::SpeedEstimate]| e.iter().map(|e| (e.rpm - 3000.0).abs() / 3000.0).sum::<f64>() / e.len() as f64;
     let spanned = cmax_speeds(params, &b);
     let alone = cmax_speeds(&params.replace("min_span_turns: 0.5", "min_span_turns: 0"), &b);
     // (The stream's last batch ends at its last event, 20 us short.)
     assert!(alone.iter().all(|e| (7980..=8000).contains(&(e.t_us - e.t_start_us))), "{alone:?}");
-    // Each window is two batches (16 ms, over a blade period), thinned to one batch's events.
+    // Each window is two batches (16 ms, over a blade period), thinned to one batch's events;
+    // without the thinning, both batches' events.
+    let per_batch = b[0].events.len() as u32;
     for e in &spanned {
-        assert!((15_980..=16_000).contains(&(e.t_us - e.t_start_us)) && e.batch_events <= b[0].events.len() as u32, "{e:?}");
+        assert!((15_980..=16_000).contains(&(e.t_us - e.t_start_us)) && e.batch_events.abs_diff(per_batch) <= 1, "{e:?}");
     }
+    let whole = cmax_speeds(&params.replace("span_events_of_newest_batch: true", "span_events_of_newest_batch: false"), &b);
+    assert!(whole.iter().take(whole.len() - 1).all(|e| e.batch_events.abs_diff(2 * per_batch) <= 1), "{whole:?}");
     let (spanned_error, alone_error) = (mean_error(&spanned), mean_error(&alone));
     assert!(alone_error > 3.0 * spanned_error, "alone {alone_error:.5}, over a blade period {spanned_error:.5}");
     // Windows longer than max_span_us: each batch alone again.

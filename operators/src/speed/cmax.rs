@@ -156,11 +156,12 @@ pub struct CmaxOpParams {
     pub tol_rpm: f64,
     /// Around the tracked speed, coarse steps each side of the coarse scan's best refined at
     /// full resolution (a long batch is scanned on bigger cells first, and those can rank the
-    /// step next to the true peak's best). `eventpro estimate --blades 1` (`centre: fit`)
-    /// uses 1: on small oblique one-blade discs, whose fitted axis is a pixel or two off,
-    /// windows of two turns then score a side peak above the truth's, which a wider bracket
-    /// reaches (seed 21 row 1: 4.16 -> 6.06 %, docs/decisions.md).
-    #[param(default = CmaxParams::default().tracked_bracket_steps, range = 1.0..=8.0)]
+    /// step next to the true peak's best; the coarse scan has `max_tracked_scan` 8 steps).
+    /// `eventpro estimate` with `centre: fit` (its `--blades 1` default) uses 1: on small
+    /// oblique one-blade discs, whose fitted axis is a pixel or two off, windows of two turns
+    /// then score a side peak above the truth's, which a wider bracket reaches (seed 21 row
+    /// 1: 4.16 -> 6.06 %, docs/decisions.md).
+    #[param(default = CmaxParams::default().tracked_bracket_steps, range = 1.0..=3.0)]
     pub tracked_bracket_steps: f64,
     /// Emit the warped/unwarped images of every n-th batch per propeller on `images` (0: never).
     #[param(default = 25)]
@@ -194,7 +195,9 @@ pub struct CmaxOpParams {
     /// at least this many turns at the tracked speed (0: each batch alone, as the paper).
     /// Ours, for objects without rotational symmetry (one blade, a marker): an axis off by
     /// δ px biases a speed measured over part of a turn by about δ / r, with the sign of the
-    /// part seen, and over whole turns the bias cancels (`eventpro_cer::turns`). A
+    /// part seen, and over whole turns the bias cancels (`eventpro_cer::turns`). And for two
+    /// blades about a disc taken as a circle when it is a slight ellipse, over at least a
+    /// blade period (half a turn: `eventpro estimate --blades 2`). A
     /// propeller's first estimate is reported once its window spans that many turns (or
     /// `max_span_us`), or at the stream's end if it never does; the estimate's
     /// `t_start_us` is its window's start. With `centre: fit` a move of the fitted axis by
@@ -214,8 +217,8 @@ pub struct CmaxOpParams {
     /// batches' events; 0: all of them).
     #[param(default = 20_000, range = 0..=10_000_000)]
     pub span_events: u32,
-    /// `min_span_turns`: thin each window to as many events as its newest batch holds, over
-    /// the whole window (instead of `span_events`): an estimate costs what a batch alone
+    /// `min_span_turns`: thin each window to as many events as its newest batch holds (at
+    /// most `span_events`), over the whole window: an estimate costs what a batch alone
     /// would, over a longer span. Ours, for density-sampled batches, whose count already
     /// scales with the disc (`eventpro estimate --blades 2`: docs/decisions.md).
     #[param(default = false)]
@@ -504,7 +507,12 @@ impl CmaxRotation {
         state.window.push(b.t_start_us, b.t_end_us, (b.t_start_us + b.t_end_us) / 2, coords);
         state.window.trim(min_span_us, self.c.max_span_us);
         let mut gathered = Coords::default();
-        let cap = if self.c.span_events_of_newest_batch { newest } else { self.c.span_events };
+        // At most `span_events` either way (0 is no limit, so an empty newest batch keeps one).
+        let cap = match (self.c.span_events_of_newest_batch, self.c.span_events) {
+            (true, 0) => newest.max(1),
+            (true, most) => newest.clamp(1, most),
+            (false, most) => most,
+        };
         let span = state.window.gather(cap, &mut gathered);
         (Frame { coords: gathered, disc, own_axis, stretch }, span)
     }
