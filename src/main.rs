@@ -325,7 +325,7 @@ enum Command {
         /// Speeds to search, RPM (MIN:MAX, 0 < MIN < MAX).
         #[arg(long, default_value = "500:12000", value_parser = parse_rpm_range)]
         rpm_range: (f64, f64),
-        /// cmax: the least sensor time between two estimates of a propeller, ms (0: every batch). Each tracked estimate costs 0.5-1.9 ms of CPU (p50 of `just realtime`; a rotor's first, with its global scans, 7-34 ms); 2 ms caps a rotor at 500 estimates/s.
+        /// cmax: the least sensor time between two estimates of a propeller, ms (0: every batch). Each tracked estimate costs 0.5-2.1 ms of CPU (p50 of `just realtime`; a rotor's first, with its global scans, 7-34 ms); 2 ms caps a rotor at 500 estimates/s.
         #[arg(long, default_value_t = 2.0)]
         min_interval_ms: f64,
         /// cmax: the axis: `disc` (the segmentation's centre, for symmetric rotors), `fit` (an orbiting marker's; the default with --blades 1) `search` (the hub the first 0.2 s warp sharpest about: a wheel or rotor seen in part; costs seconds once) or `refine` (that hub within 4 px of the segmentation's centre, at the speed found about it: a still rotor the sensor's edge cuts, a close-up).

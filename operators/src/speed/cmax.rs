@@ -168,9 +168,10 @@ pub struct CmaxOpParams {
     pub image_every: u32,
     /// The least sensor time between two estimates of one propeller, µs (0: every
     /// batch, as the paper). A batch ending sooner after the propeller's last estimate is
-    /// skipped unmeasured: a tracked estimate costs about 0.5-1.9 ms of CPU on the
+    /// skipped unmeasured: a tracked estimate costs about 0.5-2.1 ms of CPU on the
     /// 1,500-7,900 sampled events of `eventpro estimate`'s batches (p50 of `just realtime`,
-    /// release, the pipeline's threads sharing two cores, 2026-12-23; 0.4 ms on 1,500 alone,
+    /// release, the pipeline's threads sharing two cores, 2026-12-23; the close-up's 1.7 ms
+    /// became 2.1 with two blades' windows, 2026-12-24; 0.4 ms on 1,500 alone,
     /// `cargo bench --bench cmax`), a rotor's first (with its global scans) 7-34 ms, so a rotor whose
     /// batches last 1.5 ms would ask for most of a core by itself, and this trades estimates
     /// per second for CPU.
