@@ -151,7 +151,7 @@ pub fn estimate(a: &EstimateArgs) -> anyhow::Result<ExitCode> {
             let bracket = if centre == "fit" { 1.0 } else { eventpro_cer::CmaxParams::default().tracked_bracket_steps };
             sets.push(("speed.tracked_bracket_steps".into(), bracket.to_string()));
             if two_blade_disc {
-                // Density-sampled batches: a window as many events as its newest batch.
+                // Density-sampled batches: a window of as many events as its newest batch.
                 sets.push(("speed.span_events_of_newest_batch".into(), "true".into()));
             }
             // The template batches for an axis of our own (fixed 5 ms, every event: see its
