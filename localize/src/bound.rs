@@ -86,12 +86,17 @@ pub fn error_floor(receiver: &ReceiverAxis, motion: MotionKnowledge, start: Star
         }
         sum += f.position_sigma().x;
     }
-    (2.0 / std::f64::consts::PI).sqrt() * sum / steps as f64
+    expected_abs(sum / steps as f64)
 }
 
 /// The receiver's expected absolute error on this axis, m: what GPS alone scores.
 pub fn receiver_error(receiver: &ReceiverAxis) -> f64 {
-    (2.0 / std::f64::consts::PI).sqrt() * (receiver.bias_sigma_m.powi(2) + receiver.white_sigma_m.powi(2)).sqrt()
+    expected_abs((receiver.bias_sigma_m.powi(2) + receiver.white_sigma_m.powi(2)).sqrt())
+}
+
+/// The expected absolute value of a zero-mean Gaussian of standard deviation `sigma`.
+fn expected_abs(sigma: f64) -> f64 {
+    (2.0 / std::f64::consts::PI).sqrt() * sigma
 }
 
 /// The largest acceleration error intensity in `[1e-4, 10]` at which `floor` (of the

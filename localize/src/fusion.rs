@@ -298,8 +298,7 @@ pub fn tune_fusion(
                 adaptive_window: c.adaptive_window,
                 model_use: c.model_use,
                 validation_error_m: error,
-                untuned_error_m,
-                holds: Some(base.still.is_some()),
+                ..best
             };
         }
     }

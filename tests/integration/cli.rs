@@ -191,9 +191,7 @@ fn sim_same_seed_same_bytes() {
 #[test]
 fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     let dir = temp_dir("estimate");
-    let rec = dir.join("rec.raw");
-    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.1", "--seed", "9", "--out", &rec.display().to_string()]);
-    assert!(o.status.success(), "{}", text(&o));
+    let rec = simulated_rotor(&dir, "0.1");
     let o = estimate(&rec, &[], &dir.join("run"));
     let t = text(&o);
     assert!(o.status.success(), "{t}");
@@ -217,15 +215,8 @@ fn estimate_recovers_a_simulated_speed_from_the_recording_alone() {
     assert!((median - 4200.0).abs() / 4200.0 < 0.03, "{t}");
     // Each Ev-Tach speed describes its two 0.5 ms slices: from the earlier one's start.
     let spans = |run: &str| -> Vec<i64> {
-        let rows = crate::support::read_lines(&dir.join(format!("{run}/estimate/default/tables/speed_estimates.csv")));
-        let (end, start) = (column(&rows[0], "t_us"), column(&rows[0], "t_start_us"));
-        rows[1..]
-            .iter()
-            .map(|r| {
-                let f: Vec<&str> = r.split(',').collect();
-                f[end].parse::<i64>().expect("t_us") - f[start].parse::<i64>().expect("t_start_us")
-            })
-            .collect()
+        let (end, start) = (estimates_column::<i64>(&dir.join(run), "t_us"), estimates_column::<i64>(&dir.join(run), "t_start_us"));
+        end.iter().zip(start).map(|(e, s)| e - s).collect()
     };
     let evtach = spans("evtach");
     assert!(!evtach.is_empty() && evtach.iter().all(|&s| s == 1000), "{evtach:?}");
@@ -413,17 +404,13 @@ fn estimate_on_a_real_wheel_keeps_the_events_of_its_spin() {
 #[test]
 fn estimate_min_interval_spaces_the_estimates_of_a_propeller() {
     let dir = temp_dir("min-interval");
-    let rec = dir.join("rec.raw");
-    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.1", "--seed", "9", "--out", &rec.display().to_string()]);
-    assert!(o.status.success(), "{}", text(&o));
+    let rec = simulated_rotor(&dir, "0.1");
     let times = |interval: &str| -> Vec<i64> {
         let out = dir.join(format!("run-{interval}"));
         // The paper's short batches (no rim travel), so that there is something to space out.
         let o = estimate(&rec, &["--min-interval-ms", interval, "--min-rim-travel-px", "0"], &out);
         assert!(o.status.success(), "{}", text(&o));
-        let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
-        let col = column(&rows[0], "t_us");
-        rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse().ok()).expect("t_us")).collect()
+        estimates_column(&out, "t_us")
     };
     let (every, spaced) = (times("0"), times("10"));
     assert!(spaced.windows(2).all(|w| w[1] - w[0] >= 10_000), "{spaced:?}");
@@ -445,18 +432,13 @@ fn estimate_tracks_a_small_five_blade_disc_without_a_side_peak() {
     let rec = dir.join("rec.raw");
     let o = eventpro(&["sim", &scene.display().to_string(), "--seed", "12007", "--out", &rec.display().to_string()]);
     assert!(o.status.success(), "{}", text(&o));
-    let errors = |out: &std::path::Path| -> Vec<f64> {
-        let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
-        let col = column(&rows[0], "rel_error");
-        rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse::<f64>().ok()).expect("rel_error").abs()).collect()
-    };
     let out = dir.join("run");
     let o = estimate(&rec, &["--blades", "5"], &out);
     assert!(o.status.success(), "{}", text(&o));
-    let wide = errors(&out);
+    let wide: Vec<f64> = estimates_column::<f64>(&out, "rel_error").iter().map(|e| e.abs()).collect();
     assert!(wide.len() >= 4 && wide.iter().all(|&e| e < 2e-3), "{wide:?}");
     // The wiring: five blades, about the disc: the default bracket, each batch alone.
-    let resolved = std::fs::read_to_string(out.join("estimate/default/graph.resolved.yaml")).expect("resolved graph");
+    let resolved = resolved_graph(&out);
     for line in ["tracked_bracket_steps: 2.0", "min_span_turns: 0.0", "span_events_of_newest_batch: false"] {
         assert!(resolved.contains(line), "no `{line}` in\n{resolved}");
     }
@@ -468,14 +450,12 @@ fn estimate_tracks_a_small_five_blade_disc_without_a_side_peak() {
 fn estimate_two_blades_about_the_disc_estimate_over_a_blade_period() {
     // The flags' wiring into the graph (the behaviour is tested on the operator).
     let dir = temp_dir("two-blade-windows");
-    let rec = dir.join("rec.raw");
-    let o = eventpro(&["sim", "--rpm", "4200", "--duration", "0.05", "--seed", "9", "--out", &rec.display().to_string()]);
-    assert!(o.status.success(), "{}", text(&o));
+    let rec = simulated_rotor(&dir, "0.05");
     let resolved = |flags: &[&str], name: &str| -> String {
         let out = dir.join(name);
         let o = estimate(&rec, flags, &out);
         assert!(o.status.success(), "{}", text(&o));
-        std::fs::read_to_string(out.join("estimate/default/graph.resolved.yaml")).expect("resolved graph")
+        resolved_graph(&out)
     };
     let disc = resolved(&["--blades", "2"], "disc");
     for line in ["min_span_turns: 0.5", "max_span_us: 20000", "span_events_of_newest_batch: true", "tracked_bracket_steps: 2.0"] {
@@ -487,6 +467,27 @@ fn estimate_two_blades_about_the_disc_estimate_over_a_blade_period() {
     assert!(fit.contains("min_span_turns: 0.0") && fit.contains("tracked_bracket_steps: 1.0"), "{fit}");
     let explicit = resolved(&["--blades", "2", "--max-span-ms", "12", "--min-span-turns", "1"], "explicit");
     assert!(explicit.contains("max_span_us: 12000") && explicit.contains("min_span_turns: 1.0"), "{explicit}");
+}
+
+/// A simulated 4,200 RPM indoor rotor of `duration_s` (seed 9) at `dir/rec.raw`, its truth
+/// beside it.
+fn simulated_rotor(dir: &std::path::Path, duration_s: &str) -> std::path::PathBuf {
+    let rec = dir.join("rec.raw");
+    let o = eventpro(&["sim", "--rpm", "4200", "--duration", duration_s, "--seed", "9", "--out", &rec.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    rec
+}
+
+/// Column `name` of the `speed_estimates` table an `eventpro estimate --out OUT` run wrote.
+fn estimates_column<T: std::str::FromStr>(out: &std::path::Path, name: &str) -> Vec<T> {
+    let rows = crate::support::read_lines(&out.join("estimate/default/tables/speed_estimates.csv"));
+    let col = column(&rows[0], name);
+    rows[1..].iter().map(|r| r.split(',').nth(col).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{name} in {r}"))).collect()
+}
+
+/// The resolved graph an `eventpro estimate --out OUT` run wrote.
+fn resolved_graph(out: &std::path::Path) -> String {
+    std::fs::read_to_string(out.join("estimate/default/graph.resolved.yaml")).expect("resolved graph")
 }
 
 /// `eventpro estimate REC FLAGS --out OUT`.
