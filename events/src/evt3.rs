@@ -107,20 +107,30 @@ pub(crate) fn decode(
         // and our writer's for every event that changes row. Taken as one 32-bit word, it
         // skips the dispatch on each word's type (an indirect jump: perf put over a quarter
         // of the decode's time there).
-        if s.seen_time_high
-            && let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)
-        {
-            let pair = u32::from_le_bytes([a, b, c, d]);
-            if pair & 0xF000_F000 == (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12 {
+        // A run of such pairs shares one time: decoded in a loop of its own.
+        if s.seen_time_high {
+            let before = i;
+            let most = target - out.len();
+            out.push_run(s.t(), most, || {
+                let &[a, b, c, d] = bytes.get(2 * i..2 * i + 4)? else { return None };
+                let pair = u32::from_le_bytes([a, b, c, d]);
+                if pair & 0xF000_F000 != (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12 {
+                    return None;
+                }
                 let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
                 let x = x_word & 0x7FF;
                 s.y = y;
                 if x as u32 >= w_lim || y as u32 >= h_lim {
                     bad = Some((i + 1, x as u32, y as u32));
-                    break;
+                    return None;
                 }
-                out.push(s.t(), x, y, ((x_word >> 11) & 1) as u8);
                 i += 2;
+                Some((x, y, ((x_word >> 11) & 1) as u8))
+            });
+            if bad.is_some() {
+                break;
+            }
+            if i != before {
                 continue;
             }
         }

@@ -51,6 +51,32 @@ impl Columns<'_> {
         self.written += 1;
     }
 
+    /// Appends events of time `t` from `next` until it returns `None` or `most` were
+    /// appended (within the room); returns how many. The columns' pointers live in locals
+    /// here: through `push` the compiler reloads them for every event, as its writes might
+    /// alias `self`.
+    #[inline(always)]
+    pub(crate) fn push_run(&mut self, t: i64, most: usize, mut next: impl FnMut() -> Option<(u16, u16, u8)>) -> usize {
+        let end = self.written + most.min(self.room - self.written);
+        let (pt, px, py, pp) = (self.t, self.x, self.y, self.p);
+        let start = self.written;
+        let mut k = start;
+        while k < end {
+            let Some((x, y, p)) = next() else { break };
+            // SAFETY: `k < end <= room`, inside the capacity reserved for `start + room`
+            // elements, as in `push`.
+            unsafe {
+                pt.add(k).write(t);
+                px.add(k).write(x);
+                py.add(k).write(y);
+                pp.add(k).write(p);
+            }
+            k += 1;
+        }
+        self.written = k;
+        k - start
+    }
+
     /// Events in the packet, those written included.
     #[inline(always)]
     pub(crate) fn len(&self) -> usize {
@@ -216,6 +242,26 @@ mod tests {
             assert_eq!(c.len(), 3);
         }
         assert_eq!(e, EventPacket { t: vec![1, 4, 7], x: vec![2, 5, 8], y: vec![3, 6, 9], p: vec![1, 0, 1] });
+    }
+
+    #[test]
+    fn a_run_stops_at_its_end_its_limit_or_the_room() {
+        let mut e = EventPacket::default();
+        e.push(1, 2, 3, 1);
+        {
+            let mut c = e.columns_with_room(4);
+            let mut xs = [10u16, 11, 12].into_iter();
+            assert_eq!(c.push_run(5, 9, || xs.next().map(|x| (x, x + 1, 1))), 3, "the run's end");
+            let mut xs = [20u16, 21].into_iter();
+            assert_eq!(c.push_run(6, 1, || xs.next().map(|x| (x, 0, 0))), 1, "the limit");
+            assert_eq!(xs.next(), Some(21), "nothing asked beyond the limit");
+            assert_eq!(c.push_run(7, 9, || Some((30, 0, 0))), 0, "no room left");
+            assert_eq!(c.len(), 5);
+        }
+        assert_eq!(
+            e,
+            EventPacket { t: vec![1, 5, 5, 5, 6], x: vec![2, 10, 11, 12, 20], y: vec![3, 11, 12, 13, 0], p: vec![1, 1, 1, 1, 0] }
+        );
     }
 
     #[test]

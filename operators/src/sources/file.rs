@@ -135,6 +135,31 @@ pub struct FileSource {
     sensor: SensorSize,
     packets: Packets,
     last_t: Option<i64>,
+    /// Events of the last packet.
+    last_len: usize,
+}
+
+impl FileSource {
+    /// The first event of `events` out of time order or outside the sensor, as the error.
+    fn first_problem(&self, events: &EventPacket) -> OpError {
+        let path = self.reader.info().path.display();
+        let mut last = self.last_t;
+        for (i, &t) in events.t.iter().enumerate() {
+            if let Some(last) = last.filter(|&last| t < last) {
+                return OpError::msg(format!(
+                    "{path}: events go back in time ({t} us after {last} us, event {i} of a packet); only time-ordered recordings are supported"
+                ));
+            }
+            last = Some(t);
+            if events.x[i] as u32 >= self.sensor.width || events.y[i] as u32 >= self.sensor.height {
+                return OpError::msg(format!(
+                    "{path}: event at x={}, y={} lies outside the {} sensor; set `sensor: [width, height]`",
+                    events.x[i], events.y[i], self.sensor
+                ));
+            }
+        }
+        OpError::msg(format!("{path}: a packet was refused but no event in it is out of order or outside the sensor"))
+    }
 }
 
 impl OperatorFactory for FileSource {
@@ -146,7 +171,7 @@ impl OperatorFactory for FileSource {
             Some(s) => s,
             None => scan_sensor_size(&p.path, p.format)?,
         };
-        Ok(Box::new(FileSource { reader, sensor, packets: p.packets, last_t: None }))
+        Ok(Box::new(FileSource { reader, sensor, packets: p.packets, last_t: None, last_len: 0 }))
     }
 }
 
@@ -169,7 +194,9 @@ fn scan_sensor_size(path: &std::path::Path, format: Option<Format>) -> Result<Se
 impl Operator for FileSource {
     fn produce(&mut self, out: &mut Outputs) -> Result<bool, OpError> {
         let Packets { events: per_read, min_us, max_events } = self.packets;
-        let mut events = EventPacket::with_capacity(per_read + events::MAX_READ_OVERSHOOT);
+        // Sized for what the last packet held: a dense stream's packets grow to
+        // `max_events`, and growing each from `per_read` copied it several times over.
+        let mut events = EventPacket::with_capacity(self.last_len.max(per_read) + events::MAX_READ_OVERSHOOT);
         if self.reader.read_into(&mut events, per_read)? == 0 {
             return Ok(false);
         }
@@ -180,24 +207,20 @@ impl Operator for FileSource {
                 break;
             }
         }
-        for (i, &t) in events.t.iter().enumerate() {
-            if let Some(last) = self.last_t.filter(|&last| t < last) {
-                return Err(OpError::msg(format!(
-                    "{}: events go back in time ({t} us after {last} us, event {i} of a packet); only time-ordered recordings are supported",
-                    self.reader.info().path.display(),
-                )));
-            }
-            self.last_t = Some(t);
-            if events.x[i] as u32 >= self.sensor.width || events.y[i] as u32 >= self.sensor.height {
-                return Err(OpError::msg(format!(
-                    "{}: event at x={}, y={} lies outside the {} sensor; set `sensor: [width, height]`",
-                    self.reader.info().path.display(),
-                    events.x[i],
-                    events.y[i],
-                    self.sensor
-                )));
-            }
+        self.last_len = events.len();
+        // Checked in one branch-free pass (the commonest packet has no problem); the first
+        // problem is then looked for only when there is one.
+        let (w, h) = (self.sensor.width, self.sensor.height);
+        let mut previous = self.last_t.unwrap_or(i64::MIN);
+        let mut bad = false;
+        for ((&t, &x), &y) in events.t.iter().zip(&events.x).zip(&events.y) {
+            bad |= (t < previous) | (x as u32 >= w) | (y as u32 >= h);
+            previous = t;
         }
+        if bad {
+            return Err(self.first_problem(&events));
+        }
+        self.last_t = events.last_t().or(self.last_t);
         // Events with the last timestamp may continue in the next packet.
         let t_end_us = events.last_t().unwrap_or_default();
         out.emit(OUT_EVENTS, Message::Events(Arc::new(EventMsg { sensor: self.sensor, events, t_end_us })));
