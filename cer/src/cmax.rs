@@ -19,7 +19,13 @@
 //!   moves rim events by half a pixel picks the bracket (when the step count would exceed
 //!   `max_scan`: first coarser — cells up to a sixth of the radius, then only the batch's
 //!   middle in time, both voting nearest whatever `voting` says, as they only nominate —
-//!   and at full resolution, with `voting`, within the best few coarse peaks);
+//!   and at full resolution, with `voting`, within the best few coarse peaks; a batch of
+//!   more than 600 events or with bilinear votes is nominated on an even subset of 600
+//!   with nearest votes at every step too, and a wide bracket is located on that subset
+//!   before the whole batch scores two steps either way of it: the batch's own objective
+//!   still ranks the candidates). What a global scan nominated can be refined on another
+//!   estimator's events of the same batch ([`estimate_from_nominees`]: the batcher's scan
+//!   spares `cmax.rotation` its own);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
 //!   track_window_min)`, widened to `track_window` when the best lies on its edge. Brent then
 //!   refines within one step of the best scan point. Aliases at `omega + 2 pi k / (n T)`
@@ -32,6 +38,7 @@
 use crate::brent;
 use crate::simd::with_avx2;
 use eventpro_events::Disc;
+pub use eventpro_events::Nominee;
 
 /// What `H` is scored by (section 3.2.3; the last two for ablations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -217,6 +224,11 @@ impl Coords {
                 *v = v.iter().step_by(stride).copied().collect();
             }
         }
+    }
+
+    /// These events as a batch about `like`'s centre and radius.
+    fn batch_like<'a>(&'a self, like: &Batch) -> Batch<'a> {
+        Batch { x: &self.x, y: &self.y, t_s: &self.t_s, ..*like }
     }
 
     /// The batch about `disc`'s centre (in its rectified frame).
@@ -641,6 +653,10 @@ const REFINED_PEAKS: usize = 3;
 /// Events a global coarse scan runs on at most (an even subset).
 const GLOBAL_COARSE_EVENTS: usize = 600;
 
+/// A global candidate located on the subset is scanned on the whole batch this many
+/// half-pixel steps either way of that location.
+const GLOBAL_REFINE_STEPS: usize = 2;
+
 /// A coarse scan's cells are at most `radius / this`.
 const MIN_COARSE_CELLS_PER_RADIUS: f64 = 6.0;
 
@@ -660,6 +676,20 @@ fn advance_portable(cos: &mut [f64], sin: &mut [f64], step_cos: &[f64], step_sin
         cos[k] = c * cs - s * ss;
         sin[k] = s * cs + c * ss;
     }
+}
+
+/// An even subset of at most [`GLOBAL_COARSE_EVENTS`] of the batch's events within
+/// `keep` s of its reference time.
+fn even_subset(batch: &Batch, keep: f64) -> Coords {
+    let in_span: Vec<usize> = (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep).collect();
+    let stride = in_span.len().div_ceil(GLOBAL_COARSE_EVENTS).max(1);
+    let mut sub = Coords::default();
+    for &k in in_span.iter().step_by(stride) {
+        sub.x.push(batch.x[k]);
+        sub.y.push(batch.y[k]);
+        sub.t_s.push(batch.t_s[k]);
+    }
+    sub
 }
 
 /// Scores `n` (at least 2) evenly spaced speeds from `a` to `b` on an image of `bin` px cells.
@@ -698,6 +728,22 @@ fn scan(batch: &Batch, p: &CmaxParams, a: f64, b: f64, n: usize, bin: f64, img: 
 /// Finds the speed maximising the objective; `prior` is the tracked previous estimate
 /// (rad/s, signed). `None` for an empty batch or one without time extent.
 pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut WarpImage) -> Option<Estimate> {
+    estimate_nominating(batch, p, prior, img, &mut Vec::new())
+}
+
+/// [`estimate`], with what a global scan nominated (the search without a prior, or when the
+/// prior's windows gave nothing) left in `nominees`: the candidates its full-resolution
+/// pass refined, or a direct scan's best peaks. Another estimator of the same batch can
+/// refine them with its own events and objective ([`estimate_from_nominees`]) instead of
+/// scanning the whole range again.
+pub fn estimate_nominating(
+    batch: &Batch,
+    p: &CmaxParams,
+    prior: Option<f64>,
+    img: &mut WarpImage,
+    nominees: &mut Vec<Nominee>,
+) -> Option<Estimate> {
+    nominees.clear();
     let half_span = batch.half_span();
     if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
         return None;
@@ -716,14 +762,22 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     // with `p`'s own voting: nearest votes (a table lookup per cell) nominate as well as
     // bilinear ones (four votes an event and an exp per cell) at a fraction of the cost.
     let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-    let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage| {
+    // A global scan of a batch the subset and nearest votes would change is only nominated
+    // on them, at every step as well: scored with `p` on the whole batch, its hundreds of
+    // steps were most of a first estimate's cost (bilinear votes on 1,500-7,900 events).
+    let nominated = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
+    let mut refiner = Refiner::new(batch, p, step, half_span);
+    let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage, nominees: &mut Vec<Nominee>| {
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut candidates = Vec::new();
         for &(a, b) in ranges {
             let n = ((b - a) / step).ceil() as usize + 1;
-            if n <= max_scan {
+            if n <= max_scan && !(global && nominated) {
                 let s = scan(batch, p, a, b, n, 1.0, img);
                 evaluations += n.max(2) as u32;
+                if global {
+                    nominees.extend(s.peaks.iter().map(|&(w, _)| Nominee { omega: w, bracket: GLOBAL_REFINE_STEPS as f64 * s.step }));
+                }
                 if s.score > best.score {
                     best = s;
                 }
@@ -731,49 +785,42 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
             }
             let factor = (n as f64 / max_scan as f64).ceil();
             let cell_cap = (batch.radius / MIN_COARSE_CELLS_PER_RADIUS).floor().max(1.0);
-            let variants: &[(f64, f64)] = if global { &[(cell_cap.min(factor), 1.0), (1.0, factor)] } else { &[(factor, 1.0)] };
+            let variants: &[(f64, f64)] = match (global, n <= max_scan) {
+                (true, true) => &[(1.0, 1.0)],
+                (true, false) => &[(cell_cap.min(factor), 1.0), (1.0, factor)],
+                (false, _) => &[(factor, 1.0)],
+            };
             for &(bin, time_factor) in variants {
                 // A global coarse scan only nominates peaks for the full-resolution pass, so
                 // it runs on an even subset of at most `GLOBAL_COARSE_EVENTS` events.
                 // Around a prior every event is scanned: no subset to build on this hot path.
                 let s = if global {
-                    let keep = half_span / time_factor;
-                    let in_span: Vec<usize> = (0..batch.len()).filter(|&k| batch.t_s[k].abs() as f64 <= keep).collect();
-                    let stride = in_span.len().div_ceil(GLOBAL_COARSE_EVENTS).max(1);
-                    let mut sub = Coords::default();
-                    for &k in in_span.iter().step_by(stride) {
-                        sub.x.push(batch.x[k]);
-                        sub.y.push(batch.y[k]);
-                        sub.t_s.push(batch.t_s[k]);
-                    }
-                    scan(&Batch { x: &sub.x, y: &sub.y, t_s: &sub.t_s, ..*batch }, &nominating, a, b, max_scan, bin, img)
+                    let sub = even_subset(batch, half_span / time_factor);
+                    scan(&sub.batch_like(batch), &nominating, a, b, n.min(max_scan), bin, img)
                 } else {
                     scan(batch, p, a, b, max_scan, bin, img)
                 };
-                evaluations += max_scan as u32;
+                evaluations += n.min(max_scan) as u32;
                 best.at_edge |= s.score > best.score && s.at_edge;
-                let (refined, bracket) = if global { (REFINED_PEAKS, s.step) } else { (1, p.tracked_bracket_steps * s.step) };
-                candidates.extend(s.peaks.iter().take(refined).map(|&(w, _)| (w, bracket)));
+                // A peak nominated at every step may sit a step or two off the batch's own.
+                let (refined, bracket) = match (global, n <= max_scan) {
+                    (true, true) => (REFINED_PEAKS, GLOBAL_REFINE_STEPS as f64 * s.step),
+                    (true, false) => (REFINED_PEAKS, s.step),
+                    (false, _) => (1, p.tracked_bracket_steps * s.step),
+                };
+                candidates.extend(s.peaks.iter().take(refined).map(|&(w, _)| Nominee { omega: w, bracket }));
                 if s.peaks.is_empty() && s.omega.is_finite() {
-                    candidates.push((s.omega, bracket));
+                    candidates.push(Nominee { omega: s.omega, bracket });
                 }
             }
         }
-        // Each coarse candidate's bracket is scanned on the full-resolution batch; the best
-        // wins. Both coarse variants often nominate the same peak: it is scanned once.
-        let mut scanned: Vec<(f64, f64)> = Vec::with_capacity(candidates.len());
-        for &(w, coarse_step) in &candidates {
-            if scanned.iter().any(|&(v, step)| (v - w).abs() <= step.min(coarse_step)) {
-                continue;
-            }
-            scanned.push((w, coarse_step));
-            let (a, b) = (w - coarse_step, w + coarse_step);
-            let n = ((b - a) / step).ceil() as usize + 1;
-            let s = scan(batch, p, a, b, n, 1.0, img);
-            evaluations += n.max(2) as u32;
-            if s.score > best.score {
-                best = Scan { at_edge: best.at_edge, ..s };
-            }
+        if global {
+            nominees.extend_from_slice(&candidates);
+        }
+        let refined = refiner.refine(&candidates, global && nominated, img);
+        evaluations += std::mem::take(&mut refiner.evaluations);
+        if refined.score > best.score {
+            best = Scan { at_edge: best.at_edge, ..refined };
         }
         best
     };
@@ -788,7 +835,7 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     if let Some(w) = prior {
         for window in [p.track_window_min.min(p.track_window), p.track_window] {
             if let Some(range) = around(w, window) {
-                let s = search(&[range], p.max_tracked_scan, false, img);
+                let s = search(&[range], p.max_tracked_scan, false, img, nominees);
                 let done = !s.at_edge || window >= p.track_window;
                 best = Some(s);
                 if done {
@@ -799,26 +846,110 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
     }
     let best = match best {
         Some(b) => b,
-        None => {
-            let mut ranges = Vec::new();
-            if p.direction != Direction::Negative {
-                ranges.push((lo, hi));
-            }
-            if p.direction != Direction::Positive {
-                ranges.push((-hi, -lo));
-            }
-            search(&ranges, p.max_scan, true, img)
-        }
+        None => search(&p.global_ranges(), p.max_scan, true, img, nominees),
     };
+    polish(batch, p, best, evaluations, img)
+}
+
+/// The speed maximising the objective of `batch` among `nominees` (another scan's of the
+/// same batch, [`estimate_nominating`]), each refined at full resolution within its bracket
+/// as a global scan refines its own (those outside `p`'s range and direction left out).
+/// `None` when none is left, or as [`estimate`] is.
+pub fn estimate_from_nominees(batch: &Batch, p: &CmaxParams, nominees: &[Nominee], img: &mut WarpImage) -> Option<Estimate> {
+    let half_span = batch.half_span();
+    if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
+        return None;
+    }
+    let ranges = p.global_ranges();
+    let inside: Vec<Nominee> = nominees.iter().copied().filter(|n| ranges.iter().any(|&(a, b)| (a..=b).contains(&n.omega))).collect();
+    if inside.is_empty() {
+        return None;
+    }
+    let step = 0.5 / (batch.radius * half_span);
+    let nominated = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
+    let mut refiner = Refiner::new(batch, p, step, half_span);
+    let best = refiner.refine(&inside, nominated, img);
+    polish(batch, p, best, refiner.evaluations, img)
+}
+
+/// The full-resolution pass of a search over its candidates' brackets.
+struct Refiner<'a, 'b> {
+    batch: &'a Batch<'b>,
+    p: &'a CmaxParams,
+    nominating: CmaxParams,
+    step: f64,
+    half_span: f64,
+    /// The batch's even subset a wide bracket is first scanned on (built when first needed).
+    subset: Option<Coords>,
+    evaluations: u32,
+}
+
+impl<'a, 'b> Refiner<'a, 'b> {
+    fn new(batch: &'a Batch<'b>, p: &'a CmaxParams, step: f64, half_span: f64) -> Self {
+        let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
+        Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0 }
+    }
+
+    /// Each candidate's bracket scanned on the full-resolution batch; the best wins. Both
+    /// coarse variants often nominate the same peak: it is scanned once. With `on_subset`, a
+    /// bracket wider than `GLOBAL_REFINE_STEPS` steps is first scanned on the subset, and
+    /// only that scan's best `GLOBAL_REFINE_STEPS` steps either way on the batch: the
+    /// candidates are still ranked by the batch's own objective.
+    fn refine(&mut self, candidates: &[Nominee], on_subset: bool, img: &mut WarpImage) -> Scan {
+        let (batch, step) = (self.batch, self.step);
+        let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
+        let mut scanned: Vec<Nominee> = Vec::with_capacity(candidates.len());
+        for &c in candidates {
+            if scanned.iter().any(|v| (v.omega - c.omega).abs() <= v.bracket.min(c.bracket)) {
+                continue;
+            }
+            scanned.push(c);
+            let (mut a, mut b) = (c.omega - c.bracket, c.omega + c.bracket);
+            let mut n = ((b - a) / step).ceil() as usize + 1;
+            if on_subset && n > 2 * GLOBAL_REFINE_STEPS + 1 {
+                let half_span = self.half_span;
+                let sub = self.subset.get_or_insert_with(|| even_subset(batch, half_span));
+                let located = scan(&sub.batch_like(batch), &self.nominating, a, b, n, 1.0, img);
+                self.evaluations += n as u32;
+                let reach = GLOBAL_REFINE_STEPS as f64 * step;
+                (a, b, n) = (located.omega - reach, located.omega + reach, 2 * GLOBAL_REFINE_STEPS + 1);
+            }
+            let s = scan(batch, self.p, a, b, n, 1.0, img);
+            self.evaluations += n.max(2) as u32;
+            if s.score > best.score {
+                best = s;
+            }
+        }
+        best
+    }
+}
+
+/// Brent's method within one step of a search's best, the estimate of the speed found.
+fn polish(batch: &Batch, p: &CmaxParams, best: Scan, evaluations: u32, img: &mut WarpImage) -> Option<Estimate> {
     if !best.omega.is_finite() {
         return None;
     }
     let (w0, dw) = (best.omega, best.step);
     let (w, r, n) = brent::maximise(|w| objective(batch, w, p, img), w0 - dw, w0 + dw, w0, p.tol_rpm * RPM, 100);
-    evaluations += n;
     // Leave the image of the chosen speed behind for callers that show it.
     objective(batch, w, p, img);
-    Some(Estimate { omega: w, rpm: w.abs() / RPM, direction: if w >= 0.0 { 1 } else { -1 }, objective: r, evaluations })
+    Some(Estimate { omega: w, rpm: w.abs() / RPM, direction: if w >= 0.0 { 1 } else { -1 }, objective: r, evaluations: evaluations + n })
+}
+
+impl CmaxParams {
+    /// The speed ranges a global scan covers (rad/s, signed): `rpm_min..rpm_max` in the
+    /// directions `direction` allows.
+    fn global_ranges(&self) -> Vec<(f64, f64)> {
+        let (lo, hi) = (self.rpm_min * RPM, self.rpm_max * RPM);
+        let mut ranges = Vec::new();
+        if self.direction != Direction::Negative {
+            ranges.push((lo, hi));
+        }
+        if self.direction != Direction::Positive {
+            ranges.push((-hi, -lo));
+        }
+        ranges
+    }
 }
 
 /// [`estimate`], then the n-blade aliases of the batch's span checked explicitly: an
@@ -828,7 +959,27 @@ pub fn estimate(batch: &Batch, p: &CmaxParams, prior: Option<f64>, img: &mut War
 /// of the same sign inside `rpm_min..rpm_max` costs one evaluation, and a full search only
 /// when it scores above the estimate; the better estimate is kept.
 pub fn estimate_checking_aliases(batch: &Batch, p: &CmaxParams, prior: Option<f64>, blades: u32, img: &mut WarpImage) -> Option<Estimate> {
-    let mut e = estimate(batch, p, prior, img)?;
+    estimate_checking_aliases_from(batch, p, prior, &[], blades, img)
+}
+
+/// [`estimate_checking_aliases`]; without a prior, the speeds another scan of the batch
+/// nominated (`nominees`, when any lies in range) are refined instead of a global scan.
+pub fn estimate_checking_aliases_from(
+    batch: &Batch,
+    p: &CmaxParams,
+    prior: Option<f64>,
+    nominees: &[Nominee],
+    blades: u32,
+    img: &mut WarpImage,
+) -> Option<Estimate> {
+    let nominated = match prior {
+        None if !nominees.is_empty() => estimate_from_nominees(batch, p, nominees, img),
+        _ => None,
+    };
+    let mut e = match nominated {
+        Some(e) => e,
+        None => estimate(batch, p, prior, img)?,
+    };
     let span = 2.0 * batch.half_span();
     if span <= 0.0 || blades == 0 {
         return Some(e);

@@ -18,7 +18,7 @@ pub mod segmenter;
 mod simd;
 pub mod turns;
 
-pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Objective, Voting, WarpImage, estimate, objective};
+pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Nominee, Objective, Voting, WarpImage, estimate, objective};
 
 #[cfg(test)]
 mod tests;

@@ -327,3 +327,33 @@ fn a_first_estimate_is_replaced_only_by_a_speed_its_batch_prefers() {
     let kept = crate::cmax::rechecked(&b, right, Some(0.93 * omega), &p, 2, &mut img);
     assert_eq!(kept.omega, right.omega);
 }
+
+#[test]
+fn a_batch_refines_what_a_coarser_scan_of_it_nominated() {
+    // The batcher's scan (its 400-event subset, nearest votes) nominates; the estimator's
+    // (every event, bilinear) refines those and lands where its own global scan does, for
+    // far fewer evaluations.
+    let rpm = 4200.0;
+    let (ev, truth) = simulate(|p| p.rpm = rpm, 5);
+    let o = batch_of(&ev, &truth[0], 12_000, 2 * sixth_turn_us(rpm));
+    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
+    let stride = o.x.len().div_ceil(400);
+    let thin = |v: &[f32]| v.iter().step_by(stride).copied().collect::<Vec<_>>();
+    let (sx, sy, st) = (thin(&o.x), thin(&o.y), thin(&o.t));
+    let sub = Batch { x: &sx, y: &sy, t_s: &st, ..b };
+    let (mut img, mut nominees) = (WarpImage::default(), Vec::new());
+    let coarse = crate::cmax::estimate_nominating(&sub, &CmaxParams::default(), None, &mut img, &mut nominees).expect("coarse");
+    assert!(!nominees.is_empty() && nominees.iter().any(|n| (n.omega - coarse.omega).abs() <= n.bracket), "{nominees:?}");
+    let fine = CmaxParams { voting: Voting::Bilinear, ..CmaxParams::default() };
+    let global = estimate(&b, &fine, None, &mut img).expect("global");
+    let refined = crate::cmax::estimate_from_nominees(&b, &fine, &nominees, &mut img).expect("refined");
+    assert!((refined.rpm - rpm).abs() / rpm < 1e-3, "{} RPM from {} events", refined.rpm, o.x.len());
+    assert!((refined.rpm - global.rpm).abs() < 0.5, "refined {} vs global {}", refined.rpm, global.rpm);
+    assert!(refined.evaluations * 4 < global.evaluations, "{} vs {}", refined.evaluations, global.evaluations);
+    // Only nominees inside the range and direction count; none left is no estimate.
+    let elsewhere = CmaxParams { rpm_min: 6000.0, rpm_max: 9000.0, ..fine.clone() };
+    assert_eq!(crate::cmax::estimate_from_nominees(&b, &elsewhere, &nominees, &mut img), None);
+    // About a prior nothing is nominated.
+    crate::cmax::estimate_nominating(&sub, &CmaxParams::default(), Some(coarse.omega), &mut img, &mut nominees).expect("tracked");
+    assert!(nominees.is_empty(), "{nominees:?}");
+}

@@ -132,6 +132,10 @@ pub struct EventBatch {
     pub bundles: u32,
     /// The batcher's current speed (rad/s, signed), a prior for the estimator.
     pub prior_omega: Option<f64>,
+    /// What the batcher's own global scan of this batch nominated (empty when it searched
+    /// about a prior): an estimator of the batch may refine these instead of scanning the
+    /// whole speed range again.
+    pub nominees: Vec<eventpro_events::Nominee>,
     /// Wall-clock time the batch's last event was available, for latency.
     pub ready_at: std::time::Instant,
 }

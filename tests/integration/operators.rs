@@ -3,7 +3,7 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use eventpro_events::{EventPacket, SensorSize};
+use eventpro_events::{EventPacket, Nominee, SensorSize};
 use eventpro_graph::yaml::Yaml;
 use eventpro_graph::{BuildContext, ColumnData, EventMsg, Message, Operator, Outputs, PrepareContext};
 
@@ -395,6 +395,29 @@ fn cmax_first_estimate_recovers_from_a_batcher_prior_of_the_wrong_sign() {
 }
 
 #[test]
+fn cmax_first_estimate_refines_the_batchers_nominees_in_its_range() {
+    // A two-blade bar at 3000 RPM in batches without a prior. Told by the batcher that its
+    // scan nominated 2000 RPM (within 5 rad/s), the first estimate refines that instead of
+    // scanning the whole range: there it finds the best near 2000 RPM (within the bracket
+    // and a step, 16 rad/s or 153 RPM), not the truth. Nominees outside the estimator's
+    // range are no help: it scans globally and finds 3000 RPM.
+    let ev = spinning_bar(3000.0, 40_000);
+    let rad_s = |rpm: f64| rpm * std::f64::consts::TAU / 60.0;
+    let with = |rpm: f64| -> Vec<Arc<eventpro_graph::EventBatch>> {
+        batched("{ mode: fixed_time, batch_us: 5000, sample_events: 0 }", &ev)
+            .into_iter()
+            .map(|b| Arc::new(eventpro_graph::EventBatch { nominees: vec![Nominee { omega: rad_s(rpm), bracket: 5.0 }], ..(*b).clone() }))
+            .collect()
+    };
+    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0, verify_first: false }";
+    let trusted = &cmax_speeds(params, &with(2000.0))[0];
+    assert!((trusted.rpm - 2000.0).abs() < 200.0, "{trusted:?}");
+    let scanned = &cmax_speeds(params, &with(9000.0))[0];
+    assert!((scanned.rpm - 3000.0).abs() / 3000.0 < 1e-2, "{scanned:?}");
+    assert!((cmax_speeds(params, &with(3000.0))[0].rpm - scanned.rpm).abs() < 1.0);
+}
+
+#[test]
 fn adaptive_first_batch_waits_for_the_rim_travel() {
     // 3000 RPM on a 20 px disc: 400 px of rim travel is 20 rad, 63.7 ms. The first 8 bundles
     // (4 ms) only warm the tracked speed up; the first batch then grows to that travel.
@@ -405,8 +428,14 @@ fn adaptive_first_batch_waits_for_the_rim_travel() {
     };
     let (span, prior) = first_span("{ bundle_us: 500, max_bundles: 8, min_rim_travel_px: 400, sample_events: 0 }");
     assert!((63_500..=66_000).contains(&span), "first batch {span} us");
-    // The warm-up speed is no prior: the first full batch is searched over the whole range.
+    // The warm-up speed is no prior: the first full batch is searched over the whole range,
+    // and what that scan nominated goes with the batch (3000 RPM among it); a batch
+    // searched about a prior carries none.
     assert_eq!(prior, None);
+    let b = batched("{ bundle_us: 500, max_bundles: 8, min_rim_travel_px: 400, sample_events: 0 }", &ev);
+    let omega = 3000.0 * std::f64::consts::TAU / 60.0;
+    assert!(b[0].nominees.iter().any(|n| (n.omega - omega).abs() <= n.bracket), "{:?}", b[0].nominees);
+    assert!(b.len() > 1 && b[1..].iter().all(|b| b.prior_omega.is_some() && b.nominees.is_empty()));
     let (span, _) = first_span("{ bundle_us: 500, max_bundles: 8, sample_events: 0 }");
     assert_eq!(span, 4000, "without a rim travel the first batch is the bundle cap");
     // A warm-up of 40 bundles: the tracked speed comes from 20 ms, and the first batch

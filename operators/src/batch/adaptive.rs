@@ -25,7 +25,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use eventpro_cer::batching::{SpeedHistory, consistency_rate, rim_travel_px};
-use eventpro_cer::{CmaxParams, Coords, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, Nominee, WarpImage};
 use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -236,7 +236,8 @@ fn far_from_circle(disc: &Disc, cmax: &CmaxParams) -> bool {
 }
 
 /// The batcher's own speed estimate on `c` (an evenly strided subset of `tracking_events`
-/// of it), searched near `prior` when there is one.
+/// of it), searched near `prior` when there is one; what a global scan nominated is left
+/// in `nominees`.
 fn track_speed(
     mut c: Coords,
     disc: &Disc,
@@ -244,9 +245,10 @@ fn track_speed(
     tracking_events: u32,
     cmax: &CmaxParams,
     img: &mut WarpImage,
+    nominees: &mut Vec<Nominee>,
 ) -> Option<f64> {
     c.keep_every(c.x.len().div_ceil(tracking_events.max(1) as usize));
-    eventpro_cer::estimate(&c.batch(disc), cmax, prior, img).map(|e| e.omega)
+    eventpro_cer::cmax::estimate_nominating(&c.batch(disc), cmax, prior, img, nominees).map(|e| e.omega)
 }
 
 impl AdaptiveBatcher {
@@ -308,10 +310,11 @@ impl AdaptiveBatcher {
         }
         let prior = tr.omega.filter(|_| !tr.warm_up_only);
         tr.warm_up_only = false;
+        let mut nominees = Vec::new();
         if self.p.mode == BatchMode::Adaptive {
             // Update the speed the next consistency checks warp with.
             let c = Coords::from_packet(&kept, 0..kept.len(), (start + t_end) / 2, &tr.disc, false);
-            if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img) {
+            if let Some(w) = track_speed(c, &tr.disc, prior, self.p.tracking_events, &self.cmax, &mut self.img, &mut nominees) {
                 tr.omega = Some(w);
                 // Measured about an ellipse already: the shape's settling says nothing new.
                 tr.ellipse_known |= far_from_circle(&tr.disc, &self.cmax);
@@ -330,6 +333,7 @@ impl AdaptiveBatcher {
             events_total: end as u32,
             bundles,
             prior_omega: prior,
+            nominees,
             ready_at: Instant::now(),
         };
         out.emit(OUT_BATCHES, Message::Batch(Arc::new(batch)));
@@ -378,7 +382,7 @@ impl AdaptiveBatcher {
                 // grows on until its rim travel is reached, so the first estimate is as fine as
                 // the rest.
                 let c = Coords::from_packet(&tr.events, 0..k2, (start + cand_end) / 2, &tr.disc, false);
-                let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img);
+                let w = track_speed(c, &tr.disc, None, self.p.tracking_events, &self.cmax, &mut self.img, &mut Vec::new());
                 tr.omega = w;
                 tr.warm_up_only = w.is_some();
                 if w.is_none() || rim_travel_px(w, cand_end - start, tr.disc.radius) >= self.p.min_rim_travel_px {

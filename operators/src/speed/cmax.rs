@@ -390,7 +390,11 @@ impl CmaxRotation {
         // orbiting object's axis it is no prior.
         let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
         let prior = tracked.or(b.prior_omega.filter(|_| !own_axis));
-        let e = eventpro_cer::cmax::estimate_checking_aliases(&batch, &self.c.p, prior, self.c.blades, &mut self.img)?;
+        // Without a prior, what the batcher's global scan of this batch nominated is refined
+        // on the estimator's events, instead of a second global scan (most of a first
+        // estimate's CPU). Its scan was about the disc's centre: about another axis, none.
+        let nominees = if own_axis { &[][..] } else { &b.nominees[..] };
+        let e = eventpro_cer::cmax::estimate_checking_aliases_from(&batch, &self.c.p, prior, nominees, self.c.blades, &mut self.img)?;
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
         // before it were held back) is checked against a global scan of both directions
         // (`verify_first`, with `direction: auto`): the prior can be off in speed and in sign.
