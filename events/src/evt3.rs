@@ -154,21 +154,25 @@ pub(crate) fn decode(
             VECT_12 | VECT_8 => {
                 let (mask, width) = if w >> 12 == VECT_12 { (w & 0xFFF, 12) } else { (w & 0xFF, 8) };
                 if s.seen_time_high && mask != 0 {
-                    let t = s.t();
+                    let (y, pol, base_x) = (s.y, s.pol, s.base_x);
                     let mut m = mask;
-                    while m != 0 {
-                        let bit = m.trailing_zeros() as u16;
-                        let x = s.base_x + bit;
-                        if x as u32 >= w_lim || s.y as u32 >= h_lim {
-                            bad = Some((i, x as u32, s.y as u32));
-                            break;
+                    out.push_run(s.t(), usize::MAX, || {
+                        if m == 0 {
+                            return None;
                         }
-                        out.push(t, x, s.y, s.pol);
+                        let x = base_x + m.trailing_zeros() as u16;
+                        if x as u32 >= w_lim || y as u32 >= h_lim {
+                            bad = Some((i, x as u32, y as u32));
+                            return None;
+                        }
                         m &= m - 1;
-                    }
+                        Some((x, y, pol))
+                    });
                     if bad.is_some() {
                         break;
                     }
+                    // The room holds a whole vector word past `target` (MAX_READ_OVERSHOOT).
+                    assert!(m == 0, "EVT3 decode: a vector word's events past the room reserved");
                 }
                 s.base_x += width;
             }
