@@ -21,9 +21,10 @@
 //!   middle in time, both voting nearest whatever `voting` says, as they only nominate —
 //!   and at full resolution, with `voting`, within the best few coarse peaks; a batch of
 //!   more than 600 events or with bilinear votes is nominated on an even subset of 600
-//!   with nearest votes at every step too, and a wide bracket is located on that subset
-//!   before the whole batch scores two steps either way of it: the batch's own objective
-//!   still ranks the candidates). What a global scan nominated can be refined on another
+//!   with nearest votes at every step too, and every candidate's bracket is scanned on
+//!   that subset, the best three of those scored on the whole batch two steps either way of
+//!   their subset's best: the batch's own objective picks among them). What a global scan
+//!   nominated can be refined on another
 //!   estimator's events of the same batch ([`estimate_from_nominees`]: the batcher's scan
 //!   spares `cmax.rotation` its own);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
@@ -891,31 +892,45 @@ impl<'a, 'b> Refiner<'a, 'b> {
     }
 
     /// Each candidate's bracket scanned on the full-resolution batch; the best wins. Both
-    /// coarse variants often nominate the same peak: it is scanned once. With `on_subset`, a
-    /// bracket wider than `GLOBAL_REFINE_STEPS` steps is first scanned on the subset, and
-    /// only that scan's best `GLOBAL_REFINE_STEPS` steps either way on the batch: the
-    /// candidates are still ranked by the batch's own objective.
+    /// coarse variants often nominate the same peak: it is scanned once. With `on_subset`,
+    /// each bracket is first scanned on the subset (every step, nearest votes), and only the
+    /// [`REFINED_PEAKS`] best of those on the batch, `GLOBAL_REFINE_STEPS` steps either way
+    /// of their subset's best: up to a dozen candidates each scanned on thousands of
+    /// bilinear events were most of a first estimate's CPU.
     fn refine(&mut self, candidates: &[Nominee], on_subset: bool, img: &mut WarpImage) -> Scan {
         let (batch, step) = (self.batch, self.step);
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut scanned: Vec<Nominee> = Vec::with_capacity(candidates.len());
+        // With `on_subset`: (subset score, full-resolution range) of each located candidate.
+        let mut located: Vec<(f64, f64, f64, usize)> = Vec::new();
         for &c in candidates {
             if scanned.iter().any(|v| (v.omega - c.omega).abs() <= v.bracket.min(c.bracket)) {
                 continue;
             }
             scanned.push(c);
-            let (mut a, mut b) = (c.omega - c.bracket, c.omega + c.bracket);
-            let mut n = ((b - a) / step).ceil() as usize + 1;
-            if on_subset && n > 2 * GLOBAL_REFINE_STEPS + 1 {
+            let (a, b) = (c.omega - c.bracket, c.omega + c.bracket);
+            let n = ((b - a) / step).ceil() as usize + 1;
+            if on_subset {
                 let half_span = self.half_span;
                 let sub = self.subset.get_or_insert_with(|| even_subset(batch, half_span));
-                let located = scan(&sub.batch_like(batch), &self.nominating, a, b, n, 1.0, img);
-                self.evaluations += n as u32;
+                let at = scan(&sub.batch_like(batch), &self.nominating, a, b, n, 1.0, img);
+                self.evaluations += n.max(2) as u32;
                 let reach = GLOBAL_REFINE_STEPS as f64 * step;
-                (a, b, n) = (located.omega - reach, located.omega + reach, 2 * GLOBAL_REFINE_STEPS + 1);
+                located.push((at.score, at.omega - reach, at.omega + reach, 2 * GLOBAL_REFINE_STEPS + 1));
+                continue;
             }
             let s = scan(batch, self.p, a, b, n, 1.0, img);
             self.evaluations += n.max(2) as u32;
+            if s.score > best.score {
+                best = s;
+            }
+        }
+        // Located on the subset at full resolution, the candidates are ranked there, and only
+        // the best few scored on the batch.
+        located.sort_by(|x, y| y.0.total_cmp(&x.0));
+        for &(_, a, b, n) in located.iter().take(REFINED_PEAKS) {
+            let s = scan(batch, self.p, a, b, n, 1.0, img);
+            self.evaluations += n as u32;
             if s.score > best.score {
                 best = s;
             }
@@ -1004,7 +1019,25 @@ pub fn estimate_checking_aliases_from(
 /// objective. A first estimate has no tracked speed to trust: a global scan's coarse images
 /// can rank a neighbouring peak first, and a coarse prior can hold a narrow search far off.
 pub fn rechecked(batch: &Batch, e: Estimate, prior: Option<f64>, p: &CmaxParams, blades: u32, img: &mut WarpImage) -> Estimate {
-    match estimate_checking_aliases(batch, p, prior, blades, img) {
+    rechecked_from(batch, e, prior, &[], p, blades, img)
+}
+
+/// [`rechecked`] without a prior, `nominees` (another global scan's, when any lies in
+/// range) refined instead of a global scan.
+pub fn rechecked_among(batch: &Batch, e: Estimate, nominees: &[Nominee], p: &CmaxParams, blades: u32, img: &mut WarpImage) -> Estimate {
+    rechecked_from(batch, e, None, nominees, p, blades, img)
+}
+
+fn rechecked_from(
+    batch: &Batch,
+    e: Estimate,
+    prior: Option<f64>,
+    nominees: &[Nominee],
+    p: &CmaxParams,
+    blades: u32,
+    img: &mut WarpImage,
+) -> Estimate {
+    match estimate_checking_aliases_from(batch, p, prior, nominees, blades, img) {
         Some(again) if again.objective > e.objective => again,
         _ => e,
     }

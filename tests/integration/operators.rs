@@ -395,12 +395,42 @@ fn cmax_first_estimate_recovers_from_a_batcher_prior_of_the_wrong_sign() {
 }
 
 #[test]
+fn cmax_first_check_refines_what_the_batcher_nominated_for_a_held_batch() {
+    // The scene of the wrong-sign test: the batcher's prior says -700 RPM for a +3000 RPM
+    // bar. Its first batch, held until the disc's shape is known, carried what the
+    // batcher's global scan nominated; the first estimated batch's check refines those (their
+    // brackets widened to track_window_min) instead of scanning the whole range. Nominated
+    // near the truth, the check finds it; nominated only near 2000 RPM, it cannot.
+    let mut ev = spinning_bar(3000.0, 40_000);
+    ev.extend(spinning(-700.0, 40_000, 4..=9, &[1.0, -1.0]));
+    ev.sort_by_key(|e| e.0);
+    let rad_s = |rpm: f64| rpm * std::f64::consts::TAU / 60.0;
+    let with = |rpm: f64| -> Vec<Arc<eventpro_graph::EventBatch>> {
+        let b = batched("{ mode: fixed_time, batch_us: 5000, sample_events: 0 }", &ev);
+        b.iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let nominees = if i == 0 { vec![Nominee { omega: rad_s(rpm), bracket: 1.0 }] } else { Vec::new() };
+                Arc::new(eventpro_graph::EventBatch { prior_omega: Some(rad_s(-700.0)), shape_settled: i > 0, nominees, ..(**b).clone() })
+            })
+            .collect()
+    };
+    let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0 }";
+    let found = &cmax_speeds(params, &with(3030.0))[0];
+    assert_eq!(found.t_us, 10_000, "the held batch is not estimated: {found:?}");
+    assert!(found.direction == 1 && (found.rpm - 3000.0).abs() / 3000.0 < 1e-2, "{found:?}");
+    let missed = &cmax_speeds(params, &with(2000.0))[0];
+    assert_eq!(missed.direction, -1, "{missed:?}");
+}
+
+#[test]
 fn cmax_first_estimate_refines_the_batchers_nominees_in_its_range() {
     // A two-blade bar at 3000 RPM in batches without a prior. Told by the batcher that its
     // scan nominated 2000 RPM (within 5 rad/s), the first estimate refines that instead of
     // scanning the whole range: there it finds the best near 2000 RPM (within the bracket
-    // and a step, 16 rad/s or 153 RPM), not the truth. Nominees outside the estimator's
-    // range are no help: it scans globally and finds 3000 RPM.
+    // and three steps, where the batch scores the located best two steps either way and
+    // Brent's method one more: 38 rad/s or 363 RPM), not the truth. Nominees outside the
+    // estimator's range are no help: it scans globally and finds 3000 RPM.
     let ev = spinning_bar(3000.0, 40_000);
     let rad_s = |rpm: f64| rpm * std::f64::consts::TAU / 60.0;
     let with = |rpm: f64| -> Vec<Arc<eventpro_graph::EventBatch>> {
@@ -411,7 +441,7 @@ fn cmax_first_estimate_refines_the_batchers_nominees_in_its_range() {
     };
     let params = "{ blades: 2, rpm_range: [500, 6000], min_interval_us: 0, verify_first: false }";
     let trusted = &cmax_speeds(params, &with(2000.0))[0];
-    assert!((trusted.rpm - 2000.0).abs() < 200.0, "{trusted:?}");
+    assert!((trusted.rpm - 2000.0).abs() < 400.0, "{trusted:?}");
     let scanned = &cmax_speeds(params, &with(9000.0))[0];
     assert!((scanned.rpm - 3000.0).abs() / 3000.0 < 1e-2, "{scanned:?}");
     assert!((cmax_speeds(params, &with(3000.0))[0].rpm - scanned.rpm).abs() < 1.0);

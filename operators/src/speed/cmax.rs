@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use eventpro_cer::centre::OrbitTracker;
 use eventpro_cer::turns::{Span, TurnWindow};
-use eventpro_cer::{CmaxParams, Coords, Direction, Objective, Voting, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, Direction, Nominee, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
 use eventpro_graph::{
@@ -180,8 +180,10 @@ pub struct CmaxOpParams {
     pub min_interval_us: i64,
     /// Check each propeller's first estimate before it is emitted (ours, for the cold start;
     /// docs/decisions.md). A first batch estimated about the batcher's prior (its coarse
-    /// tracking speed, when earlier batches were held back) is also scanned globally (both
-    /// directions with `direction: auto`: a prior can have the wrong sign too); the
+    /// tracking speed, when earlier batches were held back) is also searched globally (both
+    /// directions with `direction: auto`: a prior can have the wrong sign too; the speeds
+    /// the batcher's global scan of a held batch nominated, brackets widened to
+    /// `track_window_min`, when there was one, else a global scan of its own); the
     /// estimate is then held until the second batch is estimated, its batch searched again
     /// about the second's speed, and whichever speed the first batch's objective prefers is
     /// kept. Both failures were seen on randomized scenes: a global scan settling on a
@@ -318,6 +320,9 @@ struct PropellerState {
     estimated: u32,
     /// `verify_first`: the first estimate, until the second batch's checks it.
     unverified: Option<Estimated>,
+    /// What the batcher's global scan of the propeller's latest batch to carry any
+    /// nominated ([`EventBatch::nominees`]), brackets widened to `track_window_min`.
+    nominees: Vec<Nominee>,
     /// `min_span_turns`: the recent batches, and the latest estimate while the window is
     /// still shorter (reported if the stream ends first; its CPU counts every estimate
     /// before it).
@@ -400,8 +405,12 @@ impl CmaxRotation {
         // (`verify_first`, with `direction: auto`): the prior can be off in speed and in sign.
         // Kept to the estimate's direction (the prior's), a held-out randomized row (5 blades
         // at 43°, 100 lux, +3,973 RPM; the batcher's prior -671 RPM) measured -1,421 RPM.
+        // The check refines what the batcher's global scan of an earlier batch (one held back)
+        // nominated, when it scanned one, instead of scanning the whole range again.
         let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
-            eventpro_cer::cmax::rechecked(&batch, e, None, &self.c.p, self.c.blades, &mut self.img)
+            let remembered = self.propellers.get(&b.propeller).map_or(&[][..], |s| &s.nominees[..]);
+            let nominees = if own_axis { &[][..] } else { remembered };
+            eventpro_cer::cmax::rechecked_among(&batch, e, nominees, &self.c.p, self.c.blades, &mut self.img)
         } else {
             e
         };
@@ -414,6 +423,11 @@ impl CmaxRotation {
     fn estimate_and_emit(&mut self, b: &EventBatch, frame: Option<Frame>, fit_us: f64, out: &mut Outputs) {
         let own_axis = frame.as_ref().is_some_and(|f| f.own_axis);
         let state = self.propellers.entry(b.propeller).or_default();
+        if !b.nominees.is_empty() {
+            // Kept for a later batch's check: the speed may have moved since.
+            let widest = self.c.p.track_window_min;
+            state.nominees = b.nominees.iter().map(|n| Nominee { bracket: n.bracket.max(widest * n.omega.abs()), ..*n }).collect();
+        }
         if self.c.hold_until_shape_known && !b.shape_settled && !own_axis {
             Held::note(&mut state.held_for_shape, b);
             return;
