@@ -19,12 +19,8 @@
 //!   moves rim events by half a pixel picks the bracket (when the step count would exceed
 //!   `max_scan`: first coarser — cells up to a sixth of the radius, then only the batch's
 //!   middle in time, both voting nearest whatever `voting` says, as they only nominate —
-//!   and at full resolution, with `voting`, within the best few coarse peaks; a batch of
-//!   more than 600 events or with bilinear votes is nominated on an even subset of 600
-//!   with nearest votes at every step too, and every candidate's bracket is scanned on
-//!   that subset, the best three of those scored on the whole batch two steps either way of
-//!   their subset's best: the batch's own objective picks among them). What a global scan
-//!   nominated can be refined on another
+//!   and at full resolution, with `voting`, within the best few coarse peaks). What a
+//!   global scan nominated can be refined on another
 //!   estimator's events of the same batch ([`estimate_from_nominees`]: the batcher's scan
 //!   spares `cmax.rotation` its own);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
@@ -763,17 +759,13 @@ pub fn estimate_nominating(
     // with `p`'s own voting: nearest votes (a table lookup per cell) nominate as well as
     // bilinear ones (four votes an event and an exp per cell) at a fraction of the cost.
     let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-    // A global scan of a batch the subset and nearest votes would change is only nominated
-    // on them, at every step as well: scored with `p` on the whole batch, its hundreds of
-    // steps were most of a first estimate's cost (bilinear votes on 1,500-7,900 events).
-    let nominated = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
     let mut refiner = Refiner::new(batch, p, step, half_span);
     let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage, nominees: &mut Vec<Nominee>| {
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut candidates = Vec::new();
         for &(a, b) in ranges {
             let n = ((b - a) / step).ceil() as usize + 1;
-            if n <= max_scan && !(global && nominated) {
+            if n <= max_scan {
                 let s = scan(batch, p, a, b, n, 1.0, img);
                 evaluations += n.max(2) as u32;
                 if global {
@@ -786,29 +778,20 @@ pub fn estimate_nominating(
             }
             let factor = (n as f64 / max_scan as f64).ceil();
             let cell_cap = (batch.radius / MIN_COARSE_CELLS_PER_RADIUS).floor().max(1.0);
-            let variants: &[(f64, f64)] = match (global, n <= max_scan) {
-                (true, true) => &[(1.0, 1.0)],
-                (true, false) => &[(cell_cap.min(factor), 1.0), (1.0, factor)],
-                (false, _) => &[(factor, 1.0)],
-            };
+            let variants: &[(f64, f64)] = if global { &[(cell_cap.min(factor), 1.0), (1.0, factor)] } else { &[(factor, 1.0)] };
             for &(bin, time_factor) in variants {
                 // A global coarse scan only nominates peaks for the full-resolution pass, so
                 // it runs on an even subset of at most `GLOBAL_COARSE_EVENTS` events.
                 // Around a prior every event is scanned: no subset to build on this hot path.
                 let s = if global {
                     let sub = even_subset(batch, half_span / time_factor);
-                    scan(&sub.batch_like(batch), &nominating, a, b, n.min(max_scan), bin, img)
+                    scan(&sub.batch_like(batch), &nominating, a, b, max_scan, bin, img)
                 } else {
                     scan(batch, p, a, b, max_scan, bin, img)
                 };
-                evaluations += n.min(max_scan) as u32;
+                evaluations += max_scan as u32;
                 best.at_edge |= s.score > best.score && s.at_edge;
-                // A peak nominated at every step may sit a step or two off the batch's own.
-                let (refined, bracket) = match (global, n <= max_scan) {
-                    (true, true) => (REFINED_PEAKS, GLOBAL_REFINE_STEPS as f64 * s.step),
-                    (true, false) => (REFINED_PEAKS, s.step),
-                    (false, _) => (1, p.tracked_bracket_steps * s.step),
-                };
+                let (refined, bracket) = if global { (REFINED_PEAKS, s.step) } else { (1, p.tracked_bracket_steps * s.step) };
                 candidates.extend(s.peaks.iter().take(refined).map(|&(w, _)| Nominee { omega: w, bracket }));
                 if s.peaks.is_empty() && s.omega.is_finite() {
                     candidates.push(Nominee { omega: s.omega, bracket });
@@ -818,7 +801,7 @@ pub fn estimate_nominating(
         if global {
             nominees.extend_from_slice(&candidates);
         }
-        let refined = refiner.refine(&candidates, global && nominated, img);
+        let refined = refiner.refine(&candidates, false, img);
         evaluations += std::mem::take(&mut refiner.evaluations);
         if refined.score > best.score {
             best = Scan { at_edge: best.at_edge, ..refined };
@@ -853,9 +836,11 @@ pub fn estimate_nominating(
 }
 
 /// The speed maximising the objective of `batch` among `nominees` (another scan's of the
-/// same batch, [`estimate_nominating`]), each refined at full resolution within its bracket
-/// as a global scan refines its own (those outside `p`'s range and direction left out).
-/// `None` when none is left, or as [`estimate`] is.
+/// same batch, [`estimate_nominating`]; those outside `p`'s range and direction left out):
+/// each bracket scanned at every step on the batch's even subset of 600 events with nearest
+/// votes, and the best three of those on the batch, two steps either way of their subset's
+/// best (scanning up to a dozen brackets on thousands of bilinear events would cost what
+/// the global scan it replaces did). `None` when none is left, or as [`estimate`] is.
 pub fn estimate_from_nominees(batch: &Batch, p: &CmaxParams, nominees: &[Nominee], img: &mut WarpImage) -> Option<Estimate> {
     let half_span = batch.half_span();
     if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
@@ -867,9 +852,10 @@ pub fn estimate_from_nominees(batch: &Batch, p: &CmaxParams, nominees: &[Nominee
         return None;
     }
     let step = 0.5 / (batch.radius * half_span);
-    let nominated = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
+    // A batch no larger than the subset, voting as it does, is its own subset.
+    let on_subset = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
     let mut refiner = Refiner::new(batch, p, step, half_span);
-    let best = refiner.refine(&inside, nominated, img);
+    let best = refiner.refine(&inside, on_subset, img);
     polish(batch, p, best, refiner.evaluations, img)
 }
 
