@@ -650,8 +650,9 @@ const REFINED_PEAKS: usize = 3;
 /// Events a global coarse scan runs on at most (an even subset).
 const GLOBAL_COARSE_EVENTS: usize = 600;
 
-/// A global candidate located on the subset is scanned on the whole batch this many
-/// half-pixel steps either way of that location.
+/// Half-pixel steps either way: of a direct global scan's peak, the bracket it is nominated
+/// with (a refinement on other events may find its best a step or two off); of a nominee's
+/// best on the subset, the batch's scan ([`estimate_from_nominees`]).
 const GLOBAL_REFINE_STEPS: usize = 2;
 
 /// A coarse scan's cells are at most `radius / this`.
@@ -866,7 +867,8 @@ struct Refiner<'a, 'b> {
     nominating: CmaxParams,
     step: f64,
     half_span: f64,
-    /// The batch's even subset a wide bracket is first scanned on (built when first needed).
+    /// The batch's even subset nominees' brackets are first scanned on (built when first
+    /// needed).
     subset: Option<Coords>,
     evaluations: u32,
 }
