@@ -23,19 +23,12 @@ import numpy as np
 def main():
     a = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     a.add_argument("out")
-    a.add_argument("--blades", type=int, default=2)
-    a.add_argument("--radius-px", type=float, default=160.0)
-    a.add_argument("--hub-px", type=float, default=12.0)
-    a.add_argument("--chord-px", type=float, default=18.0)
-    a.add_argument("--view-deg", type=float, default=5.0)
-    a.add_argument("--major-deg", type=float, default=20.0)
-    a.add_argument("--rpm", type=float, default=5000.0)
-    a.add_argument("--ripple-rpm", type=float, default=0.0)
-    a.add_argument("--ripple-hz", type=float, default=5.0)
-    a.add_argument("--duration-s", type=float, default=0.3)
-    a.add_argument("--jitter-us", type=float, default=15.0)
-    a.add_argument("--noise-hz", type=float, default=2.0)
-    a.add_argument("--seed", type=int, default=1)
+    # Each option's type is its default's.
+    defaults = {"blades": 2, "radius-px": 160.0, "hub-px": 12.0, "chord-px": 18.0, "view-deg": 5.0,
+                "major-deg": 20.0, "rpm": 5000.0, "ripple-rpm": 0.0, "ripple-hz": 5.0,
+                "duration-s": 0.3, "jitter-us": 15.0, "noise-hz": 2.0, "seed": 1}
+    for name, default in defaults.items():
+        a.add_argument("--" + name, type=type(default), default=default)
     o = a.parse_args()
     if o.rpm <= 0 or not 0 <= o.ripple_rpm < o.rpm or (o.ripple_rpm and o.ripple_hz <= 0):
         a.error("expected --rpm > 0, 0 <= --ripple-rpm < --rpm and, with a ripple, --ripple-hz > 0")

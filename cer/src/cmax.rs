@@ -742,13 +742,9 @@ pub fn estimate_nominating(
     nominees: &mut Vec<Nominee>,
 ) -> Option<Estimate> {
     nominees.clear();
-    let half_span = batch.half_span();
-    if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
-        return None;
-    }
+    let mut refiner = Refiner::new(batch, p)?;
+    let (half_span, step) = (refiner.half_span, refiner.step);
     let (lo, hi) = (p.rpm_min * RPM, p.rpm_max * RPM);
-    // A step that moves rim events by half a pixel.
-    let step = 0.5 / (batch.radius * half_span);
     let mut evaluations = 0u32;
     // Around a prior the window is narrow: one coarse scan on bigger cells, its best step
     // refined. A `global` scan (the whole speed range) is coarsened two ways — bigger cells
@@ -759,8 +755,6 @@ pub fn estimate_nominating(
     // A global coarse scan only nominates peaks, which the full-resolution pass then scores
     // with `p`'s own voting: nearest votes (a table lookup per cell) nominate as well as
     // bilinear ones (four votes an event and an exp per cell) at a fraction of the cost.
-    let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-    let mut refiner = Refiner::new(batch, p, step, half_span);
     let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage, nominees: &mut Vec<Nominee>| {
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut candidates = Vec::new();
@@ -786,7 +780,7 @@ pub fn estimate_nominating(
                 // Around a prior every event is scanned: no subset to build on this hot path.
                 let s = if global {
                     let sub = even_subset(batch, half_span / time_factor);
-                    scan(&sub.batch_like(batch), &nominating, a, b, max_scan, bin, img)
+                    scan(&sub.batch_like(batch), &refiner.nominating, a, b, max_scan, bin, img)
                 } else {
                     scan(batch, p, a, b, max_scan, bin, img)
                 };
@@ -843,28 +837,26 @@ pub fn estimate_nominating(
 /// best (scanning up to a dozen brackets on thousands of bilinear events would cost what
 /// the global scan it replaces did). `None` when none is left, or as [`estimate`] is.
 pub fn estimate_from_nominees(batch: &Batch, p: &CmaxParams, nominees: &[Nominee], img: &mut WarpImage) -> Option<Estimate> {
-    let half_span = batch.half_span();
-    if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
-        return None;
-    }
+    let mut refiner = Refiner::new(batch, p)?;
     let ranges = p.global_ranges();
     let inside: Vec<Nominee> = nominees.iter().copied().filter(|n| ranges.iter().any(|&(a, b)| (a..=b).contains(&n.omega))).collect();
     if inside.is_empty() {
         return None;
     }
-    let step = 0.5 / (batch.radius * half_span);
     // A batch no larger than the subset, voting as it does, is its own subset.
     let on_subset = batch.len() > GLOBAL_COARSE_EVENTS || p.voting != Voting::Nearest;
-    let mut refiner = Refiner::new(batch, p, step, half_span);
     let best = refiner.refine(&inside, on_subset, img);
     polish(batch, p, best, refiner.evaluations, img)
 }
 
-/// The full-resolution pass of a search over its candidates' brackets.
+/// A batch's search: its half-pixel step, the nearest votes that nominate, and the
+/// full-resolution pass over candidates' brackets.
 struct Refiner<'a, 'b> {
     batch: &'a Batch<'b>,
     p: &'a CmaxParams,
+    /// `p` with nearest votes: a scan that only nominates or locates.
     nominating: CmaxParams,
+    /// A speed step that moves rim events by half a pixel.
     step: f64,
     half_span: f64,
     /// The batch's even subset nominees' brackets are first scanned on (built when first
@@ -874,9 +866,15 @@ struct Refiner<'a, 'b> {
 }
 
 impl<'a, 'b> Refiner<'a, 'b> {
-    fn new(batch: &'a Batch<'b>, p: &'a CmaxParams, step: f64, half_span: f64) -> Self {
+    /// `None` for an empty batch, one without time extent or without a radius.
+    fn new(batch: &'a Batch<'b>, p: &'a CmaxParams) -> Option<Self> {
+        let half_span = batch.half_span();
+        if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
+            return None;
+        }
+        let step = 0.5 / (batch.radius * half_span);
         let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-        Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0 }
+        Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0 })
     }
 
     /// Each candidate's bracket scanned on the full-resolution batch; the best wins. Both
@@ -889,8 +887,8 @@ impl<'a, 'b> Refiner<'a, 'b> {
         let (batch, step) = (self.batch, self.step);
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut scanned: Vec<Nominee> = Vec::with_capacity(candidates.len());
-        // With `on_subset`: (subset score, full-resolution range) of each located candidate.
-        let mut located: Vec<(f64, f64, f64, usize)> = Vec::new();
+        // With `on_subset`: (subset score, speed) of each candidate's best on the subset.
+        let mut located: Vec<(f64, f64)> = Vec::new();
         for &c in candidates {
             if scanned.iter().any(|v| (v.omega - c.omega).abs() <= v.bracket.min(c.bracket)) {
                 continue;
@@ -903,8 +901,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
                 let sub = self.subset.get_or_insert_with(|| even_subset(batch, half_span));
                 let at = scan(&sub.batch_like(batch), &self.nominating, a, b, n, 1.0, img);
                 self.evaluations += n.max(2) as u32;
-                let reach = GLOBAL_REFINE_STEPS as f64 * step;
-                located.push((at.score, at.omega - reach, at.omega + reach, 2 * GLOBAL_REFINE_STEPS + 1));
+                located.push((at.score, at.omega));
                 continue;
             }
             let s = scan(batch, self.p, a, b, n, 1.0, img);
@@ -916,8 +913,9 @@ impl<'a, 'b> Refiner<'a, 'b> {
         // Located on the subset at full resolution, the candidates are ranked there, and only
         // the best few scored on the batch.
         located.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for &(_, a, b, n) in located.iter().take(REFINED_PEAKS) {
-            let s = scan(batch, self.p, a, b, n, 1.0, img);
+        let (reach, n) = (GLOBAL_REFINE_STEPS as f64 * step, 2 * GLOBAL_REFINE_STEPS + 1);
+        for &(_, w) in located.iter().take(REFINED_PEAKS) {
+            let s = scan(batch, self.p, w - reach, w + reach, n, 1.0, img);
             self.evaluations += n as u32;
             if s.score > best.score {
                 best = s;

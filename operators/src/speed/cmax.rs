@@ -392,14 +392,19 @@ impl CmaxRotation {
         let Frame { coords, disc, own_axis, .. } = frame;
         let batch = coords.batch(&disc);
         // The batcher's prior is a speed about the segmentation's disc centre: about an
-        // orbiting object's axis it is no prior.
-        let tracked = self.propellers.get(&b.propeller).and_then(|s| s.tracked_omega);
+        // orbiting object's axis it is no prior, and what its global scans nominated nothing.
+        let state = self.propellers.get(&b.propeller);
+        let tracked = state.and_then(|s| s.tracked_omega);
         let prior = tracked.or(b.prior_omega.filter(|_| !own_axis));
+        let (this_batch, held) = match state {
+            _ if own_axis => (&[][..], &[][..]),
+            Some(s) => (&b.nominees[..], &s.nominees[..]),
+            None => (&b.nominees[..], &[][..]),
+        };
         // Without a prior, what the batcher's global scan of this batch nominated is refined
         // on the estimator's events, instead of a second global scan (most of a first
-        // estimate's CPU). Its scan was about the disc's centre: about another axis, none.
-        let nominees = if own_axis { &[][..] } else { &b.nominees[..] };
-        let e = eventpro_cer::cmax::estimate_checking_aliases_from(&batch, &self.c.p, prior, nominees, self.c.blades, &mut self.img)?;
+        // estimate's CPU).
+        let e = eventpro_cer::cmax::estimate_checking_aliases_from(&batch, &self.c.p, prior, this_batch, self.c.blades, &mut self.img)?;
         // A first estimate about the batcher's prior (its coarse tracking, when the batches
         // before it were held back) is checked against a global scan of both directions
         // (`verify_first`, with `direction: auto`): the prior can be off in speed and in sign.
@@ -408,9 +413,7 @@ impl CmaxRotation {
         // The check refines what the batcher's global scan of an earlier batch (one held back)
         // nominated, when it scanned one, instead of scanning the whole range again.
         let e = if tracked.is_none() && prior.is_some() && self.c.verify_first {
-            let remembered = self.propellers.get(&b.propeller).map_or(&[][..], |s| &s.nominees[..]);
-            let nominees = if own_axis { &[][..] } else { remembered };
-            eventpro_cer::cmax::rechecked_among(&batch, e, nominees, &self.c.p, self.c.blades, &mut self.img)
+            eventpro_cer::cmax::rechecked_among(&batch, e, held, &self.c.p, self.c.blades, &mut self.img)
         } else {
             e
         };
