@@ -1,5 +1,11 @@
 //! Records the git revision the binary was built from, for run provenance.
 fn main() {
+    // A position-dependent executable: the PIE default left 94,000 relocations for the
+    // loader to apply at every start (5-10 ms of a run, `perf stat eventpro --version`).
+    // Linux only, where the objects (position-independent anyway) link either way.
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        println!("cargo:rustc-link-arg-bins=-no-pie");
+    }
     // A build without .git (a container image) is told its revision.
     println!("cargo:rerun-if-env-changed=EVENTPRO_GIT_REVISION");
     if let Some(rev) = std::env::var("EVENTPRO_GIT_REVISION").ok().filter(|r| !r.trim().is_empty()) {
