@@ -430,18 +430,17 @@ fn stop_on_signals() {
     }
 }
 
-/// Lets glibc keep and reuse freed memory instead of returning it to the kernel: operators
-/// hand event packets of 0.1-2 MB between threads many times a second, and with glibc's
-/// defaults (packets above a 128 KiB-and-rising threshold mapped afresh, a heap top beyond
-/// 128 KiB trimmed) every packet's pages fault in again. Measured (quadrotor 5 m, 0.2 s,
-/// farm-bench 9 runs): 105 k -> 50 k page faults, wall -10 % (docs/decisions.md).
+/// Lets the allocator keep and reuse freed memory instead of returning it to the kernel:
+/// operators hand event packets of 0.1-2 MB between threads many times a second, and every
+/// page returned faults in again (cleared) for the next packet. mimalloc returns freed pages
+/// 10 ms after their last use by default; the close-up (0.2 s, 280 M events/s) then took
+/// 4,300 page faults (as huge pages: the kernel's page clearing was 12 % of its CPU, `perf`),
+/// and 640 without (docs/decisions.md, session 22). The option is mimalloc.h's
+/// `mi_option_purge_delay` (-1: never), which libmimalloc-sys does not name.
 fn keep_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets allocator parameters, and runs before any other thread.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
-    }
+    const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+    // SAFETY: sets one of mimalloc's options (a plain store), before any other thread.
+    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
 }
 
 fn main() -> ExitCode {

@@ -157,15 +157,17 @@ impl Segmenter {
         let fit_on = if only_dense { dense_events } else { e.len() };
         let stride = fit_on.div_ceil(LLOYD_POINTS).max(1);
         let mut subset = Vec::with_capacity(fit_on.div_ceil(stride));
-        let mut seen = 0usize;
+        // Every `stride`-th event, counted down (a remainder per event was a division).
+        let mut until_next = 0usize;
         for ((&x, &y), &is_dense) in e.x.iter().zip(&e.y).zip(dense) {
             if only_dense && !is_dense {
                 continue;
             }
-            if seen.is_multiple_of(stride) {
+            if until_next == 0 {
                 subset.push([x as f32, y as f32]);
+                until_next = stride;
             }
-            seen += 1;
+            until_next -= 1;
         }
         let init = if self.centres.len() == self.k { self.centres.clone() } else { kmeans::farthest_point_init(&subset, self.k) };
         let mut labels = Vec::new();
