@@ -167,8 +167,13 @@ with_avx2! {
     pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) = assign_nearest_portable;
 }
 
-/// One centre at a time over all pixels (a loop that vectorises), keeping the nearest so
-/// far: the same distances and the same first-of-equals choice as [`nearest`].
+/// Pixels a chunk of [`assign_nearest`] holds in registers.
+const NEAREST_LANES: usize = 8;
+
+/// Chunks of [`NEAREST_LANES`] pixels, every centre tried on a chunk before the next (the
+/// lanes' loop vectorises), keeping the nearest so far: the same distances and the same
+/// first-of-equals choice as [`nearest`]. (A pass over every pixel per centre read and wrote
+/// each pixel's running nearest K times: with six rotors most of its time was memory.)
 #[inline(always)]
 fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
     let n = x.len();
@@ -177,14 +182,35 @@ fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &
     dist2.clear();
     dist2.resize(n, f64::INFINITY);
     let (y, labels, dist2) = (&y[..n], &mut labels[..n], &mut dist2[..n]);
+    let whole = n - n % NEAREST_LANES;
+    for ((x, y), (labels, dist2)) in
+        x[..whole].chunks_exact(NEAREST_LANES).zip(y[..whole].chunks_exact(NEAREST_LANES)).zip(labels[..whole].chunks_exact_mut(NEAREST_LANES).zip(dist2[..whole].chunks_exact_mut(NEAREST_LANES)))
+    {
+        nearest_of_chunk(x, y, centres, labels, dist2);
+    }
+    nearest_of_chunk(&x[whole..], &y[whole..], centres, &mut labels[whole..], &mut dist2[whole..]);
+}
+
+/// [`assign_nearest_portable`] on one chunk of at most [`NEAREST_LANES`] pixels.
+#[inline(always)]
+fn nearest_of_chunk(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut [u32], dist2: &mut [f64]) {
+    let mut best = [f64::INFINITY; NEAREST_LANES];
+    let mut label = [0u32; NEAREST_LANES];
+    let (mut xs, mut ys) = ([0.0; NEAREST_LANES], [0.0; NEAREST_LANES]);
+    for (k, (&px, &py)) in x.iter().zip(y).enumerate().take(NEAREST_LANES) {
+        (xs[k], ys[k]) = (px as f64, py as f64);
+    }
     for (j, c) in centres.iter().enumerate() {
-        for i in 0..n {
-            let d = (x[i] as f64 - c[0]).powi(2) + (y[i] as f64 - c[1]).powi(2);
-            let closer = d < dist2[i];
-            dist2[i] = if closer { d } else { dist2[i] };
-            labels[i] = if closer { j as u32 } else { labels[i] };
+        for k in 0..NEAREST_LANES {
+            let d = (xs[k] - c[0]).powi(2) + (ys[k] - c[1]).powi(2);
+            let closer = d < best[k];
+            best[k] = if closer { d } else { best[k] };
+            label[k] = if closer { j as u32 } else { label[k] };
         }
     }
+    let m = labels.len();
+    labels.copy_from_slice(&label[..m]);
+    dist2.copy_from_slice(&best[..m]);
 }
 
 /// Deterministic starting centres for `k` clusters.
