@@ -7,33 +7,33 @@
 use crate::simd::with_avx2;
 
 /// Centroids after at most `max_iter` Lloyd iterations from `init`; `labels[i]` is the
-/// centroid of point `i`. Points are `(x, y)`.
-pub fn lloyd(points: &[[f32; 2]], init: &[[f64; 2]], max_iter: usize, labels: &mut Vec<u32>) -> Vec<[f64; 2]> {
+/// centroid of pixel `(x[i], y[i])`. Each iteration labels the pixels as [`assign_nearest`]
+/// does, then moves each centroid to its pixels' mean, their sums kept exact in integers (no
+/// float chain to wait on, and the same means in any order).
+pub fn lloyd(x: &[u16], y: &[u16], init: &[[f64; 2]], max_iter: usize, labels: &mut Vec<u32>) -> Vec<[f64; 2]> {
     let k = init.len();
     let mut c = init.to_vec();
+    let n = x.len().min(y.len());
     labels.clear();
-    labels.resize(points.len(), 0);
-    if k == 0 || points.is_empty() {
+    labels.resize(n, 0);
+    if k == 0 || n == 0 {
         return c;
     }
+    let (mut next, mut dist2) = (Vec::new(), Vec::new());
     for _ in 0..max_iter {
-        let mut sum = vec![[0.0f64; 3]; k];
-        let mut changed = false;
-        for (i, p) in points.iter().enumerate() {
-            let (x, y) = (p[0] as f64, p[1] as f64);
-            let best = nearest(x, y, &c);
-            if labels[i] != best.1 {
-                changed = true;
-                labels[i] = best.1;
-            }
-            let s = &mut sum[best.1 as usize];
-            s[0] += x;
-            s[1] += y;
-            s[2] += 1.0;
+        assign_nearest(&x[..n], &y[..n], &c, &mut next, &mut dist2);
+        let changed = next != *labels;
+        std::mem::swap(labels, &mut next);
+        let mut sums = vec![[0u64; 3]; k];
+        for ((&l, &px), &py) in labels.iter().zip(x).zip(y) {
+            let s = &mut sums[l as usize];
+            s[0] += px as u64;
+            s[1] += py as u64;
+            s[2] += 1;
         }
-        for (cj, s) in c.iter_mut().zip(&sum) {
-            if s[2] > 0.0 {
-                *cj = [s[0] / s[2], s[1] / s[2]];
+        for (cj, s) in c.iter_mut().zip(&sums) {
+            if s[2] > 0 {
+                *cj = [s[0] as f64 / s[2] as f64, s[1] as f64 / s[2] as f64];
             }
         }
         if !changed {
@@ -148,22 +148,10 @@ pub fn dense_points(x: &[u16], y: &[u16], cell_shift: u32, fraction: f64) -> Vec
     x.iter().zip(y).zip(dense).filter(|(_, d)| *d).map(|((&x, &y), _)| [x as f32, y as f32]).collect()
 }
 
-/// The squared distance to the nearest centre and its index (the first of equals).
-#[inline]
-fn nearest(x: f64, y: f64, centres: &[[f64; 2]]) -> (f64, u32) {
-    let mut best = (f64::INFINITY, 0u32);
-    for (j, c) in centres.iter().enumerate() {
-        let d = (x - c[0]).powi(2) + (y - c[1]).powi(2);
-        if d < best.0 {
-            best = (d, j as u32);
-        }
-    }
-    best
-}
-
 with_avx2! {
     /// Index of the nearest centre to each pixel `(x[i], y[i])` and the squared distance to it,
-    /// into `labels` and `dist2` (the first of equals, as [`nearest`] picks).
+    /// into `labels` and `dist2`: the first centre of those equally near (strictly nearer ones
+    /// replace it).
     pub fn assign_nearest(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) = assign_nearest_portable;
 }
 
@@ -171,9 +159,9 @@ with_avx2! {
 const NEAREST_LANES: usize = 8;
 
 /// Chunks of [`NEAREST_LANES`] pixels, every centre tried on a chunk before the next (the
-/// lanes' loop vectorises), keeping the nearest so far: the same distances and the same
-/// first-of-equals choice as [`nearest`]. (A pass over every pixel per centre read and wrote
-/// each pixel's running nearest K times: with six rotors most of its time was memory.)
+/// lanes' loop vectorises), keeping the nearest so far; a pixel's centres are tried in order,
+/// so a tie goes to the first. (A pass over every pixel per centre read and wrote each
+/// pixel's running nearest K times: with six rotors most of its time was memory.)
 #[inline(always)]
 fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &mut Vec<u32>, dist2: &mut Vec<f64>) {
     let n = x.len();
@@ -183,8 +171,10 @@ fn assign_nearest_portable(x: &[u16], y: &[u16], centres: &[[f64; 2]], labels: &
     dist2.resize(n, f64::INFINITY);
     let (y, labels, dist2) = (&y[..n], &mut labels[..n], &mut dist2[..n]);
     let whole = n - n % NEAREST_LANES;
-    for ((x, y), (labels, dist2)) in
-        x[..whole].chunks_exact(NEAREST_LANES).zip(y[..whole].chunks_exact(NEAREST_LANES)).zip(labels[..whole].chunks_exact_mut(NEAREST_LANES).zip(dist2[..whole].chunks_exact_mut(NEAREST_LANES)))
+    for ((x, y), (labels, dist2)) in x[..whole]
+        .chunks_exact(NEAREST_LANES)
+        .zip(y[..whole].chunks_exact(NEAREST_LANES))
+        .zip(labels[..whole].chunks_exact_mut(NEAREST_LANES).zip(dist2[..whole].chunks_exact_mut(NEAREST_LANES)))
     {
         nearest_of_chunk(x, y, centres, labels, dist2);
     }
@@ -294,20 +284,18 @@ mod tests {
 
     #[test]
     fn separates_two_blobs_and_keeps_ids_when_warm_started() {
-        let mut pts = Vec::new();
-        for i in 0..100 {
-            let a = i as f32 * 0.1;
-            pts.push([10.0 + a.cos(), 10.0 + a.sin()]);
-            pts.push([50.0 + a.cos(), 20.0 + a.sin()]);
-        }
+        // Two blobs of pixels, the 5 x 5 squares about (10, 10) and (50, 20).
+        let square = |cx: u16, cy: u16| (0..25).map(move |i| (cx - 2 + i % 5, cy - 2 + i / 5));
+        let (x, y): (Vec<u16>, Vec<u16>) = square(10, 10).chain(square(50, 20)).unzip();
+        let pts: Vec<[f32; 2]> = x.iter().zip(&y).map(|(&a, &b)| [a as f32, b as f32]).collect();
         let mut labels = Vec::new();
-        let c = lloyd(&pts, &farthest_point_init(&pts, 2), 20, &mut labels);
+        let c = lloyd(&x, &y, &farthest_point_init(&pts, 2), 20, &mut labels);
         let mut sorted = c.clone();
         sorted.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        assert!((sorted[0][0] - 10.0).abs() < 0.1 && (sorted[1][0] - 50.0).abs() < 0.1, "{c:?}");
+        assert_eq!(sorted, [[10.0, 10.0], [50.0, 20.0]], "each blob's mean");
         // Warm start from swapped centres keeps that order.
         let swapped = vec![c[1], c[0]];
-        let again = lloyd(&pts, &swapped, 20, &mut labels);
+        let again = lloyd(&x, &y, &swapped, 20, &mut labels);
         assert!((again[0][0] - c[1][0]).abs() < 1e-9);
     }
 }

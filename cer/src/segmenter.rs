@@ -156,7 +156,7 @@ impl Segmenter {
         let only_dense = dense_events >= self.k;
         let fit_on = if only_dense { dense_events } else { e.len() };
         let stride = fit_on.div_ceil(LLOYD_POINTS).max(1);
-        let mut subset = Vec::with_capacity(fit_on.div_ceil(stride));
+        let (mut xs, mut ys) = (Vec::with_capacity(fit_on.div_ceil(stride)), Vec::with_capacity(fit_on.div_ceil(stride)));
         // Every `stride`-th event, counted down (a remainder per event was a division).
         let mut until_next = 0usize;
         for ((&x, &y), &is_dense) in e.x.iter().zip(&e.y).zip(dense) {
@@ -164,14 +164,20 @@ impl Segmenter {
                 continue;
             }
             if until_next == 0 {
-                subset.push([x as f32, y as f32]);
+                xs.push(x);
+                ys.push(y);
                 until_next = stride;
             }
             until_next -= 1;
         }
-        let init = if self.centres.len() == self.k { self.centres.clone() } else { kmeans::farthest_point_init(&subset, self.k) };
+        let init = if self.centres.len() == self.k {
+            self.centres.clone()
+        } else {
+            let points: Vec<[f32; 2]> = xs.iter().zip(&ys).map(|(&x, &y)| [x as f32, y as f32]).collect();
+            kmeans::farthest_point_init(&points, self.k)
+        };
         let mut labels = Vec::new();
-        kmeans::lloyd(&subset, &init, self.p.max_iter, &mut labels)
+        kmeans::lloyd(&xs, &ys, &init, self.p.max_iter, &mut labels)
     }
 
     /// Each centre's members: every event joins its nearest centre, unless it lies beyond
