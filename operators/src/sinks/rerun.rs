@@ -15,9 +15,9 @@
 //! paper's Fig. 9 picture).
 //!
 //! The defaults keep the log at about 5 % of a run's CPU (issue 17; docs/decisions.md has the
-//! measurements): 50 frames per second of sensor time, a 2.5 ms exposure (drawing is the cost
-//! per event), a thousand points per segmentation, time series sent as columns, and Rerun's
-//! chunks batched for a file rather than for a live viewer.
+//! measurements): 25 frames per second of sensor time, a 2.5 ms exposure (drawing is the cost
+//! per event), 500 points per segmentation, time series sent as columns, and Rerun's chunks
+//! batched for a file rather than for a live viewer.
 //!
 //! Inputs are taken as they arrive ([`FanIn::Arrival`]): everything is logged at its own
 //! sensor time, so their interleaving changes only the order of the log, and waiting for the
@@ -62,12 +62,14 @@ pub struct RerunSinkParams {
     #[serde(default)]
     pub name: Option<String>,
     /// Sensor time per frame, µs: the rate of the event frames, segmentations and event
-    /// counts on the timeline.
-    #[param(default = 20_000.0, range = 100.0..=1e7)]
+    /// counts on the timeline. Each frame costs the log a PNG and a segmentation per
+    /// propeller: at 50 frames a second a hexacopter's log took 7.7 % of a run's CPU, at 25
+    /// (with 500 segmentation points) 5.9 % (docs/decisions.md).
+    #[param(default = 40_000.0, range = 100.0..=1e7)]
     pub frame_us: f64,
     /// Sensor time of the events a frame draws, ending at the frame's end, µs (at most the
     /// frame; 0: the whole frame). Drawing is the sink's cost per event, and a 2.5 ms
-    /// exposure shows a rotor's blades where a whole 20 ms frame shows a disc (at 4,000 RPM
+    /// exposure shows a rotor's blades where a whole 40 ms frame shows a disc (at 4,000 RPM
     /// a blade sweeps 60° in 2.5 ms).
     #[param(default = 2_500.0, range = 0.0..=1e7)]
     pub exposure_us: f64,
@@ -75,9 +77,9 @@ pub struct RerunSinkParams {
     #[param(default = 2000)]
     pub max_frames: u32,
     /// Points drawn per propeller's segmentation log, at most (an even subset; 0: all): a
-    /// close rotor's window holds ~10^5 events, which look the same as a thousand and
+    /// close rotor's window holds ~10^5 events, which look the same as a few hundred and
     /// cost the log most of its CPU (docs/decisions.md).
-    #[param(default = 1000)]
+    #[param(default = 500)]
     pub max_segment_points: u32,
 }
 
