@@ -102,9 +102,12 @@ fn cells_iter<'a, T: Copy + Into<f32>>(
     })
 }
 
-/// [`densities`] for cells spread too far for a grid: counts in a hash map.
+/// [`densities`] for cells spread too far for a grid: counts in a hash map (27 lookups an
+/// event, so hashed by [`CellHasher`], not the standard library's SipHash: the close-up's
+/// batcher took 10-20 % less CPU, docs/decisions.md, session 22).
 fn densities_by_map(cells: &[[i64; 3]]) -> Vec<u32> {
-    let mut counts: std::collections::HashMap<[i64; 3], u32> = std::collections::HashMap::with_capacity(cells.len());
+    let mut counts: std::collections::HashMap<[i64; 3], u32, std::hash::BuildHasherDefault<CellHasher>> =
+        std::collections::HashMap::with_capacity_and_hasher(cells.len(), Default::default());
     for c in cells {
         *counts.entry(*c).or_insert(0) += 1;
     }
@@ -122,6 +125,37 @@ fn densities_by_map(cells: &[[i64; 3]]) -> Vec<u32> {
             d
         })
         .collect()
+}
+
+/// A multiply-rotate hash of a cell's coordinates, a word at a time (the keys are our own
+/// events' cells, not adversarial input; the map's counts do not depend on the hash).
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl std::hash::Hasher for CellHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        let mut words = bytes.chunks_exact(8);
+        for w in &mut words {
+            let mut word = [0u8; 8];
+            word.copy_from_slice(w);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+        for &b in words.remainder() {
+            self.write_u64(b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
 }
 
 /// Grids up to this many cells per event take separable box sums (cheaper than 27 lookups
