@@ -1,7 +1,8 @@
 //! Records the git revision the binary was built from, for run provenance.
 fn main() {
     // A position-dependent executable: the PIE default left 94,000 relocations for the
-    // loader to apply at every start (5-10 ms of a run, `perf stat eventpro --version`).
+    // loader to apply at every start (`perf stat eventpro --version`: 3.4-6.5 ms of CPU, and
+    // 1.7-1.9 ms without them).
     // Linux only, where the objects (position-independent anyway) link either way.
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
         println!("cargo:rustc-link-arg-bins=-no-pie");

@@ -2,6 +2,9 @@
 
 mod commands;
 
+/// Event packets are allocated by one operator's thread and freed by another's, many times a
+/// second: glibc gave each fresh packet new pages, mimalloc reuses them (`keep_freed_memory`;
+/// docs/decisions.md, session 22). The libraries keep whatever allocator their user has.
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
