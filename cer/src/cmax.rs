@@ -931,8 +931,8 @@ fn polish(batch: &Batch, p: &CmaxParams, best: Scan, evaluations: u32, img: &mut
         return None;
     }
     let (w0, dw) = (best.omega, best.step);
-    // The image left behind is Brent's last evaluation's: a caller that shows the chosen
-    // speed's image evaluates it (an evaluation here for that was one in 25 of an estimate's).
+    // The image left behind is Brent's last evaluation's, not necessarily the chosen speed's:
+    // a caller that shows an image evaluates its speed itself.
     let (w, r, n) = brent::maximise(|w| objective(batch, w, p, img), w0 - dw, w0 + dw, w0, p.tol_rpm * RPM, 100);
     Some(Estimate { omega: w, rpm: w.abs() / RPM, direction: if w >= 0.0 { 1 } else { -1 }, objective: r, evaluations: evaluations + n })
 }
