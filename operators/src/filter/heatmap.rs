@@ -291,18 +291,26 @@ fn split_tally(v: u64) -> (u32, u32) {
 /// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
 /// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free: whether
 /// an event stays is a coin toss when a window is thinned, and a mispredicted branch per
-/// event cost more than the hash (perf: the filter's largest cost on the indoor rotor).
+/// event cost more than the hash (perf: the filter's largest cost on the indoor rotor). The
+/// hash is taken only for the kept cells' events, in a second pass: in a dense scene the
+/// cell tests drop most events (the 0.2 m close-up: 96 %), and hashing every event was most
+/// of the filter's closing of a window.
 fn kept_indices(of_run: &[u32], start: usize, first: u64, keep_cell: &[bool], thinning: Option<&Thinning>, out: &mut Vec<u32>) {
     out.clear();
     out.resize(of_run.len(), 0);
     let mut len = 0;
-    let mut put = |i: usize, keep: bool| {
+    for (i, &c) in of_run.iter().enumerate() {
         out[len] = (start + i) as u32;
-        len += keep as usize;
-    };
-    match thinning {
-        None => of_run.iter().enumerate().for_each(|(i, &c)| put(i, keep_cell[c as usize])),
-        Some(t) => of_run.iter().enumerate().for_each(|(i, &c)| put(i, keep_cell[c as usize] & t.keeps(first + i as u64))),
+        len += keep_cell[c as usize] as usize;
+    }
+    if let Some(t) = thinning {
+        let in_cells = len;
+        len = 0;
+        for j in 0..in_cells {
+            let index = out[j];
+            out[len] = index;
+            len += t.keeps(first + (index as usize - start) as u64) as usize;
+        }
     }
     out.truncate(len);
 }
