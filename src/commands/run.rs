@@ -47,12 +47,15 @@ pub fn run(graph: &Path, sets: &[String], out: Option<&Path>, shard: Shard, quie
                     let t = progress.sensor_elapsed_us.load(Ordering::Relaxed) as f64 * 1e-6;
                     bar.set_message(format!("{n} events, {t:.3} s of sensor time"));
                     bar.tick();
-                    std::thread::sleep(Duration::from_millis(100));
+                    // Parked, not slept: the trial's end wakes it (a sleep made every trial
+                    // last to the next tick, up to 100 ms of wall time each).
+                    std::thread::park_timeout(Duration::from_millis(100));
                 }
             })
         };
         let result = run_trial(&experiment.composed, trial, plan, &root, &build, &progress);
         done.store(true, Ordering::Relaxed);
+        ticker.thread().unpark();
         let _ = ticker.join();
         let run = result.with_context(|| format!("trial `{}`", trial.name))?;
         trials_bar.inc(1);
