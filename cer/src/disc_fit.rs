@@ -10,14 +10,14 @@
 use crate::simd::with_avx2;
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
-/// When each pixel last fired, µs (row-major), for the ellipse fit.
+/// When each pixel last fired, µs, for the ellipse fit.
 #[derive(Clone, Debug, Default)]
 pub struct FiringMemory {
-    /// [`ordered`] times; 0 is `i64::MIN`, never. A zeroed allocation is the kernel's zero
-    /// pages until written, so a sensor's grid costs only the pixels that fire: filled with
-    /// `i64::MIN`, 1280 x 720 pixels were 7.4 MB written up front, a fifth of a short run's
-    /// CPU (page faults and the fill).
-    last_fired: Vec<u64>,
+    /// Per sensor row, [`ordered`] times (0 is `i64::MIN`, never); a row no event has fired
+    /// in is empty. Rows are allocated as they first fire: a whole sensor's grid (1280 x 720,
+    /// 7.4 MB) was cleared and zeroed at the first window, a fifth of a short run's CPU
+    /// (perf: page clearing and the allocator's memset), though the rotors fire in a few rows.
+    rows: Vec<Vec<u64>>,
     sensor: Option<SensorSize>,
 }
 
@@ -31,11 +31,15 @@ impl FiringMemory {
     pub fn record(&mut self, e: &EventPacket, sensor: SensorSize) {
         let w = sensor.width as usize;
         if self.sensor != Some(sensor) {
-            self.last_fired = vec![0; w * sensor.height as usize];
+            self.rows = vec![Vec::new(); sensor.height as usize];
             self.sensor = Some(sensor);
         }
         for ((&t, &x), &y) in e.t.iter().zip(&e.x).zip(&e.y) {
-            if let Some(p) = self.last_fired.get_mut(y as usize * w + x as usize) {
+            let Some(row) = self.rows.get_mut(y as usize) else { continue };
+            if row.is_empty() {
+                *row = vec![0; w];
+            }
+            if let Some(p) = row.get_mut(x as usize) {
                 *p = ordered(t);
             }
         }
@@ -73,7 +77,7 @@ impl FiringMemory {
             if xa > xb {
                 continue;
             }
-            let row = &self.last_fired[(y * w + xa) as usize..=(y * w + xb) as usize];
+            let Some(row) = self.rows[y as usize].get(xa as usize..=xb as usize) else { continue };
             let (n, sk, skk) = fired_sums(row, since);
             // `fired_sums` counts from the chord's start, so its sums are shifted by the
             // chord's offset: x - xr = (xa - xr) + k for the row's k-th pixel.
@@ -232,7 +236,7 @@ pub(crate) mod tests {
         for y in 0..s.height as i64 {
             for x in 0..s.width as i64 {
                 let (dx, dy) = (x as f64 - c[0], y as f64 - c[1]);
-                if dx * dx + dy * dy <= radius * radius && m.last_fired[(y * s.width as i64 + x) as usize] >= ordered(since) {
+                if dx * dx + dy * dy <= radius * radius && m.rows[y as usize].get(x as usize).is_some_and(|&t| t >= ordered(since)) {
                     (sum[0], sum[1], sum[2], n) = (sum[0] + dx * dx, sum[1] + dy * dy, sum[2] + dx * dy, n + 1);
                 }
             }
