@@ -191,9 +191,15 @@ impl Segmenter {
         // and non-negative floats order as their bits do.
         s.dense_dist2.resize_with(k, Vec::new);
         s.dense_dist2.iter_mut().for_each(Vec::clear);
-        for ((&l, &d), &is_dense) in s.labels.iter().zip(&s.dist2).zip(&s.dense) {
-            if is_dense {
-                s.dense_dist2[l as usize].push(d.to_bits());
+        if k == 1 {
+            // One cluster (a single rotor, the commonest scene): no label to look up, and a
+            // branch-free compaction in place of a push per event.
+            compact(&mut s.dense_dist2[0], s.dist2.len(), |i| (s.dense[i], s.dist2[i].to_bits()));
+        } else {
+            for ((&l, &d), &is_dense) in s.labels.iter().zip(&s.dist2).zip(&s.dense) {
+                if is_dense {
+                    s.dense_dist2[l as usize].push(d.to_bits());
+                }
             }
         }
         let reach2: Vec<f64> = s.dense_dist2[..k]
@@ -212,10 +218,16 @@ impl Segmenter {
         s.members.iter_mut().for_each(Vec::clear);
         s.member_dist2.resize_with(k, Vec::new);
         s.member_dist2.iter_mut().for_each(Vec::clear);
-        for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
-            if d <= reach2[l as usize] {
-                s.members[l as usize].push(i as u32);
-                s.member_dist2[l as usize].push(d.to_bits());
+        if k == 1 {
+            let reach2 = reach2[0];
+            compact(&mut s.members[0], s.dist2.len(), |i| (s.dist2[i] <= reach2, i as u32));
+            compact(&mut s.member_dist2[0], s.dist2.len(), |i| (s.dist2[i] <= reach2, s.dist2[i].to_bits()));
+        } else {
+            for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
+                if d <= reach2[l as usize] {
+                    s.members[l as usize].push(i as u32);
+                    s.member_dist2[l as usize].push(d.to_bits());
+                }
             }
         }
         s.members[..k].iter().map(|idx| e.gather(idx)).collect()
@@ -304,6 +316,20 @@ impl Segmenter {
         let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
         Some(Disc { radius: quantile_radius(members, &ellipse, q, keys).unwrap_or(radius).max(1.0), ..ellipse })
     }
+}
+
+/// `out` (emptied first) takes `item(i).1` for each `i < n` whose `item(i).0` holds, in
+/// order: every item is written and only a kept one advances, so no branch depends on it.
+fn compact<T: Copy + Default>(out: &mut Vec<T>, n: usize, mut item: impl FnMut(usize) -> (bool, T)) {
+    out.clear();
+    out.resize(n, T::default());
+    let mut len = 0;
+    for i in 0..n {
+        let (keep, v) = item(i);
+        out[len] = v;
+        len += keep as usize;
+    }
+    out.truncate(len);
 }
 
 /// What a window's fit says of a disc's shape.
@@ -469,6 +495,15 @@ mod tests {
             }
         }
         e
+    }
+
+    #[test]
+    fn compact_keeps_the_kept_items_in_order() {
+        let mut out = vec![7u32; 3];
+        compact(&mut out, 6, |i| (i % 3 != 1, 10 * i as u32));
+        assert_eq!(out, [0, 20, 30, 50]);
+        compact(&mut out, 4, |_| (false, 1));
+        assert!(out.is_empty());
     }
 
     #[test]
