@@ -298,17 +298,20 @@ fn split_tally(v: u64) -> (u32, u32) {
 fn kept_indices(of_run: &[u32], start: usize, first: u64, keep_cell: &[bool], thinning: Option<&Thinning>, out: &mut Vec<u32>) {
     out.clear();
     out.resize(of_run.len(), 0);
+    // A slice, not the vector: through `out` its pointer and length were loaded again for
+    // every event (perf).
+    let buf = out.as_mut_slice();
     let mut len = 0;
     for (i, &c) in of_run.iter().enumerate() {
-        out[len] = (start + i) as u32;
+        buf[len] = (start + i) as u32;
         len += keep_cell[c as usize] as usize;
     }
     if let Some(t) = thinning {
         let in_cells = len;
         len = 0;
         for j in 0..in_cells {
-            let index = out[j];
-            out[len] = index;
+            let index = buf[j];
+            buf[len] = index;
             len += t.keeps(first + (index as usize - start) as u64) as usize;
         }
     }
