@@ -192,8 +192,8 @@ impl Segmenter {
         s.dense_dist2.resize_with(k, Vec::new);
         s.dense_dist2.iter_mut().for_each(Vec::clear);
         if k == 1 {
-            // One cluster (a single rotor, the commonest scene): no label to look up, and a
-            // branch-free compaction in place of a push per event.
+            // One cluster (a single rotor, `eventpro estimate`'s default): no label to look
+            // up, and a branch-free compaction in place of a push per event.
             compact(&mut s.dense_dist2[0], s.dist2.len(), |i| (s.dense[i], s.dist2[i].to_bits()));
         } else {
             for ((&l, &d), &is_dense) in s.labels.iter().zip(&s.dist2).zip(&s.dense) {
