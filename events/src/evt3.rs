@@ -107,30 +107,35 @@ pub(crate) fn decode(
         // and our writer's for every event that changes row. Taken as one 32-bit word, it
         // skips the dispatch on each word's type (an indirect jump: perf put over a quarter
         // of the decode's time there).
-        // A run of such pairs shares one time: decoded in a loop of its own.
+        // A run of such pairs shares one time: decoded in a loop of its own, which stops at
+        // the first word that is not such a pair or lies outside the sensor (told apart after).
         if s.seen_time_high {
-            let before = i;
+            const PAIR: u32 = (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12;
             let most = target - out.len();
-            out.push_run(s.t(), most, || {
-                let &[a, b, c, d] = bytes.get(2 * i..2 * i + 4)? else { return None };
-                let pair = u32::from_le_bytes([a, b, c, d]);
-                if pair & 0xF000_F000 != (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12 {
+            let n = out.push_records(s.t(), &bytes[2 * i..], most, |pair| {
+                if pair & 0xF000_F000 != PAIR {
                     return None;
                 }
                 let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
                 let x = x_word & 0x7FF;
-                s.y = y;
-                if x as u32 >= w_lim || y as u32 >= h_lim {
-                    bad = Some((i + 1, x as u32, y as u32));
-                    return None;
-                }
-                i += 2;
-                Some((x, y, ((x_word >> 11) & 1) as u8))
+                ((x as u32) < w_lim && (y as u32) < h_lim).then_some((x, y, ((x_word >> 11) & 1) as u8))
             });
-            if bad.is_some() {
-                break;
+            i += 2 * n;
+            if n > 0 {
+                s.y = u16::from_le_bytes([bytes[2 * i - 4], bytes[2 * i - 3]]) & 0x7FF;
             }
-            if i != before {
+            if let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)
+                && out.len() < target
+            {
+                let pair = u32::from_le_bytes([a, b, c, d]);
+                let (y, x) = ((pair & 0x7FF) as u16, ((pair >> 16) & 0x7FF) as u16);
+                if pair & 0xF000_F000 == PAIR && (x as u32 >= w_lim || y as u32 >= h_lim) {
+                    s.y = y;
+                    bad = Some((i + 1, x as u32, y as u32));
+                    break;
+                }
+            }
+            if n > 0 {
                 continue;
             }
         }

@@ -78,6 +78,21 @@ fn evt3_event_outside_the_sensor_names_its_word() {
 }
 
 #[test]
+fn evt3_event_outside_the_sensor_within_a_run_of_pairs_names_its_word() {
+    // Two events of one time: the second pair is decoded in the same run as the first.
+    let (path, clean) = small_evt3("outside_run.raw", &[(5, 1, 2, 1), (5, 4, 6, 1)]);
+    let at = clean.windows(4).rposition(|b| b == [0x06, 0x00, 0x04, 0x28]).expect("the second Y/X pair");
+    let mut bytes = clean.clone();
+    bytes[at + 2..at + 4].copy_from_slice(&[0x64, 0x28]);
+    std::fs::write(&path, &bytes).unwrap();
+    let msg = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+    assert!(msg.contains("x=100, y=6") && msg.contains(&format!("byte {}", at + 2)), "{msg}");
+    std::fs::write(&path, &clean).unwrap();
+    let e = read_all(open(&path).unwrap().as_mut()).unwrap();
+    assert_eq!((e.x, e.y), (vec![1, 4], vec![2, 6]));
+}
+
+#[test]
 fn csv_with_header_in_any_order() {
     let path = temp("ev.csv");
     std::fs::write(&path, "%geometry:32,24\nx,y,p,t\n1,2,1,100\n3,4,0,200\n").unwrap();
