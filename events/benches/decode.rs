@@ -1,6 +1,7 @@
 //! EVT3 decode throughput on one core: `cargo bench -p eventpro-events --bench decode`.
-//! Decodes a synthetic EVT3 file (written by our writer, plus the vectorised real recording
-//! from ../shared/data when present) and prints a table of events/s.
+//! Decodes a synthetic EVT3 file (written by our writer), the same events as EVT 2.0 words,
+//! and the vectorised real recording from ../shared/data when present, and prints a table of
+//! events/s.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -47,9 +48,27 @@ fn main() {
     w.write(&p).expect("write");
     w.finish().expect("finish");
 
+    // The same events as EVT 2.0 words: a time-high word every 64 us, then CD words.
+    let synthetic_evt2 = dir.join("synthetic_evt2.raw");
+    let mut words = Vec::with_capacity(4 * 20_000_000 + 4 * 20_000_000 / 1280 + 4);
+    let mut state = 12345u64;
+    let mut time_high = None;
+    for i in 0..20_000_000i64 {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let (t, x, y, p) = (i / 20, ((state >> 33) % 1280) as u32, ((state >> 45) % 720) as u32, (state >> 63) as u32);
+        if time_high != Some(t >> 6) {
+            time_high = Some(t >> 6);
+            words.extend_from_slice(&(0x8000_0000u32 | (t >> 6) as u32).to_le_bytes());
+        }
+        words.extend_from_slice(&(p << 28 | ((t & 0x3F) as u32) << 22 | x << 11 | y).to_le_bytes());
+    }
+    let mut evt2 = b"% evt 2.0\n% format EVT2;height=720;width=1280\n% end\n".to_vec();
+    evt2.extend_from_slice(&words);
+    std::fs::write(&synthetic_evt2, evt2).expect("write EVT2");
+
     println!("| file | events | M events/s (best of 5, one core) |");
     println!("|---|---:|---:|");
-    let mut files = vec![synthetic.clone()];
+    let mut files = vec![synthetic.clone(), synthetic_evt2.clone()];
     let real =
         PathBuf::from(std::env::var("EVENTPRO_DATA").unwrap_or_else(|_| "../shared/data".into())).join("prophesee/street_gen41_evt3.raw");
     let real =

@@ -42,11 +42,23 @@ impl EventReader for Evt2Reader {
             let mut consumed = 0;
             let room = target.saturating_sub(out.len()).min(bytes.len() / 4);
             let mut columns = out.columns_with_room(room);
-            for word in bytes.chunks_exact(4) {
-                if columns.len() >= target {
-                    break;
+            while consumed + 4 <= bytes.len() && columns.len() < target {
+                // A run of CD words (a time-high word comes every 64 us) in a loop of its own,
+                // which stops at the first other word or one outside the sensor.
+                if self.seen_time_high {
+                    let base = ((self.wraps << 28) + self.time_high) << 6;
+                    let n = columns.push_records(&bytes[consumed..], target - columns.len(), |w| {
+                        let kind = w >> 28;
+                        let (x, y) = ((w >> 11) & 0x7FF, w & 0x7FF);
+                        let t = (base | ((w >> 22) & 0x3F) as u64) as i64;
+                        (kind <= CD_ON && x < w_lim && y < h_lim).then_some((t, x as u16, y as u16, kind as u8))
+                    });
+                    consumed += 4 * n;
+                    if columns.len() >= target || consumed + 4 > bytes.len() {
+                        break;
+                    }
                 }
-                let w = u32::from_le_bytes([word[0], word[1], word[2], word[3]]);
+                let w = u32::from_le_bytes([bytes[consumed], bytes[consumed + 1], bytes[consumed + 2], bytes[consumed + 3]]);
                 match w >> 28 {
                     CD_OFF | CD_ON if self.seen_time_high => {
                         let x = (w >> 11) & 0x7FF;

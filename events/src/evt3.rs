@@ -112,13 +112,14 @@ pub(crate) fn decode(
         if s.seen_time_high {
             const PAIR: u32 = (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12;
             let most = target - out.len();
-            let n = out.push_records(s.t(), &bytes[2 * i..], most, |pair| {
+            let t = s.t();
+            let n = out.push_records(&bytes[2 * i..], most, |pair| {
                 if pair & 0xF000_F000 != PAIR {
                     return None;
                 }
                 let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
                 let x = x_word & 0x7FF;
-                ((x as u32) < w_lim && (y as u32) < h_lim).then_some((x, y, ((x_word >> 11) & 1) as u8))
+                ((x as u32) < w_lim && (y as u32) < h_lim).then_some((t, x, y, ((x_word >> 11) & 1) as u8))
             });
             i += 2 * n;
             if n > 0 {

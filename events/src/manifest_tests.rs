@@ -92,6 +92,39 @@ fn evt3_event_outside_the_sensor_within_a_run_of_pairs_names_its_word() {
     assert_eq!((e.x, e.y), (vec![1, 4], vec![2, 6]));
 }
 
+/// An EVT 2.0 file of `words` on a 64 x 64 sensor; returns its path and where the words start.
+fn small_evt2(name: &str, words: &[u32]) -> (std::path::PathBuf, usize) {
+    let path = temp(name);
+    let mut bytes = b"% evt 2.0\n% format EVT2;height=64;width=64\n% end\n".to_vec();
+    let start = bytes.len();
+    for w in words {
+        bytes.extend_from_slice(&w.to_le_bytes());
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    (path, start)
+}
+
+/// An EVT 2.0 CD word: polarity, the time's low 6 bits, x, y.
+fn cd(p: u32, t_low: u32, x: u32, y: u32) -> u32 {
+    p << 28 | t_low << 22 | x << 11 | y
+}
+
+#[test]
+fn evt2_words_give_their_events_and_an_event_outside_the_sensor_names_its_word() {
+    // A CD word before the first time-high word has no time base and is skipped; an
+    // EXT_TRIGGER word (type 0xA) between CD words carries no event.
+    let words = [cd(1, 1, 9, 9), 0x8000_0002, cd(1, 5, 3, 4), cd(0, 6, 10, 11), 0xA000_0000, cd(1, 7, 1, 2)];
+    let (path, start) = small_evt2("words.raw", &words);
+    let e = read_all(open(&path).unwrap().as_mut()).unwrap();
+    assert_eq!(e.t, [133, 134, 135]);
+    assert_eq!((e.x, e.y, e.p), (vec![3, 10, 1], vec![4, 11, 2], vec![1, 0, 1]));
+    let mut bad = words;
+    bad[3] = cd(0, 6, 100, 11);
+    let (path, _) = small_evt2("words_outside.raw", &bad);
+    let msg = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+    assert!(msg.contains("x=100, y=11") && msg.contains(&format!("byte {}", start + 12)), "{msg}");
+}
+
 #[test]
 fn csv_with_header_in_any_order() {
     let path = temp("ev.csv");

@@ -77,21 +77,21 @@ impl Columns<'_> {
         k - start
     }
 
-    /// Appends events of time `t` decoded from consecutive 4-byte little-endian `records` by
-    /// `decode`, until it returns `None`, the records end or `most` were appended (within the
-    /// room); returns how many. As [`Columns::push_run`], with the record's position the one
+    /// Appends events decoded from consecutive 4-byte little-endian `records` by `decode`,
+    /// until it returns `None`, the records end or `most` were appended (within the room);
+    /// returns how many. As [`Columns::push_run`], with the record's position the one
     /// counter the loop keeps: a closure that advanced its own index, kept the decoder's state
     /// and noted why it stopped left too few registers for the columns' pointers, which were
     /// loaded again for every event (perf annotate).
     #[inline(always)]
-    pub(crate) fn push_records(&mut self, t: i64, records: &[u8], most: usize, decode: impl Fn(u32) -> Option<(u16, u16, u8)>) -> usize {
+    pub(crate) fn push_records(&mut self, records: &[u8], most: usize, decode: impl Fn(u32) -> Option<(i64, u16, u16, u8)>) -> usize {
         let n = (records.len() / 4).min(most).min(self.room - self.written);
         let (pt, px, py, pp) = (self.t, self.x, self.y, self.p);
         let start = self.written;
         let mut k = 0;
         let (records, _) = records.as_chunks::<4>();
         for r in &records[..n] {
-            let Some((x, y, p)) = decode(u32::from_le_bytes(*r)) else { break };
+            let Some((t, x, y, p)) = decode(u32::from_le_bytes(*r)) else { break };
             // SAFETY: `start + k < start + n <= room`, inside the capacity reserved for
             // `start + room` elements, as in `push`.
             unsafe {
