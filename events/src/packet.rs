@@ -87,22 +87,22 @@ impl Columns<'_> {
     pub(crate) fn push_records(&mut self, records: &[u8], most: usize, decode: impl Fn(u32) -> Option<(i64, u16, u16, u8)>) -> usize {
         let n = (records.len() / 4).min(most).min(self.room - self.written);
         let (pt, px, py, pp) = (self.t, self.x, self.y, self.p);
-        let start = self.written;
+        let from = self.written;
         let mut k = 0;
         let (records, _) = records.as_chunks::<4>();
         for r in &records[..n] {
             let Some((t, x, y, p)) = decode(u32::from_le_bytes(*r)) else { break };
-            // SAFETY: `start + k < start + n <= room`, inside the capacity reserved for
-            // `start + room` elements, as in `push`.
+            // SAFETY: `from + k < from + n <= room`: inside the room reserved past the
+            // packet's events (`columns_with_room`), as in `push`.
             unsafe {
-                pt.add(start + k).write(t);
-                px.add(start + k).write(x);
-                py.add(start + k).write(y);
-                pp.add(start + k).write(p);
+                pt.add(from + k).write(t);
+                px.add(from + k).write(x);
+                py.add(from + k).write(y);
+                pp.add(from + k).write(p);
             }
             k += 1;
         }
-        self.written = start + k;
+        self.written = from + k;
         k
     }
 
