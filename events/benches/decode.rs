@@ -66,9 +66,32 @@ fn main() {
     evt2.extend_from_slice(&words);
     std::fs::write(&synthetic_evt2, evt2).expect("write EVT2");
 
+    // Vectorised EVT3, as a Prophesee Gen4 sensor writes a busy scene: per microsecond a row,
+    // a base x and two 12-pixel masks (about 15 events).
+    let synthetic_vect = dir.join("synthetic_vect.raw");
+    let mut words: Vec<u16> = Vec::with_capacity(8 * 1_400_000);
+    let mut state = 12345u64;
+    let mut time_high = None;
+    let mut events = 0u64;
+    for t in 0..1_400_000u32 {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        if time_high != Some(t >> 12) {
+            time_high = Some(t >> 12);
+            words.push(0x8000 | ((t >> 12) & 0xFFF) as u16);
+        }
+        let (y, x, p) = (((state >> 33) % 720) as u16, ((state >> 45) % 1200) as u16, (state >> 63) as u16);
+        let (m1, m2) = (((state >> 8) & 0xFFF) as u16, ((state >> 20) & 0xFFF) as u16);
+        events += u64::from(m1.count_ones() + m2.count_ones());
+        words.extend_from_slice(&[0x6000 | (t & 0xFFF) as u16, y, 0x3000 | p << 11 | x, 0x4000 | m1, 0x4000 | m2]);
+    }
+    let mut vect = b"% evt 3.0\n% format EVT3;height=720;width=1280\n% end\n".to_vec();
+    vect.extend(words.iter().flat_map(|w| w.to_le_bytes()));
+    std::fs::write(&synthetic_vect, vect).expect("write vectorised EVT3");
+    assert!(events > 0);
+
     println!("| file | events | M events/s (best of 5, one core) |");
     println!("|---|---:|---:|");
-    let mut files = vec![synthetic.clone(), synthetic_evt2.clone()];
+    let mut files = vec![synthetic.clone(), synthetic_evt2.clone(), synthetic_vect.clone()];
     let real =
         PathBuf::from(std::env::var("EVENTPRO_DATA").unwrap_or_else(|_| "../shared/data".into())).join("prophesee/street_gen41_evt3.raw");
     let real =

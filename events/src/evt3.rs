@@ -109,7 +109,8 @@ pub(crate) fn decode(
         // of the decode's time there).
         // A run of such pairs shares one time: decoded in a loop of its own, which stops at
         // the first word that is not such a pair or lies outside the sensor (told apart after).
-        if s.seen_time_high {
+        // Tried only at an ADDR_Y word: a vectorised stream's other words went through it.
+        if s.seen_time_high && u16::from(bytes[2 * i + 1] >> 4) == ADDR_Y {
             const PAIR: u32 = (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12;
             let most = target - out.len();
             let t = s.t();
