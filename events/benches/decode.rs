@@ -1,7 +1,7 @@
-//! EVT3 decode throughput on one core: `cargo bench -p eventpro-events --bench decode`.
-//! Decodes a synthetic EVT3 file (written by our writer), the same events as EVT 2.0 words,
-//! and the vectorised real recording from ../shared/data when present, and prints a table of
-//! events/s.
+//! Decode throughput on one core: `cargo bench -p eventpro-events --bench decode`. Decodes a
+//! synthetic EVT3 file (written by our writer: Y/X pairs), the same events as EVT 2.0 words, a
+//! vectorised synthetic EVT3 file (as a Prophesee Gen4 sensor writes a busy scene), and the
+//! vectorised real recording from ../shared/data when present, and prints a table of events/s.
 
 use std::path::PathBuf;
 use std::time::Instant;
