@@ -126,6 +126,25 @@ fn evt2_words_give_their_events_and_an_event_outside_the_sensor_names_its_word()
 }
 
 #[test]
+fn csv_plain_and_other_lines_read_alike_and_errors_keep_their_lines() {
+    // Plain lines (the fast path) between lines only the line-by-line path reads: a space, a
+    // comment, semicolons and `true`, CRLF endings, a negative time, the largest column.
+    let good = "t,x,y,p\n5,1,2,1\n6,3,4,-1\n7 ,5,6,0\n# note\n8;7;8;true\r\n9,9,10,0\r\n-3,1,1,1\n11,65535,0,1\n";
+    let path = temp("mixed.csv");
+    std::fs::write(&path, good).unwrap();
+    let e = read_all(open(&path).unwrap().as_mut()).unwrap();
+    assert_eq!(e.t, [5, 6, 7, 8, 9, -3, 11]);
+    assert_eq!(e.x, [1, 3, 5, 7, 9, 1, 65535]);
+    assert_eq!(e.y, [2, 4, 6, 8, 10, 1, 0]);
+    assert_eq!(e.p, [1, 0, 0, 1, 0, 1, 1]);
+    for (bad, what) in [("12,65536,0,1\n", "x `65536`"), ("12,1,2,01\n", "p `01`"), ("12,1,2,-0\n", "p `-0`"), ("12,1,-2,1\n", "y `-2`")] {
+        std::fs::write(&path, format!("{good}{bad}")).unwrap();
+        let err = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+        assert!(err.contains("line 10") && err.contains(what) && err.contains(&format!("byte {}", good.len())), "{err}");
+    }
+}
+
+#[test]
 fn csv_with_header_in_any_order() {
     let path = temp("ev.csv");
     std::fs::write(&path, "%geometry:32,24\nx,y,p,t\n1,2,1,100\n3,4,0,200\n").unwrap();
