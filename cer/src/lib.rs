@@ -8,6 +8,7 @@ pub mod batching;
 pub mod brent;
 pub mod centre;
 pub mod cmax;
+pub mod compact;
 pub mod disc_fit;
 pub mod eeppr;
 pub mod evtach;

@@ -6,6 +6,7 @@
 
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
+use crate::compact::compact;
 use crate::disc_fit::{EllipseShape, FiringMemory, quantile_distance, quantile_of_squares, quantile_radius};
 use crate::kmeans::{self, DenseGrid};
 
@@ -318,20 +319,6 @@ impl Segmenter {
     }
 }
 
-/// `out` (emptied first) takes `item(i).1` for each `i < n` whose `item(i).0` holds, in
-/// order: every item is written and only a kept one advances, so no branch depends on it.
-fn compact<T: Copy + Default>(out: &mut Vec<T>, n: usize, mut item: impl FnMut(usize) -> (bool, T)) {
-    out.clear();
-    out.resize(n, T::default());
-    let mut len = 0;
-    for i in 0..n {
-        let (keep, v) = item(i);
-        out[len] = v;
-        len += keep as usize;
-    }
-    out.truncate(len);
-}
-
 /// What a window's fit says of a disc's shape.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Verdict {
@@ -495,15 +482,6 @@ mod tests {
             }
         }
         e
-    }
-
-    #[test]
-    fn compact_keeps_the_kept_items_in_order() {
-        let mut out = vec![7u32; 3];
-        compact(&mut out, 6, |i| (i % 3 != 1, 10 * i as u32));
-        assert_eq!(out, [0, 20, 30, 50]);
-        compact(&mut out, 4, |_| (false, 1));
-        assert!(out.is_empty());
     }
 
     #[test]

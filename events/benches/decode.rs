@@ -29,6 +29,12 @@ fn decode_rate(path: &std::path::Path, repeats: usize) -> (usize, f64) {
     (n, n as f64 / best)
 }
 
+/// Event `i` of the synthetic files: 20 a microsecond, anywhere on a 1280 x 720 sensor.
+fn synthetic_event(i: i64, state: &mut u64) -> (i64, u32, u32, u32) {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (i / 20, ((*state >> 33) % 1280) as u32, ((*state >> 45) % 720) as u32, (*state >> 63) as u32)
+}
+
 fn main() {
     let dir = std::env::temp_dir().join(format!("eventpro-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -38,8 +44,8 @@ fn main() {
     let mut p = EventPacket::default();
     let mut state = 12345u64;
     for i in 0..20_000_000i64 {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        p.push(i / 20, ((state >> 33) % 1280) as u16, ((state >> 45) % 720) as u16, (state >> 63) as u8);
+        let (t, x, y, pol) = synthetic_event(i, &mut state);
+        p.push(t, x as u16, y as u16, pol as u8);
         if p.len() == 1 << 16 {
             w.write(&p).expect("write");
             p.clear();
@@ -54,8 +60,7 @@ fn main() {
     let mut state = 12345u64;
     let mut time_high = None;
     for i in 0..20_000_000i64 {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        let (t, x, y, p) = (i / 20, ((state >> 33) % 1280) as u32, ((state >> 45) % 720) as u32, (state >> 63) as u32);
+        let (t, x, y, p) = synthetic_event(i, &mut state);
         if time_high != Some(t >> 6) {
             time_high = Some(t >> 6);
             words.extend_from_slice(&(0x8000_0000u32 | (t >> 6) as u32).to_le_bytes());

@@ -44,6 +44,11 @@ impl CsvReader {
         self.info.path.clone()
     }
 
+    /// Fields a line must have for the columns' order.
+    fn fields_needed(&self) -> usize {
+        self.order.iter().max().copied().unwrap_or(3) + 1
+    }
+
     fn bad_line(&self, msg: String) -> ReadError {
         ReadError::new(&self.info.path, self.offset, ReadErrorKind::Corrupt(format!("line {}: {msg}", self.line_no)))
     }
@@ -103,7 +108,7 @@ impl EventReader for CsvReader {
                 }
                 count += 1;
             }
-            let need = self.order.iter().max().copied().unwrap_or(3) + 1;
+            let need = self.fields_needed();
             if count < need {
                 return Err(self.bad_line(format!("expected {need} fields, found {count} in `{line}`")));
             }
@@ -165,7 +170,7 @@ impl CsvReader {
             }
         }
         let [it, ix, iy, ip] = self.order;
-        if count < self.order.iter().max().copied().unwrap_or(3) + 1 || negative[ix] || negative[iy] {
+        if count < self.fields_needed() || negative[ix] || negative[iy] {
             return Ok(false);
         }
         let (Ok(x), Ok(y)) = (u16::try_from(vals[ix]), u16::try_from(vals[iy])) else { return Ok(false) };

@@ -28,6 +28,22 @@ impl Evt2Reader {
     }
 }
 
+impl Evt2Reader {
+    /// The time of the stream's last time-high word, its 6 low bits clear, µs.
+    fn time_base(&self) -> u64 {
+        ((self.wraps << 28) + self.time_high) << 6
+    }
+}
+
+/// The event of a CD word, `(t, x, y, polarity)` with `base` the time base
+/// ([`Evt2Reader::time_base`]), or `None` for any other word.
+#[inline(always)]
+fn cd_event(w: u32, base: u64) -> Option<(i64, u16, u16, u8)> {
+    let kind = w >> 28;
+    let t = (base | ((w >> 22) & 0x3F) as u64) as i64;
+    (kind <= CD_ON).then_some((t, ((w >> 11) & 0x7FF) as u16, (w & 0x7FF) as u16, kind as u8))
+}
+
 impl EventReader for Evt2Reader {
     fn info(&self) -> &StreamInfo {
         &self.info
@@ -46,12 +62,10 @@ impl EventReader for Evt2Reader {
                 // A run of CD words (a time-high word comes every 64 us) in a loop of its own,
                 // which stops at the first other word or one outside the sensor.
                 if self.seen_time_high {
-                    let base = ((self.wraps << 28) + self.time_high) << 6;
+                    let base = self.time_base();
                     let n = columns.push_records(&bytes[consumed..], target - columns.len(), |w| {
-                        let kind = w >> 28;
-                        let (x, y) = ((w >> 11) & 0x7FF, w & 0x7FF);
-                        let t = (base | ((w >> 22) & 0x3F) as u64) as i64;
-                        (kind <= CD_ON && x < w_lim && y < h_lim).then_some((t, x as u16, y as u16, kind as u8))
+                        let (t, x, y, p) = cd_event(w, base)?;
+                        ((x as u32) < w_lim && (y as u32) < h_lim).then_some((t, x, y, p))
                     });
                     consumed += 4 * n;
                     if columns.len() >= target || consumed + 4 > bytes.len() {
@@ -61,14 +75,13 @@ impl EventReader for Evt2Reader {
                 let w = u32::from_le_bytes([bytes[consumed], bytes[consumed + 1], bytes[consumed + 2], bytes[consumed + 3]]);
                 match w >> 28 {
                     CD_OFF | CD_ON if self.seen_time_high => {
-                        let x = (w >> 11) & 0x7FF;
-                        let y = w & 0x7FF;
-                        if x >= w_lim || y >= h_lim {
-                            let offset = self.io.offset() + consumed as u64;
-                            check_bounds(self.info.sensor, x, y, &self.info.path, offset)?;
+                        if let Some((t, x, y, p)) = cd_event(w, self.time_base()) {
+                            if x as u32 >= w_lim || y as u32 >= h_lim {
+                                let offset = self.io.offset() + consumed as u64;
+                                check_bounds(self.info.sensor, x as u32, y as u32, &self.info.path, offset)?;
+                            }
+                            columns.push(t, x, y, p);
                         }
-                        let t = ((((self.wraps << 28) + self.time_high) << 6) | ((w >> 22) & 0x3F) as u64) as i64;
-                        columns.push(t, x as u16, y as u16, (w >> 28) as u8);
                     }
                     TIME_HIGH => {
                         let th = (w & 0x0FFF_FFFF) as u64;

@@ -80,6 +80,18 @@ impl EventReader for Evt3Reader {
     }
 }
 
+/// The event of two words taken as one little-endian 32-bit word, an ADDR_Y then an ADDR_X:
+/// `(x, y, polarity)`, or `None` for any other pair of words.
+#[inline(always)]
+fn pair_event(pair: u32) -> Option<(u16, u16, u8)> {
+    const PAIR: u32 = (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12;
+    if pair & 0xF000_F000 != PAIR {
+        return None;
+    }
+    let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
+    Some((x_word & 0x7FF, y, ((x_word >> 11) & 1) as u8))
+}
+
 /// Decodes words until `packet` holds `target` events. Returns the bytes consumed and, when an
 /// event fell outside `sensor`, the index of its word and its coordinates (then the count
 /// consumed is only a place to stop: the caller reports the error).
@@ -111,31 +123,25 @@ pub(crate) fn decode(
         // the first word that is not such a pair or lies outside the sensor (told apart after).
         // Tried only at an ADDR_Y word: a vectorised stream's other words went through it.
         if s.seen_time_high && u16::from(bytes[2 * i + 1] >> 4) == ADDR_Y {
-            const PAIR: u32 = (ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12;
             let most = target - out.len();
             let t = s.t();
+            let on_sensor = |x: u16, y: u16| (x as u32) < w_lim && (y as u32) < h_lim;
             let n = out.push_records(&bytes[2 * i..], most, |pair| {
-                if pair & 0xF000_F000 != PAIR {
-                    return None;
-                }
-                let (y, x_word) = ((pair & 0x7FF) as u16, (pair >> 16) as u16);
-                let x = x_word & 0x7FF;
-                ((x as u32) < w_lim && (y as u32) < h_lim).then_some((t, x, y, ((x_word >> 11) & 1) as u8))
+                let (x, y, p) = pair_event(pair)?;
+                on_sensor(x, y).then_some((t, x, y, p))
             });
             i += 2 * n;
             if n > 0 {
                 s.y = u16::from_le_bytes([bytes[2 * i - 4], bytes[2 * i - 3]]) & 0x7FF;
             }
-            if let Some(&[a, b, c, d]) = bytes.get(2 * i..2 * i + 4)
+            if let Some(&pair) = bytes.get(2 * i..).and_then(<[u8]>::first_chunk::<4>)
                 && out.len() < target
+                && let Some((x, y, _)) = pair_event(u32::from_le_bytes(pair))
+                && !on_sensor(x, y)
             {
-                let pair = u32::from_le_bytes([a, b, c, d]);
-                let (y, x) = ((pair & 0x7FF) as u16, ((pair >> 16) & 0x7FF) as u16);
-                if pair & 0xF000_F000 == PAIR && (x as u32 >= w_lim || y as u32 >= h_lim) {
-                    s.y = y;
-                    bad = Some((i + 1, x as u32, y as u32));
-                    break;
-                }
+                s.y = y;
+                bad = Some((i + 1, x as u32, y as u32));
+                break;
             }
             if n > 0 {
                 continue;

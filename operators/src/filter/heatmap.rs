@@ -20,6 +20,7 @@
 
 use std::sync::Arc;
 
+use eventpro_cer::compact::{compact, retain};
 use eventpro_graph::events::{EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, ColumnData, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
@@ -289,33 +290,16 @@ fn split_tally(v: u64) -> (u32, u32) {
 }
 
 /// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
-/// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free: whether
-/// an event stays is a coin toss when a window is thinned, and a mispredicted branch per
-/// event cost more than the hash (perf: the filter's largest cost on the indoor rotor). The
-/// hash is taken only for the kept cells' events, in a second pass: in a dense scene the
-/// cell tests drop most events (the 0.2 m close-up: 96 %), and hashing every event was most
-/// of the filter's closing of a window.
+/// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free
+/// ([`eventpro_cer::compact`]): whether an event stays is a coin toss when a window is
+/// thinned. The hash is taken only for the kept cells' events, in a second pass: in a dense
+/// scene the cell tests drop most events (the 0.2 m close-up: 96 %), and hashing every event
+/// was most of the filter's closing of a window.
 fn kept_indices(of_run: &[u32], start: usize, first: u64, keep_cell: &[bool], thinning: Option<&Thinning>, out: &mut Vec<u32>) {
-    out.clear();
-    out.resize(of_run.len(), 0);
-    // A slice, not the vector: through `out` its pointer and length were loaded again for
-    // every event (perf).
-    let buf = out.as_mut_slice();
-    let mut len = 0;
-    for (i, &c) in of_run.iter().enumerate() {
-        buf[len] = (start + i) as u32;
-        len += keep_cell[c as usize] as usize;
-    }
+    compact(out, of_run.len(), |i| (keep_cell[of_run[i] as usize], (start + i) as u32));
     if let Some(t) = thinning {
-        let in_cells = len;
-        len = 0;
-        for j in 0..in_cells {
-            let index = buf[j];
-            buf[len] = index;
-            len += t.keeps(first + (index as usize - start) as u64) as usize;
-        }
+        retain(out, |index| t.keeps(first + (index as usize - start) as u64));
     }
-    out.truncate(len);
 }
 
 /// Keeps a share of events by a hash of their stream index: below `share · 2^64` keeps.
