@@ -30,8 +30,9 @@ scene-matrix ROWS="16" SEED="1":
     cargo build --release --bin eventpro
     benches/scene_matrix.sh {{ROWS}} {{SEED}}
 
-# Real time: eventpro estimate as a whole process on four simulated scenes (median of RUNS
-# runs): events/s, wall, real-time factor, CPU per node, CMax p50/p99 per estimate, RMAE.
+# Real time: eventpro estimate as a whole process on four 0.2 s simulated scenes and the
+# hexacopter over 1 s (median of RUNS runs): events/s, wall, real-time factor, CPU per node,
+# CMax p50/p99 per estimate, RMAE.
 realtime RUNS="5":
     cargo build --release --bin eventpro
     benches/realtime.py {{RUNS}}

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Real time on this machine (issue 17): `eventpro estimate` as a whole process (start-up,
-decoding, tables and .rrd included) on four simulated scenes, median wall time of RUNS runs.
+decoding, tables and .rrd included) on four 0.2 s simulated scenes and the hexacopter over
+1 s, median wall time of RUNS runs.
 Prints one table: scene, events/s of the scene, wall, real-time factor (sensor time / wall),
 the process's CPU (user + system, median), CPU per node, the front end's rate (the scene's
 events over the CPU of decode, filter and segmentation: M events/s per core), the sink's
@@ -23,12 +24,16 @@ BIN = os.environ.get("EVENTPRO") or os.path.join(
 DURATION_S = 0.2
 # Flags added to every `eventpro estimate` (e.g. ESTIMATE_ARGS="--events-per-radius-px 15").
 EXTRA = os.environ.get("ESTIMATE_ARGS", "").split()
-# name, sim.propeller params, propellers to estimate
+HEXACOPTER = "scene: drone\ndistance_m: 10\nrpm: 4000\n"
+# name, sim.propeller params, propellers to estimate, sensor time (s). Issue 17's four
+# scenes last 0.2 s, so start-up and each rotor's warm-up (the batcher's two global scans)
+# weigh in them; the last row is the hexacopter over 1 s, nearer a recording's steady state.
 SCENES = [
-    ("indoor rotor, 1 m", "scene: indoor_testbed\nrpm: 6000\n", 1),
-    ("quadrotor, 5 m", "scene: drone\npropellers: 4\ndistance_m: 5\nrpm: 4000\n", 4),
-    ("hexacopter, 10 m", "scene: drone\ndistance_m: 10\nrpm: 4000\n", 6),
-    ("close-up, 0.2 m, 6000 RPM", "scene: indoor_testbed\ndistance_m: 0.2\nrpm: 6000\n", 1),
+    ("indoor rotor, 1 m", "scene: indoor_testbed\nrpm: 6000\n", 1, DURATION_S),
+    ("quadrotor, 5 m", "scene: drone\npropellers: 4\ndistance_m: 5\nrpm: 4000\n", 4, DURATION_S),
+    ("hexacopter, 10 m", HEXACOPTER, 6, DURATION_S),
+    ("close-up, 0.2 m, 6000 RPM", "scene: indoor_testbed\ndistance_m: 0.2\nrpm: 6000\n", 1, DURATION_S),
+    ("hexacopter, 10 m, 1 s", HEXACOPTER, 6, 1.0),
 ]
 
 
@@ -45,10 +50,10 @@ def quantile(values, q):
 def main():
     work = tempfile.mkdtemp(prefix="eventpro-realtime-")
     rows = []
-    for i, (name, scene, propellers) in enumerate(SCENES):
+    for i, (name, scene, propellers, duration_s) in enumerate(SCENES):
         scene_file = os.path.join(work, f"s{i}.yaml")
         with open(scene_file, "w") as f:
-            f.write(scene + f"duration_s: {DURATION_S}\n")
+            f.write(scene + f"duration_s: {duration_s}\n")
         rec = os.path.join(work, f"r{i}.raw")
         subprocess.run([BIN, "sim", scene_file, "--seed", "1", "--out", rec], check=True, capture_output=True)
         walls, cpus, sink_shares, outside_shares = [], [], [], []
@@ -78,10 +83,10 @@ def main():
         cpu = ", ".join(f"{n} {float(m['cpu_ms']):.0f}" for n, m in metrics.items() if m["cpu_ms"] and float(m["cpu_ms"]) >= 1)
         front_ms = sum(node_ms.get(n, 0.0) for n in ("cam", "filter", "seg"))
         process_ms = 1e3 * statistics.median(cpus)
-        rows.append((name, events / DURATION_S / 1e6, wall, DURATION_S / wall, process_ms, cpu, events / front_ms / 1e3,
+        rows.append((name, events / duration_s / 1e6, wall, duration_s / wall, process_ms, cpu, events / front_ms / 1e3,
                      statistics.median(sink_shares), statistics.median(outside_shares), quantile(compute, 0.5),
                      quantile(compute, 0.99), len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
-    print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene ({BIN})")
+    print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene but the last ({BIN})")
     print("| scene | M events/s | wall s | real-time factor | process CPU ms | CPU ms per node | front end M events/s/core "
           "| sink (viz, Rerun's threads) % CPU | start-up and main thread % CPU | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")
