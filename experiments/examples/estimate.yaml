@@ -39,11 +39,14 @@ nodes:
   # events do not centre on, and density sampling favours the pixels an object lingers on:
   # on the spinner they moved the median from 1,162 to 1,196 RPM (docs/decisions.md).
   # `--centre disc` (the default from 2 blades) replaces these params with the paper's
-  # adaptive, sampled batches.
+  # adaptive, sampled batches. A deeper queue before the batcher than the graph's 64: at a
+  # multirotor's warm-up its global scans hold it for tens of ms, and the segmentation, with
+  # one message per propeller and window, had filled 64 and waited idle (a per-thread
+  # timeline); with 256 it works ahead (0.2 s hexacopter wall 0.96, docs/decisions.md).
   - id: batch
     op: batch.adaptive
     params: { mode: fixed_time, batch_us: 5000, sample_events: 0, rpm_range: [300, 3000] }
-    inputs: { events: seg.propeller_events }
+    inputs: { events: { from: seg.propeller_events, queue: 256 } }
   # Each estimate over two turns of batches: a one-blade object's speed over part of a turn
   # carries the fitted axis's error, which cancels over whole turns (docs/decisions.md).
   # The tracked search's narrower bracket (`tracked_bracket_steps: 1`): see that param's doc.
