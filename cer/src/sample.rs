@@ -5,6 +5,8 @@
 //! without replacement with probability proportional to density until `target` remain. Drawing uses a seeded generator (splitmix64) and an exponential-key
 //! (Efraimidis-Spirakis) weighted sample, so the subset is deterministic for a seed.
 
+use crate::simd::with_avx2;
+
 /// Cells of the neighbourhood grid beyond which counting falls back to a hash map.
 const DENSE_GRID_MAX_CELLS: usize = 1 << 21;
 
@@ -165,7 +167,7 @@ const SEPARABLE_CELLS_PER_EVENT: usize = 3;
 /// `ln(u)` for `u` in (0, 1] to ~1e-9 relative: exponent split, then `2 atanh(s)` with
 /// `s = (m - 1) / (m + 1)`, `|s| <= 0.172` for a mantissa `m` in [0.707, 1.414). libm's
 /// `log` cost a fifth of the sampler; a key's last digits do not change which events win.
-#[inline]
+#[inline(always)]
 fn fast_ln(u: f64) -> f64 {
     let bits = u.to_bits();
     let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
@@ -178,6 +180,36 @@ fn fast_ln(u: f64) -> f64 {
     let s2 = s * s;
     let series = s * (2.0 + s2 * (2.0 / 3.0 + s2 * (2.0 / 5.0 + s2 * (2.0 / 7.0 + s2 * (2.0 / 9.0 + s2 * (2.0 / 11.0))))));
     e as f64 * std::f64::consts::LN_2 + series
+}
+
+/// The `i`-th draw of the sampler's generator (SplitMix64 from `seed`) as a uniform in (0, 1).
+#[inline(always)]
+fn uniform(seed: u64, i: usize) -> f64 {
+    let mut z = seed.wrapping_add((i as u64).wrapping_add(1).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+}
+
+with_avx2! {
+    /// Each event's key `ln(u) / density` (the log of `u^(1/w)`: the largest keys form a
+    /// weighted sample without replacement) into `keys`, `u` the event's draw. Each draw is a
+    /// function of its index, not of the one before, so the keys are computed four at a
+    /// time with AVX2 where the CPU has it (the same operations, so the same bits).
+    fn weighted_keys(density: &[u32], seed: u64, keys: &mut Vec<f64>) = weighted_keys_portable;
+}
+
+#[inline(always)]
+fn weighted_keys_portable(density: &[u32], seed: u64, keys: &mut Vec<f64>) {
+    // An indexed loop over slices: an iterator's `fold` is not inlined into the AVX2 copy.
+    let n = density.len();
+    keys.clear();
+    keys.resize(n, 0.0);
+    let (keys, density) = (&mut keys[..n], &density[..n]);
+    for i in 0..n {
+        keys[i] = fast_ln(uniform(seed, i)) / density[i].max(1) as f64;
+    }
 }
 
 /// Indices (sorted) of the kept events. Coordinates in pixels (any float-convertible type).
@@ -195,19 +227,9 @@ pub fn density_sample<T: Copy + Into<f32>>(
         return (0..n).collect();
     }
     let density = densities(x, y, t_us, radius_px, radius_us);
-    let mut state = seed;
-    let mut keyed: Vec<(f64, usize)> = (0..n)
-        .map(|i| {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            let u = ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-            // Key u^(1/w): the largest keys form a weighted sample without replacement.
-            (fast_ln(u) / density[i].max(1) as f64, i)
-        })
-        .collect();
+    let mut keys = Vec::with_capacity(n);
+    weighted_keys(&density, seed, &mut keys);
+    let mut keyed: Vec<(f64, usize)> = keys.into_iter().enumerate().map(|(i, k)| (k, i)).collect();
     keyed.select_nth_unstable_by(target - 1, |a, b| b.0.total_cmp(&a.0));
     let mut kept: Vec<usize> = keyed[..target].iter().map(|k| k.1).collect();
     kept.sort_unstable();
@@ -300,6 +322,35 @@ mod tests {
         let mut sorted = t.clone();
         sorted.sort_unstable();
         assert_eq!(densities(&x, &y, &sorted, 2.0, 200), brute(&x, &y, &sorted, 2.0, 200));
+    }
+
+    #[test]
+    fn keys_are_the_sequential_generators_bit_for_bit() {
+        // The generator as it was written, one state after another.
+        let sequential = |density: &[u32], seed: u64| -> Vec<f64> {
+            let mut state = seed;
+            density
+                .iter()
+                .map(|&d| {
+                    state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+                    let mut z = state;
+                    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                    z ^= z >> 31;
+                    let u = ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+                    fast_ln(u) / d.max(1) as f64
+                })
+                .collect()
+        };
+        let density: Vec<u32> = (0..1003u32).map(|i| (i * 7919) % 97).collect();
+        for seed in [0, 1, 7, u64::MAX, 0x9e37_79b9_7f4a_7c15u64.wrapping_neg()] {
+            let want: Vec<u64> = sequential(&density, seed).iter().map(|k| k.to_bits()).collect();
+            let (mut simd, mut portable) = (Vec::new(), Vec::new());
+            weighted_keys(&density, seed, &mut simd);
+            weighted_keys_portable(&density, seed, &mut portable);
+            assert_eq!(simd.iter().map(|k| k.to_bits()).collect::<Vec<_>>(), want, "seed {seed}");
+            assert_eq!(portable.iter().map(|k| k.to_bits()).collect::<Vec<_>>(), want, "seed {seed}");
+        }
     }
 
     #[test]
