@@ -29,10 +29,16 @@ fn decode_rate(path: &std::path::Path, repeats: usize) -> (usize, f64) {
     (n, n as f64 / best)
 }
 
+/// The synthetic files' generator (a 64-bit LCG): its next state.
+fn next(state: &mut u64) -> u64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *state
+}
+
 /// Event `i` of the synthetic files: 20 a microsecond, anywhere on a 1280 x 720 sensor.
 fn synthetic_event(i: i64, state: &mut u64) -> (i64, u32, u32, u32) {
-    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-    (i / 20, ((*state >> 33) % 1280) as u32, ((*state >> 45) % 720) as u32, (*state >> 63) as u32)
+    let s = next(state);
+    (i / 20, ((s >> 33) % 1280) as u32, ((s >> 45) % 720) as u32, (s >> 63) as u32)
 }
 
 fn main() {
@@ -79,7 +85,7 @@ fn main() {
     let mut time_high = None;
     let mut events = 0u64;
     for t in 0..1_400_000u32 {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let state = next(&mut state);
         if time_high != Some(t >> 12) {
             time_high = Some(t >> 12);
             words.push(0x8000 | ((t >> 12) & 0xFFF) as u16);

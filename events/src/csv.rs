@@ -49,6 +49,64 @@ impl CsvReader {
         self.order.iter().max().copied().unwrap_or(3) + 1
     }
 
+    /// Takes the next line as an event when it is the plain form, complete in the buffer:
+    /// fields of decimal digits (t may be negative, p is 0, 1 or -1) between single commas,
+    /// ending in `\n` or `\r\n`. Anything else (comments, other separators or spaces, `true`, a value too long
+    /// for its column, the file's last line without a newline) is left to the line-by-line
+    /// path, which reads it as before: the same events, and the same errors at the same lines.
+    /// Why: that path validated, trimmed and split every line as text, and parsed each field
+    /// by the generic parser: about 10 M events a second, slower than a sensor writes them.
+    fn fast_line(&mut self, out: &mut EventPacket) -> Result<bool, ReadError> {
+        let buf = self.input.fill_buf().map_err(|e| ReadError::new(&self.info.path, self.offset, e.into()))?;
+        // Per field: its value, a minus sign, and a single digit (a polarity's whole text).
+        let (mut vals, mut negative, mut one_digit) = ([0u64; 8], [false; 8], [false; 8]);
+        let (mut count, mut value, mut digits, mut minus) = (0, 0u64, 0, false);
+        // One pass over the line's bytes, which ends it at `\n` (or `\r\n`).
+        let mut n = 0;
+        loop {
+            let Some(&b) = buf.get(n) else { return Ok(false) };
+            n += 1;
+            match b {
+                // At most 18 digits: an i64 holds them all.
+                b'0'..=b'9' if digits < 18 => {
+                    value = value * 10 + u64::from(b - b'0');
+                    digits += 1;
+                }
+                b'-' if digits == 0 && !minus => minus = true,
+                b',' | b'\n' | b'\r' if digits > 0 && count < vals.len() => {
+                    (vals[count], negative[count], one_digit[count]) = (value, minus, digits == 1);
+                    (count, value, digits, minus) = (count + 1, 0, 0, false);
+                    match b {
+                        b'\n' => break,
+                        b'\r' if buf.get(n) == Some(&b'\n') => {
+                            n += 1;
+                            break;
+                        }
+                        b'\r' => return Ok(false),
+                        _ => {}
+                    }
+                }
+                _ => return Ok(false),
+            }
+        }
+        let [it, ix, iy, ip] = self.order;
+        if count < self.fields_needed() || negative[ix] || negative[iy] {
+            return Ok(false);
+        }
+        let (Ok(x), Ok(y)) = (u16::try_from(vals[ix]), u16::try_from(vals[iy])) else { return Ok(false) };
+        let p = match (one_digit[ip], negative[ip], vals[ip]) {
+            (true, false, 1) => 1,
+            (true, false, 0) | (true, true, 1) => 0,
+            _ => return Ok(false),
+        };
+        let t = if negative[it] { -(vals[it] as i64) } else { vals[it] as i64 };
+        out.push(t, x, y, p);
+        self.input.consume(n);
+        self.offset += n as u64;
+        self.line_no += 1;
+        Ok(true)
+    }
+
     fn bad_line(&self, msg: String) -> ReadError {
         ReadError::new(&self.info.path, self.offset, ReadErrorKind::Corrupt(format!("line {}: {msg}", self.line_no)))
     }
@@ -125,66 +183,6 @@ impl EventReader for CsvReader {
             self.offset += n as u64;
         }
         Ok(out.len() - start_len)
-    }
-}
-
-impl CsvReader {
-    /// Takes the next line as an event when it is the plain form, complete in the buffer:
-    /// fields of decimal digits (t may be negative, p is 0, 1 or -1) between single commas,
-    /// ending in `\n` or `\r\n`. Anything else (comments, other separators or spaces, `true`, a value too long
-    /// for its column, the file's last line without a newline) is left to the line-by-line
-    /// path, which reads it as before: the same events, and the same errors at the same lines.
-    /// Why: that path validated, trimmed and split every line as text, and parsed each field
-    /// by the generic parser: about 10 M events a second, slower than a sensor writes them.
-    fn fast_line(&mut self, out: &mut EventPacket) -> Result<bool, ReadError> {
-        let buf = self.input.fill_buf().map_err(|e| ReadError::new(&self.info.path, self.offset, e.into()))?;
-        // Per field: its value, a minus sign, and a single digit (a polarity's whole text).
-        let (mut vals, mut negative, mut one_digit) = ([0u64; 8], [false; 8], [false; 8]);
-        let (mut count, mut value, mut digits, mut minus) = (0, 0u64, 0, false);
-        // One pass over the line's bytes, which ends it at `\n` (or `\r\n`).
-        let mut n = 0;
-        loop {
-            let Some(&b) = buf.get(n) else { return Ok(false) };
-            n += 1;
-            match b {
-                // At most 18 digits: an i64 holds them all.
-                b'0'..=b'9' if digits < 18 => {
-                    value = value * 10 + u64::from(b - b'0');
-                    digits += 1;
-                }
-                b'-' if digits == 0 && !minus => minus = true,
-                b',' | b'\n' | b'\r' if digits > 0 && count < vals.len() => {
-                    (vals[count], negative[count], one_digit[count]) = (value, minus, digits == 1);
-                    (count, value, digits, minus) = (count + 1, 0, 0, false);
-                    match b {
-                        b'\n' => break,
-                        b'\r' if buf.get(n) == Some(&b'\n') => {
-                            n += 1;
-                            break;
-                        }
-                        b'\r' => return Ok(false),
-                        _ => {}
-                    }
-                }
-                _ => return Ok(false),
-            }
-        }
-        let [it, ix, iy, ip] = self.order;
-        if count < self.fields_needed() || negative[ix] || negative[iy] {
-            return Ok(false);
-        }
-        let (Ok(x), Ok(y)) = (u16::try_from(vals[ix]), u16::try_from(vals[iy])) else { return Ok(false) };
-        let p = match (one_digit[ip], negative[ip], vals[ip]) {
-            (true, false, 1) => 1,
-            (true, false, 0) | (true, true, 1) => 0,
-            _ => return Ok(false),
-        };
-        let t = if negative[it] { -(vals[it] as i64) } else { vals[it] as i64 };
-        out.push(t, x, y, p);
-        self.input.consume(n);
-        self.offset += n as u64;
-        self.line_no += 1;
-        Ok(true)
     }
 }
 

@@ -26,9 +26,7 @@ impl Evt2Reader {
         let io = WordFile::new(info.path.clone(), file, head, start, 4);
         Evt2Reader { info, io, time_high: 0, wraps: 0, seen_time_high: false }
     }
-}
 
-impl Evt2Reader {
     /// The time of the stream's last time-high word, its 6 low bits clear, µs.
     fn time_base(&self) -> u64 {
         ((self.wraps << 28) + self.time_high) << 6
