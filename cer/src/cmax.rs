@@ -33,9 +33,9 @@
 //!   [`Disc`]), where the rotation is a rotation again.
 
 use crate::brent;
-use crate::simd::with_avx2;
 use eventpro_events::Disc;
 pub use eventpro_events::Nominee;
+use eventpro_events::with_avx2;
 
 /// What `H` is scored by (section 3.2.3; the last two for ablations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -7,7 +7,7 @@
 //! within a memory fill the projected disc whatever the event density, while the moments of
 //! the events themselves carry the anisotropy of the few sectors the blades swept lately.
 
-use crate::simd::with_avx2;
+use eventpro_events::with_avx2;
 use eventpro_events::{Disc, EventPacket, SensorSize};
 
 /// When each pixel last fired, µs, for the ellipse fit.

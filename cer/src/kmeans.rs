@@ -4,7 +4,7 @@
 //! repeatedly the point farthest from the chosen centres), which separates distinct rotors
 //! without randomness.
 
-use crate::simd::with_avx2;
+use eventpro_events::with_avx2;
 
 /// Centroids after at most `max_iter` Lloyd iterations from `init`; `labels[i]` is the
 /// centroid of pixel `(x[i], y[i])`. Each iteration labels the pixels as [`assign_nearest`]

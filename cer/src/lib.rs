@@ -16,7 +16,6 @@ pub mod kmeans;
 pub mod sample;
 mod score;
 pub mod segmenter;
-mod simd;
 pub mod turns;
 
 pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Nominee, Objective, Voting, WarpImage, estimate, objective};

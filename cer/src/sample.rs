@@ -5,7 +5,7 @@
 //! without replacement with probability proportional to density until `target` remain. Drawing uses a seeded generator (splitmix64) and an exponential-key
 //! (Efraimidis-Spirakis) weighted sample, so the subset is deterministic for a seed.
 
-use crate::simd::with_avx2;
+use eventpro_events::with_avx2;
 
 /// Cells of the neighbourhood grid beyond which counting falls back to a hash map.
 const DENSE_GRID_MAX_CELLS: usize = 1 << 21;

@@ -3,12 +3,12 @@
 //! and the C library's scalar `exp` is a call per cell.
 //!
 //! [`exp`] is a polynomial, not the C library's: within a few units in the last place of it
-//! (`tests`), and the same bits with and without AVX2 (no fused multiply-add: `simd`). Brent's
+//! (`tests`), and the same bits with and without AVX2 (no fused multiply-add: `eventpro_events::with_avx2`). Brent's
 //! iterates follow the objective's last bits, so estimates move against the libm version,
 //! within Brent's tolerance (up to 0.1 RPM on the `just realtime` scenes). Only this sum
 //! leaves libm: the nearest-voting table, the blur path and the other objectives call it.
 
-use crate::simd::with_avx2;
+use eventpro_events::with_avx2;
 
 /// `1.5 * 2^52`: added to a float below `2^51` in magnitude, it rounds it to an integer that
 /// sits in the sum's low mantissa bits.

@@ -21,6 +21,7 @@ mod nominee;
 mod packet;
 mod raw_header;
 mod reader;
+mod simd;
 mod truth;
 
 pub use crate::csv::CsvWriter;

@@ -210,6 +210,15 @@ impl EventPacket {
         dropped
     }
 
+    /// Whether every event lies on `sensor` and none is earlier than the one before it (the
+    /// first no earlier than `previous`): a reader's output checked in one pass. Column by
+    /// column, each a reduction without a carried value, so that it vectorises (a loop
+    /// carrying the previous time did not; with AVX2, whose 64-bit compare SSE2 lacks, when the
+    /// CPU has it).
+    pub fn in_order_on(&self, sensor: SensorSize, previous: i64) -> bool {
+        in_order_on_sensor(&self.t, &self.x, &self.y, previous, sensor.width, sensor.height)
+    }
+
     /// The events at `indices`, in that order.
     pub fn gather(&self, indices: &[u32]) -> EventPacket {
         let mut e = EventPacket::with_capacity(indices.len());
@@ -254,6 +263,22 @@ impl EventPacket {
     pub fn on_count(&self) -> usize {
         self.p.iter().filter(|&&p| p != 0).count()
     }
+}
+
+crate::with_avx2! {
+    fn in_order_on_sensor(t: &[i64], x: &[u16], y: &[u16], previous: i64, width: u32, height: u32) -> bool = in_order_on_sensor_portable;
+}
+
+#[inline(always)]
+fn in_order_on_sensor_portable(t: &[i64], x: &[u16], y: &[u16], previous: i64, width: u32, height: u32) -> bool {
+    let Some(&first) = t.first() else { return true };
+    // Coordinates are below 2^16: a bound beyond it holds every one.
+    let below = |bound: u32, c: &[u16]| match u16::try_from(bound) {
+        Ok(bound) => c.iter().fold(0u8, |bad, &v| bad | u8::from(v >= bound)) == 0,
+        Err(_) => true,
+    };
+    let ordered = t[1..].iter().zip(t).fold(0u8, |bad, (&next, &before)| bad | u8::from(next < before)) == 0;
+    first >= previous && ordered && below(width, x) && below(height, y)
 }
 
 #[cfg(test)]
@@ -307,5 +332,32 @@ mod tests {
         let mut c = e.columns_with_room(1);
         c.push(0, 0, 0, 0);
         c.push(1, 1, 1, 1);
+    }
+    #[test]
+    fn the_check_refuses_an_event_back_in_time_or_off_the_sensor_wherever_it_is() {
+        let sensor = SensorSize { width: 20, height: 10 };
+        // Longer than a vector, so that each fault lands in the vectorised body and its tail.
+        let n = 70;
+        let good = EventPacket {
+            t: (0..n).map(|i| 100 + i / 3).collect(),
+            x: vec![19; n as usize],
+            y: vec![9; n as usize],
+            p: vec![0; n as usize],
+        };
+        assert!(good.in_order_on(sensor, 100));
+        assert!(!good.in_order_on(sensor, 101), "the first event before the previous packet's last");
+        assert!(EventPacket::default().in_order_on(sensor, i64::MAX));
+        assert!(good.in_order_on(SensorSize { width: 1 << 20, height: 1 << 20 }, 0));
+        for at in [1, 33, 69] {
+            let mut back = good.clone();
+            back.t[at] = back.t[at - 1] - 1;
+            assert!(!back.in_order_on(sensor, 0), "back in time at {at}");
+            let mut wide = good.clone();
+            wide.x[at] = 20;
+            assert!(!wide.in_order_on(sensor, 0), "x off the sensor at {at}");
+            let mut tall = good.clone();
+            tall.y[at] = 10;
+            assert!(!tall.in_order_on(sensor, 0), "y off the sensor at {at}");
+        }
     }
 }

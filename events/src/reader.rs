@@ -122,7 +122,10 @@ pub(crate) struct WordFile {
     pub path: PathBuf,
     file: File,
     word: usize,
-    pub buf: Vec<u8>,
+    /// Read bytes are `buf[..filled]`; the rest is room for the next read, zeroed once
+    /// (zeroing a chunk before each read cost the close-up's decoder 1-2 % of its time).
+    buf: Vec<u8>,
+    filled: usize,
     pub pos: usize,
     /// File offset of `buf[0]`.
     base: u64,
@@ -135,13 +138,13 @@ impl WordFile {
     /// `head` holds the first bytes of the file; data starts at `start`.
     pub fn new(path: PathBuf, file: File, head: Vec<u8>, start: usize, word: usize) -> Self {
         let eof = head.len() < 64 * 1024;
-        WordFile { path, file, word, buf: head, pos: start, base: 0, eof }
+        WordFile { path, file, word, filled: head.len(), buf: head, pos: start, base: 0, eof }
     }
 
     /// Bytes of whole words available at `pos`.
     #[inline]
     pub fn available(&self) -> &[u8] {
-        let n = (self.buf.len() - self.pos) / self.word * self.word;
+        let n = (self.filled - self.pos) / self.word * self.word;
         &self.buf[self.pos..self.pos + n]
     }
 
@@ -152,7 +155,7 @@ impl WordFile {
     /// Reads more data. Returns `false` at a clean end of file; a trailing partial word is an
     /// error.
     pub fn refill(&mut self, what: &'static str) -> Result<bool, ReadError> {
-        let leftover = self.buf.len() - self.pos;
+        let leftover = self.filled - self.pos;
         if self.eof {
             if leftover > 0 {
                 return Err(ReadError::new(
@@ -163,14 +166,15 @@ impl WordFile {
             }
             return Ok(false);
         }
-        self.buf.drain(..self.pos);
+        self.buf.copy_within(self.pos..self.filled, 0);
         self.base += self.pos as u64;
         self.pos = 0;
-        let old = self.buf.len();
-        self.buf.resize(old + CHUNK, 0);
-        let n = read_full(&mut self.file, &mut self.buf[old..])
-            .map_err(|e| ReadError::new(&self.path, self.base + old as u64, ReadErrorKind::Io(e)))?;
-        self.buf.truncate(old + n);
+        if self.buf.len() < leftover + CHUNK {
+            self.buf.resize(leftover + CHUNK, 0);
+        }
+        let n = read_full(&mut self.file, &mut self.buf[leftover..leftover + CHUNK])
+            .map_err(|e| ReadError::new(&self.path, self.base + leftover as u64, ReadErrorKind::Io(e)))?;
+        self.filled = leftover + n;
         if n < CHUNK {
             self.eof = true;
         }

@@ -208,16 +208,9 @@ impl Operator for FileSource {
             }
         }
         self.last_len = events.len();
-        // Checked in one branch-free pass (the commonest packet has no problem); the first
+        // Checked in branch-free passes (the commonest packet has no problem); the first
         // problem is then looked for only when there is one.
-        let (w, h) = (self.sensor.width, self.sensor.height);
-        let mut previous = self.last_t.unwrap_or(i64::MIN);
-        let mut bad = false;
-        for ((&t, &x), &y) in events.t.iter().zip(&events.x).zip(&events.y) {
-            bad |= (t < previous) | (x as u32 >= w) | (y as u32 >= h);
-            previous = t;
-        }
-        if bad {
+        if !events.in_order_on(self.sensor, self.last_t.unwrap_or(i64::MIN)) {
             return Err(self.first_problem(&events));
         }
         self.last_t = events.last_t().or(self.last_t);

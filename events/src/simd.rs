@@ -5,7 +5,8 @@
 
 /// `with_avx2! { fn name(args) -> ret = portable; }` defines `name`, which runs `portable`
 /// (an `#[inline(always)]` function of the same signature) compiled with AVX2 when the CPU
-/// has it, as it is otherwise.
+/// has it, as it is otherwise. Exported for the crates above this one (`eventpro_events::with_avx2`).
+#[macro_export]
 macro_rules! with_avx2 {
     ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $portable:ident;) => {
         $(#[$meta])*
@@ -26,5 +27,3 @@ macro_rules! with_avx2 {
         }
     };
 }
-
-pub(crate) use with_avx2;
