@@ -8,7 +8,7 @@
 use std::fs::File;
 
 use crate::error::ReadError;
-use crate::packet::EventPacket;
+use crate::packet::{Columns, EventPacket};
 use crate::reader::{EventReader, MAX_READ_OVERSHOOT, StreamInfo, WordFile, check_bounds};
 
 const ADDR_Y: u16 = 0x0;
@@ -92,6 +92,69 @@ fn pair_event(pair: u32) -> Option<(u16, u16, u8)> {
     Some((x_word & 0x7FF, y, ((x_word >> 11) & 1) as u8))
 }
 
+/// The leading ADDR_Y/ADDR_X pairs of `records` on the sensor (`limits`: width, height),
+/// eight at a time with AVX2, appended at time `t`: how many (a multiple of eight; none
+/// without AVX2). The record loop takes the rest. A dense stream's runs of pairs sharing a
+/// time are hundreds long (the 0.2 m close-up: 280 events a microsecond), and one at a time
+/// the decoder spent about 4.5 cycles an event there.
+#[inline(always)]
+fn push_pairs_by_eight(out: &mut Columns, records: &[u8], most: usize, t: i64, limits: (u32, u32)) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, just checked.
+        return unsafe { pairs_avx2::push(out, records, most, t, limits) };
+    }
+    let _ = (out, records, most, t, limits);
+    0
+}
+
+#[cfg(target_arch = "x86_64")]
+mod pairs_avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{ADDR_X, ADDR_Y};
+    use crate::packet::Columns;
+
+    /// [`super::push_pairs_by_eight`] for a CPU with AVX2: eight pairs are eight 32-bit lanes.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn push(out: &mut Columns, records: &[u8], most: usize, t: i64, (width, height): (u32, u32)) -> usize {
+        const PAIR: i32 = ((ADDR_X as u32) << 28 | (ADDR_Y as u32) << 12) as i32;
+        let (chunks, _) = records.as_chunks::<32>();
+        let types = _mm256_set1_epi32(0xF000_F000u32 as i32);
+        let pairs = _mm256_set1_epi32(PAIR);
+        let field = _mm256_set1_epi32(0x7FF);
+        let one = _mm256_set1_epi32(1);
+        // Coordinates are 11 bits: a signed compare with a limit capped to i32::MAX is exact.
+        let limit = |l: u32| _mm256_set1_epi32(l.min(i32::MAX as u32) as i32);
+        let (width, height) = (limit(width), limit(height));
+        out.push_eights(t, chunks, most, |chunk| {
+            // SAFETY: `chunk` is 32 bytes; the load is unaligned.
+            let v = unsafe { _mm256_loadu_si256(chunk.as_ptr().cast()) };
+            let y = _mm256_and_si256(v, field);
+            let x = _mm256_and_si256(_mm256_srli_epi32::<16>(v), field);
+            let is_pair = _mm256_cmpeq_epi32(_mm256_and_si256(v, types), pairs);
+            let on_sensor = _mm256_and_si256(_mm256_cmpgt_epi32(width, x), _mm256_cmpgt_epi32(height, y));
+            if _mm256_movemask_epi8(_mm256_and_si256(is_pair, on_sensor)) != -1 {
+                return None;
+            }
+            // Packing works within each 128-bit half: [x0-3 y0-3 | x4-7 y4-7], then the
+            // quarters reordered to [x0-7 | y0-7].
+            let xy = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi32(x, y));
+            let p = _mm256_and_si256(_mm256_srli_epi32::<27>(v), one);
+            let p8 = _mm256_packus_epi16(_mm256_packus_epi32(p, p), _mm256_setzero_si256());
+            let (mut xs, mut ys) = ([0u16; 8], [0u16; 8]);
+            // SAFETY: each store writes 16 bytes into a 16-byte array.
+            unsafe {
+                _mm_storeu_si128(xs.as_mut_ptr().cast(), _mm256_castsi256_si128(xy));
+                _mm_storeu_si128(ys.as_mut_ptr().cast(), _mm256_extracti128_si256::<1>(xy));
+            }
+            let (low, high) = (_mm256_cvtsi256_si32(p8) as u32, _mm256_extract_epi32::<4>(p8) as u32);
+            let ps = (u64::from(low) | u64::from(high) << 32).to_le_bytes();
+            Some((xs, ys, ps))
+        })
+    }
+}
+
 /// Decodes words until `packet` holds `target` events. Returns the bytes consumed and, when an
 /// event fell outside `sensor`, the index of its word and its coordinates (then the count
 /// consumed is only a place to stop: the caller reports the error).
@@ -126,10 +189,12 @@ pub(crate) fn decode(
             let most = target - out.len();
             let t = s.t();
             let on_sensor = |x: u16, y: u16| (x as u32) < w_lim && (y as u32) < h_lim;
-            let n = out.push_records(&bytes[2 * i..], most, |pair| {
-                let (x, y, p) = pair_event(pair)?;
-                on_sensor(x, y).then_some((t, x, y, p))
-            });
+            let by_eight = push_pairs_by_eight(&mut out, &bytes[2 * i..], most, t, (w_lim, h_lim));
+            let n = by_eight
+                + out.push_records(&bytes[2 * i + 4 * by_eight..], most - by_eight, |pair| {
+                    let (x, y, p) = pair_event(pair)?;
+                    on_sensor(x, y).then_some((t, x, y, p))
+                });
             i += 2 * n;
             if n > 0 {
                 s.y = u16::from_le_bytes([bytes[2 * i - 4], bytes[2 * i - 3]]) & 0x7FF;

@@ -92,6 +92,28 @@ fn evt3_event_outside_the_sensor_within_a_run_of_pairs_names_its_word() {
     assert_eq!((e.x, e.y), (vec![1, 4], vec![2, 6]));
 }
 
+#[test]
+fn evt3_long_runs_of_pairs_decode_eight_at_a_time_and_name_a_faulty_event_wherever_it_is() {
+    // 45 events of one time then 3 of the next: every pair but the last few of each run goes
+    // through the eight-at-a-time path (with AVX2), the rest through the record loop.
+    let events: Vec<(i64, u16, u16, u8)> =
+        (0..48u16).map(|i| (if i < 45 { 7 } else { 8 }, (i * 7) % 64, 63 - i % 64, (i % 3 == 0) as u8)).collect();
+    let (path, clean) = small_evt3("long_run.raw", &events);
+    let e = read_all(open(&path).unwrap().as_mut()).unwrap();
+    let want: Vec<_> = e.t.iter().zip(&e.x).zip(&e.y).zip(&e.p).map(|(((&t, &x), &y), &p)| (t, x, y, p)).collect();
+    assert_eq!(want, events);
+    for faulty in [0usize, 5, 8, 23, 40, 44] {
+        let (_, x, y, p) = events[faulty];
+        let pair = [(y & 0xFF) as u8, (y >> 8) as u8, (x & 0xFF) as u8, 0x20 | (p << 3) | (x >> 8) as u8];
+        let at = clean.windows(4).position(|b| b == pair).expect("the event's Y/X pair");
+        let mut bytes = clean.clone();
+        bytes[at + 2..at + 4].copy_from_slice(&[0x64, 0x20 | (p << 3)]);
+        std::fs::write(&path, &bytes).unwrap();
+        let msg = read_all(open(&path).unwrap().as_mut()).unwrap_err().to_string();
+        assert!(msg.contains(&format!("x=100, y={y}")) && msg.contains(&format!("byte {}", at + 2)), "event {faulty}: {msg}");
+    }
+}
+
 /// An EVT 2.0 file of `words` on a 64 x 64 sensor; returns its path and where the words start.
 fn small_evt2(name: &str, words: &[u32]) -> (std::path::PathBuf, usize) {
     let path = temp(name);

@@ -106,6 +106,41 @@ impl Columns<'_> {
         k
     }
 
+    /// Appends events of time `t` eight at a time, each eight decoded from a chunk of
+    /// `chunks` by `decode` (their x, y and polarity), until it refuses one (`None`), the
+    /// chunks end or fewer than eight of `most` (and of the room) are left; returns how many
+    /// (a multiple of eight). For a vectorised decoder: as [`Columns::push_records`], eight
+    /// records a step.
+    #[inline(always)]
+    pub(crate) fn push_eights(
+        &mut self,
+        t: i64,
+        chunks: &[[u8; 32]],
+        most: usize,
+        mut decode: impl FnMut(&[u8; 32]) -> Option<([u16; 8], [u16; 8], [u8; 8])>,
+    ) -> usize {
+        let n = chunks.len().min(most.min(self.room - self.written) / 8);
+        let (pt, px, py, pp) = (self.t, self.x, self.y, self.p);
+        let start = self.written;
+        let mut k = start;
+        for chunk in &chunks[..n] {
+            let Some((x, y, p)) = decode(chunk) else { break };
+            // SAFETY: at most `n` chunks of eight, `8 n <= room - written`: inside the room
+            // reserved past the packet's events (`columns_with_room`), as in `push`.
+            unsafe {
+                for j in 0..8 {
+                    pt.add(k + j).write(t);
+                }
+                std::ptr::copy_nonoverlapping(x.as_ptr(), px.add(k), 8);
+                std::ptr::copy_nonoverlapping(y.as_ptr(), py.add(k), 8);
+                std::ptr::copy_nonoverlapping(p.as_ptr(), pp.add(k), 8);
+            }
+            k += 8;
+        }
+        self.written = k;
+        k - start
+    }
+
     /// Events in the packet, those written included.
     #[inline(always)]
     pub(crate) fn len(&self) -> usize {

@@ -115,10 +115,15 @@ pub struct Heatmap {
     held: Vec<(Arc<EventMsg>, std::ops::Range<usize>)>,
     sensor: Option<SensorSize>,
     /// The open window's tally per cell, counted as its events arrive: its events in the
-    /// low 32 bits, its ON events in the high 32 (one update an event, not two).
+    /// low 32 bits, its ON events in the high 32 (one update an event, not two). Events go
+    /// to `tally` and `tally_odd` in turn, added together at the window's close: in a dense
+    /// stream consecutive events often share a cell, and one tally made each update wait for
+    /// the one before it (its load waits on the store: `perf annotate` put a quarter of the
+    /// count there).
     tally: Vec<u64>,
-    /// The cells holding events, in the order they were first hit, are the first
-    /// `touched_len`; the buffer has a slot per cell and one spare (`count` writes first).
+    tally_odd: Vec<u64>,
+    /// The cells holding events, listed at the window's close (the first `touched_len`; a
+    /// slot per cell and one spare, as the listing writes before it counts).
     touched: Vec<u32>,
     touched_len: usize,
     /// The open window's cell of each event (in arrival order), each cell's verdict and the
@@ -147,6 +152,7 @@ impl OperatorFactory for Heatmap {
             held: Vec::new(),
             sensor: None,
             tally: Vec::new(),
+            tally_odd: Vec::new(),
             touched: Vec::new(),
             touched_len: 0,
             cell_of_event: Vec::new(),
@@ -185,15 +191,42 @@ impl Heatmap {
                 .zip(&e.y[run.clone()])
                 .map(|(&x, &y)| row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)),
         );
-        // Branch-free (whether a cell is new is unpredictable early in a window): every
-        // event writes its cell to the touched list, which advances only for a cell's first.
-        let (tally, touched) = (&mut self.tally[..], &mut self.touched[..]);
-        let mut len = self.touched_len;
-        for (&c, &p) in self.cell_of_event[first..].iter().zip(&e.p[run]) {
-            let v = tally[c as usize];
-            touched[len] = c;
-            len += usize::from(v == 0);
-            tally[c as usize] = v + vote(p != 0);
+        let (even, odd) = (&mut self.tally[..], &mut self.tally_odd[..]);
+        let (cells, polarities) = (&self.cell_of_event[first..], &e.p[run]);
+        let (cell_pairs, last_cell) = cells.as_chunks::<2>();
+        let (polarity_pairs, last_polarity) = polarities.as_chunks::<2>();
+        for (&[c0, c1], &[p0, p1]) in cell_pairs.iter().zip(polarity_pairs) {
+            even[c0 as usize] += vote(p0 != 0);
+            odd[c1 as usize] += vote(p1 != 0);
+        }
+        if let (Some(&c), Some(&p)) = (last_cell.first(), last_polarity.first()) {
+            even[c as usize] += vote(p != 0);
+        }
+    }
+
+    /// Lists the open window's cells that hold events in `touched` and adds `tally_odd` into
+    /// `tally` there (zeroing it). A window with events for a good share of the cells scans
+    /// every cell (branch-free); a sparser one lists its events' cells, a cell at its first
+    /// event (`keep_cell` marks the listed ones until the verdicts overwrite it).
+    fn list_touched(&mut self) {
+        let (tally, odd, touched) = (&mut self.tally[..], &mut self.tally_odd[..], &mut self.touched[..]);
+        let mut len = 0;
+        if 2 * self.cell_of_event.len() >= tally.len() {
+            for (c, (v, w)) in tally.iter_mut().zip(odd.iter_mut()).enumerate() {
+                *v += std::mem::take(w);
+                touched[len] = c as u32;
+                len += usize::from(*v != 0);
+            }
+        } else {
+            for &c in &self.cell_of_event {
+                let listed = &mut self.keep_cell[c as usize];
+                if !*listed {
+                    *listed = true;
+                    touched[len] = c;
+                    len += 1;
+                    tally[c as usize] += std::mem::take(&mut odd[c as usize]);
+                }
+            }
         }
         self.touched_len = len;
     }
@@ -201,6 +234,7 @@ impl Heatmap {
     /// Filters the open window (its events counted as they came) and emits what it keeps.
     fn close(&mut self, start: i64, out: &mut Outputs) {
         let Some(sensor) = self.sensor else { return };
+        self.list_touched();
         let events = self.cell_of_event.len();
         let touched = &self.touched[..self.touched_len];
         let tally = |c: u32| split_tally(self.tally[c as usize]);
@@ -208,8 +242,9 @@ impl Heatmap {
             _ if touched.is_empty() => 0.0,
             CountReference::Cells => events as f64 / touched.len() as f64,
             CountReference::Events => {
-                let squares: f64 = touched.iter().map(|&c| (tally(c).0 as f64).powi(2)).sum();
-                squares / events as f64
+                // In integers: the same sum in any order of the cells.
+                let squares: u128 = touched.iter().map(|&c| u128::from(tally(c).0).pow(2)).sum();
+                squares as f64 / events as f64
             }
         };
         let background = events as f64 / self.tally.len().max(1) as f64;
@@ -328,6 +363,7 @@ impl Operator for Heatmap {
             self.sensor = Some(m.sensor);
             let cells = self.cols(m.sensor) * m.sensor.height.div_ceil(self.p.bin_px) as usize;
             self.tally = vec![0; cells];
+            self.tally_odd = vec![0; cells];
             self.touched = vec![0; cells + 1];
             self.keep_cell = vec![false; cells];
             // The open window's events so far are counted again, in the new sensor's cells.
