@@ -131,9 +131,8 @@ pub struct Heatmap {
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
     kept_idx: Vec<u32>,
-    /// Cell column of each pixel column, and first cell of each pixel row.
-    col_of: Vec<u32>,
-    row_of: Vec<u32>,
+    /// How an event's cell is found, for the sensor it was built for.
+    grid: Option<(SensorSize, CellGrid)>,
     stats: [Vec<u64>; 5],
     starts: Vec<i64>,
     /// Events of the windows closed so far (the stream index of the next window's first),
@@ -158,8 +157,7 @@ impl OperatorFactory for Heatmap {
             cell_of_event: Vec::new(),
             keep_cell: Vec::new(),
             kept_idx: Vec::new(),
-            col_of: Vec::new(),
-            row_of: Vec::new(),
+            grid: None,
             stats: Default::default(),
             starts: Vec::new(),
             closed_events: 0,
@@ -175,22 +173,13 @@ impl Heatmap {
 
     /// Counts events `run` of a packet into the open window's cells.
     fn count(&mut self, e: &EventPacket, run: std::ops::Range<usize>, sensor: SensorSize) {
-        let (bin, cols) = (self.p.bin_px as usize, self.cols(sensor));
-        // Cell of every event, by table lookups (an integer division per event costs more).
-        if self.col_of.len() != sensor.width as usize || self.row_of.len() != sensor.height as usize {
-            self.col_of = (0..sensor.width as usize).map(|x| (x / bin) as u32).collect();
-            self.row_of = (0..sensor.height as usize).map(|y| (y / bin * cols) as u32).collect();
+        if self.grid.as_ref().is_none_or(|(built_for, _)| *built_for != sensor) {
+            self.grid = Some((sensor, CellGrid::new(sensor, self.p.bin_px)));
         }
-        // Coordinates beyond the sensor (a reader's business to reject) count in the edge cell.
-        let (last_col, last_row) = (self.col_of.last().copied().unwrap_or(0), self.row_of.last().copied().unwrap_or(0));
-        let (row_of, col_of) = (&self.row_of, &self.col_of);
         let first = self.cell_of_event.len();
-        self.cell_of_event.extend(
-            e.x[run.clone()]
-                .iter()
-                .zip(&e.y[run.clone()])
-                .map(|(&x, &y)| row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)),
-        );
+        if let Some((_, grid)) = &self.grid {
+            grid.cells_of(&e.x[run.clone()], &e.y[run.clone()], &mut self.cell_of_event);
+        }
         let (even, odd) = (&mut self.tally[..], &mut self.tally_odd[..]);
         let (cells, polarities) = (&self.cell_of_event[first..], &e.p[run]);
         let (cell_pairs, last_cell) = cells.as_chunks::<2>();
@@ -314,6 +303,93 @@ impl Heatmap {
     }
 }
 
+/// How an event's cell (row-major, `bin x bin` pixels) is found. Coordinates beyond the
+/// sensor (a reader's business to reject) count in the edge cell.
+#[derive(Clone, Debug)]
+enum CellGrid {
+    /// `x / bin` and `y / bin` as a multiply and a shift each, exact for every coordinate of
+    /// the sensor (checked when built): a loop the compiler vectorises, where table lookups
+    /// were two loads an event (a third of the filter's counting on the close-up).
+    Arithmetic { col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16 },
+    /// Cell column of each pixel column and first cell of each pixel row, for a sensor whose
+    /// coordinates the arithmetic cannot divide in 32 bits.
+    Tables { col_of: Vec<u32>, row_of: Vec<u32> },
+}
+
+impl CellGrid {
+    fn new(sensor: SensorSize, bin: u32) -> CellGrid {
+        let cols = sensor.width.div_ceil(bin);
+        let (max_x, max_y) = (sensor.width.saturating_sub(1), sensor.height.saturating_sub(1));
+        let arithmetic = (|| {
+            let (max_x, max_y) = (u16::try_from(max_x).ok()?, u16::try_from(max_y).ok()?);
+            let (col, row) = (Divide::exact_up_to(bin, max_x)?, Divide::exact_up_to(bin, max_y)?);
+            // The first cell of the last row, plus the last column, fits in 32 bits.
+            (u32::from(max_y) / bin).checked_mul(cols)?.checked_add(cols)?;
+            Some(CellGrid::Arithmetic { col, row, cols, max_x, max_y })
+        })();
+        arithmetic.unwrap_or_else(|| CellGrid::Tables {
+            col_of: (0..sensor.width).map(|x| x / bin).collect(),
+            row_of: (0..sensor.height).map(|y| y / bin * cols).collect(),
+        })
+    }
+
+    /// Appends the cell of each event (`x`, `y`) to `out`.
+    fn cells_of(&self, x: &[u16], y: &[u16], out: &mut Vec<u32>) {
+        match self {
+            &CellGrid::Arithmetic { col, row, cols, max_x, max_y } => arithmetic_cells(x, y, col, row, cols, max_x, max_y, out),
+            CellGrid::Tables { col_of, row_of } => {
+                let (last_col, last_row) = (col_of.last().copied().unwrap_or(0), row_of.last().copied().unwrap_or(0));
+                out.extend(x.iter().zip(y).map(|(&x, &y)| {
+                    row_of.get(y as usize).copied().unwrap_or(last_row) + col_of.get(x as usize).copied().unwrap_or(last_col)
+                }));
+            }
+        }
+    }
+}
+
+/// `v / d` as `(v * by) >> shift` in 32 bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Divide {
+    by: u32,
+    shift: u32,
+}
+
+impl Divide {
+    /// The division by `d` exact for every `v <= max` (each tried), if one is.
+    fn exact_up_to(d: u32, max: u16) -> Option<Divide> {
+        (0..32).find_map(|shift| {
+            let by = (1u64 << shift).div_ceil(u64::from(d));
+            let fits = u64::from(max) * by < 1 << 32;
+            let exact = fits && (0..=u32::from(max)).all(|v| ((u64::from(v) * by) >> shift) as u32 == v / d);
+            exact.then_some(Divide { by: by as u32, shift })
+        })
+    }
+
+    #[inline(always)]
+    fn of(self, v: u32) -> u32 {
+        (v * self.by) >> self.shift
+    }
+}
+
+eventpro_events::with_avx2! {
+    #[allow(clippy::too_many_arguments)]
+    fn arithmetic_cells(x: &[u16], y: &[u16], col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16, out: &mut Vec<u32>) = arithmetic_cells_portable;
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn arithmetic_cells_portable(x: &[u16], y: &[u16], col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16, out: &mut Vec<u32>) {
+    // A loop over slices, not `extend`: its `fold` was not inlined into the AVX2 copy. Into
+    // the spare capacity: zeroing it first cost as much as the loop.
+    let n = x.len().min(y.len());
+    out.reserve(n);
+    for (cell, (&x, &y)) in out.spare_capacity_mut()[..n].iter_mut().zip(x.iter().zip(y)) {
+        cell.write(row.of(u32::from(y.min(max_y))) * cols + col.of(u32::from(x.min(max_x))));
+    }
+    // SAFETY: the `n` slots past the length were just written (and `reserve` made them).
+    unsafe { out.set_len(out.len() + n) };
+}
+
 /// One event's addition to its cell's tally (events in the low 32 bits, ON events in the high).
 fn vote(on: bool) -> u64 {
     1 | u64::from(on) << 32
@@ -422,5 +498,27 @@ mod tests {
             (0..of_run.len()).filter(|&i| keep_cell[of_run[i] as usize] && thinning.keeps(12_345 + i as u64)).map(|i| i as u32).collect();
         assert_eq!(out, expected);
         assert!(!out.is_empty() && out.len() < 600, "{} kept", out.len());
+    }
+    #[test]
+    fn arithmetic_cells_are_the_tables_cells_on_and_beyond_the_sensor() {
+        for (width, height, bin) in [(1280, 720, 5), (640, 480, 1), (346, 260, 7), (1280, 720, 256), (3, 2, 4), (65535, 3, 3)] {
+            let sensor = SensorSize { width, height };
+            let grid = CellGrid::new(sensor, bin);
+            assert!(matches!(grid, CellGrid::Arithmetic { .. }), "{width}x{height} by {bin}");
+            let cols = width.div_ceil(bin);
+            let tables =
+                CellGrid::Tables { col_of: (0..width).map(|x| x / bin).collect(), row_of: (0..height).map(|y| y / bin * cols).collect() };
+            // Every pixel of a row and a column, the corners, and coordinates off the sensor.
+            let mut xs: Vec<u16> = (0..width.min(5000) as u16).chain([u16::MAX, width.min(65535) as u16]).collect();
+            let mut ys: Vec<u16> = (0..xs.len()).map(|i| (i as u32 * 7 % (height + 3)) as u16).collect();
+            xs.extend((0..height as u16).map(|_| (width - 1) as u16));
+            ys.extend(0..height as u16);
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            grid.cells_of(&xs, &ys, &mut got);
+            tables.cells_of(&xs, &ys, &mut want);
+            assert_eq!(got, want, "{width}x{height} by {bin}");
+        }
+        // Coordinates past 16 bits: the tables.
+        assert!(matches!(CellGrid::new(SensorSize { width: 70_000, height: 4 }, 5), CellGrid::Tables { .. }));
     }
 }
