@@ -63,6 +63,7 @@ pub struct Simulator {
 }
 
 /// splitmix64: independent seeds for chunks and purposes.
+#[inline]
 pub fn mix(seed: u64, salt: u64) -> u64 {
     let mut z = seed.wrapping_add(salt.wrapping_mul(0x9e37_79b9_7f4a_7c15));
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);

@@ -131,6 +131,8 @@ pub struct Heatmap {
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
     kept_idx: Vec<u32>,
+    /// The thinning's verdict on each of `kept_idx`.
+    thinning_keeps: Vec<bool>,
     /// How an event's cell is found, for the sensor it was built for.
     grid: Option<(SensorSize, CellGrid)>,
     stats: [Vec<u64>; 5],
@@ -157,6 +159,7 @@ impl OperatorFactory for Heatmap {
             cell_of_event: Vec::new(),
             keep_cell: Vec::new(),
             kept_idx: Vec::new(),
+            thinning_keeps: Vec::new(),
             grid: None,
             stats: Default::default(),
             starts: Vec::new(),
@@ -264,7 +267,7 @@ impl Heatmap {
         for (m, run) in self.held.drain(..) {
             let (of_run, rest) = cells.split_at(run.len());
             cells = rest;
-            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.kept_idx);
+            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.kept_idx, &mut self.thinning_keeps);
             kept.extend_gathered(&m.events, &self.kept_idx);
             index += run.len() as u64;
         }
@@ -406,11 +409,40 @@ fn split_tally(v: u64) -> (u32, u32) {
 /// thinned. The hash is taken only for the kept cells' events, in a second pass: in a dense
 /// scene the cell tests drop most events (the 0.2 m close-up: 96 %), and hashing every event
 /// was most of the filter's closing of a window.
-fn kept_indices(of_run: &[u32], start: usize, first: u64, keep_cell: &[bool], thinning: Option<&Thinning>, out: &mut Vec<u32>) {
+/// The thinning's hashes are taken in a pass of their own, which vectorises (AVX2), then
+/// applied.
+fn kept_indices(
+    of_run: &[u32],
+    start: usize,
+    first: u64,
+    keep_cell: &[bool],
+    thinning: Option<&Thinning>,
+    out: &mut Vec<u32>,
+    keeps: &mut Vec<bool>,
+) {
     compact(out, of_run.len(), |i| (keep_cell[of_run[i] as usize], (start + i) as u32));
     if let Some(t) = thinning {
-        retain(out, |index| t.keeps(first + (index as usize - start) as u64));
+        thinning_keeps(out, first.wrapping_sub(start as u64), t.below, keeps);
+        let mut next = keeps.iter();
+        retain(out, |_| next.next().copied().unwrap_or(false));
     }
+}
+
+eventpro_events::with_avx2! {
+    /// Whether [`Thinning`] (`below`) keeps each of `indices`, at stream index `offset + index`.
+    fn thinning_keeps(indices: &[u32], offset: u64, below: u64, keeps: &mut Vec<bool>) = thinning_keeps_portable;
+}
+
+#[inline(always)]
+fn thinning_keeps_portable(indices: &[u32], offset: u64, below: u64, keeps: &mut Vec<bool>) {
+    keeps.clear();
+    keeps.reserve(indices.len());
+    // A loop over slices into the spare capacity (as `arithmetic_cells`).
+    for (keep, &index) in keeps.spare_capacity_mut()[..indices.len()].iter_mut().zip(indices) {
+        keep.write(Thinning::keeps_below(offset.wrapping_add(u64::from(index)), below));
+    }
+    // SAFETY: the first `indices.len()` slots past the (zero) length were just written.
+    unsafe { keeps.set_len(indices.len()) };
 }
 
 /// Keeps a share of events by a hash of their stream index: below `share · 2^64` keeps.
@@ -426,9 +458,15 @@ impl Thinning {
         (max_rate > 0.0 && share < 1.0).then_some(Thinning { below: (share * 18_446_744_073_709_551_616.0) as u64 })
     }
 
+    #[cfg(test)]
     fn keeps(&self, index: u64) -> bool {
+        Self::keeps_below(index, self.below)
+    }
+
+    #[inline(always)]
+    fn keeps_below(index: u64, below: u64) -> bool {
         // SplitMix64 (the simulator's seed mixer): consecutive indices, unrelated hashes.
-        eventpro_sim::simulator::mix(index, 1) < self.below
+        eventpro_sim::simulator::mix(index, 1) < below
     }
 }
 
@@ -489,11 +527,11 @@ mod tests {
         let keep_cell = [true, false, true];
         let of_run: Vec<u32> = (0..1000).map(|i| (i * 7 % 3) as u32).collect();
         let mut out = vec![99; 5];
-        kept_indices(&of_run[..6], 10, 0, &keep_cell, None, &mut out);
+        kept_indices(&of_run[..6], 10, 0, &keep_cell, None, &mut out, &mut Vec::new());
         // Cells 0, 1, 2, 0, 1, 2: the cells 0 and 2 keep theirs.
         assert_eq!(out, [10, 12, 13, 15]);
         let thinning = Thinning::for_window(0.1, 5000, 1000).expect("thinned");
-        kept_indices(&of_run, 0, 12_345, &keep_cell, Some(&thinning), &mut out);
+        kept_indices(&of_run, 0, 12_345, &keep_cell, Some(&thinning), &mut out, &mut Vec::new());
         let expected: Vec<u32> =
             (0..of_run.len()).filter(|&i| keep_cell[of_run[i] as usize] && thinning.keeps(12_345 + i as u64)).map(|i| i as u32).collect();
         assert_eq!(out, expected);
