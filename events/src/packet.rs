@@ -77,6 +77,27 @@ impl Columns<'_> {
         k - start
     }
 
+    /// Appends the event `event(item)` of each of `items`, within the room (panics past it).
+    /// As [`Columns::push_run`], the columns' pointers in locals.
+    #[inline(always)]
+    pub(crate) fn push_each<I: Copy>(&mut self, items: &[I], mut event: impl FnMut(I) -> (i64, u16, u16, u8)) {
+        assert!(items.len() <= self.room - self.written, "Columns::push_each past the room asked for");
+        let (pt, px, py, pp) = (self.t, self.x, self.y, self.p);
+        let from = self.written;
+        for (k, &item) in items.iter().enumerate() {
+            let (t, x, y, p) = event(item);
+            // SAFETY: `from + k < from + items.len() <= room`: inside the room reserved past
+            // the packet's events (`columns_with_room`), as in `push`.
+            unsafe {
+                pt.add(from + k).write(t);
+                px.add(from + k).write(x);
+                py.add(from + k).write(y);
+                pp.add(from + k).write(p);
+            }
+        }
+        self.written = from + items.len();
+    }
+
     /// Appends events decoded from consecutive 4-byte little-endian `records` by `decode`,
     /// until it returns `None`, the records end or `most` were appended (within the room);
     /// returns how many. As [`Columns::push_run`], with the record's position the one
@@ -261,15 +282,25 @@ impl EventPacket {
         e
     }
 
-    /// Appends the events of `src` at `indices`, in their order.
+    /// Appends the events of `src` at `indices`, in their order. One pass for the four
+    /// columns, an index checked once (a pass per column, each through `extend`, loaded and
+    /// checked every index four times: the heatmap filter's and the segmentation's gathers).
     pub fn extend_gathered(&mut self, src: &EventPacket, indices: &[u32]) {
-        fn column<T: Copy>(to: &mut Vec<T>, c: &[T], indices: &[u32]) {
-            to.extend(indices.iter().map(|&i| c[i as usize]));
-        }
-        column(&mut self.t, &src.t, indices);
-        column(&mut self.x, &src.x, indices);
-        column(&mut self.y, &src.y, indices);
-        column(&mut self.p, &src.p, indices);
+        let n = src.len();
+        assert!(
+            src.x.len() == n && src.y.len() == n && src.p.len() == n,
+            "EventPacket columns of different lengths: t {n}, x {}, y {}, p {}",
+            src.x.len(),
+            src.y.len(),
+            src.p.len()
+        );
+        let mut out = self.columns_with_room(indices.len());
+        let (t, x, y, p) = (&src.t[..n], &src.x[..n], &src.y[..n], &src.p[..n]);
+        // The slices' one length: `t[i]`'s check covers the other three.
+        out.push_each(indices, |i| {
+            let i = i as usize;
+            (t[i], x[i], y[i], p[i])
+        });
     }
 
     /// Drops the first `n` events, keeping the columns' capacity.
