@@ -266,13 +266,14 @@ impl EventPacket {
         dropped
     }
 
-    /// Whether every event lies on `sensor` and none is earlier than the one before it (the
-    /// first no earlier than `previous`): a reader's output checked in one pass. Column by
-    /// column, each a reduction without a carried value, so that it vectorises (a loop
-    /// carrying the previous time did not; with AVX2, whose 64-bit compare SSE2 lacks, when the
-    /// CPU has it).
-    pub fn in_order_on(&self, sensor: SensorSize, previous: i64) -> bool {
-        in_order_on_sensor(&self.t, &self.x, &self.y, previous, sensor.width, sensor.height)
+    /// Whether every event from `from` on lies on `sensor` and none is earlier than the one
+    /// before it (the first no earlier than `previous`, the time before it): a reader's output
+    /// checked in one pass. Column by column, each a reduction without a carried value, so
+    /// that it vectorises (a loop carrying the previous time did not; with AVX2, whose 64-bit
+    /// compare SSE2 lacks, when the CPU has it).
+    pub fn in_order_on(&self, from: usize, sensor: SensorSize, previous: i64) -> bool {
+        let from = from.min(self.len());
+        in_order_on_sensor(&self.t[from..], &self.x[from..], &self.y[from..], previous, sensor.width, sensor.height)
     }
 
     /// The events at `indices`, in that order.
@@ -339,11 +340,12 @@ crate::with_avx2! {
 fn in_order_on_sensor_portable(t: &[i64], x: &[u16], y: &[u16], previous: i64, width: u32, height: u32) -> bool {
     let Some(&first) = t.first() else { return true };
     // Coordinates are below 2^16: a bound beyond it holds every one.
+    // Each reduction in its column's lane width (a byte-wide one packed every compare down).
     let below = |bound: u32, c: &[u16]| match u16::try_from(bound) {
-        Ok(bound) => c.iter().fold(0u8, |bad, &v| bad | u8::from(v >= bound)) == 0,
+        Ok(bound) => c.iter().fold(0u16, |bad, &v| bad | u16::from(v >= bound)) == 0,
         Err(_) => true,
     };
-    let ordered = t[1..].iter().zip(t).fold(0u8, |bad, (&next, &before)| bad | u8::from(next < before)) == 0;
+    let ordered = t[1..].iter().zip(t).fold(0u64, |bad, (&next, &before)| bad | u64::from(next < before)) == 0;
     first >= previous && ordered && below(width, x) && below(height, y)
 }
 
@@ -410,20 +412,21 @@ mod tests {
             y: vec![9; n as usize],
             p: vec![0; n as usize],
         };
-        assert!(good.in_order_on(sensor, 100));
-        assert!(!good.in_order_on(sensor, 101), "the first event before the previous packet's last");
-        assert!(EventPacket::default().in_order_on(sensor, i64::MAX));
-        assert!(good.in_order_on(SensorSize { width: 1 << 20, height: 1 << 20 }, 0));
+        assert!(good.in_order_on(0, sensor, 100));
+        assert!(good.in_order_on(40, sensor, good.t[39]) && !good.in_order_on(40, sensor, good.t[40] + 1));
+        assert!(!good.in_order_on(0, sensor, 101), "the first event before the previous packet's last");
+        assert!(EventPacket::default().in_order_on(0, sensor, i64::MAX));
+        assert!(good.in_order_on(0, SensorSize { width: 1 << 20, height: 1 << 20 }, 0));
         for at in [1, 33, 69] {
             let mut back = good.clone();
             back.t[at] = back.t[at - 1] - 1;
-            assert!(!back.in_order_on(sensor, 0), "back in time at {at}");
+            assert!(!back.in_order_on(0, sensor, 0), "back in time at {at}");
             let mut wide = good.clone();
             wide.x[at] = 20;
-            assert!(!wide.in_order_on(sensor, 0), "x off the sensor at {at}");
+            assert!(!wide.in_order_on(0, sensor, 0), "x off the sensor at {at}");
             let mut tall = good.clone();
             tall.y[at] = 10;
-            assert!(!tall.in_order_on(sensor, 0), "y off the sensor at {at}");
+            assert!(!tall.in_order_on(0, sensor, 0), "y off the sensor at {at}");
         }
     }
 }

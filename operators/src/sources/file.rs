@@ -200,17 +200,20 @@ impl Operator for FileSource {
         if self.reader.read_into(&mut events, per_read)? == 0 {
             return Ok(false);
         }
+        // Each read's events are checked as they come, while they are in cache (a dense
+        // stream's whole packet, 1.7 MB, is not), in branch-free passes: the commonest packet
+        // has no problem, and the first is looked for only when there is one.
+        let mut in_order = events.in_order_on(0, self.sensor, self.last_t.unwrap_or(i64::MIN));
         // Lengthen a packet that spans less than min_packet_us, in reads of packet_events.
         while let (Some(&first), Some(last)) = (events.t.first(), events.last_t()) {
-            let room = max_events.saturating_sub(events.len()).min(per_read);
+            let (room, before) = (max_events.saturating_sub(events.len()).min(per_read), events.len());
             if last.saturating_sub(first) >= min_us || room == 0 || self.reader.read_into(&mut events, room)? == 0 {
                 break;
             }
+            in_order &= events.in_order_on(before, self.sensor, last);
         }
         self.last_len = events.len();
-        // Checked in branch-free passes (the commonest packet has no problem); the first
-        // problem is then looked for only when there is one.
-        if !events.in_order_on(self.sensor, self.last_t.unwrap_or(i64::MIN)) {
+        if !in_order {
             return Err(self.first_problem(&events));
         }
         self.last_t = events.last_t().or(self.last_t);
