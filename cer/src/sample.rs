@@ -229,11 +229,32 @@ pub fn density_sample<T: Copy + Into<f32>>(
     let density = densities(x, y, t_us, radius_px, radius_us);
     let mut keys = Vec::with_capacity(n);
     weighted_keys(&density, seed, &mut keys);
-    let mut keyed: Vec<(f64, usize)> = keys.into_iter().enumerate().map(|(i, k)| (k, i)).collect();
-    keyed.select_nth_unstable_by(target - 1, |a, b| b.0.total_cmp(&a.0));
-    let mut kept: Vec<usize> = keyed[..target].iter().map(|k| k.1).collect();
-    kept.sort_unstable();
+    // The `target` largest keys: the least of their ranks, integers ordered as the keys'
+    // reverse (`total_cmp`), are found by a selection on a copy, then taken in index order
+    // (a selection of (key, index) pairs by a float comparison, then a sort of the indices,
+    // cost twice as much). A tie at the threshold goes to the earlier events.
+    let ranks: Vec<u64> = keys.iter().map(|&k| descending_rank(k)).collect();
+    let mut order = ranks.clone();
+    let threshold = *order.select_nth_unstable(target - 1).1;
+    let mut at_threshold = target - ranks.iter().filter(|&&r| r < threshold).count();
+    let mut kept = Vec::with_capacity(target);
+    for (i, &r) in ranks.iter().enumerate() {
+        let take = r < threshold || (r == threshold && at_threshold > 0);
+        at_threshold -= usize::from(r == threshold && at_threshold > 0);
+        if take {
+            kept.push(i);
+        }
+    }
     kept
+}
+
+/// An integer that orders as `-k` under `f64::total_cmp`: the largest keys rank least.
+#[inline]
+fn descending_rank(k: f64) -> u64 {
+    let bits = k.to_bits();
+    // total_cmp's order as unsigned integers: negative floats flipped, positive ones above.
+    let ascending = if bits >> 63 == 1 { !bits } else { bits | 1 << 63 };
+    !ascending
 }
 
 #[cfg(test)]
@@ -361,5 +382,29 @@ mod tests {
             assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-3), "{u}: {a} vs {b}");
         }
         assert!((fast_ln(1.1e-16) - 1.1e-16f64.ln()).abs() < 1e-8);
+    }
+    #[test]
+    fn ranks_order_as_the_keys_reversed() {
+        let keys = [-3.5, -0.0, 0.0, 2.0, -1e-300, f64::NEG_INFINITY, 7.25, -7.25];
+        for &a in &keys {
+            for &b in &keys {
+                assert_eq!(descending_rank(a).cmp(&descending_rank(b)), b.total_cmp(&a), "{a} vs {b}");
+            }
+        }
+    }
+    #[test]
+    fn the_sample_is_the_target_largest_keys_in_index_order() {
+        let (x, y): (Vec<f32>, Vec<f32>) = (0..3000).map(|i| ((i * 37 % 211) as f32, (i * 53 % 97) as f32)).unzip();
+        let t: Vec<i64> = (0..3000).collect();
+        for (target, seed) in [(1, 3), (700, 11), (2999, 5)] {
+            let kept = density_sample(&x, &y, &t, 4.0, 500, target, seed);
+            let mut keys = Vec::new();
+            weighted_keys(&densities(&x, &y, &t, 4.0, 500), seed, &mut keys);
+            let mut by_key: Vec<usize> = (0..keys.len()).collect();
+            by_key.sort_by(|&a, &b| keys[b].total_cmp(&keys[a]));
+            let mut want = by_key[..target].to_vec();
+            want.sort_unstable();
+            assert_eq!(kept, want, "target {target}");
+        }
     }
 }
