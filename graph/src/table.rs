@@ -282,6 +282,10 @@ fn csv_header(df: &DataFrame) -> String {
 
 /// Polars' writers issue a `write` per column chunk and per CSV row: buffered, a small
 /// table is a few system calls instead of thousands (a run's metrics table took 2,398).
+/// Written beside the table and renamed over it, so that no reader sees a partial table; not
+/// flushed to the disk (`fsync`) before the rename: a run's tables can be written again, and
+/// a run waited 0.5-7.5 ms on each of its four flushes (`strace -T`), a few per cent of a
+/// 0.2 s recording's wall time (docs/decisions.md, session 25).
 fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), PolarsError>,
@@ -290,9 +294,7 @@ fn write_atomic(
     let io = |source| TableError::Io { path: path.to_path_buf(), source };
     let mut out = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&tmp).map_err(io)?);
     write(&mut out).map_err(|source| TableError::Polars { path: path.to_path_buf(), source })?;
-    let file = out.into_inner().map_err(|e| io(e.into_error()))?;
-    file.sync_all().map_err(io)?;
-    drop(file);
+    drop(out.into_inner().map_err(|e| io(e.into_error()))?);
     std::fs::rename(&tmp, path).map_err(io)
 }
 
