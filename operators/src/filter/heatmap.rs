@@ -313,7 +313,7 @@ enum CellGrid {
     /// `x / bin` and `y / bin` as a multiply and a shift each, exact for every coordinate of
     /// the sensor (checked when built): a loop the compiler vectorises, where table lookups
     /// were two loads an event (a third of the filter's counting on the close-up).
-    Arithmetic { col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16 },
+    Arithmetic(Divisions),
     /// Cell column of each pixel column and first cell of each pixel row, for a sensor whose
     /// coordinates the arithmetic cannot divide in 32 bits.
     Tables { col_of: Vec<u32>, row_of: Vec<u32> },
@@ -328,7 +328,7 @@ impl CellGrid {
             let (col, row) = (Divide::exact_up_to(bin, max_x)?, Divide::exact_up_to(bin, max_y)?);
             // The first cell of the last row, plus the last column, fits in 32 bits.
             (u32::from(max_y) / bin).checked_mul(cols)?.checked_add(cols)?;
-            Some(CellGrid::Arithmetic { col, row, cols, max_x, max_y })
+            Some(CellGrid::Arithmetic(Divisions { col, row, cols, max_x, max_y }))
         })();
         arithmetic.unwrap_or_else(|| CellGrid::Tables {
             col_of: (0..sensor.width).map(|x| x / bin).collect(),
@@ -339,7 +339,7 @@ impl CellGrid {
     /// Appends the cell of each event (`x`, `y`) to `out`.
     fn cells_of(&self, x: &[u16], y: &[u16], out: &mut Vec<u32>) {
         match self {
-            &CellGrid::Arithmetic { col, row, cols, max_x, max_y } => arithmetic_cells(x, y, col, row, cols, max_x, max_y, out),
+            &CellGrid::Arithmetic(divisions) => arithmetic_cells(x, y, divisions, out),
             CellGrid::Tables { col_of, row_of } => {
                 let (last_col, last_row) = (col_of.last().copied().unwrap_or(0), row_of.last().copied().unwrap_or(0));
                 out.extend(x.iter().zip(y).map(|(&x, &y)| {
@@ -347,6 +347,24 @@ impl CellGrid {
                 }));
             }
         }
+    }
+}
+
+/// [`CellGrid::Arithmetic`]'s divisions: column and row of a pixel, cells a row, and the
+/// sensor's last coordinates (beyond them, the edge cell).
+#[derive(Clone, Copy, Debug)]
+struct Divisions {
+    col: Divide,
+    row: Divide,
+    cols: u32,
+    max_x: u16,
+    max_y: u16,
+}
+
+impl Divisions {
+    #[inline(always)]
+    fn cell(self, x: u16, y: u16) -> u32 {
+        self.row.of(u32::from(y.min(self.max_y))) * self.cols + self.col.of(u32::from(x.min(self.max_x)))
     }
 }
 
@@ -375,19 +393,17 @@ impl Divide {
 }
 
 eventpro_events::with_avx2! {
-    #[allow(clippy::too_many_arguments)]
-    fn arithmetic_cells(x: &[u16], y: &[u16], col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16, out: &mut Vec<u32>) = arithmetic_cells_portable;
+    fn arithmetic_cells(x: &[u16], y: &[u16], divisions: Divisions, out: &mut Vec<u32>) = arithmetic_cells_portable;
 }
 
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn arithmetic_cells_portable(x: &[u16], y: &[u16], col: Divide, row: Divide, cols: u32, max_x: u16, max_y: u16, out: &mut Vec<u32>) {
+fn arithmetic_cells_portable(x: &[u16], y: &[u16], divisions: Divisions, out: &mut Vec<u32>) {
     // A loop over slices, not `extend`: its `fold` was not inlined into the AVX2 copy. Into
     // the spare capacity: zeroing it first cost as much as the loop.
     let n = x.len().min(y.len());
     out.reserve(n);
     for (cell, (&x, &y)) in out.spare_capacity_mut()[..n].iter_mut().zip(x.iter().zip(y)) {
-        cell.write(row.of(u32::from(y.min(max_y))) * cols + col.of(u32::from(x.min(max_x))));
+        cell.write(divisions.cell(x, y));
     }
     // SAFETY: the `n` slots past the length were just written (and `reserve` made them).
     unsafe { out.set_len(out.len() + n) };
@@ -406,11 +422,10 @@ fn split_tally(v: u64) -> (u32, u32) {
 /// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
 /// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free
 /// ([`eventpro_cer::compact`]): whether an event stays is a coin toss when a window is
-/// thinned. The hash is taken only for the kept cells' events, in a second pass: in a dense
-/// scene the cell tests drop most events (the 0.2 m close-up: 96 %), and hashing every event
-/// was most of the filter's closing of a window.
-/// The thinning's hashes are taken in a pass of their own, which vectorises (AVX2), then
-/// applied.
+/// thinned. The hash is taken only for the kept cells' events, in a pass of its own (which
+/// vectorises, AVX2) before the second compaction: in a dense scene the cell tests drop most
+/// events (the 0.2 m close-up: 96 %), and hashing every event was most of the filter's
+/// closing of a window.
 fn kept_indices(
     of_run: &[u32],
     start: usize,
@@ -422,24 +437,24 @@ fn kept_indices(
 ) {
     compact(out, of_run.len(), |i| (keep_cell[of_run[i] as usize], (start + i) as u32));
     if let Some(t) = thinning {
-        thinning_keeps(out, first.wrapping_sub(start as u64), t.below, keeps);
+        thinning_keeps(out, first.wrapping_sub(start as u64), t, keeps);
         let mut next = keeps.iter();
         retain(out, |_| next.next().copied().unwrap_or(false));
     }
 }
 
 eventpro_events::with_avx2! {
-    /// Whether [`Thinning`] (`below`) keeps each of `indices`, at stream index `offset + index`.
-    fn thinning_keeps(indices: &[u32], offset: u64, below: u64, keeps: &mut Vec<bool>) = thinning_keeps_portable;
+    /// Whether `thinning` keeps each of `indices`, at stream index `offset + index`.
+    fn thinning_keeps(indices: &[u32], offset: u64, thinning: &Thinning, keeps: &mut Vec<bool>) = thinning_keeps_portable;
 }
 
 #[inline(always)]
-fn thinning_keeps_portable(indices: &[u32], offset: u64, below: u64, keeps: &mut Vec<bool>) {
+fn thinning_keeps_portable(indices: &[u32], offset: u64, thinning: &Thinning, keeps: &mut Vec<bool>) {
     keeps.clear();
     keeps.reserve(indices.len());
     // A loop over slices into the spare capacity (as `arithmetic_cells`).
     for (keep, &index) in keeps.spare_capacity_mut()[..indices.len()].iter_mut().zip(indices) {
-        keep.write(Thinning::keeps_below(offset.wrapping_add(u64::from(index)), below));
+        keep.write(thinning.keeps(offset.wrapping_add(u64::from(index))));
     }
     // SAFETY: the first `indices.len()` slots past the (zero) length were just written.
     unsafe { keeps.set_len(indices.len()) };
@@ -458,15 +473,10 @@ impl Thinning {
         (max_rate > 0.0 && share < 1.0).then_some(Thinning { below: (share * 18_446_744_073_709_551_616.0) as u64 })
     }
 
-    #[cfg(test)]
-    fn keeps(&self, index: u64) -> bool {
-        Self::keeps_below(index, self.below)
-    }
-
     #[inline(always)]
-    fn keeps_below(index: u64, below: u64) -> bool {
+    fn keeps(&self, index: u64) -> bool {
         // SplitMix64 (the simulator's seed mixer): consecutive indices, unrelated hashes.
-        eventpro_sim::simulator::mix(index, 1) < below
+        eventpro_sim::simulator::mix(index, 1) < self.below
     }
 }
 
@@ -542,7 +552,7 @@ mod tests {
         for (width, height, bin) in [(1280, 720, 5), (640, 480, 1), (346, 260, 7), (1280, 720, 256), (3, 2, 4), (65535, 3, 3)] {
             let sensor = SensorSize { width, height };
             let grid = CellGrid::new(sensor, bin);
-            assert!(matches!(grid, CellGrid::Arithmetic { .. }), "{width}x{height} by {bin}");
+            assert!(matches!(grid, CellGrid::Arithmetic(_)), "{width}x{height} by {bin}");
             let cols = width.div_ceil(bin);
             let tables =
                 CellGrid::Tables { col_of: (0..width).map(|x| x / bin).collect(), row_of: (0..height).map(|y| y / bin * cols).collect() };
