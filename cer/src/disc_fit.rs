@@ -128,12 +128,36 @@ with_avx2! {
     fn fired_sums(row: &[u64], since: u64) -> (u64, u64, u64) = fired_sums_portable;
 }
 
+/// Pixels a step of [`fired_sums_portable`] takes, one per lane.
+const FIRED_LANES: usize = 8;
+
 #[inline(always)]
 fn fired_sums_portable(row: &[u64], since: u64) -> (u64, u64, u64) {
-    let (mut n, mut sk, mut skk) = (0u64, 0u64, 0u64);
-    for (k, &t) in row.iter().enumerate() {
-        let fired = (t >= since) as u64;
-        let k = k as u64;
+    // Lane l holds the pixels k = l (mod 8): each lane's k and k² advance by additions,
+    // (k + 8)² = k² + 16k + 64, and a fired pixel adds them through a mask. AVX2 has no
+    // 64-bit multiply, and `fired * k * k` compiled to emulated ones (7.6 % of the
+    // quadrotor's user time in this function). The times compare as signed integers: the
+    // ordered times with the top bit flipped back.
+    let since = (since ^ 1 << 63) as i64;
+    let (mut n, mut sk, mut skk) = ([0u64; FIRED_LANES], [0u64; FIRED_LANES], [0u64; FIRED_LANES]);
+    let mut k: [u64; FIRED_LANES] = std::array::from_fn(|l| l as u64);
+    let mut kk: [u64; FIRED_LANES] = std::array::from_fn(|l| (l * l) as u64);
+    let steps = row.chunks_exact(FIRED_LANES);
+    let rest = steps.remainder();
+    for step in steps {
+        for l in 0..FIRED_LANES {
+            let fired = 0u64.wrapping_sub(u64::from((step[l] ^ 1 << 63) as i64 >= since));
+            n[l] += fired & 1;
+            sk[l] += fired & k[l];
+            skk[l] += fired & kk[l];
+            kk[l] += 16 * k[l] + 64;
+            k[l] += FIRED_LANES as u64;
+        }
+    }
+    let (mut n, mut sk, mut skk) = (n.iter().sum::<u64>(), sk.iter().sum::<u64>(), skk.iter().sum::<u64>());
+    let first = (row.len() - rest.len()) as u64;
+    for (k, &t) in (first..).zip(rest) {
+        let fired = u64::from((t ^ 1 << 63) as i64 >= since);
         n += fired;
         sk += fired * k;
         skk += fired * k * k;
@@ -227,6 +251,22 @@ pub(crate) mod tests {
             }
         }
         v
+    }
+
+    #[test]
+    fn fired_sums_are_the_pixelwise_sums() {
+        // Rows of every length up to a few lanes' worth, fired times on both sides of `since`
+        // (times below zero too: the ordered times' top bit).
+        for len in 0..70usize {
+            let row: Vec<u64> = (0..len).map(|k| ordered(((k * 7919) % 23) as i64 - 11)).collect();
+            for since in [-20i64, -11, -3, 0, 5, 11, 12] {
+                let since = ordered(since);
+                let fired = |k: usize| row[k] >= since;
+                let want = (0..len).filter(|&k| fired(k)).fold((0, 0, 0), |(n, s, ss), k| (n + 1, s + k as u64, ss + (k * k) as u64));
+                assert_eq!(fired_sums(&row, since), want, "len {len}");
+                assert_eq!(fired_sums_portable(&row, since), want, "len {len}");
+            }
+        }
     }
 
     /// `area_moments` as a float sum over every pixel of the sensor.
