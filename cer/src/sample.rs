@@ -38,6 +38,20 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     // A one-cell margin on every side lets the lookups skip bounds checks.
     let dims = [0, 1, 2].map(|a| hi_cell[a] - lo_cell[a] + 3);
     let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
+    let separable = volume.is_some_and(|v| v <= SEPARABLE_CELLS_PER_EVENT * n);
+    let plane = dims[..2].iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
+    if let Some(plane) = plane.filter(|&p| !separable && p <= DENSE_GRID_MAX_CELLS) {
+        let t_cells: Vec<i64> = time_cells(t_us, ru).collect();
+        if t_cells.is_sorted() {
+            let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1]]);
+            let xy: Vec<u32> = x
+                .iter()
+                .zip(y)
+                .map(|(&x, &y)| ((floor(x.into() * inv) + base[0]) as usize + (floor(y.into() * inv) + base[1]) as usize * sx) as u32)
+                .collect();
+            return densities_by_planes(&xy, &t_cells, plane, sx);
+        }
+    }
     let Some(volume) = volume.filter(|&v| v <= DENSE_GRID_MAX_CELLS.max(4 * n)) else {
         return densities_by_map(&cells(x, y, t_us, radius_px, radius_us));
     };
@@ -90,18 +104,83 @@ fn cells_iter<'a, T: Copy + Into<f32>>(
     radius_px: f32,
     radius_us: i64,
 ) -> impl Iterator<Item = [i64; 3]> + 'a {
-    let (inv, ru) = (1.0 / radius_px, radius_us.max(1));
-    // Batches arrive in time order: the time cell then advances by comparison, without an
-    // integer division per event; out-of-order events take the division.
+    let inv = 1.0 / radius_px;
+    x.iter()
+        .zip(y)
+        .zip(time_cells(t_us, radius_us.max(1)))
+        .map(move |((&x, &y), t_cell)| [floor(x.into() * inv), floor(y.into() * inv), t_cell])
+}
+
+/// Each time's cell `t.div_euclid(ru)`. Batches arrive in time order: the cell then advances
+/// by comparison, without an integer division per event; out-of-order events take the
+/// division.
+fn time_cells(t_us: &[i64], ru: i64) -> impl Iterator<Item = i64> + '_ {
     let mut t_cell = t_us.first().map_or(0, |t| t.div_euclid(ru));
     let mut next = (t_cell + 1) * ru;
-    x.iter().zip(y).zip(t_us).map(move |((&x, &y), &t)| {
+    t_us.iter().map(move |&t| {
         if t >= next || t < next - ru {
             t_cell = if t >= next && t < next + ru { t_cell + 1 } else { t.div_euclid(ru) };
             next = (t_cell + 1) * ru;
         }
-        [floor(x.into() * inv), floor(y.into() * inv), t_cell]
+        t_cell
     })
+}
+
+/// [`densities`] for events in time order, plane by plane: each event's cell in the `plane`
+/// cells of its (x, y) grid (rows `sx` apart, a margin of one cell all round) and its time
+/// cell (`t_cells`, non-decreasing). Three planes of counts are held at a time, those of the
+/// times either side of the events being summed, in place of a grid of every time (a close
+/// rotor's batch spans 100 time cells of a 200 x 200 plane: 4 M cells, which went to the hash
+/// map's 27 hashed lookups an event, or a fresh 16 MB grid). The same counts.
+fn densities_by_planes(xy: &[u32], t_cells: &[i64], plane: usize, sx: usize) -> Vec<u32> {
+    // Runs of events sharing a time cell, as (start, end, time cell).
+    let mut runs: Vec<(usize, usize, i64)> = Vec::new();
+    for (i, &t) in t_cells.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if run.2 == t => run.1 = i + 1,
+            _ => runs.push((i, i + 1, t)),
+        }
+    }
+    // Plane buffers by time cell mod 3: the three live ones (t - 1, t, t + 1) never share one.
+    let mut planes = [vec![0u32; plane], vec![0u32; plane], vec![0u32; plane]];
+    let mut holds: [Option<i64>; 3] = [None; 3];
+    let slot = |t: i64| t.rem_euclid(3) as usize;
+    let mut density = vec![0u32; xy.len()];
+    let (mut next, mut first_held) = (0, 0);
+    for (r, &(start, end, t)) in runs.iter().enumerate() {
+        // Every plane up to t + 1 counted.
+        while let Some(&(a, b, tc)) = runs.get(next).filter(|run| run.2 <= t + 1) {
+            let counts = &mut planes[slot(tc)];
+            for &i in &xy[a..b] {
+                counts[i as usize] += 1;
+            }
+            holds[slot(tc)] = Some(tc);
+            next += 1;
+        }
+        for (d, &centre) in density[start..end].iter_mut().zip(&xy[start..end]) {
+            let centre = centre as usize;
+            for p in [t - 1, t, t + 1] {
+                if holds[slot(p)] != Some(p) {
+                    continue;
+                }
+                let counts = &planes[slot(p)];
+                for row in [centre - sx, centre, centre + sx] {
+                    *d += counts[row - 1] + counts[row] + counts[row + 1];
+                }
+            }
+        }
+        // Planes the next run does not read are cleared (by their own events' cells).
+        let keep_from = runs.get(r + 1).map_or(i64::MAX, |run| run.2 - 1);
+        while let Some(&(a, b, tc)) = runs.get(first_held).filter(|run| first_held < next && run.2 < keep_from) {
+            let counts = &mut planes[slot(tc)];
+            for &i in &xy[a..b] {
+                counts[i as usize] = 0;
+            }
+            holds[slot(tc)] = None;
+            first_held += 1;
+        }
+    }
+    density
 }
 
 /// [`densities`] for cells spread too far for a grid: counts in a hash map (27 lookups an
@@ -306,6 +385,48 @@ mod tests {
             });
             assert_eq!(got, expect.count() as u32, "event {i}");
         }
+    }
+
+    #[test]
+    fn plane_by_plane_counts_are_the_brute_force_counts() {
+        // Time-ordered events over a span of many time cells (a 3D grid too big for the
+        // separable sums), with gaps of one and of several time cells, negative coordinates
+        // and times; then the same events out of order (the other paths).
+        let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        let mut now = -5_000i64;
+        for i in 0..3000i64 {
+            // A few cells wide, so that most events have neighbours in the planes either side.
+            x.push(((i * 7) % 11) as f32 * 0.9 - 3.0);
+            y.push(((i * 5) % 7) as f32 * 0.8 - 2.0);
+            now += match i % 97 {
+                0 => 450,
+                50 => 1300,
+                _ => (i * 31) % 7,
+            };
+            t.push(now);
+        }
+        let brute = |x: &[f32], y: &[f32], t: &[i64], r: f32, ru: i64| -> Vec<u32> {
+            let c = |j: usize| ((x[j] / r).floor() as i64, (y[j] / r).floor() as i64, t[j].div_euclid(ru));
+            (0..x.len())
+                .map(|i| {
+                    let a = c(i);
+                    (0..x.len())
+                        .filter(|&j| {
+                            let b = c(j);
+                            (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
+                        })
+                        .count() as u32
+                })
+                .collect()
+        };
+        for (r, ru) in [(2.0, 200), (0.5, 20), (3.0, 1)] {
+            let want = brute(&x, &y, &t, r, ru);
+            assert!(want.iter().sum::<u32>() > 11 * x.len() as u32 / 10, "neighbours to count");
+            assert_eq!(densities(&x, &y, &t, r, ru), want, "r {r}, ru {ru}");
+        }
+        let mut shuffled = t.clone();
+        shuffled.swap(10, 2000);
+        assert_eq!(densities(&x, &y, &shuffled, 2.0, 200), brute(&x, &y, &shuffled, 2.0, 200));
     }
 
     #[test]
