@@ -7,7 +7,8 @@
 
 use eventpro_events::with_avx2;
 
-/// Cells of the neighbourhood grid beyond which counting falls back to a hash map.
+/// Cells of a neighbourhood grid (a batch's every time cell, or one time plane of it) beyond
+/// which counting falls back to a hash map.
 const DENSE_GRID_MAX_CELLS: usize = 1 << 21;
 
 /// `v.floor() as i64` without the libm call `floorf` is on targets without SSE4.1.
@@ -17,7 +18,10 @@ pub(crate) fn floor(v: f32) -> i64 {
     t - i64::from((t as f32) > v)
 }
 
-/// Each event's count of events in the 3x3x3 block of grid cells around its own.
+/// Each event's count of events in the 3x3x3 block of grid cells around its own: by
+/// separable box sums when the grid of every cell is not much larger than the events, else
+/// plane by plane for events in time order, else by 27 lookups in that grid, or in a hash map
+/// when it is too large (the same counts every way).
 fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32, radius_us: i64) -> Vec<u32> {
     let n = x.len();
     if n == 0 {
@@ -387,6 +391,23 @@ mod tests {
         }
     }
 
+    /// Each event's count of events in the 3x3x3 block of cells around its own, by comparing
+    /// every pair.
+    fn brute_densities(x: &[f32], y: &[f32], t: &[i64], r: f32, ru: i64) -> Vec<u32> {
+        let c = |j: usize| ((x[j] / r).floor() as i64, (y[j] / r).floor() as i64, t[j].div_euclid(ru));
+        (0..x.len())
+            .map(|i| {
+                let a = c(i);
+                (0..x.len())
+                    .filter(|&j| {
+                        let b = c(j);
+                        (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
+                    })
+                    .count() as u32
+            })
+            .collect()
+    }
+
     #[test]
     fn plane_by_plane_counts_are_the_brute_force_counts() {
         // Time-ordered events over a span of many time cells (a 3D grid too big for the
@@ -405,28 +426,14 @@ mod tests {
             };
             t.push(now);
         }
-        let brute = |x: &[f32], y: &[f32], t: &[i64], r: f32, ru: i64| -> Vec<u32> {
-            let c = |j: usize| ((x[j] / r).floor() as i64, (y[j] / r).floor() as i64, t[j].div_euclid(ru));
-            (0..x.len())
-                .map(|i| {
-                    let a = c(i);
-                    (0..x.len())
-                        .filter(|&j| {
-                            let b = c(j);
-                            (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
-                        })
-                        .count() as u32
-                })
-                .collect()
-        };
         for (r, ru) in [(2.0, 200), (0.5, 20), (3.0, 1)] {
-            let want = brute(&x, &y, &t, r, ru);
+            let want = brute_densities(&x, &y, &t, r, ru);
             assert!(want.iter().sum::<u32>() > 11 * x.len() as u32 / 10, "neighbours to count");
             assert_eq!(densities(&x, &y, &t, r, ru), want, "r {r}, ru {ru}");
         }
         let mut shuffled = t.clone();
         shuffled.swap(10, 2000);
-        assert_eq!(densities(&x, &y, &shuffled, 2.0, 200), brute(&x, &y, &shuffled, 2.0, 200));
+        assert_eq!(densities(&x, &y, &shuffled, 2.0, 200), brute_densities(&x, &y, &shuffled, 2.0, 200));
     }
 
     #[test]
@@ -439,31 +446,17 @@ mod tests {
             y.push(((i * 104_729) % 19) as f32 * 0.6);
             t.push((i * 13) % 4000 + if i % 11 == 0 { 50 } else { 0 });
         }
-        let brute = |x: &[f32], y: &[f32], t: &[i64], r: f32, ru: i64| -> Vec<u32> {
-            let c = |j: usize| ((x[j] / r).floor() as i64, (y[j] / r).floor() as i64, t[j].div_euclid(ru));
-            (0..x.len())
-                .map(|i| {
-                    let a = c(i);
-                    (0..x.len())
-                        .filter(|&j| {
-                            let b = c(j);
-                            (a.0 - b.0).abs() <= 1 && (a.1 - b.1).abs() <= 1 && (a.2 - b.2).abs() <= 1
-                        })
-                        .count() as u32
-                })
-                .collect()
-        };
         for (r, ru) in [(2.0, 200), (0.5, 20)] {
             let cells = cells(&x, &y, &t, r, ru);
             let dims: usize = (0..3)
                 .map(|a| (cells.iter().map(|c| c[a]).max().unwrap_or(0) - cells.iter().map(|c| c[a]).min().unwrap_or(0) + 3) as usize)
                 .product();
             eprintln!("r {r} ru {ru}: {dims} cells for {} events", x.len());
-            assert_eq!(densities(&x, &y, &t, r, ru), brute(&x, &y, &t, r, ru), "r {r}, ru {ru}");
+            assert_eq!(densities(&x, &y, &t, r, ru), brute_densities(&x, &y, &t, r, ru), "r {r}, ru {ru}");
         }
         let mut sorted = t.clone();
         sorted.sort_unstable();
-        assert_eq!(densities(&x, &y, &sorted, 2.0, 200), brute(&x, &y, &sorted, 2.0, 200));
+        assert_eq!(densities(&x, &y, &sorted, 2.0, 200), brute_densities(&x, &y, &sorted, 2.0, 200));
     }
 
     #[test]
