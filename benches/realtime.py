@@ -8,6 +8,10 @@ events over the CPU of decode, filter and segmentation: M events/s per core), th
 share of the process's CPU (its node with Rerun's threads), the share no node accounts for
 (start-up, the main thread), CMax CPU per estimate (p50 / p99) and RMAE. Usage (`just realtime`):
   benches/realtime.py [RUNS]        EVENTPRO names the binary (default: the release build)
+With EVENTPRO_BASELINE naming a second binary, each of its runs follows one of EVENTPRO's
+(A B A B ...) and a second table gives, per scene, the medians of the pairs' ratios A/B of
+wall and CPU time: on a machine whose speed drifts (a shared VM), a ratio of runs taken in
+turn stays meaningful where two tables taken minutes apart do not.
 """
 import csv
 import resource
@@ -22,6 +26,7 @@ RUNS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 BIN = os.environ.get("EVENTPRO") or os.path.join(
     os.environ.get("CARGO_TARGET_DIR", os.path.expanduser("~/.cache/eventpro-target")), "release", "eventpro")
 DURATION_S = 0.2
+BASELINE = os.environ.get("EVENTPRO_BASELINE")
 # Flags added to every `eventpro estimate` (e.g. ESTIMATE_ARGS="--events-per-radius-px 15").
 EXTRA = os.environ.get("ESTIMATE_ARGS", "").split()
 HEXACOPTER = "scene: drone\ndistance_m: 10\nrpm: 4000\n"
@@ -47,9 +52,20 @@ def quantile(values, q):
     return v[round((len(v) - 1) * q)] if v else float("nan")
 
 
+def timed(binary, args):
+    """Wall and CPU (user + system) seconds of one run of `binary args`, and its result."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    done = subprocess.run([binary] + args, capture_output=True, text=True)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, done
+
+
 def main():
     work = tempfile.mkdtemp(prefix="eventpro-realtime-")
     rows = []
+    ratios = []
     for i, (name, scene, propellers, duration_s) in enumerate(SCENES):
         scene_file = os.path.join(work, f"s{i}.yaml")
         with open(scene_file, "w") as f:
@@ -57,16 +73,22 @@ def main():
         rec = os.path.join(work, f"r{i}.raw")
         subprocess.run([BIN, "sim", scene_file, "--seed", "1", "--out", rec], check=True, capture_output=True)
         walls, cpus, sink_shares, outside_shares = [], [], [], []
+        pair_walls, pair_cpus = [], []
         for _ in range(RUNS):
             out = os.path.join(work, f"o{i}")
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            started = time.perf_counter()
-            done = subprocess.run([BIN, "estimate", rec, "--propellers", str(propellers), "--out", out] + EXTRA, capture_output=True, text=True)
-            walls.append(time.perf_counter() - started)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+            args = ["estimate", rec, "--propellers", str(propellers), "--out", out] + EXTRA
+            wall, cpu, done = timed(BIN, args)
+            walls.append(wall)
+            cpus.append(cpu)
             if done.returncode != 0:
                 sys.exit(f"{name}: eventpro estimate failed:\n{done.stdout}{done.stderr}")
+            if BASELINE:
+                base_args = ["estimate", rec, "--propellers", str(propellers), "--out", os.path.join(work, f"b{i}")] + EXTRA
+                base_wall, base_cpu, base = timed(BASELINE, base_args)
+                if base.returncode != 0:
+                    sys.exit(f"{name}: the baseline's eventpro estimate failed:\n{base.stdout}{base.stderr}")
+                pair_walls.append(wall / base_wall)
+                pair_cpus.append(cpu / base_cpu)
             # Shares of this run's own CPU. The sink's node counts Rerun's threads
             # (`helper_cpu`); what no node accounts for is start-up and the main thread.
             tables = os.path.join(out, "estimate", "default", "tables")
@@ -83,6 +105,8 @@ def main():
         cpu = ", ".join(f"{n} {float(m['cpu_ms']):.0f}" for n, m in metrics.items() if m["cpu_ms"] and float(m["cpu_ms"]) >= 1)
         front_ms = sum(node_ms.get(n, 0.0) for n in ("cam", "filter", "seg"))
         process_ms = 1e3 * statistics.median(cpus)
+        if BASELINE:
+            ratios.append((name, statistics.median(pair_walls), min(pair_walls), max(pair_walls), statistics.median(pair_cpus)))
         rows.append((name, events / duration_s / 1e6, wall, duration_s / wall, process_ms, cpu, events / front_ms / 1e3,
                      statistics.median(sink_shares), statistics.median(outside_shares), quantile(compute, 0.5),
                      quantile(compute, 0.99), len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
@@ -93,6 +117,12 @@ def main():
     for r in rows:
         print(f"| {r[0]} | {r[1]:.1f} | {r[2]:.3f} | {r[3]:.2f}x | {r[4]:.0f} | {r[5]} | {r[6]:.1f} | {r[7]:.1f} | {r[8]:.0f} "
               f"| {r[9]:.2f} / {r[10]:.2f} | {r[11]} | {r[12]:.3f} |")
+    if BASELINE:
+        print(f"\nA = {BIN}, B = {BASELINE}, run in turn: medians of the {RUNS} pairs' ratios")
+        print("| scene | wall A/B | wall A/B min-max | CPU A/B |")
+        print("|---|---:|---:|---:|")
+        for name, wall, lo, hi, cpu in ratios:
+            print(f"| {name} | {wall:.3f} | {lo:.2f}-{hi:.2f} | {cpu:.3f} |")
 
 
 if __name__ == "__main__":
