@@ -44,7 +44,9 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
     let separable = volume.is_some_and(|v| v <= SEPARABLE_CELLS_PER_EVENT * n);
     let plane = dims[..2].iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
-    if let Some(plane) = plane.filter(|&p| !separable && p <= DENSE_GRID_MAX_CELLS) {
+    // Three planes within the grid's budget: a few events spread over a wide area go to the
+    // hash map rather than three large zeroed planes.
+    if let Some(plane) = plane.filter(|&p| !separable && 3 * p <= DENSE_GRID_MAX_CELLS.max(4 * n)) {
         let t_cells: Vec<i64> = time_cells(t_us, ru).collect();
         if t_cells.is_sorted() {
             let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1]]);
