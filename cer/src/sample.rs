@@ -44,33 +44,28 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
     let separable = volume.is_some_and(|v| v <= SEPARABLE_CELLS_PER_EVENT * n);
     let plane = dims[..2].iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
+    let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]]);
+    // A cell's index in its (x, y) plane, margins included.
+    let in_plane = |c: [i64; 3]| (c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx;
     // Three planes within the grid's budget: a few events spread over a wide area go to the
     // hash map rather than three large zeroed planes.
     if let Some(plane) = plane.filter(|&p| !separable && 3 * p <= DENSE_GRID_MAX_CELLS.max(4 * n)) {
-        let t_cells: Vec<i64> = time_cells(t_us, ru).collect();
+        let (xy, t_cells): (Vec<u32>, Vec<i64>) = cells_iter(x, y, t_us, radius_px, radius_us).map(|c| (in_plane(c) as u32, c[2])).unzip();
         if t_cells.is_sorted() {
-            let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1]]);
-            let xy: Vec<u32> = x
-                .iter()
-                .zip(y)
-                .map(|(&x, &y)| ((floor(x.into() * inv) + base[0]) as usize + (floor(y.into() * inv) + base[1]) as usize * sx) as u32)
-                .collect();
             return densities_by_planes(&xy, &t_cells, plane, sx);
         }
     }
     let Some(volume) = volume.filter(|&v| v <= DENSE_GRID_MAX_CELLS.max(4 * n)) else {
         return densities_by_map(&cells(x, y, t_us, radius_px, radius_us));
     };
-    let (sx, sy) = (dims[0] as usize, dims[0] as usize * dims[1] as usize);
-    let base = [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]];
-    let index: Vec<u32> = cells_iter(x, y, t_us, radius_px, radius_us)
-        .map(|c| ((c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx + (c[2] + base[2]) as usize * sy) as u32)
-        .collect();
+    let sy = sx * dims[1] as usize;
+    let index: Vec<u32> =
+        cells_iter(x, y, t_us, radius_px, radius_us).map(|c| (in_plane(c) + (c[2] + base[2]) as usize * sy) as u32).collect();
     let mut grid = vec![0u32; volume];
     for &i in &index {
         grid[i as usize] += 1;
     }
-    if volume <= SEPARABLE_CELLS_PER_EVENT * n {
+    if separable {
         // Box sums by three separable passes (9 reads per cell), then one read per event.
         // Each row, plane and the volume begin and end in margin cells, so the neighbours a
         // pass reads across a row's end hold zero.

@@ -330,10 +330,16 @@ impl CellGrid {
             (u32::from(max_y) / bin).checked_mul(cols)?.checked_add(cols)?;
             Some(CellGrid::Arithmetic(Divisions { col, row, cols, max_x, max_y }))
         })();
-        arithmetic.unwrap_or_else(|| CellGrid::Tables {
+        arithmetic.unwrap_or_else(|| CellGrid::tables(sensor, bin))
+    }
+
+    /// [`CellGrid::Tables`] for `sensor` and `bin`.
+    fn tables(sensor: SensorSize, bin: u32) -> CellGrid {
+        let cols = sensor.width.div_ceil(bin);
+        CellGrid::Tables {
             col_of: (0..sensor.width).map(|x| x / bin).collect(),
             row_of: (0..sensor.height).map(|y| y / bin * cols).collect(),
-        })
+        }
     }
 
     /// Appends the cell of each event (`x`, `y`) to `out`.
@@ -553,9 +559,7 @@ mod tests {
             let sensor = SensorSize { width, height };
             let grid = CellGrid::new(sensor, bin);
             assert!(matches!(grid, CellGrid::Arithmetic(_)), "{width}x{height} by {bin}");
-            let cols = width.div_ceil(bin);
-            let tables =
-                CellGrid::Tables { col_of: (0..width).map(|x| x / bin).collect(), row_of: (0..height).map(|y| y / bin * cols).collect() };
+            let tables = CellGrid::tables(sensor, bin);
             // Every pixel of a row and a column, the corners, and coordinates off the sensor.
             let mut xs: Vec<u16> = (0..width.min(5000) as u16).chain([u16::MAX, width.min(65535) as u16]).collect();
             let mut ys: Vec<u16> = (0..xs.len()).map(|i| (i as u32 * 7 % (height + 3)) as u16).collect();
