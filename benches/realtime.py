@@ -12,6 +12,11 @@ With EVENTPRO_BASELINE naming a second binary, each of its runs follows one of E
 (A B A B ...) and a second table gives, per scene, the medians of the pairs' ratios A/B of
 wall and CPU time: on a machine whose speed drifts (a shared VM), a ratio of runs taken in
 turn stays meaningful where two tables taken minutes apart do not.
+Each run starts REALTIME_PAUSE_S seconds (default 3) after the last one ended, as a user's
+run starts after a pause: on a VM whose balloon hands free 2 MiB blocks back to the host
+(free page reporting, 2 s after they were freed), a run started right after another reuses
+the memory the host still backs and is up to 2-3x faster than a first run
+(docs/decisions.md, session 27). REALTIME_PAUSE_S=0 times runs back to back.
 """
 import csv
 import resource
@@ -29,6 +34,7 @@ DURATION_S = 0.2
 BASELINE = os.environ.get("EVENTPRO_BASELINE")
 # Flags added to every `eventpro estimate` (e.g. ESTIMATE_ARGS="--events-per-radius-px 15").
 EXTRA = os.environ.get("ESTIMATE_ARGS", "").split()
+PAUSE_S = float(os.environ.get("REALTIME_PAUSE_S", "3"))
 HEXACOPTER = "scene: drone\ndistance_m: 10\nrpm: 4000\n"
 # name, sim.propeller params, propellers to estimate, sensor time (s). Issue 17's four
 # scenes last 0.2 s, so start-up and each rotor's warm-up (the batcher's two global scans)
@@ -54,6 +60,7 @@ def quantile(values, q):
 
 def timed(binary, args):
     """Wall and CPU (user + system) seconds of one run of `binary args`, and its result."""
+    time.sleep(PAUSE_S)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     done = subprocess.run([binary] + args, capture_output=True, text=True)
@@ -110,7 +117,8 @@ def main():
         rows.append((name, events / duration_s / 1e6, wall, duration_s / wall, process_ms, cpu, events / front_ms / 1e3,
                      statistics.median(sink_shares), statistics.median(outside_shares), quantile(compute, 0.5),
                      quantile(compute, 0.99), len(compute), 100 * sum(errors) / len(errors) if errors else float("nan")))
-    print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene but the last ({BIN})")
+    print(f"eventpro estimate, whole process, median of {RUNS} runs, {DURATION_S} s of each scene but the last ({BIN}), "
+          f"each run {PAUSE_S:g} s after the last")
     print("| scene | M events/s | wall s | real-time factor | process CPU ms | CPU ms per node | front end M events/s/core "
           "| sink (viz, Rerun's threads) % CPU | start-up and main thread % CPU | CMax ms per estimate p50 / p99 | estimates | RMAE % |")
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")

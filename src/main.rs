@@ -2,11 +2,12 @@
 
 mod commands;
 
-/// Event packets are allocated by one operator's thread and freed by another's, many times a
-/// second: glibc gave each fresh packet new pages, mimalloc reuses them (`keep_freed_memory`;
-/// docs/decisions.md, session 22). The libraries keep whatever allocator their user has.
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+// The system allocator, on purpose (docs/decisions.md, session 27). mimalloc (sessions 22-26)
+// backed its arena with transparent huge pages; on a VM whose balloon reports free 2 MiB blocks
+// back to the host (here: virtio-balloon, `page_reporting_order` 9, after 2 s), every huge page
+// a process takes is one the host must fault in again, so a run started more than ~2 s after the
+// last spent most of its time in the kernel's page clearing: the 0.2 s quadrotor 0.40 s of wall
+// against 0.17 s with glibc's 4 KiB pages. Back to back, mimalloc was 5-30 % faster.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -433,21 +434,7 @@ fn stop_on_signals() {
     }
 }
 
-/// Lets the allocator keep and reuse freed memory instead of returning it to the kernel:
-/// operators hand event packets of 0.1-2 MB between threads many times a second, and every
-/// page returned faults in again (cleared) for the next packet. mimalloc returns freed pages
-/// 10 ms after their last use by default; the close-up (0.2 s, 280 M events/s) then took
-/// 4,300 page faults (as huge pages: the kernel's page clearing was 12 % of its CPU, `perf`),
-/// and 640 without (docs/decisions.md, session 22). The option is mimalloc.h's
-/// `mi_option_purge_delay` (-1: never), which libmimalloc-sys does not name.
-fn keep_freed_memory() {
-    const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
-    // SAFETY: sets one of mimalloc's options (a plain store), before any other thread.
-    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
-}
-
 fn main() -> ExitCode {
-    keep_freed_memory();
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     stop_on_signals();
     let cli = Cli::parse();
