@@ -28,7 +28,11 @@ nodes:
   - id: filter
     op: filter.heatmap
     params: { polarity_balance: 0.5, background_sigmas: 3 }
-    inputs: { events: cam.events }
+    # A shallower queue from the file source than the graph's 64: the source decodes faster
+    # than the rest, and every packet it runs ahead (queued, or taken by a consumer not yet
+    # at it) is memory the kernel faults in afresh; 8 keep the filter fed (quadrotor: the
+    # source's CPU 0.83 of before, docs/decisions.md, session 27).
+    inputs: { events: { from: cam.events, queue: 8 } }
   - id: seg
     op: segment.kmeans
     params: { propellers: 1 }
@@ -63,4 +67,4 @@ nodes:
     inputs: { rows: score.rows }
   - id: viz
     op: sink.rerun
-    inputs: { events: cam.events, segments: seg.propeller_events, estimates: speed.estimates, images: speed.images, truth: truth.truth }
+    inputs: { events: { from: cam.events, queue: 8 }, segments: seg.propeller_events, estimates: speed.estimates, images: speed.images, truth: truth.truth }
