@@ -36,7 +36,9 @@ nodes:
   - id: seg
     op: segment.kmeans
     params: { propellers: 1 }
-    inputs: { events: filter.events }
+    # As shallow from the filter, which outruns the segmentation: with 64 a 4 s hexacopter
+    # held 105 windows of filtered events at once (134 MB resident; 72 MB with 8).
+    inputs: { events: { from: filter.events, queue: 8 } }
   # An axis of our own (`eventpro estimate --blades 1`, `--centre fit|search|refine`): fixed 5 ms
   # batches of every event. The adaptive consistency test and the batcher's own speed warp
   # about the segmentation's centre, which is not an orbiting object's axis nor a hub the

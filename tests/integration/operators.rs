@@ -218,6 +218,13 @@ fn heatmap_rate_controller_thins_a_dense_window_to_its_rate_and_leaves_a_sparse_
     assert_eq!(by_rate_off[..2], [0, 0], "off by default");
     let (thin, kept, by_rate) = run(CAPPED, vec![(0, events(&ev))]);
     assert!((3800..4200).contains(&kept[0]), "{kept:?}");
+    // A thinned window's packet has room for what it kept, not for the 20,000 before the
+    // thinning: a queue of them holds that room.
+    let mut op = build("filter.heatmap", CAPPED);
+    let out = drive(op.as_mut(), vec![(0, events(&ev))]);
+    let first = out.iter().find_map(|(port, m)| (*port == 0).then(|| m.events()).flatten()).expect("a window");
+    let room = first.events.t.capacity();
+    assert!(room >= first.events.len() && room < 5_000, "room for {room} events, {} kept", first.events.len());
     assert_eq!(kept[0] + by_rate[0], 20_000, "every event kept or counted as dropped");
     assert_eq!((kept[1], by_rate[1]), (400, 0), "a window under the cap passes whole");
     assert_eq!(thin[1], all[1]);

@@ -126,12 +126,15 @@ pub struct Heatmap {
     /// slot per cell and one spare, as the listing writes before it counts).
     touched: Vec<u32>,
     touched_len: usize,
-    /// The open window's cell of each event (in arrival order), each cell's verdict and the
-    /// kept events' indices (kept between windows: no allocation).
+    /// The open window's cell of each event (in arrival order), each cell's verdict, the
+    /// kept events' indices into their held runs (one run's, then every run's, with where
+    /// each run's end) (kept between windows: no allocation).
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
+    run_idx: Vec<u32>,
     kept_idx: Vec<u32>,
-    /// The thinning's verdict on each of `kept_idx`.
+    kept_ends: Vec<usize>,
+    /// The thinning's verdict on each of `run_idx`.
     thinning_keeps: Vec<bool>,
     /// How an event's cell is found, for the sensor it was built for.
     grid: Option<(SensorSize, CellGrid)>,
@@ -158,7 +161,9 @@ impl OperatorFactory for Heatmap {
             touched_len: 0,
             cell_of_event: Vec::new(),
             keep_cell: Vec::new(),
+            run_idx: Vec::new(),
             kept_idx: Vec::new(),
+            kept_ends: Vec::new(),
             thinning_keeps: Vec::new(),
             grid: None,
             stats: Default::default(),
@@ -260,18 +265,29 @@ impl Heatmap {
             };
         }
         let thinning = Thinning::for_window(self.p.max_rate_mev_s, self.p.window_us, kept_total);
-        // The kept events gathered from each held run, in arrival (time) order.
-        let mut kept = EventPacket::with_capacity(kept_total);
+        // Every held run's kept indices first, so that the packet is allocated at its size:
+        // sized for the kept cells' events before the thinning, a quadrotor's windows had
+        // 3.6 times the room they filled, and a packet's room is memory a queue holds.
         let mut cells = &self.cell_of_event[..];
         let mut index = self.closed_events;
-        for (m, run) in self.held.drain(..) {
+        self.kept_idx.clear();
+        self.kept_ends.clear();
+        for (_, run) in &self.held {
             let (of_run, rest) = cells.split_at(run.len());
             cells = rest;
-            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.kept_idx, &mut self.thinning_keeps);
-            kept.extend_gathered(&m.events, &self.kept_idx);
+            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.run_idx, &mut self.thinning_keeps);
+            self.kept_idx.extend_from_slice(&self.run_idx);
+            self.kept_ends.push(self.kept_idx.len());
             index += run.len() as u64;
         }
         self.closed_events = index;
+        // The kept events gathered from each held run, in arrival (time) order.
+        let mut kept = EventPacket::with_capacity(self.kept_idx.len());
+        let mut from = 0;
+        for ((m, _), &to) in self.held.drain(..).zip(&self.kept_ends) {
+            kept.extend_gathered(&m.events, &self.kept_idx[from..to]);
+            from = to;
+        }
         self.cell_of_event.clear();
         for &c in &self.touched[..self.touched_len] {
             self.tally[c as usize] = 0;
