@@ -434,7 +434,25 @@ fn stop_on_signals() {
     }
 }
 
+/// glibc's heap parameters for a process that hands packets of 0.1-2 MB between threads.
+/// By default glibc grew a thread's heap by what an allocation lacked plus 128 KiB, an
+/// `mprotect` each time under the arena's lock (the 0.2 s quadrotor made 1,841; 44 with
+/// 16 MiB), mapped blocks from 128 KiB afresh until a free raised that threshold, and trimmed
+/// a heap's top from 128 KiB, each page faulted in again at its next use. Any of these set
+/// freezes the others, so all three are: blocks up to 32 MiB (glibc's most) come from the
+/// heaps, which keep up to 64 MiB free at their top (docs/decisions.md, session 27).
+fn tune_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: sets glibc's malloc parameters (plain stores), before any other thread runs.
+    unsafe {
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    tune_heap();
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     stop_on_signals();
     let cli = Cli::parse();
