@@ -7,7 +7,7 @@ mod commands;
 // back to the host (here: virtio-balloon, `page_reporting_order` 9, after 2 s), every huge page
 // a process takes is one the host must fault in again, so a run started more than ~2 s after the
 // last spent most of its time in the kernel's page clearing: the 0.2 s quadrotor 0.40 s of wall
-// against 0.17 s with glibc's 4 KiB pages. Back to back, mimalloc was 5-30 % faster.
+// against 0.17 s with glibc's 4 KiB pages. Back to back the two are within about 15 %.
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -126,9 +126,10 @@ pub struct Heatmap {
     /// slot per cell and one spare, as the listing writes before it counts).
     touched: Vec<u32>,
     touched_len: usize,
-    /// The open window's cell of each event (in arrival order), each cell's verdict, the
-    /// kept events' indices into their held runs (one run's, then every run's, with where
-    /// each run's end) (kept between windows: no allocation).
+    /// The open window's cell of each event (in arrival order), each cell's verdict, and the
+    /// kept events' indices into their held runs: one run's (`run_idx`), then every run's in
+    /// turn (`kept_idx`, each run ending at its `kept_ends`). Kept between windows: no
+    /// allocation.
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
     run_idx: Vec<u32>,
