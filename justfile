@@ -30,9 +30,10 @@ scene-matrix ROWS="16" SEED="1":
     cargo build --release --bin eventpro
     benches/scene_matrix.sh {{ROWS}} {{SEED}}
 
-# Real time: eventpro estimate as a whole process on four 0.2 s simulated scenes and the
-# hexacopter over 1 s (median of RUNS runs): events/s, wall, real-time factor, CPU per node,
-# CMax p50/p99 per estimate, RMAE.
+# Prints events/s, wall, real-time factor, CPU per node, CMax p50/p99 per estimate and RMAE.
+# Each run starts 3 s after the last, as a user's does (REALTIME_PAUSE_S=0: back to back;
+# docs/decisions.md, session 27).
+# Real time of eventpro estimate, whole process: four 0.2 s scenes and a 1 s hexacopter (median of RUNS runs)
 realtime RUNS="5":
     cargo build --release --bin eventpro
     benches/realtime.py {{RUNS}}
