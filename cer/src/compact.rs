@@ -5,32 +5,43 @@
 //! cost on the indoor rotor; the segmentation's member lists).
 
 /// `out` (emptied first) takes `item(i).1` for each `i < n` whose `item(i).0` holds, in order.
-pub fn compact<T: Copy + Default>(out: &mut Vec<T>, n: usize, mut item: impl FnMut(usize) -> (bool, T)) {
+pub fn compact<T: Copy + Default>(out: &mut Vec<T>, n: usize, item: impl FnMut(usize) -> (bool, T)) {
     out.clear();
-    out.resize(n, T::default());
+    compact_onto(out, n, item);
+}
+
+/// [`compact`] after what `out` holds.
+pub fn compact_onto<T: Copy + Default>(out: &mut Vec<T>, n: usize, mut item: impl FnMut(usize) -> (bool, T)) {
+    let from = out.len();
+    out.resize(from + n, T::default());
     // A slice, not the vector: through the vector its pointer and length were loaded again
     // for every item (perf annotate), a store into it possibly having changed them.
-    let buf = out.as_mut_slice();
+    let buf = &mut out[from..];
     let mut len = 0;
     for i in 0..n {
         let (keep, v) = item(i);
         buf[len] = v;
         len += keep as usize;
     }
-    out.truncate(len);
+    out.truncate(from + len);
 }
 
 /// Keeps the items of `v` for which `keep` holds, in order: [`Vec::retain`] without a branch
 /// per item.
-pub fn retain<T: Copy>(v: &mut Vec<T>, mut keep: impl FnMut(T) -> bool) {
-    let buf = v.as_mut_slice();
+pub fn retain<T: Copy>(v: &mut Vec<T>, keep: impl FnMut(T) -> bool) {
+    retain_from(v, 0, keep);
+}
+
+/// [`retain`] on the items from index `from` on (those before stay).
+pub fn retain_from<T: Copy>(v: &mut Vec<T>, from: usize, mut keep: impl FnMut(T) -> bool) {
+    let buf = &mut v[from..];
     let mut len = 0;
     for j in 0..buf.len() {
         let item = buf[j];
         buf[len] = item;
         len += keep(item) as usize;
     }
-    v.truncate(len);
+    v.truncate(from + len);
 }
 
 #[cfg(test)]

@@ -41,9 +41,9 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     let hi_cell = [floor(hi[0] * inv), floor(hi[1] * inv), t_hi.div_euclid(ru)];
     // A one-cell margin on every side lets the lookups skip bounds checks.
     let dims = [0, 1, 2].map(|a| hi_cell[a] - lo_cell[a] + 3);
-    let volume = dims.iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
-    let separable = volume.is_some_and(|v| v <= SEPARABLE_CELLS_PER_EVENT * n);
     let plane = dims[..2].iter().try_fold(1usize, |v, &d| v.checked_mul(usize::try_from(d).ok()?));
+    let volume = plane.and_then(|p| p.checked_mul(usize::try_from(dims[2]).ok()?));
+    let separable = volume.is_some_and(|v| v <= SEPARABLE_CELLS_PER_EVENT * n);
     let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]]);
     // A cell's index in its (x, y) plane, margins included.
     let in_plane = |c: [i64; 3]| (c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx;

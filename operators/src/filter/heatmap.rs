@@ -20,7 +20,7 @@
 
 use std::sync::Arc;
 
-use eventpro_cer::compact::{compact, retain};
+use eventpro_cer::compact::{compact_onto, retain_from};
 use eventpro_graph::events::{EventPacket, SensorSize};
 use eventpro_graph::{
     BuildContext, ColumnData, EventMsg, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec,
@@ -127,15 +127,13 @@ pub struct Heatmap {
     touched: Vec<u32>,
     touched_len: usize,
     /// The open window's cell of each event (in arrival order), each cell's verdict, and the
-    /// kept events' indices into their held runs: one run's (`run_idx`), then every run's in
-    /// turn (`kept_idx`, each run ending at its `kept_ends`). Kept between windows: no
-    /// allocation.
+    /// kept events' indices into their held runs, run after run (each ending at its
+    /// `kept_ends`). Kept between windows: no allocation.
     cell_of_event: Vec<u32>,
     keep_cell: Vec<bool>,
-    run_idx: Vec<u32>,
     kept_idx: Vec<u32>,
     kept_ends: Vec<usize>,
-    /// The thinning's verdict on each of `run_idx`.
+    /// The thinning's verdict on each of a run's kept cells' events.
     thinning_keeps: Vec<bool>,
     /// How an event's cell is found, for the sensor it was built for.
     grid: Option<(SensorSize, CellGrid)>,
@@ -162,7 +160,6 @@ impl OperatorFactory for Heatmap {
             touched_len: 0,
             cell_of_event: Vec::new(),
             keep_cell: Vec::new(),
-            run_idx: Vec::new(),
             kept_idx: Vec::new(),
             kept_ends: Vec::new(),
             thinning_keeps: Vec::new(),
@@ -276,8 +273,7 @@ impl Heatmap {
         for (_, run) in &self.held {
             let (of_run, rest) = cells.split_at(run.len());
             cells = rest;
-            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.run_idx, &mut self.thinning_keeps);
-            self.kept_idx.extend_from_slice(&self.run_idx);
+            kept_indices(of_run, run.start, index, &self.keep_cell, thinning.as_ref(), &mut self.kept_idx, &mut self.thinning_keeps);
             self.kept_ends.push(self.kept_idx.len());
             index += run.len() as u64;
         }
@@ -443,7 +439,8 @@ fn split_tally(v: u64) -> (u32, u32) {
 }
 
 /// The indices (from `start`) of the events of a run, of cells `of_run`, that `keep_cell` and
-/// `thinning` keep, into `out`; `first` is the run's first stream index. Branch-free
+/// `thinning` keep, appended to `out` (a window's runs in turn); `first` is the run's first
+/// stream index. Branch-free
 /// ([`eventpro_cer::compact`]): whether an event stays is a coin toss when a window is
 /// thinned. The hash is taken only for the kept cells' events, in a pass of its own (which
 /// vectorises, AVX2) before the second compaction: in a dense scene the cell tests drop most
@@ -458,11 +455,12 @@ fn kept_indices(
     out: &mut Vec<u32>,
     keeps: &mut Vec<bool>,
 ) {
-    compact(out, of_run.len(), |i| (keep_cell[of_run[i] as usize], (start + i) as u32));
+    let from = out.len();
+    compact_onto(out, of_run.len(), |i| (keep_cell[of_run[i] as usize], (start + i) as u32));
     if let Some(t) = thinning {
-        thinning_keeps(out, first.wrapping_sub(start as u64), t, keeps);
+        thinning_keeps(&out[from..], first.wrapping_sub(start as u64), t, keeps);
         let mut next = keeps.iter();
-        retain(out, |_| next.next().copied().unwrap_or(false));
+        retain_from(out, from, |_| next.next().copied().unwrap_or(false));
     }
 }
 
@@ -559,11 +557,12 @@ mod tests {
     fn kept_indices_are_the_kept_cells_events_thinned_by_their_stream_index() {
         let keep_cell = [true, false, true];
         let of_run: Vec<u32> = (0..1000).map(|i| (i * 7 % 3) as u32).collect();
-        let mut out = vec![99; 5];
+        let mut out = Vec::new();
         kept_indices(&of_run[..6], 10, 0, &keep_cell, None, &mut out, &mut Vec::new());
         // Cells 0, 1, 2, 0, 1, 2: the cells 0 and 2 keep theirs.
         assert_eq!(out, [10, 12, 13, 15]);
         let thinning = Thinning::for_window(0.1, 5000, 1000).expect("thinned");
+        out.clear();
         kept_indices(&of_run, 0, 12_345, &keep_cell, Some(&thinning), &mut out, &mut Vec::new());
         let expected: Vec<u32> =
             (0..of_run.len()).filter(|&i| keep_cell[of_run[i] as usize] && thinning.keeps(12_345 + i as u64)).map(|i| i as u32).collect();
