@@ -23,6 +23,8 @@
 //!   global scan nominated can be refined on another
 //!   estimator's events of the same batch ([`estimate_from_nominees`]: the batcher's scan
 //!   spares `cmax.rotation` its own);
+//!   with `global_search: spectral` the peaks of the events' angular-temporal spectrum
+//!   nominate in place of the coarse scans ([`crate::spectral`], ours);
 //!   with a prior (the tracked previous estimate) the scan covers `prior * (1 +-
 //!   track_window_min)`, widened to `track_window` when the best lies on its edge. Brent then
 //!   refines within one step of the best scan point. Aliases at `omega + 2 pi k / (n T)`
@@ -61,6 +63,21 @@ pub enum Voting {
     Nearest,
     /// The four nearest pixels share it by distance (sub-pixel sensitivity).
     Bilinear,
+}
+
+/// How a search without a prior finds its candidate speeds over the whole range.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize, schemars::JsonSchema), serde(rename_all = "snake_case"))]
+pub enum GlobalSearch {
+    /// Coarse contrast scans of the whole range (both coarsenings), their best peaks refined.
+    #[default]
+    Scan,
+    /// The peaks of the events' angular-temporal spectrum ([`crate::spectral`]), each
+    /// refined by a full-resolution scan of its main lobe; the coarse scans when the
+    /// spectrum shows no clear peak. Ours: it costs a fraction of the scans about a disc's
+    /// centre, but about an axis off the events' centre (an orbiting object's, in the
+    /// sensor's frame) the turn is not uniform in angle and its peaks mislead.
+    Spectral,
 }
 
 /// The sign of the rotation: positive when atan2(y - cy, x - cx) grows with time in pixel
@@ -107,6 +124,8 @@ pub struct CmaxParams {
     pub tracked_bracket_steps: f64,
     /// Brent's tolerance, RPM.
     pub tol_rpm: f64,
+    /// How a search without a prior nominates its candidates.
+    pub global_search: GlobalSearch,
 }
 
 impl Default for CmaxParams {
@@ -126,6 +145,7 @@ impl Default for CmaxParams {
             max_tracked_scan: 8,
             tracked_bracket_steps: 2.0,
             tol_rpm: 0.1,
+            global_search: GlobalSearch::Scan,
         }
     }
 }
@@ -752,6 +772,15 @@ pub fn estimate_nominating(
     // with `p`'s own voting: nearest votes (a table lookup per cell) nominate as well as
     // bilinear ones (four votes an event and an exp per cell) at a fraction of the cost.
     let mut search = |ranges: &[(f64, f64)], max_scan: usize, global: bool, img: &mut WarpImage, nominees: &mut Vec<Nominee>| {
+        if global
+            && p.global_search == GlobalSearch::Spectral
+            && let Some(candidates) = spectral_candidates(batch, ranges)
+        {
+            nominees.extend_from_slice(&candidates);
+            let refined = refiner.refine(&candidates, false, img);
+            evaluations += std::mem::take(&mut refiner.evaluations);
+            return refined;
+        }
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut candidates = Vec::new();
         for &(a, b) in ranges {
@@ -824,6 +853,45 @@ pub fn estimate_nominating(
         None => search(&p.global_ranges(), p.max_scan, true, img, nominees),
     };
     polish(batch, p, best, evaluations, img)
+}
+
+/// Spectral peaks kept as a global search's candidates: the most prominent, and those at
+/// least [`SPECTRAL_RUNNER_UP_SHARE`] of its prominence.
+const SPECTRAL_CANDIDATES: usize = 3;
+
+/// A spectral peak's prominence ([`crate::spectral::SpectralPeak::prominence`]) below which
+/// the spectrum shows no rotor and the coarse scans search instead: random angles' highest
+/// peaks reach about 8; on the randomized scenes and the drones at 10-50 m the batcher's
+/// spectra put the rotor's speed first at 26 and more (docs/decisions.md, session 28).
+const MIN_SPECTRAL_PROMINENCE: f64 = 15.0;
+
+/// Runner-up peaks less prominent than this share of the first are not candidates.
+const SPECTRAL_RUNNER_UP_SHARE: f64 = 0.25;
+
+/// Half-width of a spectral candidate's bracket, in half main lobes of its harmonic: of the
+/// speeds the coarse scans found where the first peak held them, 99 % lay within 0.7 half
+/// lobes of it (a speed can move within a batch, and a lobe is wide).
+const SPECTRAL_BRACKET_LOBES: f64 = 1.0;
+
+/// The candidates [`GlobalSearch::Spectral`] refines, `None` when the spectrum shows no clear
+/// peak within `ranges`.
+fn spectral_candidates(batch: &Batch, ranges: &[(f64, f64)]) -> Option<Vec<Nominee>> {
+    let peaks = crate::spectral::peaks(batch, ranges, 4 * SPECTRAL_CANDIDATES);
+    let first = peaks.first().filter(|k| k.prominence >= MIN_SPECTRAL_PROMINENCE)?;
+    let floor = SPECTRAL_RUNNER_UP_SHARE * first.prominence;
+    let candidates = peaks
+        .iter()
+        .filter(|k| k.prominence >= floor)
+        .take(SPECTRAL_CANDIDATES)
+        .map(|k| {
+            // Clipped to the range it lies in: the bracket's scan stays within rpm_range.
+            let (lo, hi) = ranges.iter().copied().find(|&(a, b)| (a..=b).contains(&k.omega)).unwrap_or((k.omega, k.omega));
+            let reach = SPECTRAL_BRACKET_LOBES * k.half_lobe;
+            let (a, b) = ((k.omega - reach).max(lo), (k.omega + reach).min(hi));
+            Nominee { omega: (a + b) / 2.0, bracket: (b - a) / 2.0 }
+        })
+        .collect();
+    Some(candidates)
 }
 
 /// The speed maximising the objective of `batch` among `nominees` (another scan's of the

@@ -16,9 +16,10 @@ pub mod kmeans;
 pub mod sample;
 mod score;
 pub mod segmenter;
+pub mod spectral;
 pub mod turns;
 
-pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, Nominee, Objective, Voting, WarpImage, estimate, objective};
+pub use cmax::{Batch, CmaxParams, Coords, Direction, Estimate, GlobalSearch, Nominee, Objective, Voting, WarpImage, estimate, objective};
 
 #[cfg(test)]
 mod tests;

@@ -3,7 +3,7 @@
 use eventpro_events::{EventPacket, PropellerTruth};
 use eventpro_sim::{SceneKind, SimParams, Simulator};
 
-use crate::cmax::{Batch, CmaxParams, Direction, Objective, Voting, WarpImage, estimate, objective};
+use crate::cmax::{Batch, CmaxParams, Direction, GlobalSearch, Objective, Voting, WarpImage, estimate, objective};
 
 fn simulate(f: impl FnOnce(&mut SimParams), seed: u64) -> (EventPacket, Vec<PropellerTruth>) {
     let mut p = SimParams::defaults().expect("defaults");
@@ -210,11 +210,55 @@ fn global_scan_finds_a_distant_small_rotor_in_a_long_noisy_batch() {
         for v in [&mut o.x, &mut o.y, &mut o.t] {
             *v = v.iter().step_by(stride).copied().collect();
         }
-        let e = run(&o, &wide, &CmaxParams::default(), None);
-        let err = (e.rpm - t.rpm).abs() / t.rpm;
-        // Unfiltered noise and the neighbours' edges in the wide disc cost precision (0.3 %);
-        // a false peak or alias is off by 10 % or more.
-        assert!(err < 1e-2, "rotor {k}: {:.1} RPM against {:.1} ({} events, r {:.1} px)", e.rpm, t.rpm, o.x.len(), wide.radius_px);
+        for global_search in [GlobalSearch::Scan, GlobalSearch::Spectral] {
+            let e = run(&o, &wide, &CmaxParams { global_search, ..CmaxParams::default() }, None);
+            let err = (e.rpm - t.rpm).abs() / t.rpm;
+            // Unfiltered noise and the neighbours' edges in the wide disc cost precision (0.3 %);
+            // a false peak or alias is off by 10 % or more.
+            assert!(
+                err < 1e-2,
+                "{global_search:?}, rotor {k}: {:.1} RPM against {:.1} ({} events, r {:.1} px)",
+                e.rpm,
+                t.rpm,
+                o.x.len(),
+                wide.radius_px
+            );
+        }
+    }
+}
+
+#[test]
+fn a_spectral_global_search_finds_the_scans_speed_for_a_fraction_of_the_evaluations() {
+    // An indoor rotor either way round, a drone's rotor at 10 m, and three blades fast.
+    let scenes: [(SceneKind, f64, i8, u32); 4] = [
+        (SceneKind::IndoorTestbed, 3000.0, 1, 2),
+        (SceneKind::IndoorTestbed, 3000.0, -1, 2),
+        (SceneKind::Drone, 4000.0, 1, 2),
+        (SceneKind::IndoorTestbed, 9000.0, 1, 3),
+    ];
+    for (scene, rpm, direction, blades) in scenes {
+        let (ev, truth) = simulate(
+            |p| {
+                p.scene = scene;
+                p.rpm = rpm;
+                p.direction = direction;
+                p.blades = blades;
+                p.distance_m = (scene == SceneKind::Drone).then_some(10.0);
+            },
+            3,
+        );
+        let t = truth_at(&truth, 0, 25_000);
+        let o = batch_of(&ev, t, 15_000, 20_000);
+        let scan = run(&o, t, &CmaxParams::default(), None);
+        let spectral = run(&o, t, &CmaxParams { global_search: GlobalSearch::Spectral, ..CmaxParams::default() }, None);
+        assert_eq!(spectral.direction, direction, "{scene:?} {rpm}");
+        assert!((spectral.rpm - scan.rpm).abs() < 1e-3 * rpm, "{scene:?} {rpm}: {} against the scan's {}", spectral.rpm, scan.rpm);
+        assert!(
+            spectral.evaluations * 3 < scan.evaluations,
+            "{scene:?} {rpm}: {} evaluations, the scan {}",
+            spectral.evaluations,
+            scan.evaluations
+        );
     }
 }
 

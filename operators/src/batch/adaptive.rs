@@ -25,7 +25,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use eventpro_cer::batching::{SpeedHistory, consistency_rate, rim_travel_px};
-use eventpro_cer::{CmaxParams, Coords, Nominee, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, GlobalSearch, Nominee, WarpImage};
 use eventpro_graph::events::{Disc, EventPacket};
 use eventpro_graph::{
     BuildContext, EventBatch, Message, OpError, OpSpec, Operator, OperatorFactory, Outputs, ParamProblem, Params, PortSpec, PortType,
@@ -132,6 +132,15 @@ pub struct BatchParams {
     /// Speed range of the batcher's own tracking, RPM: lowest and highest.
     #[param(default = [CmaxParams::default().rpm_min, CmaxParams::default().rpm_max], range = 1.0..=100_000.0)]
     pub rpm_range: [f64; 2],
+    /// How the tracking's searches without a prior (a rotor's warm-up and first batch) find
+    /// their candidates: `spectral` (ours: the peaks of the events' angular-temporal
+    /// spectrum about the disc's centre, each refined by a contrast scan of its main lobe;
+    /// the coarse scans when the spectrum shows no clear peak) or `scan` (coarse contrast
+    /// scans of the whole range). What they nominate is what `cmax.rotation` refines for
+    /// its first estimate. On the randomized scenes the spectrum's first peak held the
+    /// speed in every one of 134 searches, the scans' best in 128 (docs/decisions.md).
+    #[param(default = GlobalSearch::Spectral)]
+    pub global_search: GlobalSearch,
 }
 
 impl Params for BatchParams {
@@ -202,7 +211,13 @@ impl OperatorFactory for AdaptiveBatcher {
     type Params = BatchParams;
 
     fn build(p: BatchParams, ctx: &BuildContext) -> Result<Box<dyn Operator>, OpError> {
-        let cmax = CmaxParams { rpm_min: p.rpm_range[0], rpm_max: p.rpm_range[1], tol_rpm: 0.5, ..CmaxParams::default() };
+        let cmax = CmaxParams {
+            rpm_min: p.rpm_range[0],
+            rpm_max: p.rpm_range[1],
+            tol_rpm: 0.5,
+            global_search: p.global_search,
+            ..CmaxParams::default()
+        };
         Ok(Box::new(AdaptiveBatcher {
             p,
             seed: ctx.seed,

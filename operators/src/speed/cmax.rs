@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use eventpro_cer::centre::OrbitTracker;
 use eventpro_cer::turns::{Span, TurnWindow};
-use eventpro_cer::{CmaxParams, Coords, Direction, Nominee, Objective, Voting, WarpImage};
+use eventpro_cer::{CmaxParams, Coords, Direction, GlobalSearch, Nominee, Objective, Voting, WarpImage};
 use eventpro_graph::cpu_time::cpu_timed;
 use eventpro_graph::events::Disc;
 use eventpro_graph::{
@@ -86,6 +86,13 @@ pub struct CmaxOpParams {
     /// scan's coarse pass, which only nominates peaks, votes nearest whatever this says.
     #[param(default = Voting::Bilinear)]
     pub voting: Voting,
+    /// How a search without a prior finds its candidates: `scan` (coarse contrast scans of
+    /// the whole range) or `spectral` (the events' angular-temporal spectrum's peaks, the
+    /// scans when it shows none; ours). `scan` here: this estimator searches without a prior
+    /// mostly about its own axis (`centre: fit` / `search`), where the spectrum misleads, and
+    /// otherwise refines what the batcher's search nominated.
+    #[param(default = GlobalSearch::Scan)]
+    pub global_search: GlobalSearch,
     /// Gaussian blur of the warped image, px (0: none).
     #[serde(default)]
     #[param(range = 0.0..=20.0)]
@@ -267,6 +274,7 @@ impl Params for CmaxOpParams {
             track_window_min: self.track_window_min,
             tol_rpm: self.tol_rpm,
             tracked_bracket_steps: self.tracked_bracket_steps,
+            global_search: self.global_search,
             ..CmaxParams::default()
         };
         checked(
