@@ -2,7 +2,8 @@
 //! paper's). A pattern of `n` blades turning at `omega` gives its events an angular density
 //! `f(theta - omega t)`, whose angular harmonics `m` (the multiples of `n`) turn at `omega`
 //! too; so the periodogram of the events' `m`-th harmonic,
-//! `S_m(w) = |Σ_k h(t_k) e^{-i m theta_k} e^{i m w t_k}|²` (a Hann taper `h` over the span),
+//! `S_m(w) = |Σ_k h(t_k) e^{-i m theta_k} e^{i m w t_k}|²` (a Hann taper `h` over the span;
+//! a long batch's periodograms are summed over segments),
 //! peaks at `w = omega`, sign and all, for every `m` the blades carry. It has no peaks at the
 //! n-blade aliases `omega ± 2 pi / (n T)` that a contrast scan meets, and costs one complex
 //! multiplication per event, speed and harmonic, where a contrast scan votes every event
@@ -48,13 +49,18 @@ pub struct SpectralPeak {
 }
 
 /// Per event, structure of arrays: a complex number each.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Complexes {
     re: Vec<f64>,
     im: Vec<f64>,
 }
 
 impl Complexes {
+    /// `e^{i w t}` for each time `t`.
+    fn rotations(times: &[f64], w: f64) -> Complexes {
+        Complexes { re: times.iter().map(|&t| (w * t).cos()).collect(), im: times.iter().map(|&t| (w * t).sin()).collect() }
+    }
+
     fn push(&mut self, (re, im): (f64, f64)) {
         self.re.push(re);
         self.im.push(im);
@@ -123,18 +129,14 @@ pub fn peaks(batch: &Batch, ranges: &[(f64, f64)], keep: usize) -> Vec<SpectralP
         if times.is_empty() {
             continue;
         }
-        let step = Complexes {
-            re: times.iter().map(|&t| (big_step * t).cos()).collect(),
-            im: times.iter().map(|&t| (big_step * t).sin()).collect(),
-        };
+        let step = Complexes::rotations(times, big_step);
         // The taper h(t), which `h` below turns into h(t) e^{i m theta} for each m in turn.
         let taper: Vec<f64> = times.iter().map(|&t| (std::f64::consts::PI * t / seg_span).cos().powi(2)).collect();
         white += taper.iter().map(|w| w * w).sum::<f64>();
         for (&(a, _), power) in ranges.iter().zip(&mut power) {
             // e^{i a t} per event, and e^{i m a t} for the current m.
-            let start =
-                Complexes { re: times.iter().map(|&t| (a * t).cos()).collect(), im: times.iter().map(|&t| (a * t).sin()).collect() };
-            let mut start_m = Complexes { re: vec![1.0; times.len()], im: vec![0.0; times.len()] };
+            let start = Complexes::rotations(times, a);
+            let mut start_m = Complexes::rotations(times, 0.0);
             let mut h = Complexes { re: taper.clone(), im: vec![0.0; times.len()] };
             for grid in power.iter_mut() {
                 h.times(unit);
@@ -148,7 +150,7 @@ pub fn peaks(batch: &Batch, ranges: &[(f64, f64)], keep: usize) -> Vec<SpectralP
                     re: h.re.iter().zip(&taper).map(|(&v, &w)| v - w * mean_re).collect(),
                     im: h.im.iter().zip(&taper).map(|(&v, &w)| v - w * mean_im).collect(),
                 };
-                let mut phase = Complexes { re: start_m.re.clone(), im: start_m.im.clone() };
+                let mut phase = start_m.clone();
                 for g in grid.iter_mut() {
                     *g += power_and_advance(&centred.re, &centred.im, &mut phase.re, &mut phase.im, &step.re, &step.im);
                 }

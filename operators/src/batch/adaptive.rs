@@ -137,8 +137,9 @@ pub struct BatchParams {
     /// spectrum about the disc's centre, each refined by a contrast scan of its main lobe;
     /// the coarse scans when the spectrum shows no clear peak) or `scan` (coarse contrast
     /// scans of the whole range). What they nominate is what `cmax.rotation` refines for
-    /// its first estimate. On the randomized scenes the spectrum's first peak held the
-    /// speed in every one of 134 searches, the scans' best in 128 (docs/decisions.md).
+    /// its first estimate. On randomized scenes the spectrum's first peak held the true
+    /// speed where the scans' best missed it, at a fraction of their cost (docs/decisions.md,
+    /// session 28).
     #[param(default = GlobalSearch::Spectral)]
     pub global_search: GlobalSearch,
 }
