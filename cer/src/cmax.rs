@@ -776,9 +776,13 @@ pub fn estimate_nominating(
             && p.global_search == GlobalSearch::Spectral
             && let Some(candidates) = spectral_candidates(batch, ranges)
         {
-            nominees.extend_from_slice(&candidates);
             let refined = refiner.refine(&candidates, false, img);
             evaluations += std::mem::take(&mut refiner.evaluations);
+            // Handed on: each candidate's best on this batch, a few steps either way, where
+            // its whole lobe (hundreds of steps on a large disc) was a first estimate's
+            // largest cost.
+            let bracket = SPECTRAL_HANDED_ON_STEPS * step;
+            nominees.extend(refiner.located.iter().map(|&omega| Nominee { omega, bracket }));
             return refined;
         }
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
@@ -873,6 +877,11 @@ const SPECTRAL_RUNNER_UP_SHARE: f64 = 0.25;
 /// lobes of it (a speed can move within a batch, and a lobe is wide).
 const SPECTRAL_BRACKET_LOBES: f64 = 1.0;
 
+/// Half-width of what a spectral search hands on for each candidate (its best speed on the
+/// searched batch), in half-pixel steps: another estimator's events of the same batch put
+/// the peak within a step or two of it.
+const SPECTRAL_HANDED_ON_STEPS: f64 = 4.0;
+
 /// The candidates [`GlobalSearch::Spectral`] refines, `None` when the spectrum shows no clear
 /// peak within `ranges`.
 fn spectral_candidates(batch: &Batch, ranges: &[(f64, f64)]) -> Option<Vec<Nominee>> {
@@ -927,6 +936,9 @@ struct Refiner<'a, 'b> {
     /// needed).
     subset: Option<Coords>,
     evaluations: u32,
+    /// The best speed of each candidate scanned on the batch (not on the subset) by the
+    /// last [`Refiner::refine`].
+    located: Vec<f64>,
 }
 
 impl<'a, 'b> Refiner<'a, 'b> {
@@ -938,7 +950,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
         }
         let step = 0.5 / (batch.radius * half_span);
         let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-        Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0 })
+        Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0, located: Vec::new() })
     }
 
     /// Each candidate's bracket scanned on the full-resolution batch; the best wins. Both
@@ -951,6 +963,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
         let (batch, step) = (self.batch, self.step);
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut scanned: Vec<Nominee> = Vec::with_capacity(candidates.len());
+        self.located.clear();
         // With `on_subset`: (subset score, speed) of each candidate's best on the subset.
         let mut located: Vec<(f64, f64)> = Vec::new();
         for &c in candidates {
@@ -970,6 +983,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
             }
             let s = scan(batch, self.p, a, b, n, 1.0, img);
             self.evaluations += n.max(2) as u32;
+            self.located.push(s.omega);
             if s.score > best.score {
                 best = s;
             }

@@ -401,3 +401,47 @@ fn a_batch_refines_what_a_coarser_scan_of_it_nominated() {
     crate::cmax::estimate_nominating(&sub, &CmaxParams::default(), Some(coarse.omega), &mut img, &mut nominees).expect("tracked");
     assert!(nominees.is_empty(), "{nominees:?}");
 }
+
+#[test]
+fn a_spectral_search_hands_on_its_candidates_best_speeds_a_few_steps_wide() {
+    // The batcher's warm-up (20 ms, its 400-event subset, nearest votes) searched from the
+    // spectrum hands on each candidate's best speed a few steps wide; the estimator (every
+    // event, bilinear) refines those where its own global scan lands, for fewer evaluations
+    // than the scans' brackets cost it. A third of a turn shows no clear spectral peak: the
+    // coarse scans search it, and nominate as before.
+    let rpm = 4200.0;
+    let (ev, truth) = simulate(|p| p.rpm = rpm, 5);
+    let fine = CmaxParams { voting: Voting::Bilinear, ..CmaxParams::default() };
+    let mut img = WarpImage::default();
+    for (len, spectral_peaks) in [(20_000, true), (2 * sixth_turn_us(rpm), false)] {
+        let o = batch_of(&ev, &truth[0], 12_000, len);
+        let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
+        let stride = o.x.len().div_ceil(400);
+        let thin = |v: &[f32]| v.iter().step_by(stride).copied().collect::<Vec<_>>();
+        let (sx, sy, st) = (thin(&o.x), thin(&o.y), thin(&o.t));
+        let sub = Batch { x: &sx, y: &sy, t_s: &st, ..b };
+        let global = estimate(&b, &fine, None, &mut img).expect("global");
+        let mut by = Vec::new();
+        for global_search in [GlobalSearch::Scan, GlobalSearch::Spectral] {
+            let mut nominees = Vec::new();
+            let p = CmaxParams { global_search, ..CmaxParams::default() };
+            crate::cmax::estimate_nominating(&sub, &p, None, &mut img, &mut nominees).expect("nominated");
+            let refined = crate::cmax::estimate_from_nominees(&b, &fine, &nominees, &mut img).expect("refined");
+            assert!(
+                (refined.rpm - global.rpm).abs() < 0.5,
+                "{len} us, {global_search:?}: refined {} vs global {}",
+                refined.rpm,
+                global.rpm
+            );
+            by.push((nominees, refined.evaluations));
+        }
+        let ((scanned, scan_cost), (spectral, spectral_cost)) = (&by[0], &by[1]);
+        if spectral_peaks {
+            let step = 0.5 / (b.radius * b.half_span());
+            assert!(spectral.iter().all(|n| n.bracket <= 4.0 * step * 1.01), "{spectral:?}");
+            assert!(spectral_cost * 2 < *scan_cost, "{spectral_cost} vs {scan_cost}");
+        } else {
+            assert_eq!(scanned, spectral);
+        }
+    }
+}
