@@ -782,7 +782,7 @@ pub fn estimate_nominating(
             // its whole lobe (hundreds of steps on a large disc) was a first estimate's
             // largest cost.
             let bracket = SPECTRAL_HANDED_ON_STEPS * step;
-            nominees.extend(refiner.located.iter().map(|&omega| Nominee { omega, bracket }));
+            nominees.extend(refiner.batch_bests.iter().map(|&omega| Nominee { omega, bracket }));
             return refined;
         }
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
@@ -938,7 +938,7 @@ struct Refiner<'a, 'b> {
     evaluations: u32,
     /// The best speed of each candidate scanned on the batch (not on the subset) by the
     /// last [`Refiner::refine`].
-    located: Vec<f64>,
+    batch_bests: Vec<f64>,
 }
 
 impl<'a, 'b> Refiner<'a, 'b> {
@@ -950,7 +950,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
         }
         let step = 0.5 / (batch.radius * half_span);
         let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
-        Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0, located: Vec::new() })
+        Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0, batch_bests: Vec::new() })
     }
 
     /// Each candidate's bracket scanned on the full-resolution batch; the best wins. Both
@@ -963,7 +963,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
         let (batch, step) = (self.batch, self.step);
         let mut best = Scan { omega: f64::NAN, score: f64::NEG_INFINITY, step, at_edge: false, peaks: Vec::new() };
         let mut scanned: Vec<Nominee> = Vec::with_capacity(candidates.len());
-        self.located.clear();
+        self.batch_bests.clear();
         // With `on_subset`: (subset score, speed) of each candidate's best on the subset.
         let mut located: Vec<(f64, f64)> = Vec::new();
         for &c in candidates {
@@ -983,7 +983,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
             }
             let s = scan(batch, self.p, a, b, n, 1.0, img);
             self.evaluations += n.max(2) as u32;
-            self.located.push(s.omega);
+            self.batch_bests.push(s.omega);
             if s.score > best.score {
                 best = s;
             }
