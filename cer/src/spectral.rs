@@ -66,9 +66,9 @@ impl Complexes {
         self.im.push(im);
     }
 
-    /// `Σ z_k / Σ w_k` for entries `z_k = w_k u_k`: the `w`-weighted mean of the `u_k`.
-    fn weighted_mean(&self, w: &[f64]) -> (f64, f64) {
-        let total: f64 = w.iter().sum();
+    /// `Σ z_k / total` for entries `z_k = w_k u_k` and `total = Σ w_k`: the `w`-weighted mean
+    /// of the `u_k`.
+    fn mean_over(&self, total: f64) -> (f64, f64) {
         if total <= 0.0 {
             return (0.0, 0.0);
         }
@@ -132,26 +132,27 @@ pub fn peaks(batch: &Batch, ranges: &[(f64, f64)], keep: usize) -> Vec<SpectralP
         let step = Complexes::rotations(times, big_step);
         // The taper h(t), which `h` below turns into h(t) e^{i m theta} for each m in turn.
         let taper: Vec<f64> = times.iter().map(|&t| (std::f64::consts::PI * t / seg_span).cos().powi(2)).collect();
+        let taper_sum: f64 = taper.iter().sum();
         white += taper.iter().map(|w| w * w).sum::<f64>();
-        for (&(a, _), power) in ranges.iter().zip(&mut power) {
-            // e^{i a t} per event, and e^{i m a t} for the current m.
-            let start = Complexes::rotations(times, a);
-            let mut start_m = Complexes::rotations(times, 0.0);
-            let mut h = Complexes { re: taper.clone(), im: vec![0.0; times.len()] };
-            for grid in power.iter_mut() {
-                h.times(unit);
-                start_m.times(&start);
-                // The harmonic's taper-weighted mean is what does not turn (the disc's uneven
-                // cover, a cut rim, the hub's structure): taken out, its spectrum (the mean
-                // times that of the events' times, a peak at 0 whose lobe reaches into the
-                // range's low end) goes with it.
-                let (mean_re, mean_im) = h.weighted_mean(&taper);
-                let centred = Complexes {
-                    re: h.re.iter().zip(&taper).map(|(&v, &w)| v - w * mean_re).collect(),
-                    im: h.im.iter().zip(&taper).map(|(&v, &w)| v - w * mean_im).collect(),
-                };
+        // Per range from `a`: e^{i a t} per event, and e^{i m a t} for the current m.
+        let mut starts: Vec<(Complexes, Complexes)> =
+            ranges.iter().map(|&(a, _)| (Complexes::rotations(times, a), Complexes::rotations(times, 0.0))).collect();
+        let mut h = Complexes { re: taper.clone(), im: vec![0.0; times.len()] };
+        for m in 0..MAX_HARMONIC {
+            h.times(unit);
+            // The harmonic's taper-weighted mean is what does not turn (the disc's uneven
+            // cover, a cut rim, the hub's structure): taken out, its spectrum (the mean
+            // times that of the events' times, a peak at 0 whose lobe reaches into the
+            // range's low end) goes with it.
+            let (mean_re, mean_im) = h.mean_over(taper_sum);
+            let centred = Complexes {
+                re: h.re.iter().zip(&taper).map(|(&v, &w)| v - w * mean_re).collect(),
+                im: h.im.iter().zip(&taper).map(|(&v, &w)| v - w * mean_im).collect(),
+            };
+            for ((start, start_m), power) in starts.iter_mut().zip(&mut power) {
+                start_m.times(start);
                 let mut phase = start_m.clone();
-                for g in grid.iter_mut() {
+                for g in power[m].iter_mut() {
                     *g += power_and_advance(&centred.re, &centred.im, &mut phase.re, &mut phase.im, &step.re, &step.im);
                 }
             }

@@ -21,6 +21,20 @@ struct Owned {
     t: Vec<f32>,
 }
 
+impl Owned {
+    /// An even subset of at most `n` of the events (every `len / n`-th, rounded up).
+    fn thinned(&self, n: usize) -> Owned {
+        let stride = self.x.len().div_ceil(n);
+        let every = |v: &[f32]| v.iter().step_by(stride).copied().collect();
+        Owned { x: every(&self.x), y: every(&self.y), t: every(&self.t) }
+    }
+
+    /// These events as a batch about `truth`'s disc.
+    fn batch(&self, truth: &PropellerTruth) -> Batch<'_> {
+        Batch { x: &self.x, y: &self.y, t_s: &self.t, cx: truth.cx, cy: truth.cy, radius: truth.radius_px }
+    }
+}
+
 /// Events of `[t0, t0 + len)` inside propeller `k`'s disc, times relative to the middle.
 fn batch_of(ev: &EventPacket, truth: &PropellerTruth, t0: i64, len: i64) -> Owned {
     let mid = t0 as f64 + len as f64 / 2.0;
@@ -37,8 +51,7 @@ fn batch_of(ev: &EventPacket, truth: &PropellerTruth, t0: i64, len: i64) -> Owne
 }
 
 fn run(o: &Owned, truth: &PropellerTruth, p: &CmaxParams, prior: Option<f64>) -> crate::Estimate {
-    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth.cx, cy: truth.cy, radius: truth.radius_px };
-    estimate(&b, p, prior, &mut WarpImage::default()).expect("estimate")
+    estimate(&o.batch(truth), p, prior, &mut WarpImage::default()).expect("estimate")
 }
 
 /// Microseconds for a sixth of a turn at `rpm`.
@@ -205,11 +218,7 @@ fn global_scan_finds_a_distant_small_rotor_in_a_long_noisy_batch() {
     for k in 0..6 {
         let t = truth_at(&truth, k, 110_000);
         let wide = PropellerTruth { radius_px: 1.5 * t.radius_px, ..t.clone() };
-        let mut o = batch_of(&ev, &wide, 20_000, 180_000);
-        let stride = o.x.len().div_ceil(1500);
-        for v in [&mut o.x, &mut o.y, &mut o.t] {
-            *v = v.iter().step_by(stride).copied().collect();
-        }
+        let o = batch_of(&ev, &wide, 20_000, 180_000).thinned(1500);
         for global_search in [GlobalSearch::Scan, GlobalSearch::Spectral] {
             let e = run(&o, &wide, &CmaxParams { global_search, ..CmaxParams::default() }, None);
             let err = (e.rpm - t.rpm).abs() / t.rpm;
@@ -380,11 +389,8 @@ fn a_batch_refines_what_a_coarser_scan_of_it_nominated() {
     let rpm = 4200.0;
     let (ev, truth) = simulate(|p| p.rpm = rpm, 5);
     let o = batch_of(&ev, &truth[0], 12_000, 2 * sixth_turn_us(rpm));
-    let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
-    let stride = o.x.len().div_ceil(400);
-    let thin = |v: &[f32]| v.iter().step_by(stride).copied().collect::<Vec<_>>();
-    let (sx, sy, st) = (thin(&o.x), thin(&o.y), thin(&o.t));
-    let sub = Batch { x: &sx, y: &sy, t_s: &st, ..b };
+    let (b, thin) = (o.batch(&truth[0]), o.thinned(400));
+    let sub = thin.batch(&truth[0]);
     let (mut img, mut nominees) = (WarpImage::default(), Vec::new());
     let coarse = crate::cmax::estimate_nominating(&sub, &CmaxParams::default(), None, &mut img, &mut nominees).expect("coarse");
     assert!(!nominees.is_empty() && nominees.iter().any(|n| (n.omega - coarse.omega).abs() <= n.bracket), "{nominees:?}");
@@ -415,11 +421,8 @@ fn a_spectral_search_hands_on_its_candidates_best_speeds_a_few_steps_wide() {
     let mut img = WarpImage::default();
     for (len, spectral_peaks) in [(20_000, true), (2 * sixth_turn_us(rpm), false)] {
         let o = batch_of(&ev, &truth[0], 12_000, len);
-        let b = Batch { x: &o.x, y: &o.y, t_s: &o.t, cx: truth[0].cx, cy: truth[0].cy, radius: truth[0].radius_px };
-        let stride = o.x.len().div_ceil(400);
-        let thin = |v: &[f32]| v.iter().step_by(stride).copied().collect::<Vec<_>>();
-        let (sx, sy, st) = (thin(&o.x), thin(&o.y), thin(&o.t));
-        let sub = Batch { x: &sx, y: &sy, t_s: &st, ..b };
+        let (b, thin) = (o.batch(&truth[0]), o.thinned(400));
+        let sub = thin.batch(&truth[0]);
         let global = estimate(&b, &fine, None, &mut img).expect("global");
         let mut by = Vec::new();
         for global_search in [GlobalSearch::Scan, GlobalSearch::Spectral] {
