@@ -18,6 +18,13 @@ pub(crate) fn floor(v: f32) -> i64 {
     t - i64::from((t as f32) > v)
 }
 
+/// [`floor`] for a `v` whose floor lies within an i32 (a conversion that vectorises).
+#[inline(always)]
+fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t - i32::from((t as f32) > v)
+}
+
 /// Each event's count of events in the 3x3x3 block of grid cells around its own: by
 /// separable box sums when the grid of every cell is not much larger than the events, else
 /// plane by plane for events in time order, else by 27 lookups in that grid, or in a hash map
@@ -47,13 +54,22 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]]);
     // A cell's index in its (x, y) plane, margins included.
     let in_plane = |c: [i64; 3]| (c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx;
-    // Three planes within the grid's budget: a few events spread over a wide area go to the
-    // hash map rather than three large zeroed planes.
-    if let Some(plane) = plane.filter(|&p| !separable && 3 * p <= DENSE_GRID_MAX_CELLS.max(4 * n)) {
-        let (xy, t_cells): (Vec<u32>, Vec<i64>) = cells_iter(x, y, t_us, radius_px, radius_us).map(|c| (in_plane(c) as u32, c[2])).unzip();
-        if t_cells.is_sorted() {
-            return densities_by_planes(&xy, &t_cells, plane, sx);
-        }
+    // A plane within the grid's budget: a few events spread over a wide area go to the hash
+    // map rather than a large zeroed plane.
+    // Cells within half the range of an i32 take a conversion that vectorises (the floors of
+    // floats in range are the same in 32 bits as in 64).
+    let in_i32 = |c: i64| c.unsigned_abs() < 1 << 30;
+    if let Some(plane) = plane.filter(|&p| !separable && p <= DENSE_GRID_MAX_CELLS.max(4 * n))
+        && t_us.is_sorted()
+        && lo_cell[..2].iter().chain(&hi_cell[..2]).all(|&c| in_i32(c))
+    {
+        let (bx, by, sx32) = (base[0] as i32, base[1] as i32, sx as u32);
+        let xy: Vec<u32> = x
+            .iter()
+            .zip(y)
+            .map(|(&x, &y)| (floor_i32(x.into() * inv) + bx) as u32 + (floor_i32(y.into() * inv) + by) as u32 * sx32)
+            .collect();
+        return densities_by_planes(&xy, &time_runs(t_us, ru), plane, sx);
     }
     let Some(volume) = volume.filter(|&v| v <= DENSE_GRID_MAX_CELLS.max(4 * n)) else {
         return densities_by_map(&cells(x, y, t_us, radius_px, radius_us));
@@ -127,58 +143,51 @@ fn time_cells(t_us: &[i64], ru: i64) -> impl Iterator<Item = i64> + '_ {
     })
 }
 
-/// [`densities`] for events in time order, plane by plane: each event's cell in the `plane`
-/// cells of its (x, y) grid (rows `sx` apart, a margin of one cell all round) and its time
-/// cell (`t_cells`, non-decreasing). Three planes of counts are held at a time, those of the
-/// times either side of the events being summed, in place of a grid of every time (a close
-/// rotor's batch spans 100 time cells of a 200 x 200 plane: 4 M cells, which went to the hash
-/// map's 27 hashed lookups an event, or a fresh 16 MB grid). The same counts.
-fn densities_by_planes(xy: &[u32], t_cells: &[i64], plane: usize, sx: usize) -> Vec<u32> {
-    // Runs of events sharing a time cell, as (start, end, time cell).
-    let mut runs: Vec<(usize, usize, i64)> = Vec::new();
-    for (i, &t) in t_cells.iter().enumerate() {
-        match runs.last_mut() {
-            Some(run) if run.2 == t => run.1 = i + 1,
-            _ => runs.push((i, i + 1, t)),
-        }
+/// The runs of events (in time order) sharing a time cell of `ru`, as (start, end, time cell).
+fn time_runs(t_us: &[i64], ru: i64) -> Vec<(usize, usize, i64)> {
+    let mut runs = Vec::new();
+    let mut start = 0;
+    while let Some(&t) = t_us.get(start) {
+        let cell = t.div_euclid(ru);
+        // In time order the cell's events are a prefix of the rest (at least the first).
+        let end = start + t_us[start..].partition_point(|&t| t.div_euclid(ru) == cell);
+        runs.push((start, end, cell));
+        start = end;
     }
-    // Plane buffers by time cell mod 3: the three live ones (t - 1, t, t + 1) never share one.
-    let mut planes = [vec![0u32; plane], vec![0u32; plane], vec![0u32; plane]];
-    let mut holds: [Option<i64>; 3] = [None; 3];
-    let slot = |t: i64| t.rem_euclid(3) as usize;
+    runs
+}
+
+/// [`densities`] for events in time order, plane by plane: each event's cell in the `plane`
+/// cells of its (x, y) grid (rows `sx` apart, a margin of one cell all round), and the
+/// `runs` of events sharing a time cell ([`time_runs`]). One plane holds the counts of the
+/// time cells either side of the run being summed and its own, its events added as it comes
+/// within one cell and taken out as it falls behind: 9 reads an event, where three planes
+/// of counts (one per time cell) took 27, and a grid of every time a close rotor's 100 time
+/// cells of a 200 x 200 plane (4 M cells: the hash map's 27 hashed lookups an event, or a
+/// fresh 16 MB grid). The same counts.
+fn densities_by_planes(xy: &[u32], runs: &[(usize, usize, i64)], plane: usize, sx: usize) -> Vec<u32> {
+    let mut window = vec![0u32; plane];
     let mut density = vec![0u32; xy.len()];
-    let (mut next, mut first_held) = (0, 0);
-    for (r, &(start, end, t)) in runs.iter().enumerate() {
-        // Every plane up to t + 1 counted.
-        while let Some(&(a, b, tc)) = runs.get(next).filter(|run| run.2 <= t + 1) {
-            let counts = &mut planes[slot(tc)];
+    // Runs `behind..ahead` are counted in `window`.
+    let (mut ahead, mut behind) = (0, 0);
+    for &(start, end, t) in runs {
+        while let Some(&(a, b, _)) = runs.get(ahead).filter(|run| run.2 <= t + 1) {
             for &i in &xy[a..b] {
-                counts[i as usize] += 1;
+                window[i as usize] += 1;
             }
-            holds[slot(tc)] = Some(tc);
-            next += 1;
+            ahead += 1;
+        }
+        while let Some(&(a, b, _)) = runs.get(behind).filter(|run| run.2 < t - 1) {
+            for &i in &xy[a..b] {
+                window[i as usize] -= 1;
+            }
+            behind += 1;
         }
         for (d, &centre) in density[start..end].iter_mut().zip(&xy[start..end]) {
             let centre = centre as usize;
-            for p in [t - 1, t, t + 1] {
-                if holds[slot(p)] != Some(p) {
-                    continue;
-                }
-                let counts = &planes[slot(p)];
-                for row in [centre - sx, centre, centre + sx] {
-                    *d += counts[row - 1] + counts[row] + counts[row + 1];
-                }
+            for row in [centre - sx, centre, centre + sx] {
+                *d += window[row - 1] + window[row] + window[row + 1];
             }
-        }
-        // Planes the next run does not read are cleared (by their own events' cells).
-        let keep_from = runs.get(r + 1).map_or(i64::MAX, |run| run.2 - 1);
-        while let Some(&(a, b, tc)) = runs.get(first_held).filter(|run| first_held < next && run.2 < keep_from) {
-            let counts = &mut planes[slot(tc)];
-            for &i in &xy[a..b] {
-                counts[i as usize] = 0;
-            }
-            holds[slot(tc)] = None;
-            first_held += 1;
         }
     }
     density
@@ -316,15 +325,16 @@ pub fn density_sample<T: Copy + Into<f32>>(
     let ranks: Vec<u64> = keys.iter().map(|&k| descending_rank(k)).collect();
     let mut order = ranks.clone();
     let threshold = *order.select_nth_unstable(target - 1).1;
-    let mut at_threshold = target - ranks.iter().filter(|&&r| r < threshold).count();
+    let at_threshold = target - ranks.iter().filter(|&&r| r < threshold).count();
+    // Branch-free: which events win is a coin toss.
+    let mut ties = 0;
     let mut kept = Vec::with_capacity(target);
-    for (i, &r) in ranks.iter().enumerate() {
-        let take = r < threshold || (r == threshold && at_threshold > 0);
-        at_threshold -= usize::from(r == threshold && at_threshold > 0);
-        if take {
-            kept.push(i);
-        }
-    }
+    crate::compact::compact(&mut kept, n, |i| {
+        let (below, tie) = (ranks[i] < threshold, ranks[i] == threshold);
+        let take = below || (tie && ties < at_threshold);
+        ties += usize::from(tie);
+        (take, i)
+    });
     kept
 }
 
@@ -431,6 +441,9 @@ mod tests {
         let mut shuffled = t.clone();
         shuffled.swap(10, 2000);
         assert_eq!(densities(&x, &y, &shuffled, 2.0, 200), brute_densities(&x, &y, &shuffled, 2.0, 200));
+        // Cells beyond an i32 (coordinates far from the origin) take the 64-bit lookups.
+        let far: Vec<f32> = x.iter().map(|&v| v * 1e3 - 3e12).collect();
+        assert_eq!(densities(&far, &y, &t, 2000.0, 200), brute_densities(&far, &y, &t, 2000.0, 200));
     }
 
     #[test]
