@@ -214,22 +214,24 @@ impl Segmenter {
                 (OUTLIER_REACH * median + DENSE_CELL_PX).powi(2)
             })
             .collect();
-        // Each cluster's kept events by index, then their columns gathered.
+        // Each cluster's kept events by index (and their distances, gathered after), then
+        // their columns gathered.
         s.members.resize_with(k, Vec::new);
         s.members.iter_mut().for_each(Vec::clear);
-        s.member_dist2.resize_with(k, Vec::new);
-        s.member_dist2.iter_mut().for_each(Vec::clear);
         if k == 1 {
             let reach2 = reach2[0];
             compact(&mut s.members[0], s.dist2.len(), |i| (s.dist2[i] <= reach2, i as u32));
-            compact(&mut s.member_dist2[0], s.dist2.len(), |i| (s.dist2[i] <= reach2, s.dist2[i].to_bits()));
         } else {
             for (i, (&l, &d)) in s.labels.iter().zip(&s.dist2).enumerate() {
                 if d <= reach2[l as usize] {
                     s.members[l as usize].push(i as u32);
-                    s.member_dist2[l as usize].push(d.to_bits());
                 }
             }
+        }
+        s.member_dist2.resize_with(k, Vec::new);
+        for (d, idx) in s.member_dist2.iter_mut().zip(&s.members) {
+            d.clear();
+            d.extend(idx.iter().map(|&i| s.dist2[i as usize].to_bits()));
         }
         s.members[..k].iter().map(|idx| e.gather(idx)).collect()
     }
