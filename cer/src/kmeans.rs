@@ -83,6 +83,7 @@ fn pixels_within_portable(x: &[u16], y: &[u16], c: [f64; 2], r2: f64) -> (u64, u
 pub struct DenseGrid {
     cells: Vec<u32>,
     counts: Vec<u32>,
+    counts_odd: Vec<u32>,
     occupied: Vec<u32>,
 }
 
@@ -115,10 +116,22 @@ impl DenseGrid {
             }
             ids.len()
         };
+        // Two tallies, events taking turns: consecutive events often share a cell, and one
+        // tally made each count wait for the one before it (its load waits on the store).
         self.counts.clear();
         self.counts.resize(n_cells, 0);
-        for &c in &self.cells {
+        self.counts_odd.clear();
+        self.counts_odd.resize(n_cells, 0);
+        let (pairs, last) = self.cells.as_chunks::<2>();
+        for &[even, odd] in pairs {
+            self.counts[even as usize] += 1;
+            self.counts_odd[odd as usize] += 1;
+        }
+        if let Some(&c) = last.first() {
             self.counts[c as usize] += 1;
+        }
+        for (n, odd) in self.counts.iter_mut().zip(&self.counts_odd) {
+            *n += odd;
         }
         self.occupied.clear();
         self.occupied.extend(self.counts.iter().copied().filter(|&n| n > 0));
