@@ -31,6 +31,7 @@ fn segmenter_params() -> SegmenterParams {
         shape_noise_px: 4.0,
         max_rim_change: 0.015,
         shape_agreement_windows: 3,
+        shape_refit_windows: 4,
     }
 }
 

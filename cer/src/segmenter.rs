@@ -42,6 +42,7 @@ pub struct SegmenterParams {
     pub shape_noise_px: f64,
     pub max_rim_change: f64,
     pub shape_agreement_windows: u32,
+    pub shape_refit_windows: u32,
 }
 
 /// One propeller's events of a window.
@@ -294,15 +295,27 @@ impl Segmenter {
         if elapsed < self.p.shape_memory_us / 4 {
             return Some(disc);
         }
+        // The memory holds every pixel the blades fired over `shape_memory_us` from the
+        // window in which the first one is `shape_memory_us` old. From then on a settled
+        // shape, on a steady rim and whose last fit agreed with the one before, is fitted
+        // every `shape_refit_windows` windows.
+        let memory_full = elapsed + self.p.window_us >= self.p.shape_memory_us;
+        let steady = memory_full && track.settled && rim_steady && track.agreeing > 0;
+        if steady
+            && track.since_fit + 1 < self.p.shape_refit_windows
+            && let Some(shape) = track.last_shape
+        {
+            track.since_fit += 1;
+            return Some(if track.ellipse { ellipse_disc(disc, shape, members, q, keys) } else { disc });
+        }
+        track.since_fit = 0;
         let reach = if track.ellipse { widest } else { radius };
         let Some(moments) = self.memory.area_moments(c, REFINE_MARGIN * reach, since) else {
             (track.settled, track.ellipse) = (true, false);
             return Some(disc);
         };
         let shape = EllipseShape::of_moments(moments);
-        // The memory holds every pixel the blades fired over `shape_memory_us` from the
-        // window in which the first one is `shape_memory_us` old.
-        let memory_full = elapsed + self.p.window_us >= self.p.shape_memory_us;
+        track.last_shape = Some(shape);
         let noise = self.p.noise_tilt(radius);
         let agreeing = track.agree(shape, noise);
         let confirmed = memory_full || agreeing >= self.p.shape_agreement_windows;
@@ -313,12 +326,15 @@ impl Segmenter {
             Verdict::Pending => false,
         };
         track.ellipse = verdict == Verdict::Ellipse;
-        if verdict != Verdict::Ellipse {
-            return Some(disc);
-        }
-        let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
-        Some(Disc { radius: quantile_radius(members, &ellipse, q, keys).unwrap_or(radius).max(1.0), ..ellipse })
+        Some(if verdict == Verdict::Ellipse { ellipse_disc(disc, shape, members, q, keys) } else { disc })
     }
+}
+
+/// `disc` (a circle) given `shape`'s axis ratio and direction, its radius the `q` quantile of
+/// the members' distances in the ellipse's rectified frame (the circle's without members).
+fn ellipse_disc(disc: Disc, shape: EllipseShape, members: &EventPacket, q: f64, keys: &mut Vec<u64>) -> Disc {
+    let ellipse = Disc { axis_ratio: shape.axis_ratio, major_angle_rad: shape.major_angle_rad, ..disc };
+    Disc { radius: quantile_radius(members, &ellipse, q, keys).unwrap_or(disc.radius).max(1.0), ..ellipse }
 }
 
 /// What a window's fit says of a disc's shape.
@@ -374,6 +390,9 @@ struct ShapeTrack {
     reach: WindowedMax,
     /// Whether the last fit was taken as an ellipse.
     ellipse: bool,
+    /// The last fitted shape, and the windows since.
+    last_shape: Option<EllipseShape>,
+    since_fit: u32,
     /// The last fit's [`EllipseShape::tilt`].
     last_tilt: Option<[f64; 2]>,
     /// Consecutive fits that each agreed with the one before.
@@ -470,6 +489,7 @@ mod tests {
             shape_noise_px: 0.0,
             max_rim_change: 1.0,
             shape_agreement_windows: 0,
+            shape_refit_windows: 1,
         }
     }
 
@@ -554,6 +574,22 @@ mod tests {
                 s.segment(&ellipse_events(a, b, t), SENSOR, t, false).remove(0)
             })
             .collect()
+    }
+
+    #[test]
+    fn a_settled_shape_is_refitted_every_few_windows_once_the_memory_is_full() {
+        // Semi-axes (40, 20) until window 6, then (40, 30); a memory of two windows.
+        let axes = |k: usize| if k < 6 { (40.0, 20.0) } else { (40.0, 30.0) };
+        let ratios = |refit: u32| -> Vec<f64> {
+            let p = SegmenterParams { fit_ellipse: true, shape_memory_us: 4000, shape_refit_windows: refit, ..params() };
+            segments_over(p, 12, axes).iter().map(|s| (s.disc.axis_ratio * 100.0).round() / 100.0).collect()
+        };
+        let every = ratios(1);
+        assert_eq!(every[5..8], [0.5, 0.75, 0.75], "{every:?}");
+        // Fitted at windows 1, 4, 7 and 10 (the memory is full from window 1): the change
+        // at window 6 is seen at 7, and between fits the last shape stays.
+        let third = ratios(3);
+        assert_eq!(third[1..], [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.75, 0.75, 0.75, 0.75, 0.75], "{third:?}");
     }
 
     #[test]

@@ -127,6 +127,15 @@ pub struct KmeansParams {
     /// disc's shape is known from its first fit, and a slight tilt is taken at once.
     #[param(default = 3, range = 0..=1000)]
     pub shape_agreement_windows: u32,
+    /// Our addition for speed: once the shape memory is full, a settled disc whose rim is
+    /// steady (`max_rim_change`) and whose last fit agreed with the one before has its shape
+    /// fitted every this many windows, its last fit kept in between (1: every window). The
+    /// fired area is then the last `shape_memory_us`, of which a window changes a fiftieth by
+    /// default; the fit was a sixth of the segmentation's CPU. A disc cut by the view (the
+    /// AEDAT4 wheels) is fitted every window: held fits made their estimates rougher
+    /// (docs/decisions.md, session 29).
+    #[param(default = 4, range = 1..=1000)]
+    pub shape_refit_windows: u32,
 }
 
 impl KmeansParams {
@@ -143,6 +152,7 @@ impl KmeansParams {
             shape_noise_px: self.shape_noise_px,
             max_rim_change: self.max_rim_change,
             shape_agreement_windows: self.shape_agreement_windows,
+            shape_refit_windows: self.shape_refit_windows,
         }
     }
 }
