@@ -586,10 +586,11 @@ mod tests {
         };
         let every = ratios(1);
         assert_eq!(every[5..8], [0.5, 0.75, 0.75], "{every:?}");
-        // Fitted at windows 1, 4, 7 and 10 (the memory is full from window 1): the change
-        // at window 6 is seen at 7, and between fits the last shape stays.
+        // The memory is full from window 1; the fit of window 2 is the first to agree with
+        // the one before (on a rim seen twice), then fits come every third window (5, 8,
+        // 11): the change at window 6 is seen at 8, and between fits the last shape stays.
         let third = ratios(3);
-        assert_eq!(third[1..], [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.75, 0.75, 0.75, 0.75, 0.75], "{third:?}");
+        assert_eq!(third[1..], [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.75, 0.75, 0.75, 0.75], "{third:?}");
     }
 
     #[test]
