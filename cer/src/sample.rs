@@ -54,10 +54,9 @@ fn densities<T: Copy + Into<f32>>(x: &[T], y: &[T], t_us: &[i64], radius_px: f32
     let (sx, base) = (dims[0] as usize, [1 - lo_cell[0], 1 - lo_cell[1], 1 - lo_cell[2]]);
     // A cell's index in its (x, y) plane, margins included.
     let in_plane = |c: [i64; 3]| (c[0] + base[0]) as usize + (c[1] + base[1]) as usize * sx;
-    // A plane within the grid's budget: a few events spread over a wide area go to the hash
-    // map rather than a large zeroed plane.
-    // Cells within half the range of an i32 take a conversion that vectorises (the floors of
-    // floats in range are the same in 32 bits as in 64).
+    // A plane within the grid's budget (a few events spread over a wide area go to the hash
+    // map rather than a large zeroed plane), its cells within half an i32's range: there
+    // the floors are the same in 32 bits as in 64, by a conversion that vectorises.
     let in_i32 = |c: i64| c.unsigned_abs() < 1 << 30;
     if let Some(plane) = plane.filter(|&p| !separable && p <= DENSE_GRID_MAX_CELLS.max(4 * n))
         && t_us.is_sorted()
