@@ -19,6 +19,8 @@ bench:
     cargo bench -p eventpro-sim --bench generate
     cargo bench -p eventpro-cer --bench cmax
     cargo bench -p eventpro-cer --bench baselines
+    cargo bench -p eventpro-cer --bench segment
+    cargo bench -p eventpro-cer --bench sample
     cargo bench -p eventpro-flight --bench flight
     cargo bench -p eventpro-erc --bench commands
     cargo bench -p eventpro-localize --bench step
