@@ -177,6 +177,12 @@ impl Batch<'_> {
     }
 }
 
+/// The speed step (rad/s) that moves the rim of a disc of `radius` px by half a pixel over
+/// `half_span` s: a scan's resolution.
+pub(crate) fn half_pixel_step(radius: f64, half_span: f64) -> f64 {
+    0.5 / (radius * half_span)
+}
+
 /// Event coordinates as CMax takes them: px as `f32`, times in seconds from a reference.
 #[derive(Clone, Debug, Default)]
 pub struct Coords {
@@ -948,7 +954,7 @@ impl<'a, 'b> Refiner<'a, 'b> {
         if batch.is_empty() || half_span <= 0.0 || batch.radius <= 0.0 {
             return None;
         }
-        let step = 0.5 / (batch.radius * half_span);
+        let step = half_pixel_step(batch.radius, half_span);
         let nominating = CmaxParams { voting: Voting::Nearest, ..p.clone() };
         Some(Refiner { batch, p, nominating, step, half_span, subset: None, evaluations: 0, batch_bests: Vec::new() })
     }

@@ -61,6 +61,11 @@ impl Complexes {
         Complexes { re: times.iter().map(|&t| (w * t).cos()).collect(), im: times.iter().map(|&t| (w * t).sin()).collect() }
     }
 
+    /// `n` ones.
+    fn ones(n: usize) -> Complexes {
+        Complexes { re: vec![1.0; n], im: vec![0.0; n] }
+    }
+
     fn push(&mut self, (re, im): (f64, f64)) {
         self.re.push(re);
         self.im.push(im);
@@ -136,7 +141,7 @@ pub fn peaks(batch: &Batch, ranges: &[(f64, f64)], keep: usize) -> Vec<SpectralP
         white += taper.iter().map(|w| w * w).sum::<f64>();
         // Per range from `a`: e^{i a t} per event, and e^{i m a t} for the current m.
         let mut starts: Vec<(Complexes, Complexes)> =
-            ranges.iter().map(|&(a, _)| (Complexes::rotations(times, a), Complexes::rotations(times, 0.0))).collect();
+            ranges.iter().map(|&(a, _)| (Complexes::rotations(times, a), Complexes::ones(times.len()))).collect();
         let mut h = Complexes { re: taper.clone(), im: vec![0.0; times.len()] };
         for m in 0..MAX_HARMONIC {
             h.times(unit);
@@ -227,13 +232,10 @@ fn power_and_advance_portable(h_re: &[f64], h_im: &[f64], re: &mut [f64], im: &m
 mod tests {
     use super::*;
 
-    /// SplitMix64 of `k` as a fraction in [0, 1): a bare multiplicative hash puts its
-    /// values on a lattice, a pattern that turns.
+    /// The simulator's SplitMix64 of `k` as a fraction in [0, 1): a bare multiplicative hash
+    /// puts its values on a lattice, a pattern that turns.
     fn uniform(k: u64) -> f64 {
-        let mut h = k.wrapping_add(1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        (h ^ (h >> 31)) as f64 / 2f64.powi(64)
+        eventpro_sim::simulator::mix(0, k.wrapping_add(1)) as f64 / 2f64.powi(64)
     }
 
     /// Events of `blades` thin blades turning at `omega` about (100, 80) over `span` s (four

@@ -440,7 +440,7 @@ fn a_spectral_search_hands_on_its_candidates_best_speeds_a_few_steps_wide() {
         }
         let ((scanned, scan_cost), (spectral, spectral_cost)) = (&by[0], &by[1]);
         if spectral_peaks {
-            let step = 0.5 / (b.radius * b.half_span());
+            let step = crate::cmax::half_pixel_step(b.radius, b.half_span());
             assert!(spectral.iter().all(|n| n.bracket <= 4.0 * step * 1.01), "{spectral:?}");
             assert!(spectral_cost * 2 < *scan_cost, "{spectral_cost} vs {scan_cost}");
         } else {
