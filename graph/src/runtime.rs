@@ -85,15 +85,18 @@ impl NodeMetrics {
     }
 }
 
-/// Per-call times in bounded memory (an HDR histogram, 3 significant digits): a node called
-/// a billion times costs what one called a thousand times does.
+/// Per-call times in bounded memory (an HDR histogram, 2 significant digits: quantiles within
+/// 1 %): a node called a billion times costs what one called a thousand times does. Three
+/// digits made each of a node's two histograms about 170 KB of counts once values reach
+/// seconds in ns, zeroed and grown as they came: 2.6 ms of a tiny run's 29 ms of CPU
+/// (farm-bench, 15 pairs: CPU 0.90 of before; docs/decisions.md, session 30).
 #[derive(Clone, Debug, Default)]
 pub struct Histogram(Option<hdrhistogram::Histogram<u64>>);
 
 impl Histogram {
     pub fn record(&mut self, value: u64) {
         if self.0.is_none() {
-            self.0 = hdrhistogram::Histogram::new(3).ok();
+            self.0 = hdrhistogram::Histogram::new(2).ok();
         }
         if let Some(h) = &mut self.0 {
             // Auto-resizing: a value out of the tracked range widens it rather than failing.
@@ -482,7 +485,7 @@ mod tests {
     use super::Histogram;
 
     #[test]
-    fn histogram_quantiles_hold_three_digits_in_bounded_memory() {
+    fn histogram_quantiles_hold_two_digits_in_bounded_memory() {
         let mut h = Histogram::default();
         assert_eq!(h.quantile(0.5), None);
         // 1..=100_000 µs in ns, a million records: the quantiles of a uniform ramp.
@@ -492,7 +495,7 @@ mod tests {
         assert_eq!(h.len(), 1_000_000);
         for (q, expected) in [(0.5, 50_000_000.0), (0.99, 99_000_000.0), (0.01, 1_000_000.0)] {
             let v = h.quantile(q).expect("recorded") as f64;
-            assert!((v - expected).abs() / expected < 2e-3, "q {q}: {v} against {expected}");
+            assert!((v - expected).abs() / expected < 1e-2, "q {q}: {v} against {expected}");
         }
         // A value far beyond the range seen so far widens it instead of being lost.
         h.record(3_600_000_000_000);
