@@ -88,8 +88,8 @@ impl NodeMetrics {
 /// Per-call times in bounded memory (an HDR histogram, 2 significant digits: quantiles within
 /// 1 %): a node called a billion times costs what one called a thousand times does. Three
 /// digits made each of a node's two histograms about 170 KB of counts once values reach
-/// seconds in ns, zeroed and grown as they came: 2.6 ms of a tiny run's 29 ms of CPU
-/// (farm-bench, 15 pairs: CPU 0.90 of before; docs/decisions.md, session 30).
+/// seconds in ns, zeroed and grown as they came: a 2 ms recording's CPU 29 -> 26 ms
+/// (farm-bench medians, 15 pairs: 0.90 of before; docs/decisions.md, session 30).
 #[derive(Clone, Debug, Default)]
 pub struct Histogram(Option<hdrhistogram::Histogram<u64>>);
 
