@@ -315,7 +315,6 @@ impl Segmenter {
             return Some(disc);
         };
         let shape = EllipseShape::of_moments(moments);
-        track.last_shape = Some(shape);
         let noise = self.p.noise_tilt(radius);
         let agreeing = track.agree(shape, noise);
         let confirmed = memory_full || agreeing >= self.p.shape_agreement_windows;
@@ -393,8 +392,6 @@ struct ShapeTrack {
     /// The last fitted shape, and the windows since.
     last_shape: Option<EllipseShape>,
     since_fit: u32,
-    /// The last fit's [`EllipseShape::tilt`].
-    last_tilt: Option<[f64; 2]>,
     /// Consecutive fits that each agreed with the one before.
     agreeing: u32,
     /// Whether the disc's shape is known, for good: a circle from the first fit that says
@@ -407,13 +404,13 @@ struct ShapeTrack {
 }
 
 impl ShapeTrack {
-    /// Takes a window's fitted `shape`; returns how many fits in a row have each agreed with
-    /// the one before, their tilts within `tolerance`.
+    /// Takes a window's fitted `shape` (the track's last shape from then on); returns how many
+    /// fits in a row have each agreed with the one before, their tilts within `tolerance`.
     fn agree(&mut self, shape: EllipseShape, tolerance: f64) -> u32 {
         let tilt = shape.tilt();
-        let agrees = self.last_tilt.is_some_and(|t| (tilt[0] - t[0]).hypot(tilt[1] - t[1]) <= tolerance);
+        let agrees = self.last_shape.map(|s| s.tilt()).is_some_and(|t| (tilt[0] - t[0]).hypot(tilt[1] - t[1]) <= tolerance);
         self.agreeing = if agrees { self.agreeing + 1 } else { 0 };
-        self.last_tilt = Some(tilt);
+        self.last_shape = Some(shape);
         self.agreeing
     }
 }
